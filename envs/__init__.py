@@ -1,0 +1,1 @@
+"""Scenario environments on highway-env and the dashcam camera."""

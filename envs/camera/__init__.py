@@ -1,0 +1,1 @@
+"""Dashcam camera: first-person frames drawn with OpenCV from the ground truth, plus top-down views."""

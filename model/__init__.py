@@ -1,0 +1,1 @@
+"""The anticipation model: anticipator interface, Dual-Branch model, encoders, datasets, training, evaluation."""

@@ -1,0 +1,1 @@
+"""Warning and braking policies, driver models and SB3 drivers."""

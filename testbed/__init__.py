@@ -1,0 +1,3 @@
+"""The Anticipation Testbed: runner, metrics, reports and the ``testbed`` command line."""
+
+__version__ = "0.1.0"

@@ -1,0 +1,1 @@
+"""Command groups of the ``testbed`` CLI, one module each."""
