@@ -1,9 +1,164 @@
-"""CLI commands: run (registered by :func:`register`)."""
+"""CLI commands: ``run`` (closed-loop suites → results.json, junit.xml, episode logs, report.html) and ``compare``."""
 
 from __future__ import annotations
 
+import os
+from pathlib import Path
+
 import typer
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+from rich.table import Table
+
+DEFAULT_CACHE = Path(os.environ.get("TESTBED_CACHE", Path.home() / ".cache" / "anticipation-testbed")) / "baselines"
+
+RUN_HELP = """Run suites closed-loop: each episode once without intervention (baseline) and once with the policy.
+
+Writes OUT/results.json (schema: docs/results.md), OUT/junit.xml, OUT/episodes/<id>.csv.gz and OUT/report.html.
+
+Specs are NAME[:key=value,...]:
+
+  policies     none | ttc-aeb[:ttc_s=1.5] | warning-aeb | staged[:decel1_ms2=4,t1_s=0.6,t2_s=1.2] |
+               driver[:reaction_s=1.2,ramp_ms3=25,miss_prob=0,seed=0]; all take threshold,k,n,hold_s and the
+               braking ones decel_ms2 (8), latency_s (0.1), jerk_ms3 (40, inf = step)
+
+  anticipators ttc-oracle[:ttc0_s=2.5,scale_s=0.3] | noisy-oracle[:shift_s=0.5,noise_std=1,dropout=0.1,
+               false_alarm_rate=0.01,seed=0] | model:<checkpoint>[,key=value]
+
+Example:
+
+  testbed run scenarios/ --policy ttc-aeb --out out/ref
+
+  testbed run scenarios/ccr.yaml --policy driver:reaction_s=1.5 --anticipator noisy-oracle:shift_s=0.3 --out out/new --workers 2
+
+Exit codes: 0 all passed, 1 failures or errors, 2 usage or input errors.
+"""
+
+COMPARE_HELP = """Compare two runs episode by episode; exit 1 on a regression beyond the limits (a CI gate).
+
+A regression: the overall avoidance rate drops by more than --max-avoidance-drop, the false-warning rate rises
+by more than --max-false-warning-rise (fractions: 0.05 = 5 points), or an episode that ran in BASE errors in NEW.
+
+Example:
+
+  testbed compare out/ref/results.json out/new/results.json --max-avoidance-drop 0.05
+"""
+
+
+def _summary_table(doc: dict) -> Table:
+    table = Table(title=f"{doc['policy']} / {doc['anticipator']}", title_justify="left")
+    for name in ("suite", "family", "episodes", "passed", "failed", "errors", "avoided", "avoidance", "false warn",
+                 "lead median [s]", "NCAP pts", "NeuroNCAP"):
+        table.add_column(name, justify="left" if name in ("suite", "family") else "right")
+
+    def pct(v: float | None) -> str:
+        return "–" if v is None else f"{100 * v:.0f}%"
+
+    def num(v: float | None) -> str:
+        return "–" if v is None else f"{v:.2f}"
+
+    def row(suite: str, family: str, s: dict, style: str | None = None) -> None:
+        table.add_row(
+            suite, family, str(s["episodes"]), str(s["passed"]),
+            f"[red]{s['failed']}[/]" if s["failed"] else "0", f"[red]{s['errors']}[/]" if s["errors"] else "0",
+            f"{s['avoided']}/{s['baseline_collisions']}", pct(s["avoidance_rate"]),
+            f"{s['false_warnings']}/{s['baseline_safe']}", num(s["warning_lead_s"]["median"]),
+            f"{s['ncap_points']['sum']:.2f}/{s['ncap_points']['max']:.0f}", num(s["neuroncap_score"]), style=style,
+        )
+
+    for suite, s in doc["summary"]["suites"].items():
+        for family, fs in s["families"].items():
+            row(suite, family, fs)
+        row(suite, "[b]all[/]", s, style="bold")
+    row("[b]total[/]", "", doc["summary"]["overall"], style="bold")
+    return table
+
+
+def run_command(
+    suites: list[Path] = typer.Argument(..., help="Suite files or folders of them.", show_default=False),
+    out: Path = typer.Option(..., "--out", "-o", help="Output folder.", show_default=False),
+    policy: str = typer.Option("warning-aeb", "--policy", "-p", help="Policy spec NAME[:key=value,...]."),
+    anticipator: str = typer.Option("ttc-oracle", "--anticipator", "-a", help="Anticipator spec."),
+    driver: str = typer.Option(None, "--driver", help="Override the ego's nominal driver: sb3:<model.zip>."),
+    workers: int = typer.Option(1, "--workers", "-j", help="Worker processes (results identical to 1)."),
+    seed: int = typer.Option(0, "--seed", help="Offset added to every scenario's trial seeds."),
+    resume: bool = typer.Option(False, "--resume", help="Skip episodes already finished in OUT."),
+    video: bool = typer.Option(False, "--video", help="Save the dashcam clip of each episode and embed it."),
+    cache: Path = typer.Option(DEFAULT_CACHE, "--cache", help="Baseline cache folder."),
+    no_cache: bool = typer.Option(False, "--no-cache", help="Always re-simulate baselines."),
+    report: bool = typer.Option(True, "--report/--no-report", help="Write report.html."),
+) -> None:
+    from envs.suite import load_suites
+    from testbed.junit import write_junit
+    from testbed.report import build_report
+    from testbed.runner import RunConfig, plan_episodes, run_suites
+
+    console = Console(stderr=True)
+    loaded = load_suites([str(p) for p in suites])
+    config = RunConfig(policy=policy, anticipator=anticipator, driver=driver, seed=seed, video=video,
+                       cache_dir=None if no_cache else cache)
+    total = len(plan_episodes(loaded, seed))
+    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+               TimeRemainingColumn(), TextColumn("[red]{task.fields[failed]} failed"))
+    with Progress(*columns, console=console, transient=False) as bar:
+        task = bar.add_task("episodes", total=total, failed=0)
+
+        def on_result(result: dict) -> None:
+            failed = bar.tasks[task].fields["failed"] + (0 if result.get("passed") else 1)
+            bar.update(task, advance=1, failed=failed)
+            if result.get("status") == "error":
+                bar.console.print(f"[yellow]error[/] {result['episode_id']}: {result['error']}")
+
+        doc = run_suites(loaded, config, out, workers=workers, resume=resume, on_result=on_result)
+    write_junit(doc, out / "junit.xml")
+    if report:
+        with Progress(*columns[:5], console=console, transient=True) as bar:
+            task = bar.add_task("report", total=len(doc["episodes"]))
+            build_report(out, progress=lambda: bar.update(task, advance=1))
+    Console().print(_summary_table(doc))
+    overall = doc["summary"]["overall"]
+    for v in doc["summary"]["nhtsa_fcw"]:
+        console.print(f"NHTSA FCW {v['suite']}/{v['scenario_id']}: TTC >= {v['ttc_s']:g} s in {v['met']}/{v['trials']} "
+                      f"trials (need {v['required']}): " + ("[green]pass[/]" if v["passed"] else "[red]fail[/]"))
+    console.print(f"wrote {out / 'results.json'}, {out / 'junit.xml'}" + (f", {out / 'report.html'}" if report else ""))
+    raise typer.Exit(0 if overall["all_passed"] else 1)
+
+
+def compare_command(
+    base: Path = typer.Argument(..., help="BASE results.json (or its folder).", show_default=False),
+    new: Path = typer.Argument(..., help="NEW results.json (or its folder).", show_default=False),
+    max_avoidance_drop: float = typer.Option(0.0, help="Allowed drop of the avoidance rate (fraction)."),
+    max_false_warning_rise: float = typer.Option(0.0, help="Allowed rise of the false-warning rate (fraction)."),
+) -> None:
+    from testbed.compare import compare_results
+    from testbed.results import load_results
+
+    cmp = compare_results(load_results(base), load_results(new), max_avoidance_drop, max_false_warning_rise)
+    console = Console()
+    if cmp.changes:
+        table = Table(title="changed episodes", title_justify="left")
+        for name in ("episode", "what", "BASE", "NEW"):
+            table.add_column(name)
+        for c in cmp.changes:
+            fmt = (lambda v: "–" if v is None else (f"{v:.2f}" if isinstance(v, float) else str(v)))
+            table.add_row(c["episode_id"], c["kind"], fmt(c["base"]), ("[red]" if c["worse"] else "[green]") + fmt(c["new"]))
+        console.print(table)
+    else:
+        console.print("no episode changed")
+    rates = Table(title="overall", title_justify="left")
+    for name in ("metric", "BASE", "NEW"):
+        rates.add_column(name, justify="left" if name == "metric" else "right")
+    for key, (b, n) in cmp.rates.items():
+        rates.add_row(key, "–" if b is None else f"{b:.3g}", "–" if n is None else f"{n:.3g}")
+    console.print(rates)
+    for reason in cmp.regressions:
+        console.print(f"[red]regression:[/] {reason}")
+    if not cmp.regressions:
+        console.print("[green]no regression[/]")
+    raise typer.Exit(1 if cmp.regressions else 0)
 
 
 def register(app: typer.Typer) -> None:
     """Add this module's commands to the ``testbed`` app."""
+    app.command("run", help=RUN_HELP)(run_command)
+    app.command("compare", help=COMPARE_HELP)(compare_command)

@@ -1,0 +1,431 @@
+"""The scenario format: pydantic models of one expanded, validated scenario.
+
+A suite file (see :mod:`envs.suite`) holds a list of scenario entries; after ``defaults`` are merged and sweeps
+(``matrix`` / ``sample`` / ``perturb``) expanded, every entry is validated into a :class:`Scenario`. Every model
+forbids unknown keys, so a typo is an error, not a silently ignored setting. Units are SI except the speeds a
+test engineer writes in km/h (``speed_kmh``); every field name carries its unit.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from typing import Annotated, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from envs.camera.config import CameraConfig
+
+G_MS2 = 9.81
+"""Standard gravity [m/s²]."""
+
+FRICTION_MU: dict[str, float] = {"dry": 0.9, "wet": 0.6, "snow": 0.3, "ice": 0.15}
+"""Tyre-road friction coefficient by surface."""
+
+ActorType = Literal["car", "truck", "motorcycle", "obstacle"]
+Turn = Literal["straight", "left", "right"]
+Approach = Literal["left", "right", "oncoming"]
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+# ----------------------------------------------------------------------------------------------------- road
+
+
+ROAD_KIND_DEFAULTS: dict[str, dict[str, float]] = {
+    "highway": {"lanes": 3, "speed_limit_kmh": 130.0, "length_m": 2000.0},
+    "merge": {"lanes": 2, "speed_limit_kmh": 100.0, "length_m": 1000.0},
+    "intersection": {"lanes": 1, "speed_limit_kmh": 50.0, "length_m": 150.0},
+}
+"""Per road kind: the defaults of fields the scenario leaves out."""
+
+
+class RoadConfig(_Model):
+    """Road geometry.
+
+    ``highway``: straight, ``lanes`` lanes numbered 0 (leftmost) upwards, solid edge lines, dashed lane lines.
+    ``merge``: a straight highway whose right side gets an on-ramp; the ramp's acceleration lane is lane
+    ``lanes`` (one past the rightmost main lane) from ``ramp_x_m`` for ``accel_lane_m``.
+    ``intersection``: a 4-way crossing with one lane per direction; the ego approaches from the south.
+
+    :param lanes: main-road lanes (highway, merge; intersection: must be 1)
+    :param lane_width_m: lane width [m]
+    :param speed_limit_kmh: speed limit of every lane [km/h]; IDM vehicles never exceed it
+    :param length_m: length of the straight road [m] (highway, merge); approach length (intersection)
+
+    ``lanes``, ``speed_limit_kmh`` and ``length_m`` default by kind (:data:`ROAD_KIND_DEFAULTS`).
+    :param ramp_x_m: x where the merge's acceleration lane starts [m]
+    :param accel_lane_m: length of the acceleration lane [m]
+    """
+
+    kind: Literal["highway", "intersection", "merge"] = "highway"
+    lanes: int = Field(3, ge=1, le=8)
+    lane_width_m: float = Field(3.75, ge=2.5, le=5.0)
+    speed_limit_kmh: float = Field(130.0, gt=0.0, le=250.0)
+    length_m: float = Field(2000.0, ge=50.0, le=20000.0)
+    ramp_x_m: float = Field(250.0, ge=100.0, le=5000.0)
+    accel_lane_m: float = Field(150.0, ge=30.0, le=1000.0)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _kind_defaults(cls, data):
+        """Fill ``lanes``, ``speed_limit_kmh`` and ``length_m`` with the defaults of the road kind."""
+        if isinstance(data, dict) and data.get("kind") in ROAD_KIND_DEFAULTS:
+            data = {**ROAD_KIND_DEFAULTS[data["kind"]], **data}
+        return data
+
+    @model_validator(mode="after")
+    def _check_kind(self) -> RoadConfig:
+        if self.kind == "intersection" and self.lanes != 1:
+            raise ValueError(f"lanes: an intersection has one lane per direction, must be 1 (got {self.lanes})")
+        if self.kind == "merge" and self.ramp_x_m + self.accel_lane_m + 100.0 > self.length_m:
+            raise ValueError(
+                f"ramp_x_m: ramp_x_m + accel_lane_m + 100 must fit in length_m={self.length_m:g} "
+                f"(got {self.ramp_x_m + self.accel_lane_m + 100.0:g})"
+            )
+        return self
+
+
+class ConditionsConfig(_Model):
+    """Weather, lighting and road surface; the surface sets the friction coefficient (:data:`FRICTION_MU`)."""
+
+    weather: Literal["clear", "rain", "fog", "snow"] = "clear"
+    lighting: Literal["day", "dusk", "night_lit", "night_unlit"] = "day"
+    surface: Literal["dry", "wet", "snow", "ice"] = "dry"
+
+    @property
+    def friction_mu(self) -> float:
+        return FRICTION_MU[self.surface]
+
+
+# --------------------------------------------------------------------------------------------------- events
+
+
+class Trigger(_Model):
+    """When an event fires: exactly one condition; each event fires at most once.
+
+    :param time_s: simulation time reached [s]
+    :param gap_m_below: longitudinal bumper-to-bumper gap between ``ref`` and this actor, measured along the
+        ego's heading, below this [m]
+    :param ttc_s_below: constant-velocity time to collision of the ego with this actor below this [s]
+    :param ego_speed_kmh_below: ego speed below this [km/h]
+    :param ref: the other party of ``gap_m_below`` (``"ego"`` or another actor's id)
+    """
+
+    time_s: float | None = Field(None, ge=0.0)
+    gap_m_below: float | None = None
+    ttc_s_below: float | None = Field(None, gt=0.0)
+    ego_speed_kmh_below: float | None = Field(None, gt=0.0)
+    ref: str = "ego"
+
+    @model_validator(mode="after")
+    def _exactly_one(self) -> Trigger:
+        set_ = [k for k in ("time_s", "gap_m_below", "ttc_s_below", "ego_speed_kmh_below") if getattr(self, k) is not None]
+        if len(set_) != 1:
+            raise ValueError(
+                "must give exactly one of time_s, gap_m_below, ttc_s_below, ego_speed_kmh_below "
+                f"(got {', '.join(set_) or 'none'})"
+            )
+        return self
+
+    @property
+    def kind(self) -> str:
+        return next(k for k in ("time_s", "gap_m_below", "ttc_s_below", "ego_speed_kmh_below") if getattr(self, k) is not None)
+
+
+class BrakeAction(_Model):
+    """Brake at ``decel_ms2`` [m/s²] down to ``to_speed_kmh`` [km/h] (default: standstill, brakes held)."""
+
+    decel_ms2: float = Field(gt=0.0, le=12.0)
+    to_speed_kmh: float = Field(0.0, ge=0.0)
+
+
+class AccelerateAction(_Model):
+    """Accelerate at ``accel_ms2`` [m/s²] up to ``to_speed_kmh`` [km/h], then hold that speed."""
+
+    accel_ms2: float = Field(gt=0.0, le=8.0)
+    to_speed_kmh: float = Field(gt=0.0, le=250.0)
+
+
+class ChangeLaneAction(_Model):
+    """Move to lane ``to_lane`` over ``duration_s`` [s] (a smooth lateral profile)."""
+
+    to_lane: int = Field(ge=0)
+    duration_s: float = Field(3.0, ge=0.5, le=10.0)
+
+
+class SignalAction(_Model):
+    """Switch the turn indicator to ``side`` for ``duration_s`` [s] (None: until the episode ends)."""
+
+    side: Literal["left", "right", "hazard"]
+    duration_s: float | None = Field(None, gt=0.0)
+
+
+class CrossAction(_Model):
+    """Intersection actor starts along its crossing path: accelerate at ``accel_ms2`` to ``speed_kmh``."""
+
+    speed_kmh: float = Field(gt=0.0, le=120.0)
+    accel_ms2: float = Field(2.5, gt=0.0, le=8.0)
+
+
+class EventAction(_Model):
+    """What an event does: exactly one action."""
+
+    brake: BrakeAction | None = None
+    accelerate: AccelerateAction | None = None
+    change_lane: ChangeLaneAction | None = None
+    signal: SignalAction | None = None
+    cross: CrossAction | None = None
+
+    @model_validator(mode="after")
+    def _exactly_one(self) -> EventAction:
+        set_ = [k for k in ("brake", "accelerate", "change_lane", "signal", "cross") if getattr(self, k) is not None]
+        if len(set_) != 1:
+            raise ValueError(
+                "must give exactly one of brake, accelerate, change_lane, signal, cross "
+                f"(got {', '.join(set_) or 'none'})"
+            )
+        return self
+
+    @property
+    def kind(self) -> str:
+        return next(k for k in ("brake", "accelerate", "change_lane", "signal", "cross") if getattr(self, k) is not None)
+
+
+class Event(_Model):
+    """``when`` the trigger holds, ``do`` the action (once)."""
+
+    when: Trigger
+    do: EventAction
+
+
+# --------------------------------------------------------------------------------------------------- actors
+
+
+class EgoConfig(_Model):
+    """The vehicle under test.
+
+    :param lane: starting lane (0 = leftmost; highway, merge)
+    :param speed_kmh: initial speed [km/h]
+    :param driver: nominal longitudinal driver: ``cruise`` holds the current speed (a test driver without ACC),
+        ``idm`` follows the in-path lead with the Intelligent Driver Model
+    :param target_speed_kmh: IDM desired speed [km/h] (default: the initial speed)
+    :param x_m: starting position of the ego's centre along the road [m] (highway, merge)
+    :param distance_m: intersection only: distance of the front bumper to the intersection centre [m]
+    :param turn: intersection only: path through the intersection
+    :param type: vehicle class of the ego (its dimensions)
+    """
+
+    lane: int = Field(0, ge=0)
+    speed_kmh: float = Field(ge=0.0, le=250.0)
+    driver: Literal["cruise", "idm"] = "cruise"
+    target_speed_kmh: float | None = Field(None, gt=0.0, le=250.0)
+    x_m: float = Field(100.0, ge=0.0)
+    distance_m: float = Field(60.0, gt=0.0)
+    turn: Turn = "straight"
+    type: Literal["car", "truck"] = "car"
+
+
+class ActorConfig(_Model):
+    """Another road user or an obstacle.
+
+    Placement on highway and merge roads: ``lane`` and exactly one of ``gap_m`` (bumper-to-bumper distance
+    ahead of the ego; negative = behind), ``headway_s`` (gap = headway × ego speed), ``ttc_s`` (gap = ttc ×
+    closing speed) or ``offset_m`` (centre-to-centre, for side-by-side placement); ``lateral_m`` shifts it off
+    the lane centre (positive = right, Euro NCAP overlap). At an intersection: ``approach`` (relative to the
+    ego), ``turn`` and ``distance_m`` (front bumper to the intersection centre).
+
+    :param behavior: between events: ``constant`` keeps the speed exactly, ``idm`` follows its own lead
+    :param parked: a stationary vehicle with brakes released (no brake lights); default: stopped in traffic
+    :param color_rgb: body colour for the camera (default: from a palette)
+    """
+
+    id: str = Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.\-]+$")
+    type: ActorType = "car"
+    lane: int | None = Field(None, ge=0)
+    gap_m: float | None = None
+    headway_s: float | None = Field(None, gt=0.0)
+    ttc_s: float | None = Field(None, gt=0.0)
+    offset_m: float | None = None
+    lateral_m: float = Field(0.0, ge=-3.0, le=3.0)
+    speed_kmh: float = Field(0.0, ge=0.0, le=250.0)
+    behavior: Literal["constant", "idm"] = "constant"
+    parked: bool = False
+    approach: Approach | None = None
+    turn: Turn = "straight"
+    distance_m: float | None = Field(None, gt=0.0)
+    color_rgb: tuple[Annotated[int, Field(ge=0, le=255)], ...] | None = Field(None, min_length=3, max_length=3)
+    events: list[Event] = Field(default_factory=list)
+
+    @model_validator(mode="after")
+    def _placement(self) -> ActorConfig:
+        given = [k for k in ("gap_m", "headway_s", "ttc_s", "offset_m") if getattr(self, k) is not None]
+        if self.approach is not None:
+            if given or self.lane is not None:
+                raise ValueError("an intersection actor is placed by approach/turn/distance_m, not lane/gap_m")
+            if self.distance_m is None:
+                raise ValueError("distance_m: required with approach")
+            return self
+        if len(given) != 1:
+            raise ValueError(f"must give exactly one of gap_m, headway_s, ttc_s, offset_m (got {', '.join(given) or 'none'})")
+        if self.lane is None:
+            raise ValueError("lane: required")
+        if self.type == "obstacle" and (self.speed_kmh or self.events):
+            raise ValueError("an obstacle is static: speed_kmh must be 0 and events empty")
+        return self
+
+    @property
+    def placement(self) -> str:
+        """Name of the placement field given (``gap_m``, ``headway_s``, ``ttc_s``, ``offset_m``, ``distance_m``)."""
+        if self.approach is not None:
+            return "distance_m"
+        return next(k for k in ("gap_m", "headway_s", "ttc_s", "offset_m") if getattr(self, k) is not None)
+
+
+class TrafficConfig(_Model):
+    """Seeded background traffic (IDM vehicles) on highway and merge roads.
+
+    :param count: number of vehicles
+    :param lanes: lanes to populate (default: every lane but the ego's)
+    :param speed_kmh: range of initial (and desired) speeds [km/h]
+    :param x_range_m: range of start positions relative to the ego's centre [m]
+    :param min_spacing_m: minimum bumper gap between any two vehicles at start [m]
+    :param lane_changes: let the vehicles change lanes (MOBIL)
+    """
+
+    count: int = Field(0, ge=0, le=30)
+    lanes: list[Annotated[int, Field(ge=0)]] | None = None
+    speed_kmh: tuple[float, float] = (80.0, 120.0)
+    x_range_m: tuple[float, float] = (-60.0, 200.0)
+    min_spacing_m: float = Field(8.0, ge=1.0)
+    lane_changes: bool = False
+
+    @model_validator(mode="after")
+    def _ranges(self) -> TrafficConfig:
+        for name in ("speed_kmh", "x_range_m"):
+            lo, hi = getattr(self, name)
+            if lo > hi:
+                raise ValueError(f"{name}: low must be <= high (got {lo:g} > {hi:g})")
+        if self.speed_kmh[0] < 0:
+            raise ValueError(f"speed_kmh: must be >= 0 (got {self.speed_kmh[0]:g})")
+        return self
+
+
+# --------------------------------------------------------------------------------------------------- expect
+
+
+class Bound(_Model):
+    """Numeric expectation: ``min <= value <= max`` (either side optional)."""
+
+    min: float | None = None
+    max: float | None = None
+
+    @model_validator(mode="after")
+    def _order(self) -> Bound:
+        if self.min is None and self.max is None:
+            raise ValueError("must give min or max")
+        if self.min is not None and self.max is not None and self.min > self.max:
+            raise ValueError(f"min must be <= max (got {self.min:g} > {self.max:g})")
+        return self
+
+    def holds(self, value: float) -> bool:
+        return (self.min is None or value >= self.min) and (self.max is None or value <= self.max)
+
+
+class NhtsaFcw(_Model):
+    """NHTSA FCW confirmation test: pass when at least ``required`` trials warn at TTC >= ``ttc_s`` [s]."""
+
+    ttc_s: float = Field(2.1, gt=0.0)
+    required: int = Field(5, ge=1)
+
+
+class Expect(_Model):
+    """Declared outcomes. ``baseline`` is the outcome without intervention (checked by the catalogue test); the
+    rest are expectations of the intervention run, checked by the runner."""
+
+    baseline: Literal["collision", "safe"]
+    collision: bool | None = None
+    warning: bool | None = None
+    ttc_at_warning_s: Bound | None = None
+    warning_lead_s: Bound | None = None
+    impact_speed_ms: Bound | None = None
+    min_ttc_s: Bound | None = None
+    min_gap_m: Bound | None = None
+    max_decel_ms2: Bound | None = None
+    false_activation_g: Bound | None = None
+    impact_speed_reduction_ms: Bound | None = None
+    ncap_points: Bound | None = None
+    neuroncap_score: Bound | None = None
+    nhtsa_fcw: NhtsaFcw | None = None
+
+
+# ------------------------------------------------------------------------------------------------- scenario
+
+
+class Scenario(_Model):
+    """One expanded, validated scenario.
+
+    :param id: unique id within its suite (templated from sweep values)
+    :param family: scenario family (ccrs, ccrm, ccrb, ccrb2026, nhtsa-fcw, cut-in, cut-out, crossing, merge,
+        false-alarm, ...)
+    :param suite: id of the suite it came from
+    :param params: sweep values that produced it, by dotted path (for reports)
+    :param duration_s: stop time [s]
+    :param fps: decision / camera rate [Hz]
+    :param physics_hz: integration rate [Hz], a multiple of ``fps``
+    :param trials: repetitions, seeds ``seed .. seed+trials-1``
+    :param seed: first seed
+    """
+
+    id: str = Field(min_length=1, max_length=200, pattern=r"^[A-Za-z0-9_.+\-~]+$")
+    family: str = Field("custom", min_length=1, max_length=40)
+    suite: str = ""
+    description: str = ""
+    params: dict[str, float | int | str | bool] = Field(default_factory=dict)
+    duration_s: float = Field(8.0, gt=0.0, le=600.0)
+    fps: int = Field(20, ge=1, le=240)
+    physics_hz: int = Field(60, ge=1, le=1200)
+    trials: int = Field(1, ge=1, le=1000)
+    seed: int = Field(0, ge=0)
+    road: RoadConfig = Field(default_factory=RoadConfig)
+    conditions: ConditionsConfig = Field(default_factory=ConditionsConfig)
+    camera: CameraConfig = Field(default_factory=CameraConfig)
+    ego: EgoConfig
+    actors: list[ActorConfig] = Field(default_factory=list)
+    traffic: TrafficConfig = Field(default_factory=TrafficConfig)
+    expect: Expect
+
+    @model_validator(mode="after")
+    def _consistency(self) -> Scenario:
+        if self.physics_hz % self.fps:
+            raise ValueError(f"physics_hz: must be a multiple of fps={self.fps} (got {self.physics_hz})")
+        if self.expect.nhtsa_fcw is not None and self.expect.nhtsa_fcw.required > self.trials:
+            raise ValueError(
+                f"expect.nhtsa_fcw.required: must be <= trials={self.trials} (got {self.expect.nhtsa_fcw.required})"
+            )
+        return self
+
+    @property
+    def ticks_per_step(self) -> int:
+        """Physics ticks per decision step."""
+        return self.physics_hz // self.fps
+
+    @property
+    def friction_mu(self) -> float:
+        return self.conditions.friction_mu
+
+    def content_hash(self) -> str:
+        """SHA-256 (first 16 hex digits) of the canonical JSON of everything that defines the scenario."""
+        payload = json.dumps(self.model_dump(mode="json"), sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(payload.encode()).hexdigest()[:16]
+
+
+class SuiteFile(_Model):
+    """Top level of a suite file, before expansion (used for the JSON schema and the top-level keys)."""
+
+    suite: str = Field(min_length=1, max_length=100, pattern=r"^[A-Za-z0-9_.\-]+$")
+    description: str = ""
+    defaults: dict = Field(default_factory=dict)
+    scenarios: list[dict] = Field(min_length=1)

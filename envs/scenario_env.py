@@ -1,0 +1,380 @@
+"""ScenarioEnv: one scripted scenario on highway-env's road, vehicle and collision code, as a gymnasium env.
+
+The action is the intervention's brake demand [m/s², >= 0]; with 0 the ego follows its nominal driver, with a
+positive demand the brake actuator (:mod:`envs.brake`) takes over the longitudinal control (lane keeping stays).
+One ``step`` is one decision step of ``physics_hz / fps`` physics ticks. The observation is a small float32
+kinematic vector (:data:`OBS_FIELDS`); the full ground truth is ``info["truth"]`` (:class:`envs.truth.StepTruth`).
+
+Episode end: ``terminated`` at the ego's first contact with any body, or once the ego has stopped and no body
+is closing on it; ``truncated`` at ``duration_s``. The reward is minus the impact speed [m/s] at contact, 0
+otherwise (a minimal signal for RL experiments; the runner scores episodes with its own metrics).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from envs.brake import BrakeActuator, BrakeConfig
+from envs.drivers import Driver, make_driver
+from envs.errors import InputError
+from envs.road import APPROACH_CORNER, RoadLayout, build_road
+from envs.scenario import G_MS2, ActorConfig, Scenario
+from envs.truth import Collision, Conditions, EpisodeInfo, StepTruth, VehicleState
+from envs.vehicles import (DIMENSIONS, KMH, ActorVehicle, EgoVehicle, ObstacleBody, restore_highway_env_globals,
+                           start_offset_m)
+
+OBS_FIELDS = ("ego_speed_ms", "gap_m", "closing_speed_ms", "ttc_s", "lead_speed_ms", "ego_accel_ms2",
+              "lane_offset_m", "brake_decel_ms2")
+"""Names of the observation vector's entries, in order."""
+
+OBS_LOW = np.array([0.0, 0.0, -80.0, 0.0, 0.0, -20.0, -10.0, 0.0], dtype=np.float32)
+OBS_HIGH = np.array([80.0, 250.0, 80.0, 20.0, 80.0, 20.0, 10.0, 20.0], dtype=np.float32)
+"""Observation bounds; ``gap_m`` and ``ttc_s`` are capped at their high bound (no lead / not closing)."""
+
+MAX_DEMAND_MS2 = 20.0
+"""Upper bound of the action space [m/s²]; the actuator caps it further at min(max_decel_ms2, mu*g)."""
+
+BRAKE_LIGHT_DECEL_MS2 = 1.0
+"""Brake lights are lit while decelerating harder than this [m/s²] (or stationary with brakes held)."""
+
+STOPPED_MS = 0.01
+"""The ego counts as stopped below this speed [m/s]."""
+
+CLOSING_RANGE_M = 100.0
+"""Bodies farther than this do not keep a stopped ego's episode alive [m]."""
+
+PALETTE = ((200, 60, 50), (230, 180, 40), (90, 160, 90), (150, 150, 160), (120, 80, 160), (30, 30, 30),
+           (220, 220, 220), (170, 110, 60))
+"""Default body colours of actors, by index."""
+
+
+def _extent(length: float, width: float, rel_heading: float) -> tuple[float, float]:
+    """Half-extents of a box along and across a reference direction, given its heading relative to it."""
+    c, s = abs(math.cos(rel_heading)), abs(math.sin(rel_heading))
+    return c * length / 2 + s * width / 2, s * length / 2 + c * width / 2
+
+
+class ScenarioEnv(gym.Env):
+    """A scripted scenario as a gymnasium environment.
+
+    :param scenario: the validated scenario
+    :param driver: nominal longitudinal driver of the ego (default: the scenario's ``ego.driver``)
+    :param render_mode: unused (the dashcam lives in :mod:`envs.camera`)
+    """
+
+    metadata = {"render_modes": []}
+
+    def __init__(self, scenario: Scenario, driver: Driver | None = None, render_mode: str | None = None) -> None:
+        super().__init__()
+        if not isinstance(scenario, Scenario):
+            raise TypeError(f"scenario must be an envs.scenario.Scenario (got {type(scenario).__name__})")
+        self.scenario = scenario
+        self.render_mode = render_mode
+        self.driver: Driver = driver or make_driver(
+            scenario.ego.driver, (scenario.ego.target_speed_kmh or scenario.ego.speed_kmh) * KMH)
+        self.action_space = spaces.Box(0.0, MAX_DEMAND_MS2, shape=(1,), dtype=np.float32)
+        self.observation_space = spaces.Box(OBS_LOW, OBS_HIGH, dtype=np.float32)
+        self.dt = 1.0 / scenario.physics_hz
+        self.step_dt = 1.0 / scenario.fps
+        self._end_tick = int(round(scenario.duration_s * scenario.physics_hz))
+        self._seed = scenario.seed
+        self._seeded = False
+        self.layout: RoadLayout | None = None
+        self.road = None
+        self.ego: EgoVehicle | None = None
+        self.bodies: list = []
+        self.episode: EpisodeInfo | None = None
+        self.truth: StepTruth | None = None
+
+    # ------------------------------------------------------------------------------------------ gym API
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        """Build the road and vehicles. ``options["brake"]``: a :class:`BrakeConfig` (default ``BrakeConfig()``).
+        Without a seed the first reset uses the scenario's ``seed``; later ones continue the generator."""
+        if seed is None and not self._seeded:
+            seed = self.scenario.seed
+        super().reset(seed=seed)
+        if seed is not None:
+            self._seed, self._seeded = int(seed), True
+        options = options or {}
+        brake = options.get("brake", BrakeConfig())
+        if not isinstance(brake, BrakeConfig):
+            raise TypeError(f"options['brake'] must be a BrakeConfig (got {type(brake).__name__})")
+        sc = self.scenario
+        restore_highway_env_globals()
+        self.layout = build_road(sc.road, self.np_random)
+        self.road = self.layout.road
+        self.brake = BrakeActuator(brake, sc.friction_mu, sc.physics_hz)
+        self._build_vehicles()
+        self._tick = 0
+        self._step = 0
+        self._demand = 0.0
+        self._delivered = 0.0
+        self._collision: Collision | None = None
+        self._prev_speed = {b.actor_id: b.speed for b in self.bodies}
+        self._events = {a.actor_id: list(cfg.events) for a, cfg in zip(self._scripted, sc.actors)}
+        self.episode = EpisodeInfo(
+            scenario_id=sc.id, suite=sc.suite, family=sc.family, seed=self._seed, fps=sc.fps,
+            physics_hz=sc.physics_hz, duration_s=sc.duration_s, conditions=Conditions(**sc.conditions.model_dump()),
+            friction_mu=sc.friction_mu, params=dict(sc.params), camera=sc.camera.model_dump())
+        self.driver.reset(self.episode)
+        self.truth = self._make_truth()
+        obs = self._observe()
+        self._obs = obs
+        return obs, {"truth": self.truth, "episode": self.episode}
+
+    def step(self, action):
+        if self.ego is None:
+            raise RuntimeError("call reset() before step()")
+        demand = float(np.asarray(action, dtype=np.float64).reshape(-1)[0])
+        if not math.isfinite(demand):
+            raise ValueError(f"brake demand must be finite (got {demand})")
+        self._demand = min(max(demand, 0.0), MAX_DEMAND_MS2)
+        cap = self.scenario.friction_mu * G_MS2
+        driver_accel = float(np.clip(self.driver.accel_ms2(self._obs, self.truth), -cap, cap))
+        for _ in range(self.scenario.ticks_per_step):
+            if self._collision is not None or self._tick >= self._end_tick:
+                break
+            self._physics_tick(driver_accel)
+        self._step += 1
+        self.truth = self._make_truth()
+        obs = self._observe()
+        self._obs = obs
+        terminated = self._collision is not None or self._stopped_and_clear()
+        truncated = not terminated and self._tick >= self._end_tick
+        reward = -self._collision.impact_speed_ms if self._collision is not None else 0.0
+        return obs, float(reward), bool(terminated), bool(truncated), {"truth": self.truth, "episode": self.episode}
+
+    # -------------------------------------------------------------------------------------- simulation
+
+    def _physics_tick(self, driver_accel: float) -> None:
+        now = self._tick * self.dt
+        self._fire_events(now)
+        for actor in self._scripted_vehicles:
+            actor.now_s = now
+        level = self.brake.tick(self._demand)
+        ego = self.ego
+        if level > 0.0:
+            self._delivered = min(level, ego.speed / self.dt)
+            ego.accel_cmd_ms2 = -level
+        else:
+            self._delivered = 0.0
+            ego.accel_cmd_ms2 = driver_accel
+        self.road.act()
+        self.road.step(self.dt)
+        self._tick += 1
+        if ego.crashed and self._collision is None:
+            other = ego.contact
+            rel = ego.velocity - other.velocity
+            self._collision = Collision(time_s=self._tick / self.scenario.physics_hz, actor_id=other.actor_id,
+                                        impact_speed_ms=float(np.hypot(*rel)), ego_speed_ms=float(ego.speed))
+
+    def _fire_events(self, now: float) -> None:
+        for actor in self._scripted_vehicles:
+            pending = self._events[actor.actor_id]
+            if not pending:
+                continue
+            remaining = []
+            for event in pending:
+                if self._triggered(event.when, actor, now):
+                    self._apply(event.do, actor, now)
+                else:
+                    remaining.append(event)
+            self._events[actor.actor_id] = remaining
+
+    def _triggered(self, when, actor: ActorVehicle, now: float) -> bool:
+        kind = when.kind
+        if kind == "time_s":
+            return now + 1e-9 >= when.time_s
+        if kind == "ego_speed_kmh_below":
+            return self.ego.speed / KMH < when.ego_speed_kmh_below
+        if kind == "gap_m_below":
+            ref = self.ego if when.ref == "ego" else self._by_id[when.ref]
+            return self._signed_gap(ref, actor) < when.gap_m_below
+        gap = self._signed_gap(self.ego, actor)
+        closing = float(np.dot(self.ego.velocity - actor.velocity, self.ego.direction))
+        return gap >= 0.0 and closing > 0.0 and gap / closing < when.ttc_s_below
+
+    def _apply(self, do, actor: ActorVehicle, now: float) -> None:
+        kind = do.kind
+        if kind == "brake":
+            actor.command_speed_change("brake", do.brake.decel_ms2, do.brake.to_speed_kmh * KMH)
+        elif kind == "accelerate":
+            actor.command_speed_change("accelerate", do.accelerate.accel_ms2, do.accelerate.to_speed_kmh * KMH)
+        elif kind == "cross":
+            actor.command_speed_change("cross", do.cross.accel_ms2, do.cross.speed_kmh * KMH)
+        elif kind == "change_lane":
+            actor.command_lane_change(do.change_lane.to_lane, do.change_lane.duration_s)
+        else:
+            until = None if do.signal.duration_s is None else now + do.signal.duration_s
+            actor.command_signal(do.signal.side, until)
+
+    def _signed_gap(self, ref, body) -> float:
+        """Bumper-to-bumper gap from ``ref`` to ``body`` along the ego's heading [m]; negative when behind."""
+        direction = self.ego.direction
+        s = float(np.dot(body.position - ref.position, direction))
+        ext_ref = _extent(ref.LENGTH, ref.WIDTH, ref.heading - self.ego.heading)[0]
+        ext_body = _extent(body.LENGTH, body.WIDTH, body.heading - self.ego.heading)[0]
+        return math.copysign(max(abs(s) - ext_ref - ext_body, 0.0), s)
+
+    def _stopped_and_clear(self) -> bool:
+        ego = self.ego
+        if ego.speed >= STOPPED_MS or self._step == 0:
+            return False
+        for body in self.bodies[1:]:
+            rel = body.position - ego.position
+            dist = float(np.hypot(*rel))
+            if dist < CLOSING_RANGE_M and float(np.dot(rel, body.velocity - ego.velocity)) < -0.1 * dist:
+                return False
+        return True
+
+    # ---------------------------------------------------------------------------------------- building
+
+    def _build_vehicles(self) -> None:
+        sc, layout, road = self.scenario, self.layout, self.road
+        ego_cfg = sc.ego
+        v_ego = ego_cfg.speed_kmh * KMH
+        ego_len = DIMENSIONS[ego_cfg.type].length_m
+        if layout.kind == "intersection":
+            pos, heading, index = layout.approach_pose(0, ego_cfg.distance_m, ego_len)
+        else:
+            pos, heading, index = layout.pose_on_lane(ego_cfg.lane, ego_cfg.x_m)
+        self.ego = EgoVehicle(road, pos, heading, v_ego, sc.physics_hz, body=ego_cfg.type)
+        self.ego.target_lane_index = index
+        if layout.kind == "intersection":
+            self.ego.plan_route_to(layout.exit_node(0, ego_cfg.turn))
+        road.vehicles.append(self.ego)
+        self._scripted: list = []
+        self._scripted_vehicles: list[ActorVehicle] = []
+        for i, cfg in enumerate(sc.actors):
+            body = self._make_actor(i, cfg, v_ego, ego_len)
+            self._scripted.append(body)
+            if isinstance(body, ObstacleBody):
+                road.objects.append(body)
+            else:
+                road.vehicles.append(body)
+                self._scripted_vehicles.append(body)
+        traffic = self._make_traffic()
+        self.bodies = [self.ego, *self._scripted, *traffic]
+        self._by_id = {b.actor_id: b for b in self.bodies}
+
+    def _make_actor(self, i: int, cfg: ActorConfig, v_ego: float, ego_len: float):
+        layout, road, sc = self.layout, self.road, self.scenario
+        length = DIMENSIONS[cfg.type].length_m
+        color = cfg.color_rgb or PALETTE[i % len(PALETTE)]
+        speed = cfg.speed_kmh * KMH
+        route = None
+        if cfg.approach is not None:
+            corner = APPROACH_CORNER[cfg.approach]
+            pos, heading, index = layout.approach_pose(corner, cfg.distance_m, length)
+        else:
+            x = self.ego.position[0] + start_offset_m(cfg, v_ego, ego_len)
+            pos, heading, index = layout.pose_on_lane(cfg.lane, x, cfg.lateral_m)
+        if cfg.type == "obstacle":
+            return ObstacleBody(road, pos, heading, actor_id=cfg.id, color_rgb=color)
+        actor = ActorVehicle(road, pos, heading, speed, actor_id=cfg.id, kind=cfg.type, color_rgb=color,
+                             physics_hz=sc.physics_hz, behavior=cfg.behavior, lateral_m=cfg.lateral_m,
+                             parked=cfg.parked, target_lane_index=index)
+        if cfg.approach is not None:
+            actor.plan_route_to(layout.exit_node(APPROACH_CORNER[cfg.approach], cfg.turn))
+        return actor
+
+    def _make_traffic(self) -> list[ActorVehicle]:
+        cfg, sc, layout = self.scenario.traffic, self.scenario, self.layout
+        if cfg.count == 0:
+            return []
+        lanes = cfg.lanes if cfg.lanes is not None else [i for i in range(layout.lanes) if i != sc.ego.lane]
+        lanes = lanes or [sc.ego.lane]
+        length = DIMENSIONS["car"].length_m
+        occupied = [(b.lane_index[2], b.position[0], b.LENGTH) for b in self.road.vehicles + self.road.objects]
+        rng = self.np_random
+        placed: list[ActorVehicle] = []
+        for n in range(cfg.count):
+            for _ in range(200):
+                lane = int(lanes[int(rng.integers(len(lanes)))])
+                x = float(self.ego.position[0] + rng.uniform(*cfg.x_range_m))
+                if layout.lane_at(lane, x) is None:
+                    continue
+                if all(lid != lane or abs(x - ox) - (length + olen) / 2 >= cfg.min_spacing_m
+                       for lid, ox, olen in occupied):
+                    break
+            else:
+                raise InputError(f"cannot place {cfg.count} vehicles with min_spacing_m={cfg.min_spacing_m:g} "
+                                 f"in x_range_m={list(cfg.x_range_m)} (placed {n})", field="traffic.count")
+            speed = float(rng.uniform(*cfg.speed_kmh)) * KMH
+            pos, heading, index = layout.pose_on_lane(lane, x)
+            vehicle = ActorVehicle(self.road, pos, heading, speed, actor_id=f"traffic-{n}", kind="car",
+                                   color_rgb=PALETTE[(n + 3) % len(PALETTE)], physics_hz=sc.physics_hz,
+                                   behavior="idm", target_lane_index=index, lane_changes=cfg.lane_changes)
+            self.road.vehicles.append(vehicle)
+            occupied.append((lane, x, length))
+            placed.append(vehicle)
+        self._scripted_vehicles.extend(placed)
+        return placed
+
+    # ------------------------------------------------------------------------------------------- truth
+
+    def _state(self, body) -> VehicleState:
+        prev = self._prev_speed.get(body.actor_id, body.speed)
+        accel = (body.speed - prev) / self.step_dt if self._step else 0.0
+        stationary = body.speed < STOPPED_MS
+        if body is self.ego:
+            held = stationary and self.brake.level_ms2 > 0.0
+        else:
+            held = stationary and body.brakes_held
+        index = body.lane_index
+        return VehicleState(
+            actor_id=body.actor_id, kind=body.kind, x_m=float(body.position[0]), y_m=float(body.position[1]),
+            heading_rad=float(body.heading), speed_ms=float(body.speed), accel_ms2=float(accel),
+            length_m=float(body.LENGTH), width_m=float(body.WIDTH), height_m=float(body.height_m),
+            lane_id=int(index[2]), lane_index=(str(index[0]), str(index[1]), int(index[2])),
+            brake_light=bool(accel < -BRAKE_LIGHT_DECEL_MS2 or held),
+            indicator=getattr(body, "indicator", "off"), color_rgb=body.color_rgb)
+
+    def _lead(self) -> tuple[object | None, float, float]:
+        """In-path lead body (nearest ahead overlapping the ego's straight-ahead path), its gap [m] and TTC [s]."""
+        ego = self.ego
+        d = ego.direction
+        n = np.array([-d[1], d[0]])
+        best, best_gap = None, math.inf
+        for body in self.bodies[1:]:
+            rel = body.position - ego.position
+            s = float(rel @ d)
+            if s <= 0.0:
+                continue
+            ext_long, ext_lat = _extent(body.LENGTH, body.WIDTH, body.heading - ego.heading)
+            if abs(float(rel @ n)) >= ego.WIDTH / 2 + ext_lat:
+                continue
+            gap = s - ego.LENGTH / 2 - ext_long
+            if gap < best_gap:
+                best, best_gap = body, gap
+        if best is None:
+            return None, math.inf, math.inf
+        best_gap = max(best_gap, 0.0)
+        closing = float((ego.velocity - best.velocity) @ d)
+        ttc = 0.0 if best_gap == 0.0 else (best_gap / closing if closing > 1e-9 else math.inf)
+        return best, best_gap, ttc
+
+    def _make_truth(self) -> StepTruth:
+        states = [self._state(b) for b in self.bodies]
+        self._prev_speed = {b.actor_id: b.speed for b in self.bodies}
+        lead, gap, ttc = self._lead()
+        self._lead_body = lead
+        return StepTruth(step=self._step, time_s=self._tick / self.scenario.physics_hz, ego=states[0], actors=tuple(states[1:]),
+                         lead_id=None if lead is None else lead.actor_id, gap_m=gap, ttc_s=ttc,
+                         brake_demand_ms2=self._demand, brake_decel_ms2=self._delivered, collision=self._collision)
+
+    def _observe(self) -> np.ndarray:
+        t, ego, lead = self.truth, self.ego, self._lead_body
+        closing = 0.0 if lead is None else float((ego.velocity - lead.velocity) @ ego.direction)
+        lane = self.road.network.get_lane(ego.lane_index)
+        lateral = lane.local_coordinates(ego.position)[1]
+        raw = [t.ego.speed_ms, t.gap_m, closing, t.ttc_s, 0.0 if lead is None else lead.speed,
+               t.ego.accel_ms2, lateral, t.brake_decel_ms2]
+        return np.clip(np.array(raw, dtype=np.float64), OBS_LOW, OBS_HIGH).astype(np.float32)
+

@@ -1,0 +1,492 @@
+"""Suite files: YAML loading, ``defaults`` merge, sweep expansion and validation.
+
+A suite file holds ``suite`` (id), ``description``, ``defaults`` (deep-merged under every scenario entry) and
+``scenarios``. An entry may carry one sweep, expanded into several scenarios:
+
+* ``matrix: {PATH: [v1, v2, ...], ...}`` — the full grid over dotted parameter paths;
+* ``sample: {n: N, seed: S, ranges: {PATH: [lo, hi] | {choice: [...]}}}`` — N seeded random draws
+  (integers when both bounds are integers, else floats rounded to 3 decimals);
+* ``perturb: {PATH: [delta | value, ...]}`` — robustness variants next to the nominal one, one change at a time:
+  numbers are added to the nominal value (speed ±5 km/h), anything else replaces it (``lighting: [night_unlit]``).
+
+``perturb`` combines with ``matrix`` or ``sample`` (applied to each of their variants). A PATH is dotted, with
+list indices or actor ids: ``ego.speed_kmh``, ``actors[0].lateral_m``, ``actors.target.events[0].do.brake.decel_ms2``.
+Ids are templated with ``{PATH}`` or ``{last_name}`` placeholders (``ccrs-{speed_kmh}kmh``); without placeholders
+the sweep values are appended. Every problem raises :class:`envs.errors.InputError` naming file and field.
+"""
+
+from __future__ import annotations
+
+import copy
+import itertools
+import math
+import re
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+from highway_env import utils as hw_utils
+from pydantic import ValidationError
+
+from envs.errors import InputError
+from envs.road import APPROACH_CORNER, build_road
+from envs.scenario import Scenario, SuiteFile
+from envs.vehicles import DIMENSIONS, KMH, start_offset_m
+
+SWEEP_KEYS = ("matrix", "sample", "perturb")
+_PLACEHOLDER = re.compile(r"\{([^{}]+)\}")
+_TOKEN = re.compile(r"^([^\[\]]+)((?:\[\d+\])*)$")
+
+
+@dataclass(frozen=True)
+class Suite:
+    """A loaded suite: its id, description, source file and expanded, validated scenarios."""
+
+    suite: str
+    description: str
+    path: Path
+    scenarios: list[Scenario] = field(default_factory=list)
+
+    @property
+    def ids(self) -> list[str]:
+        return [s.id for s in self.scenarios]
+
+    def get(self, scenario_id: str) -> Scenario:
+        """The scenario with this id."""
+        for scenario in self.scenarios:
+            if scenario.id == scenario_id:
+                return scenario
+        raise InputError(f"no scenario {scenario_id!r} in suite {self.suite!r}", file=str(self.path), field="id")
+
+
+# ------------------------------------------------------------------------------------------------ loading
+
+
+def load_suites(paths: Iterable[str | Path]) -> list[Suite]:
+    """Load suite files; a directory contributes its ``*.yaml`` / ``*.yml`` files in name order."""
+    files: list[Path] = []
+    for p in paths:
+        path = Path(p)
+        if path.is_dir():
+            found = sorted([*path.glob("*.yaml"), *path.glob("*.yml")])
+            if not found:
+                raise InputError("no *.yaml suite files in this directory", file=str(path))
+            files.extend(found)
+        else:
+            files.append(path)
+    suites = [load_suite(f) for f in files]
+    seen: dict[str, Path] = {}
+    for s in suites:
+        if s.suite in seen:
+            raise InputError(f"duplicate suite id {s.suite!r} (also in {seen[s.suite]})", file=str(s.path), field="suite")
+        seen[s.suite] = s.path
+    return suites
+
+
+def load_suite(path: str | Path) -> Suite:
+    """Load, expand and validate one suite file."""
+    path = Path(path)
+    fname = str(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputError("no such file", file=fname) from None
+    except (OSError, UnicodeDecodeError) as err:
+        raise InputError(f"cannot read ({err.__class__.__name__}: {err})", file=fname) from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as err:
+        mark = getattr(err, "problem_mark", None)
+        where = f"line {mark.line + 1}: " if mark is not None else ""
+        problem = getattr(err, "problem", None) or str(err).splitlines()[0]
+        raise InputError(f"invalid YAML: {where}{problem}", file=fname) from None
+    return parse_suite(data, fname, path)
+
+
+def parse_suite(data: Any, fname: str, path: Path | None = None) -> Suite:
+    """Expand and validate already-parsed suite data (``fname`` names the source in errors)."""
+    if not isinstance(data, dict):
+        raise InputError(f"must be a mapping with suite, description, defaults, scenarios (got {_kind(data)})", file=fname)
+    try:
+        top = SuiteFile.model_validate(data)
+    except ValidationError as err:
+        raise _input_error(err, fname, "") from None
+    scenarios: list[Scenario] = []
+    first_at: dict[str, int] = {}
+    for i, entry in enumerate(top.scenarios):
+        where = f"scenarios[{i}]"
+        if not isinstance(entry, dict):
+            raise InputError(f"must be a mapping (got {_kind(entry)})", file=fname, field=where)
+        for scenario in _expand_entry(entry, top.defaults, top.suite, fname, where):
+            if scenario.id in first_at:
+                raise InputError(f"duplicate scenario id {scenario.id!r} (first at scenarios[{first_at[scenario.id]}])",
+                                 file=fname, field=f"{where}.id")
+            first_at[scenario.id] = i
+            scenarios.append(scenario)
+    return Suite(suite=top.suite, description=top.description, path=path or Path(fname), scenarios=scenarios)
+
+
+# -------------------------------------------------------------------------------------------- expansion
+
+
+def _expand_entry(entry: dict, defaults: dict, suite_id: str, fname: str, where: str) -> list[Scenario]:
+    body = {k: v for k, v in entry.items() if k not in SWEEP_KEYS}
+    merged = deep_merge(defaults, body)
+    if "matrix" in entry and "sample" in entry:
+        raise InputError("give matrix or sample, not both", file=fname, field=f"{where}.sample")
+    if "matrix" in entry:
+        variants = _matrix(entry["matrix"], fname, f"{where}.matrix")
+    elif "sample" in entry:
+        variants = _sample(entry["sample"], fname, f"{where}.sample")
+    else:
+        variants = [{}]
+    base_id = merged.get("id")
+    if not isinstance(base_id, str) or not base_id:
+        raise InputError("required: a non-empty id string" if base_id is None else f"must be a string (got {base_id!r})",
+                         file=fname, field=f"{where}.id")
+    expanded: list[tuple[str, dict, dict]] = []
+    for params in variants:
+        data = copy.deepcopy(merged)
+        for p, value in params.items():
+            _set_path(data, p, value, fname, f"{where}.{'matrix' if 'matrix' in entry else 'sample'}.{p}")
+        expanded.append((_format_id(base_id, params, bool(entry.get("matrix") or entry.get("sample")), fname, where),
+                         data, params))
+    if "perturb" in entry:
+        expanded = [v for item in expanded for v in _perturb(item, entry["perturb"], fname, f"{where}.perturb")]
+    out = []
+    for sid, data, params in expanded:
+        data["id"], data["suite"] = sid, suite_id
+        data["params"] = {**data.get("params", {}), **{p: _plain(v) for p, v in params.items()}}
+        out.append(_validate(data, fname, where, sid if len(expanded) > 1 else None))
+    return out
+
+
+def _matrix(spec: Any, fname: str, where: str) -> list[dict]:
+    if not isinstance(spec, dict) or not spec:
+        raise InputError(f"must be a non-empty mapping of PATH: [values] (got {_kind(spec)})", file=fname, field=where)
+    for p, values in spec.items():
+        if not isinstance(values, list) or not values:
+            raise InputError(f"must be a non-empty list of values (got {_kind(values)})", file=fname, field=f"{where}.{p}")
+    keys = list(spec)
+    return [dict(zip(keys, combo)) for combo in itertools.product(*(spec[k] for k in keys))]
+
+
+def _sample(spec: Any, fname: str, where: str) -> list[dict]:
+    if not isinstance(spec, dict):
+        raise InputError(f"must be a mapping with n, seed, ranges (got {_kind(spec)})", file=fname, field=where)
+    unknown = set(spec) - {"n", "seed", "ranges"}
+    if unknown:
+        raise InputError("unknown key", file=fname, field=f"{where}.{sorted(unknown)[0]}")
+    n, seed, ranges = spec.get("n"), spec.get("seed", 0), spec.get("ranges")
+    if not isinstance(n, int) or isinstance(n, bool) or not 1 <= n <= 10000:
+        raise InputError(f"must be an integer in 1..10000 (got {n!r})", file=fname, field=f"{where}.n")
+    if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
+        raise InputError(f"must be an integer >= 0 (got {seed!r})", file=fname, field=f"{where}.seed")
+    if not isinstance(ranges, dict) or not ranges:
+        raise InputError(f"must be a non-empty mapping of PATH: [lo, hi] | {{choice: [...]}} (got {_kind(ranges)})",
+                         file=fname, field=f"{where}.ranges")
+    draws: list[tuple[str, Any]] = []
+    for p, r in ranges.items():
+        f = f"{where}.ranges.{p}"
+        if isinstance(r, dict) and set(r) == {"choice"} and isinstance(r["choice"], list) and r["choice"]:
+            draws.append((p, ("choice", r["choice"])))
+        elif (isinstance(r, list) and len(r) == 2 and all(_is_number(x) for x in r)):
+            if r[0] > r[1]:
+                raise InputError(f"low must be <= high (got {r[0]} > {r[1]})", file=fname, field=f)
+            draws.append((p, ("int" if all(isinstance(x, int) for x in r) else "float", r)))
+        else:
+            raise InputError(f"must be [lo, hi] or {{choice: [...]}} (got {r!r})", file=fname, field=f)
+    rng = np.random.default_rng(seed)
+    variants = []
+    for _ in range(n):
+        params = {}
+        for p, (kind, r) in draws:
+            if kind == "choice":
+                params[p] = r[int(rng.integers(len(r)))]
+            elif kind == "int":
+                params[p] = int(rng.integers(r[0], r[1] + 1))
+            else:
+                params[p] = round(float(rng.uniform(r[0], r[1])), 3)
+        variants.append(params)
+    return variants
+
+
+def _perturb(item: tuple[str, dict, dict], spec: Any, fname: str, where: str) -> list[tuple[str, dict, dict]]:
+    sid, data, params = item
+    if not isinstance(spec, dict) or not spec:
+        raise InputError(f"must be a non-empty mapping of PATH: [deltas or values] (got {_kind(spec)})",
+                         file=fname, field=where)
+    out = [item]
+    for p, changes in spec.items():
+        f = f"{where}.{p}"
+        if not isinstance(changes, list) or not changes:
+            raise InputError(f"must be a non-empty list (got {_kind(changes)})", file=fname, field=f)
+        nominal = _get_path(data, p, fname, f)
+        for change in changes:
+            variant = copy.deepcopy(data)
+            if _is_number(change):
+                if not _is_number(nominal):
+                    raise InputError(f"a numeric delta needs a numeric nominal value (got {nominal!r})", file=fname, field=f)
+                value = _plain(round(nominal + change, 6))
+                label = f"{_short(p)}{'+' if change >= 0 else ''}{_fmt(change)}"
+            else:
+                value, label = change, f"{_short(p)}={_fmt(change)}"
+            _set_path(variant, p, value, fname, f)
+            out.append((f"{sid}~{label}", variant, {**params, p: value, "perturb": label}))
+    return out
+
+
+def _format_id(template: str, params: dict, sweep: bool, fname: str, where: str) -> str:
+    names = _PLACEHOLDER.findall(template)
+    if not names:
+        return "-".join([template, *(_fmt(v) for v in params.values())]) if sweep else template
+
+    def value_of(name: str) -> str:
+        if name in params:
+            return _fmt(params[name])
+        matches = [p for p in params if _short(p) == name]
+        if len(matches) != 1:
+            known = ", ".join(params) or "none"
+            why = "ambiguous" if matches else "unknown"
+            raise InputError(f"{why} placeholder {{{name}}} (sweep parameters: {known})", file=fname, field=f"{where}.id")
+        return _fmt(params[matches[0]])
+
+    return _PLACEHOLDER.sub(lambda m: value_of(m.group(1)), template)
+
+
+# ------------------------------------------------------------------------------------------------ paths
+
+
+def _split_path(p: str) -> list[str | int]:
+    """``actors[0].events[1].do`` → ``["actors", 0, "events", 1, "do"]``."""
+    parts: list[str | int] = []
+    for token in str(p).split("."):
+        m = _TOKEN.match(token)
+        if not m:
+            raise ValueError(token)
+        parts.append(m.group(1))
+        parts.extend(int(i) for i in re.findall(r"\[(\d+)\]", m.group(2)))
+    return parts
+
+
+def _descend(node: Any, key: str | int, p: str, create: bool) -> Any:
+    if isinstance(node, list):
+        if isinstance(key, int):
+            if key >= len(node):
+                raise KeyError(f"index {key} out of range ({len(node)} items)")
+            return node[key]
+        for item in node:
+            if isinstance(item, dict) and item.get("id") == key:
+                return item
+        raise KeyError(f"no item with id {key!r}")
+    if isinstance(node, dict) and isinstance(key, str):
+        if key not in node:
+            if not create:
+                raise KeyError(f"no key {key!r}")
+            node[key] = {}
+        return node[key]
+    raise KeyError(f"cannot index {_kind(node)} with {key!r}")
+
+
+def _get_path(data: dict, p: str, fname: str, where: str) -> Any:
+    try:
+        node: Any = data
+        for key in _split_path(p):
+            node = _descend(node, key, p, create=False)
+        return node
+    except (KeyError, ValueError) as err:
+        raise InputError(f"no such parameter path {p!r} ({err.args[0]})", file=fname, field=where) from None
+
+
+def _set_path(data: dict, p: str, value: Any, fname: str, where: str) -> None:
+    try:
+        parts = _split_path(p)
+        node: Any = data
+        for key in parts[:-1]:
+            node = _descend(node, key, p, create=True)
+        last = parts[-1]
+        if isinstance(node, dict) and isinstance(last, str):
+            node[last] = value
+        elif isinstance(node, list) and isinstance(last, int) and last < len(node):
+            node[last] = value
+        else:
+            raise KeyError(f"cannot set {last!r} on {_kind(node)}")
+    except (KeyError, ValueError) as err:
+        raise InputError(f"no such parameter path {p!r} ({err.args[0]})", file=fname, field=where) from None
+
+
+def _short(p: str) -> str:
+    return str(_split_path(p)[-1]) if _TOKEN.match(str(p).split(".")[-1]) else str(p)
+
+
+def deep_merge(base: dict, over: dict) -> dict:
+    """``over`` on top of ``base``: mappings merge recursively, anything else (lists too) replaces."""
+    out = copy.deepcopy(base)
+    for k, v in over.items():
+        out[k] = deep_merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else copy.deepcopy(v)
+    return out
+
+
+# ------------------------------------------------------------------------------------------- validation
+
+
+def _validate(data: dict, fname: str, where: str, variant: str | None) -> Scenario:
+    suffix = f" (in {variant})" if variant else ""
+    try:
+        scenario = Scenario.model_validate(data)
+    except ValidationError as err:
+        raise _input_error(err, fname, where, suffix) from None
+    problem = check_scenario(scenario)
+    if problem is not None:
+        fld, reason = problem
+        raise InputError(reason + suffix, file=fname, field=f"{where}.{fld}")
+    return scenario
+
+
+def check_scenario(sc: Scenario) -> tuple[str, str] | None:
+    """Checks that need more than one field: lanes, actor references, start overlap. Returns (field, reason)."""
+    road = sc.road
+    layout = build_road(road, np.random.default_rng(0))
+    lane_ids = layout.lane_ids
+    lane_text = f"lanes {lane_ids[0]}..{lane_ids[-1]}" if lane_ids else "no numbered lanes"
+    ids = [a.id for a in sc.actors]
+    for j, a in enumerate(sc.actors):
+        if a.id == "ego" or ids.index(a.id) != j:
+            return f"actors[{j}].id", f"duplicate actor id {a.id!r}" if a.id != "ego" else "'ego' is reserved"
+    if road.kind == "intersection":
+        if sc.traffic.count:
+            return "traffic.count", "background traffic needs a highway or merge road (got intersection)"
+        try:
+            ego_pose = layout.approach_pose(0, sc.ego.distance_m, DIMENSIONS[sc.ego.type].length_m)
+        except ValueError as err:
+            return "ego.distance_m", str(err)
+    else:
+        if sc.ego.lane not in lane_ids:
+            return "ego.lane", f"unknown lane {sc.ego.lane} (the road has {lane_text})"
+        if layout.lane_at(sc.ego.lane, sc.ego.x_m) is None:
+            return "ego.x_m", f"lane {sc.ego.lane} has no road at x={sc.ego.x_m:g} m"
+        ego_pose = layout.pose_on_lane(sc.ego.lane, sc.ego.x_m)
+        for lane in sc.traffic.lanes or []:
+            if lane not in range(layout.lanes):
+                return "traffic.lanes", f"unknown lane {lane} (the road has {lane_text})"
+    v_ego = sc.ego.speed_kmh * KMH
+    ego_dims = DIMENSIONS[sc.ego.type]
+    ego_poly = _polygon(ego_pose[0], ego_pose[1], ego_dims.length_m, ego_dims.width_m)
+    for j, a in enumerate(sc.actors):
+        f = f"actors[{j}]"
+        if road.kind == "intersection":
+            if a.approach is None:
+                return f"{f}.approach", "required on an intersection road (left | right | oncoming), with turn and distance_m"
+            try:
+                pose = layout.approach_pose(APPROACH_CORNER[a.approach], a.distance_m, DIMENSIONS[a.type].length_m)
+            except ValueError as err:
+                return f"{f}.distance_m", str(err)
+        else:
+            if a.approach is not None:
+                return f"{f}.approach", f"only on an intersection road (got {road.kind}); use lane and gap_m"
+            if a.lane not in lane_ids:
+                return f"{f}.lane", f"unknown lane {a.lane} (the road has {lane_text})"
+            if a.ttc_s is not None and v_ego - a.speed_kmh * KMH <= 0:
+                return f"{f}.ttc_s", (f"needs the ego faster than the actor (ego {sc.ego.speed_kmh:g} km/h, "
+                                      f"actor {a.speed_kmh:g} km/h)")
+            x = ego_pose[0][0] + start_offset_m(a, v_ego, ego_dims.length_m)
+            if layout.lane_at(a.lane, x) is None:
+                return f"{f}.{a.placement}", f"lane {a.lane} has no road at x={x:.1f} m"
+            pose = layout.pose_on_lane(a.lane, x, a.lateral_m)
+        dims = DIMENSIONS[a.type]
+        if hw_utils.are_polygons_intersecting(ego_poly, _polygon(pose[0], pose[1], dims.length_m, dims.width_m),
+                                              np.zeros(2), np.zeros(2))[0]:
+            return f"{f}.{a.placement}", (f"the actor overlaps the ego at start (centres {np.hypot(*(pose[0] - ego_pose[0])):.2f} m "
+                                          "apart); move it along or across")
+        for k, event in enumerate(a.events):
+            ef = f"{f}.events[{k}]"
+            ref = event.when.ref
+            if ref != "ego" and (ref not in ids or ref == a.id):
+                return f"{ef}.when.ref", f"unknown actor {ref!r} (must be 'ego' or another actor: {', '.join(i for i in ids if i != a.id) or 'none'})"
+            kind = event.do.kind
+            if kind == "change_lane":
+                if road.kind == "intersection":
+                    return f"{ef}.do.change_lane", "lane changes need a highway or merge road"
+                if event.do.change_lane.to_lane not in lane_ids:
+                    return f"{ef}.do.change_lane.to_lane", f"unknown lane {event.do.change_lane.to_lane} (the road has {lane_text})"
+            if kind == "cross" and road.kind != "intersection":
+                return f"{ef}.do.cross", f"cross needs an intersection road (got {road.kind})"
+            if kind == "brake" and event.do.brake.to_speed_kmh >= max(a.speed_kmh, 1e-9) and a.speed_kmh > 0 and not any(
+                    e.do.kind in ("accelerate", "cross") for e in a.events):
+                return f"{ef}.do.brake.to_speed_kmh", (f"must be below the actor's speed {a.speed_kmh:g} km/h "
+                                                        f"(got {event.do.brake.to_speed_kmh:g})")
+    return None
+
+
+def _polygon(position: np.ndarray, heading: float, length: float, width: float) -> np.ndarray:
+    c, s = math.cos(heading), math.sin(heading)
+    corners = np.array([[-length / 2, -width / 2], [-length / 2, width / 2], [length / 2, width / 2], [length / 2, -width / 2]])
+    pts = corners @ np.array([[c, s], [-s, c]]) + position
+    return np.vstack([pts, pts[:1]])
+
+
+_MESSAGES = {
+    "greater_than_equal": lambda e: f"must be >= {_fmt(e['ctx']['ge'])} (got {_fmt(e['input'])})",
+    "greater_than": lambda e: f"must be > {_fmt(e['ctx']['gt'])} (got {_fmt(e['input'])})",
+    "less_than_equal": lambda e: f"must be <= {_fmt(e['ctx']['le'])} (got {_fmt(e['input'])})",
+    "less_than": lambda e: f"must be < {_fmt(e['ctx']['lt'])} (got {_fmt(e['input'])})",
+    "extra_forbidden": lambda e: "unknown key",
+    "missing": lambda e: "required",
+    "literal_error": lambda e: f"must be one of {e['ctx']['expected']} (got {e['input']!r})",
+    "string_pattern_mismatch": lambda e: f"may only contain letters, digits and _ . - (got {e['input']!r})",
+}
+
+
+def _input_error(err: ValidationError, fname: str, where: str, suffix: str = "") -> InputError:
+    """The first pydantic error as one ``FILE: FIELD: REASON`` line."""
+    e = err.errors(include_url=False)[0]
+    loc = [str(x) if not isinstance(x, int) else x for x in e["loc"]]
+    kind = e["type"]
+    if kind in _MESSAGES:
+        reason = _MESSAGES[kind](e)
+    elif kind == "value_error":
+        reason = str(e["ctx"]["error"]) if "ctx" in e else e["msg"]
+        m = re.match(r"^([a-z_][a-z0-9_.]*): (.*)$", reason, re.S)
+        if m:
+            loc.append(m.group(1))
+            reason = m.group(2)
+    elif kind.endswith(("_parsing", "_type")) or kind == "int_from_float":
+        expected = kind.split("_")[0].replace("int", "an integer").replace("float", "a number").replace(
+            "bool", "true or false").replace("string", "a string").replace("dict", "a mapping").replace(
+            "model", "a mapping").replace("list", "a list").replace("tuple", "a list")
+        reason = f"must be {expected} (got {e['input']!r})"
+    else:
+        reason = e["msg"][0].lower() + e["msg"][1:]
+    path = where
+    for x in loc:
+        path += f"[{x}]" if isinstance(x, int) else (f".{x}" if path else x)
+    return InputError(reason + suffix, file=fname, field=path or None)
+
+
+# --------------------------------------------------------------------------------------------- formatting
+
+
+def _is_number(x: Any) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool)
+
+
+def _plain(v: Any) -> Any:
+    """Integral floats as ints (ids and params read ``50``, not ``50.0``)."""
+    if isinstance(v, float) and v.is_integer():
+        return int(v)
+    return v
+
+
+def _fmt(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        return f"{v:g}"
+    return str(v)
+
+
+def _kind(x: Any) -> str:
+    return {dict: "a mapping", list: "a list", str: "a string", type(None): "nothing"}.get(type(x), type(x).__name__)

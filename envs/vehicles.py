@@ -1,0 +1,283 @@
+"""Ego and scripted actor vehicles on highway-env's vehicle classes.
+
+* :class:`EgoVehicle` keeps highway-env's lane-keeping steering; its longitudinal acceleration is commanded by
+  the environment every physics tick (nominal driver or brake actuator).
+* :class:`ActorVehicle` is highway-env's IDM vehicle with scripted longitudinal modes (brake, accelerate, cross),
+  smooth timed lane changes, a lateral offset (Euro NCAP overlap), brake lights and indicators.
+* :class:`ObstacleBody` is a static solid object.
+
+Real dimensions per type replace highway-env's 5 × 2 m default. No vehicle ever reverses (highway-env's
+``MIN_SPEED`` is -40 m/s). The IDM constants are class attributes of :class:`ActorVehicle` itself, so a
+highway-env environment that mutates :class:`IDMVehicle` (``intersection-v*`` does) cannot change our episodes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from highway_env import utils
+from highway_env.road.road import LaneIndex, Road
+from highway_env.vehicle.behavior import IDMVehicle
+from highway_env.vehicle.controller import ControlledVehicle
+from highway_env.vehicle.objects import Obstacle, RoadObject
+
+from envs.scenario import ActorConfig
+from envs.truth import ActorKind, Indicator
+
+KMH = 1.0 / 3.6
+"""km/h → m/s."""
+
+
+@dataclass(frozen=True)
+class Dimensions:
+    """Body size [m]."""
+
+    length_m: float
+    width_m: float
+    height_m: float
+
+
+DIMENSIONS: dict[str, Dimensions] = {
+    "car": Dimensions(4.5, 1.8, 1.5),  # mid-size car (Euro NCAP's GVT target is 4.02 × 1.71 m)
+    "truck": Dimensions(12.0, 2.55, 3.8),  # rigid truck at the EU width limit
+    "motorcycle": Dimensions(2.2, 0.8, 1.4),
+    "obstacle": Dimensions(2.0, 2.0, 1.0),  # highway-env's obstacle footprint
+}
+
+def restore_highway_env_globals() -> None:
+    """Put highway-env's :class:`IDMVehicle` class constants back to their defaults (undoes ``intersection-v*``)."""
+    for name, value in IDM_DEFAULTS.items():
+        setattr(IDMVehicle, name, value)
+
+
+def _smoothstep(tau: float) -> tuple[float, float]:
+    """Quintic 0→1 profile on tau in [0, 1] and its derivative (zero slope and curvature at both ends)."""
+    tau = min(max(tau, 0.0), 1.0)
+    return tau**3 * (10 - 15 * tau + 6 * tau**2), 30 * tau**2 * (1 - tau) ** 2
+
+
+class _Body:
+    """Testbed identity of a highway-env object: id, kind, dimensions, colour."""
+
+    actor_id: str
+    kind: ActorKind
+    height_m: float
+    color_rgb: tuple[int, int, int]
+
+    def _init_body(self, actor_id: str, kind: ActorKind, color_rgb, body: str) -> None:
+        """Set identity and real dimensions (before highway-env's constructor reads LENGTH / WIDTH)."""
+        dims = DIMENSIONS[body]
+        self.actor_id, self.kind, self.color_rgb = actor_id, kind, tuple(int(c) for c in color_rgb)
+        self.LENGTH, self.WIDTH, self.height_m = dims.length_m, dims.width_m, dims.height_m
+
+
+class EgoVehicle(_Body, ControlledVehicle):
+    """The vehicle under test: highway-env lane keeping, longitudinal acceleration set by :attr:`accel_cmd_ms2`.
+
+    :param physics_hz: tick rate, for the no-reversing clamp
+    :param body: ``car`` or ``truck`` (dimensions)
+    """
+
+    MAX_SPEED = 70.0
+    MIN_SPEED = 0.0
+
+    def __init__(self, road: Road, position, heading: float, speed: float, physics_hz: int,
+                 body: str = "car", color_rgb=(40, 110, 200), route=None) -> None:
+        self._init_body("ego", "ego", color_rgb, body)
+        super().__init__(road, position, heading, speed, route=route)
+        self.dt = 1.0 / physics_hz
+        self.accel_cmd_ms2 = 0.0
+        self.contact: RoadObject | None = None
+
+    def act(self, action=None) -> None:
+        """Lane-keeping steering from highway-env, our acceleration (never below a stop within the tick)."""
+        if self.crashed:
+            return
+        self.follow_road()
+        steering = float(np.clip(self.steering_control(self.target_lane_index),
+                                 -self.MAX_STEERING_ANGLE, self.MAX_STEERING_ANGLE))
+        self.action = {"steering": steering, "acceleration": max(self.accel_cmd_ms2, -self.speed / self.dt)}
+
+    def step(self, dt: float) -> None:
+        super().step(dt)
+        self.speed = max(self.speed, 0.0)
+
+    def handle_collisions(self, other: RoadObject, dt: float = 0) -> None:
+        """highway-env's collision test; remembers the first body the ego touched."""
+        had_impact = self.impact is not None
+        super().handle_collisions(other, dt)
+        if self.contact is None and (self.crashed or (self.impact is not None and not had_impact)):
+            self.contact = other
+
+
+class ActorVehicle(_Body, IDMVehicle):
+    """A scripted road user.
+
+    Between scripted modes it either keeps its speed exactly (``behavior="constant"``) or drives IDM
+    (``"idm"``, desired speed = its current target speed, capped by the lane's speed limit).
+
+    :param behavior: ``constant`` or ``idm``
+    :param lateral_m: offset from the lane centre it holds [m], positive = right
+    :param parked: stationary with brakes released (no brake lights)
+    :param physics_hz: tick rate [Hz]
+    """
+
+    MAX_SPEED = 70.0
+    MIN_SPEED = 0.0
+    # highway-env 1.12.1's IDM / MOBIL constants, pinned on this class (see the module docstring)
+    ACC_MAX = 6.0  # [m/s²]
+    COMFORT_ACC_MAX = 3.0  # [m/s²]
+    COMFORT_ACC_MIN = -5.0  # [m/s²]
+    DISTANCE_WANTED = 5.0 + ControlledVehicle.LENGTH  # [m], centre distance; set per instance from its length
+    TIME_WANTED = 1.5  # [s]
+    DELTA = 4.0
+    POLITENESS = 0.0
+    LANE_CHANGE_MIN_ACC_GAIN = 0.2  # [m/s²]
+    LANE_CHANGE_MAX_BRAKING_IMPOSED = 2.0  # [m/s²]
+    LANE_CHANGE_DELAY = 1.0  # [s]
+
+    def __init__(self, road: Road, position, heading: float, speed: float, *, actor_id: str, kind: str,
+                 color_rgb, physics_hz: int, behavior: str = "constant", lateral_m: float = 0.0,
+                 parked: bool = False, target_lane_index: LaneIndex | None = None, route=None,
+                 lane_changes: bool = False) -> None:
+        self._init_body(actor_id, kind, color_rgb, kind)
+        super().__init__(road, position, heading, speed, target_lane_index=target_lane_index,
+                         target_speed=speed, route=route, enable_lane_change=lane_changes)
+        self.target_speed = float(speed)  # highway-env treats 0 as "unset"; a stationary actor wants 0
+        self.DISTANCE_WANTED = 5.0 + self.LENGTH
+        self.dt = 1.0 / physics_hz
+        self.behavior = behavior
+        self.lateral_ref_m = float(lateral_m)
+        self.brakes_held = speed == 0.0 and not parked
+        self.indicator: Indicator = "off"
+        self.indicator_until_s: float | None = None
+        self.mode: tuple[str, float, float] | None = None  # (kind, |accel| [m/s²], end speed [m/s])
+        self.pending_lane: int | None = None
+        self.lane_change: tuple[LaneIndex, float, float, float] | None = None  # (target, lat0, t0, duration)
+        self.lane_change_duration_s = 3.0
+        self.now_s = 0.0
+
+    # ---------------------------------------------------------------- scripted commands (called by the env)
+
+    def command_speed_change(self, kind: str, accel_ms2: float, to_speed_ms: float) -> None:
+        """Start braking / accelerating / crossing at ``accel_ms2`` [m/s², magnitude] to ``to_speed_ms``."""
+        self.mode = (kind, abs(accel_ms2), to_speed_ms)
+        if kind != "brake":
+            self.brakes_held = False
+
+    def command_lane_change(self, to_lane: int, duration_s: float) -> None:
+        """Move to lane ``to_lane`` over ``duration_s``; deferred until the current road segment has that lane."""
+        self.pending_lane, self.lane_change_duration_s = to_lane, duration_s
+        self._try_start_lane_change()
+
+    def command_signal(self, side: Indicator, until_s: float | None) -> None:
+        self.indicator, self.indicator_until_s = side, until_s
+
+    def _try_start_lane_change(self) -> None:
+        if self.pending_lane is None:
+            return
+        _from, _to, _ = self.lane_index
+        lanes = self.road.network.graph[_from][_to]
+        if self.pending_lane >= len(lanes):
+            return
+        target = (_from, _to, self.pending_lane)
+        lat0 = self.road.network.get_lane(target).local_coordinates(self.position)[1]
+        self.lane_change = (target, lat0, self.now_s, self.lane_change_duration_s)
+        self.target_lane_index = target
+        self.pending_lane = None
+
+    # ------------------------------------------------------------------------------------------ control
+
+    def _lateral_reference(self) -> tuple[float, float]:
+        """Reference offset from the target lane centre [m] and its rate [m/s]."""
+        if self.lane_change is None:
+            return self.lateral_ref_m, 0.0
+        _, lat0, t0, duration = self.lane_change
+        progress, rate = _smoothstep((self.now_s - t0) / duration)
+        if progress >= 1.0:
+            self.lane_change = None
+            return self.lateral_ref_m, 0.0
+        span = self.lateral_ref_m - lat0
+        return lat0 + span * progress, span * rate / duration
+
+    def _steer(self) -> float:
+        """highway-env's cascaded lateral-position → heading → steering controller, tracking a lateral reference."""
+        lane = self.road.network.get_lane(self.target_lane_index)
+        s, lat = lane.local_coordinates(self.position)
+        lat_ref, lat_rate = self._lateral_reference()
+        lateral_speed = lat_rate - self.KP_LATERAL * (lat - lat_ref)
+        speed = utils.not_zero(self.speed)
+        heading_ref = lane.heading_at(s + self.speed * self.TAU_PURSUIT) + np.clip(
+            np.arcsin(np.clip(lateral_speed / speed, -1, 1)), -np.pi / 4, np.pi / 4)
+        heading_rate = self.KP_HEADING * utils.wrap_to_pi(heading_ref - self.heading)
+        slip = np.arcsin(np.clip(self.LENGTH / 2 / speed * heading_rate, -1, 1))
+        return float(np.clip(np.arctan(2 * np.tan(slip)), -self.MAX_STEERING_ANGLE, self.MAX_STEERING_ANGLE))
+
+    def _longitudinal(self) -> float:
+        if self.mode is not None:
+            kind, magnitude, end_speed = self.mode
+            sign = -1.0 if kind == "brake" else 1.0
+            if sign * (end_speed - self.speed) <= magnitude * self.dt:  # reaches the end speed within this tick
+                self.mode = None
+                self.target_speed = end_speed
+                self.brakes_held = kind == "brake" and end_speed == 0.0
+                return (end_speed - self.speed) / self.dt
+            return sign * magnitude
+        if self.behavior == "constant" or self.target_speed <= 0.0:
+            return 0.0
+        front, rear = self.road.neighbour_vehicles(self, self.lane_index)
+        accel = self.acceleration(ego_vehicle=self, front_vehicle=front, rear_vehicle=rear)
+        if self.lane_index != self.target_lane_index:
+            front, rear = self.road.neighbour_vehicles(self, self.target_lane_index)
+            accel = min(accel, self.acceleration(ego_vehicle=self, front_vehicle=front, rear_vehicle=rear))
+        return float(np.clip(accel, -self.ACC_MAX, self.ACC_MAX))
+
+    def act(self, action=None) -> None:
+        if self.crashed:
+            return
+        if self.indicator_until_s is not None and self.now_s >= self.indicator_until_s:
+            self.indicator, self.indicator_until_s = "off", None
+        self.follow_road()
+        self._try_start_lane_change()
+        if self.enable_lane_change and self.lane_change is None:
+            self.change_lane_policy()
+        accel = max(self._longitudinal(), -self.speed / self.dt)
+        self.action = {"steering": self._steer(), "acceleration": accel}
+
+    def step(self, dt: float) -> None:
+        super().step(dt)
+        self.speed = max(self.speed, 0.0)
+
+
+IDM_DEFAULTS: dict[str, float] = {
+    name: getattr(ActorVehicle, name)
+    for name in ("ACC_MAX", "COMFORT_ACC_MAX", "COMFORT_ACC_MIN", "DISTANCE_WANTED", "TIME_WANTED", "DELTA",
+                 "POLITENESS", "LANE_CHANGE_MIN_ACC_GAIN", "LANE_CHANGE_MAX_BRAKING_IMPOSED", "LANE_CHANGE_DELAY")
+}
+"""highway-env's IDM/MOBIL defaults: the class constants ``intersection-v*`` overwrites on IDMVehicle process-wide."""
+
+
+class ObstacleBody(_Body, Obstacle):
+    """A static solid obstacle (debris, a barrier, a steel plate on the road)."""
+
+    def __init__(self, road: Road, position, heading: float, *, actor_id: str, color_rgb) -> None:
+        self._init_body(actor_id, "obstacle", color_rgb, "obstacle")
+        super().__init__(road, position, heading, 0.0)
+        self.brakes_held = False
+        self.indicator: Indicator = "off"
+
+
+def start_offset_m(cfg: ActorConfig, v_ego_ms: float, ego_length_m: float) -> float:
+    """Centre-to-centre distance of a highway/merge actor ahead of the ego's centre [m], from its placement."""
+    length = DIMENSIONS[cfg.type].length_m
+    if cfg.offset_m is not None:
+        return cfg.offset_m
+    if cfg.gap_m is not None:
+        gap = cfg.gap_m
+    elif cfg.headway_s is not None:
+        gap = cfg.headway_s * v_ego_ms
+    else:
+        gap = cfg.ttc_s * (v_ego_ms - cfg.speed_kmh * KMH)
+    half = (ego_length_m + length) / 2
+    return gap + half if gap >= 0 else gap - half

@@ -1,0 +1,114 @@
+"""Checkpoints: one ``.safetensors`` file with the tensors and the JSON metadata in its header.
+
+Tensors: ``model.*`` (the :class:`DualBranchModel`, text-bank embeddings included), ``loss.*`` (learned loss weights),
+``encoder.*`` (the frame encoder when it is small enough to ship, i.e. simcnn). Metadata (``testbed`` key): format,
+model config, frame encoder, fps, window, text bank (hash, encoder, classes), learned threshold (τ and σ(τ)), data
+summary, metrics, training config. Nothing time-dependent is written, so the same training gives the same bytes.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import torch
+
+from envs.errors import InputError
+from model.dual_branch import DualBranchConfig, DualBranchModel
+
+FORMAT = "testbed-dual-branch/1"
+REQUIRED_META = ("format", "config", "encoder", "fps", "text_bank", "threshold")
+
+
+@dataclass
+class Checkpoint:
+    """A loaded checkpoint: the model in eval mode, its metadata, and the frame encoder's tensors (if shipped)."""
+
+    model: DualBranchModel
+    meta: dict
+    encoder_state: dict[str, torch.Tensor]
+    path: Path
+
+    @property
+    def fps(self) -> float:
+        return float(self.meta["fps"])
+
+    @property
+    def encoder(self) -> str | None:
+        return self.meta["encoder"].get("name")
+
+
+def save_checkpoint(path: str | Path, model: DualBranchModel, meta: dict,
+                    loss_state: dict[str, torch.Tensor] | None = None,
+                    encoder_state: dict[str, torch.Tensor] | None = None) -> Path:
+    """Write ``path`` (``.safetensors`` appended when missing); ``meta`` gets format, config and threshold filled in."""
+    from safetensors.torch import save_file
+
+    path = Path(path)
+    if path.suffix != ".safetensors":
+        path = path.with_suffix(path.suffix + ".safetensors") if path.suffix else path.with_suffix(".safetensors")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tensors = {f"model.{k}": v.detach().contiguous().clone() for k, v in model.state_dict().items()}
+    tensors.update({f"loss.{k}": v.detach().contiguous().clone() for k, v in (loss_state or {}).items()})
+    tensors.update({f"encoder.{k}": v.detach().contiguous().clone() for k, v in (encoder_state or {}).items()})
+    full = {**meta, "format": FORMAT, "config": model.config.to_dict(), "window": model.config.window,
+            "threshold": {"tau": float(model.tau.detach()), "probability": model.threshold_probability}}
+    save_file(tensors, str(path), metadata={"testbed": json.dumps(full, sort_keys=True)})
+    return path
+
+
+def read_metadata(path: str | Path) -> dict:
+    """The metadata of a checkpoint without loading its tensors."""
+    from safetensors import safe_open
+
+    path = Path(path)
+    if not path.is_file():
+        raise InputError("checkpoint not found", file=str(path), field="checkpoint")
+    try:
+        with safe_open(str(path), framework="pt") as fh:
+            raw = (fh.metadata() or {}).get("testbed")
+    except Exception as err:
+        raise InputError(f"not a safetensors checkpoint ({str(err).splitlines()[0][:120]})", file=str(path),
+                         field="checkpoint") from None
+    if raw is None:
+        raise InputError("no testbed metadata in the safetensors header", file=str(path), field="checkpoint")
+    try:
+        meta = json.loads(raw)
+    except json.JSONDecodeError as err:
+        raise InputError(f"metadata is not JSON: {err}", file=str(path), field="checkpoint") from None
+    missing = [k for k in REQUIRED_META if k not in meta]
+    if missing:
+        raise InputError(f"metadata lacks {', '.join(missing)}", file=str(path), field="checkpoint")
+    if meta["format"] != FORMAT:
+        raise InputError(f"unsupported format {meta['format']!r} (expected {FORMAT})", file=str(path), field="checkpoint")
+    return meta
+
+
+def load_checkpoint(path: str | Path) -> Checkpoint:
+    """Rebuild the model from a checkpoint; any corruption or mismatch is one InputError naming the file."""
+    from safetensors.torch import load_file
+
+    path = Path(path)
+    meta = read_metadata(path)
+    try:
+        tensors = load_file(str(path))
+    except Exception as err:
+        raise InputError(f"cannot read tensors ({str(err).splitlines()[0][:120]})", file=str(path),
+                         field="checkpoint") from None
+    try:
+        config = DualBranchConfig(**meta["config"])
+    except (TypeError, ValueError) as err:
+        raise InputError(f"bad model config: {err}", file=str(path), field="config") from None
+    state = {k[len("model."):]: v for k, v in tensors.items() if k.startswith("model.")}
+    text = state.get("text_embeddings")
+    if text is None:
+        raise InputError("no model.text_embeddings tensor", file=str(path), field="checkpoint")
+    try:
+        model = DualBranchModel(config, text)
+        model.load_state_dict(state, strict=True)
+    except (RuntimeError, ValueError) as err:
+        raise InputError(f"tensors do not match the config: {str(err).splitlines()[0][:200]}", file=str(path),
+                         field="checkpoint") from None
+    encoder_state = {k[len("encoder."):]: v for k, v in tensors.items() if k.startswith("encoder.")}
+    return Checkpoint(model.eval(), meta, encoder_state, path)

@@ -1,0 +1,231 @@
+"""The Domain-Enhanced Dual-Branch anticipation model (Guan et al.), made causal and streaming.
+
+Visual branch: per-frame features (T×D_in) → learned projection V (T×D) → LayerNorm → multi-head self-attention that
+is **causal** over a window of ``W`` frames (frame t sees frames t-W+1..t) with an ALiBi positional bias (a head-specific
+penalty linear in the frame distance; the paper's attention has no positional information and sees the future) →
+residual, LayerNorm → linear head: logits O (T×2). The learnable threshold τ shifts the accident logit, z₁ ← z₁ − τ.
+
+Text branch: class embeddings X (C×E) from a report bank (row 0 = non-accident, row 1 = accident, further accident
+classes after) projected to D; the visual prompt ``V_attn(t) = norm(Σ_{s≤t} w_s V_s)`` accumulated causally over the
+prefix, with class weights ``w_s`` the softmax of O_s (row 0 takes the non-accident probability, every accident row the
+accident probability; non-negative weights keep the running sum a stable cone of frames where the paper's raw logits
+can flip its sign); ``I = FFN(V_attn + X) + X``; similarities ``S_t = norm(V_t) · norm(I + MLP(I))ᵀ / 0.07``.
+
+Streaming (:meth:`DualBranchModel.reset` / :meth:`DualBranchModel.step`) keeps a key/value ring buffer of the last W
+frames and the running prompt sum, so a step costs O(W·D) attention plus the per-frame projections, and equals the
+batch forward on the same prefix.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+
+@dataclass(frozen=True)
+class DualBranchConfig:
+    """Shape of the model.
+
+    :param input_dim: per-frame feature size of the frame encoder (4096 for VGG-16 fc7)
+    :param hidden_dim: D, the model width (512 in the paper)
+    :param num_heads: attention heads (D must divide by it)
+    :param window: W, frames of history each frame attends to (itself included)
+    :param text_dim: E, size of the text-bank embeddings
+    :param num_classes: C, rows of the text bank (>= 2)
+    :param dropout: dropout on the attention output during training
+    :param temperature: similarity temperature (0.07 in the paper)
+    """
+
+    input_dim: int = 4096
+    hidden_dim: int = 512
+    num_heads: int = 8
+    window: int = 50
+    text_dim: int = 384
+    num_classes: int = 2
+    dropout: float = 0.1
+    temperature: float = 0.07
+
+    def __post_init__(self) -> None:
+        if self.hidden_dim % self.num_heads:
+            raise ValueError(f"hidden_dim {self.hidden_dim} must divide by num_heads {self.num_heads}")
+        if self.window < 1 or self.num_classes < 2:
+            raise ValueError("window must be >= 1 and num_classes >= 2")
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass
+class DualBranchOutput:
+    """Batch forward results, all B×T×…: raw logits O, threshold-adjusted logits, P(accident), similarities S."""
+
+    logits: torch.Tensor
+    adjusted_logits: torch.Tensor
+    probs: torch.Tensor
+    similarities: torch.Tensor
+
+
+def alibi_slopes(num_heads: int) -> torch.Tensor:
+    """Per-head ALiBi slopes 2^(-8(h+1)/H): head h penalises a key s frames back by ``slope_h * s``."""
+    return torch.tensor([2.0 ** (-8.0 * (h + 1) / num_heads) for h in range(num_heads)])
+
+
+class CausalWindowAttention(nn.Module):
+    """Multi-head self-attention where frame t attends to frames max(0, t-W+1)..t with an ALiBi distance bias."""
+
+    def __init__(self, dim: int, num_heads: int, window: int) -> None:
+        super().__init__()
+        self.num_heads = num_heads
+        self.head_dim = dim // num_heads
+        self.window = window
+        self.qkv = nn.Linear(dim, 3 * dim)
+        self.out = nn.Linear(dim, dim)
+        self.register_buffer("slopes", alibi_slopes(num_heads), persistent=False)
+
+    def _split(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """(…, D) → three (…, H, d) tensors."""
+        q, k, v = self.qkv(x).chunk(3, dim=-1)
+        shape = x.shape[:-1] + (self.num_heads, self.head_dim)
+        return q.reshape(shape), k.reshape(shape), v.reshape(shape)
+
+    def bias(self, length: int, device: torch.device | None = None) -> torch.Tensor:
+        """H×T×T additive bias: -slope·(t-s) inside the causal window, -inf elsewhere."""
+        t = torch.arange(length, device=device)
+        dist = (t[:, None] - t[None, :]).float()
+        allowed = (dist >= 0) & (dist < self.window)
+        bias = -self.slopes.to(device)[:, None, None] * dist
+        return bias.masked_fill(~allowed, float("-inf"))
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """x: B×T×D → B×T×D."""
+        b, t, d = x.shape
+        q, k, v = (z.transpose(1, 2) for z in self._split(x))  # B×H×T×d
+        scores = q @ k.transpose(-1, -2) / math.sqrt(self.head_dim) + self.bias(t, x.device)
+        out = torch.softmax(scores, dim=-1) @ v  # B×H×T×d
+        return self.out(out.transpose(1, 2).reshape(b, t, d))
+
+    def step(self, x: torch.Tensor, cache: "KVCache") -> torch.Tensor:
+        """One frame x: (D,) → (D,), appending its key/value to ``cache``."""
+        q, k, v = self._split(x)  # H×d
+        cache.append(k, v)
+        keys, values, dist = cache.view()  # H×n×d, H×n×d, n
+        scores = (keys @ q[:, :, None])[..., 0] / math.sqrt(self.head_dim) - self.slopes[:, None] * dist[None, :]
+        out = (torch.softmax(scores, dim=-1)[:, None, :] @ values)[:, 0, :]  # H×d
+        return self.out(out.reshape(-1))
+
+
+class KVCache:
+    """Ring buffer of the last ``window`` keys and values (H×W×d each) with their frame positions."""
+
+    def __init__(self, num_heads: int, head_dim: int, window: int, dtype: torch.dtype = torch.float32) -> None:
+        self.window = window
+        self.keys = torch.zeros(num_heads, window, head_dim, dtype=dtype)
+        self.values = torch.zeros(num_heads, window, head_dim, dtype=dtype)
+        self.positions = torch.full((window,), -1, dtype=torch.long)
+        self.count = 0
+
+    def append(self, k: torch.Tensor, v: torch.Tensor) -> None:
+        slot = self.count % self.window
+        self.keys[:, slot] = k
+        self.values[:, slot] = v
+        self.positions[slot] = self.count
+        self.count += 1
+
+    def view(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Filled slots: keys, values and their distance (in frames) to the newest frame."""
+        n = min(self.count, self.window)
+        dist = (self.count - 1 - self.positions[:n]).float()
+        return self.keys[:, :n], self.values[:, :n], dist
+
+
+class _StreamState:
+    """Everything :meth:`DualBranchModel.step` remembers between frames."""
+
+    def __init__(self, model: "DualBranchModel") -> None:
+        cfg = model.config
+        attn = model.attention
+        self.cache = KVCache(cfg.num_heads, attn.head_dim, cfg.window)
+        self.prompt_sum = torch.zeros(cfg.num_classes, cfg.hidden_dim)
+
+
+class DualBranchModel(nn.Module):
+    """Causal Dual-Branch accident anticipator over pre-extracted per-frame features.
+
+    :param config: model shape
+    :param text_embeddings: C×E class embeddings of the report bank (kept as a buffer, saved with the model)
+    """
+
+    def __init__(self, config: DualBranchConfig, text_embeddings: torch.Tensor) -> None:
+        super().__init__()
+        if tuple(text_embeddings.shape) != (config.num_classes, config.text_dim):
+            raise ValueError(
+                f"text_embeddings must be {config.num_classes}×{config.text_dim} (got {tuple(text_embeddings.shape)})"
+            )
+        self.config = config
+        d = config.hidden_dim
+        self.projection = nn.Linear(config.input_dim, d)
+        self.norm_in = nn.LayerNorm(d)
+        self.attention = CausalWindowAttention(d, config.num_heads, config.window)
+        self.dropout = nn.Dropout(config.dropout)
+        self.norm_out = nn.LayerNorm(d)
+        self.head = nn.Linear(d, 2)
+        self.tau = nn.Parameter(torch.zeros(()))
+        self.register_buffer("text_embeddings", text_embeddings.detach().float().clone())
+        self.text_projection = nn.Linear(config.text_dim, d)
+        self.ffn = nn.Sequential(nn.Linear(d, d), nn.GELU(), nn.Linear(d, d))
+        self.mlp = nn.Sequential(nn.Linear(d, d), nn.GELU(), nn.Linear(d, d))
+        # Row c of the prompt takes the non-accident (0) or the accident (1) probability of each frame.
+        self.register_buffer("class_source", torch.tensor([0] + [1] * (config.num_classes - 1)), persistent=False)
+        self._stream: _StreamState | None = None
+
+    # ------------------------------------------------------------------ shared pieces
+    def _adjust(self, logits: torch.Tensor) -> torch.Tensor:
+        """z₁ ← z₁ − τ."""
+        return torch.stack([logits[..., 0], logits[..., 1] - self.tau], dim=-1)
+
+    def _similarities(self, v: torch.Tensor, prompt_sum: torch.Tensor) -> torch.Tensor:
+        """v: …×D frame features, prompt_sum: …×C×D running sums → …×C similarities."""
+        v_attn = F.normalize(prompt_sum, dim=-1)
+        x = self.text_projection(self.text_embeddings)  # C×D
+        inst = self.ffn(v_attn + x) + x
+        inst = F.normalize(inst + self.mlp(inst), dim=-1)
+        return (F.normalize(v, dim=-1)[..., None, :] * inst).sum(-1) / self.config.temperature
+
+    @property
+    def threshold_probability(self) -> float:
+        """The learned τ as a probability threshold: P(accident) >= σ(τ) ⇔ z₁ − τ >= z₀."""
+        return float(torch.sigmoid(self.tau.detach()))
+
+    # ------------------------------------------------------------------ batch
+    def forward(self, features: torch.Tensor) -> DualBranchOutput:
+        """features: B×T×D_in → :class:`DualBranchOutput`; output at t depends on frames 0..t only."""
+        v = self.projection(features)
+        h = self.norm_out(v + self.dropout(self.attention(self.norm_in(v))))
+        logits = self.head(h)
+        weights = torch.softmax(logits, dim=-1)[..., self.class_source]  # B×T×C
+        prompt_sum = torch.cumsum(weights[..., :, None] * v[..., None, :], dim=1)  # B×T×C×D
+        sims = self._similarities(v, prompt_sum)
+        probs = torch.sigmoid(logits[..., 1] - logits[..., 0])
+        return DualBranchOutput(logits, self._adjust(logits), probs, sims)
+
+    # ------------------------------------------------------------------ streaming
+    def reset(self) -> None:
+        """Start a new stream (forget cached keys/values and the prompt sum)."""
+        self._stream = _StreamState(self)
+
+    @torch.no_grad()
+    def step(self, feature: torch.Tensor) -> tuple[float, torch.Tensor]:
+        """Consume one frame feature (D_in,) → (P(accident), C similarities); needs eval mode for exactness."""
+        if self._stream is None:
+            self.reset()
+        state = self._stream
+        v = self.projection(feature.float())
+        h = self.norm_out(v + self.dropout(self.attention.step(self.norm_in(v), state.cache)))
+        logits = self.head(h)
+        state.prompt_sum += torch.softmax(logits, dim=-1)[self.class_source][:, None] * v[None, :]
+        sims = self._similarities(v, state.prompt_sum)
+        return float(torch.sigmoid(logits[1] - logits[0])), sims

@@ -1,0 +1,60 @@
+"""Cost of a Dual-Branch model: parameters, FLOPs per frame (torch.utils.flop_counter) and streaming time per step."""
+
+from __future__ import annotations
+
+import time
+
+import torch
+from torch.utils.flop_counter import FlopCounterMode
+
+from model.dual_branch import DualBranchConfig, DualBranchModel
+
+PAPER_PARAMS_M = 2.10
+PAPER_MFLOPS = 42.9
+
+
+def count_parameters(model: DualBranchModel) -> int:
+    """Trainable parameters (the text-bank buffer is not counted)."""
+    return sum(p.numel() for p in model.parameters() if p.requires_grad)
+
+
+def flops_per_frame(model: DualBranchModel, frames: int | None = None) -> float:
+    """FLOPs of one batch forward over ``frames`` frames (default: the window), divided by the frames.
+
+    The flop counter counts matrix products (2 FLOPs per multiply-add), not elementwise work.
+    """
+    t = frames or model.config.window
+    x = torch.zeros(1, t, model.config.input_dim)
+    counter = FlopCounterMode(display=False)
+    model.eval()
+    with torch.no_grad(), counter:
+        model(x)
+    return counter.get_total_flops() / t
+
+
+def streaming_ms_per_step(model: DualBranchModel, steps: int = 200, seed: int = 0) -> float:
+    """Mean wall time of :meth:`DualBranchModel.step` [ms] with a full window of history."""
+    gen = torch.Generator().manual_seed(seed)
+    feats = torch.randn(model.config.window + steps, model.config.input_dim, generator=gen)
+    model.eval()
+    model.reset()
+    for f in feats[: model.config.window]:
+        model.step(f)
+    start = time.perf_counter()
+    for f in feats[model.config.window:]:
+        model.step(f)
+    return (time.perf_counter() - start) / steps * 1e3
+
+
+def default_model(config: DualBranchConfig | None = None) -> DualBranchModel:
+    """A freshly initialised model (seed 0) with a zero text bank of the config's shape, for cost measurements."""
+    config = config or DualBranchConfig()
+    torch.manual_seed(0)
+    return DualBranchModel(config, torch.zeros(config.num_classes, config.text_dim))
+
+
+def model_info(model: DualBranchModel, steps: int = 200) -> dict:
+    """``{"params", "mflops_per_frame", "stream_ms_per_step", "paper_params_m", "paper_mflops"}``."""
+    return {"params": count_parameters(model), "mflops_per_frame": flops_per_frame(model) / 1e6,
+            "stream_ms_per_step": streaming_ms_per_step(model, steps), "paper_params_m": PAPER_PARAMS_M,
+            "paper_mflops": PAPER_MFLOPS}

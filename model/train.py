@@ -1,0 +1,292 @@
+"""Training and evaluation of the Dual-Branch model on any registered dataset kind of per-frame features.
+
+Defaults are the paper's setup: Adam lr 1e-3 (threshold τ 0.1), weight decay 1e-4 (L2, not on τ or the loss weights),
+ReduceLROnPlateau factor 0.5 / patience 3, batch 10, 30 epochs, loss weights learnt from 1:1:1. The checkpoint is the
+epoch with the best validation AP — the validation split is drawn (stratified, seeded) from the training split; the
+test split is never looked at. Seeded and deterministic on the CPU: the same config and thread count give the same
+checkpoint bytes.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from envs.errors import InputError
+from model.checkpoint import load_checkpoint, save_checkpoint
+from model.datasets import ClipDataset, get_dataset, parse_dataset_spec
+from model.dual_branch import DualBranchConfig, DualBranchModel
+from model.losses import LearnedLossWeights, frame_time_loss, mil_loss, video_ce_loss
+from model.metrics import MODES, evaluate
+from model.textbank import DEFAULT_REPORTS, TextBank, build_text_bank
+
+LOSS_NAMES = ("ce", "time", "mil")
+
+
+@dataclass
+class TrainConfig:
+    """Everything a training run depends on (stored in the checkpoint).
+
+    :param dataset: ``KIND:PATH`` of a registered dataset kind
+    :param out: checkpoint file to write (``.safetensors``)
+    :param split: training split of the dataset
+    :param dataset_kwargs: extra keyword arguments for the dataset factory (e.g. ``fps`` for ``paper``)
+    :param text_bank: saved :class:`TextBank` (``.npz``); None builds one from the built-in reports with ``text_encoder``
+    :param text_encoder: encoder for the built-in reports
+    :param cache_dir: text-bank cache folder
+    :param encoder_weights: weights file of the frame encoder the features came from (simcnn), shipped in the checkpoint
+    :param limit: use only the first N clips of the split (quick runs)
+    """
+
+    dataset: str
+    out: Path
+    split: str = "train"
+    dataset_kwargs: dict = field(default_factory=dict)
+    text_bank: Path | None = None
+    text_encoder: str = "minilm"
+    cache_dir: Path | None = None
+    encoder_weights: Path | None = None
+    epochs: int = 30
+    batch_size: int = 10
+    lr: float = 1e-3
+    threshold_lr: float = 0.1
+    weight_decay: float = 1e-4
+    plateau_factor: float = 0.5
+    plateau_patience: int = 3
+    val_fraction: float = 0.1
+    seed: int = 0
+    hidden_dim: int = 512
+    num_heads: int = 8
+    window: int = 50
+    dropout: float = 0.1
+    mil_k: int = 20
+    limit: int | None = None
+    progress: bool = True
+
+    def __post_init__(self) -> None:
+        checks = {"epochs": self.epochs >= 1, "batch_size": self.batch_size >= 1, "lr": self.lr > 0,
+                  "threshold_lr": self.threshold_lr >= 0, "weight_decay": self.weight_decay >= 0,
+                  "val_fraction": 0 < self.val_fraction < 1, "window": self.window >= 1, "mil_k": self.mil_k >= 1}
+        for name, ok in checks.items():
+            if not ok:
+                raise InputError(f"out of range (got {getattr(self, name)!r})", field=name)
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        return {k: (str(v) if isinstance(v, Path) else v) for k, v in d.items() if k != "progress"}
+
+
+@dataclass
+class FeatureSet:
+    """A dataset split in memory: N×T×D features (zero padded), lengths, labels, toas."""
+
+    features: torch.Tensor
+    lengths: torch.Tensor
+    labels: torch.Tensor
+    toas: torch.Tensor
+    fps: float
+    ids: list[str]
+
+    def __len__(self) -> int:
+        return int(self.labels.numel())
+
+    def batch(self, idx: np.ndarray) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+        sel = torch.as_tensor(idx, dtype=torch.long)
+        t = int(self.lengths[sel].max())
+        return self.features[sel, :t].float(), self.lengths[sel], self.labels[sel], self.toas[sel]
+
+
+def _progress(enabled: bool):
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+
+    return Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
+                    TextColumn("{task.fields[info]}"), disable=not enabled, transient=False)
+
+
+def load_features(dataset: ClipDataset, limit: int | None = None, progress: bool = False) -> FeatureSet:
+    """Read every clip of ``dataset`` into one padded tensor (float16 when above 512 MB, to halve memory)."""
+    n = len(dataset) if limit is None else min(limit, len(dataset))
+    items = []
+    with _progress(progress) as bar:
+        task = bar.add_task(f"reading {dataset.kind}:{dataset.split}", total=n, info="")
+        for i in range(n):
+            item = dataset[i]
+            if item.features is None:
+                raise InputError("training needs per-frame features; this dataset holds frames (encode them first)",
+                                 file=str(dataset.root), field="dataset")
+            items.append(item)
+            bar.advance(task)
+    t = max(it.num_frames for it in items)
+    d = items[0].features.shape[1]
+    dtype = torch.float16 if n * t * d * 4 > 512 * 2**20 else torch.float32
+    feats = torch.zeros(n, t, d, dtype=dtype)
+    for i, it in enumerate(items):
+        feats[i, : it.num_frames] = torch.from_numpy(it.features).to(dtype)
+    return FeatureSet(feats, torch.tensor([it.num_frames for it in items]), torch.tensor([it.label for it in items]),
+                      torch.tensor([it.toa for it in items]), dataset.fps, [it.id for it in items])
+
+
+def stratified_split(labels: np.ndarray, fraction: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """(train, val) indices: ``fraction`` of each class (at least one when it has two or more) goes to val."""
+    rng = np.random.default_rng(seed)
+    train, val = [], []
+    for cls in (0, 1):
+        idx = np.flatnonzero(labels == cls)
+        idx = idx[rng.permutation(idx.size)]
+        k = int(round(fraction * idx.size))
+        k = max(k, 1) if idx.size >= 2 else 0
+        val.extend(idx[:k])
+        train.extend(idx[k:])
+    return np.sort(np.array(train, dtype=np.int64)), np.sort(np.array(val, dtype=np.int64))
+
+
+def compute_losses(model: DualBranchModel, weights: LearnedLossWeights, feats, lengths, labels, toas, fps: float,
+                   mil_k: int) -> tuple[torch.Tensor, torch.Tensor]:
+    """(total, the three raw losses) of one batch, one batched forward."""
+    out = model(feats)
+    parts = torch.stack([
+        video_ce_loss(out.adjusted_logits, labels, toas, lengths),
+        frame_time_loss(out.adjusted_logits, labels, toas, lengths, fps),
+        mil_loss(out.similarities, labels, lengths, mil_k),
+    ])
+    return weights(parts), parts
+
+
+@torch.no_grad()
+def predict(model: DualBranchModel, data: FeatureSet, idx: np.ndarray | None = None,
+            batch_size: int = 32) -> tuple[np.ndarray, np.ndarray]:
+    """(N×T P(accident), lengths) of the clips ``idx`` (all by default), model in eval mode."""
+    model.eval()
+    idx = np.arange(len(data)) if idx is None else idx
+    t = int(data.lengths[torch.as_tensor(idx)].max()) if len(idx) else 0
+    scores = np.zeros((len(idx), t), dtype=np.float64)
+    for s in range(0, len(idx), batch_size):
+        feats, lengths, _, _ = data.batch(idx[s:s + batch_size])
+        scores[s:s + len(lengths), : feats.shape[1]] = model(feats).probs.double().numpy()
+    return scores, data.lengths[torch.as_tensor(idx)].numpy()
+
+
+def score(model: DualBranchModel, data: FeatureSet, idx: np.ndarray | None = None,
+          modes: tuple[str, ...] = ("ustring",)) -> dict[str, dict]:
+    """Metrics of the model on ``data`` in each mode."""
+    idx = np.arange(len(data)) if idx is None else idx
+    scores, lengths = predict(model, data, idx)
+    labels = data.labels[torch.as_tensor(idx)].numpy()
+    toas = data.toas[torch.as_tensor(idx)].numpy()
+    return {m: evaluate(scores, labels, toas, data.fps, mode=m, lengths=lengths) for m in modes}
+
+
+def _text_bank(config: TrainConfig) -> TextBank:
+    if config.text_bank is not None:
+        return TextBank.load(config.text_bank)
+    return build_text_bank(DEFAULT_REPORTS, encoder=config.text_encoder, cache_dir=config.cache_dir)
+
+
+def _encoder_state(encoder: str | None, weights: Path | None) -> dict[str, torch.Tensor]:
+    """Tensors of the frame encoder to ship in the checkpoint (simcnn only; vgg16 comes from torchvision's file)."""
+    if encoder != "simcnn":
+        return {}
+    from model.encoders.frame import SimCNNEncoder
+
+    return SimCNNEncoder(weights).state_dict()
+
+
+def train(config: TrainConfig) -> Path:
+    """Train on ``config.dataset``, keep the epoch with the best validation AP, write and return the checkpoint."""
+    torch.manual_seed(config.seed)
+    kind, path = parse_dataset_spec(config.dataset)
+    dataset = get_dataset(kind, path, config.split, **config.dataset_kwargs)
+    data = load_features(dataset, config.limit, config.progress)
+    bank = _text_bank(config)
+    train_idx, val_idx = stratified_split(data.labels.numpy(), config.val_fraction, config.seed)
+    if train_idx.size == 0 or val_idx.size == 0:
+        raise InputError(f"{len(data)} clips are too few for a validation split", file=str(path), field="dataset")
+
+    mcfg = DualBranchConfig(input_dim=int(data.features.shape[2]), hidden_dim=config.hidden_dim,
+                            num_heads=config.num_heads, window=config.window, text_dim=bank.dim,
+                            num_classes=len(bank.class_names), dropout=config.dropout)
+    model = DualBranchModel(mcfg, torch.from_numpy(bank.embeddings))
+    loss_weights = LearnedLossWeights(LOSS_NAMES)
+    main = [p for n, p in model.named_parameters() if n != "tau"]
+    optim = torch.optim.Adam([
+        {"params": main, "lr": config.lr, "weight_decay": config.weight_decay},
+        {"params": [model.tau], "lr": config.threshold_lr, "weight_decay": 0.0},
+        {"params": loss_weights.parameters(), "lr": config.lr, "weight_decay": 0.0},
+    ])
+    sched = torch.optim.lr_scheduler.ReduceLROnPlateau(optim, mode="max", factor=config.plateau_factor,
+                                                       patience=config.plateau_patience)
+    rng = np.random.default_rng(config.seed)
+    best: tuple[float, float] | None = None
+    best_state = None
+    history = []
+    n_batches = math.ceil(train_idx.size / config.batch_size)
+    with _progress(config.progress) as bar:
+        task = bar.add_task("training", total=config.epochs * n_batches, info="")
+        for epoch in range(config.epochs):
+            model.train()
+            order = train_idx[rng.permutation(train_idx.size)]
+            total, parts_sum = 0.0, torch.zeros(3)
+            for b in range(n_batches):
+                feats, lengths, labels, toas = data.batch(order[b * config.batch_size:(b + 1) * config.batch_size])
+                loss, parts = compute_losses(model, loss_weights, feats, lengths, labels, toas, data.fps, config.mil_k)
+                optim.zero_grad()
+                loss.backward()
+                optim.step()
+                total += float(loss.detach()) / n_batches
+                parts_sum += parts.detach() / n_batches
+                bar.advance(task)
+            model.eval()
+            with torch.no_grad():
+                feats, lengths, labels, toas = data.batch(val_idx)
+                val_loss = float(compute_losses(model, loss_weights, feats, lengths, labels, toas, data.fps,
+                                                config.mil_k)[1].sum())
+            val = score(model, data, val_idx)["ustring"]
+            ap = val["ap"] if not math.isnan(val["ap"]) else -1.0
+            history.append({"epoch": epoch + 1, "train_loss": total, "train_losses": dict(zip(LOSS_NAMES, parts_sum.tolist())),
+                            "val_loss": val_loss, "val_ap": val["ap"], "val_mtta": val["mtta"],
+                            "tau": float(model.tau.detach()), "lr": optim.param_groups[0]["lr"],
+                            "loss_weights": loss_weights.weights().tolist()})
+            bar.update(task, info=f"epoch {epoch + 1} loss {total:.3f} val AP {val['ap']:.3f}")
+            sched.step(ap)
+            key = (ap, -val_loss)
+            if best is None or key > best:
+                best = key
+                best_state = ({k: v.clone() for k, v in model.state_dict().items()},
+                              {k: v.clone() for k, v in loss_weights.state_dict().items()}, epoch + 1)
+    model.load_state_dict(best_state[0])
+    loss_weights.load_state_dict(best_state[1])
+    val_metrics = score(model, data, val_idx, MODES)
+    meta = {
+        "encoder": {"name": dataset.encoder, "dim": mcfg.input_dim},
+        "fps": data.fps,
+        "text_bank": {"hash": bank.content_hash, "encoder": bank.encoder, "classes": list(bank.class_names)},
+        "data": {**dataset.summary(), "used": len(data), "train_videos": int(train_idx.size),
+                 "val_videos": int(val_idx.size), "max_frames": int(data.features.shape[1])},
+        "metrics": {"val": val_metrics, "best_epoch": best_state[2]},
+        "history": history,
+        "train": config.to_dict(),
+    }
+    return save_checkpoint(config.out, model, meta, loss_weights.state_dict(),
+                           _encoder_state(dataset.encoder, config.encoder_weights))
+
+
+def evaluate_checkpoint(checkpoint: str | Path, dataset: str, split: str = "test", modes: tuple[str, ...] = MODES,
+                        dataset_kwargs: dict | None = None, progress: bool = False) -> dict:
+    """Metrics of a checkpoint on a dataset split: ``{"modes": {mode: metrics}, "data": summary, "checkpoint": path}``."""
+    ckpt = load_checkpoint(checkpoint)
+    kind, path = parse_dataset_spec(dataset)
+    ds = get_dataset(kind, path, split, **(dataset_kwargs or {}))
+    data = load_features(ds, progress=progress)
+    dim = int(data.features.shape[2])
+    if dim != ckpt.model.config.input_dim:
+        raise InputError(f"features are {dim}-d but the checkpoint expects {ckpt.model.config.input_dim}-d",
+                         file=str(path), field="dataset")
+    if data.fps != ckpt.fps:
+        raise InputError(f"clips are at {data.fps:g} fps but the checkpoint was trained at {ckpt.fps:g} fps",
+                         file=str(path), field="dataset")
+    return {"modes": score(ckpt.model, data, None, modes), "data": ds.summary(), "checkpoint": str(checkpoint),
+            "threshold": ckpt.meta["threshold"]}

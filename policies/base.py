@@ -1,0 +1,144 @@
+"""The policy interface: per decision step, a warning flag and a brake demand.
+
+A policy sees the ground truth (for its threat test and release rule) and the anticipator's latest probability
+(``None`` on decision steps without a new anticipator frame, when the anticipator runs at a lower rate). It returns
+a :class:`Decision`; the runner sends ``brake_demand_ms2`` to the environment, whose brake actuator applies the
+policy's ``latency_s`` and ``jerk_ms3`` and the surface's friction cap.
+
+Braking policies share one life cycle: *engage* when their trigger fires, shape the demand over the time since
+engagement, and *release* once the warning is down and the threat is gone (no in-path lead that is closing).
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+
+from envs.errors import InputError
+from envs.truth import EpisodeInfo, StepTruth
+from policies.warning import WarningLogic
+
+
+@dataclass(frozen=True)
+class Decision:
+    """What a policy decided at one decision step.
+
+    :param warning: warning active
+    :param brake_demand_ms2: requested deceleration [m/s², >= 0]; 0 leaves the ego to its nominal driver
+    """
+
+    warning: bool
+    brake_demand_ms2: float = 0.0
+
+
+@dataclass(frozen=True)
+class WarningParams:
+    """Warning keys every policy accepts.
+
+    :param threshold: probability threshold; None = the anticipator's own
+    :param k: debounce: warning frames needed among the last ``n``
+    :param n: debounce window [frames]
+    :param hold_s: latch time [s]
+    """
+
+    threshold: float | None = None
+    k: int = 1
+    n: int = 1
+    hold_s: float = 0.0
+
+
+@dataclass(frozen=True)
+class BrakingParams(WarningParams):
+    """Keys every braking policy accepts.
+
+    :param decel_ms2: full braking deceleration [m/s²] (the friction cap ``mu*g`` still applies)
+    :param latency_s: brake actuator dead time [s]
+    :param jerk_ms3: brake actuator jerk limit [m/s³]; ``inf`` = instantaneous step
+    """
+
+    decel_ms2: float = 8.0
+    latency_s: float = 0.1
+    jerk_ms3: float = 40.0
+
+
+def threat_present(truth: StepTruth) -> bool:
+    """An in-path lead is closing (finite TTC) and contact has not happened."""
+    return truth.lead_id is not None and math.isfinite(truth.ttc_s) and not truth.collided
+
+
+class Policy(ABC):
+    """Warning and braking policy.
+
+    :attr name: spec name
+    :attr params: the validated parameters
+    :attr warning: the warning logic (built at :meth:`reset`, when the anticipator's threshold is known)
+    """
+
+    name: str = "policy"
+    params_type: type[WarningParams] = WarningParams
+
+    def __init__(self, params: WarningParams, source: str = "--policy") -> None:
+        self.params = params
+        self.source = source
+        if isinstance(params, BrakingParams):
+            for field in ("decel_ms2", "jerk_ms3"):
+                if not getattr(params, field) > 0:
+                    raise InputError(f"must be > 0 (got {getattr(params, field)})", file=source, field=field)
+            if params.latency_s < 0:
+                raise InputError(f"must be >= 0 (got {params.latency_s})", file=source, field="latency_s")
+        # Validate the warning keys now (with a placeholder threshold) so bad specs fail before any episode.
+        WarningLogic(0.5 if params.threshold is None else params.threshold, params.k, params.n, params.hold_s, source)
+        self.warning = WarningLogic(0.5, params.k, params.n, params.hold_s, source)
+
+    @property
+    def latency_s(self) -> float:
+        """Brake actuator dead time [s] the environment should apply (0 for policies that never brake)."""
+        return self.params.latency_s if isinstance(self.params, BrakingParams) else 0.0
+
+    @property
+    def jerk_ms3(self) -> float:
+        """Brake actuator jerk limit [m/s³] the environment should apply."""
+        return self.params.jerk_ms3 if isinstance(self.params, BrakingParams) else math.inf
+
+    def reset(self, episode: EpisodeInfo, anticipator_threshold: float) -> None:
+        """Start an episode; the warning threshold is the policy's override or else the anticipator's."""
+        p = self.params
+        threshold = anticipator_threshold if p.threshold is None else p.threshold
+        self.warning = WarningLogic(threshold, p.k, p.n, p.hold_s, self.source)
+        self.episode = episode
+
+    @abstractmethod
+    def step(self, truth: StepTruth, probability: float | None) -> Decision:
+        """Decide for this decision step."""
+
+
+class BrakingPolicy(Policy):
+    """Engage on the warning, shape the demand over the time since engagement, release when safe again."""
+
+    params_type = BrakingParams
+
+    def reset(self, episode: EpisodeInfo, anticipator_threshold: float) -> None:
+        super().reset(episode, anticipator_threshold)
+        self._engaged_s: float | None = None
+
+    def warning_active(self, truth: StepTruth, probability: float | None) -> bool:
+        """Update and return the warning state (overridden by policies with their own trigger)."""
+        return self.warning.update(truth.time_s, probability)
+
+    def should_engage(self, truth: StepTruth, warning: bool) -> bool:
+        """Whether braking starts now (not yet engaged)."""
+        return warning
+
+    @abstractmethod
+    def demand(self, since_s: float) -> float:
+        """Brake demand [m/s²] ``since_s`` seconds after engagement."""
+
+    def step(self, truth: StepTruth, probability: float | None) -> Decision:
+        warning = self.warning_active(truth, probability)
+        if self._engaged_s is None and self.should_engage(truth, warning):
+            self._engaged_s = truth.time_s
+        elif self._engaged_s is not None and not warning and not threat_present(truth):
+            self._engaged_s = None
+        demand = 0.0 if self._engaged_s is None else self.demand(truth.time_s - self._engaged_s)
+        return Decision(warning=warning, brake_demand_ms2=demand)

@@ -1,0 +1,103 @@
+"""The reference policies: ``none``, ``ttc-aeb``, ``warning-aeb`` and ``staged``.
+
+``none`` never brakes but still runs the warning logic, so warning-only (FCW) metrics are scored. ``ttc-aeb`` is
+the reference AEB on perfect state: its trigger is the ground-truth TTC, not the anticipator, and its braking
+decision is recorded as its warning so lead times compare across policies.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from envs.errors import InputError
+from envs.truth import StepTruth
+from policies.base import BrakingParams, BrakingPolicy, Decision, Policy, WarningParams
+
+_EPS_S = 1e-9
+
+
+class NonePolicy(Policy):
+    """No intervention: warnings are raised and logged, the brake demand is always 0."""
+
+    name = "none"
+    params_type = WarningParams
+
+    def step(self, truth: StepTruth, probability: float | None) -> Decision:
+        return Decision(warning=self.warning.update(truth.time_s, probability))
+
+
+class WarningAEB(BrakingPolicy):
+    """Full braking ``decel_ms2`` from the first step of the warning until released."""
+
+    name = "warning-aeb"
+
+    def demand(self, since_s: float) -> float:
+        return self.params.decel_ms2
+
+
+@dataclass(frozen=True)
+class TTCAEBParams(BrakingParams):
+    """:param ttc_s: brake when the ground-truth TTC to the in-path lead is at or below this [s]"""
+
+    ttc_s: float = 1.5
+
+
+class TTCAEB(WarningAEB):
+    """Reference AEB on perfect state: full braking when ground-truth ``ttc_s <= ttc_s``.
+
+    The k-of-n and latch keys apply to the TTC test, evaluated every decision step; the anticipator is ignored.
+    """
+
+    name = "ttc-aeb"
+    params_type = TTCAEBParams
+
+    def __init__(self, params: TTCAEBParams, source: str = "--policy") -> None:
+        super().__init__(params, source)
+        if not params.ttc_s > 0:
+            raise InputError(f"must be > 0 (got {params.ttc_s})", file=source, field="ttc_s")
+
+    def reset(self, episode, anticipator_threshold: float) -> None:  # the TTC test is binary: threshold 0.5
+        super().reset(episode, 0.5)
+
+    def warning_active(self, truth: StepTruth, probability: float | None) -> bool:
+        frame = 1.0 if truth.ttc_s <= self.params.ttc_s and not truth.collided else 0.0
+        return self.warning.update(truth.time_s, frame)
+
+
+@dataclass(frozen=True)
+class StagedParams(BrakingParams):
+    """Staged braking after the warning.
+
+    :param decel1_ms2: partial braking [m/s²] from ``t1_s`` after the warning
+    :param t1_s: warning-only phase [s]
+    :param t2_s: time after the warning at which full braking ``decel_ms2`` starts [s]
+    """
+
+    decel1_ms2: float = 4.0
+    t1_s: float = 0.6
+    t2_s: float = 1.2
+
+
+class Staged(BrakingPolicy):
+    """Warning first, partial braking ``decel1_ms2`` after ``t1_s``, full braking after ``t2_s``.
+
+    Engagement starts at the warning, so the stages count from its onset; the release rule is the shared one.
+    """
+
+    name = "staged"
+    params_type = StagedParams
+
+    def __init__(self, params: StagedParams, source: str = "--policy") -> None:
+        super().__init__(params, source)
+        if not 0 <= params.t1_s <= params.t2_s:
+            raise InputError(f"need 0 <= t1_s <= t2_s (got {params.t1_s}, {params.t2_s})", file=source, field="t1_s")
+        if not 0 < params.decel1_ms2 <= params.decel_ms2:
+            raise InputError(f"need 0 < decel1_ms2 <= decel_ms2 (got {params.decel1_ms2})", file=source, field="decel1_ms2")
+
+    def demand(self, since_s: float) -> float:
+        p = self.params
+        if since_s < p.t1_s - _EPS_S:
+            return 0.0
+        if since_s < p.t2_s - _EPS_S:
+            return p.decel1_ms2
+        return p.decel_ms2

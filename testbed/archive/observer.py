@@ -1,0 +1,105 @@
+"""The runner hook that archives every episode (``testbed run --archive PATH``).
+
+Per episode: a predicted-accident report for every warning onset (with its alert, when an alert observer ran
+before this one), an accident report for every collision that occurred (the intervention run's and the
+baseline replay's), and a non-accident report when the intervention run stayed safe.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+from envs.truth import Conditions, EpisodeInfo, StepTruth
+from model.reports.derive import accident_report, non_accident_report, predicted_report
+from testbed.archive.db import Archive, ArchivedReport
+from testbed.observers import EpisodeObserver
+
+
+def episode_reports(result: dict, episode: EpisodeInfo, baseline_truths: Sequence[StepTruth],
+                    intervention_truths: Sequence[StepTruth], warning_steps: Sequence[int]) -> list[ArchivedReport]:
+    """The reports of one scored episode (see the module docstring)."""
+    alerts = {a["step"]: a.get("alert") for a in result.get("alerts") or []}
+    index = {t.step: i for i, t in enumerate(intervention_truths)}
+    out = [ArchivedReport("warning", predicted_report(intervention_truths, episode, index[s]), alerts.get(s))
+           for s in warning_steps if s in index]
+    if any(t.collision for t in intervention_truths):
+        out.append(ArchivedReport("collision", accident_report(intervention_truths, episode)))
+    else:
+        out.append(ArchivedReport("safe", non_accident_report(intervention_truths, episode)))
+    if any(t.collision for t in baseline_truths):
+        out.append(ArchivedReport("baseline_collision", accident_report(baseline_truths, episode)))
+    return out
+
+
+def outcome(baseline_truths: Sequence[StepTruth], intervention_truths: Sequence[StepTruth]) -> str:
+    """``avoided``, ``mitigated`` (collided slower than the baseline), ``collided``, ``induced`` or ``safe``."""
+    base = next((t.collision for t in baseline_truths if t.collision), None)
+    hit = next((t.collision for t in intervention_truths if t.collision), None)
+    if base and not hit:
+        return "avoided"
+    if base and hit:
+        return "mitigated" if hit.impact_speed_ms < base.impact_speed_ms else "collided"
+    return "induced" if hit else "safe"
+
+
+class ArchiveObserver(EpisodeObserver):
+    """Archives each scored episode; picklable (the SQLite file is opened lazily, once per process).
+
+    :param path: archive file (``OUT/archive.sqlite`` by default in ``testbed run``)
+    :param policy: the run's policy spec (with the anticipator), part of the dedup key
+    :param conditions: per scenario id its conditions (``weather``, ``lighting``, ``surface``), for episodes
+        without a warning, whose :class:`EpisodeInfo` the observer never sees
+    """
+
+    def __init__(self, path: str | Path, policy: str, conditions: Mapping[str, dict] | None = None) -> None:
+        self.path = str(path)
+        self.policy = policy
+        self.conditions = {k: dict(v) for k, v in (conditions or {}).items()}
+        self._archive: Archive | None = None
+        self._pid: int | None = None
+        self._episode: EpisodeInfo | None = None
+        self._warnings: list[int] = []
+        Archive(self.path).close()  # create / migrate in the parent, fail early on a bad file
+
+    def __getstate__(self) -> dict:
+        return {**self.__dict__, "_archive": None, "_pid": None}
+
+    @property
+    def archive(self) -> Archive:
+        if self._archive is None or self._pid != os.getpid():
+            self._archive, self._pid = Archive(self.path), os.getpid()
+        return self._archive
+
+    def on_warning(self, episode: EpisodeInfo, truth: StepTruth, probability: float) -> dict | None:
+        if self._episode is not episode:
+            self._episode, self._warnings = episode, []
+        self._warnings.append(truth.step)
+        return None
+
+    def on_episode_end(self, result: dict, baseline_truths: Sequence[StepTruth],
+                       intervention_truths: Sequence[StepTruth]) -> None:
+        episode = self._episode if self._episode is not None and self._episode.scenario_id == result["scenario_id"] \
+            and self._episode.seed == result["seed"] else None
+        warnings, self._episode, self._warnings = (self._warnings if episode else []), None, []
+        if episode is None:
+            episode = _episode_from_result(result, intervention_truths, self.conditions.get(result["scenario_id"]))
+        actor_ids = {a.actor_id for t in intervention_truths[:1] + list(baseline_truths[:1]) for a in t.actors}
+        self.archive.add_episode(
+            scenario_id=result["scenario_id"], seed=int(result["seed"]), policy=self.policy,
+            family=result.get("family"), outcome=outcome(baseline_truths, intervention_truths),
+            reports=episode_reports(result, episode, baseline_truths, intervention_truths, warnings),
+            identifiers=[str(result.get("episode_id", "")), *sorted(actor_ids)],
+        )
+
+
+def _episode_from_result(result: dict, truths: Sequence[StepTruth], conditions: dict | None) -> EpisodeInfo:
+    """An :class:`EpisodeInfo` rebuilt from a result entry when no warning handed one over (conditions from the
+    observer's table, else the result's ``conditions``, else the defaults)."""
+    dt = truths[1].time_s - truths[0].time_s if len(truths) > 1 else 0.1
+    cond = conditions or result.get("conditions") or {}
+    return EpisodeInfo(scenario_id=result["scenario_id"], suite=result.get("suite", ""),
+                       family=result.get("family", ""), seed=int(result["seed"]), fps=round(1 / dt) if dt > 0 else 10,
+                       physics_hz=0, duration_s=truths[-1].time_s, conditions=Conditions(**cond),
+                       friction_mu=float(result.get("friction_mu", 0.0)), params=dict(result.get("params") or {}))

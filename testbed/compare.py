@@ -1,0 +1,85 @@
+"""``testbed compare``: what changed between two runs, and whether it is a regression (the CI gate).
+
+Episodes are matched by ``episode_id``. A regression is an overall avoidance-rate drop larger than
+``max_avoidance_drop``, a false-warning-rate rise larger than ``max_false_warning_rise`` (both as fractions,
+0.05 = 5 percentage points), or an episode that ran in BASE and errors in NEW.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+LEAD_CHANGE_S = 0.05  # warning-lead differences below this are not reported (one step at 20 Hz is 0.05 s)
+IMPACT_CHANGE_MS = 0.1
+
+
+@dataclass
+class Comparison:
+    """Result of comparing BASE with NEW.
+
+    :param changes: per-episode changes (``episode_id``, ``kind``, ``base``, ``new``, ``worse``)
+    :param rates: metric → (base, new) for the overall summary
+    :param regressions: reasons the gate fails (empty = pass)
+    """
+
+    changes: list[dict] = field(default_factory=list)
+    rates: dict[str, tuple[Any, Any]] = field(default_factory=dict)
+    regressions: list[str] = field(default_factory=list)
+
+
+def _outcome(e: Mapping[str, Any] | None) -> str:
+    if e is None:
+        return "missing"
+    if e.get("status") != "ok":
+        return "error"
+    if e["collision"]:
+        return f"collision {e['impact_speed_ms']:.1f} m/s"
+    return "avoided" if e["baseline"]["collision"] else "safe"
+
+
+def compare_results(
+    base: Mapping[str, Any], new: Mapping[str, Any], max_avoidance_drop: float = 0.0, max_false_warning_rise: float = 0.0
+) -> Comparison:
+    """Compare two results documents (see :func:`testbed.results.load_results`)."""
+    cmp = Comparison()
+    base_eps = {e["episode_id"]: e for e in base["episodes"]}
+    new_eps = {e["episode_id"]: e for e in new["episodes"]}
+    for episode_id in [*base_eps, *(k for k in new_eps if k not in base_eps)]:
+        b, n = base_eps.get(episode_id), new_eps.get(episode_id)
+
+        def change(kind: str, old: Any, now: Any, worse: bool) -> None:
+            cmp.changes.append({"episode_id": episode_id, "kind": kind, "base": old, "new": now, "worse": worse})
+
+        if b is None or n is None or b.get("status") != "ok" or n.get("status") != "ok":
+            if _outcome(b) != _outcome(n):
+                change("status", _outcome(b), _outcome(n), n is not None and n.get("status") != "ok")
+            if b is not None and b.get("status") == "ok" and n is not None and n.get("status") != "ok":
+                cmp.regressions.append(f"{episode_id}: errors in NEW ({n.get('error')})")
+            continue
+        if b["collision"] != n["collision"] or (
+            b["collision"] and abs(b["impact_speed_ms"] - n["impact_speed_ms"]) >= IMPACT_CHANGE_MS
+        ):
+            worse = (n["impact_speed_ms"] or 0.0) > (b["impact_speed_ms"] or 0.0)
+            change("outcome", _outcome(b), _outcome(n), worse)
+        if b["passed"] != n["passed"]:
+            change("verdict", "pass" if b["passed"] else "fail", "pass" if n["passed"] else "fail", not n["passed"])
+        if b["false_warning"] != n["false_warning"]:
+            change("false warning", b["false_warning"], n["false_warning"], n["false_warning"])
+        lb, ln = b["warning_lead_s"], n["warning_lead_s"]
+        if (lb is None) != (ln is None) or (lb is not None and abs(lb - ln) >= LEAD_CHANGE_S):
+            change("warning lead [s]", lb, ln, ln is None or (lb is not None and ln < lb))
+
+    bs, ns = base["summary"]["overall"], new["summary"]["overall"]
+    for key in ("avoidance_rate", "false_warning_rate", "passed", "failed", "errors"):
+        cmp.rates[key] = (bs[key], ns[key])
+    cmp.rates["warning_lead_s.median"] = (bs["warning_lead_s"]["median"], ns["warning_lead_s"]["median"])
+    cmp.rates["ncap_points.sum"] = (bs["ncap_points"]["sum"], ns["ncap_points"]["sum"])
+    ab, an = bs["avoidance_rate"], ns["avoidance_rate"]
+    if ab is not None and an is not None and ab - an > max_avoidance_drop + 1e-12:
+        cmp.regressions.append(f"avoidance rate dropped {ab:.1%} → {an:.1%} (limit {max_avoidance_drop:.1%})")
+    fb, fn = bs["false_warning_rate"], ns["false_warning_rate"]
+    if fb is not None and fn is not None and fn - fb > max_false_warning_rise + 1e-12:
+        cmp.regressions.append(f"false-warning rate rose {fb:.1%} → {fn:.1%} (limit {max_false_warning_rise:.1%})")
+    return cmp

@@ -1,0 +1,31 @@
+"""The runner's observer hook: a narrow interface for alerting and archiving, called from inside the loop.
+
+Observers run in the process that runs the episode. With ``--workers N`` each worker receives a pickled copy of
+every observer, so an observer should hold only picklable configuration and open files, sockets or databases
+lazily (on first use in the worker), never in ``__init__``.
+"""
+
+from __future__ import annotations
+
+from abc import ABC
+from collections.abc import Sequence
+
+from envs.truth import EpisodeInfo, StepTruth
+
+
+class EpisodeObserver(ABC):
+    """Receives warning onsets and finished episodes. Both methods default to doing nothing."""
+
+    def on_warning(self, episode: EpisodeInfo, truth: StepTruth, probability: float) -> dict | None:
+        """Called at each warning onset (rising edge) of the intervention run.
+
+        :param probability: the anticipator's probability at that step
+        :returns: an alert (JSON-serialisable dict) to store under the episode's ``alerts`` and in its step log,
+            or None
+        """
+        return None
+
+    def on_episode_end(
+        self, result: dict, baseline_truths: Sequence[StepTruth], intervention_truths: Sequence[StepTruth]
+    ) -> None:
+        """Called once per scored episode with its ``results.json`` entry and both runs' ground truth."""

@@ -1,0 +1,344 @@
+"""The closed loop: every episode twice with the same seed, once without intervention and once with it.
+
+Per decision step of the intervention run: ground truth → (dashcam frame) → anticipator → policy → brake demand →
+environment. The baseline run sends no brake demand and runs no anticipator; it is cached (see
+:class:`testbed.results.BaselineCache`). Both runs are scored together by :func:`testbed.scoring.score_episode`.
+
+Episodes are independent and fully seeded, so a process pool (``workers > 1``) gives results identical to one
+worker; results are ordered by the suite's episode order, not by completion.
+"""
+
+from __future__ import annotations
+
+import math
+import traceback
+from collections.abc import Callable, Sequence
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from dataclasses import dataclass, field
+from datetime import datetime, timezone
+from multiprocessing import get_context
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from envs.brake import BrakeConfig
+from envs.errors import InputError
+from envs.truth import StepTruth
+from model.anticipator import Anticipator
+from model.registry import make_anticipator
+from policies import Decision, Policy, make_policy
+from testbed import __version__
+from testbed.observers import EpisodeObserver
+from testbed.results import SCHEMA_VERSION, BaselineCache, RunDir, file_stem, write_episode_csv
+from testbed.scoring import StepLog, score_episode, summarize
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """What a run is: the same config and suites give the same results.
+
+    :param policy: policy spec, e.g. ``"warning-aeb"``
+    :param anticipator: anticipator spec, e.g. ``"ttc-oracle"``
+    :param driver: nominal-driver override for the ego, ``"sb3:<path.zip>"``; None = the scenario's own
+    :param seed: offset added to every scenario's trial seeds
+    :param video: render the dashcam for every step of the intervention run and save a clip per episode
+    :param cache_dir: baseline cache folder; None = no cache
+    """
+
+    policy: str = "warning-aeb"
+    anticipator: str = "ttc-oracle"
+    driver: str | None = None
+    seed: int = 0
+    video: bool = False
+    cache_dir: Path | None = None
+
+    def identity(self) -> dict[str, Any]:
+        """The fields that define the results (``--resume`` refuses to continue a run that had others)."""
+        return {"policy": self.policy, "anticipator": self.anticipator, "driver": self.driver, "seed": self.seed,
+                "video": self.video}
+
+
+@dataclass(frozen=True)
+class EpisodeJob:
+    """One episode: a scenario at one trial.
+
+    :param scenario: an expanded :class:`envs.scenario.Scenario`
+    :param trial: trial index, ``0 .. scenario.trials - 1``
+    :param seed: the episode seed (scenario seed + trial + run seed offset)
+    """
+
+    scenario: Any
+    trial: int
+    seed: int
+
+    @property
+    def episode_id(self) -> str:
+        """``SUITE/SCENARIO`` plus ``@tN`` when the scenario has several trials."""
+        s = self.scenario
+        return f"{s.suite}/{s.id}" + (f"@t{self.trial}" if s.trials > 1 else "")
+
+
+def plan_episodes(suites: Sequence[Any], seed_offset: int = 0) -> list[EpisodeJob]:
+    """All episodes of the suites, in suite order, scenario order, trial order."""
+    return [
+        EpisodeJob(scenario, trial, scenario.seed + trial + seed_offset)
+        for suite in suites
+        for scenario in suite.scenarios
+        for trial in range(scenario.trials)
+    ]
+
+
+def decimation(scenario: Any, anticipator: Anticipator, source: str = "--anticipator") -> int:
+    """Decision steps per anticipator frame; the anticipator's rate must divide the scenario's exactly."""
+    if anticipator.fps is None or anticipator.fps == scenario.fps:
+        return 1
+    if anticipator.fps > scenario.fps or scenario.fps % anticipator.fps:
+        raise InputError(
+            f"anticipator runs at {anticipator.fps} Hz, scenario {scenario.id!r} at {scenario.fps} Hz: the rates must "
+            "divide exactly (frames are decimated, never resampled)",
+            file=source, field="fps",
+        )
+    return scenario.fps // anticipator.fps
+
+
+# -------------------------------------------------------------------------------------------- components
+
+_COMPONENTS: dict[tuple[str, str], Any] = {}
+
+
+def _component(kind: str, spec: str, factory: Callable[[str], Any]) -> Any:
+    """One instance per process and spec (a learned model loads once per worker, not once per episode)."""
+    key = (kind, spec)
+    if key not in _COMPONENTS:
+        _COMPONENTS[key] = factory(spec)
+    return _COMPONENTS[key]
+
+
+def make_driver(spec: str | None):
+    """The nominal-driver override for a spec (``sb3:<path.zip>``), or None for the scenario's own driver."""
+    if spec is None:
+        return None
+    name, _, path = spec.partition(":")
+    if name != "sb3" or not path:
+        raise InputError(f"expected sb3:<path.zip> (got {spec!r})", file="--driver")
+    from policies.sb3_driver import SB3Driver  # SB3 imports torch: only when asked for
+
+    return SB3Driver.load(path)
+
+
+# --------------------------------------------------------------------------------------------- the loop
+
+
+@dataclass
+class RunOutput:
+    """One simulated run: its step log and, with ``video``, its frames."""
+
+    log: StepLog
+    frames: list[np.ndarray] = field(default_factory=list)
+
+
+def simulate(
+    scenario: Any,
+    seed: int,
+    brake: BrakeConfig,
+    driver: Any = None,
+    anticipator: Anticipator | None = None,
+    policy: Policy | None = None,
+    observers: Sequence[EpisodeObserver] = (),
+    video: bool = False,
+) -> RunOutput:
+    """Run one episode of ``scenario`` closed-loop; without anticipator and policy it is the baseline.
+
+    :param brake: brake actuator parameters handed to the environment at reset
+    :param driver: nominal-driver override (an :class:`envs.drivers.Driver`), None = the scenario's own
+    """
+    from envs.scenario_env import ScenarioEnv
+
+    step_every = decimation(scenario, anticipator) if anticipator is not None else 1
+    env = ScenarioEnv(scenario, driver=driver)
+    try:
+        obs, info = env.reset(seed=seed, options={"brake": brake})
+        truth: StepTruth = info["truth"]
+        episode = info["episode"]
+        if anticipator is not None and policy is not None:
+            anticipator.reset(episode)
+            policy.reset(episode, anticipator.threshold)
+        needs_frames = anticipator is not None and anticipator.needs_frames
+        camera = None
+        if needs_frames or video:
+            from envs.camera import Dashcam
+
+            camera = Dashcam(env.unwrapped.road, episode, width=scenario.camera.width, height=scenario.camera.height)
+        out = RunOutput(StepLog())
+        probability = math.nan if anticipator is None else 0.0
+        was_warning, done, i = False, False, 0
+        while True:
+            fresh = anticipator is not None and i % step_every == 0
+            frame = camera.render(truth) if camera is not None and (video or (needs_frames and fresh)) else None
+            new_p = None
+            if fresh:
+                probability = new_p = float(anticipator.step(frame if needs_frames else None, truth))
+            decision = policy.step(truth, new_p) if policy is not None else Decision(False)
+            out.log.append(truth, probability, decision.warning, decision.brake_demand_ms2)
+            if decision.warning and not was_warning:
+                for observer in observers:
+                    alert = observer.on_warning(episode, truth, probability)
+                    if alert is not None:
+                        out.log.alerts.append({"step": truth.step, "time_s": truth.time_s, "alert": alert})
+            was_warning = decision.warning
+            if video:
+                out.frames.append(frame)
+            if done:
+                return out
+            obs, _, terminated, truncated, info = env.step(np.array([decision.brake_demand_ms2], np.float32))
+            truth = info["truth"]
+            done = bool(terminated or truncated)
+            i += 1
+    finally:
+        env.close()
+
+
+def run_episode(
+    job: EpisodeJob, config: RunConfig, out: Path | None = None, observers: Sequence[EpisodeObserver] = ()
+) -> dict:
+    """Run and score one episode; write its step log (and clip) under ``out``. Exceptions become ``error`` results."""
+    scenario = job.scenario
+    result: dict[str, Any] = {
+        "episode_id": job.episode_id,
+        "suite": scenario.suite,
+        "scenario_id": scenario.id,
+        "family": scenario.family,
+        "trial": job.trial,
+        "seed": job.seed,
+        "params": dict(scenario.params),
+        "scenario_hash": scenario.content_hash(),
+    }
+    try:
+        policy = _component("policy", config.policy, make_policy)
+        anticipator = _component("anticipator", config.anticipator, make_anticipator)
+        driver = _component("driver", config.driver, make_driver) if config.driver else None
+        cache = BaselineCache(config.cache_dir) if config.cache_dir else None
+        key = cache.key(result["scenario_hash"], job.seed, config.driver) if cache else None
+        base_truths = cache.get(key) if cache else None
+        if base_truths is None:
+            base_truths = simulate(scenario, job.seed, BrakeConfig(), driver).log.truths
+            if cache:
+                cache.put(key, base_truths)
+        baseline = StepLog.passive(base_truths)
+        brake = BrakeConfig(latency_s=policy.latency_s, jerk_ms3=policy.jerk_ms3)
+        run = simulate(scenario, job.seed, brake, driver, anticipator, policy, observers, config.video)
+        intervention = run.log
+        result.update(status="ok", error=None, duration_s=intervention.truths[-1].time_s)
+        result.update(score_episode(baseline, intervention, scenario.fps, scenario.expect))
+        result["alerts"] = intervention.alerts
+        if out is not None:
+            write_episode_csv(Path(out) / "episodes" / f"{file_stem(job.episode_id)}.csv.gz", baseline, intervention)
+            if config.video:
+                from envs.camera.video import write_video
+
+                clip = Path(out) / "episodes" / f"{file_stem(job.episode_id)}.mp4"
+                write_video(clip, run.frames, fps=scenario.fps)
+                result["video"] = f"episodes/{clip.name}"
+        for observer in observers:
+            observer.on_episode_end(result, baseline.truths, intervention.truths)
+    except Exception as err:  # one broken episode must not stop the suite
+        result.update(status="error", error=f"{type(err).__name__}: {err}", passed=False,
+                      failures=[f"error: {type(err).__name__}: {err}"])
+        result["traceback"] = traceback.format_exc(limit=8)
+    return result
+
+
+def _run_job(args: tuple[EpisodeJob, RunConfig, Path | None, Sequence[EpisodeObserver]]) -> dict:
+    return run_episode(*args)
+
+
+# ---------------------------------------------------------------------------------------------- a suite
+
+
+def validate(jobs: Sequence[EpisodeJob], config: RunConfig) -> None:
+    """Fail fast, before any episode runs: the specs parse and every scenario's frame rate fits the anticipator."""
+    make_policy(config.policy)
+    anticipator = make_anticipator(config.anticipator)
+    if config.driver:
+        make_driver(config.driver)
+    for job in jobs:
+        decimation(job.scenario, anticipator)
+
+
+def run_suites(
+    suites: Sequence[Any],
+    config: RunConfig,
+    out: Path,
+    *,
+    workers: int = 1,
+    resume: bool = False,
+    observers: Sequence[EpisodeObserver] = (),
+    on_result: Callable[[dict], None] | None = None,
+) -> dict:
+    """Run every episode of ``suites`` and write ``out/results.json``; returns the results document.
+
+    :param workers: processes; results are identical for any number
+    :param resume: skip episodes already recorded in ``out`` (same config required)
+    :param observers: picklable :class:`EpisodeObserver` instances (copied into each worker)
+    :param on_result: called in this process after each finished (or resumed) episode, e.g. a progress bar
+    """
+    if workers < 1:
+        raise InputError(f"must be >= 1 (got {workers})", file="--workers")
+    jobs = plan_episodes(suites, config.seed)
+    validate(jobs, config)
+    identity = {**config.identity(), "suites": [
+        {"suite": s.scenarios[0].suite if s.scenarios else "", "scenarios": [sc.content_hash() for sc in s.scenarios]}
+        for s in suites
+    ]}
+    run_dir = RunDir(out, identity, resume)
+    done = run_dir.finished() if resume else {}
+    results: dict[str, dict] = {}
+    for job in jobs:
+        if job.episode_id in done:
+            results[job.episode_id] = done[job.episode_id]
+            if on_result:
+                on_result(done[job.episode_id])
+    todo = [job for job in jobs if job.episode_id not in results]
+
+    def finish(result: dict) -> None:
+        run_dir.append(result)
+        results[result["episode_id"]] = result
+        if on_result:
+            on_result(result)
+
+    if workers == 1 or len(todo) <= 1:
+        for job in todo:
+            finish(run_episode(job, config, run_dir.out, observers))
+    else:
+        with ProcessPoolExecutor(max_workers=min(workers, len(todo)), mp_context=get_context("spawn")) as pool:
+            pending = {pool.submit(_run_job, (job, config, run_dir.out, tuple(observers))) for job in todo}
+            try:
+                while pending:
+                    finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+                    for future in finished:
+                        finish(future.result())
+            except BaseException:
+                pool.shutdown(wait=False, cancel_futures=True)
+                raise
+
+    episodes = [results[job.episode_id] for job in jobs]
+    expects = {(s.suite, s.id): s.expect for suite in suites for s in suite.scenarios}
+    doc = {
+        "schema_version": SCHEMA_VERSION,
+        "testbed_version": __version__,
+        "created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+        "suites": [
+            {"suite": sc[0].suite, "scenarios": len(sc), "episodes": sum(x.trials for x in sc)}
+            for sc in (list(suite.scenarios) for suite in suites) if sc
+        ],
+        "policy": config.policy,
+        "anticipator": config.anticipator,
+        "driver": config.driver,
+        "seed": config.seed,
+        "episodes": episodes,
+        "summary": summarize(episodes, expects),
+    }
+    run_dir.write_results(doc)
+    return doc
+
