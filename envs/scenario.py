@@ -107,8 +107,8 @@ class Trigger(_Model):
     """When an event fires: exactly one condition; each event fires at most once.
 
     :param time_s: simulation time reached [s]
-    :param gap_m_below: longitudinal bumper-to-bumper gap between ``ref`` and this actor, measured along the
-        ego's heading, below this [m]
+    :param gap_m_below: bumper-to-bumper distance between ``ref`` and this actor, measured along the ego's
+        heading (ahead or behind), below this [m]
     :param ttc_s_below: constant-velocity time to collision of the ego with this actor below this [s]
     :param ego_speed_kmh_below: ego speed below this [km/h]
     :param ref: the other party of ``gap_m_below`` (``"ego"`` or another actor's id)

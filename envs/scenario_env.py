@@ -171,12 +171,25 @@ class ScenarioEnv(gym.Env):
         if ego.crashed and self._collision is None:
             other = ego.contact
             rel = ego.velocity - other.velocity
-            self._collision = Collision(time_s=self._tick / self.scenario.physics_hz, actor_id=other.actor_id,
+            self._collision = Collision(time_s=self._contact_time(rel), actor_id=other.actor_id,
                                         impact_speed_ms=float(np.hypot(*rel)), ego_speed_ms=float(ego.speed))
+
+    def _contact_time(self, rel_velocity: np.ndarray) -> float:
+        """Time of first contact within the tick that just ended: its end, less the predicted overlap depth over
+        the closing speed along the overlap axis (when highway-env predicted the contact)."""
+        t_end = self._tick / self.scenario.physics_hz
+        depth = self.ego.contact_depth
+        if depth is None or not np.any(depth):
+            return t_end
+        norm = float(np.hypot(*depth))
+        closing = abs(float(rel_velocity @ depth)) / norm
+        if closing <= 1e-9:
+            return t_end
+        return t_end - min(norm / closing, self.dt)
 
     def _fire_events(self, now: float) -> None:
         for actor in self._scripted_vehicles:
-            pending = self._events[actor.actor_id]
+            pending = self._events.get(actor.actor_id)
             if not pending:
                 continue
             remaining = []
@@ -195,7 +208,7 @@ class ScenarioEnv(gym.Env):
             return self.ego.speed / KMH < when.ego_speed_kmh_below
         if kind == "gap_m_below":
             ref = self.ego if when.ref == "ego" else self._by_id[when.ref]
-            return self._signed_gap(ref, actor) < when.gap_m_below
+            return abs(self._signed_gap(ref, actor)) < when.gap_m_below
         gap = self._signed_gap(self.ego, actor)
         closing = float(np.dot(self.ego.velocity - actor.velocity, self.ego.direction))
         return gap >= 0.0 and closing > 0.0 and gap / closing < when.ttc_s_below
@@ -378,3 +391,24 @@ class ScenarioEnv(gym.Env):
                t.ego.accel_ms2, lateral, t.brake_decel_ms2]
         return np.clip(np.array(raw, dtype=np.float64), OBS_LOW, OBS_HIGH).astype(np.float32)
 
+
+
+def rollout(scenario: Scenario, seed: int | None = None, demand=None, brake: BrakeConfig | None = None,
+            driver: Driver | None = None) -> list[StepTruth]:
+    """Run one episode to its end and return the ground truth of every decision step (reset included).
+
+    :param demand: brake demand per step, ``demand(truth) -> float`` [m/s²], from the latest truth; None = no
+        intervention (the baseline)
+    :param brake: actuator parameters (default ``BrakeConfig()``)
+    """
+    env = ScenarioEnv(scenario, driver=driver)
+    _, info = env.reset(seed=scenario.seed if seed is None else seed,
+                        options={"brake": brake or BrakeConfig()})
+    truths = [info["truth"]]
+    action = np.zeros(1, dtype=np.float32)
+    while True:
+        action[0] = 0.0 if demand is None else demand(truths[-1])
+        _, _, terminated, truncated, info = env.step(action)
+        truths.append(info["truth"])
+        if terminated or truncated:
+            return truths

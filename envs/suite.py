@@ -9,7 +9,8 @@ A suite file holds ``suite`` (id), ``description``, ``defaults`` (deep-merged un
 * ``perturb: {PATH: [delta | value, ...]}`` — robustness variants next to the nominal one, one change at a time:
   numbers are added to the nominal value (speed ±5 km/h), anything else replaces it (``lighting: [night_unlit]``).
 
-``perturb`` combines with ``matrix`` or ``sample`` (applied to each of their variants). A PATH is dotted, with
+``perturb`` combines with ``matrix`` or ``sample`` (applied to each of their variants). A ``matrix`` or ``sample``
+key may link several paths with ``|`` to sweep them together (``ego.speed_kmh|actors.target.speed_kmh``). A PATH is dotted, with
 list indices or actor ids: ``ego.speed_kmh``, ``actors[0].lateral_m``, ``actors.target.events[0].do.brake.decel_ms2``.
 Ids are templated with ``{PATH}`` or ``{last_name}`` placeholders (``ccrs-{speed_kmh}kmh``); without placeholders
 the sweep values are appended. Every problem raises :class:`envs.errors.InputError` naming file and field.
@@ -150,8 +151,9 @@ def _expand_entry(entry: dict, defaults: dict, suite_id: str, fname: str, where:
     expanded: list[tuple[str, dict, dict]] = []
     for params in variants:
         data = copy.deepcopy(merged)
-        for p, value in params.items():
-            _set_path(data, p, value, fname, f"{where}.{'matrix' if 'matrix' in entry else 'sample'}.{p}")
+        for key, value in params.items():
+            for p in key.split("|"):
+                _set_path(data, p, value, fname, f"{where}.{'matrix' if 'matrix' in entry else 'sample'}.{key}")
         expanded.append((_format_id(base_id, params, bool(entry.get("matrix") or entry.get("sample")), fname, where),
                          data, params))
     if "perturb" in entry:
@@ -159,7 +161,8 @@ def _expand_entry(entry: dict, defaults: dict, suite_id: str, fname: str, where:
     out = []
     for sid, data, params in expanded:
         data["id"], data["suite"] = sid, suite_id
-        data["params"] = {**data.get("params", {}), **{p: _plain(v) for p, v in params.items()}}
+        data["params"] = {**data.get("params", {}),
+                          **{p: _plain(v) for key, v in params.items() for p in key.split("|")}}
         out.append(_validate(data, fname, where, sid if len(expanded) > 1 else None))
     return out
 
@@ -224,7 +227,10 @@ def _perturb(item: tuple[str, dict, dict], spec: Any, fname: str, where: str) ->
         f = f"{where}.{p}"
         if not isinstance(changes, list) or not changes:
             raise InputError(f"must be a non-empty list (got {_kind(changes)})", file=fname, field=f)
-        nominal = _get_path(data, p, fname, f)
+        try:
+            nominal = _get_path(data, p, fname, f)
+        except InputError:  # not written in the file: the model's default
+            nominal = _get_path(_defaults_view(data, sid, fname, where), p, fname, f)
         for change in changes:
             variant = copy.deepcopy(data)
             if _is_number(change):
@@ -233,10 +239,18 @@ def _perturb(item: tuple[str, dict, dict], spec: Any, fname: str, where: str) ->
                 value = _plain(round(nominal + change, 6))
                 label = f"{_short(p)}{'+' if change >= 0 else ''}{_fmt(change)}"
             else:
-                value, label = change, f"{_short(p)}={_fmt(change)}"
+                value, label = change, f"{_short(p)}-{_fmt(change)}"
             _set_path(variant, p, value, fname, f)
             out.append((f"{sid}~{label}", variant, {**params, p: value, "perturb": label}))
     return out
+
+
+def _defaults_view(data: dict, sid: str, fname: str, where: str) -> dict:
+    """The entry as the validated model sees it, defaults filled in."""
+    try:
+        return Scenario.model_validate({**data, "id": sid}).model_dump(mode="json")
+    except ValidationError as err:
+        raise _input_error(err, fname, where.rsplit(".", 1)[0]) from None
 
 
 def _format_id(template: str, params: dict, sweep: bool, fname: str, where: str) -> str:
@@ -319,7 +333,8 @@ def _set_path(data: dict, p: str, value: Any, fname: str, where: str) -> None:
 
 
 def _short(p: str) -> str:
-    return str(_split_path(p)[-1]) if _TOKEN.match(str(p).split(".")[-1]) else str(p)
+    """Last name of a (first) path: ``actors[0].lateral_m`` → ``lateral_m``."""
+    return str(p).split("|")[0].split(".")[-1].split("[")[0]
 
 
 def deep_merge(base: dict, over: dict) -> dict:
@@ -414,10 +429,6 @@ def check_scenario(sc: Scenario) -> tuple[str, str] | None:
                     return f"{ef}.do.change_lane.to_lane", f"unknown lane {event.do.change_lane.to_lane} (the road has {lane_text})"
             if kind == "cross" and road.kind != "intersection":
                 return f"{ef}.do.cross", f"cross needs an intersection road (got {road.kind})"
-            if kind == "brake" and event.do.brake.to_speed_kmh >= max(a.speed_kmh, 1e-9) and a.speed_kmh > 0 and not any(
-                    e.do.kind in ("accelerate", "cross") for e in a.events):
-                return f"{ef}.do.brake.to_speed_kmh", (f"must be below the actor's speed {a.speed_kmh:g} km/h "
-                                                        f"(got {event.do.brake.to_speed_kmh:g})")
     return None
 
 
@@ -436,7 +447,7 @@ _MESSAGES = {
     "extra_forbidden": lambda e: "unknown key",
     "missing": lambda e: "required",
     "literal_error": lambda e: f"must be one of {e['ctx']['expected']} (got {e['input']!r})",
-    "string_pattern_mismatch": lambda e: f"may only contain letters, digits and _ . - (got {e['input']!r})",
+    "string_pattern_mismatch": lambda e: f"may only contain letters, digits and _ . - + ~ (got {e['input']!r})",
 }
 
 
@@ -490,3 +501,57 @@ def _fmt(v: Any) -> str:
 
 def _kind(x: Any) -> str:
     return {dict: "a mapping", list: "a list", str: "a string", type(None): "nothing"}.get(type(x), type(x).__name__)
+
+
+# ------------------------------------------------------------------------------------------------ schema
+
+
+def suite_json_schema() -> dict:
+    """JSON Schema of a suite file, generated from the models (published as ``scenarios/schema.json``).
+
+    Fields a scenario needs may come from ``defaults``, so nested objects list no required keys; the loader
+    checks completeness after the merge.
+    """
+    entry = _strip_required(Scenario.model_json_schema())
+    defs = entry.pop("$defs", {})
+    props = {k: v for k, v in entry["properties"].items() if k not in ("suite", "params")}
+    defaults = {"type": "object", "title": "ScenarioDefaults", "additionalProperties": False,
+                "description": "Deep-merged under every scenario entry (mappings merge, lists replace).",
+                "properties": {k: v for k, v in props.items() if k != "id"}}
+    sweeps = {
+        "matrix": {"type": "object", "minProperties": 1, "additionalProperties": {"type": "array", "minItems": 1},
+                   "description": "Grid over dotted parameter paths (PATH or PATH|PATH: [values])."},
+        "sample": {"type": "object", "additionalProperties": False, "required": ["n", "ranges"],
+                   "description": "N seeded random draws: PATH: [lo, hi] or {choice: [...]}.",
+                   "properties": {"n": {"type": "integer", "minimum": 1, "maximum": 10000},
+                                  "seed": {"type": "integer", "minimum": 0},
+                                  "ranges": {"type": "object", "minProperties": 1}}},
+        "perturb": {"type": "object", "minProperties": 1, "additionalProperties": {"type": "array", "minItems": 1},
+                    "description": "One-at-a-time robustness variants: numeric deltas or replacement values."},
+    }
+    entry_schema = {"type": "object", "title": "ScenarioEntry", "additionalProperties": False,
+                    "description": entry.get("description", ""), "properties": {**props, **sweeps}}
+    schema = {
+        "$schema": "https://json-schema.org/draft/2020-12/schema",
+        "title": "Anticipation Testbed suite file",
+        "type": "object",
+        "additionalProperties": False,
+        "required": ["suite", "scenarios"],
+        "properties": {
+            "suite": SuiteFile.model_json_schema()["properties"]["suite"],
+            "description": {"type": "string"},
+            "defaults": {"$ref": "#/$defs/ScenarioDefaults"},
+            "scenarios": {"type": "array", "minItems": 1, "items": {"$ref": "#/$defs/ScenarioEntry"}},
+        },
+        "$defs": {**defs, "ScenarioEntry": entry_schema, "ScenarioDefaults": defaults},
+    }
+    return schema
+
+
+def _strip_required(node: Any) -> Any:
+    """A copy of a pydantic-generated schema without ``required`` lists."""
+    if isinstance(node, dict):
+        return {k: _strip_required(v) for k, v in node.items() if not (k == "required" and isinstance(v, list))}
+    if isinstance(node, list):
+        return [_strip_required(v) for v in node]
+    return node

@@ -89,6 +89,7 @@ class EgoVehicle(_Body, ControlledVehicle):
         self.dt = 1.0 / physics_hz
         self.accel_cmd_ms2 = 0.0
         self.contact: RoadObject | None = None
+        self.contact_depth: np.ndarray | None = None
 
     def act(self, action=None) -> None:
         """Lane-keeping steering from highway-env, our acceleration (never below a stop within the tick)."""
@@ -104,11 +105,18 @@ class EgoVehicle(_Body, ControlledVehicle):
         self.speed = max(self.speed, 0.0)
 
     def handle_collisions(self, other: RoadObject, dt: float = 0) -> None:
-        """highway-env's collision test; remembers the first body the ego touched."""
+        """highway-env's collision test; remembers the first body the ego touches.
+
+        highway-env predicts contact one tick ahead (constant velocities) and records the predicted overlap as
+        an impact displacement (half of it for vehicle pairs); :attr:`contact_depth` keeps that overlap vector
+        so the environment can place the contact within the tick.
+        """
         had_impact = self.impact is not None
         super().handle_collisions(other, dt)
         if self.contact is None and (self.crashed or (self.impact is not None and not had_impact)):
             self.contact = other
+            if self.impact is not None and not had_impact:
+                self.contact_depth = self.impact * (1.0 if isinstance(other, Obstacle) else 2.0)
 
 
 class ActorVehicle(_Body, IDMVehicle):

@@ -32,8 +32,21 @@ def flops_per_frame(model: DualBranchModel, frames: int | None = None) -> float:
     return counter.get_total_flops() / t
 
 
-def streaming_ms_per_step(model: DualBranchModel, steps: int = 200, seed: int = 0) -> float:
-    """Mean wall time of :meth:`DualBranchModel.step` [ms] with a full window of history."""
+def streaming_ms_per_step(model: DualBranchModel, steps: int = 200, seed: int = 0, threads: int = 1) -> float:
+    """Mean wall time of :meth:`DualBranchModel.step` [ms] with a full window of history, on ``threads`` threads.
+
+    One thread by default: a step is a handful of small matrix-vector products, which extra threads only slow down
+    on a shared CPU.
+    """
+    previous = torch.get_num_threads()
+    torch.set_num_threads(threads)
+    try:
+        return _time_steps(model, steps, seed)
+    finally:
+        torch.set_num_threads(previous)
+
+
+def _time_steps(model: DualBranchModel, steps: int, seed: int) -> float:
     gen = torch.Generator().manual_seed(seed)
     feats = torch.randn(model.config.window + steps, model.config.input_dim, generator=gen)
     model.eval()

@@ -33,8 +33,15 @@ class LearnedAnticipator(Anticipator):
         self.last_similarities: np.ndarray | None = None
 
     @classmethod
-    def from_checkpoint(cls, path: str | Path, vgg16_weights: str | Path | None = None, **_: object) -> "LearnedAnticipator":
-        """Load ``path``; ``vgg16_weights`` locates VGG-16 for checkpoints trained on vgg16 features."""
+    def from_checkpoint(cls, path: str | Path, vgg16_weights: str = "",
+                        threshold: float | None = None) -> "LearnedAnticipator":
+        """Load ``path``.
+
+        :param vgg16_weights: VGG-16 weights file for vgg16 checkpoints ("" = torchvision's cache)
+        :param threshold: warning threshold in probability space instead of the learned σ(τ) (another operating point)
+        """
+        if threshold is not None and not 0.0 < threshold < 1.0:
+            raise InputError(f"must be in (0, 1) (got {threshold})", field="threshold", file=f"model:{path}")
         ckpt = load_checkpoint(path)
         name = ckpt.encoder
         if name is None:
@@ -43,11 +50,14 @@ class LearnedAnticipator(Anticipator):
         if name == "simcnn":
             encoder: FrameEncoder = SimCNNEncoder(state_dict=ckpt.encoder_state or None)
         else:
-            encoder = get_frame_encoder(name, vgg16_weights)
+            encoder = get_frame_encoder(name, vgg16_weights or None)
         if encoder.dim != ckpt.model.config.input_dim:
             raise InputError(f"{name} gives {encoder.dim}-d features but the model expects "
                              f"{ckpt.model.config.input_dim}-d", file=str(path), field="encoder")
-        return cls(ckpt.model, encoder, ckpt.fps, f"model:{path}")
+        anticipator = cls(ckpt.model, encoder, ckpt.fps, f"model:{path}")
+        if threshold is not None:
+            anticipator.threshold = threshold
+        return anticipator
 
     def reset(self, episode: EpisodeInfo) -> None:
         self.model.reset()

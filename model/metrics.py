@@ -215,7 +215,7 @@ def evaluate(
         scale = float(np.mean(pos_toas)) / fps if pos_toas.size else t / fps
         pts = [p for p in _points(segs, labels, toas, fps, thresholds, seconds=False, keep_empty=True)
                if p.recall > 0]
-    if not pts:  # every threshold above all scores: only reachable with a grid that starts above them
+    if not pts:  # empty grid: every scored probability is 1.0 (ustring stops below 1.0)
         return _nan_result(mode, n, n_pos)
     rec, prec, time = _groups(pts)
     ap = _trapezoid_ap(rec, prec)

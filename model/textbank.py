@@ -46,7 +46,7 @@ def content_hash(classes: dict[str, list[str]], encoder: str) -> str:
     return hashlib.sha256(payload.encode("utf-8")).hexdigest()
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class TextBank:
     """Class embeddings of a report bank.
 

@@ -116,15 +116,12 @@ def _component(kind: str, spec: str, factory: Callable[[str], Any]) -> Any:
 
 
 def make_driver(spec: str | None):
-    """The nominal-driver override for a spec (``sb3:<path.zip>``), or None for the scenario's own driver."""
+    """The nominal-driver override for a spec (``sb3:<path.zip>[,algo=PPO]``), or None for the scenario's own."""
     if spec is None:
         return None
-    name, _, path = spec.partition(":")
-    if name != "sb3" or not path:
-        raise InputError(f"expected sb3:<path.zip> (got {spec!r})", file="--driver")
-    from policies.sb3_driver import SB3Driver  # SB3 imports torch: only when asked for
+    from policies.sb3_driver import make_sb3_driver  # SB3 imports torch: only when asked for
 
-    return SB3Driver.load(path)
+    return make_sb3_driver(spec)
 
 
 # --------------------------------------------------------------------------------------------- the loop
@@ -167,9 +164,9 @@ def simulate(
         needs_frames = anticipator is not None and anticipator.needs_frames
         camera = None
         if needs_frames or video:
-            from envs.camera import Dashcam
+            from envs.camera.dashcam import Dashcam
 
-            camera = Dashcam(env.unwrapped.road, episode, width=scenario.camera.width, height=scenario.camera.height)
+            camera = Dashcam(env.unwrapped.road, episode)  # size from the scenario's camera block
         out = RunOutput(StepLog())
         probability = math.nan if anticipator is None else 0.0
         was_warning, done, i = False, False, 0
@@ -288,8 +285,7 @@ def run_suites(
     jobs = plan_episodes(suites, config.seed)
     validate(jobs, config)
     identity = {**config.identity(), "suites": [
-        {"suite": s.scenarios[0].suite if s.scenarios else "", "scenarios": [sc.content_hash() for sc in s.scenarios]}
-        for s in suites
+        {"suite": s.suite, "scenarios": [sc.content_hash() for sc in s.scenarios]} for s in suites
     ]}
     run_dir = RunDir(out, identity, resume)
     done = run_dir.finished() if resume else {}
@@ -329,8 +325,9 @@ def run_suites(
         "testbed_version": __version__,
         "created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
         "suites": [
-            {"suite": sc[0].suite, "scenarios": len(sc), "episodes": sum(x.trials for x in sc)}
-            for sc in (list(suite.scenarios) for suite in suites) if sc
+            {"suite": s.suite, "file": str(getattr(s, "path", "")) or None, "scenarios": len(s.scenarios),
+             "episodes": sum(x.trials for x in s.scenarios)}
+            for s in suites
         ],
         "policy": config.policy,
         "anticipator": config.anticipator,

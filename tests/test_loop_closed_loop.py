@@ -99,7 +99,7 @@ def test_false_warning_and_false_activation_on_a_safe_scenario(tmp_path):
 
 
 def test_anticipator_rate_must_divide_the_scenario_rate():
-    suite = SimpleNamespace(scenarios=[ccrs()])
+    suite = SimpleNamespace(suite="loop", scenarios=[ccrs()])
     with pytest.raises(InputError, match="anticipator runs at 15 Hz, scenario 'ccrs' at 20 Hz"):
         run_suites([suite], RunConfig(anticipator="ttc-oracle:fps=15"), out=None)
     r = run_episode(EpisodeJob(ccrs(), 0, 0), RunConfig(anticipator="ttc-oracle:fps=10"))
@@ -111,7 +111,7 @@ def _comparable(doc):
 
 
 def test_workers_two_equals_one_and_cache_hits_are_identical(tmp_path):
-    suite = SimpleNamespace(scenarios=[ccrs(sid=f"ccrs-{g}", gap_m=g) for g in (30.0, 60.0)] + [safe_follow()])
+    suite = SimpleNamespace(suite="loop", scenarios=[ccrs(sid=f"ccrs-{g}", gap_m=g) for g in (30.0, 60.0)] + [safe_follow()])
     config = RunConfig(policy="driver:miss_prob=0.5", anticipator="noisy-oracle:noise_std=0.5", cache_dir=tmp_path / "c")
     one = run_suites([suite], config, tmp_path / "one")
     assert len(list((tmp_path / "c").glob("*.json.gz"))) == 3

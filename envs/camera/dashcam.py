@@ -182,11 +182,11 @@ class Dashcam:
         colours: list,
         order: np.ndarray | range | list[int],
         runs: np.ndarray | None = None,
-    ) -> np.ndarray:
+    ) -> None:
         """Fill convex polygons ``polys[i]`` (camera coordinates ``(N, K, 3)``, clipped at the near plane) for ``i``
         in ``order``, in that order, with ``colours[i]``. Consecutive polygons with the same ``runs`` id (which must
-        not overlap each other) go to OpenCV in one call. Returns the fixed-point pixels ``(N, 2K, 2)``."""
-        pix, valid = self.camera.pixels(polys, SHIFT)
+        not overlap each other) go to OpenCV in one call."""
+        pix, valid, clipped = self.camera.pixels(polys, SHIFT)
         order = [i for i in order if valid[i]]
         k = 0
         while k < len(order):
@@ -196,25 +196,27 @@ class Dashcam:
                 while end < len(order) and runs[order[end]] == runs[i]:
                     end += 1
             if end - k == 1:
-                cv2.fillConvexPoly(img, pix[i], colours[i], cv2.LINE_8, SHIFT)
+                cv2.fillConvexPoly(img, clipped.get(i, pix[i]), colours[i], cv2.LINE_8, SHIFT)
+            elif clipped:
+                cv2.fillPoly(img, [clipped.get(j, pix[j]) for j in order[k:end]], colours[i], cv2.LINE_8, SHIFT)
             else:
                 cv2.fillPoly(img, pix[order[k:end]], colours[i], cv2.LINE_8, SHIFT)
             k = end
-        return pix
 
     def _draw_ground(self, img: np.ndarray, pose: Pose) -> None:
+        """Ground quads near enough and inside the frustum (tested on bounding circles first), in layer order."""
         cam = self.camera
         if not len(self.mesh.quads):
             return
-        reach = cam.far_m + self._quad_radius
-        near = np.flatnonzero(
-            (self._quad_centre[:, 0] - pose.x_m) ** 2 + (self._quad_centre[:, 1] - pose.y_m) ** 2 <= reach**2
-        )
         rot, offset = cam.world_to_camera(pose)
-        pts = self.mesh.quads[near] @ rot[:, :2].T + offset
-        keep = np.flatnonzero(cam.visible(pts))
-        ids = near[keep]
-        self._paint(img, pts[keep], [self._quad_rgb[i] for i in ids], range(len(ids)), self.mesh.strips[ids])
+        centre = self._quad_centre @ rot[:, :2].T + offset
+        r = self._quad_radius
+        depth = centre[:, 2]
+        ids = np.flatnonzero(
+            (depth + r >= cam.near_m) & (depth - r <= cam.far_m) & (np.abs(centre[:, 0]) <= cam.tan_x * (np.maximum(depth, 0.0) + r) + r)
+        )
+        pts = self.mesh.quads[ids] @ rot[:, :2].T + offset
+        self._paint(img, pts, [self._quad_rgb[i] for i in ids], range(len(ids)), self.mesh.strips[ids])
 
     def _shade(self, pose: Pose, x_m: float, y_m: float, z_m: float = 0.0) -> tuple[float, np.ndarray, float]:
         """Light and haze at a world point: (gain, add RGB, haze fraction) so that ``rgb * gain + add``."""
@@ -337,23 +339,24 @@ class Dashcam:
             streaks[:, 2:, 2] = -(z1 + 2.5 * (z1 - z0) + 0.4)[:, None]
             tone = (colour[emissive] * 0.45 + np.array(look.surface) * gain * 0.55).clip(0, 255).tolist()
             self._paint(img, streaks @ m.T + t, tone, range(len(tone)))
-        pix, valid = self.camera.pixels(quads @ m.T + t, SHIFT)
-        size = np.ptp(pix, axis=1).max(axis=1) / _SCALE
-        centre = pix.mean(axis=1) / _SCALE
+        pix, valid, clipped = self.camera.pixels(quads @ m.T + t, SHIFT)
+        centres = pix.mean(axis=1) / _SCALE
+        sizes = np.ptp(pix, axis=1).max(axis=1) / _SCALE
+        lit_colour = colour.tolist()
         for j in np.flatnonzero(valid):
-            colour_j = colour[j].tolist()
-            if size[j] < 1.5:
+            poly = clipped.get(j, pix[j])
+            if j not in clipped and sizes[j] < 1.5:
                 if emissive[j]:
-                    x, y = np.rint(centre[j]).astype(int)
-                    cv2.circle(img, (int(x), int(y)), 1 if glow else 0, colour_j, -1)
+                    x, y = np.rint(centres[j]).astype(int)
+                    cv2.circle(img, (int(x), int(y)), 1 if glow else 0, lit_colour[j], -1)
                 continue
-            if emissive[j] and glow:
-                cx = int(np.clip(centre[j, 0], 0, self.width - 1))
-                cy = int(np.clip(centre[j, 1], 0, self.height - 1))
+            if emissive[j] and glow and j not in clipped:
+                cx = int(np.clip(centres[j, 0], 0, self.width - 1))
+                cy = int(np.clip(centres[j, 1], 0, self.height - 1))
                 halo_rgb = (0.5 * colour[j] + 0.5 * img[cy, cx]).clip(0, 255).tolist()
-                halo = np.rint(centre[j] * _SCALE + 1.9 * (pix[j] - centre[j] * _SCALE)).astype(np.int32)
+                halo = np.rint(centres[j] * _SCALE + 1.9 * (poly - centres[j] * _SCALE)).astype(np.int32)
                 cv2.fillConvexPoly(img, halo, halo_rgb, cv2.LINE_8, SHIFT)
-            cv2.fillConvexPoly(img, pix[j], colour_j, cv2.LINE_8, SHIFT)
+            cv2.fillConvexPoly(img, poly, lit_colour[j], cv2.LINE_8, SHIFT)
 
     def _draw_street_light(self, img: np.ndarray, pose: Pose, foot: tuple[float, float]) -> None:
         """A pole with its lamp on top, both billboards facing the camera."""

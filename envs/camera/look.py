@@ -66,7 +66,7 @@ class Look:
     def illumination(self, ahead_m: np.ndarray | float, right_m: np.ndarray | float) -> np.ndarray | float:
         """Light falling on a point ``ahead_m`` ahead of and ``right_m`` right of the camera (1 = daylight).
 
-        Ambient light plus the ego's low-beam cone: about ±18° wide, fading in over the first 10 m and with the
+        Ambient light plus the ego's low-beam cone: about ±18° wide, fading in over the first 6 m and with the
         square of the distance beyond 30 m.
         """
         ahead = np.maximum(np.asarray(ahead_m, dtype=np.float64), 1e-3)
@@ -74,7 +74,7 @@ class Look:
             return np.minimum(1.0, self.ambient + 0.0 * ahead)
         angle = np.arctan2(np.asarray(right_m, dtype=np.float64), ahead)
         cone = np.exp(-((angle / 0.32) ** 2))
-        fade_in = np.clip((ahead - 2.0) / 8.0, 0.0, 1.0)
+        fade_in = np.clip((ahead - 1.0) / 5.0, 0.0, 1.0)
         falloff = np.minimum(1.0, (30.0 / ahead) ** 2)
         return np.minimum(1.0, self.ambient + self.headlights * cone * fade_in * falloff)
 

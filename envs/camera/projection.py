@@ -52,7 +52,8 @@ class Pinhole:
         # half-widths of the frustum per metre of depth, with a margin so that polygons touching the edge are kept
         self.tan_x = (self.cx + 2.0) / self.focal_px
         self.tan_y = (self.cy + 2.0) / self.focal_px
-        self._guard = 4.0 * self.tan_x
+        # |X / Z| bound that keeps fixed-point pixel coordinates (up to 4 fractional bits) below 2^30
+        self._guard = float(2**26) / self.focal_px
 
     @property
     def horizon_row(self) -> float:
@@ -84,21 +85,38 @@ class Pinhole:
         x, y, z = np.broadcast_arrays(np.asarray(x, np.float64), np.asarray(y, np.float64), np.asarray(z, np.float64))
         return np.stack((x, y, z), axis=-1) @ rot.T + offset
 
-    def pixels(self, polygons: np.ndarray, shift: int) -> tuple[np.ndarray, np.ndarray]:
-        """Clip polygons ``(N, K, 3)`` (camera coordinates) at the near plane and project them to OpenCV fixed-point
-        pixel coordinates with ``shift`` fractional bits: ``(int32 (N, 2K, 2), valid (N,))``."""
-        clipped, valid = clip_plane(polygons, np.array((0.0, 0.0, 1.0)), self.near_m)
-        # guard band: keep |X| <= 4 frustum half-widths so that fixed-point coordinates cannot overflow
-        for side in (1.0, -1.0):
-            if (np.abs(clipped[..., 0]) > self._guard * np.maximum(clipped[..., 2], self.near_m)).any():
-                clipped, inside = clip_plane(clipped, np.array((side, 0.0, self._guard)), 0.0)
-                valid &= inside
+    def pixels(self, polygons: np.ndarray, shift: int) -> tuple[np.ndarray, np.ndarray, dict[int, np.ndarray]]:
+        """Project polygons ``(N, K, 3)`` (camera coordinates) to OpenCV fixed-point pixel coordinates with ``shift``
+        fractional bits, clipping those that cross the near plane or leave a guard band so wide (``|X / Z| <= 2^26 /
+        focal_px``) that fixed-point coordinates cannot overflow; OpenCV clips the rest to the image.
+
+        :return: ``(pixels, valid, clipped)``: int32 ``(N, K, 2)`` for the polygons needing no clip, whether anything
+            of each polygon is left, and the clipped polygons' pixels by index (they have more vertices)
+        """
+        depth = polygons[..., 2]
+        reach = self._guard * np.maximum(depth, self.near_m)
+        easy = (depth.min(axis=-1) >= self.near_m) & (np.abs(polygons[..., 0]) <= reach).all(axis=-1)
+        pix = self._fixed(polygons, shift)
+        valid = np.ones(len(polygons), dtype=bool)
+        hard = np.flatnonzero(~easy)
+        clipped_pix: dict[int, np.ndarray] = {}
+        if len(hard):
+            clipped, ok = clip_plane(polygons[hard], np.array((0.0, 0.0, 1.0)), self.near_m)
+            for side in (1.0, -1.0):
+                if (side * clipped[..., 0] < -self._guard * clipped[..., 2]).any():
+                    clipped, inside = clip_plane(clipped, np.array((side, 0.0, self._guard)), 0.0)
+                    ok &= inside
+            valid[hard] = ok
+            clipped_pix = dict(zip(hard.tolist(), self._fixed(clipped, shift)))
+        return pix, valid, clipped_pix
+
+    def _fixed(self, polygons: np.ndarray, shift: int) -> np.ndarray:
         scale = float(1 << shift)
-        inv = (self.focal_px * scale) / np.maximum(clipped[..., 2], self.near_m)
-        pix = np.empty(clipped.shape[:-1] + (2,), dtype=np.int32)
-        np.rint(self.cx * scale + clipped[..., 0] * inv, out=pix[..., 0], casting="unsafe")
-        np.rint(self.cy * scale + clipped[..., 1] * inv, out=pix[..., 1], casting="unsafe")
-        return pix, valid
+        inv = (self.focal_px * scale) / np.maximum(polygons[..., 2], self.near_m)
+        pix = np.empty(polygons.shape[:-1] + (2,), dtype=np.int32)
+        np.rint(self.cx * scale + polygons[..., 0] * inv, out=pix[..., 0], casting="unsafe")
+        np.rint(self.cy * scale + polygons[..., 1] * inv, out=pix[..., 1], casting="unsafe")
+        return pix
 
     def project(self, cam: np.ndarray) -> np.ndarray:
         """Camera coordinates ``(..., 3)`` with Z > 0 → pixel coordinates ``(..., 2)`` [px]."""
@@ -126,11 +144,12 @@ def clip_plane(polygons: np.ndarray, normal: np.ndarray, offset: float) -> tuple
     :return: ``(clipped (N, 2K, 3), valid (N,))``; ``valid`` is False where nothing is inside the half-space
     """
     count, corners = polygons.shape[:2]
-    nxt = np.roll(polygons, -1, axis=1)
+    following = (np.arange(corners) + 1) % corners
+    nxt = polygons[:, following]
     dist = polygons @ normal - offset
-    dist_next = np.roll(dist, -1, axis=1)
-    inside, inside_next = dist >= 0.0, dist_next >= 0.0
-    crossing = inside != inside_next
+    dist_next = dist[:, following]
+    inside = dist >= 0.0
+    crossing = inside != (dist_next >= 0.0)
     t = np.where(crossing, dist / np.where(crossing, dist - dist_next, 1.0), 0.0)
     cut = polygons + t[..., None] * (nxt - polygons)
     candidates = np.stack((polygons, cut), axis=2).reshape(count, 2 * corners, 3)
@@ -138,5 +157,5 @@ def clip_plane(polygons: np.ndarray, normal: np.ndarray, offset: float) -> tuple
     index = np.where(keep, np.arange(2 * corners), -1)
     filled = np.maximum.accumulate(index, axis=1)
     filled = np.where(filled < 0, index.max(axis=1, keepdims=True), filled)
-    clipped = np.take_along_axis(candidates, np.maximum(filled, 0)[..., None], axis=1)
+    clipped = candidates[np.arange(count)[:, None], np.maximum(filled, 0)]
     return clipped, inside.any(axis=1)

@@ -4,7 +4,7 @@
   (the paper's extractor leaves dropout on), Resize(256) → CenterCrop(224) → ImageNet normalisation. 4096-d. Weights:
   a given file, else torchvision's cache (``$TORCH_HOME/hub/checkpoints/vgg16-397923af.pth``). About 0.4 s a frame on
   this CPU: correct, but slow for the closed loop.
-* ``simcnn`` — a small frozen CNN for simulator frames at 112×112: five strided convolutions with ReLU and a 4×4
+* ``simcnn`` — a small frozen CNN for simulator frames at 112×112: five strided 3×3 convolutions with ReLU and a 4×4
   spatial average pool, 1024-d, weights from a fixed seed (random convolutional features keep where things are in the
   image — which is what a rendered lead vehicle's growth looks like) or from a file.
 """
@@ -48,10 +48,13 @@ def load_state_dict_file(path: str | Path) -> dict[str, torch.Tensor]:
     return state
 
 
-def load_into(module: nn.Module, state: dict[str, torch.Tensor], path: str | Path) -> None:
-    """``load_state_dict(strict=True)`` with mismatches reported as one InputError line."""
+def load_into(module: nn.Module, state: dict[str, torch.Tensor], path: str | Path, assign: bool = False) -> None:
+    """``load_state_dict(strict=True)`` with mismatches reported as one InputError line.
+
+    :param assign: take the given tensors as the parameters (for a module built on the meta device)
+    """
     try:
-        module.load_state_dict(state, strict=True)
+        module.load_state_dict(state, strict=True, assign=assign)
     except RuntimeError as err:
         first = str(err).strip().splitlines()
         raise InputError(f"weights do not fit {type(module).__name__}: {' '.join(first[:3])[:300]}",
@@ -101,8 +104,9 @@ class Vgg16Fc7(FrameEncoder):
             raise InputError(
                 "VGG-16 weights not found; pass a file (torchvision's vgg16-397923af.pth, or a safetensors copy) or "
                 "place it in torchvision's cache", file=str(path), field="vgg16 weights")
-        net = vgg16(weights=None)
-        load_into(net, load_state_dict_file(path), path)
+        with torch.device("meta"):  # no point initialising 138 M parameters that the file replaces
+            net = vgg16(weights=None)
+        load_into(net, {k: v.float() for k, v in load_state_dict_file(path).items()}, path, assign=True)
         # features → avgpool → flatten → fc6, ReLU, Dropout, fc7 (pre-ReLU)
         net.classifier = net.classifier[:4]
         self._net = net.eval()
@@ -129,10 +133,10 @@ class SimCNN(nn.Module):
 
     def __init__(self) -> None:
         super().__init__()
-        chans = (3, 16, 24, 32, 48, 64)
+        chans = (3, 8, 16, 32, 48, 64)
         layers: list[nn.Module] = []
-        for i, (cin, cout) in enumerate(zip(chans[:-1], chans[1:])):
-            layers += [nn.Conv2d(cin, cout, 5 if i == 0 else 3, stride=2, padding=2 if i == 0 else 1), nn.ReLU()]
+        for cin, cout in zip(chans[:-1], chans[1:]):
+            layers += [nn.Conv2d(cin, cout, 3, stride=2, padding=1), nn.ReLU()]
         self.body = nn.Sequential(*layers)
         self.pool = nn.AdaptiveAvgPool2d(4)
 

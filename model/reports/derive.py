@@ -27,6 +27,7 @@ MOVEMENT_WINDOW_S = 2.0  # movements preceding collision are read over the last 
 STOPPED_MS = 0.5  # slower than this throughout the window: stopped [m/s]
 SLOWING_MS2 = -1.0  # mean acceleration below this over the window: slowing/stopping [m/s²]
 LANE_CHANGE_M = 1.5  # lateral travel beyond this (or a lane-id change) in the window: changing lanes [m]
+MERGE_M = 0.5  # a road-segment change with at least this much travel across the heading: merging [m]
 TURN_RAD = math.radians(30.0)  # heading change beyond this in the window: a turn (positive = to the right)
 
 # Scripted-event actions of a scenario → OL 316 movement preceding collision.
@@ -89,9 +90,11 @@ def _party_kind(kind: str) -> str:
 def movement(track: Sequence[VehicleState], times_s: Sequence[float], events: Sequence[ActorEvent] = ()) -> str:
     """Movement of one road user over a window of its states (oldest first).
 
-    A scripted event inside the window names it (the scenario says what the actor did); otherwise the kinematics:
-    stopped, making a left/right turn (heading change ≥ 30°), changing lanes (lane id changed or ≥ 1.5 m lateral travel), slowing/stopping (mean acceleration below
-    −1 m/s²), else proceeding straight.
+    A scripted event inside the window names it (the scenario says what the actor did); otherwise the
+    kinematics, in this order: stopped; making a left/right turn (heading change ≥ 30°); merging (road segment
+    changed with ≥ 0.5 m travel across the initial heading); changing lanes (lane id changed within a segment,
+    or ≥ 1.5 m travel across the heading); slowing/stopping (mean acceleration below −1 m/s²); else proceeding
+    straight.
     """
     start, end = times_s[0], times_s[-1]
     for event in sorted(events, key=lambda e: e.time_s, reverse=True):
@@ -104,8 +107,14 @@ def movement(track: Sequence[VehicleState], times_s: Sequence[float], events: Se
     turn = wrap_angle(track[-1].heading_rad - track[0].heading_rad)
     if abs(turn) >= TURN_RAD:
         return "making_right_turn" if turn > 0 else "making_left_turn"
-    lateral = max(s.y_m for s in track) - min(s.y_m for s in track)
-    if len({s.lane_id for s in track}) > 1 or lateral >= LANE_CHANGE_M:
+    across = [to_body(track[0], s.x_m, s.y_m)[1] for s in track]  # travel across the initial heading [m]
+    lateral = max(across) - min(across)
+    segment_changed = any(a.lane_index[:2] != b.lane_index[:2] for a, b in zip(track, track[1:]))
+    if segment_changed and lateral >= MERGE_M:
+        return "merging"
+    lane_changed = any(a.lane_index[:2] == b.lane_index[:2] and a.lane_id != b.lane_id
+                       for a, b in zip(track, track[1:]))
+    if lane_changed or lateral >= LANE_CHANGE_M:
         return "changing_lanes"
     span = end - start
     if span > 0 and (track[-1].speed_ms - track[0].speed_ms) / span < SLOWING_MS2:
@@ -226,7 +235,8 @@ def non_accident_report(truths: Sequence[StepTruth], episode: EpisodeInfo, event
         except KeyError:
             track = []
         if track:
-            parties.append(Party(kind=_party_kind(track[-1].kind), movement=movement(track, times, _events_of(events, lead_id)),
+            parties.append(Party(kind=_party_kind(track[-1].kind),
+                                 movement=movement(track, times, _events_of(events, lead_id)),
                                  speed_ms=round(track[-1].speed_ms, 3)))
     fields = dict(
         kind="non_accident",
@@ -245,10 +255,10 @@ def non_accident_report(truths: Sequence[StepTruth], episode: EpisodeInfo, event
 
 
 def _threat(truth: StepTruth) -> VehicleState | None:
-    """The in-path lead, else the nearest actor not behind the ego."""
+    """The in-path lead, else the nearest actor not behind the ego (centre no more than a body length back)."""
     if truth.lead_id is not None:
         return truth.lead
-    ahead = [a for a in truth.actors if to_body(truth.ego, a.x_m, a.y_m)[0] >= 0.0]
+    ahead = [a for a in truth.actors if to_body(truth.ego, a.x_m, a.y_m)[0] >= -truth.ego.length_m]
     return min(ahead, key=lambda a: math.hypot(a.x_m - truth.ego.x_m, a.y_m - truth.ego.y_m), default=None)
 
 
@@ -292,7 +302,8 @@ def predicted_report(truths: Sequence[StepTruth], episode: EpisodeInfo, step: in
     return Report(**base, narrative=narrate(Report(**base), facts=_facts(truths, step)))
 
 
-def report_from_trajectory(truths: Sequence[StepTruth], episode: EpisodeInfo, events: Sequence[ActorEvent] = ()) -> Report:
+def report_from_trajectory(truths: Sequence[StepTruth], episode: EpisodeInfo,
+                           events: Sequence[ActorEvent] = ()) -> Report:
     """Accident report when the trajectory collides, else the non-accident report."""
     if not truths:
         raise ValueError("empty trajectory")

@@ -8,7 +8,7 @@ derivation can be tested without the simulator.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Literal
 
 from envs.truth import VehicleState
@@ -70,44 +70,48 @@ def _clip(subject: list[tuple[float, float]], clipper: list[tuple[float, float]]
     return output
 
 
-def _clamp_to_body(state: VehicleState, x_m: float, y_m: float) -> tuple[float, float]:
-    """Nearest point of the body rectangle to a world point, in the body frame [m]."""
-    u, v = to_body(state, x_m, y_m)
-    hl, hw = state.length_m / 2.0, state.width_m / 2.0
-    return (min(max(u, -hl), hl), min(max(v, -hw), hw))
+def _overlap_centroid(a: VehicleState, b: VehicleState) -> tuple[float, float] | None:
+    """Centroid of the overlap of the two bodies in the world frame, None when they do not overlap."""
+    overlap = _clip(corners(a), corners(b))
+    if len(overlap) < 3:
+        return None
+    area = cx = cy = 0.0
+    for i in range(len(overlap)):
+        (x0, y0), (x1, y1) = overlap[i], overlap[(i + 1) % len(overlap)]
+        cross = x0 * y1 - x1 * y0
+        area += cross
+        cx += (x0 + x1) * cross
+        cy += (y0 + y1) * cross
+    if abs(area) < 1e-9:
+        return None
+    return (cx / (3.0 * area), cy / (3.0 * area))
 
 
 def contact_point(a: VehicleState, b: VehicleState) -> tuple[float, float]:
     """Where ``b`` touches ``a``, in the body frame of ``a`` [m].
 
-    Overlapping bodies: the centroid of the overlap polygon. Separated or just-touching bodies (a decision step
-    can fall a tick before or after first contact): the point of ``a``'s body nearest to ``b``'s body.
+    Overlapping bodies: the centroid of the overlap polygon. Touching or separated bodies (a decision step can
+    fall just before or at first contact): ``b`` is moved toward ``a`` along the separating axis of ``a`` until
+    they overlap by 1 cm, so the point lies in the middle of the facing strip rather than on a corner.
     """
-    overlap = _clip(corners(a), corners(b))
-    if len(overlap) >= 3:
-        area = cx = cy = 0.0
-        for i in range(len(overlap)):
-            (x0, y0), (x1, y1) = overlap[i], overlap[(i + 1) % len(overlap)]
-            cross = x0 * y1 - x1 * y0
-            area += cross
-            cx += (x0 + x1) * cross
-            cy += (y0 + y1) * cross
-        if abs(area) > 1e-12:
-            return to_body(a, cx / (3.0 * area), cy / (3.0 * area))
-    best: tuple[float, tuple[float, float]] | None = None
-    for x, y in corners(b):  # b's corners against a's body
-        u, v = _clamp_to_body(a, x, y)
-        bu, bv = to_body(a, x, y)
-        d = math.hypot(bu - u, bv - v)
-        if best is None or d < best[0]:
-            best = (d, (u, v))
-    for x, y in corners(a):  # a's corners against b's body
-        u, v = _clamp_to_body(b, x, y)
-        d = math.hypot(*(p - q for p, q in zip(to_body(b, x, y), (u, v))))
-        if best is None or d < best[0]:
-            best = (d, to_body(a, x, y))
-    assert best is not None
-    return best[1]
+    centroid = _overlap_centroid(a, b)
+    if centroid is not None:
+        return to_body(a, *centroid)
+    gap_u, gap_v = body_gaps(a, b)
+    u, v = to_body(a, b.x_m, b.y_m)
+    c, s = math.cos(a.heading_rad), math.sin(a.heading_rad)
+    margin = 0.01
+    for _ in range(12):
+        if gap_u >= gap_v:
+            du, dv = -math.copysign(max(gap_u, 0.0) + margin, u), 0.0
+        else:
+            du, dv = 0.0, -math.copysign(max(gap_v, 0.0) + margin, v)
+        moved = replace(b, x_m=b.x_m + c * du - s * dv, y_m=b.y_m + s * du + c * dv)
+        centroid = _overlap_centroid(a, moved)
+        if centroid is not None:
+            return to_body(a, *centroid)
+        margin *= 2.0
+    raise ValueError("bodies are too far apart to touch")
 
 
 def body_gaps(a: VehicleState, b: VehicleState) -> tuple[float, float]:
@@ -193,7 +197,8 @@ class Contact:
     point_a_m: tuple[float, float]
 
 
-def analyse_contact(a: VehicleState, b: VehicleState, *, approach: tuple[VehicleState, VehicleState] | None = None) -> Contact:
+def analyse_contact(a: VehicleState, b: VehicleState, *,
+                    approach: tuple[VehicleState, VehicleState] | None = None) -> Contact:
     """Collision type and both damage areas for bodies ``a`` and ``b`` at (or just after) first contact.
 
     :param approach: the same two bodies a step before contact; the approach axis is read there when given,

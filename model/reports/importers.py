@@ -84,7 +84,8 @@ def report_from_record(record: dict, *, file: str | None = None, index: int = 0)
             vocab = {"movements": Movement, "damage_areas": DamageArea, "party_kinds": PartyKind}[target]
             items = [str(value)] if party is not None else _split(value)
             for offset, item in enumerate(items):
-                per_party[target][party if party is not None else offset] = parse_value(item, vocab, file=file, field=where)
+                slot = party if party is not None else offset
+                per_party[target][slot] = parse_value(item, vocab, file=file, field=where)
         elif target == "roadway_conditions":
             fields[target] = tuple(parse_value(v, RoadwayCondition, file=file, field=where) for v in _split(value))
         elif target == "other_factors":

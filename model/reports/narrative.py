@@ -41,7 +41,8 @@ _COLLISION_PHRASE = {
 
 _WEATHER_ADJ = {"clear": "clear", "cloudy": "cloudy", "raining": "rainy", "snowing": "snowy",
                 "fog_visibility": "foggy", "wind": "windy", "other": "unsettled"}
-_LIGHTING_PHRASE = {"daylight": "in daylight", "dusk_dawn": "at dusk", "dark_street_lights": "after dark under street lights",
+_LIGHTING_PHRASE = {"daylight": "in daylight", "dusk_dawn": "at dusk",
+                    "dark_street_lights": "after dark under street lights",
                     "dark_no_street_lights": "after dark on an unlit road",
                     "dark_street_lights_not_functioning": "after dark with the street lights out"}
 
@@ -53,7 +54,7 @@ _ENVIRONMENT = [
 ]
 
 _ACCIDENT_MOVES = [
-    "The AV was {ego_move} at {ego_kmh:.0f} km/h while the {other} ahead was {other_move}.",
+    "The AV was {ego_move} at {ego_kmh:.0f} km/h while a {other} nearby was {other_move}.",
     "While {ego_move} at about {ego_kmh:.0f} km/h, the AV approached a {other} that was {other_move}.",
     "The AV, {ego_move} at {ego_kmh:.0f} km/h, interacted with a {other} {other_move} nearby.",
 ]

@@ -53,7 +53,8 @@ caution; high: a short direct instruction; critical: an imperative of a few word
 Give concrete recommendations chosen only from: {actions}.
 Stage 3, legality: never advise breaking traffic law (no speeding, no lane change across a solid line, no
 stopping in a travel lane unless it avoids a collision, keep a two-second following time).
-Reply with one JSON object only: {{"message": "...", "recommendations": [{{"action": "...", "target_speed_ms": null}}]}}"""
+Reply with one JSON object only:
+{{"message": "...", "recommendations": [{{"action": "...", "target_speed_ms": null}}]}}"""
 
 
 class LLMBackend:

@@ -24,6 +24,12 @@ _IMPERATIVE = {
     "watch_left": "watch the {kind} on the left", "watch_right": "watch the {kind} on the right",
     "watch_ahead": "watch the {kind} ahead", "watch_behind": "watch the {kind} behind",
 }
+_SHORT = {
+    "brake": "brake", "slow_down": "slow down", "keep_distance": "keep distance", "maintain_speed": "hold speed",
+    "accelerate": "speed up", "change_lane_left": "move left", "change_lane_right": "move right",
+    "stop_in_lane": "stop", "watch_left": "watch left", "watch_right": "watch right", "watch_ahead": "watch ahead",
+    "watch_behind": "watch behind",
+}
 _GERUND = {
     "brake": "braking", "slow_down": "easing off", "keep_distance": "leaving more room",
     "maintain_speed": "holding your speed", "accelerate": "speeding up",
@@ -72,7 +78,7 @@ def compose_message(risk: RiskAssessment, recommendations: Sequence[Recommendati
         first = _IMPERATIVE[actions[0]].format(kind=kind).upper() if actions else "CAUTION"
         return f"{first} NOW! {kind.capitalize()} {where}."
     if risk.urgency == "high":
-        do = _join([_IMPERATIVE[a].format(kind=kind) for a in actions[:2]]) if actions else "take care"
+        do = _join([_SHORT[a] for a in actions]) if actions else "take care"
         return f"{do[0].upper()}{do[1:]} — {kind} {where} closing fast."
     if risk.urgency == "medium":
         do = _join([_IMPERATIVE[a].format(kind=kind) for a in actions]) if actions else "stay alert"

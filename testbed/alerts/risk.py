@@ -19,6 +19,7 @@ URGENCIES: tuple[str, ...] = ("low", "medium", "high", "critical")
 
 VIEW_RANGE_M = 80.0  # agents farther than this (centre to centre) are not "in view" [m]
 BEHIND_M = 10.0  # agents more than this behind the ego's centre are out of the forward view [m]
+AHEAD_DEG = 20.0  # an agent on another road within this bearing of the ego's heading is ahead [deg]
 # Urgency by time to collision [s]: below each bound the level is at least that one.
 TTC_BOUNDS_S: tuple[tuple[float, str], ...] = ((1.5, "critical"), (3.0, "high"), (5.0, "medium"))
 HIGH_PROBABILITY = 0.9  # P(accident) at or above this: at least high
@@ -35,7 +36,7 @@ class AgentView:
     :param actor_id: the actor's id (the archive hashes it)
     :param kind: vehicle class
     :param side: ``ahead``/``behind`` in the ego lane, else ``left``/``right``
-    :param lane_offset: its lane minus the ego lane (negative = to the left)
+    :param lane_offset: its lane minus the ego lane (negative = to the left); None on another road segment
     :param distance_m: body-to-body distance [m] (0 when touching)
     :param closing_speed_ms: rate at which the centre distance shrinks [m/s] (negative = opening)
     :param ttc_s: distance over closing speed [s]; inf when not closing
@@ -44,7 +45,7 @@ class AgentView:
     actor_id: str
     kind: str
     side: Literal["ahead", "behind", "left", "right"]
-    lane_offset: int
+    lane_offset: int | None
     distance_m: float
     closing_speed_ms: float
     ttc_s: float
@@ -82,22 +83,26 @@ class RiskAssessment:
         return d
 
 
-def view_agent(ego: VehicleState, other: VehicleState) -> AgentView | None:
-    """The agent as seen from the ego, or None when it is out of view."""
+def view_agent(ego: VehicleState, other: VehicleState, *, always: bool = False) -> AgentView | None:
+    """The agent as seen from the ego, or None when it is out of view (``always``: the in-path lead, kept at
+    any range)."""
     u, v = to_body(ego, other.x_m, other.y_m)
     dx, dy = other.x_m - ego.x_m, other.y_m - ego.y_m
     centre = math.hypot(dx, dy)
-    if centre > VIEW_RANGE_M or u < -BEHIND_M:
+    if not always and (centre > VIEW_RANGE_M or u < -BEHIND_M):
         return None
     gap_u, gap_v = body_gaps(ego, other)
     distance = max(gap_u, gap_v, 0.0)
     (evx, evy), (ovx, ovy) = ego.velocity_ms, other.velocity_ms
     closing = -((ovx - evx) * dx + (ovy - evy) * dy) / centre if centre > 1e-9 else 0.0
-    offset = other.lane_id - ego.lane_id
-    if offset == 0:
-        side = "ahead" if u >= 0 else "behind"
-    else:
-        side = "left" if offset < 0 else "right"
+    if other.lane_index[:2] == ego.lane_index[:2]:  # same road segment: lanes tell the side
+        offset: int | None = other.lane_id - ego.lane_id
+        side = ("ahead" if u >= 0 else "behind") if offset == 0 else ("left" if offset < 0 else "right")
+    else:  # another road (a crossing or merging one): the bearing tells the side
+        offset = None
+        bearing = math.degrees(math.atan2(v, u))
+        side = "ahead" if abs(bearing) <= AHEAD_DEG else "behind" if abs(bearing) >= 180 - AHEAD_DEG else (
+            "right" if bearing > 0 else "left")
     ttc = distance / closing if closing > 1e-6 else math.inf
     return AgentView(other.actor_id, other.kind, side, offset, round(distance, 3), round(closing, 3),
                      round(ttc, 3) if math.isfinite(ttc) else math.inf)
@@ -116,7 +121,8 @@ def assess(truth: StepTruth, probability: float, *, class_scores: dict[str, floa
 
     :param class_scores: text-bank similarity per accident class, when the model exposes it
     """
-    agents = [a for a in (view_agent(truth.ego, o) for o in truth.actors) if a is not None]
+    agents = [a for a in (view_agent(truth.ego, o, always=o.actor_id == truth.lead_id) for o in truth.actors)
+              if a is not None]
     agents.sort(key=lambda a: (a.ttc_s, a.distance_m))
     ttc = min([truth.ttc_s] + [a.ttc_s for a in agents])
     level, reasons = "low", ["warning issued"]

@@ -76,7 +76,8 @@ def train_cmd(
     table = Table(title=f"validation at epoch {meta['metrics']['best_epoch']} — {path}")
     for col in ("mode", "AP", "mTTA (s)", "TTA@R80 (s)", "P@R80"):
         table.add_column(col)
-    for mode, m in val.items():
+    for mode in sorted(val, key=("ustring", "paper", "seconds").index):
+        m = val[mode]
         table.add_row(mode, f"{m['ap']:.4f}", f"{m['mtta']:.3f}", f"{m['tta_r80']:.3f}", f"{m['p_r80']:.3f}")
     console = Console()
     console.print(table)
@@ -160,7 +161,7 @@ def model_info_cmd(
         table.add_column(col)
     table.add_row("parameters (M)", f"{info['params'] / 1e6:.3f}", f"{info['paper_params_m']:.2f}")
     table.add_row("FLOPs per frame (M)", f"{info['mflops_per_frame']:.2f}", f"{info['paper_mflops']:.1f}")
-    table.add_row("streaming step (ms)", f"{info['stream_ms_per_step']:.3f}", "11.58 (RTX 4090, incl. VGG)")
+    table.add_row("streaming step (ms, 1 thread)", f"{info['stream_ms_per_step']:.3f}", "11.58 (RTX 4090, incl. VGG)")
     c = model.config
     table.add_row("shape", f"D_in {c.input_dim} → D {c.hidden_dim}, {c.num_heads} heads, W {c.window}, "
                            f"C {c.num_classes}×{c.text_dim}", "")

@@ -45,6 +45,13 @@ Example:
 """
 
 
+def _exit(code: int) -> None:
+    """End the command with ``code``. SystemExit, not typer.Exit: ``testbed.cli.main`` runs click with
+    ``standalone_mode=False``, where a typer.Exit code is returned by ``app()`` and then dropped."""
+    if code:
+        raise SystemExit(code)
+
+
 def _summary_table(doc: dict) -> Table:
     table = Table(title=f"{doc['policy']} / {doc['anticipator']}", title_justify="left")
     for name in ("suite", "family", "episodes", "passed", "failed", "errors", "avoided", "avoidance", "false warn",
@@ -91,13 +98,15 @@ def run_command(
     from envs.suite import load_suites
     from testbed.junit import write_junit
     from testbed.report import build_report
-    from testbed.runner import RunConfig, plan_episodes, run_suites
+    from testbed.runner import RunConfig, plan_episodes, run_suites, validate
 
     console = Console(stderr=True)
     loaded = load_suites([str(p) for p in suites])
     config = RunConfig(policy=policy, anticipator=anticipator, driver=driver, seed=seed, video=video,
                        cache_dir=None if no_cache else cache)
-    total = len(plan_episodes(loaded, seed))
+    jobs = plan_episodes(loaded, seed)
+    validate(jobs, config)  # bad specs or frame rates: exit 2 before anything starts
+    total = len(jobs)
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                TimeRemainingColumn(), TextColumn("[red]{task.fields[failed]} failed"))
     with Progress(*columns, console=console, transient=False) as bar:
@@ -115,13 +124,13 @@ def run_command(
         with Progress(*columns[:5], console=console, transient=True) as bar:
             task = bar.add_task("report", total=len(doc["episodes"]))
             build_report(out, progress=lambda: bar.update(task, advance=1))
-    Console().print(_summary_table(doc))
+    Console(width=max(Console().width, 132)).print(_summary_table(doc))
     overall = doc["summary"]["overall"]
     for v in doc["summary"]["nhtsa_fcw"]:
         console.print(f"NHTSA FCW {v['suite']}/{v['scenario_id']}: TTC >= {v['ttc_s']:g} s in {v['met']}/{v['trials']} "
                       f"trials (need {v['required']}): " + ("[green]pass[/]" if v["passed"] else "[red]fail[/]"))
     console.print(f"wrote {out / 'results.json'}, {out / 'junit.xml'}" + (f", {out / 'report.html'}" if report else ""))
-    raise typer.Exit(0 if overall["all_passed"] else 1)
+    _exit(0 if overall["all_passed"] else 1)
 
 
 def compare_command(
@@ -155,7 +164,7 @@ def compare_command(
         console.print(f"[red]regression:[/] {reason}")
     if not cmp.regressions:
         console.print("[green]no regression[/]")
-    raise typer.Exit(1 if cmp.regressions else 0)
+    _exit(1 if cmp.regressions else 0)
 
 
 def register(app: typer.Typer) -> None:

@@ -1,9 +1,126 @@
-"""CLI commands: scenarios (registered by :func:`register`)."""
+"""CLI commands: ``testbed scenarios list | validate | show | schema`` (registered by :func:`register`)."""
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+
 import typer
+import yaml
+from rich.console import Console
+from rich.table import Table
+
+from envs.errors import InputError
+from envs.suite import load_suite, load_suites, suite_json_schema
+
+scenarios_app = typer.Typer(
+    name="scenarios",
+    help=(
+        "Inspect scenario suites: list expanded ids, validate files, print one expanded scenario.\n\n"
+        "Example:\n\n"
+        "  testbed scenarios list scenarios/\n\n"
+        "  testbed scenarios validate scenarios/ccr.yaml my-suite.yaml\n\n"
+        "  testbed scenarios show scenarios/ccr.yaml ccrb-50kmh-12m-6ms2"
+    ),
+    no_args_is_help=True,
+)
+
+PATHS_HELP = "Suite files or directories of *.yaml files."
+
+
+@scenarios_app.command("list")
+def list_(
+    paths: list[Path] = typer.Argument(..., help=PATHS_HELP),
+    family: str | None = typer.Option(None, "--family", "-f", help="Only scenarios of this family, e.g. ccrs."),
+    ids_only: bool = typer.Option(False, "--ids", help="Print bare ids, one per line (for scripts)."),
+) -> None:
+    """List the expanded scenarios of suites as a table.
+
+    Example: testbed scenarios list scenarios/ --family cut-in
+    """
+    suites = load_suites(paths)
+    rows = [(s, sc) for s in suites for sc in s.scenarios if family is None or sc.family == family]
+    if ids_only:
+        for _, sc in rows:
+            typer.echo(sc.id)
+        return
+    table = Table(title=f"{len(rows)} scenarios in {len(suites)} suites")
+    for col in ("suite", "id", "family", "road", "ego km/h", "actors", "s", "trials", "baseline"):
+        table.add_column(col, justify="right" if col in ("ego km/h", "actors", "s", "trials") else "left",
+                         no_wrap=col == "id")
+    for s, sc in rows:
+        table.add_row(s.suite, sc.id, sc.family, sc.road.kind, f"{sc.ego.speed_kmh:g}",
+                      str(len(sc.actors) + sc.traffic.count), f"{sc.duration_s:g}", str(sc.trials),
+                      sc.expect.baseline)
+    console = Console()
+    if not console.is_terminal:  # a pipe or a CI log: do not squeeze the table into 80 columns
+        console = Console(width=160)
+    console.print(table)
+
+
+@scenarios_app.command("validate")
+def validate(paths: list[Path] = typer.Argument(..., help=PATHS_HELP)) -> None:
+    """Validate suite files: print one line per file, errors as FILE: FIELD: REASON; exit 2 on any error.
+
+    Example: testbed scenarios validate scenarios/
+    """
+    files: list[Path] = []
+    for p in paths:
+        files.extend(sorted([*p.glob("*.yaml"), *p.glob("*.yml")]) if p.is_dir() else [p])
+    if not files:
+        raise InputError("no *.yaml suite files found", file=" ".join(map(str, paths)))
+    failed = 0
+    for f in files:
+        try:
+            suite = load_suite(f)
+        except InputError as err:
+            failed += 1
+            typer.echo(f"error: {err}", err=True)
+        else:
+            typer.echo(f"ok {f}: suite {suite.suite}, {len(suite.scenarios)} scenarios")
+    if failed:
+        # SystemExit, not typer.Exit: testbed.cli.main runs click with standalone_mode=False, which returns a
+        # typer.Exit code from app() where main() drops it
+        raise SystemExit(2)
+
+
+@scenarios_app.command("show")
+def show(
+    path: Path = typer.Argument(..., help="A suite file."),
+    scenario_id: str = typer.Argument(..., help="Expanded scenario id (see `testbed scenarios list`)."),
+    as_json: bool = typer.Option(False, "--json", help="Print JSON instead of YAML."),
+) -> None:
+    """Print one expanded scenario with every default filled in, and its content hash.
+
+    Example: testbed scenarios show scenarios/ccr.yaml ccrs-50kmh-lat0m
+    """
+    scenario = load_suite(path).get(scenario_id)
+    data = {"content_hash": scenario.content_hash(), **scenario.model_dump(mode="json")}
+    if as_json:
+        typer.echo(json.dumps(data, indent=2))
+    else:
+        typer.echo(yaml.safe_dump(data, sort_keys=False, allow_unicode=True), nl=False)
+
+
+@scenarios_app.command("schema")
+def schema(out: Path | None = typer.Option(None, "--out", "-o", help="Write here instead of stdout.")) -> None:
+    """Print the JSON Schema of suite files (generated from the models).
+
+    Example: testbed scenarios schema --out scenarios/schema.json
+    """
+    text = schema_text()
+    if out is None:
+        typer.echo(text, nl=False)
+    else:
+        out.write_text(text, encoding="utf-8")
+        typer.echo(f"wrote {out}")
+
+
+def schema_text() -> str:
+    """The published schema file's exact text."""
+    return json.dumps(suite_json_schema(), indent=2, ensure_ascii=False) + "\n"
 
 
 def register(app: typer.Typer) -> None:
     """Add this module's commands to the ``testbed`` app."""
+    app.add_typer(scenarios_app, name="scenarios")

@@ -1,0 +1,110 @@
+"""Dashcam benchmark: median render time per frame at 224×224 and 640×360, against highway-env's own top-down
+``render()`` at the same size in the same run.
+
+Scenes: a testbed scenario (``scenarios/cut-in.yaml``, one actor, through ``ScenarioEnv``) and highway-v0 with 5 and
+20 vehicles (its road and vehicles converted to a ground truth). Run: ``.venv/bin/python bench/camera.py [--repeat N]``.
+Prints a rich table; the ratio column is dashcam / top-down (< 1: the dashcam is faster).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import time
+
+os.environ.setdefault("SDL_VIDEODRIVER", "offscreen")
+
+import gymnasium as gym  # noqa: E402
+import highway_env  # noqa: E402,F401  (registers highway-v0)
+import numpy as np  # noqa: E402
+from rich.console import Console  # noqa: E402
+from rich.table import Table  # noqa: E402
+
+from envs.camera import Dashcam, TopDown  # noqa: E402
+from envs.scenario_env import ScenarioEnv  # noqa: E402
+from envs.suite import load_suite  # noqa: E402
+from envs.truth import Conditions, EpisodeInfo, StepTruth, VehicleState  # noqa: E402
+
+SIZES = ((224, 224), (640, 360))
+
+
+def _median_ms(fn, repeat: int) -> float:  # noqa: ANN001
+    fn()  # warm-up (caches, first pygame surface)
+    times = []
+    for _ in range(repeat):
+        start = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - start)
+    return 1e3 * statistics.median(times)
+
+
+def _state(vehicle, actor_id: str) -> VehicleState:  # noqa: ANN001
+    x, y = (float(v) for v in vehicle.position)
+    return VehicleState(actor_id, "car", x, y, float(vehicle.heading), float(vehicle.speed), 0.0,
+                        float(vehicle.LENGTH), float(vehicle.WIDTH), 1.5, int(vehicle.lane_index[2]),
+                        tuple(vehicle.lane_index), False, "off", (60, 90, 200))
+
+
+def highway_scene(vehicles: int, size: tuple[int, int]):  # noqa: ANN201
+    """highway-v0 after a few steps: (env rendering top-down at ``size``, road, truth from its vehicles)."""
+    env = gym.make("highway-v0", render_mode="rgb_array",
+                   config={"vehicles_count": vehicles, "screen_width": size[0], "screen_height": size[1],
+                           "policy_frequency": 15, "simulation_frequency": 15})
+    env.reset(seed=0)
+    for _ in range(5):
+        env.step(1)
+    road = env.unwrapped.road
+    ego = env.unwrapped.vehicle
+    actors = tuple(_state(v, f"v{k}") for k, v in enumerate(road.vehicles) if v is not ego)
+    truth = StepTruth(0, 0.0, _state(ego, "ego"), actors, None, float("inf"), float("inf"))
+    return env, road, truth
+
+
+def scenario_frames(size: tuple[int, int], steps: int = 40):  # noqa: ANN201
+    scenario = load_suite("scenarios/cut-in.yaml").get("cut-in-20m-60kmh-lane0")
+    env = ScenarioEnv(scenario)
+    _, info = env.reset(seed=0)
+    truths = [info["truth"]]
+    for _ in range(steps):
+        _, _, terminated, truncated, info = env.step(np.array([0.0], np.float32))
+        truths.append(info["truth"])
+        if terminated or truncated:
+            break
+    return env.unwrapped.road, info["episode"], truths
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeat", type=int, default=100, help="timed renders per measurement")
+    args = parser.parse_args()
+    episode = EpisodeInfo("bench", "bench", "bench", 0, 15, 15, 10.0, Conditions(), 0.9)
+    table = Table(title="dashcam vs highway-env top-down render(), median ms per frame")
+    for column in ("scene", "size", "dashcam", "dashcam night+rain", "top-down (ours)", "highway-env render()", "ratio"):
+        table.add_column(column, justify="right")
+    for size in SIZES:
+        label = f"{size[0]}x{size[1]}"
+        for vehicles in (5, 20):
+            env, road, truth = highway_scene(vehicles, size)
+            cam = Dashcam(road, episode, *size)
+            night = Dashcam(road, EpisodeInfo("b", "b", "b", 0, 15, 15, 10.0, Conditions("rain", "night_lit", "wet"), 0.9), *size)
+            ours = _median_ms(lambda: cam.render(truth), args.repeat)
+            hard = _median_ms(lambda: night.render(truth), args.repeat)
+            top = _median_ms(lambda: TopDown(road, *size).render(truth), max(10, args.repeat // 5))
+            theirs = _median_ms(env.render, max(10, args.repeat // 5))
+            table.add_row(f"highway-v0, {len(truth.actors)} NPC", label, f"{ours:.2f}", f"{hard:.2f}", f"{top:.2f}",
+                          f"{theirs:.2f}", f"{ours / theirs:.2f}")
+            env.close()
+        road, ep, truths = scenario_frames(size)
+        cam = Dashcam(road, ep, *size)
+        frames = iter(range(10**9))
+        ours = _median_ms(lambda: cam.render(truths[next(frames) % len(truths)]), args.repeat)
+        env, _, _ = highway_scene(5, size)
+        theirs = _median_ms(env.render, max(10, args.repeat // 5))
+        env.close()
+        table.add_row("cut-in scenario, 1 actor", label, f"{ours:.2f}", "", "", f"{theirs:.2f}", f"{ours / theirs:.2f}")
+    Console().print(table)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,264 @@
+"""Pretraining of the ``simcnn`` frame encoder on ground truth the simulator gives for free, and feature extraction.
+
+The paper trains its temporal model on frozen VGG-16 features; ImageNet weights cannot be had here, and random
+convolutions see little of what matters in a dashcam frame. So the :class:`~model.encoders.frame.SimCNN` trunk is
+trained, with linear heads on its 1024-d pooled output, to read per-frame facts off the image: is there an in-path
+lead, how close (10 / (10 + gap)), are its brake lights lit, where is the nearest road user ahead (presence,
+lateral offset, distance), is its indicator toward the ego lit, is something crossing. Those are what a human reads
+before the kinematics change. Frame rate, TTC and speed need motion, so they are left to the temporal model.
+
+After pretraining the trunk is frozen: :func:`extract_features` writes each clip's T×1024 features next to it
+(``features/<tag>/``, see :mod:`model.datasets.sim`) for :func:`model.train.train`.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from envs.errors import InputError
+from model.datasets.sim import ENCODER_FILE, FEATURES_DIR, SIGNALS, clip_files, read_clip, split_dir
+from model.encoders.frame import SimCNNEncoder
+
+TARGETS: tuple[str, ...] = ("lead_present", "lead_inv_gap", "lead_brake_light", "near_present", "near_lateral",
+                            "near_inv_gap", "near_indicator_in", "crossing_present")
+"""Signals the encoder learns to read from one frame."""
+BINARY = frozenset({"lead_present", "lead_brake_light", "near_present", "near_indicator_in", "crossing_present"})
+MASK_BY = {"lead_inv_gap": "lead_present", "lead_brake_light": "lead_present", "near_lateral": "near_present",
+           "near_inv_gap": "near_present", "near_indicator_in": "near_present"}
+"""Targets only defined when another one is 1 (a brake light needs a lead)."""
+
+
+@dataclass
+class PretrainConfig:
+    """A pretraining run.
+
+    :param dataset: root of generated clips (``testbed dataset generate``)
+    :param out: weights file to write (``.safetensors``, the SimCNN state dict)
+    :param split: clip split to sample frames from
+    :param frames_per_clip: frames drawn per clip (evenly spread over its distinct frames)
+    :param epochs: passes over the drawn frames
+    :param batch_size: frames per step
+    :param lr: Adam learning rate
+    :param weight_decay: Adam weight decay
+    :param val_fraction: share of clips held out to report head accuracy
+    :param seed: seed of the frame draw, the initialisation and the shuffling
+    """
+
+    dataset: Path
+    out: Path
+    split: str = "train"
+    frames_per_clip: int = 8
+    epochs: int = 4
+    batch_size: int = 64
+    lr: float = 2e-3
+    weight_decay: float = 1e-4
+    val_fraction: float = 0.1
+    seed: int = 0
+    progress: bool = True
+
+    def __post_init__(self) -> None:
+        checks = {"frames_per_clip": self.frames_per_clip >= 1, "epochs": self.epochs >= 1,
+                  "batch_size": self.batch_size >= 1, "lr": self.lr > 0, "val_fraction": 0 < self.val_fraction < 1}
+        for name, ok in checks.items():
+            if not ok:
+                raise InputError(f"out of range (got {getattr(self, name)!r})", field=f"pretrain.{name}")
+
+    def to_dict(self) -> dict:
+        return {k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(self).items() if k != "progress"}
+
+
+def _progress(enabled: bool):
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+
+    return Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
+                    TextColumn("{task.fields[info]}"), disable=not enabled)
+
+
+def draw_frames(files: list[Path], frames_per_clip: int, seed: int,
+                progress: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(frames N×S×S×3 uint8, targets N×len(TARGETS) float32, clip index N) from evenly spread distinct frames."""
+    rng = np.random.default_rng(seed)
+    cols = [SIGNALS.index(t) for t in TARGETS]
+    frames, targets, owner = [], [], []
+    with _progress(progress) as bar:
+        task = bar.add_task("reading frames", total=len(files), info="")
+        for i, f in enumerate(files):
+            clip = read_clip(f, ("frames", "signals", "meta"))
+            meta = clip["meta"]
+            lo = int(meta.get("padded_start", 0))
+            hi = clip["frames"].shape[0] - int(meta.get("padded_end", 0))  # distinct frames lo..hi-1
+            k = min(frames_per_clip, hi - lo)
+            edges = np.linspace(lo, hi, k + 1)
+            picks = [int(rng.integers(int(a), max(int(a) + 1, int(b)))) for a, b in zip(edges[:-1], edges[1:])]
+            frames.append(clip["frames"][picks])
+            targets.append(clip["signals"][picks][:, cols])
+            owner.extend([i] * len(picks))
+            bar.advance(task)
+    return np.concatenate(frames), np.concatenate(targets).astype(np.float32), np.array(owner)
+
+
+class SignalHeads(nn.Module):
+    """Linear read-outs of :data:`TARGETS` from the pooled SimCNN features (logits for binary targets)."""
+
+    def __init__(self, dim: int) -> None:
+        super().__init__()
+        self.linear = nn.Linear(dim, len(TARGETS))
+
+    def forward(self, feats: torch.Tensor) -> torch.Tensor:
+        return self.linear(feats)
+
+
+def signal_loss(pred: torch.Tensor, target: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """(mean loss, per-target loss): BCE on binary targets, smooth L1 ×10 on the others, masked where undefined."""
+    losses = []
+    for j, name in enumerate(TARGETS):
+        mask = torch.ones_like(target[:, j]) if name not in MASK_BY else target[:, TARGETS.index(MASK_BY[name])]
+        if name in BINARY:
+            per = F.binary_cross_entropy_with_logits(pred[:, j], target[:, j], reduction="none")
+        else:
+            per = 10.0 * F.smooth_l1_loss(pred[:, j], target[:, j], beta=0.1, reduction="none")
+        losses.append((per * mask).sum() / mask.sum().clamp(min=1.0))
+    parts = torch.stack(losses)
+    return parts.mean(), parts
+
+
+@torch.no_grad()
+def head_metrics(pred: torch.Tensor, target: torch.Tensor) -> dict[str, float]:
+    """Accuracy of binary targets (at logit 0) and mean absolute error of the others, where defined."""
+    out = {}
+    for j, name in enumerate(TARGETS):
+        mask = torch.ones_like(target[:, j], dtype=torch.bool) if name not in MASK_BY else \
+            target[:, TARGETS.index(MASK_BY[name])] > 0.5
+        if not mask.any():
+            out[name] = math.nan
+        elif name in BINARY:
+            out[name] = float(((pred[mask, j] > 0) == (target[mask, j] > 0.5)).float().mean())
+        else:
+            out[name] = float((pred[mask, j] - target[mask, j]).abs().mean())
+    return out
+
+
+def _batched_forward(encoder: SimCNNEncoder, heads: SignalHeads, frames: np.ndarray, batch: int = 256) -> torch.Tensor:
+    net = encoder.network()
+    net.eval()
+    outs = []
+    with torch.no_grad():
+        for s in range(0, len(frames), batch):
+            outs.append(heads(net(encoder.preprocess(frames[s:s + batch]))))
+    return torch.cat(outs)
+
+
+def pretrain_simcnn(config: PretrainConfig) -> dict:
+    """Train the SimCNN trunk on :data:`TARGETS`; write its weights to ``config.out``; return the validation metrics
+    (``{"val": {target: accuracy or MAE}, "chance": {...}, "frames": N, "weights_sha256": ...}``)."""
+    from safetensors.torch import save_file
+
+    folder = split_dir(config.dataset, config.split)
+    files = clip_files(folder) if folder.is_dir() else []
+    if len(files) < 2:
+        raise InputError(f"needs at least 2 clips (found {len(files)})", file=str(folder), field="pretrain.dataset")
+    torch.manual_seed(config.seed)
+    frames, targets, owner = draw_frames(files, config.frames_per_clip, config.seed, config.progress)
+    rng = np.random.default_rng(config.seed)
+    val_clips = set(rng.permutation(len(files))[: max(1, int(round(config.val_fraction * len(files))))].tolist())
+    is_val = np.isin(owner, sorted(val_clips))
+    train_idx, val_idx = np.flatnonzero(~is_val), np.flatnonzero(is_val)
+
+    encoder = SimCNNEncoder(seed=config.seed)
+    net = encoder.network()
+    heads = SignalHeads(encoder.dim)
+    params = [*net.parameters(), *heads.parameters()]
+    optim = torch.optim.AdamW(params, lr=config.lr, weight_decay=config.weight_decay)
+    steps = config.epochs * math.ceil(train_idx.size / config.batch_size)
+    sched = torch.optim.lr_scheduler.OneCycleLR(optim, max_lr=config.lr, total_steps=steps, pct_start=0.15)
+    y = torch.from_numpy(targets)
+    with _progress(config.progress) as bar:
+        task = bar.add_task("pretraining simcnn", total=steps, info="")
+        for epoch in range(config.epochs):
+            net.train()
+            order = train_idx[rng.permutation(train_idx.size)]
+            running = 0.0
+            for b in range(0, order.size, config.batch_size):
+                idx = order[b:b + config.batch_size]
+                loss, _ = signal_loss(heads(net(encoder.preprocess(frames[idx]))), y[idx])
+                optim.zero_grad()
+                loss.backward()
+                optim.step()
+                sched.step()
+                running = 0.9 * running + 0.1 * float(loss) if b else float(loss)
+                bar.update(task, advance=1, info=f"epoch {epoch + 1} loss {running:.3f}")
+    net.eval()
+    val_pred = _batched_forward(encoder, heads, frames[val_idx])
+    val_y = y[val_idx]
+    chance = {}
+    for j, name in enumerate(TARGETS):  # the best constant guess, to read the accuracies against
+        col = val_y[:, j]
+        if name in MASK_BY:
+            col = col[val_y[:, TARGETS.index(MASK_BY[name])] > 0.5]
+        if col.numel() == 0:
+            chance[name] = math.nan
+        elif name in BINARY:
+            p = float((col > 0.5).float().mean())
+            chance[name] = max(p, 1 - p)
+        else:
+            chance[name] = float((col - col.median()).abs().mean())
+    out = Path(config.out)
+    if out.suffix != ".safetensors":
+        raise InputError("must end in .safetensors", file=str(out), field="pretrain.out")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    state = {k: v.detach().contiguous().clone() for k, v in net.state_dict().items()}
+    save_file(state, str(out), metadata={"testbed": json.dumps({"pretrain": config.to_dict(),
+                                                                 "targets": list(TARGETS)}, sort_keys=True)})
+    return {"val": head_metrics(val_pred, val_y), "chance": chance, "frames": int(len(frames)),
+            "val_frames": int(val_idx.size), "weights": str(out), "weights_sha256": file_sha256(out)}
+
+
+def file_sha256(path: str | Path) -> str:
+    """SHA-256 of a file's bytes."""
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for chunk in iter(lambda: fh.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def extract_features(dataset: str | Path, split: str, weights: str | Path | None, tag: str = "simcnn",
+                     progress: bool = True) -> Path:
+    """Encode every clip of a split with the frozen SimCNN (``weights``; None = seeded random) into
+    ``features/<tag>/<clip>.npy`` (T×1024 float32); clips already encoded with the same weights are kept."""
+    folder = split_dir(dataset, split)
+    files = clip_files(folder) if folder.is_dir() else []
+    if not files:
+        raise InputError(f"no clips in split {split!r}", file=str(folder), field="dataset")
+    encoder = SimCNNEncoder(weights)
+    digest = file_sha256(weights) if weights else "seed0"
+    target = folder / FEATURES_DIR / tag
+    target.mkdir(parents=True, exist_ok=True)
+    info_file = target / ENCODER_FILE
+    info = {"encoder": encoder.name, "dim": encoder.dim, "weights_sha256": digest,
+            "weights": None if weights is None else str(weights)}
+    if info_file.is_file() and json.loads(info_file.read_text()).get("weights_sha256") != digest:
+        for stale in target.glob("*.npy"):
+            stale.unlink()
+    info_file.unlink(missing_ok=True)  # written last: a feature set without it is incomplete
+    with _progress(progress) as bar:
+        task = bar.add_task(f"encoding {split}", total=len(files), info="")
+        for f in files:
+            dest = target / f"{f.stem}.npy"
+            if not dest.is_file():
+                frames = read_clip(f, ("frames",))["frames"]
+                tmp = target / f".{f.stem}.tmp.npy"
+                np.save(tmp, encoder.encode(frames).astype(np.float32))
+                tmp.replace(dest)
+            bar.advance(task)
+    info_file.write_text(json.dumps(info, indent=1, sort_keys=True))
+    return target

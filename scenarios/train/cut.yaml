@@ -1,0 +1,161 @@
+# Training distribution: cut-in (a slower neighbour moves into the ego's lane close ahead, signalling or not) and
+# cut-out (the lead swerves away and reveals a stopped vehicle), with the safe look-alikes of both.
+suite: train-cut
+description: Randomised cut-in / cut-out rollouts and lane-change look-alikes, for clip generation (not a regression suite).
+defaults:
+  duration_s: 10
+  road: {kind: highway, lanes: 3}
+  ego: {lane: 1, speed_kmh: 90, x_m: 100}
+  expect: {baseline: collision}
+scenarios:
+  - id: cut-in-signal
+    family: cut-in
+    description: A slower neighbour signals, then cuts in close ahead of the ego.
+    actors:
+      - id: target
+        lane: 0
+        gap_m: 40
+        speed_kmh: 60
+        events:
+          - {when: {time_s: 3.0}, do: {signal: {side: right, duration_s: 6}}}
+          - {when: {time_s: 4.5}, do: {change_lane: {to_lane: 1, duration_s: 2.0}}}
+    sample:
+      n: 80
+      seed: 301
+      ranges:
+        ego.speed_kmh: [60, 120]
+        actors[0].lane: {choice: [0, 2]}
+        actors[0].gap_m: [30, 90]
+        actors[0].speed_kmh: [20, 60]
+        actors[0].type: {choice: [car, car, truck, motorcycle]}
+        actors[0].events[0].when.time_s: [1.5, 4.0]
+        actors[0].events[1].when.time_s: [4.0, 5.5]
+        actors[0].events[1].do.change_lane.duration_s: [1.2, 3.0]
+        conditions.lighting: {choice: [day, day, dusk, night_lit, night_unlit]}
+        conditions.weather: {choice: [clear, clear, clear, rain, fog, snow]}
+        camera.noise_std: {choice: [0, 0, 0, 3]}
+  - id: cut-in-silent
+    family: cut-in
+    description: A slower neighbour cuts in close ahead of the ego without signalling.
+    actors:
+      - id: target
+        lane: 0
+        gap_m: 40
+        speed_kmh: 60
+        events: [{when: {time_s: 4.5}, do: {change_lane: {to_lane: 1, duration_s: 2.0}}}]
+    sample:
+      n: 60
+      seed: 302
+      ranges:
+        ego.speed_kmh: [60, 120]
+        actors[0].lane: {choice: [0, 2]}
+        actors[0].gap_m: [30, 90]
+        actors[0].speed_kmh: [20, 60]
+        actors[0].type: {choice: [car, car, truck]}
+        actors[0].events[0].when.time_s: [4.0, 5.5]
+        actors[0].events[0].do.change_lane.duration_s: [1.2, 3.0]
+        conditions.lighting: {choice: [day, day, dusk, night_lit, night_unlit]}
+        conditions.weather: {choice: [clear, clear, rain, fog]}
+        camera.noise_std: {choice: [0, 0, 0, 3]}
+  - id: cut-out
+    family: cut-out
+    description: The lead swerves out at the last moment and reveals a stationary vehicle in the ego's lane.
+    ego: {lane: 1, speed_kmh: 70}
+    actors:
+      - id: lead
+        lane: 1
+        gap_m: 20
+        speed_kmh: 70
+        events:
+          - {when: {gap_m_below: 35, ref: stopped}, do: {change_lane: {to_lane: 0, duration_s: 1.5}}}
+      - id: stopped
+        lane: 1
+        gap_m: 200
+        speed_kmh: 0
+    sample:
+      n: 90
+      seed: 303
+      ranges:
+        ego.speed_kmh: [40, 100]
+        actors[0].gap_m: [12, 30]
+        actors[0].lateral_m: [-0.3, 0.3]
+        actors[0].events[0].when.gap_m_below: [20, 50]
+        actors[0].events[0].do.change_lane.to_lane: {choice: [0, 2]}
+        actors[0].events[0].do.change_lane.duration_s: [1.0, 2.0]
+        actors[1].gap_m: [110, 190]
+        actors[1].type: {choice: [car, car, truck, obstacle]}
+        conditions.lighting: {choice: [day, day, dusk, night_lit, night_unlit]}
+        conditions.weather: {choice: [clear, clear, rain, fog, snow]}
+        camera.noise_std: {choice: [0, 0, 0, 3]}
+  - id: merge-ahead-safe
+    family: false-alarm
+    description: Look-alike of cut-in — a faster neighbour signals and changes into the ego's lane with room to spare.
+    actors:
+      - id: target
+        lane: 0
+        gap_m: 30
+        speed_kmh: 120
+        events:
+          - {when: {time_s: 2.0}, do: {signal: {side: right, duration_s: 5}}}
+          - {when: {time_s: 3.5}, do: {change_lane: {to_lane: 1, duration_s: 2.5}}}
+    expect: {baseline: safe}
+    sample:
+      n: 70
+      seed: 304
+      ranges:
+        ego.speed_kmh: [50, 100]
+        actors[0].lane: {choice: [0, 2]}
+        actors[0].gap_m: [20, 60]
+        actors[0].speed_kmh: [105, 140]
+        actors[0].events[0].when.time_s: [1.0, 4.0]
+        actors[0].events[1].when.time_s: [3.5, 6.0]
+        actors[0].type: {choice: [car, car, truck]}
+        conditions.lighting: {choice: [day, day, dusk, night_lit, night_unlit]}
+        conditions.weather: {choice: [clear, clear, rain, fog]}
+        camera.noise_std: {choice: [0, 0, 0, 3]}
+  - id: signal-no-move
+    family: false-alarm
+    description: Look-alike of cut-in — a slower neighbour ahead signals toward the ego's lane but stays in its lane.
+    actors:
+      - id: target
+        lane: 0
+        gap_m: 60
+        speed_kmh: 70
+        events: [{when: {time_s: 2.0}, do: {signal: {side: right, duration_s: 6}}}]
+    expect: {baseline: safe}
+    sample:
+      n: 50
+      seed: 305
+      ranges:
+        ego.speed_kmh: [60, 120]
+        actors[0].lane: {choice: [0, 2]}
+        actors[0].gap_m: [30, 90]
+        actors[0].speed_kmh: [30, 80]
+        actors[0].events[0].when.time_s: [1.0, 4.0]
+        actors[0].type: {choice: [car, car, truck]}
+        conditions.lighting: {choice: [day, day, dusk, night_lit, night_unlit]}
+        conditions.weather: {choice: [clear, clear, rain, fog]}
+        camera.noise_std: {choice: [0, 0, 0, 3]}
+  - id: lead-leaves
+    family: false-alarm
+    description: Look-alike of cut-out — the lead changes lane away and the ego's lane ahead is clear.
+    ego: {lane: 1, speed_kmh: 90}
+    actors:
+      - id: lead
+        lane: 1
+        gap_m: 25
+        speed_kmh: 80
+        events: [{when: {time_s: 3.0}, do: {change_lane: {to_lane: 0, duration_s: 2.0}}}]
+    expect: {baseline: safe}
+    sample:
+      n: 50
+      seed: 306
+      ranges:
+        ego.speed_kmh: [60, 110]
+        actors[0].gap_m: [25, 60]
+        actors[0].speed_kmh: [60, 100]
+        actors[0].events[0].when.time_s: [1.5, 4.5]
+        actors[0].events[0].do.change_lane.to_lane: {choice: [0, 2]}
+        conditions.lighting: {choice: [day, day, dusk, night_lit, night_unlit]}
+        conditions.weather: {choice: [clear, clear, rain, fog]}
+        camera.noise_std: {choice: [0, 0, 0, 3]}

@@ -1,0 +1,344 @@
+"""Simulator clips: baseline rollouts of randomised scenarios → fixed-length dashcam clips with labels.
+
+Each episode is rolled out once without intervention (the ego's nominal driver only). A rollout that ends in
+contact gives a **positive** clip, any other a **negative** one, whatever the scenario's ``expect`` says. Clips
+hold ``frames`` frames at ``fps`` (the scenario's decision rate must equal it):
+
+* ``dad`` alignment — first contact at frame ``DAD_TOA`` (90 of 100, as in DAD). The simulation stops at contact,
+  so the frames after it repeat the contact frame; a rollout that collides before frame 90 repeats its first frame
+  at the start (``meta["padded_start"]`` counts those).
+* ``ccd`` alignment — contact at a seeded random frame within the last 2 s of the clip (CCD's convention); the
+  frames after it repeat the contact frame.
+* negatives — the window around the rollout's most critical moment (smallest TTC, else smallest gap), its end a
+  seeded 0–1 s after that moment, so look-alikes are seen at their closest.
+
+Frames are rendered by the dashcam at the scenario's camera size and resized with ``cv2.INTER_AREA`` to
+``size`` × ``size`` (the simcnn input: the closed loop feeds the encoder the same resize), stored uint8 in
+compressed npz files with per-frame ground-truth :data:`model.datasets.sim.SIGNALS` and a JSON ``meta``. The same
+suites, episode count and seed give the same bytes; an interrupted run resumes where it stopped.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import json
+import math
+import os
+import zipfile
+from collections import defaultdict
+from collections.abc import Callable, Sequence
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from dataclasses import asdict, dataclass
+from multiprocessing import get_context
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+
+from envs.camera.dashcam import Dashcam, blink_on
+from envs.errors import InputError
+from envs.truth import StepTruth
+from model.datasets.sim import (GENERATION_FILE, LEAD_RANGE_M, NEAR_RANGE_M, SIGNALS, clip_files, split_dir)
+
+ALIGNS = ("dad", "ccd")
+DAD_TOA = 90
+"""Contact frame of a ``dad``-aligned positive (0-based)."""
+CCD_LAST_S = 2.0
+"""``ccd``: contact falls within the last this-many seconds of the clip [s]."""
+NEGATIVE_AFTER_S = 1.0
+"""Negatives: the clip ends up to this long after the most critical moment [s]."""
+
+
+@dataclass(frozen=True)
+class ClipSpec:
+    """Shape of the generated clips.
+
+    :param fps: clip frame rate [Hz]; every scenario must run at it
+    :param frames: frames per clip
+    :param align: ``dad`` (contact at frame 90 of 100) or ``ccd`` (contact in the last 2 s)
+    :param size: stored frame width and height [px]
+    """
+
+    fps: int = 20
+    frames: int = 100
+    align: str = "dad"
+    size: int = 112
+
+    def __post_init__(self) -> None:
+        if self.align not in ALIGNS:
+            raise InputError(f"must be one of {', '.join(ALIGNS)} (got {self.align!r})", field="--align")
+        if not 1 <= self.fps <= 240:
+            raise InputError(f"must be in 1..240 (got {self.fps})", field="--fps")
+        if self.size < 16:
+            raise InputError(f"must be >= 16 (got {self.size})", field="--size")
+        need = DAD_TOA + 1 if self.align == "dad" else int(round(CCD_LAST_S * self.fps)) + 1
+        if self.frames < need:
+            raise InputError(f"must be >= {need} for align={self.align} at {self.fps} fps (got {self.frames})",
+                             field="--frames")
+
+    @property
+    def contact_range(self) -> tuple[int, int]:
+        """Inclusive range of the contact frame of a positive clip."""
+        if self.align == "dad":
+            return DAD_TOA, DAD_TOA
+        return self.frames - int(round(CCD_LAST_S * self.fps)), self.frames - 1
+
+
+@dataclass(frozen=True)
+class ClipJob:
+    """One clip to generate: scenario, episode seed, and the clip's index and id within its split."""
+
+    index: int
+    scenario: Any
+    seed: int
+
+    @property
+    def clip_id(self) -> str:
+        return f"{self.index:05d}_{self.scenario.suite}_{self.scenario.content_hash()[:8]}"
+
+
+def plan_clips(suites: Sequence[Any], episodes: int | None, seed: int = 0) -> list[ClipJob]:
+    """The clips of a split: scenarios interleaved round-robin over (suite, family) groups, so that any prefix
+    covers every family; ``episodes`` beyond the number of scenarios cycles through them again with new seeds.
+
+    :param episodes: clips to plan (None = one per scenario)
+    :param seed: offset of every episode seed (the held-out split uses another one)
+    """
+    groups: dict[tuple[str, str], list[Any]] = defaultdict(list)
+    for suite in suites:
+        for scenario in suite.scenarios:
+            groups[(suite.suite, scenario.family)].append(scenario)
+    if not groups:
+        raise InputError("the suites hold no scenarios", field="--suite")
+    order: list[Any] = []
+    queues = [list(v) for v in groups.values()]
+    while any(queues):
+        for q in queues:
+            if q:
+                order.append(q.pop(0))
+    n = len(order) if episodes is None else episodes
+    if n < 1:
+        raise InputError(f"must be >= 1 (got {n})", field="--episodes")
+    return [ClipJob(i, order[i % len(order)], seed + order[i % len(order)].seed + i) for i in range(n)]
+
+
+# ------------------------------------------------------------------------------------------------ signals
+
+
+def frame_signals(truth: StepTruth) -> np.ndarray:
+    """The ground-truth :data:`SIGNALS` of one decision step (ego frame: x ahead, y to the right)."""
+    ego = truth.ego
+    c, s = math.cos(ego.heading_rad), math.sin(ego.heading_rad)
+    out = np.zeros(len(SIGNALS), dtype=np.float32)
+    lead = truth.lead
+    if lead is not None and truth.gap_m < LEAD_RANGE_M:
+        out[0] = 1.0
+        out[1] = 10.0 / (10.0 + truth.gap_m)
+        out[2] = float(lead.brake_light)
+        out[3] = min(1.0 / truth.ttc_s, 2.0) if truth.ttc_s > 0 else 2.0  # 1/inf = 0: not closing
+    near, near_dx, near_dy = None, math.inf, 0.0
+    for actor in truth.actors:
+        dx = (actor.x_m - ego.x_m) * c + (actor.y_m - ego.y_m) * s
+        dy = -(actor.x_m - ego.x_m) * s + (actor.y_m - ego.y_m) * c
+        rel_heading = abs(math.remainder(actor.heading_rad - ego.heading_rad, math.tau))
+        if 0.0 < dx < 50.0 and abs(dy) < 25.0 and math.pi / 6 < rel_heading < 5 * math.pi / 6:
+            out[8] = 1.0
+        if 0.0 < dx < NEAR_RANGE_M and abs(dy) < 6.0 and dx < near_dx:
+            near, near_dx, near_dy = actor, dx, dy
+    if near is not None:
+        out[4] = 1.0
+        out[5] = float(np.clip(near_dy / 4.0, -1.0, 1.0))
+        out[6] = 10.0 / (10.0 + near_dx)
+        toward = "left" if near_dy > 0.5 else "right" if near_dy < -0.5 else None
+        flashing = near.indicator == "hazard" or (toward is not None and near.indicator == toward)
+        out[7] = float(flashing and blink_on(truth.time_s))
+    return out
+
+
+# ------------------------------------------------------------------------------------------------- rollout
+
+
+def rollout(scenario: Any, seed: int) -> tuple[Any, list[StepTruth], Any]:
+    """Baseline rollout (no intervention): (env, truths of every decision step from reset on, episode info)."""
+    from envs.scenario_env import ScenarioEnv
+
+    env = ScenarioEnv(scenario)
+    _, info = env.reset(seed=seed)
+    truths = [info["truth"]]
+    done = False
+    zero = np.zeros(1, dtype=np.float32)
+    while not done:
+        _, _, terminated, truncated, info = env.step(zero)
+        truths.append(info["truth"])
+        done = terminated or truncated
+    return env, truths, info["episode"]
+
+
+def critical_step(truths: Sequence[StepTruth]) -> int:
+    """Step of the smallest finite TTC to an in-path lead, else of the smallest gap, else the last step."""
+    ttcs = [t.ttc_s if math.isfinite(t.ttc_s) else math.inf for t in truths]
+    if math.isfinite(min(ttcs)):
+        return int(np.argmin(ttcs))
+    gaps = [t.gap_m for t in truths]
+    if math.isfinite(min(gaps)):
+        return int(np.argmin(gaps))
+    return len(truths) - 1
+
+
+def clip_window(truths: Sequence[StepTruth], spec: ClipSpec, rng: np.random.Generator) -> tuple[list[int], int, dict]:
+    """(step index of every clip frame, toa, window facts) for a rollout; steps repeat where the clip pads."""
+    t = spec.frames
+    contact = next((i for i, tr in enumerate(truths) if tr.collided), None)
+    if contact is not None:
+        lo, hi = spec.contact_range
+        toa = int(rng.integers(lo, hi + 1))
+        start = contact - toa
+        steps = [min(max(start + k, 0), contact) for k in range(t)]
+        return steps, toa, {"contact_step": contact, "padded_start": max(-start, 0), "padded_end": t - 1 - toa}
+    critical = critical_step(truths)
+    end = min(critical + int(rng.integers(0, int(round(NEGATIVE_AFTER_S * spec.fps)) + 1)), len(truths) - 1)
+    end = max(end, min(t - 1, len(truths) - 1))
+    start = end - t + 1
+    steps = [min(max(start + k, 0), len(truths) - 1) for k in range(t)]
+    return steps, t + 1, {"critical_step": critical, "padded_start": max(-start, 0),
+                          "padded_end": max(start + t - len(truths), 0)}
+
+
+def make_clip(job: ClipJob, spec: ClipSpec) -> dict:
+    """Roll out one job and build its clip arrays: ``frames``, ``signals``, ``label``, ``toa``, ``fps``, ``meta``."""
+    sc = job.scenario
+    if sc.fps != spec.fps:
+        raise InputError(f"runs at {sc.fps} fps but clips are {spec.fps} fps", file=sc.suite, field=f"{sc.id}.fps")
+    env, truths, episode = rollout(sc, job.seed)
+    try:
+        rng = np.random.default_rng([job.seed, job.index, 0x5C1])
+        steps, toa, facts = clip_window(truths, spec, rng)
+        camera = Dashcam(env.unwrapped.road, episode, width=sc.camera.width, height=sc.camera.height)
+        rendered: dict[int, np.ndarray] = {}
+        for step in range(steps[0], steps[-1] + 1):  # in order, so blur and noise evolve as in the closed loop
+            frame = camera.render(truths[step])
+            rendered[step] = cv2.resize(frame, (spec.size, spec.size), interpolation=cv2.INTER_AREA)
+    finally:
+        env.close()
+    contact = truths[-1].collision
+    meta = {
+        "clip_id": job.clip_id, "scenario_id": sc.id, "suite": sc.suite, "family": sc.family, "seed": job.seed,
+        "conditions": sc.conditions.model_dump(), "params": dict(sc.params), "scenario_hash": sc.content_hash(),
+        "align": spec.align, "steps": [steps[0], steps[-1]], **facts,
+        "impact_speed_ms": None if contact is None else round(contact.impact_speed_ms, 4),
+        "min_ttc_s": round(min(t.ttc_s for t in truths), 4) if math.isfinite(min(t.ttc_s for t in truths)) else None,
+    }
+    return {
+        "frames": np.stack([rendered[s] for s in steps]),
+        "signals": np.stack([frame_signals(truths[s]) for s in steps]),
+        "label": np.int64(contact is not None),
+        "toa": np.int64(toa),
+        "fps": np.float64(spec.fps),
+        "meta": np.array(json.dumps(meta, sort_keys=True)),
+    }
+
+
+def write_clip(path: Path, arrays: dict[str, np.ndarray]) -> None:
+    """Write a clip as an npz (deflate level 1: most of ``savez_compressed``'s ratio at a fraction of its time),
+    atomically, so a crash never leaves a half-written clip that resume would trust."""
+    tmp = path.with_name(f".{path.stem}.tmp.npz")
+    with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_DEFLATED, compresslevel=1) as zf:
+        for key, value in arrays.items():
+            buf = io.BytesIO()
+            np.lib.format.write_array(buf, np.asanyarray(value), allow_pickle=False)
+            info = zipfile.ZipInfo(f"{key}.npy", date_time=(1980, 1, 1, 0, 0, 0))  # fixed stamp: same bytes
+            zf.writestr(info, buf.getvalue(), compress_type=zipfile.ZIP_DEFLATED, compresslevel=1)
+    os.replace(tmp, path)
+
+
+def _generate_one(args: tuple[ClipJob, ClipSpec, Path]) -> tuple[str, int]:
+    job, spec, folder = args
+    arrays = make_clip(job, spec)
+    write_clip(folder / f"{job.clip_id}.npz", arrays)
+    return job.clip_id, int(arrays["label"])
+
+
+# ---------------------------------------------------------------------------------------------- a split
+
+
+def generation_identity(suites: Sequence[Any], spec: ClipSpec, episodes: int | None, seed: int) -> dict:
+    """Everything the clips of a split depend on; its hash names the data config in checkpoints."""
+    ident = {
+        "clip_spec": asdict(spec), "episodes": episodes, "seed": seed,
+        "suites": [{"suite": s.suite, "scenarios": [sc.content_hash() for sc in s.scenarios]} for s in suites],
+    }
+    ident["sha256"] = hashlib.sha256(json.dumps(ident, sort_keys=True).encode()).hexdigest()
+    return ident
+
+
+def generate_clips(
+    suites: Sequence[Any],
+    out: str | Path,
+    split: str = "train",
+    spec: ClipSpec = ClipSpec(),
+    episodes: int | None = None,
+    seed: int = 0,
+    workers: int = 1,
+    on_clip: Callable[[str, int], None] | None = None,
+) -> dict:
+    """Generate (or resume) split ``split`` under ``out``; returns its summary (clips, positives, identity).
+
+    :param episodes: clips to generate (None = one per scenario)
+    :param seed: episode-seed offset of this split
+    :param workers: processes (the clips are identical for any number)
+    :param on_clip: called with (clip id, label) after each clip, resumed ones included (e.g. a progress bar)
+    """
+    if workers < 1:
+        raise InputError(f"must be >= 1 (got {workers})", field="--workers")
+    folder = split_dir(out, split)
+    folder.mkdir(parents=True, exist_ok=True)
+    jobs = plan_clips(suites, episodes, seed)
+    identity = generation_identity(suites, spec, episodes, seed)
+    ident_file = folder / GENERATION_FILE
+    if ident_file.is_file():
+        old = json.loads(ident_file.read_text())
+        if old.get("sha256") != identity["sha256"]:
+            raise InputError("holds clips generated with other suites, spec, episodes or seed; use a new --out",
+                             file=str(folder), field="--out")
+    else:
+        ident_file.write_text(json.dumps(identity, indent=1, sort_keys=True))
+    planned = {job.clip_id for job in jobs}
+    stray = [p.name for p in clip_files(folder) if p.stem not in planned]
+    if stray:
+        raise InputError(f"holds clips this plan does not make (e.g. {stray[0]})", file=str(folder), field="--out")
+    from model.datasets.sim import read_clip
+
+    labels: dict[str, int] = {}
+    todo = []
+    for job in jobs:
+        path = folder / f"{job.clip_id}.npz"
+        if path.is_file():
+            labels[job.clip_id] = int(read_clip(path, ("label",))["label"])
+            if on_clip:
+                on_clip(job.clip_id, labels[job.clip_id])
+        else:
+            todo.append(job)
+
+    def finish(clip_id: str, label: int) -> None:
+        labels[clip_id] = label
+        if on_clip:
+            on_clip(clip_id, label)
+
+    if workers == 1 or len(todo) <= 1:
+        for job in todo:
+            finish(*_generate_one((job, spec, folder)))
+    else:
+        with ProcessPoolExecutor(max_workers=min(workers, len(todo)), mp_context=get_context("spawn")) as pool:
+            pending = {pool.submit(_generate_one, (job, spec, folder)) for job in todo}
+            try:
+                while pending:
+                    done, pending = wait(pending, return_when=FIRST_COMPLETED)
+                    for future in done:
+                        finish(*future.result())
+            except BaseException:
+                pool.shutdown(wait=False, cancel_futures=True)
+                raise
+    return {"split": split, "folder": str(folder), "clips": len(labels), "positives": sum(labels.values()),
+            "identity": identity}

@@ -1,0 +1,35 @@
+"""The scenario catalogue: every scenario of scenarios/*.yaml runs without intervention and ends as its
+``expect.baseline`` declares (one trial each: without background traffic the trials are identical)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from envs.scenario_env import rollout
+from envs.suite import load_suites
+
+CATALOGUE = Path(__file__).resolve().parents[1] / "scenarios"
+SUITES = load_suites([CATALOGUE])
+SCENARIOS = [sc for suite in SUITES for sc in suite.scenarios]
+
+REQUIRED_FAMILIES = {"ccrs", "ccrm", "ccrb", "ccrb2026", "nhtsa-fcw", "cut-in", "cut-out", "crossing", "merge",
+                     "false-alarm"}
+
+
+def test_catalogue_covers_the_families():
+    assert REQUIRED_FAMILIES <= {sc.family for sc in SCENARIOS}
+    assert {sc.road.kind for sc in SCENARIOS} == {"highway", "intersection", "merge"}
+    assert all(sc.expect.baseline == "safe" for sc in SCENARIOS if sc.family == "false-alarm")
+
+
+@pytest.mark.parametrize("suite", SUITES, ids=[s.suite for s in SUITES])
+def test_baseline_outcomes(suite):
+    wrong = []
+    for sc in suite.scenarios:
+        last = rollout(sc)[-1]
+        outcome = "collision" if last.collided else "safe"
+        if outcome != sc.expect.baseline:
+            wrong.append(f"{sc.id}: {outcome}, declared {sc.expect.baseline}")
+    assert not wrong, "\n".join(wrong)

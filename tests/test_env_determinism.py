@@ -1,0 +1,68 @@
+"""Determinism: same scenario and seed give byte-identical trajectories, in one process, across processes and
+after another highway-env environment mutated IDMVehicle's class constants; gymnasium registration and API."""
+
+from __future__ import annotations
+
+import hashlib
+import subprocess
+import sys
+import warnings
+from pathlib import Path
+
+import gymnasium
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import envs
+from envs.brake import BrakeConfig
+from envs.scenario_env import rollout
+from envs.suite import load_suite
+
+ROOT = Path(__file__).resolve().parents[1]
+# IDM actors, background traffic (seeded) and a scripted braking lead
+CASES = [("false-alarm.yaml", "fa-adjacent-traffic"), ("false-alarm.yaml", "fa-lead-comfort-braking-2s"),
+         ("cut-in.yaml", "cut-in-signalled-30m"), ("crossing.yaml", "left-turn-across-oncoming")]
+
+
+def trajectory_hash(file: str, scenario_id: str, seed: int) -> str:
+    sc = load_suite(ROOT / "scenarios" / file).get(scenario_id)
+    truths = rollout(sc, seed=seed, demand=lambda t: 4.0 if t.ttc_s < 1.5 else 0.0, brake=BrakeConfig())
+    h = hashlib.sha256()
+    for t in truths:
+        for s in (t.ego, *t.actors):
+            h.update(np.array([s.x_m, s.y_m, s.heading_rad, s.speed_ms, s.accel_ms2], np.float64).tobytes())
+        h.update(repr((t.lead_id, t.gap_m, t.ttc_s, t.brake_decel_ms2, t.collision)).encode())
+    return h.hexdigest()
+
+
+def test_same_seed_same_bytes_in_process_and_after_intersection_env():
+    first = [trajectory_hash(f, i, 1) for f, i in CASES]
+    assert first == [trajectory_hash(f, i, 1) for f, i in CASES]
+    env = gymnasium.make("intersection-v0")  # sets IDMVehicle.DISTANCE_WANTED = 7, COMFORT_ACC_MAX = 6, ...
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        env.reset(seed=0)
+    env.close()
+    assert first == [trajectory_hash(f, i, 1) for f, i in CASES]
+    assert trajectory_hash(*CASES[0], 2) != first[0]  # the seed drives the background traffic
+
+
+def test_same_bytes_across_processes():
+    code = ("import sys; sys.path.insert(0, 'tests'); from test_env_determinism import CASES, trajectory_hash; "
+            "print(' '.join(trajectory_hash(f, i, 1) for f, i in CASES))")
+    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True,
+                         env={"SDL_VIDEODRIVER": "offscreen", "PYTHONHASHSEED": "123", "PATH": ""}).stdout.split()
+    assert out == [trajectory_hash(f, i, 1) for f, i in CASES]
+
+
+def test_gymnasium_make_and_check_env():
+    sc = load_suite(ROOT / "scenarios" / "ccr.yaml").get("ccrb-50kmh-12m-6ms2")
+    env = gymnasium.make(envs.SCENARIO_ENV_ID, scenario=sc)
+    obs, info = env.reset(seed=0)
+    assert env.observation_space.contains(obs) and info["truth"].lead_id == "target"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # gymnasium recommends a symmetric action box; ours is a demand >= 0
+        check_env(env.unwrapped, skip_render_check=True)
+    with pytest.raises(TypeError):
+        gymnasium.make(envs.SCENARIO_ENV_ID, scenario={"id": "not validated"})

@@ -1,0 +1,67 @@
+"""An SB3 model as the ego's nominal driver: trained and saved here (tiny), loaded with SB3's own loader."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+from gymnasium import spaces
+
+from envs.brake import BrakeConfig
+from envs.errors import InputError
+from envs.scenario import Scenario
+from envs.scenario_env import OBS_HIGH, OBS_LOW, ScenarioEnv
+from policies.sb3_driver import make_sb3_driver
+from testbed.runner import EpisodeJob, RunConfig, run_episode, simulate
+
+
+class _SpeedHold(gym.Env):
+    """Observations in the scenario env's space; reward for a small acceleration (trains in a few dozen steps)."""
+
+    observation_space = spaces.Box(OBS_LOW, OBS_HIGH, dtype=np.float32)
+    action_space = spaces.Box(-2.0, 2.0, shape=(1,), dtype=np.float32)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        return self.observation_space.sample(), {}
+
+    def step(self, action):
+        return self.observation_space.sample(), -float(action[0]) ** 2, False, False, {}
+
+
+@pytest.fixture(scope="module")
+def model_zip(tmp_path_factory):
+    from stable_baselines3 import PPO
+
+    torch.set_num_threads(1)
+    path = tmp_path_factory.mktemp("sb3") / "driver.zip"
+    model = PPO("MlpPolicy", _SpeedHold(), n_steps=32, batch_size=32, n_epochs=1, seed=0, device="cpu")
+    model.learn(total_timesteps=32)
+    model.save(path)
+    return path
+
+
+def test_sb3_driver_drives_the_ego_and_interventions_override_it(model_zip):
+    scenario = Scenario(id="follow", family="ccrm", suite="loop", duration_s=3.0, fps=20, physics_hz=60,
+                        ego={"speed_kmh": 60.0},
+                        actors=[{"id": "lead", "type": "car", "lane": 0, "gap_m": 200.0, "speed_kmh": 60.0}],
+                        expect={"baseline": "safe"})
+    driver = make_sb3_driver(f"sb3:{model_zip},algo=ppo")
+    truths = simulate(scenario, 0, BrakeConfig(), driver).log.truths
+    env = ScenarioEnv(scenario)
+    obs, _ = env.reset(seed=0)
+    expected = float(np.clip(driver.model.predict(obs, deterministic=True)[0][0], -2.0, 2.0))
+    assert truths[1].ego.accel_ms2 == pytest.approx(expected, abs=1e-4)  # the model's first action, held one step
+    r = run_episode(EpisodeJob(scenario, 0, 0), RunConfig(policy="warning-aeb", driver=f"sb3:{model_zip}",
+                                                         anticipator="noisy-oracle:false_alarm_rate=1"))
+    assert r["status"] == "ok" and r["max_decel_ms2"] == pytest.approx(8.0, abs=0.05)  # the AEB overrides the model
+
+
+def test_sb3_driver_spec_errors(model_zip, tmp_path):
+    with pytest.raises(InputError, match="model file not found"):
+        make_sb3_driver(f"sb3:{tmp_path / 'missing.zip'}")
+    with pytest.raises(InputError, match="unknown algorithm 'ppo2'"):
+        make_sb3_driver(f"sb3:{model_zip},algo=ppo2")
+    with pytest.raises(InputError, match="unknown key"):
+        make_sb3_driver(f"sb3:{model_zip},speed=3")

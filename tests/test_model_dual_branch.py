@@ -1,0 +1,130 @@
+"""The Dual-Branch model: causality, streaming = batch, losses on hand-computed examples, threshold self-calibration."""
+
+import math
+
+import pytest
+import torch
+
+from model.dual_branch import DualBranchConfig, DualBranchModel
+from model.losses import LearnedLossWeights, frame_time_loss, mil_loss, video_ce_loss
+
+torch.set_num_threads(1)
+CFG = DualBranchConfig(input_dim=24, hidden_dim=32, num_heads=4, window=6, text_dim=12, num_classes=3)
+
+
+@pytest.fixture()
+def model():
+    torch.manual_seed(0)
+    return DualBranchModel(CFG, torch.randn(3, 12)).eval()
+
+
+def test_future_frames_do_not_change_past_outputs(model):
+    x = torch.randn(2, 20, 24)
+    y = x.clone()
+    y[:, 9:] = torch.randn(2, 11, 24) * 5  # change every frame from 9 on
+    with torch.no_grad():
+        a, b = model(x), model(y)
+    assert torch.equal(a.probs[:, :9], b.probs[:, :9])
+    assert torch.equal(a.similarities[:, :9], b.similarities[:, :9])
+    assert not torch.allclose(a.probs[:, 9:], b.probs[:, 9:])
+
+
+def test_frame_order_matters(model):
+    # the paper's attention has no positional information (a permutation permutes the outputs); ALiBi does
+    x = torch.randn(1, 6, 24)
+    with torch.no_grad():
+        fwd = model(x).probs[0, -1]
+        rev = model(x.flip(1).roll(1, dims=1)).probs[0, -1]  # same last frame, earlier frames reordered
+    assert not torch.isclose(fwd, rev, atol=1e-6)
+
+
+def test_streaming_equals_batch_beyond_the_window(model):
+    x = torch.randn(1, 3 * CFG.window + 2, 24)  # the ring buffer wraps twice
+    with torch.no_grad():
+        batch = model(x)
+    model.reset()
+    for t in range(x.shape[1]):
+        prob, sims = model.step(x[0, t])
+        assert abs(prob - float(batch.probs[0, t])) < 1e-5
+        assert torch.allclose(sims, batch.similarities[0, t], atol=1e-5)
+        assert model._stream.cache.keys.shape[1] == CFG.window  # O(W·D) memory and work per step
+    model.reset()
+    assert abs(model.step(x[0, 0])[0] - float(batch.probs[0, 0])) < 1e-5  # reset forgets the past
+
+
+def test_threshold_is_the_probability_of_tau(model):
+    with torch.no_grad():
+        model.tau.fill_(1.3)
+    assert model.threshold_probability == pytest.approx(1 / (1 + math.exp(-1.3)))
+    x = torch.randn(1, 5, 24)
+    with torch.no_grad():
+        out = model(x)
+    decide_logits = out.adjusted_logits[..., 1] > out.adjusted_logits[..., 0]
+    decide_prob = out.probs > model.threshold_probability
+    assert torch.equal(decide_logits, decide_prob)
+
+
+def test_video_ce_loss_takes_the_max_margin_before_toa():
+    z1 = torch.tensor([[0.5, 2.0, 5.0], [-1.0, 0.3, -2.0]])
+    logits = torch.stack([torch.zeros_like(z1), z1], dim=-1)
+    loss = video_ce_loss(logits, torch.tensor([1, 0]), torch.tensor([2, 4]), torch.tensor([3, 3]))
+    # positive: frames 0,1 (5.0 is at toa) → margin 2.0; negative: all frames → margin 0.3
+    expected = (math.log(1 + math.exp(-2.0)) + math.log(1 + math.exp(0.3))) / 2
+    assert float(loss) == pytest.approx(expected, rel=1e-6)
+
+
+def test_frame_time_loss_weights_each_video_by_its_own_toa():
+    logits = torch.zeros(3, 3, 2)  # CE = log 2 everywhere
+    labels, toas, lengths = torch.tensor([1, 1, 0]), torch.tensor([1, 3, 4]), torch.tensor([3, 3, 3])
+    loss = frame_time_loss(logits, labels, toas, lengths, fps=1.0)
+    # toa 1: weights 1,1,1; toa 3: e^-2, e^-1, 1; negative: 1,1,1 — over 9 frames
+    expected = math.log(2) * (3 + math.exp(-2) + math.exp(-1) + 1 + 3) / 9
+    assert float(loss) == pytest.approx(expected, rel=1e-6)
+
+
+def test_frame_time_loss_ignores_padding():
+    logits = torch.zeros(1, 4, 2)
+    logits[0, 3] = torch.tensor([5.0, -5.0])  # padding frame with a huge loss
+    loss = frame_time_loss(logits, torch.tensor([0]), torch.tensor([4]), torch.tensor([3]), fps=10.0)
+    assert float(loss) == pytest.approx(math.log(2), rel=1e-6)
+
+
+def test_mil_loss_top_k_mean_and_accident_rows():
+    sims = torch.tensor([[[1.0, 0.0], [2.0, 4.0], [3.0, 2.0]]])  # T=3, C=2; top-2 means: 2.5 and 3.0
+    loss = mil_loss(sims, torch.tensor([1]), torch.tensor([3]), k=2)
+    assert float(loss) == pytest.approx(math.log(1 + math.exp(-0.5)), rel=1e-6)
+    sims3 = torch.tensor([[[1.0, 0.0, 2.0]]])  # T=1 → k=1; positive = any accident row (1 or 2)
+    loss3 = mil_loss(sims3, torch.tensor([1]), torch.tensor([1]), k=20)
+    expected = -math.log((math.exp(0.0) + math.exp(2.0)) / (math.exp(1.0) + math.exp(0.0) + math.exp(2.0)))
+    assert float(loss3) == pytest.approx(expected, rel=1e-6)
+
+
+def test_threshold_gradient_self_calibrates(model):
+    x = torch.randn(4, 8, 24)
+    model.train()
+    model.dropout.p = 0.0
+    # all negatives: dL/dτ = mean(0 - p) < 0, so gradient descent raises τ (over-confident → higher threshold)
+    out = model(x)
+    frame_time_loss(out.adjusted_logits, torch.zeros(4), torch.full((4,), 9), torch.full((4,), 8), 10.0).backward()
+    p = torch.sigmoid(out.adjusted_logits[..., 1] - out.adjusted_logits[..., 0]).detach()
+    assert float(model.tau.grad) == pytest.approx(-float(p.mean()), rel=1e-5)
+    assert float(model.tau.grad) < 0
+    # all positives past their accident (weight 1): dL/dτ = mean(1 - p) > 0, so τ falls (under-confident)
+    model.zero_grad()
+    out = model(x)
+    frame_time_loss(out.adjusted_logits, torch.ones(4), torch.zeros(4), torch.full((4,), 8), 10.0).backward()
+    assert float(model.tau.grad) > 0
+
+
+def test_loss_weights_start_equal_and_do_not_collapse():
+    w = LearnedLossWeights()
+    assert torch.equal(w.weights(), torch.ones(3))
+    losses = torch.tensor([0.5, 2.0, 0.25])
+    assert float(w(losses).detach()) == pytest.approx(2.75)
+    opt = torch.optim.Adam(w.parameters(), lr=0.05)
+    for _ in range(600):
+        opt.zero_grad()
+        w(losses).backward()
+        opt.step()
+    # optimum of exp(-s)·L + s is s = log L: every weight 1/L > 0
+    assert torch.allclose(w.weights(), 1 / losses, rtol=0.02)

@@ -1,0 +1,151 @@
+"""Training on a synthetic separable task, checkpoints, the closed-loop anticipator and the CLI commands."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from envs.errors import InputError
+from envs.truth import Conditions, EpisodeInfo, StepTruth, VehicleState
+from model.checkpoint import load_checkpoint, read_metadata, save_checkpoint
+from model.dual_branch import DualBranchConfig, DualBranchModel
+from model.encoders.frame import SimCNNEncoder
+from model.learned import LearnedAnticipator
+from model.textbank import TextBank
+from model.train import TrainConfig, evaluate_checkpoint, stratified_split, train
+from testbed.cli import main
+
+torch.set_num_threads(1)
+T, D = 20, 16
+
+
+def _write_split(folder, n, seed):
+    """Paper-format clips: positives (every 3rd) ramp feature 0 up from frame 5 toward their accident at 15."""
+    rng = np.random.default_rng(seed)
+    folder.mkdir(parents=True)
+    for i in range(n):
+        label = int(i % 3 == 0)
+        x = rng.normal(size=(T, D)).astype(np.float32)
+        if label:
+            x[:, 0] += np.clip((np.arange(T) - 5) / 5, 0, None) * 2
+        np.savez(folder / f"v{i:03d}.npz", ffeat=x, label=np.array(label), toa=np.array(15 if label else T + 1))
+
+
+@pytest.fixture(scope="module")
+def synthetic(tmp_path_factory):
+    root = tmp_path_factory.mktemp("syn")
+    _write_split(root / "data" / "training", 60, 0)
+    _write_split(root / "data" / "testing", 30, 1)
+    bank = TextBank(np.random.default_rng(2).normal(size=(2, 8)).astype(np.float32), ("non_accident", "accident"),
+                    "test-vectors", "0" * 64).save(root / "bank.npz")
+    return root, bank
+
+
+def _config(root, bank, out, epochs):
+    return TrainConfig(dataset=f"paper:{root / 'data'}", out=out, text_bank=bank, epochs=epochs, hidden_dim=32,
+                       num_heads=4, window=8, val_fraction=0.25, progress=False)
+
+
+@pytest.fixture(scope="module")
+def trained(synthetic):
+    root, bank = synthetic
+    return train(_config(root, bank, root / "ck.safetensors", epochs=10))
+
+
+def test_training_lowers_the_loss_and_beats_chance(trained, synthetic):
+    root, _ = synthetic
+    meta = read_metadata(trained)
+    losses = [h["train_loss"] for h in meta["history"]]
+    assert losses[-1] < 0.6 * losses[0]
+    result = evaluate_checkpoint(trained, f"paper:{root / 'data'}", "test")
+    for mode in ("ustring", "seconds"):
+        assert result["modes"][mode]["ap"] > 0.7  # chance = positive rate = 1/3
+    assert meta["data"]["train_videos"] + meta["data"]["val_videos"] == 60
+    assert meta["threshold"]["probability"] == pytest.approx(1 / (1 + math.exp(-meta["threshold"]["tau"])))
+    assert all(w > 0 for h in meta["history"] for w in h["loss_weights"])
+
+
+def test_training_is_deterministic(synthetic, tmp_path):
+    root, bank = synthetic
+    out = tmp_path / "ck.safetensors"  # the output path is part of the stored config
+    first = train(_config(root, bank, out, epochs=2)).read_bytes()
+    assert train(_config(root, bank, out, epochs=2)).read_bytes() == first
+
+
+def test_stratified_validation_split():
+    labels = np.array([1] * 10 + [0] * 30)
+    tr, va = stratified_split(labels, 0.1, 0)
+    assert sorted(np.concatenate([tr, va]).tolist()) == list(range(40))
+    assert labels[va].sum() == 1 and (labels[va] == 0).sum() == 3
+
+
+def test_checkpoint_roundtrip_and_errors(trained, tmp_path):
+    ckpt = load_checkpoint(trained)
+    assert ckpt.model.config.input_dim == D and ckpt.fps == 20.0 and ckpt.meta["text_bank"]["hash"] == "0" * 64
+    broken = tmp_path / "broken.safetensors"
+    broken.write_bytes(trained.read_bytes()[:500])
+    with pytest.raises(InputError, match="broken.safetensors"):
+        load_checkpoint(broken)
+    (tmp_path / "junk.safetensors").write_bytes(b"\x00" * 64)
+    with pytest.raises(InputError, match="not a safetensors checkpoint"):
+        load_checkpoint(tmp_path / "junk.safetensors")
+    meta = dict(ckpt.meta)
+    meta["config"] = {**meta["config"], "hidden_dim": 64, "num_heads": 4}  # tensors no longer match
+    from safetensors.torch import load_file, save_file
+
+    save_file(load_file(str(trained)), str(tmp_path / "mismatch.safetensors"), metadata={"testbed": json.dumps(meta)})
+    with pytest.raises(InputError, match="do not match the config"):
+        load_checkpoint(tmp_path / "mismatch.safetensors")
+
+
+def _truth(step):
+    ego = VehicleState("ego", "car", 0.0, 0.0, 0.0, 20.0, 0.0, 4.5, 1.8, 1.5, 1, ("a", "b", 1))
+    return StepTruth(step, step / 10, ego, (), None, math.inf, math.inf)
+
+
+def test_learned_anticipator_streams_simcnn_frames(tmp_path):
+    torch.manual_seed(0)
+    cfg = DualBranchConfig(input_dim=1024, hidden_dim=32, num_heads=4, window=4, text_dim=8)
+    model = DualBranchModel(cfg, torch.randn(2, 8)).eval()
+    with torch.no_grad():
+        model.tau.fill_(0.4)
+    enc = SimCNNEncoder(seed=5)
+    path = save_checkpoint(tmp_path / "sim", model, {"encoder": {"name": "simcnn", "dim": 1024}, "fps": 10,
+                                                      "text_bank": {"hash": "h"}}, encoder_state=enc.state_dict())
+    ant = LearnedAnticipator.from_checkpoint(path)
+    assert (ant.fps, ant.needs_frames) == (10, True)
+    assert ant.threshold == pytest.approx(1 / (1 + math.exp(-0.4)))
+    frames = np.random.default_rng(0).integers(0, 256, (7, 64, 96, 3), dtype=np.uint8)
+    episode = EpisodeInfo("s", "suite", "ccrs", 0, 10, 100, 1.0, Conditions(), 0.9)
+    ant.reset(episode)
+    online = [ant.step(f, _truth(i)) for i, f in enumerate(frames)]
+    with torch.no_grad():
+        batch = model(torch.from_numpy(enc.encode(frames))[None]).probs[0]
+    np.testing.assert_allclose(online, batch.numpy(), atol=1e-5)
+    assert LearnedAnticipator.from_checkpoint(path, threshold=0.3).threshold == 0.3
+    from model.registry import make_anticipator
+
+    assert make_anticipator(f"model:{path},threshold=0.25").threshold == 0.25  # the closed loop's spec path
+    unknown = save_checkpoint(tmp_path / "unk", model, {"encoder": {"name": None, "dim": 1024}, "fps": 10,
+                                                         "text_bank": {"hash": "h"}})
+    with pytest.raises(InputError, match="unknown encoder"):
+        LearnedAnticipator.from_checkpoint(unknown)
+
+
+def test_cli_train_eval_model_info(synthetic, tmp_path, capsys):
+    root, bank = synthetic
+    out = tmp_path / "cli.safetensors"
+    assert main(["train", "--dataset", f"paper:{root / 'data'}", "--text-bank", str(bank), "--epochs", "1",
+                 "--hidden-dim", "32", "--heads", "4", "--window", "8", "--val-fraction", "0.25",
+                 "--out", str(out)]) == 0
+    assert main(["eval", "--checkpoint", str(out), "--dataset", f"paper:{root / 'data'}", "--mode", "ustring",
+                 "--out", str(tmp_path / "m.json")]) == 0
+    metrics = json.loads((tmp_path / "m.json").read_text())
+    assert set(metrics["modes"]) == {"ustring"} and 0 <= metrics["modes"]["ustring"]["ap"] <= 1
+    assert main(["model-info", str(out), "--steps", "5"]) == 0
+    assert "FLOPs per frame" in capsys.readouterr().out
+    assert main(["eval", "--checkpoint", str(bank), "--dataset", f"paper:{root / 'data'}"]) == 2
+    assert main(["eval", "--checkpoint", str(out), "--dataset", "nowhere"]) == 2
+    assert "KIND:PATH" in capsys.readouterr().err
