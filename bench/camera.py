@@ -90,7 +90,8 @@ def main() -> None:
             night = Dashcam(road, EpisodeInfo("b", "b", "b", 0, 15, 15, 10.0, Conditions("rain", "night_lit", "wet"), 0.9), *size)
             ours = _median_ms(lambda: cam.render(truth), args.repeat)
             hard = _median_ms(lambda: night.render(truth), args.repeat)
-            top = _median_ms(lambda: TopDown(road, *size).render(truth), max(10, args.repeat // 5))
+            view = TopDown(road, *size)
+            top = _median_ms(lambda: view.render(truth), max(10, args.repeat // 5))
             theirs = _median_ms(env.render, max(10, args.repeat // 5))
             table.add_row(f"highway-v0, {len(truth.actors)} NPC", label, f"{ours:.2f}", f"{hard:.2f}", f"{top:.2f}",
                           f"{theirs:.2f}", f"{ours / theirs:.2f}")

@@ -13,10 +13,10 @@ highway-env environment that mutates :class:`IDMVehicle` (``intersection-v*`` do
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
-from highway_env import utils
 from highway_env.road.road import LaneIndex, Road
 from highway_env.vehicle.behavior import IDMVehicle
 from highway_env.vehicle.controller import ControlledVehicle
@@ -57,8 +57,28 @@ def _smoothstep(tau: float) -> tuple[float, float]:
     return tau**3 * (10 - 15 * tau + 6 * tau**2), 30 * tau**2 * (1 - tau) ** 2
 
 
+def _clamp(x: float, lo: float, hi: float) -> float:
+    return lo if x < lo else hi if x > hi else x
+
+
+def steer_to(vehicle: ControlledVehicle, lane_index: LaneIndex, lat_ref_m: float = 0.0, lat_rate_ms: float = 0.0) -> float:
+    """highway-env's cascaded lateral-position → heading → steering controller (``ControlledVehicle``'s gains),
+    tracking a lateral offset reference ``lat_ref_m`` [m] moving at ``lat_rate_ms`` [m/s]; scalar math, since
+    this runs for every vehicle every tick. Returns the steering angle [rad]."""
+    lane = vehicle.road.network.get_lane(lane_index)
+    s, lat = lane.local_coordinates(vehicle.position)
+    speed = vehicle.speed if abs(vehicle.speed) > 1e-2 else 1e-2
+    lateral_speed = lat_rate_ms - vehicle.KP_LATERAL * (lat - lat_ref_m)
+    heading_ref = float(lane.heading_at(s + vehicle.speed * vehicle.TAU_PURSUIT)) + _clamp(
+        math.asin(_clamp(lateral_speed / speed, -1.0, 1.0)), -math.pi / 4, math.pi / 4)
+    heading_rate = vehicle.KP_HEADING * ((heading_ref - vehicle.heading + math.pi) % (2 * math.pi) - math.pi)
+    slip = math.asin(_clamp(vehicle.LENGTH / 2 / speed * heading_rate, -1.0, 1.0))
+    limit = vehicle.MAX_STEERING_ANGLE
+    return _clamp(math.atan(2 * math.tan(slip)), -limit, limit)
+
+
 class _Body:
-    """Testbed identity of a highway-env object: id, kind, dimensions, colour."""
+    """Testbed identity of a highway-env object: id, kind, dimensions, colour; cheaper lane bookkeeping."""
 
     actor_id: str
     kind: ActorKind
@@ -70,6 +90,24 @@ class _Body:
         dims = DIMENSIONS[body]
         self.actor_id, self.kind, self.color_rgb = actor_id, kind, tuple(int(c) for c in color_rgb)
         self.LENGTH, self.WIDTH, self.height_m = dims.length_m, dims.width_m, dims.height_m
+
+    def on_state_update(self) -> None:
+        """Track the closest lane as highway-env does, but among the lanes leaving the current lane's start and
+        end nodes only (a vehicle cannot jump elsewhere within one tick); highway-env scans the whole network
+        every tick, which is most of a tick's cost at an intersection."""
+        if not self.road:
+            return
+        graph = self.road.network.graph
+        _from, _to, _ = self.lane_index
+        best, best_d = self.lane_index, math.inf
+        for node in (_from, _to):
+            for dest, lanes in graph.get(node, {}).items():
+                for i, lane in enumerate(lanes):
+                    d = lane.distance_with_heading(self.position, self.heading)
+                    if d < best_d:
+                        best, best_d = (node, dest, i), d
+        self.lane_index = best
+        self.lane = self.road.network.get_lane(best)
 
 
 class EgoVehicle(_Body, ControlledVehicle):
@@ -96,9 +134,8 @@ class EgoVehicle(_Body, ControlledVehicle):
         if self.crashed:
             return
         self.follow_road()
-        steering = float(np.clip(self.steering_control(self.target_lane_index),
-                                 -self.MAX_STEERING_ANGLE, self.MAX_STEERING_ANGLE))
-        self.action = {"steering": steering, "acceleration": max(self.accel_cmd_ms2, -self.speed / self.dt)}
+        self.action = {"steering": steer_to(self, self.target_lane_index),
+                       "acceleration": max(self.accel_cmd_ms2, -self.speed / self.dt)}
 
     def step(self, dt: float) -> None:
         super().step(dt)
@@ -210,17 +247,8 @@ class ActorVehicle(_Body, IDMVehicle):
         return lat0 + span * progress, span * rate / duration
 
     def _steer(self) -> float:
-        """highway-env's cascaded lateral-position → heading → steering controller, tracking a lateral reference."""
-        lane = self.road.network.get_lane(self.target_lane_index)
-        s, lat = lane.local_coordinates(self.position)
         lat_ref, lat_rate = self._lateral_reference()
-        lateral_speed = lat_rate - self.KP_LATERAL * (lat - lat_ref)
-        speed = utils.not_zero(self.speed)
-        heading_ref = lane.heading_at(s + self.speed * self.TAU_PURSUIT) + np.clip(
-            np.arcsin(np.clip(lateral_speed / speed, -1, 1)), -np.pi / 4, np.pi / 4)
-        heading_rate = self.KP_HEADING * utils.wrap_to_pi(heading_ref - self.heading)
-        slip = np.arcsin(np.clip(self.LENGTH / 2 / speed * heading_rate, -1, 1))
-        return float(np.clip(np.arctan(2 * np.tan(slip)), -self.MAX_STEERING_ANGLE, self.MAX_STEERING_ANGLE))
+        return steer_to(self, self.target_lane_index, lat_ref, lat_rate)
 
     def _longitudinal(self) -> float:
         if self.mode is not None:
@@ -239,7 +267,7 @@ class ActorVehicle(_Body, IDMVehicle):
         if self.lane_index != self.target_lane_index:
             front, rear = self.road.neighbour_vehicles(self, self.target_lane_index)
             accel = min(accel, self.acceleration(ego_vehicle=self, front_vehicle=front, rear_vehicle=rear))
-        return float(np.clip(accel, -self.ACC_MAX, self.ACC_MAX))
+        return _clamp(float(accel), -self.ACC_MAX, self.ACC_MAX)
 
     def act(self, action=None) -> None:
         if self.crashed:

@@ -10,7 +10,7 @@ checkpoint bytes.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -19,6 +19,7 @@ import torch
 from envs.errors import InputError
 from model.checkpoint import load_checkpoint, save_checkpoint
 from model.datasets import ClipDataset, get_dataset, parse_dataset_spec
+from model.encoders.frame import FrameEncoder
 from model.dual_branch import DualBranchConfig, DualBranchModel
 from model.losses import LearnedLossWeights, frame_time_loss, mil_loss, video_ce_loss
 from model.metrics import MODES, evaluate
@@ -107,8 +108,13 @@ def _progress(enabled: bool):
                     TextColumn("{task.fields[info]}"), disable=not enabled, transient=False)
 
 
-def load_features(dataset: ClipDataset, limit: int | None = None, progress: bool = False) -> FeatureSet:
-    """Read every clip of ``dataset`` into one padded tensor (float16 when above 512 MB, to halve memory)."""
+def load_features(dataset: ClipDataset, limit: int | None = None, progress: bool = False,
+                  encoder: "FrameEncoder | None" = None) -> FeatureSet:
+    """Read every clip of ``dataset`` into one padded tensor (float16 when above 512 MB, to halve memory).
+
+    :param encoder: encodes clips that hold frames instead of features (64 frames at a time); without one such clips
+        are an error
+    """
     n = len(dataset) if limit is None else min(limit, len(dataset))
     items = []
     with _progress(progress) as bar:
@@ -116,8 +122,12 @@ def load_features(dataset: ClipDataset, limit: int | None = None, progress: bool
         for i in range(n):
             item = dataset[i]
             if item.features is None:
-                raise InputError("training needs per-frame features; this dataset holds frames (encode them first)",
-                                 file=str(dataset.root), field="dataset")
+                if encoder is None:
+                    raise InputError("training needs per-frame features; this dataset holds frames (extract "
+                                     "features first)", file=str(dataset.root), field="dataset")
+                chunks = range(0, item.num_frames, 64)
+                feats = np.concatenate([encoder.encode(item.frames[c:c + 64]) for c in chunks])
+                item = replace(item, features=feats, frames=None)
             items.append(item)
             bar.advance(task)
     t = max(it.num_frames for it in items)
@@ -275,12 +285,23 @@ def train(config: TrainConfig) -> Path:
 
 
 def evaluate_checkpoint(checkpoint: str | Path, dataset: str, split: str = "test", modes: tuple[str, ...] = MODES,
-                        dataset_kwargs: dict | None = None, progress: bool = False) -> dict:
-    """Metrics of a checkpoint on a dataset split: ``{"modes": {mode: metrics}, "data": summary, "checkpoint": path}``."""
+                        dataset_kwargs: dict | None = None, progress: bool = False, vgg16_weights: str = "") -> dict:
+    """Metrics of a checkpoint on a dataset split: ``{"modes": {mode: metrics}, "data", "checkpoint", "threshold"}``.
+
+    Clips that hold frames are encoded with the checkpoint's frame encoder (as the closed loop does).
+    """
     ckpt = load_checkpoint(checkpoint)
     kind, path = parse_dataset_spec(dataset)
     ds = get_dataset(kind, path, split, **(dataset_kwargs or {}))
-    data = load_features(ds, progress=progress)
+    if ds.encoder is not None and ckpt.encoder is not None and ds.encoder != ckpt.encoder:
+        raise InputError(f"features come from {ds.encoder} but the checkpoint was trained on {ckpt.encoder}",
+                         file=str(path), field="dataset")
+    encoder = None
+    if ds[0].features is None:
+        from model.learned import LearnedAnticipator
+
+        encoder = LearnedAnticipator.from_checkpoint(checkpoint, vgg16_weights=vgg16_weights).encoder
+    data = load_features(ds, progress=progress, encoder=encoder)
     dim = int(data.features.shape[2])
     if dim != ckpt.model.config.input_dim:
         raise InputError(f"features are {dim}-d but the checkpoint expects {ckpt.model.config.input_dim}-d",

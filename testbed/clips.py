@@ -342,3 +342,60 @@ def generate_clips(
                 raise
     return {"split": split, "folder": str(folder), "clips": len(labels), "positives": sum(labels.values()),
             "identity": identity}
+
+
+# ------------------------------------------------------------------------------------------------- export
+
+EXPORT_FORMATS = ("dad", "paper")
+DAD_SLOTS = 20
+"""UString's DAD files hold 20 feature slots per frame: the full frame (slot 0) and 19 object boxes."""
+
+
+def export_clips(dataset: str | Path, split: str, fmt: str, out: str | Path, features: str | None = "auto",
+                 phase: str | None = None) -> dict:
+    """Export a split's per-frame features for models written for DAD.
+
+    * ``dad`` — UString/DSTA's DAD layout ``OUT/vgg16_features/<phase>/bNNN_XXXXXX.npz`` with ``data`` T×20×D
+      (slot 0 the frame feature; the 19 object slots zero, the simulator has no detector), ``det`` T×19×6 zeros,
+      ``labels`` one-hot, ``ID``. DAD has no toa field (every accident is at frame 90), so only ``dad``-aligned
+      100-frame clips can be exported this way.
+    * ``paper`` — the Dual-Branch paper's ``OUT/<phase>/{positive,negative}/<clip>.npz`` with ``ffeat`` T×D,
+      ``label``, ``id`` and ``toa``.
+
+    :param phase: folder name ``training`` / ``testing``; default from the split (``train`` → ``training``, ``test`` → ``testing``)
+    """
+    from model.datasets.sim import load_sim
+
+    if fmt not in EXPORT_FORMATS:
+        raise InputError(f"must be one of {', '.join(EXPORT_FORMATS)} (got {fmt!r})", field="--format")
+    phase = phase or {"train": "training", "test": "testing"}.get(split)
+    if phase not in ("training", "testing"):
+        raise InputError(f"cannot tell training from testing for split {split!r}: pass --phase", field="--phase")
+    ds = load_sim(dataset, split, features=features)
+    if ds.encoder is None:
+        raise InputError("export needs extracted features (testbed dataset features ...)", file=str(ds.root),
+                         field="--features")
+    out = Path(out)
+    written = 0
+    for index, rec in enumerate(ds.records):
+        item = ds[index]
+        feats = item.features
+        if fmt == "dad":
+            if item.num_frames != 100 or (item.label == 1 and item.toa != DAD_TOA):
+                raise InputError(f"DAD needs 100-frame clips with contact at frame {DAD_TOA} "
+                                 f"(clip {item.id}: {item.num_frames} frames, toa {item.toa}); generate with --align dad",
+                                 file=str(rec.source), field="--format")
+            vid = f"b{index // 10 + 1:03d}_{index:06d}"
+            data = np.zeros((item.num_frames, DAD_SLOTS, feats.shape[1]), dtype=np.float32)
+            data[:, 0] = feats
+            path = out / "vgg16_features" / phase / f"{vid}.npz"
+            arrays = {"data": data, "det": np.zeros((item.num_frames, DAD_SLOTS - 1, 6), dtype=np.float32),
+                      "labels": np.array([1 - item.label, item.label], dtype=np.float32), "ID": np.array(vid)}
+        else:
+            path = out / phase / ("positive" if item.label else "negative") / f"{item.id}.npz"
+            arrays = {"ffeat": feats, "label": np.int64(item.label), "id": np.array(item.id),
+                      "toa": np.int64(item.toa)}
+        path.parent.mkdir(parents=True, exist_ok=True)
+        write_clip(path, arrays)
+        written += 1
+    return {"format": fmt, "out": str(out), "phase": phase, "clips": written, "encoder": ds.encoder}

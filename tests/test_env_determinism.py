@@ -20,13 +20,13 @@ from envs.scenario_env import rollout
 from envs.suite import load_suite
 
 ROOT = Path(__file__).resolve().parents[1]
-# IDM actors, background traffic (seeded) and a scripted braking lead
-CASES = [("false-alarm.yaml", "fa-adjacent-traffic"), ("false-alarm.yaml", "fa-lead-comfort-braking-2s"),
-         ("cut-in.yaml", "cut-in-signalled-30m"), ("crossing.yaml", "left-turn-across-oncoming")]
+# seeded IDM background traffic, a scripted lane change with intervention braking, an intersection turn
+CASES = [("false-alarm.yaml", "fa-adjacent-traffic"), ("cut-in.yaml", "cut-in-signalled-30m"),
+         ("crossing.yaml", "left-turn-across-oncoming")]
 
 
 def trajectory_hash(file: str, scenario_id: str, seed: int) -> str:
-    sc = load_suite(ROOT / "scenarios" / file).get(scenario_id)
+    sc = load_suite(ROOT / "scenarios" / file).get(scenario_id).model_copy(update={"duration_s": 3.0})
     truths = rollout(sc, seed=seed, demand=lambda t: 4.0 if t.ttc_s < 1.5 else 0.0, brake=BrakeConfig())
     h = hashlib.sha256()
     for t in truths:

@@ -152,7 +152,7 @@ def llm_server():
     server = ThreadingHTTPServer(("127.0.0.1", 0), _Scripted)
     server.daemon_threads = True
     _Scripted.script, _Scripted.requests = [], []
-    thread = threading.Thread(target=server.serve_forever, daemon=True)
+    thread = threading.Thread(target=server.serve_forever, kwargs={"poll_interval": 0.05}, daemon=True)
     thread.start()
     yield f"http://127.0.0.1:{server.server_address[1]}/v1", _Scripted
     server.shutdown()
@@ -175,6 +175,17 @@ def test_llm_good_reply_is_used(llm_server):
     path, request = handler.requests[0]
     assert path == "/v1/chat/completions" and request["model"] == "scripted-model"
     assert json.loads(request["messages"][1]["content"])["risk"]["urgency"] == "high"
+
+
+def test_llm_reply_in_code_fence_is_accepted(llm_server):
+    url, handler = llm_server
+    handler.script.append(("raw", json.dumps({"choices": [{"message": {"content": "```json\n" + json.dumps(
+        {"message": "Brake now.", "recommendations": ["brake"]}) + "\n```"}}]}).encode()))
+    alert = _llm_alert(url, truth=closing_on_lead(2.0, 40.0))
+    assert (alert["backend"], alert["message"]) == ("llm", "Brake now.")
+    scene = json.loads(handler.requests[0][1]["messages"][1]["content"])
+    assert scene["road"] == {"ego_lane_id": 1, "lanes_count": 3, "left_line": "dashed", "right_line": "dashed",
+                             "speed_limit_ms": 33.3}
 
 
 def test_llm_illegal_suggestion_is_replaced_and_message_rewritten(llm_server):

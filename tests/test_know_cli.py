@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import torch
 
 from know_support import episode, follow_safely, rear_end
 from model.reports import accident_report, non_accident_report
@@ -74,6 +75,7 @@ def test_archive_stats_export_merge(tmp_path, capsys):
 
 
 def test_textbank_build_from_corpus_and_archive(tmp_path, capsys):
+    torch.set_num_threads(1)  # real MiniLM weights on a shared CPU
     narratives = {",Minor,": ",The AV was rear-ended while stopped.,", ",Moderate,": ",A car hit the stopped AV.,",
                   ",Major,": ",A crossing car broadsided the AV.,"}
     csv_text = DMV_CSV.replace("Severity", "Narrative")

@@ -199,3 +199,12 @@ def test_text_classes_groups_dedups_and_skips_predicted():
     assert len(text_classes([acc, safe, pred], include_predicted=True)["accident"]) == 2
     with pytest.raises(InputError):
         text_classes([acc])
+
+
+def test_other_factors_from_conditions_and_traffic():
+    stationary = accident_report(rear_end(lead_speed_ms=0.0), episode())
+    assert stationary.other_factors == ("none_apparent",)  # a parked-still target is not stop & go
+    braking = rear_end(v_ms=20.0, gap0_m=30.0, lead_speed_ms=0.0)
+    braking[0] = replace(braking[0], actors=(replace(braking[0].actors[0], speed_ms=8.0),))  # it was moving
+    foggy = accident_report(braking, episode(weather="fog", family="merge"))
+    assert foggy.other_factors == ("vision_obscurement", "entering_leaving_ramp", "stop_and_go_traffic")

@@ -167,8 +167,10 @@ def test_observers_get_warnings_and_episode_ends(tmp_path):
 
 def test_an_episode_that_raises_is_recorded_and_the_suite_goes_on(tmp_path):
     suites = load_suites([write_suite(tmp_path)])
-    broken = SimpleNamespace(suite="broken", scenarios=[suites[0].scenarios[0].model_copy(update={"id": "bad", "suite": "broken", "physics_hz": 7})])
+    bad_lane = suites[0].scenarios[0].actors[0].model_copy(update={"lane": 7})  # no such lane: the env raises
+    broken = SimpleNamespace(suite="broken", scenarios=[
+        suites[0].scenarios[0].model_copy(update={"id": "bad", "suite": "broken", "actors": [bad_lane]})])
     doc = run_suites([broken, *suites], RunConfig(), tmp_path / "o")
-    assert doc["episodes"][0]["status"] == "error" and doc["episodes"][0]["error"]
+    assert doc["episodes"][0]["status"] == "error" and "lane 7" in doc["episodes"][0]["error"]
     assert doc["summary"]["overall"]["errors"] == 1 and doc["episodes"][1]["status"] == "ok"
     assert not doc["summary"]["overall"]["all_passed"]

@@ -134,6 +134,29 @@ def test_learned_anticipator_streams_simcnn_frames(tmp_path):
         LearnedAnticipator.from_checkpoint(unknown)
 
 
+def test_eval_encodes_frame_clips_with_the_checkpoint_encoder(tmp_path):
+    from model.datasets import ClipDataset, ClipRecord, register_dataset
+    from model.train import load_features, score
+
+    rng = np.random.default_rng(0)
+    clips = {f"c{i}": rng.integers(0, 256, (6, 32, 32, 3), dtype=np.uint8) for i in range(4)}
+    records = [ClipRecord(f"c{i}", i % 2, 4, tmp_path / f"c{i}") for i in range(4)]
+
+    def factory(path, split="test", **_):
+        return ClipDataset("frames-test", path, split, records, lambda r: clips[r.id], 10.0, None)
+
+    register_dataset("frames-test", factory)
+    torch.manual_seed(0)
+    model = DualBranchModel(DualBranchConfig(input_dim=1024, hidden_dim=32, num_heads=4, window=4, text_dim=8),
+                            torch.randn(2, 8)).eval()
+    enc = SimCNNEncoder(seed=2)
+    path = save_checkpoint(tmp_path / "f", model, {"encoder": {"name": "simcnn", "dim": 1024}, "fps": 10,
+                                                    "text_bank": {"hash": "h"}}, encoder_state=enc.state_dict())
+    result = evaluate_checkpoint(path, f"frames-test:{tmp_path}", modes=("seconds",))
+    direct = score(model, load_features(factory(tmp_path), encoder=enc), modes=("seconds",))
+    assert result["modes"] == direct
+
+
 def test_cli_train_eval_model_info(synthetic, tmp_path, capsys):
     root, bank = synthetic
     out = tmp_path / "cli.safetensors"

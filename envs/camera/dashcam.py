@@ -62,6 +62,36 @@ def camera_config(episode: EpisodeInfo) -> CameraConfig:
         raise InputError(first["msg"], file=episode.suite or None, field=f"{episode.scenario_id}.{field}") from None
 
 
+class _Grid:
+    """Square buckets of points (quad centres) for a cheap "what is within R of here" query.
+
+    Returned indices are sorted, so they keep the order of the points (the mesh's layer order).
+    """
+
+    def __init__(self, points: np.ndarray, margin_m: float, cell_m: float = 50.0) -> None:
+        self.cell_m = cell_m
+        self.margin_m = margin_m
+        self.buckets: dict[tuple[int, int], np.ndarray] = {}
+        if not len(points):
+            return
+        keys = np.floor(points / cell_m).astype(np.int64)
+        order = np.lexsort((keys[:, 1], keys[:, 0]))
+        keys = keys[order]
+        splits = np.flatnonzero(np.any(np.diff(keys, axis=0) != 0, axis=1)) + 1
+        for chunk in np.split(np.arange(len(order)), splits):
+            self.buckets[(int(keys[chunk[0], 0]), int(keys[chunk[0], 1]))] = np.sort(order[chunk])
+
+    def around(self, x_m: float, y_m: float, radius_m: float) -> np.ndarray:
+        """Indices of the points in the buckets that touch the square of half-side ``radius_m + margin`` at (x, y)."""
+        reach = radius_m + self.margin_m
+        i0, i1 = math.floor((x_m - reach) / self.cell_m), math.floor((x_m + reach) / self.cell_m)
+        j0, j1 = math.floor((y_m - reach) / self.cell_m), math.floor((y_m + reach) / self.cell_m)
+        found = [
+            self.buckets[(i, j)] for i in range(i0, i1 + 1) for j in range(j0, j1 + 1) if (i, j) in self.buckets
+        ]
+        return np.sort(np.concatenate(found)) if found else np.empty(0, dtype=np.int64)
+
+
 class Dashcam:
     """First-person camera on the ego of one episode.
 
@@ -98,8 +128,10 @@ class Dashcam:
         self._quad_rgb = [[float(c) for c in palette[Layer(k)]] for k in self.mesh.layers]
         self._quad_centre = self.mesh.quads.mean(axis=1)
         self._quad_radius = np.linalg.norm(self.mesh.quads - self._quad_centre[:, None, :], axis=2).max(axis=1)
+        self._grid = _Grid(self._quad_centre, float(self._quad_radius.max(initial=0.0)))
         self._background = self._make_background()
         self._ground_gain, self._ground_add = self._make_ground_maps()
+        self._lamp_haze = self._haze_rgb(1.0)  # what veils a lamp in haze
         self._prev: np.ndarray | None = None
         self._prev_step = -2
 
@@ -209,12 +241,15 @@ class Dashcam:
         if not len(self.mesh.quads):
             return
         rot, offset = cam.world_to_camera(pose)
-        centre = self._quad_centre @ rot[:, :2].T + offset
-        r = self._quad_radius
+        near = self._grid.around(pose.x_m, pose.y_m, cam.far_m)
+        centre = self._quad_centre[near] @ rot[:, :2].T + offset
+        r = self._quad_radius[near]
         depth = centre[:, 2]
-        ids = np.flatnonzero(
-            (depth + r >= cam.near_m) & (depth - r <= cam.far_m) & (np.abs(centre[:, 0]) <= cam.tan_x * (np.maximum(depth, 0.0) + r) + r)
-        )
+        ids = near[
+            (depth + r >= cam.near_m)
+            & (depth - r <= cam.far_m)
+            & (np.abs(centre[:, 0]) <= cam.tan_x * (np.maximum(depth, 0.0) + r) + r)
+        ]
         pts = self.mesh.quads[ids] @ rot[:, :2].T + offset
         self._paint(img, pts, [self._quad_rgb[i] for i in ids], range(len(ids)), self.mesh.strips[ids])
 
@@ -232,28 +267,21 @@ class Dashcam:
         return gain, add, haze
 
     def _draw_objects(self, img: np.ndarray, pose: Pose, truth: StepTruth) -> None:
-        """Road users and street lights, far to near."""
+        """Street lights, then road users far to near."""
         reach = self.camera.far_m
         c, s = math.cos(pose.heading_rad), math.sin(pose.heading_rad)
-        items: list[tuple[float, int, object]] = []
+        items: list[tuple[float, int, VehicleState]] = []
         for k, actor in enumerate(truth.actors):
             dx, dy = actor.x_m - pose.x_m, actor.y_m - pose.y_m
             d2 = dx * dx + dy * dy
             if d2 > (reach + actor.length_m) ** 2 or dx * c + dy * s < -actor.length_m:
                 continue
             items.append((d2, k, actor))
-        for k, (px, py) in enumerate(self.mesh.poles):
-            dx, dy = px - pose.x_m, py - pose.y_m
-            d2 = dx * dx + dy * dy
-            if d2 <= reach**2 and dx * c + dy * s > 0.0:
-                items.append((d2, -1 - k, (px, py)))
         items.sort(key=lambda item: (-item[0], item[1]))
         flash = blink_on(truth.time_s)
-        for _, k, obj in items:
-            if k >= 0:
-                self._draw_actor(img, pose, obj, flash)  # type: ignore[arg-type]
-            else:
-                self._draw_street_light(img, pose, obj)  # type: ignore[arg-type]
+        self._draw_street_lights(img, pose)
+        for _, _, actor in items:
+            self._draw_actor(img, pose, actor, flash)
 
     def _draw_actor(self, img: np.ndarray, pose: Pose, actor: VehicleState, flash: bool) -> None:
         """One road user: its mirror image on a wet road, its shadow, its boxes (far box first), then its lamps."""
@@ -330,7 +358,7 @@ class Dashcam:
         emissive = np.array([e for _, _, e in states])
         rgb = np.array([r for _, r, _ in states], dtype=np.float64)
         colour = np.where(
-            emissive[:, None], (1.0 - veil) * rgb + veil * self._haze_rgb(1.0), rgb * gain + add
+            emissive[:, None], (1.0 - veil) * rgb + veil * self._lamp_haze, rgb * gain + add
         ).clip(0, 255)
         quads = body.lamp_quads[index]
         if look.reflective and emissive.any():
@@ -358,15 +386,35 @@ class Dashcam:
                 cv2.fillConvexPoly(img, halo, halo_rgb, cv2.LINE_8, SHIFT)
             cv2.fillConvexPoly(img, poly, lit_colour[j], cv2.LINE_8, SHIFT)
 
-    def _draw_street_light(self, img: np.ndarray, pose: Pose, foot: tuple[float, float]) -> None:
-        """A pole with its lamp on top, both billboards facing the camera."""
-        px, py = float(foot[0]), float(foot[1])
+    def _draw_street_lights(self, img: np.ndarray, pose: Pose) -> None:
+        """Poles within range ahead, with their lamps, as billboards facing the camera, far to near, in one batch.
+
+        They stand beyond the shoulder, so they are drawn before (behind) all road users; a pole that should hide
+        part of a vehicle farther away near the road edge does not.
+        """
+        poles = self.mesh.poles
+        if not len(poles):
+            return
+        c, s = math.cos(pose.heading_rad), math.sin(pose.heading_rad)
+        dx, dy = poles[:, 0] - pose.x_m, poles[:, 1] - pose.y_m
+        d2 = dx * dx + dy * dy
+        ahead = dx * c + dy * s
+        pick = np.flatnonzero((d2 <= self.camera.far_m**2) & (ahead > 0.0))
+        if not len(pick):
+            return
+        pick = pick[np.argsort(-d2[pick], kind="stable")]
         top = STREET_LIGHT_HEIGHT_M
-        gain, add, haze = self._shade(pose, px, py, top / 2)
-        pole_rgb = (np.array(POLE_RGB) * gain + add).clip(0, 255)
-        lamp_rgb = ((1.0 - 0.6 * haze) * np.array(LIT_RGB["street"]) + 0.6 * haze * self._haze_rgb(1.0)).clip(0, 255)
-        polys = np.stack((self._billboard(pose, px, py, 0.12, 0.0, top), self._billboard(pose, px, py, 0.4, top - 0.3, top)))
-        self._paint(img, polys, [pole_rgb.tolist(), lamp_rgb.tolist()], range(2))
+        polys, colours = [], []
+        lamp_rgb = np.array(LIT_RGB["street"], dtype=np.float64)
+        for k in pick:
+            px, py = poles[k]
+            gain, add, haze = self._shade(pose, px, py, top / 2)
+            polys += [self._billboard(pose, px, py, 0.12, 0.0, top), self._billboard(pose, px, py, 0.4, top - 0.3, top)]
+            colours += [
+                (np.array(POLE_RGB) * gain + add).clip(0, 255).tolist(),
+                ((1.0 - 0.6 * haze) * lamp_rgb + 0.6 * haze * self._lamp_haze).clip(0, 255).tolist(),
+            ]
+        self._paint(img, np.stack(polys), colours, range(len(polys)))
 
     def _billboard(self, pose: Pose, x_m: float, y_m: float, half_m: float, z0_m: float, z1_m: float) -> np.ndarray:
         """Camera coordinates of an upright rectangle at (x, y), ``2 * half_m`` wide across the view, z0..z1 [m]."""

@@ -25,6 +25,7 @@ SEVERITY_DV_MS: tuple[tuple[float, str], ...] = ((3 / 3.6, "none"), (15 / 3.6, "
 
 MOVEMENT_WINDOW_S = 2.0  # movements preceding collision are read over the last 2 s
 STOPPED_MS = 0.5  # slower than this throughout the window: stopped [m/s]
+STOP_AND_GO_MS = 5.0  # a vehicle seen at this speed or more that later stops: stop & go traffic [m/s]
 SLOWING_MS2 = -1.0  # mean acceleration below this over the window: slowing/stopping [m/s²]
 LANE_CHANGE_M = 1.5  # lateral travel beyond this (or a lane-id change) in the window: changing lanes [m]
 MERGE_M = 0.5  # a road-segment change with at least this much travel across the heading: merging [m]
@@ -133,13 +134,23 @@ def _conditions(episode: EpisodeInfo) -> dict:
 
 
 def _other_factors(episode: EpisodeInfo, truths: Sequence[StepTruth]) -> tuple[str, ...]:
+    """OL 316 other associated factors: vision obscurement (fog, snow, unlit night), entering/leaving ramp (merge
+    family), stop & go traffic (a vehicle that was moving at ≥ 5 m/s came to a stop)."""
     factors = []
     c = episode.conditions
     if c.weather in ("fog", "snow") or c.lighting == "night_unlit":
         factors.append("vision_obscurement")
     if episode.family == "merge":
         factors.append("entering_leaving_ramp")
-    if any(a.speed_ms < STOPPED_MS for t in truths for a in t.actors if a.kind != "obstacle"):
+    moving, stopped = set(), set()
+    for t in truths:
+        for a in t.actors:
+            if a.kind != "obstacle":
+                if a.speed_ms >= STOP_AND_GO_MS:
+                    moving.add(a.actor_id)
+                elif a.speed_ms < STOPPED_MS and a.actor_id in moving:
+                    stopped.add(a.actor_id)
+    if stopped:
         factors.append("stop_and_go_traffic")
     return tuple(factors) or ("none_apparent",)
 
@@ -199,7 +210,7 @@ def accident_report(truths: Sequence[StepTruth], episode: EpisodeInfo, events: S
         parties=parties,
         collision_type=contact.collision_type,
         severity=severity_from_delta_v(dv),
-        other_factors=_other_factors(episode, window),
+        other_factors=_other_factors(episode, truths[: hit + 1]),
         delta_v_ms=round(dv, 3),
         impact_speed_ms=round(collision.impact_speed_ms, 3),
         scenario_id=episode.scenario_id,
@@ -244,7 +255,7 @@ def non_accident_report(truths: Sequence[StepTruth], episode: EpisodeInfo, event
         **_conditions(episode),
         roadway_conditions=_road_conditions(truths),
         parties=tuple(parties),
-        other_factors=_other_factors(episode, window),
+        other_factors=_other_factors(episode, truths),
         scenario_id=episode.scenario_id,
         seed=episode.seed,
         family=episode.family,
@@ -295,7 +306,7 @@ def predicted_report(truths: Sequence[StepTruth], episode: EpisodeInfo, step: in
     base = dict(
         kind="accident", source="simulator", predicted=True, **_conditions(episode),
         roadway_conditions=_road_conditions(truths), parties=tuple(parties), **fields,
-        other_factors=_other_factors(episode, window), scenario_id=episode.scenario_id, seed=episode.seed,
+        other_factors=_other_factors(episode, truths[: step + 1]), scenario_id=episode.scenario_id, seed=episode.seed,
         family=episode.family, time_s=round(truth.time_s, 3),
         location_m=(round(truth.ego.x_m, 2), round(truth.ego.y_m, 2)),
     )

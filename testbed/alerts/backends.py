@@ -10,6 +10,7 @@
 from __future__ import annotations
 
 import json
+import math
 import os
 import socket
 import urllib.error
@@ -57,6 +58,25 @@ Reply with one JSON object only:
 {{"message": "...", "recommendations": [{{"action": "...", "target_speed_ms": null}}]}}"""
 
 
+def _finite(value: object) -> object:
+    """Infinite numbers (no TTC, no lead) → None, so the scene is strict JSON."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_finite(v) for v in value]
+    return value
+
+
+def _strip_fence(content: str) -> str:
+    """A reply wrapped in a Markdown code fence (```json ... ```) → its inside; anything else unchanged."""
+    text = content.strip()
+    if text.startswith("```") and text.endswith("```") and "\n" in text:
+        return text[text.index("\n") + 1: -3]
+    return text
+
+
 class LLMBackend:
     """An OpenAI-compatible chat-completions endpoint.
 
@@ -80,7 +100,7 @@ class LLMBackend:
 
     def request_body(self, risk: RiskAssessment, ctx: RoadContext) -> dict:
         """The chat-completions request for this risk (deterministic: temperature 0)."""
-        scene = {"risk": risk.to_dict(), "road": {"speed_limit_ms": ctx.speed_limit_ms, "ego_lane_id": ctx.ego_lane_id,
+        scene = {"risk": _finite(risk.to_dict()), "road": {"speed_limit_ms": ctx.speed_limit_ms, "ego_lane_id": ctx.ego_lane_id,
                                                    "lanes_count": ctx.lanes_count, "left_line": ctx.left_line,
                                                    "right_line": ctx.right_line}}
         return {
@@ -90,7 +110,7 @@ class LLMBackend:
             "messages": [
                 {"role": "system", "content": SYSTEM_PROMPT.format(budget=MAX_WORDS[risk.urgency],
                                                                    actions=", ".join(ACTIONS))},
-                {"role": "user", "content": json.dumps(scene, sort_keys=True, default=str)},
+                {"role": "user", "content": json.dumps(scene, sort_keys=True, allow_nan=False)},
             ],
         }
 
@@ -117,7 +137,7 @@ class LLMBackend:
         """Validate a chat-completions reply body. :raises BackendFailure: ``malformed output: ...``"""
         try:
             body = json.loads(raw)
-            content = body["choices"][0]["message"]["content"]
+            content = _strip_fence(body["choices"][0]["message"]["content"])
             reply = json.loads(content)
         except (ValueError, KeyError, IndexError, TypeError) as err:
             raise BackendFailure(f"malformed output: {type(err).__name__}") from None

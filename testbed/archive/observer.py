@@ -10,6 +10,7 @@ from __future__ import annotations
 import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 from envs.truth import Conditions, EpisodeInfo, StepTruth
 from model.reports.derive import accident_report, non_accident_report, predicted_report
@@ -42,6 +43,11 @@ def outcome(baseline_truths: Sequence[StepTruth], intervention_truths: Sequence[
     if base and hit:
         return "mitigated" if hit.impact_speed_ms < base.impact_speed_ms else "collided"
     return "induced" if hit else "safe"
+
+
+def conditions_of(suites: Sequence[Any]) -> dict[str, dict]:
+    """Per expanded scenario id, its conditions (weather, lighting, surface) as a dict."""
+    return {sc.id: sc.conditions.model_dump() for suite in suites for sc in suite.scenarios}
 
 
 class ArchiveObserver(EpisodeObserver):

@@ -16,7 +16,26 @@ archive_app = typer.Typer(help="The SQLite accident archive (paper post-step).",
 
 TABLE1_WIDTH = 124  # the Table-1 layout needs this many columns; narrower consoles would truncate the labels
 CORPUS_HELP = ("Corpus files or folders: .jsonl reports, the paper's accident.json / non_accident.json, "
-               "DMV-style records (.csv or .json).")
+               "DMV-style records (.csv or .json), or archives (.sqlite).")
+ARCHIVE_SUFFIXES = (".sqlite", ".sqlite3", ".db")
+
+
+def _load_reports(paths: list[Path]) -> list:
+    """Reports of corpus files and folders, and of archives (``.sqlite``), in the order given."""
+    from envs.errors import InputError
+    from model.reports.importers import read_corpus
+    from testbed.archive.db import Archive
+
+    reports: list = []
+    for path in paths:
+        if path.suffix.lower() in ARCHIVE_SUFFIXES:
+            if not path.is_file():
+                raise InputError("no such archive", file=str(path))
+            with Archive(path) as archive:
+                reports.extend(archive.reports())
+        else:
+            reports.extend(read_corpus([path]))
+    return reports
 
 
 @reports_app.command("stats")
@@ -33,11 +52,10 @@ def reports_stats(
 
       testbed reports stats data/dmv_records.csv out/run/archive_reports.jsonl
     """
-    from model.reports.importers import read_corpus
     from model.reports.schema import SEVERITIES
     from model.reports.stats import severity_table
 
-    table = severity_table(read_corpus(corpus))
+    table = severity_table(_load_reports(corpus))
     out = Table(title=f"Severity by factor ({table.n_reports} accident reports, {table.n_skipped} not counted)",
                 title_justify="left")
     out.add_column("Factor")
@@ -69,9 +87,9 @@ def reports_import(
 
       testbed reports import paper/accident.json paper/non_accident.json dmv.csv --out corpus.jsonl
     """
-    from model.reports.importers import read_corpus, write_corpus
+    from model.reports.importers import write_corpus
 
-    reports = read_corpus(sources)
+    reports = _load_reports(sources)
     write_corpus(reports, out)
     kinds = {k: sum(r.kind == k for r in reports) for k in ("accident", "non_accident")}
     Console(stderr=True).print(f"wrote {len(reports)} reports ({kinds['accident']} accident, "
@@ -102,18 +120,14 @@ def textbank_build(
     """
     from envs.errors import InputError
     from model.reports.classes import text_classes
-    from model.reports.importers import read_corpus
     from model.textbank import build_text_bank
-    from testbed.archive.db import Archive
 
+    for db in from_archive or []:
+        if db.suffix.lower() not in ARCHIVE_SUFFIXES:
+            raise InputError(f"not an archive (expected {', '.join(ARCHIVE_SUFFIXES)})", file=str(db))
     if not corpus and not from_archive:
         raise InputError("give a corpus, --from-archive, or both", file="textbank build")
-    reports = read_corpus(corpus or [])
-    for db in from_archive or []:
-        if not db.is_file():
-            raise InputError("no such archive", file=str(db))
-        with Archive(db) as archive:
-            reports.extend(archive.reports())
+    reports = _load_reports(list(corpus or []) + list(from_archive or []))
     classes = text_classes(reports, per_type=per_type, include_predicted=include_predicted)
     console = Console(stderr=True)
     with console.status(f"encoding {sum(map(len, classes.values()))} narratives with {encoder}"):

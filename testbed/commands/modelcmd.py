@@ -91,8 +91,13 @@ def eval_cmd(
     mode: str = typer.Option("all", "--mode", help=MODE_HELP),
     out: Optional[Path] = typer.Option(None, "--out", help="Write the metrics as JSON here."),
     dataset_opt: list[str] = typer.Option([], "--dataset-opt", help="Extra dataset option key=value."),
+    vgg16_weights: str = typer.Option("", "--vgg16-weights",
+                                      help="VGG-16 file for clips of frames under a vgg16 checkpoint (slow: ~0.4 s a "
+                                           "frame on this CPU); default: torchvision's cache."),
 ) -> None:
     """Score a checkpoint on a dataset split: AP, mTTA, TTA@R80, P@R80.
+
+    Clips holding frames instead of features are encoded with the checkpoint's frame encoder.
 
     Example:
 
@@ -104,7 +109,8 @@ def eval_cmd(
     if mode != "all" and mode not in MODES:
         raise InputError(f"must be one of {', '.join(MODES)} or all (got {mode!r})", field="--mode")
     modes = MODES if mode == "all" else (mode,)
-    result = evaluate_checkpoint(checkpoint, dataset, split, modes, _kv(dataset_opt, "--dataset-opt"), progress=True)
+    result = evaluate_checkpoint(checkpoint, dataset, split, modes, _kv(dataset_opt, "--dataset-opt"), progress=True,
+                                 vgg16_weights=vgg16_weights)
     table = Table(title=f"{dataset} [{split}] — {result['data']['videos']} clips, {result['data']['positives']} positive")
     for col in ("mode", "AP", "mTTA (s)", "TTA@R80 (s)", "P@R80"):
         table.add_column(col)
