@@ -9,6 +9,7 @@ Prints a rich table; the ratio column is dashcam / top-down (< 1: the dashcam is
 from __future__ import annotations
 
 import argparse
+import itertools
 import os
 import statistics
 import time
@@ -98,8 +99,8 @@ def main() -> None:
             env.close()
         road, ep, truths = scenario_frames(size)
         cam = Dashcam(road, ep, *size)
-        frames = iter(range(10**9))
-        ours = _median_ms(lambda: cam.render(truths[next(frames) % len(truths)]), args.repeat)
+        frames = itertools.cycle(truths)
+        ours = _median_ms(lambda: cam.render(next(frames)), args.repeat)
         env, _, _ = highway_scene(5, size)
         theirs = _median_ms(env.render, max(10, args.repeat // 5))
         env.close()

@@ -109,7 +109,8 @@ class Trigger(_Model):
     :param time_s: simulation time reached [s]
     :param gap_m_below: bumper-to-bumper distance between ``ref`` and this actor, measured along the ego's
         heading (ahead or behind), below this [m]
-    :param ttc_s_below: constant-velocity time to collision of the ego with this actor below this [s]
+    :param ttc_s_below: constant-velocity time to collision of the ego with this actor (the two boxes keep
+        their velocity vectors) below this [s]
     :param ego_speed_kmh_below: ego speed below this [km/h]
     :param ref: the other party of ``gap_m_below`` (``"ego"`` or another actor's id)
     """
@@ -329,9 +330,6 @@ class Bound(_Model):
         if self.min is not None and self.max is not None and self.min > self.max:
             raise ValueError(f"min must be <= max (got {self.min:g} > {self.max:g})")
         return self
-
-    def holds(self, value: float) -> bool:
-        return (self.min is None or value >= self.min) and (self.max is None or value <= self.max)
 
 
 class NhtsaFcw(_Model):

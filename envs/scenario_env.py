@@ -42,6 +42,9 @@ MAX_DEMAND_MS2 = 20.0
 BRAKE_LIGHT_DECEL_MS2 = 1.0
 """Brake lights are lit while decelerating harder than this [m/s²] (or stationary with brakes held)."""
 
+CONFLICT_HORIZON_S = 5.0
+"""A body beside the ego's path counts as its lead when a collision course meets it within this time [s]."""
+
 STOPPED_MS = 0.01
 """The ego counts as stopped below this speed [m/s]."""
 
@@ -57,6 +60,32 @@ def _extent(length: float, width: float, rel_heading: float) -> tuple[float, flo
     """Half-extents of a box along and across a reference direction, given its heading relative to it."""
     c, s = abs(math.cos(rel_heading)), abs(math.sin(rel_heading))
     return c * length / 2 + s * width / 2, s * length / 2 + c * width / 2
+
+
+def time_to_overlap(ego, body) -> float:
+    """Constant-velocity time to collision of two boxes [s]: the first time t >= 0 at which the ego's and the
+    body's rectangles overlap if both keep their velocity vectors (separating-axis test on the four box axes,
+    each giving a linear overlap interval in t); 0 if they overlap now, inf if they never will. For a body
+    straight ahead in the ego's lane this is gap / closing speed."""
+    rel = body.position - ego.position
+    vel = body.velocity - ego.velocity
+    ce, se = math.cos(ego.heading), math.sin(ego.heading)
+    cb, sb = math.cos(body.heading), math.sin(body.heading)
+    t_in, t_out = 0.0, math.inf
+    for ax, ay in ((ce, se), (-se, ce), (cb, sb), (-sb, cb)):
+        radius = (abs(ax * ce + ay * se) * ego.LENGTH + abs(-ax * se + ay * ce) * ego.WIDTH
+                  + abs(ax * cb + ay * sb) * body.LENGTH + abs(-ax * sb + ay * cb) * body.WIDTH) / 2
+        centre = ax * rel[0] + ay * rel[1]
+        rate = ax * vel[0] + ay * vel[1]
+        if abs(rate) < 1e-12:
+            if abs(centre) >= radius:
+                return math.inf
+            continue
+        a, b = (-radius - centre) / rate, (radius - centre) / rate
+        t_in, t_out = max(t_in, min(a, b)), min(t_out, max(a, b))
+        if t_in >= t_out:
+            return math.inf
+    return t_in
 
 
 class ScenarioEnv(gym.Env):
@@ -209,9 +238,7 @@ class ScenarioEnv(gym.Env):
         if kind == "gap_m_below":
             ref = self.ego if when.ref == "ego" else self._by_id[when.ref]
             return abs(self._signed_gap(ref, actor)) < when.gap_m_below
-        gap = self._signed_gap(self.ego, actor)
-        closing = float(np.dot(self.ego.velocity - actor.velocity, self.ego.direction))
-        return gap >= 0.0 and closing > 0.0 and gap / closing < when.ttc_s_below
+        return time_to_overlap(self.ego, actor) < when.ttc_s_below
 
     def _apply(self, do, actor: ActorVehicle, now: float) -> None:
         kind = do.kind
@@ -350,28 +377,26 @@ class ScenarioEnv(gym.Env):
             indicator=getattr(body, "indicator", "off"), color_rgb=body.color_rgb)
 
     def _lead(self) -> tuple[object | None, float, float]:
-        """In-path lead body (nearest ahead overlapping the ego's straight-ahead path), its gap [m] and TTC [s]."""
+        """The lead: the nearest body ahead (by bumper gap along the ego's heading) that overlaps the ego's
+        straight-ahead path now or is on a collision course within :data:`CONFLICT_HORIZON_S` (crossing,
+        cutting in); with its gap [m] and constant-velocity TTC [s] (:func:`time_to_overlap`)."""
         ego = self.ego
         d = ego.direction
         n = np.array([-d[1], d[0]])
-        best, best_gap = None, math.inf
+        best, best_gap, best_ttc = None, math.inf, math.inf
         for body in self.bodies[1:]:
             rel = body.position - ego.position
             s = float(rel @ d)
             if s <= 0.0:
                 continue
             ext_long, ext_lat = _extent(body.LENGTH, body.WIDTH, body.heading - ego.heading)
-            if abs(float(rel @ n)) >= ego.WIDTH / 2 + ext_lat:
+            gap = max(s - ego.LENGTH / 2 - ext_long, 0.0)
+            if gap >= best_gap:
                 continue
-            gap = s - ego.LENGTH / 2 - ext_long
-            if gap < best_gap:
-                best, best_gap = body, gap
-        if best is None:
-            return None, math.inf, math.inf
-        best_gap = max(best_gap, 0.0)
-        closing = float((ego.velocity - best.velocity) @ d)
-        ttc = 0.0 if best_gap == 0.0 else (best_gap / closing if closing > 1e-9 else math.inf)
-        return best, best_gap, ttc
+            ttc = time_to_overlap(ego, body)
+            if abs(float(rel @ n)) < ego.WIDTH / 2 + ext_lat or ttc <= CONFLICT_HORIZON_S:
+                best, best_gap, best_ttc = body, gap, ttc
+        return best, best_gap, best_ttc
 
     def _make_truth(self) -> StepTruth:
         states = [self._state(b) for b in self.bodies]

@@ -170,6 +170,7 @@ def simulate(
         out = RunOutput(StepLog())
         probability = math.nan if anticipator is None else 0.0
         was_warning, done, i = False, False, 0
+        max_steps = math.ceil(scenario.duration_s * scenario.fps) + 1
         while True:
             fresh = anticipator is not None and i % step_every == 0
             frame = camera.render(truth) if camera is not None and (video or (needs_frames and fresh)) else None
@@ -192,6 +193,8 @@ def simulate(
             truth = info["truth"]
             done = bool(terminated or truncated)
             i += 1
+            if i > max_steps:
+                raise RuntimeError(f"the environment ran {i} steps without ending ({scenario.duration_s} s at {scenario.fps} Hz)")
     finally:
         env.close()
 

@@ -10,7 +10,6 @@ import sys
 from pathlib import Path
 
 import numpy as np
-import pytest
 
 os.environ.setdefault("SDL_VIDEODRIVER", "offscreen")
 
@@ -25,7 +24,7 @@ SCENARIO = "cut-in-20m-60kmh-lane0"
 STEPS = 12
 
 HASH_SCRIPT = f"""
-import hashlib, os, sys
+import os, sys
 os.environ["SDL_VIDEODRIVER"] = "offscreen"
 sys.path.insert(0, {str(Path(__file__).parent)!r})
 from test_camera_env import frame_digest

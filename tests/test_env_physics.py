@@ -146,3 +146,15 @@ def test_step_api_contract():
     assert env.unwrapped.road is env.road and len(env.road.vehicles) == 2
     with pytest.raises(ValueError):
         env.step(np.array([np.nan], np.float32))
+
+
+def test_idm_driver_settles_at_the_equilibrium_gap():
+    """IDM behind a lead at constant v < v0 settles at s = (s0 + v T) / sqrt(1 - (v/v0)^delta)."""
+    v0, v = 100 / 3.6, 60 / 3.6
+    sc = Scenario.model_validate({
+        "id": "idm", "fps": 20, "physics_hz": 20, "duration_s": 60.0,
+        "ego": {"lane": 1, "speed_kmh": 60, "target_speed_kmh": 100, "driver": "idm"},
+        "actors": [{"id": "lead", "lane": 1, "gap_m": 60.0, "speed_kmh": 60}], "expect": {"baseline": "safe"}})
+    last = rollout(sc)[-1]
+    assert last.ego.speed_ms == pytest.approx(v, abs=0.05)
+    assert last.gap_m == pytest.approx((5.0 + v * 1.5) / math.sqrt(1 - (v / v0) ** 4), abs=0.3)

@@ -38,6 +38,15 @@ def test_new_archive_is_wal_at_current_version(tmp_path):
         assert archive.conn.execute("PRAGMA journal_mode").fetchone()[0] == "wal"
 
 
+def test_same_episodes_same_archive_content(tmp_path):
+    dumps = []
+    for name in ("x.sqlite", "y.sqlite"):
+        with Archive(tmp_path / name) as archive:
+            _add(archive, seed=1), _add(archive, seed=2)
+            dumps.append(list(archive.conn.iterdump()))
+    assert dumps[0] == dumps[1]
+
+
 def test_migration_from_v1_keeps_rows(tmp_path):
     path = tmp_path / "old.sqlite"
     with Archive(path, upto=1) as old:

@@ -35,8 +35,6 @@ class Lamp:
     role: LampRole
 
 
-FACES = ("rear", "front", "left", "right", "top")
-"""Box faces in the order of :attr:`Body.faces`; the bottom is never seen."""
 # per face: the axis (0 = x, 1 = y, 2 = z) along its outward normal, and which box bound it lies on
 _FACE_AXIS = (0, 0, 1, 1, 2)
 _FACE_BOUND = (0, 1, 2, 3, 5)  # index into (x0, x1, y0, y1, z0, z1)
@@ -48,7 +46,7 @@ class Body:
     """Boxes ``(P, 6)`` = (x0, x1, y0, y1, z0, z1) [m], their colours ``(P, 3)`` RGB, and the lamps, plus the derived
     polygons the dashcam draws, all in the vehicle frame.
 
-    :param faces: face quads ``(5P, 4, 3)``, box by box in :data:`FACES` order
+    :param faces: face quads ``(5P, 4, 3)``, box by box as rear, front, left, right, top (the bottom is never seen)
     :param face_part: box of each face ``(5P,)``
     :param face_axis: axis of each face's normal ``(5P,)``
     :param face_bound: coordinate of the face plane along that axis ``(5P,)`` [m]
@@ -75,7 +73,7 @@ class Body:
 
 
 def _box_faces(box: np.ndarray) -> np.ndarray:
-    """The five visible-side quads ``(5, 4, 3)`` of a box (x0, x1, y0, y1, z0, z1), in :data:`FACES` order."""
+    """The five visible-side quads ``(5, 4, 3)`` of a box (x0, x1, y0, y1, z0, z1), as rear, front, left, right, top."""
     x0, x1, y0, y1, z0, z1 = box
     return np.array(
         (

@@ -82,7 +82,6 @@ _ALIASES: dict[str, str] = {
     "snowy": "snowy_icy",
     "icy": "snowy_icy",
     "no_unusual_conditions": "usual",
-    "none": "none",
     "obstruction_on_roadway": "obstruction",
     "construction_repair_zone": "construction",
     "holes_deep_ruts": "holes",

@@ -4,32 +4,55 @@
 suite: train-crossing
 description: Randomised crossing-path rollouts (collisions and near misses), for clip generation (not a regression suite).
 defaults:
-  duration_s: 10
+  duration_s: 12
   road: {kind: intersection, lanes: 1}
   ego: {speed_kmh: 40, distance_m: 100}
   expect: {baseline: collision}
 scenarios:
-  - id: crossing
+  - id: crossing-slow
     family: crossing
-    description: A side-road vehicle pulls out across the ego's path when the ego is gap_m_below away.
+    description: A side-road vehicle pulls out across the path of a slow ego when it is gap_m_below away.
+    ego: {speed_kmh: 30, distance_m: 55}
     actors:
-      - id: target
+      - &crosser
+        id: target
         approach: left
         distance_m: 14
         speed_kmh: 0
         events: [{when: {gap_m_below: 30}, do: {cross: {speed_kmh: 30, accel_ms2: 3.0}}}]
     sample:
-      n: 150
+      n: 75
       seed: 401
       ranges:
-        ego.speed_kmh: [25, 55]
-        ego.distance_m: [80, 140]
+        ego.speed_kmh: [22, 36]
+        ego.distance_m: [40, 75]
         actors[0].approach: {choice: [left, right]}
         actors[0].distance_m: [11, 20]
         actors[0].type: {choice: [car, car, truck, motorcycle]}
-        actors[0].events[0].when.gap_m_below: [10, 45]
-        actors[0].events[0].do.cross.speed_kmh: [15, 50]
+        actors[0].events[0].when.gap_m_below: [8, 35]
+        actors[0].events[0].do.cross.speed_kmh: [15, 45]
         actors[0].events[0].do.cross.accel_ms2: [1.5, 5.0]
+        conditions.lighting: {choice: [day, day, dusk, night_lit, night_unlit]}
+        conditions.weather: {choice: [clear, clear, clear, rain, fog, snow]}
+        camera.pitch_deg: [0.5, 3.5]
+        camera.noise_std: {choice: [0, 0, 0, 3]}
+  - id: crossing-fast
+    family: crossing
+    description: A side-road vehicle pulls out across the path of a faster ego when it is gap_m_below away.
+    ego: {speed_kmh: 45, distance_m: 85}
+    actors: [*crosser]
+    sample:
+      n: 75
+      seed: 402
+      ranges:
+        ego.speed_kmh: [38, 55]
+        ego.distance_m: [60, 110]
+        actors[0].approach: {choice: [left, right]}
+        actors[0].distance_m: [11, 20]
+        actors[0].type: {choice: [car, car, truck, motorcycle]}
+        actors[0].events[0].when.gap_m_below: [15, 50]
+        actors[0].events[0].do.cross.speed_kmh: [20, 50]
+        actors[0].events[0].do.cross.accel_ms2: [2.0, 5.0]
         conditions.lighting: {choice: [day, day, dusk, night_lit, night_unlit]}
         conditions.weather: {choice: [clear, clear, clear, rain, fog, snow]}
         camera.pitch_deg: [0.5, 3.5]
@@ -49,7 +72,7 @@ scenarios:
       seed: 402
       ranges:
         ego.speed_kmh: [25, 50]
-        ego.distance_m: [90, 140]
+        ego.distance_m: [50, 100]
         actors[0].approach: {choice: [left, right]}
         actors[0].events[0].when.gap_m_below: [75, 110]
         actors[0].events[0].do.cross.speed_kmh: [30, 50]
@@ -68,7 +91,7 @@ scenarios:
       seed: 403
       ranges:
         ego.speed_kmh: [25, 50]
-        ego.distance_m: [80, 140]
+        ego.distance_m: [50, 100]
         actors[0].distance_m: [60, 140]
         actors[0].speed_kmh: [25, 55]
         actors[0].type: {choice: [car, car, truck]}

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 import typer
@@ -14,6 +15,7 @@ textbank_app = typer.Typer(help="Text banks: class embeddings of a report corpus
 alerts_app = typer.Typer(help="Alerts: the legality rule base (paper Step 4).", no_args_is_help=True)
 archive_app = typer.Typer(help="The SQLite accident archive (paper post-step).", no_args_is_help=True)
 
+DEFAULT_BANK_CACHE = Path(os.environ.get("TESTBED_CACHE", Path.home() / ".cache" / "anticipation-testbed")) / "textbanks"
 TABLE1_WIDTH = 124  # the Table-1 layout needs this many columns; narrower consoles would truncate the labels
 CORPUS_HELP = ("Corpus files or folders: .jsonl reports, the paper's accident.json / non_accident.json, "
                "DMV-style records (.csv or .json), or archives (.sqlite).")
@@ -108,7 +110,8 @@ def textbank_build(
                                             "(repeatable): the paper's self-improving loop."),
     include_predicted: bool = typer.Option(False, "--include-predicted", help="Keep predicted accidents (warnings; "
                                            "may be false alarms) in the accident class."),
-    cache_dir: Path = typer.Option(None, "--cache-dir", help="Cache of banks by content hash."),
+    cache_dir: Path = typer.Option(DEFAULT_BANK_CACHE, "--cache-dir", help="Cache of banks by content hash."),
+    no_cache: bool = typer.Option(False, "--no-cache", help="Always encode, never read or write the cache."),
 ) -> None:
     """Encode a corpus into the class embeddings of the model's text branch (row 0 non_accident, row 1 accident).
 
@@ -117,6 +120,8 @@ def textbank_build(
       testbed textbank build corpus.jsonl --out banks/dmv.npz
 
       testbed textbank build corpus.jsonl --from-archive out/run/archive.sqlite --per-type --out banks/grown.npz
+
+      testbed train --dataset sim:data/sim --text-bank banks/grown.npz --out out/grown.safetensors
     """
     from envs.errors import InputError
     from model.reports.classes import text_classes
@@ -131,7 +136,7 @@ def textbank_build(
     classes = text_classes(reports, per_type=per_type, include_predicted=include_predicted)
     console = Console(stderr=True)
     with console.status(f"encoding {sum(map(len, classes.values()))} narratives with {encoder}"):
-        bank = build_text_bank(classes, encoder=encoder, cache_dir=cache_dir)
+        bank = build_text_bank(classes, encoder=encoder, cache_dir=None if no_cache else cache_dir)
     bank.save(out)
     table = Table(title=f"{out}  ({bank.encoder}, {bank.dim}-d, hash {bank.content_hash[:12]})", title_justify="left")
     table.add_column("row", justify="right")
@@ -209,7 +214,7 @@ def archive_export(
     origin: list[str] = typer.Option(None, "--origin", help="Only these origins: warning, collision, "
                                      "baseline_collision, safe (repeatable)."),
 ) -> None:
-    """Export the archived (anonymised) reports as a corpus for ``reports stats`` or ``textbank build``.
+    """Export the archived (anonymised) reports as a corpus for "reports stats" or "textbank build".
 
     Example:
 

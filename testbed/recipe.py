@@ -1,0 +1,237 @@
+"""The training recipe of a shipped model: one YAML file → clips → pretrained simcnn → features → Dual-Branch
+checkpoint → held-out metrics. ``make model`` runs :func:`build_model` on ``model/recipes/default.yaml``.
+
+Every stage resumes from disk (clips and features already written are kept, a pretrained encoder with the same
+settings is reused), so a rerun after an interruption finishes the job. The checkpoint's metadata gains a
+``recipe`` block: the SHA-256 of the recipe (canonical JSON of the validated file, so comments do not count) and of
+the data config (suites' scenario hashes, clip spec, episode counts and seeds), the pretraining and held-out
+metrics. The same recipe on the same thread count gives the same checkpoint bytes.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import time
+from pathlib import Path
+from typing import Any
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from rich.console import Console
+from rich.table import Table
+
+from envs.errors import InputError
+
+RECIPE_FORMAT = "testbed-recipe/1"
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class ClipsBlock(_Model):
+    """Clip shape (see :class:`testbed.clips.ClipSpec`)."""
+
+    fps: int = 20
+    frames: int = 100
+    align: str = "dad"
+    size: int = 112
+
+
+class SplitBlock(_Model):
+    """One generated split: suite files or folders, clip count and episode-seed offset."""
+
+    suites: list[str] = Field(min_length=1)
+    episodes: int | None = Field(None, ge=1)
+    seed: int = Field(0, ge=0)
+
+
+class DataBlock(_Model):
+    root: str
+    clips: ClipsBlock = Field(default_factory=ClipsBlock)
+    splits: dict[str, SplitBlock]
+
+
+class PretrainBlock(_Model):
+    """Fields of :class:`model.pretrain.PretrainConfig`."""
+
+    frames_per_clip: int = 8
+    epochs: int = 4
+    batch_size: int = 64
+    lr: float = 2e-3
+    weight_decay: float = 1e-4
+    seed: int = 0
+
+
+class TrainBlock(_Model):
+    """Fields of :class:`model.train.TrainConfig` (dataset, paths and the encoder come from the recipe)."""
+
+    text_encoder: str = "minilm"
+    epochs: int = 30
+    batch_size: int = 10
+    lr: float = 1e-3
+    threshold_lr: float = 0.1
+    weight_decay: float = 1e-4
+    val_fraction: float = 0.1
+    seed: int = 0
+    hidden_dim: int = 512
+    num_heads: int = 8
+    window: int = 50
+    dropout: float = 0.1
+    mil_k: int = 20
+
+
+class Recipe(_Model):
+    """A model recipe file.
+
+    :param name: recipe name
+    :param data: where clips go, their shape, and the splits to generate (``train`` trains, ``test`` is held out)
+    :param pretrain: simcnn pretraining settings
+    :param train: temporal-model training settings
+    :param out: folder of the shipped checkpoint (``model.safetensors`` and ``model.json``)
+    :param threads: torch threads (the checkpoint bytes depend on it)
+    """
+
+    format: str = RECIPE_FORMAT
+    name: str
+    description: str = ""
+    data: DataBlock
+    pretrain: PretrainBlock = Field(default_factory=PretrainBlock)
+    train: TrainBlock = Field(default_factory=TrainBlock)
+    out: str
+    threads: int = Field(2, ge=1, le=64)
+    path: str = ""
+
+    def sha256(self) -> str:
+        """Hash of everything that defines the model (the file's location excluded)."""
+        body = self.model_dump(mode="json", exclude={"path", "description"})
+        return hashlib.sha256(json.dumps(body, sort_keys=True, separators=(",", ":")).encode()).hexdigest()
+
+
+def load_recipe(path: str | Path) -> Recipe:
+    """Read and validate a recipe file; problems raise :class:`InputError` naming file and field."""
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise InputError("no such file", file=str(path)) from None
+    except (OSError, yaml.YAMLError) as err:
+        raise InputError(f"cannot read YAML: {str(err).splitlines()[0]}", file=str(path)) from None
+    if not isinstance(data, dict):
+        raise InputError("must be a mapping", file=str(path))
+    try:
+        recipe = Recipe.model_validate({**data, "path": str(path)})
+    except ValidationError as err:
+        first = err.errors(include_url=False)[0]
+        raise InputError(first["msg"], file=str(path), field=".".join(map(str, first["loc"]))) from None
+    if recipe.format != RECIPE_FORMAT:
+        raise InputError(f"unsupported format (expected {RECIPE_FORMAT})", file=str(path), field="format")
+    for split in ("train", "test"):
+        if split not in recipe.data.splits:
+            raise InputError(f"needs a {split!r} split", file=str(path), field="data.splits")
+    return recipe
+
+
+def _stage(console: Console, text: str) -> float:
+    console.print(f"[bold]▶ {text}[/]")
+    return time.perf_counter()
+
+
+def _metrics_table(title: str, modes: dict[str, dict]) -> Table:
+    table = Table(title=title)
+    for col in ("mode", "AP", "mTTA (s)", "TTA@R80 (s)", "P@R80"):
+        table.add_column(col, justify="left" if col == "mode" else "right")
+    for mode, m in modes.items():
+        table.add_row(mode, f"{m['ap']:.4f}", f"{m['mtta']:.3f}", f"{m['tta_r80']:.3f}", f"{m['p_r80']:.3f}")
+    return table
+
+
+def stamp_checkpoint(src: Path, dest: Path, extra: dict[str, Any]) -> dict:
+    """Copy a checkpoint to ``dest`` with ``extra`` merged into its metadata; also write ``dest`` as ``.json``."""
+    from safetensors.torch import load_file, save_file
+
+    from model.checkpoint import read_metadata
+
+    meta = {**read_metadata(src), **extra}
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    save_file(load_file(str(src)), str(dest), metadata={"testbed": json.dumps(meta, sort_keys=True)})
+    dest.with_suffix(".json").write_text(json.dumps(meta, indent=1, sort_keys=True) + "\n")
+    return meta
+
+
+def build_model(recipe: Recipe, workers: int = 2, console: Console | None = None) -> dict:
+    """Run the recipe end to end; returns ``{"checkpoint", "recipe_sha256", "data_sha256", "test", "table",
+    "seconds"}`` (seconds per stage)."""
+    import torch
+
+    from envs.suite import load_suites
+    from model.pretrain import PretrainConfig, extract_features, file_sha256, pretrain_simcnn
+    from model.train import TrainConfig, evaluate_checkpoint, train
+    from testbed.clips import ClipSpec, generate_clips
+
+    console = console or Console(stderr=True)
+    torch.set_num_threads(recipe.threads)
+    root = Path(recipe.data.root)
+    spec = ClipSpec(**recipe.data.clips.model_dump())
+    seconds: dict[str, float] = {}
+    identities = {}
+    for split, block in recipe.data.splits.items():
+        t0 = _stage(console, f"clips: {split} ({block.episodes or 'all'} from {', '.join(block.suites)})")
+        suites = load_suites(block.suites)
+        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+
+        with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
+                      console=console) as bar:
+            from testbed.clips import plan_clips
+
+            task = bar.add_task(split, total=len(plan_clips(suites, block.episodes, block.seed)))
+            summary = generate_clips(suites, root, split, spec, block.episodes, block.seed, workers,
+                                     lambda _id, _label: bar.advance(task))
+        identities[split] = summary["identity"]["sha256"]
+        console.print(f"  {summary['clips']} clips, {summary['positives']} positive")
+        seconds[f"clips_{split}"] = time.perf_counter() - t0
+    data_sha = hashlib.sha256(json.dumps(identities, sort_keys=True).encode()).hexdigest()
+
+    t0 = _stage(console, "pretraining simcnn on per-frame ground truth")
+    weights = root / "simcnn.safetensors"
+    pcfg = PretrainConfig(dataset=root, out=weights, split="train", **recipe.pretrain.model_dump())
+    stamp_file = root / "simcnn.json"
+    key = {"pretrain": pcfg.to_dict(), "data": identities["train"]}
+    done = json.loads(stamp_file.read_text()) if stamp_file.is_file() else None
+    if done is not None and done.get("key") == key and weights.is_file() and \
+            done["result"]["weights_sha256"] == file_sha256(weights):
+        pre = done["result"]
+        console.print("  reusing the pretrained encoder")
+    else:
+        pre = pretrain_simcnn(pcfg)
+        stamp_file.write_text(json.dumps({"key": key, "result": pre}, indent=1, sort_keys=True))
+    seconds["pretrain"] = time.perf_counter() - t0
+
+    t0 = _stage(console, "extracting frozen features")
+    for split in recipe.data.splits:
+        extract_features(root, split, weights, "simcnn")
+    seconds["features"] = time.perf_counter() - t0
+
+    t0 = _stage(console, "training the Dual-Branch model")
+    raw = root / "model.safetensors"
+    tcfg = TrainConfig(dataset=f"sim:{root}", out=raw, split="train", encoder_weights=weights,
+                       cache_dir=root / "textbank", dataset_kwargs={"features": "simcnn"},
+                       **recipe.train.model_dump())
+    train(tcfg)
+    seconds["train"] = time.perf_counter() - t0
+
+    t0 = _stage(console, "scoring the held-out test split")
+    test = evaluate_checkpoint(raw, f"sim:{root}", "test", dataset_kwargs={"features": "simcnn"})
+    seconds["test"] = time.perf_counter() - t0
+
+    dest = Path(recipe.out) / "model.safetensors"
+    extra = {"recipe": {"name": recipe.name, "file": recipe.path, "sha256": recipe.sha256(), "data_sha256": data_sha,
+                        "splits": identities, "pretrain": {k: pre[k] for k in ("val", "chance", "frames",
+                                                                                 "weights_sha256")},
+                        "test": {"modes": test["modes"], "data": test["data"]}}}
+    stamp_checkpoint(raw, dest, extra)
+    return {"checkpoint": str(dest), "recipe_sha256": extra["recipe"]["sha256"], "data_sha256": data_sha,
+            "test": test["modes"], "seconds": seconds,
+            "table": _metrics_table(f"held-out test split — {test['data']['videos']} clips, "
+                                    f"{test['data']['positives']} positive", test["modes"])}

@@ -1,0 +1,98 @@
+"""Event triggers and actions, intersection paths and the merge ramp, background traffic, class-state reset."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from envs.brake import BrakeConfig
+from envs.road import build_road
+from envs.scenario import RoadConfig, Scenario
+from envs.scenario_env import rollout
+
+
+def highway(actors, ego_speed_kmh=72.0, duration_s=6.0, **extra) -> Scenario:
+    return Scenario.model_validate({"id": "s", "fps": 20, "physics_hz": 100, "duration_s": duration_s,
+                                    "ego": {"lane": 1, "speed_kmh": ego_speed_kmh}, "actors": actors,
+                                    "expect": {"baseline": "safe"}, **extra})
+
+
+def first_time(truths, predicate) -> float:
+    return next(t.time_s for t in truths if predicate(t))
+
+
+def test_ttc_gap_and_speed_triggers_fire_once_at_the_closed_form_time():
+    """Ego 20 m/s, lead 10 m/s at gap 60 m: TTC 3 s is reached at (60 - 3*10)/10 = 3 s, gap 40 m at 2 s."""
+    lead = {"id": "lead", "lane": 1, "gap_m": 60.0, "speed_kmh": 36.0,
+            "events": [{"when": {"ttc_s_below": 3.0}, "do": {"accelerate": {"accel_ms2": 5.0, "to_speed_kmh": 108}}}]}
+    side = {"id": "side", "lane": 0, "gap_m": 20.0, "speed_kmh": 72.0,
+            "events": [{"when": {"gap_m_below": 40.0, "ref": "lead"}, "do": {"signal": {"side": "hazard"}}}]}
+    truths = rollout(highway([lead, side], duration_s=8.0))
+    t_accel = first_time(truths, lambda t: t.actor("lead").accel_ms2 > 1.0)
+    assert 3.0 < t_accel <= 3.05 + 1e-9  # first decision step after the trigger
+    assert truths[-1].actor("lead").speed_ms == pytest.approx(30.0)  # 5 m/s² to 108 km/h by t = 7 s, then held
+    assert truths[-1].actor("lead").accel_ms2 == 0.0
+    # side (2 m ahead of ego's front + 4.5 m) vs lead: bumper gap 60 - 20 - 4.5 = 35.5 m < 40 at once
+    assert truths[1].actor("side").indicator == "hazard" and truths[-1].actor("side").indicator == "hazard"
+
+
+def test_ego_speed_trigger_and_brake_to_speed():
+    lead = {"id": "lead", "lane": 2, "gap_m": 10.0, "speed_kmh": 72.0,
+            "events": [{"when": {"ego_speed_kmh_below": 50.0}, "do": {"brake": {"decel_ms2": 5.0, "to_speed_kmh": 36}}}]}
+    truths = rollout(highway([lead], duration_s=5.0), demand=lambda t: 5.0, brake=BrakeConfig.ideal())
+    # ego brakes at 5 m/s² from 20 m/s: below 50 km/h after (20 - 13.89)/5 = 1.22 s
+    t_lead = first_time(truths, lambda t: t.actor("lead").accel_ms2 < -1.0)
+    assert 1.22 < t_lead <= 1.30
+    assert truths[-1].actor("lead").speed_ms == pytest.approx(10.0)
+    assert not truths[-1].actor("lead").brake_light  # holding 36 km/h, not braking
+
+
+@pytest.mark.parametrize("turn, heading", [("straight", -math.pi / 2), ("left", math.pi), ("right", 0.0)])
+def test_intersection_paths(turn, heading):
+    sc = Scenario.model_validate({"id": "x", "fps": 10, "physics_hz": 30, "duration_s": 9.0,
+                                  "road": {"kind": "intersection"}, "ego": {"speed_kmh": 30, "distance_m": 30, "turn": turn},
+                                  "expect": {"baseline": "safe"}})
+    last = rollout(sc)[-1].ego
+    assert abs(math.remainder(last.heading_rad - heading, 2 * math.pi)) < 0.05
+    assert math.hypot(last.x_m, last.y_m) > 30.0  # left the intersection on the exit lane
+    assert last.lane_index[1].startswith("o")
+
+
+def test_merge_ramp_lane_change_waits_for_the_acceleration_lane():
+    sc = Scenario.model_validate({
+        "id": "m", "fps": 20, "physics_hz": 60, "duration_s": 9.0,
+        "road": {"kind": "merge", "lanes": 2, "ramp_x_m": 200, "accel_lane_m": 200},
+        "ego": {"lane": 0, "speed_kmh": 90, "x_m": 80},
+        "actors": [{"id": "merger", "lane": 2, "gap_m": 30, "speed_kmh": 72, "events": [
+            {"when": {"time_s": 0.5}, "do": {"change_lane": {"to_lane": 1, "duration_s": 2.0}}}]}],
+        "expect": {"baseline": "safe"}})
+    truths = rollout(sc)
+    on_ramp = [t.actor("merger").lane_index[:2] for t in truths]
+    assert on_ramp[0] == ("j", "k") and ("k", "b") in on_ramp
+    t_accel_lane = first_time(truths, lambda t: t.actor("merger").lane_index[:2] == ("b", "c"))
+    t_main = first_time(truths, lambda t: t.actor("merger").lane_index == ("b", "c", 1))
+    assert t_accel_lane > 0.5 and t_main - t_accel_lane < 2.0
+    assert truths[-1].actor("merger").y_m == pytest.approx(3.75, abs=0.2)
+
+
+def test_background_traffic_is_seeded_and_keeps_spacing():
+    sc = highway([], ego_speed_kmh=100, duration_s=0.5,
+                 traffic={"count": 5, "speed_kmh": [90, 110], "x_range_m": [-40, 160], "min_spacing_m": 10.0})
+    a, b, c = (rollout(sc, seed=s)[0] for s in (1, 1, 2))
+    assert a == b and a != c
+    cars = [s for s in a.actors]
+    assert len(cars) == 5 and all(s.lane_id != 1 for s in cars)  # default: every lane but the ego's
+    for s in cars:
+        for o in cars:
+            if o is not s and o.lane_id == s.lane_id:
+                assert abs(o.x_m - s.x_m) - 4.5 >= 10.0
+
+
+def test_road_geometry():
+    hw = build_road(RoadConfig(kind="highway", lanes=4, lane_width_m=3.5), None)
+    assert [hw.pose_on_lane(i, 50.0)[0][1] for i in range(4)] == pytest.approx([0.0, 3.5, 7.0, 10.5])
+    merge = build_road(RoadConfig(kind="merge", lanes=2), None)
+    assert merge.lane_ids == [0, 1, 2] and merge.lane_at(2, 300.0) == ("b", "c", 2) and merge.lane_at(2, 500.0) is None
+    inter = build_road(RoadConfig(kind="intersection"), None)
+    assert inter.exit_node(0, "straight") == "o2" and len(inter.network.lanes_list()) == 20
