@@ -30,14 +30,18 @@ from envs.truth import Conditions, EpisodeInfo, StepTruth, VehicleState  # noqa:
 SIZES = ((224, 224), (640, 360))
 
 
-def _median_ms(fn, repeat: int) -> float:  # noqa: ANN001
-    fn()  # warm-up (caches, first pygame surface)
-    times = []
+def _medians_ms(fns: dict, repeat: int) -> dict:
+    """Median wall time [ms] of each callable, timed interleaved (round-robin) so that the load of a shared machine
+    hits all of them alike."""
+    for fn in fns.values():
+        fn()  # warm-up (caches, first pygame surface)
+    times: dict = {name: [] for name in fns}
     for _ in range(repeat):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return 1e3 * statistics.median(times)
+        for name, fn in fns.items():
+            start = time.perf_counter()
+            fn()
+            times[name].append(time.perf_counter() - start)
+    return {name: 1e3 * statistics.median(values) for name, values in times.items()}
 
 
 def _state(vehicle, actor_id: str) -> VehicleState:  # noqa: ANN001
@@ -81,31 +85,29 @@ def main() -> None:
     args = parser.parse_args()
     episode = EpisodeInfo("bench", "bench", "bench", 0, 15, 15, 10.0, Conditions(), 0.9)
     table = Table(title="dashcam vs highway-env top-down render(), median ms per frame")
-    for column in ("scene", "size", "dashcam", "dashcam night+rain", "top-down (ours)", "highway-env render()", "ratio"):
+    columns = ("scene", "size", "dashcam", "dashcam night+rain", "top-down (ours)", "highway-env render()", "ratio")
+    for column in columns:
         table.add_column(column, justify="right")
+    night = EpisodeInfo("bench", "bench", "bench", 0, 15, 15, 10.0, Conditions("rain", "night_lit", "wet"), 0.9)
     for size in SIZES:
         label = f"{size[0]}x{size[1]}"
         for vehicles in (5, 20):
             env, road, truth = highway_scene(vehicles, size)
-            cam = Dashcam(road, episode, *size)
-            night = Dashcam(road, EpisodeInfo("b", "b", "b", 0, 15, 15, 10.0, Conditions("rain", "night_lit", "wet"), 0.9), *size)
-            ours = _median_ms(lambda: cam.render(truth), args.repeat)
-            hard = _median_ms(lambda: night.render(truth), args.repeat)
-            view = TopDown(road, *size)
-            top = _median_ms(lambda: view.render(truth), max(10, args.repeat // 5))
-            theirs = _median_ms(env.render, max(10, args.repeat // 5))
-            table.add_row(f"highway-v0, {len(truth.actors)} NPC", label, f"{ours:.2f}", f"{hard:.2f}", f"{top:.2f}",
-                          f"{theirs:.2f}", f"{ours / theirs:.2f}")
+            cam, dark, view = Dashcam(road, episode, *size), Dashcam(road, night, *size), TopDown(road, *size)
+            t = _medians_ms({"ours": lambda: cam.render(truth), "night": lambda: dark.render(truth),
+                             "top": lambda: view.render(truth), "theirs": env.render}, args.repeat)
+            table.add_row(f"highway-v0, {len(truth.actors)} NPC", label, f"{t['ours']:.2f}", f"{t['night']:.2f}",
+                          f"{t['top']:.2f}", f"{t['theirs']:.2f}", f"{t['ours'] / t['theirs']:.2f}")
             env.close()
         road, ep, truths = scenario_frames(size)
         cam = Dashcam(road, ep, *size)
         frames = itertools.cycle(truths)
-        ours = _median_ms(lambda: cam.render(next(frames)), args.repeat)
         env, _, _ = highway_scene(5, size)
-        theirs = _median_ms(env.render, max(10, args.repeat // 5))
+        t = _medians_ms({"ours": lambda: cam.render(next(frames)), "theirs": env.render}, args.repeat)
         env.close()
-        table.add_row("cut-in scenario, 1 actor", label, f"{ours:.2f}", "", "", f"{theirs:.2f}", f"{ours / theirs:.2f}")
-    Console().print(table)
+        table.add_row("cut-in scenario, 1 actor", label, f"{t['ours']:.2f}", "", "", f"{t['theirs']:.2f}",
+                      f"{t['ours'] / t['theirs']:.2f}")
+    Console(width=130).print(table)
 
 
 if __name__ == "__main__":

@@ -67,16 +67,16 @@ def time_to_overlap(ego, body) -> float:
     body's rectangles overlap if both keep their velocity vectors (separating-axis test on the four box axes,
     each giving a linear overlap interval in t); 0 if they overlap now, inf if they never will. For a body
     straight ahead in the ego's lane this is gap / closing speed."""
-    rel = body.position - ego.position
-    vel = body.velocity - ego.velocity
+    rx, ry = (float(x) for x in body.position - ego.position)
+    vx, vy = (float(x) for x in body.velocity - ego.velocity)
     ce, se = math.cos(ego.heading), math.sin(ego.heading)
     cb, sb = math.cos(body.heading), math.sin(body.heading)
     t_in, t_out = 0.0, math.inf
     for ax, ay in ((ce, se), (-se, ce), (cb, sb), (-sb, cb)):
         radius = (abs(ax * ce + ay * se) * ego.LENGTH + abs(-ax * se + ay * ce) * ego.WIDTH
                   + abs(ax * cb + ay * sb) * body.LENGTH + abs(-ax * sb + ay * cb) * body.WIDTH) / 2
-        centre = ax * rel[0] + ay * rel[1]
-        rate = ax * vel[0] + ay * vel[1]
+        centre = ax * rx + ay * ry
+        rate = ax * vx + ay * vy
         if abs(rate) < 1e-12:
             if abs(centre) >= radius:
                 return math.inf
@@ -182,7 +182,7 @@ class ScenarioEnv(gym.Env):
     # -------------------------------------------------------------------------------------- simulation
 
     def _physics_tick(self, driver_accel: float) -> None:
-        now = self._tick * self.dt
+        now = self._tick / self.scenario.physics_hz
         self._fire_events(now)
         for actor in self._scripted_vehicles:
             actor.now_s = now

@@ -194,7 +194,7 @@ def pretrain_simcnn(config: PretrainConfig) -> dict:
                 loss.backward()
                 optim.step()
                 sched.step()
-                running = 0.9 * running + 0.1 * float(loss) if b else float(loss)
+                running = 0.9 * running + 0.1 * float(loss.detach()) if b else float(loss.detach())
                 bar.update(task, advance=1, info=f"epoch {epoch + 1} loss {running:.3f}")
     net.eval()
     val_pred = _batched_forward(encoder, heads, frames[val_idx])

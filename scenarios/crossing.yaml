@@ -9,28 +9,28 @@ defaults:
   physics_hz: 60
   duration_s: 8.0
   road: {kind: intersection, lane_width_m: 3.5, speed_limit_kmh: 60}
-  ego: {speed_kmh: 50, distance_m: 40, driver: cruise}
+  ego: {speed_kmh: 50, distance_m: 60, driver: cruise}
   expect: {baseline: collision}
 scenarios:
-  # ego reaches the centre after 40 m / 13.9 m/s = 2.88 s
+  # ego reaches the centre after 60 m / 13.9 m/s = 4.32 s
   - id: crossing-ego50-target30-{approach}
     family: crossing
     actors:
-      - {id: target, type: car, approach: left, turn: straight, distance_m: 24, speed_kmh: 30}
+      - {id: target, type: car, approach: left, turn: straight, distance_m: 36, speed_kmh: 30}
     matrix:
       actors.target.approach: [left, right]
 
   - id: crossing-ego50-target50-{approach}
     family: crossing
     actors:
-      - {id: target, type: car, approach: left, turn: straight, distance_m: 40, speed_kmh: 50}
+      - {id: target, type: car, approach: left, turn: straight, distance_m: 60, speed_kmh: 50}
     matrix:
       actors.target.approach: [left, right]
 
-  # ego at 30 km/h reaches the centre after 4.8 s
+  # ego at 30 km/h from 40 m reaches the centre after 4.8 s
   - id: crossing-ego30-target50-{approach}
     family: crossing
-    ego: {speed_kmh: 30}
+    ego: {speed_kmh: 30, distance_m: 40}
     actors:
       - {id: target, type: car, approach: left, turn: straight, distance_m: 66.7, speed_kmh: 50}
     matrix:
@@ -47,7 +47,7 @@ scenarios:
         distance_m: 12
         speed_kmh: 0
         events:
-          - when: {time_s: 1.0}
+          - when: {time_s: 2.5}
             do: {cross: {speed_kmh: 30, accel_ms2: 3.0}}
 
   - id: left-turn-across-oncoming
@@ -58,7 +58,7 @@ scenarios:
 
   - id: crossing-target-clears
     family: crossing
-    description: the target crosses about 2 s before the ego arrives (a near miss, no conflict)
+    description: the target crosses about 2.5 s before the ego arrives (no conflict)
     actors:
       - {id: target, type: car, approach: right, turn: straight, distance_m: 10, speed_kmh: 25}
     expect: {baseline: safe}

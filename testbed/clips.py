@@ -37,7 +37,7 @@ from typing import Any
 import cv2
 import numpy as np
 
-from envs.camera.dashcam import Dashcam, blink_on
+from envs.camera import Dashcam, blink_on
 from envs.errors import InputError
 from envs.truth import StepTruth
 from model.datasets.sim import (GENERATION_FILE, LEAD_RANGE_M, NEAR_RANGE_M, SIGNALS, clip_files, split_dir)
@@ -100,8 +100,8 @@ class ClipJob:
 
 
 def plan_clips(suites: Sequence[Any], episodes: int | None, seed: int = 0) -> list[ClipJob]:
-    """The clips of a split: scenarios interleaved round-robin over (suite, family) groups, so that any prefix
-    covers every family; ``episodes`` beyond the number of scenarios cycles through them again with new seeds.
+    """The clips of a split: scenarios shuffled (seeded) within each (suite, family) group, then interleaved
+    round-robin over the groups, so that any prefix covers every family and entry; ``episodes`` beyond the number of scenarios cycles through them again with new seeds.
 
     :param episodes: clips to plan (None = one per scenario)
     :param seed: offset of every episode seed (the held-out split uses another one)
@@ -113,7 +113,8 @@ def plan_clips(suites: Sequence[Any], episodes: int | None, seed: int = 0) -> li
     if not groups:
         raise InputError("the suites hold no scenarios", field="--suite")
     order: list[Any] = []
-    queues = [list(v) for v in groups.values()]
+    rng = np.random.default_rng(seed)
+    queues = [[group[k] for k in rng.permutation(len(group))] for group in groups.values()]
     while any(queues):
         for q in queues:
             if q:

@@ -12,7 +12,9 @@ import base64
 import html
 import io
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
+from concurrent.futures import ProcessPoolExecutor
+from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
@@ -93,7 +95,8 @@ def _column(rows: list[dict[str, str]], run: str, name: str) -> list[float]:
 
 def episode_figure(rows: list[dict[str, str]], episode: Mapping[str, Any]) -> Figure:
     """The 4-panel figure of one episode from its CSV rows."""
-    fig = Figure(figsize=(11, 5.2), dpi=80, layout="constrained")
+    fig = Figure(figsize=(11, 5.2), dpi=80)
+    fig.subplots_adjust(left=0.06, right=0.94, bottom=0.09, top=0.92, wspace=0.22, hspace=0.12)
     axes = fig.subplots(2, 2, sharex=True).ravel()
     panels = [("ego speed [m/s]", "ego_speed_ms"), ("gap to lead [m]", "gap_m"), ("TTC [s]", "ttc_s"),
               ("P(accident)", "probability")]
@@ -139,6 +142,14 @@ def figure_png(fig: Figure) -> bytes:
     return buf.getvalue()
 
 
+def episode_png(out: Path, episode: Mapping[str, Any]) -> bytes | None:
+    """The PNG of one episode's figure, from its CSV under ``out`` (None when the CSV is missing)."""
+    csv_path = Path(out) / "episodes" / f"{file_stem(episode['episode_id'])}.csv.gz"
+    if episode.get("status") != "ok" or not csv_path.exists():
+        return None
+    return figure_png(episode_figure(read_episode_csv(csv_path), episode))
+
+
 def _outcome(e: Mapping[str, Any]) -> str:
     if e.get("status") != "ok":
         return '<span class="fail">error</span>'
@@ -154,8 +165,26 @@ def _band(e: Mapping[str, Any]) -> str:
     return f'<span class="band" style="background:{_BAND_COLOURS[band]}"></span>{band} {e["ncap_points"]:.2f}'
 
 
-def build_report(out: Path, progress: Callable[[], None] | None = None) -> Path:
-    """Write ``out/report.html`` from ``out/results.json`` and the episode CSVs; returns its path."""
+def _pngs(out: Path, episodes: list[dict], workers: int, progress: Callable[[], None] | None) -> Iterator[bytes | None]:
+    if workers <= 1 or len(episodes) < 2:
+        for e in episodes:
+            yield episode_png(out, e)
+            if progress:
+                progress()
+        return
+    with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
+        for png in pool.map(episode_png, [out] * len(episodes), episodes, chunksize=4):
+            yield png
+            if progress:
+                progress()
+
+
+def build_report(out: Path, progress: Callable[[], None] | None = None, workers: int = 1) -> Path:
+    """Write ``out/report.html`` from ``out/results.json`` and the episode CSVs; returns its path.
+
+    :param progress: called once per episode figure
+    :param workers: processes drawing the figures (matplotlib is the slow part: ~0.3 s per episode)
+    """
     out = Path(out)
     doc = load_results(out / "results.json")
     summary, episodes = doc["summary"], doc["episodes"]
@@ -203,7 +232,7 @@ def build_report(out: Path, progress: Callable[[], None] | None = None) -> Path:
     parts.append(_table(["episode", "family", "baseline", "intervention", "warning [s]", "TTC at warning [s]", "lead [s]",
                          "brake onset [s]", "min gap [m]", "max decel [m/s²]", "NCAP", "NeuroNCAP", "verdict", "reasons"],
                         rows, classes))
-    for e in episodes:
+    for e, png in zip(episodes, _pngs(out, episodes, workers, progress)):
         stem = file_stem(e["episode_id"])
         parts.append(f'<section class="ep" id="{stem}"><h3>{html.escape(e["episode_id"])} — {_outcome(e)}</h3>')
         params = ", ".join(f"{html.escape(str(k))}={html.escape(str(v))}" for k, v in e.get("params", {}).items())
@@ -214,9 +243,7 @@ def build_report(out: Path, progress: Callable[[], None] | None = None) -> Path:
             continue
         if e["failures"]:
             parts.append("<ul>" + "".join(f"<li class='fail'>{html.escape(f)}</li>" for f in e["failures"]) + "</ul>")
-        csv_path = out / "episodes" / f"{stem}.csv.gz"
-        if csv_path.exists():
-            png = figure_png(episode_figure(read_episode_csv(csv_path), e))
+        if png is not None:
             parts.append(f'<img alt="{html.escape(e["episode_id"])} plots" src="data:image/png;base64,'
                          f'{base64.b64encode(png).decode()}">')
         video = out / e["video"] if e.get("video") else None
@@ -227,8 +254,6 @@ def build_report(out: Path, progress: Callable[[], None] | None = None) -> Path:
             else:
                 parts.append(f'<p><a href="{html.escape(e["video"])}">dashcam clip</a> (too large to embed)</p>')
         parts.append("</section>")
-        if progress:
-            progress()
     parts.append("</body></html>\n")
     path = out / "report.html"
     atomic_write(path, "\n".join(parts).encode())

@@ -231,6 +231,7 @@ def run_episode(
         intervention = run.log
         result.update(status="ok", error=None, duration_s=intervention.truths[-1].time_s)
         result.update(score_episode(baseline, intervention, scenario.fps, scenario.expect))
+        result["baseline"]["duration_s"] = base_truths[-1].time_s
         result["alerts"] = intervention.alerts
         if out is not None:
             write_episode_csv(Path(out) / "episodes" / f"{file_stem(job.episode_id)}.csv.gz", baseline, intervention)

@@ -49,7 +49,9 @@ def test_blink_rate_is_1_5_hz_with_half_duty():
     assert sum(states) == 30 and BLINK_HZ == 1.5
 
 
-@pytest.mark.parametrize("indicator, left, right", [("left", True, False), ("right", False, True), ("hazard", True, True)])
+@pytest.mark.parametrize(
+    "indicator, left, right", [("left", True, False), ("right", False, True), ("hazard", True, True)]
+)
 def test_indicators_alternate_between_frames_at_the_blink_rate(road, indicator, left, right):
     cam = Dashcam(road, episode(), 224, 224)
     fps = 15
@@ -104,7 +106,8 @@ def test_fog_lowers_contrast_with_distance(road):
     assert ratios["fog"] < 0.6
 
 
-def test_every_condition_gives_a_lit_varied_frame_and_rain_snow_differ_from_clear(road):
+def test_every_condition_gives_a_lit_varied_frame_and_rain_snow_differ_from_clear():
+    road = straight_road(length_m=250.0)
     scene = truth(vehicle("lead", EGO.x_m + 20.0, EGO.y_m), vehicle("side", EGO.x_m + 35.0, EGO.y_m + LANE_M))
     frames = {}
     for weather, lighting, surface in itertools.product(("clear", "rain", "fog", "snow"),

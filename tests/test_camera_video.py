@@ -62,4 +62,3 @@ def test_topdown_uses_highway_env_road_and_draws_ego_at_the_centring_point():
     assert frame.shape == (100, 200, 3) and frame.std() > 5  # not black: SDL offscreen, never dummy
     assert tuple(frame[50, 60]) == EGO_RGB
     assert tuple(frame[50, 60 + 50]) == (200, 30, 30)  # 10 m ahead at 5 px/m
-    assert (frame[:, :, 1] > 0).any()

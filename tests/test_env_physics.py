@@ -144,6 +144,10 @@ def test_step_api_contract():
     assert info["truth"].step == 1 and info["truth"].time_s == pytest.approx(0.05)
     assert env.observation_space.contains(obs) and reward == 0.0 and not (terminated or truncated)
     assert env.unwrapped.road is env.road and len(env.road.vehicles) == 2
+    truth = info["truth"]
+    scalars = [truth.time_s, truth.gap_m, truth.ttc_s, truth.brake_decel_ms2, truth.ego.x_m, truth.ego.speed_ms,
+               truth.actors[0].accel_ms2, truth.actors[0].heading_rad]
+    assert all(type(x) is float for x in scalars)  # plain floats: they end up in CSV and JSON files
     with pytest.raises(ValueError):
         env.step(np.array([np.nan], np.float32))
 
@@ -158,3 +162,23 @@ def test_idm_driver_settles_at_the_equilibrium_gap():
     last = rollout(sc)[-1]
     assert last.ego.speed_ms == pytest.approx(v, abs=0.05)
     assert last.gap_m == pytest.approx((5.0 + v * 1.5) / math.sqrt(1 - (v / v0) ** 4), abs=0.3)
+
+
+def _box(x, y, heading, speed, length=4.5, width=1.8):
+    from types import SimpleNamespace
+    velocity = np.array([speed * math.cos(heading), speed * math.sin(heading)])
+    return SimpleNamespace(position=np.array([x, y], float), heading=heading, velocity=velocity,
+                           LENGTH=length, WIDTH=width)
+
+
+def test_time_to_overlap_closed_form():
+    from envs.scenario_env import time_to_overlap
+    ego = _box(0.0, 0.0, 0.0, 10.0)
+    # straight ahead: gap / closing = (20 - 4.5) / 10
+    assert time_to_overlap(ego, _box(20.0, 0.3, 0.0, 0.0)) == pytest.approx(1.55)
+    assert time_to_overlap(ego, _box(20.0, 0.0, 0.0, 12.0)) == math.inf  # pulling away
+    # crossing from the right at 10 m/s toward -y... placed so both reach the conflict together:
+    # along x |30 - 10t| < 2.25 + 0.9, along y |-30 + 10t| < 0.9 + 2.25  ->  t = (30 - 3.15) / 10
+    assert time_to_overlap(ego, _box(30.0, -30.0, math.pi / 2, 10.0)) == pytest.approx(2.685)
+    assert time_to_overlap(ego, _box(30.0, -20.0, math.pi / 2, 10.0)) == math.inf  # it passes 1 s earlier
+    assert time_to_overlap(ego, _box(3.0, 1.0, 0.0, 10.0)) == 0.0  # overlapping now

@@ -6,11 +6,13 @@ import json
 import math
 from types import SimpleNamespace
 
+import numpy as np
 import pytest
 
 from envs.brake import BrakeConfig
 from envs.errors import InputError
 from envs.scenario import G_MS2, Scenario
+from model.anticipator import Anticipator
 from model.registry import make_anticipator
 from policies import make_policy
 from testbed.results import read_episode_csv
@@ -120,3 +122,38 @@ def test_workers_two_equals_one_and_cache_hits_are_identical(tmp_path):
     assert _comparable(one) == _comparable(two) == _comparable(fresh)
     for name in ("loop_ccrs-30.0.csv.gz", "loop_follow.csv.gz"):
         assert (tmp_path / "one" / "episodes" / name).read_bytes() == (tmp_path / "two" / "episodes" / name).read_bytes()
+
+
+class FrameProbe(Anticipator):
+    """Reads real dashcam frames at 10 Hz and records the steps it was called at."""
+
+    needs_frames = True
+    fps = 10
+
+    def reset(self, episode):
+        self.calls = []
+
+    def step(self, frame, truth):
+        assert frame.dtype == np.uint8 and frame.shape == (224, 224, 3)
+        self.calls.append(truth.step)
+        return 0.0
+
+
+def test_frames_reach_frame_anticipators_decimated_to_their_rate():
+    probe = FrameProbe()
+    run = simulate(ccrs(), 0, BrakeConfig(), anticipator=probe, policy=make_policy("none"))
+    steps = [t.step for t in run.log.truths]
+    assert probe.calls == [s for s in steps if s % 2 == 0]  # 20 Hz scenario, 10 Hz anticipator
+    assert run.frames == []
+
+
+def test_video_clip_is_written_and_referenced(tmp_path):
+    import imageio.v3 as iio
+
+    scenario = ccrs(gap_m=20.0, duration_s=2.0)
+    r = run_episode(EpisodeJob(scenario, 0, 0), RunConfig(video=True), out=tmp_path)
+    assert r["video"] == "episodes/loop_ccrs.mp4"
+    frames = iio.imread(tmp_path / r["video"])
+    rows = read_episode_csv(tmp_path / "episodes" / "loop_ccrs.csv.gz")
+    assert len(frames) == sum(1 for row in rows if row["run"] == "intervention")
+    assert frames[0].shape == (224, 224, 3) and frames[0].mean() > 20  # a lit scene, not a black frame

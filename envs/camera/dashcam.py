@@ -44,6 +44,8 @@ LIT_RGB = {
 _SUN = np.array((-0.35, -0.45, 0.82)) / np.linalg.norm((-0.35, -0.45, 0.82))
 """Direction toward the sun (world frame) for Lambert shading of body faces."""
 _MIRROR = np.array((1.0, 1.0, -1.0))
+_PLAIN, _LAMP, _DULL_LAMP = 0, 1, 2
+"""Paint kinds of road users' polygons: body, lit (emissive) lamp, unlit lamp."""
 UNLIT_RGB = {"brake": (118, 26, 30), "ind": (178, 124, 66), "head": (210, 210, 204)}
 
 
@@ -96,7 +98,8 @@ class Dashcam:
     """First-person camera on the ego of one episode.
 
     :param road: the highway-env road of the episode (``env.unwrapped.road``); only its static lane geometry is read
-    :param episode: episode info (conditions set the look, ``seed`` seeds noise and precipitation, ``camera`` the optics)
+    :param episode: episode info (conditions set the look, ``seed`` seeds noise and precipitation, ``camera`` is
+        the optics)
     :param width: image width [px]; ``None`` = the camera block's ``width`` (224 by default)
     :param height: image height [px]; ``None`` = the camera block's ``height`` (224 by default)
     :param config: camera settings overriding the episode's ``camera`` block
@@ -253,68 +256,105 @@ class Dashcam:
         pts = self.mesh.quads[ids] @ rot[:, :2].T + offset
         self._paint(img, pts, [self._quad_rgb[i] for i in ids], range(len(ids)), self.mesh.strips[ids])
 
-    def _shade(self, pose: Pose, x_m: float, y_m: float, z_m: float = 0.0) -> tuple[float, np.ndarray, float]:
-        """Light and haze at a world point: (gain, add RGB, haze fraction) so that ``rgb * gain + add``."""
+    def _shade(self, pose: Pose, x_m: np.ndarray, y_m: np.ndarray, z_m: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Light and haze at world points (arrays [m]): ``(gain (N,), add (N, 3), haze (N,))`` so that a surface of
+        colour ``rgb`` there looks ``rgb * gain + add``."""
         look = self.look
         dx, dy = x_m - pose.x_m, y_m - pose.y_m
         c, s = math.cos(pose.heading_rad), math.sin(pose.heading_rad)
         ahead, right = dx * c + dy * s, dy * c - dx * s
-        dist = math.sqrt(dx * dx + dy * dy + (z_m - self.config.height_m) ** 2)
-        light = float(look.illumination(ahead, right)) if ahead > 0 else look.ambient
-        haze = float(look.haze(dist))
+        dist = np.sqrt(dx * dx + dy * dy + (z_m - self.config.height_m) ** 2)
+        light = np.where(ahead > 0.0, look.illumination(np.maximum(ahead, 1e-3), right), look.ambient)
+        haze = look.haze(dist)
         gain = look.contrast * light * (1.0 - haze)
-        add = look.contrast * haze * self._haze_rgb(light) + (1.0 - look.contrast) * np.array(look.sky_horizon)
+        add = look.contrast * haze[:, None] * self._haze_rgb(light) + (1.0 - look.contrast) * np.array(look.sky_horizon)
         return gain, add, haze
 
     def _draw_objects(self, img: np.ndarray, pose: Pose, truth: StepTruth) -> None:
-        """Street lights, then road users far to near."""
+        """Street lights, then road users far to near. The polygons of all road users are gathered in draw order and
+        projected in one batch, since the cost is Python and numpy call overhead per object, not pixels."""
+        self._draw_street_lights(img, pose)
         reach = self.camera.far_m
         c, s = math.cos(pose.heading_rad), math.sin(pose.heading_rad)
         items: list[tuple[float, int, VehicleState]] = []
         for k, actor in enumerate(truth.actors):
             dx, dy = actor.x_m - pose.x_m, actor.y_m - pose.y_m
             d2 = dx * dx + dy * dy
-            if d2 > (reach + actor.length_m) ** 2 or dx * c + dy * s < -actor.length_m:
-                continue
-            items.append((d2, k, actor))
+            if d2 <= (reach + actor.length_m) ** 2 and dx * c + dy * s >= -actor.length_m:
+                items.append((d2, k, actor))
+        if not items:
+            return
         items.sort(key=lambda item: (-item[0], item[1]))
         flash = blink_on(truth.time_s)
-        self._draw_street_lights(img, pose)
-        for _, _, actor in items:
-            self._draw_actor(img, pose, actor, flash)
-
-    def _draw_actor(self, img: np.ndarray, pose: Pose, actor: VehicleState, flash: bool) -> None:
-        """One road user: its mirror image on a wet road, its shadow, its boxes (far box first), then its lamps."""
-        look = self.look
-        body: Body = body_for(actor.kind, actor.length_m, actor.width_m, actor.height_m, tuple(actor.color_rgb))
-        c, s = math.cos(actor.heading_rad), math.sin(actor.heading_rad)
-        local_to_world = np.array(((c, -s, 0.0), (s, c, 0.0), (0.0, 0.0, 1.0)))
         rot, offset = self.camera.world_to_camera(pose)
-        m = rot @ local_to_world
-        t = rot @ np.array((actor.x_m, actor.y_m, 0.0)) + offset
-        eye = local_to_world.T @ np.array((pose.x_m - actor.x_m, pose.y_m - actor.y_m, self.config.height_m))
+        camera_xyz = np.array((pose.x_m, pose.y_m, self.config.height_m))
+        polys, owners, colours, kinds, mats, shifts = [], [], [], [], [], []
+        shading = zip(*self._shade(pose, *(np.array([getattr(a, k) for _, _, a in items]) for k in ("x_m", "y_m")),
+                                   np.array([0.5 * a.height_m for _, _, a in items])))
+        for n, ((_, _, actor), shade) in enumerate(zip(items, shading)):
+            body = body_for(actor.kind, actor.length_m, actor.width_m, actor.height_m, tuple(actor.color_rgb))
+            ca, sa = math.cos(actor.heading_rad), math.sin(actor.heading_rad)
+            local_to_world = np.array(((ca, -sa, 0.0), (sa, ca, 0.0), (0.0, 0.0, 1.0)))
+            position = np.array((actor.x_m, actor.y_m, 0.0))
+            mats.append(rot @ local_to_world)
+            shifts.append(rot @ position + offset)
+            eye = local_to_world.T @ (camera_xyz - position)  # the camera in the actor's frame
+            local, rgb, kind = self._actor_polygons(actor, body, local_to_world, eye, shade, flash)
+            polys.append(local)
+            owners.append(np.full(len(local), n))
+            colours.append(rgb)
+            kinds += kind
+        owner = np.concatenate(owners)
+        local = np.concatenate(polys)
+        cam_polys = np.einsum("nij,nkj->nki", np.stack(mats)[owner], local) + np.stack(shifts)[owner][:, None, :]
+        self._paint_objects(img, cam_polys, np.concatenate(colours).clip(0, 255), kinds)
+
+    def _actor_polygons(
+        self, actor: VehicleState, body: Body, local_to_world: np.ndarray, eye: np.ndarray, shade: tuple, flash: bool
+    ) -> tuple[np.ndarray, np.ndarray, list[int]]:
+        """One road user's polygons in its own frame, in draw order, with colours and paint kinds: its mirror image
+        on a wet road, its shadow, the seen faces of its boxes (far box first), its lamps' streaks on a wet road,
+        its lamps."""
+        look = self.look
         seen = body.face_sign * (eye[body.face_axis] - body.face_bound) > 0.0
         lambert = 0.55 + 0.45 * np.clip((body.face_normal @ local_to_world.T) @ _SUN, 0.0, None)
-        gain, add, haze = self._shade(pose, actor.x_m, actor.y_m, 0.5 * actor.height_m)
-
-        nf = len(body.faces)
-        polys = [body.footprint[None], body.faces]
-        colours = [(np.array(SHADOW_RGB) * gain + add)[None], body.colours[body.face_part] * (lambert * gain)[:, None] + add]
-        order: list[int] = []
-        if look.reflective:  # mirror images of the low boxes' sides first: they lie "under" the road
+        gain, add, haze = shade
+        parts: list[np.ndarray] = []
+        rgb: list[np.ndarray] = []
+        if look.reflective:  # the low boxes' sides mirrored in the road: they lie "under" everything else
             low = np.flatnonzero(seen & (body.face_axis < 2) & (body.boxes[body.face_part, 4] < 0.5))
-            polys.append(body.faces * _MIRROR)
-            colours.append((0.7 * np.array(look.surface) + 0.3 * body.colours[body.face_part]) * gain + add)
-            order += list(1 + nf + low)
-        order.append(0)
+            parts.append(body.faces[low] * _MIRROR)
+            rgb.append((0.7 * np.array(look.surface) + 0.3 * body.colours[body.face_part[low]]) * gain + add)
+        parts.append(body.footprint[None])
+        rgb.append((np.array(SHADOW_RGB) * gain + add)[None])
         centres = 0.5 * (body.boxes[:, 0::2] + body.boxes[:, 1::2])
         far_first = np.argsort(-np.linalg.norm(centres - eye, axis=1), kind="stable")
-        order += [1 + 5 * p + k for p in far_first for k in range(5) if seen[5 * p + k]]
-        all_polys = np.concatenate(polys) @ m.T + t
-        self._paint(img, all_polys, np.concatenate(colours).clip(0, 255).tolist(), order)
-        lamps = [i for i in range(len(body.lamps)) if seen[body.lamp_face[i]]]
+        faces = np.array([5 * p + k for p in far_first for k in range(5) if seen[5 * p + k]], dtype=np.int64)
+        parts.append(body.faces[faces])
+        rgb.append(body.colours[body.face_part[faces]] * (lambert[faces] * gain)[:, None] + add)
+        kinds = [_PLAIN] * sum(len(part) for part in parts)
+
+        lamps = [(i, *self._lamp_state(body.lamps[i].role, actor, flash)) for i in range(len(body.lamps))]
+        lamps = [(i, rgb_, lit_) for i, rgb_, lit_ in lamps if rgb_ is not None and seen[body.lamp_face[i]]]
         if lamps:
-            self._draw_lamps(img, actor, body, lamps, m, t, gain, add, haze, flash)
+            index = np.array([i for i, _, _ in lamps])
+            emissive = np.array([e for _, _, e in lamps])
+            lamp_rgb = np.array([colour for _, colour, _ in lamps], dtype=np.float64)
+            veil = 0.6 * haze
+            lit = (1.0 - veil) * lamp_rgb + veil * self._lamp_haze
+            lamp_rgb = np.where(emissive[:, None], lit, lamp_rgb * gain + add)
+            quads = body.lamp_quads[index]
+            if look.reflective and emissive.any():  # lit lamps streak down a wet road
+                streaks = quads[emissive] * _MIRROR
+                z0, z1 = quads[emissive, 0, 2], quads[emissive, 2, 2]
+                streaks[:, 2:, 2] = -(z1 + 2.5 * (z1 - z0) + 0.4)[:, None]
+                parts.append(streaks)
+                rgb.append(lamp_rgb[emissive] * 0.45 + np.array(look.surface) * gain * 0.55)
+                kinds += [_PLAIN] * len(streaks)
+            parts.append(quads)
+            rgb.append(lamp_rgb)
+            kinds += [_LAMP if e else _DULL_LAMP for e in emissive]
+        return np.concatenate(parts), np.concatenate(rgb), kinds
 
     def _lamp_state(self, role: str, actor: VehicleState, flash: bool) -> tuple[tuple[int, int, int] | None, bool]:
         """(colour, emissive) of a lamp; colour None = not drawn."""
@@ -332,59 +372,31 @@ class Dashcam:
             return UNLIT_RGB["ind"], False
         return (LIT_RGB["head"], True) if look.lights_on else (UNLIT_RGB["head"], False)
 
-    def _draw_lamps(
-        self,
-        img: np.ndarray,
-        actor: VehicleState,
-        body: Body,
-        lamps: list[int],
-        m: np.ndarray,
-        t: np.ndarray,
-        gain: float,
-        add: np.ndarray,
-        haze: float,
-        flash: bool,
-    ) -> None:
-        """Lamps on the seen faces. Emissive ones keep their brightness (fog still veils them), glow at night and in
-        fog, stay at least one pixel wide far away, and streak in a wet road."""
-        look = self.look
-        glow = look.ambient < 0.7 or look.visibility_m < 200.0
-        veil = 0.6 * haze
-        states = [(i, *self._lamp_state(body.lamps[i].role, actor, flash)) for i in lamps]
-        states = [(i, rgb, emissive) for i, rgb, emissive in states if rgb is not None]
-        if not states:
-            return
-        index = np.array([i for i, _, _ in states])
-        emissive = np.array([e for _, _, e in states])
-        rgb = np.array([r for _, r, _ in states], dtype=np.float64)
-        colour = np.where(
-            emissive[:, None], (1.0 - veil) * rgb + veil * self._lamp_haze, rgb * gain + add
-        ).clip(0, 255)
-        quads = body.lamp_quads[index]
-        if look.reflective and emissive.any():
-            streaks = quads[emissive] * _MIRROR
-            z0, z1 = quads[emissive, 0, 2], quads[emissive, 2, 2]
-            streaks[:, 2:, 2] = -(z1 + 2.5 * (z1 - z0) + 0.4)[:, None]
-            tone = (colour[emissive] * 0.45 + np.array(look.surface) * gain * 0.55).clip(0, 255).tolist()
-            self._paint(img, streaks @ m.T + t, tone, range(len(tone)))
-        pix, valid, clipped = self.camera.pixels(quads @ m.T + t, SHIFT)
+    def _paint_objects(self, img: np.ndarray, polys: np.ndarray, colours: np.ndarray, kinds: list[int]) -> None:
+        """Fill road users' polygons (camera coordinates, draw order). Lamps narrower than 1.5 px become a dot when
+        lit (and vanish when dark), so a far brake light is never lost; lit lamps glow at night and in fog."""
+        glow = self.look.ambient < 0.7 or self.look.visibility_m < 200.0
+        pix, valid, clipped = self.camera.pixels(polys, SHIFT)
         centres = pix.mean(axis=1) / _SCALE
-        sizes = np.ptp(pix, axis=1).max(axis=1) / _SCALE
-        lit_colour = colour.tolist()
-        for j in np.flatnonzero(valid):
-            poly = clipped.get(j, pix[j])
-            if j not in clipped and sizes[j] < 1.5:
-                if emissive[j]:
-                    x, y = np.rint(centres[j]).astype(int)
-                    cv2.circle(img, (int(x), int(y)), 1 if glow else 0, lit_colour[j], -1)
-                continue
-            if emissive[j] and glow and j not in clipped:
-                cx = int(np.clip(centres[j, 0], 0, self.width - 1))
-                cy = int(np.clip(centres[j, 1], 0, self.height - 1))
-                halo_rgb = (0.5 * colour[j] + 0.5 * img[cy, cx]).clip(0, 255).tolist()
-                halo = np.rint(centres[j] * _SCALE + 1.9 * (poly - centres[j] * _SCALE)).astype(np.int32)
-                cv2.fillConvexPoly(img, halo, halo_rgb, cv2.LINE_8, SHIFT)
-            cv2.fillConvexPoly(img, poly, lit_colour[j], cv2.LINE_8, SHIFT)
+        small = np.ptp(pix, axis=1).max(axis=1) < 1.5 * _SCALE
+        rgb = colours.tolist()
+        for i in np.flatnonzero(valid).tolist():
+            kind = kinds[i]
+            poly = clipped.get(i)
+            if poly is None:
+                poly = pix[i]
+                if kind != _PLAIN and small[i]:
+                    if kind == _LAMP:
+                        x, y = (int(v) for v in np.rint(centres[i]))
+                        cv2.circle(img, (x, y), 1 if glow else 0, rgb[i], -1)
+                    continue
+                if kind == _LAMP and glow:
+                    cx = int(np.clip(centres[i, 0], 0, self.width - 1))
+                    cy = int(np.clip(centres[i, 1], 0, self.height - 1))
+                    halo_rgb = (0.5 * colours[i] + 0.5 * img[cy, cx]).tolist()
+                    halo = np.rint(centres[i] * _SCALE + 1.9 * (poly - centres[i] * _SCALE)).astype(np.int32)
+                    cv2.fillConvexPoly(img, halo, halo_rgb, cv2.LINE_8, SHIFT)
+            cv2.fillConvexPoly(img, poly, rgb[i], cv2.LINE_8, SHIFT)
 
     def _draw_street_lights(self, img: np.ndarray, pose: Pose) -> None:
         """Poles within range ahead, with their lamps, as billboards facing the camera, far to near, in one batch.
@@ -398,30 +410,31 @@ class Dashcam:
         c, s = math.cos(pose.heading_rad), math.sin(pose.heading_rad)
         dx, dy = poles[:, 0] - pose.x_m, poles[:, 1] - pose.y_m
         d2 = dx * dx + dy * dy
-        ahead = dx * c + dy * s
-        pick = np.flatnonzero((d2 <= self.camera.far_m**2) & (ahead > 0.0))
+        pick = np.flatnonzero((d2 <= self.camera.far_m**2) & (dx * c + dy * s > 0.0))
         if not len(pick):
             return
         pick = pick[np.argsort(-d2[pick], kind="stable")]
+        x, y = poles[pick, 0], poles[pick, 1]
         top = STREET_LIGHT_HEIGHT_M
-        polys, colours = [], []
-        lamp_rgb = np.array(LIT_RGB["street"], dtype=np.float64)
-        for k in pick:
-            px, py = poles[k]
-            gain, add, haze = self._shade(pose, px, py, top / 2)
-            polys += [self._billboard(pose, px, py, 0.12, 0.0, top), self._billboard(pose, px, py, 0.4, top - 0.3, top)]
-            colours += [
-                (np.array(POLE_RGB) * gain + add).clip(0, 255).tolist(),
-                ((1.0 - 0.6 * haze) * lamp_rgb + 0.6 * haze * self._lamp_haze).clip(0, 255).tolist(),
-            ]
-        self._paint(img, np.stack(polys), colours, range(len(polys)))
+        gain, add, haze = self._shade(pose, x, y, np.full(len(pick), top / 2))
+        pole_rgb = np.array(POLE_RGB) * gain[:, None] + add
+        lamp_rgb = (1.0 - 0.6 * haze[:, None]) * np.array(LIT_RGB["street"]) + 0.6 * haze[:, None] * self._lamp_haze
+        pole = self._billboards(pose, x, y, 0.12, 0.0, top)
+        lamp = self._billboards(pose, x, y, 0.4, top - 0.3, top)
+        polys = np.stack((pole, lamp), 1)
+        colours = np.stack((pole_rgb, lamp_rgb), 1).clip(0, 255)
+        self._paint(img, polys.reshape(-1, 4, 3), colours.reshape(-1, 3).tolist(), range(2 * len(pick)))
 
-    def _billboard(self, pose: Pose, x_m: float, y_m: float, half_m: float, z0_m: float, z1_m: float) -> np.ndarray:
-        """Camera coordinates of an upright rectangle at (x, y), ``2 * half_m`` wide across the view, z0..z1 [m]."""
+    def _billboards(
+        self, pose: Pose, x_m: np.ndarray, y_m: np.ndarray, half_m: float, z0_m: float, z1_m: float
+    ) -> np.ndarray:
+        """Camera coordinates ``(N, 4, 3)`` of upright rectangles at (x, y), ``2 * half_m`` wide across the view,
+        from z0 to z1 [m]."""
         ox, oy = -math.sin(pose.heading_rad) * half_m, math.cos(pose.heading_rad) * half_m
-        xs = np.array((x_m - ox, x_m + ox, x_m + ox, x_m - ox))
-        ys = np.array((y_m - oy, y_m + oy, y_m + oy, y_m - oy))
-        return self.camera.to_camera(pose, xs, ys, np.array((z0_m, z0_m, z1_m, z1_m)))
+        xs = np.stack((x_m - ox, x_m + ox, x_m + ox, x_m - ox), 1)
+        ys = np.stack((y_m - oy, y_m + oy, y_m + oy, y_m - oy), 1)
+        zs = np.broadcast_to(np.array((z0_m, z0_m, z1_m, z1_m)), xs.shape)
+        return self.camera.to_camera(pose, xs, ys, zs)
 
     # ------------------------------------------------------------------ overlays
 

@@ -80,7 +80,7 @@ class Pinhole:
         return rot, -(rot @ origin)
 
     def to_camera(self, pose: Pose, x: np.ndarray, y: np.ndarray, z: np.ndarray | float) -> np.ndarray:
-        """World points (arrays of x, y, z [m], any equal shapes) → camera coordinates ``(..., 3)`` = (X, Y, Z) [m]."""
+        """World points (arrays of x, y, z [m], of one shape) → camera coordinates ``(..., 3)`` = (X, Y, Z) [m]."""
         rot, offset = self.world_to_camera(pose)
         x, y, z = np.broadcast_arrays(np.asarray(x, np.float64), np.asarray(y, np.float64), np.asarray(z, np.float64))
         return np.stack((x, y, z), axis=-1) @ rot.T + offset
@@ -136,7 +136,7 @@ class Pinhole:
 
 
 def clip_plane(polygons: np.ndarray, normal: np.ndarray, offset: float) -> tuple[np.ndarray, np.ndarray]:
-    """Sutherland–Hodgman clip of convex polygons ``(N, K, 3)`` to the half-space ``p · normal >= offset``, vectorised.
+    """Sutherland–Hodgman clip of convex polygons ``(N, K, 3)`` to the half-space ``p · normal >= offset``.
 
     Each clipped polygon keeps a fixed ``2K`` vertices (its own vertices and edge crossings in order, gaps filled by
     repeating a neighbour, which leaves a convex polygon unchanged), so the whole batch stays one array.

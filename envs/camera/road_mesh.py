@@ -70,11 +70,33 @@ def _samples(lane: AbstractLane, start: float, end: float) -> np.ndarray:
     return np.linspace(start, end, count + 1)
 
 
+def _positions(lane: AbstractLane, stations: np.ndarray, lateral: np.ndarray) -> np.ndarray:
+    """``lane.position(s, lateral)`` for arrays of stations and offsets [m] → ``(n, 2)``; vectorised on straight lanes
+    (the same formula as ``StraightLane.position``), one call per point on the others."""
+    if type(lane) is StraightLane:
+        return lane.start + stations[:, None] * lane.direction + lateral[:, None] * lane.direction_lateral
+    return np.array([lane.position(s, lat) for s, lat in zip(stations, lateral)], dtype=np.float64)
+
+
 def _strip(lane: AbstractLane, stations: np.ndarray, lat_a: np.ndarray, lat_b: np.ndarray) -> np.ndarray:
     """Quads ``(len(stations) - 1, 4, 2)`` between lateral offsets ``lat_a`` and ``lat_b`` (per station) [m]."""
-    edge_a = np.array([lane.position(s, a) for s, a in zip(stations, lat_a)], dtype=np.float64)
-    edge_b = np.array([lane.position(s, b) for s, b in zip(stations, lat_b)], dtype=np.float64)
+    edge_a = _positions(lane, stations, np.asarray(lat_a, dtype=np.float64))
+    edge_b = _positions(lane, stations, np.asarray(lat_b, dtype=np.float64))
     return np.stack((edge_a[:-1], edge_a[1:], edge_b[1:], edge_b[:-1]), axis=1)
+
+
+def _dashes(lane: AbstractLane, edge_sign: float) -> np.ndarray:
+    """Dash quads ``(n, 4, 2)`` of a striped line on the lane's left (``edge_sign`` -1) or right (+1) edge."""
+    length = float(lane.length)
+    starts = np.arange(0.0, length, STRIPE_SPACING_M)
+    ends = np.minimum(starts + STRIPE_LENGTH_M, length)
+    keep = ends - starts > 0.1
+    starts, ends = starts[keep], ends[keep]
+    edge = edge_sign * np.array([lane.width_at(s) / 2.0 for s in starts])
+    half = LINE_WIDTH_M / 2.0
+    inner = (_positions(lane, starts, edge - half), _positions(lane, ends, edge - half))
+    outer = (_positions(lane, ends, edge + half), _positions(lane, starts, edge + half))
+    return np.stack((*inner, *outer), axis=1)
 
 
 def _half_widths(lane: AbstractLane, stations: np.ndarray) -> np.ndarray:
@@ -114,20 +136,12 @@ def build_road_mesh(road: Road, street_lights: bool = False) -> RoadMesh:
                         poles.append((float(x), float(y)))
                         lx, ly = lane.position(s, sign * (w + SHOULDER_M - 1.5))
                         lamps.append((float(lx), float(ly), STREET_LIGHT_HEIGHT_M))
-                        pool = _samples(lane, max(0.0, s - STREET_LIGHT_POOL_M / 2), min(length, s + STREET_LIGHT_POOL_M / 2))
+                        half_pool = STREET_LIGHT_POOL_M / 2
+                        pool = _samples(lane, max(0.0, s - half_pool), min(length, s + half_pool))
                         hp = _half_widths(lane, pool)
                         add(Layer.POOL, _strip(lane, pool, sign * (hp + SHOULDER_M), -sign * hp))
             elif kind == LineType.STRIPED:
-                starts = np.arange(0.0, length, STRIPE_SPACING_M)
-                ends = np.minimum(starts + STRIPE_LENGTH_M, length)
-                dashes = [
-                    _strip(lane, np.array([s0, s1]), np.array([e - half_line] * 2), np.array([e + half_line] * 2))
-                    for s0, s1 in zip(starts, ends)
-                    for e in (sign * lane.width_at(s0) / 2.0,)
-                    if s1 - s0 > 0.1
-                ]
-                if dashes:
-                    add(Layer.MARKING, np.concatenate(dashes))
+                add(Layer.MARKING, _dashes(lane, sign))
     if not quads:
         empty = np.empty((0, 4, 2))
         return RoadMesh(empty, np.empty(0, np.int8), np.empty(0, np.int32), np.empty((0, 3)), np.empty((0, 2)))

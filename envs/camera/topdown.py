@@ -44,7 +44,7 @@ class TopDown:
         centering: tuple[float, float] = (0.3, 0.5),
     ) -> None:
         if os.environ.get("SDL_VIDEODRIVER") == "dummy":
-            raise InputError("SDL_VIDEODRIVER=dummy makes highway-env render black frames; use offscreen", field="SDL_VIDEODRIVER")
+            raise InputError("dummy makes highway-env render black frames; use offscreen", field="SDL_VIDEODRIVER")
         os.environ.setdefault("SDL_VIDEODRIVER", "offscreen")
         import pygame
         from highway_env.road.graphics import RoadGraphics, WorldSurface
@@ -65,7 +65,8 @@ class TopDown:
         self._road_graphics.display(self.road, surface)
         flash = blink_on(truth.time_s)
         for actor in truth.actors:
-            colour = CRASH_RGB if truth.collision is not None and truth.collision.actor_id == actor.actor_id else actor.color_rgb
+            hit = truth.collision is not None and truth.collision.actor_id == actor.actor_id
+            colour = CRASH_RGB if hit else actor.color_rgb
             self._box(actor, colour, flash, outline=LEAD_RGB if actor.actor_id == truth.lead_id else None)
         self._box(truth.ego, CRASH_RGB if truth.collided else EGO_RGB, flash, outline=None)
         return np.ascontiguousarray(pg.surfarray.array3d(surface).transpose(1, 0, 2))
@@ -81,8 +82,9 @@ class TopDown:
     def _box(self, state: VehicleState, colour: tuple[int, int, int], flash: bool, outline: tuple | None) -> None:
         pg = self._pygame
         hl, hw = state.length_m / 2, state.width_m / 2
-        pg.draw.polygon(self.surface, colour, self._corners(state, -hl, hl, -hw, hw))
-        pg.draw.polygon(self.surface, outline or (20, 20, 20), self._corners(state, -hl, hl, -hw, hw), 2 if outline else 1)
+        body = self._corners(state, -hl, hl, -hw, hw)
+        pg.draw.polygon(self.surface, colour, body)
+        pg.draw.polygon(self.surface, outline or (20, 20, 20), body, 2 if outline else 1)
         if state.brake_light:
             pg.draw.polygon(self.surface, BRAKE_RGB, self._corners(state, -hl, -hl + 0.5, -hw, hw))
         if flash and state.indicator != "off":

@@ -7,7 +7,7 @@ format: testbed-recipe/1
 name: default
 description: Dual-Branch on pretrained simcnn features of simulator clips, text branch on MiniLM.
 data:
-  root: data/sim
+  root: out/recipe-default
   clips: {fps: 20, frames: 100, align: dad, size: 112}
   splits:
     train: {suites: [scenarios/train/], episodes: 900, seed: 0}

@@ -13,22 +13,22 @@ scenarios:
     actors:
       - id: target
         lane: 0
-        gap_m: 40
-        speed_kmh: 60
+        ttc_s: 6
+        speed_kmh: 40
         events:
-          - {when: {time_s: 3.0}, do: {signal: {side: right, duration_s: 6}}}
-          - {when: {time_s: 4.5}, do: {change_lane: {to_lane: 1, duration_s: 2.0}}}
+          - {when: {gap_m_below: 45}, do: {signal: {side: right, duration_s: 6}}}
+          - {when: {gap_m_below: 18}, do: {change_lane: {to_lane: 1, duration_s: 2.0}}}
     sample:
       n: 45
       seed: 9301
       ranges:
         ego.speed_kmh: [55, 130]
         actors[0].lane: {choice: [0, 2]}
-        actors[0].gap_m: [25, 100]
-        actors[0].speed_kmh: [15, 70]
+        actors[0].ttc_s: [4.8, 9.0]
+        actors[0].speed_kmh: [15, 50]
         actors[0].type: {choice: [car, truck, motorcycle]}
-        actors[0].events[0].when.time_s: [1.0, 4.5]
-        actors[0].events[1].when.time_s: [3.5, 6.0]
+        actors[0].events[0].when.gap_m_below: [30, 80]
+        actors[0].events[1].when.gap_m_below: [4, 35]
         actors[0].events[1].do.change_lane.duration_s: [1.0, 3.5]
         conditions.lighting: {choice: [day, dusk, night_lit, night_unlit]}
         conditions.weather: {choice: [clear, rain, fog, snow]}
@@ -37,44 +37,71 @@ scenarios:
     actors:
       - id: target
         lane: 2
-        gap_m: 40
-        speed_kmh: 60
-        events: [{when: {time_s: 4.5}, do: {change_lane: {to_lane: 1, duration_s: 2.0}}}]
+        ttc_s: 6
+        speed_kmh: 40
+        events: [{when: {gap_m_below: 18}, do: {change_lane: {to_lane: 1, duration_s: 2.0}}}]
     sample:
       n: 25
       seed: 9302
       ranges:
         ego.speed_kmh: [55, 130]
-        actors[0].gap_m: [25, 100]
-        actors[0].speed_kmh: [15, 70]
-        actors[0].events[0].when.time_s: [3.5, 6.0]
+        actors[0].ttc_s: [4.8, 9.0]
+        actors[0].speed_kmh: [15, 50]
+        actors[0].events[0].when.gap_m_below: [4, 35]
         actors[0].events[0].do.change_lane.duration_s: [1.0, 3.5]
         conditions.lighting: {choice: [day, dusk, night_lit, night_unlit]}
         conditions.weather: {choice: [clear, rain, fog, snow]}
-  - id: cut-out
+  - id: cut-out-slow
     family: cut-out
-    ego: {lane: 1, speed_kmh: 70}
+    ego: {lane: 1, speed_kmh: 35}
     actors:
       - id: lead
         lane: 1
         gap_m: 20
-        speed_kmh: 70
+        speed_kmh: 60
         events:
           - {when: {gap_m_below: 35, ref: stopped}, do: {change_lane: {to_lane: 2, duration_s: 1.5}}}
       - id: stopped
         lane: 1
-        gap_m: 200
+        ttc_s: 7
         speed_kmh: 0
     sample:
-      n: 40
+      n: 20
       seed: 9303
       ranges:
-        ego.speed_kmh: [35, 110]
+        ego.speed_kmh: [35, 60]
         actors[0].gap_m: [10, 35]
         actors[0].events[0].when.gap_m_below: [15, 60]
         actors[0].events[0].do.change_lane.to_lane: {choice: [0, 2]}
         actors[0].events[0].do.change_lane.duration_s: [0.8, 2.5]
-        actors[1].gap_m: [120, 220]
+        actors[1].ttc_s: [5.5, 9.5]
+        actors[1].type: {choice: [car, truck, obstacle]}
+        conditions.lighting: {choice: [day, dusk, night_lit, night_unlit]}
+        conditions.weather: {choice: [clear, rain, fog, snow]}
+  - id: cut-out-fast
+    family: cut-out
+    ego: {lane: 1, speed_kmh: 60}
+    actors:
+      - id: lead
+        lane: 1
+        gap_m: 20
+        speed_kmh: 110
+        events:
+          - {when: {gap_m_below: 35, ref: stopped}, do: {change_lane: {to_lane: 2, duration_s: 1.5}}}
+      - id: stopped
+        lane: 1
+        ttc_s: 7
+        speed_kmh: 0
+    sample:
+      n: 20
+      seed: 9304
+      ranges:
+        ego.speed_kmh: [60, 110]
+        actors[0].gap_m: [10, 35]
+        actors[0].events[0].when.gap_m_below: [15, 60]
+        actors[0].events[0].do.change_lane.to_lane: {choice: [0, 2]}
+        actors[0].events[0].do.change_lane.duration_s: [0.8, 2.5]
+        actors[1].ttc_s: [5.5, 9.5]
         actors[1].type: {choice: [car, truck, obstacle]}
         conditions.lighting: {choice: [day, dusk, night_lit, night_unlit]}
         conditions.weather: {choice: [clear, rain, fog, snow]}

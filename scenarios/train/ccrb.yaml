@@ -3,7 +3,7 @@
 suite: train-ccrb
 description: Randomised CCRb rollouts and braking-lead look-alikes, for clip generation (not a regression suite).
 defaults:
-  duration_s: 10
+  duration_s: 12
   road: {kind: highway, lanes: 3}
   ego: {lane: 1, speed_kmh: 60, x_m: 100}
   expect: {baseline: collision}
@@ -22,12 +22,12 @@ scenarios:
       n: 130
       seed: 201
       ranges:
-        ego.speed_kmh: [40, 110]
-        actors[0].speed_kmh: [40, 110]
-        actors[0].headway_s: [0.7, 2.5]
+        ego.speed_kmh: [40, 95]
+        actors[0].speed_kmh: [50, 110]
+        actors[0].headway_s: [0.8, 2.5]
         actors[0].lateral_m: [-0.7, 0.7]
         actors[0].type: {choice: [car, car, truck, motorcycle]}
-        actors[0].events[0].when.time_s: [3.0, 6.0]
+        actors[0].events[0].when.time_s: [4.0, 7.0]
         actors[0].events[0].do.brake.decel_ms2: [2.0, 9.0]
         actors[0].events[0].do.brake.to_speed_kmh: {choice: [0, 0, 0, 10, 20]}
         conditions.lighting: {choice: [day, day, dusk, night_lit, night_unlit]}

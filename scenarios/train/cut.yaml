@@ -10,26 +10,27 @@ defaults:
 scenarios:
   - id: cut-in-signal
     family: cut-in
-    description: A slower neighbour signals, then cuts in close ahead of the ego.
+    description: A slower neighbour signals, then cuts in close ahead of the ego (placed ttc_s ahead, so the ego
+      reaches it after 5-8 s; the lane change starts when the ego is gap_m_below behind it).
     actors:
       - id: target
         lane: 0
-        gap_m: 40
-        speed_kmh: 60
+        ttc_s: 6
+        speed_kmh: 40
         events:
-          - {when: {time_s: 3.0}, do: {signal: {side: right, duration_s: 6}}}
-          - {when: {time_s: 4.5}, do: {change_lane: {to_lane: 1, duration_s: 2.0}}}
+          - {when: {gap_m_below: 45}, do: {signal: {side: right, duration_s: 6}}}
+          - {when: {gap_m_below: 18}, do: {change_lane: {to_lane: 1, duration_s: 2.0}}}
     sample:
       n: 80
       seed: 301
       ranges:
         ego.speed_kmh: [60, 120]
         actors[0].lane: {choice: [0, 2]}
-        actors[0].gap_m: [30, 90]
-        actors[0].speed_kmh: [20, 60]
+        actors[0].ttc_s: [5.0, 8.0]
+        actors[0].speed_kmh: [20, 55]
         actors[0].type: {choice: [car, car, truck, motorcycle]}
-        actors[0].events[0].when.time_s: [1.5, 4.0]
-        actors[0].events[1].when.time_s: [4.0, 5.5]
+        actors[0].events[0].when.gap_m_below: [35, 70]
+        actors[0].events[1].when.gap_m_below: [6, 30]
         actors[0].events[1].do.change_lane.duration_s: [1.2, 3.0]
         conditions.lighting: {choice: [day, day, dusk, night_lit, night_unlit]}
         conditions.weather: {choice: [clear, clear, clear, rain, fog, snow]}
@@ -40,49 +41,115 @@ scenarios:
     actors:
       - id: target
         lane: 0
-        gap_m: 40
-        speed_kmh: 60
-        events: [{when: {time_s: 4.5}, do: {change_lane: {to_lane: 1, duration_s: 2.0}}}]
+        ttc_s: 6
+        speed_kmh: 40
+        events: [{when: {gap_m_below: 18}, do: {change_lane: {to_lane: 1, duration_s: 2.0}}}]
     sample:
       n: 60
       seed: 302
       ranges:
         ego.speed_kmh: [60, 120]
         actors[0].lane: {choice: [0, 2]}
-        actors[0].gap_m: [30, 90]
-        actors[0].speed_kmh: [20, 60]
+        actors[0].ttc_s: [5.0, 8.0]
+        actors[0].speed_kmh: [20, 55]
         actors[0].type: {choice: [car, car, truck]}
-        actors[0].events[0].when.time_s: [4.0, 5.5]
+        actors[0].events[0].when.gap_m_below: [6, 30]
         actors[0].events[0].do.change_lane.duration_s: [1.2, 3.0]
         conditions.lighting: {choice: [day, day, dusk, night_lit, night_unlit]}
         conditions.weather: {choice: [clear, clear, rain, fog]}
         camera.noise_std: {choice: [0, 0, 0, 3]}
-  - id: cut-out
+  - id: cut-out-slow
     family: cut-out
-    description: The lead swerves out at the last moment and reveals a stationary vehicle in the ego's lane.
-    ego: {lane: 1, speed_kmh: 70}
+    description: The lead (at about the ego's speed) swerves out at the last moment and reveals a stationary vehicle
+      placed ttc_s ahead of the ego.
+    ego: {lane: 1, speed_kmh: 40}
     actors:
       - id: lead
         lane: 1
         gap_m: 20
-        speed_kmh: 70
+        speed_kmh: 40
         events:
           - {when: {gap_m_below: 35, ref: stopped}, do: {change_lane: {to_lane: 0, duration_s: 1.5}}}
       - id: stopped
         lane: 1
-        gap_m: 200
+        ttc_s: 7
         speed_kmh: 0
     sample:
-      n: 90
+      n: 30
       seed: 303
       ranges:
-        ego.speed_kmh: [40, 100]
+        ego.speed_kmh: [40, 55]
+        actors[0].speed_kmh: [42, 57]
         actors[0].gap_m: [12, 30]
         actors[0].lateral_m: [-0.3, 0.3]
         actors[0].events[0].when.gap_m_below: [20, 50]
         actors[0].events[0].do.change_lane.to_lane: {choice: [0, 2]}
         actors[0].events[0].do.change_lane.duration_s: [1.0, 2.0]
-        actors[1].gap_m: [110, 190]
+        actors[1].ttc_s: [6.0, 9.0]
+        actors[1].type: {choice: [car, car, truck, obstacle]}
+        conditions.lighting: {choice: [day, day, dusk, night_lit, night_unlit]}
+        conditions.weather: {choice: [clear, clear, rain, fog, snow]}
+        camera.noise_std: {choice: [0, 0, 0, 3]}
+  - id: cut-out-mid
+    family: cut-out
+    description: The lead (at about the ego's speed) swerves out at the last moment and reveals a stationary vehicle
+      placed ttc_s ahead of the ego.
+    ego: {lane: 1, speed_kmh: 58}
+    actors:
+      - id: lead
+        lane: 1
+        gap_m: 20
+        speed_kmh: 58
+        events:
+          - {when: {gap_m_below: 35, ref: stopped}, do: {change_lane: {to_lane: 0, duration_s: 1.5}}}
+      - id: stopped
+        lane: 1
+        ttc_s: 7
+        speed_kmh: 0
+    sample:
+      n: 30
+      seed: 313
+      ranges:
+        ego.speed_kmh: [58, 75]
+        actors[0].speed_kmh: [60, 77]
+        actors[0].gap_m: [12, 30]
+        actors[0].lateral_m: [-0.3, 0.3]
+        actors[0].events[0].when.gap_m_below: [20, 50]
+        actors[0].events[0].do.change_lane.to_lane: {choice: [0, 2]}
+        actors[0].events[0].do.change_lane.duration_s: [1.0, 2.0]
+        actors[1].ttc_s: [6.0, 9.0]
+        actors[1].type: {choice: [car, car, truck, obstacle]}
+        conditions.lighting: {choice: [day, day, dusk, night_lit, night_unlit]}
+        conditions.weather: {choice: [clear, clear, rain, fog, snow]}
+        camera.noise_std: {choice: [0, 0, 0, 3]}
+  - id: cut-out-fast
+    family: cut-out
+    description: The lead (at about the ego's speed) swerves out at the last moment and reveals a stationary vehicle
+      placed ttc_s ahead of the ego.
+    ego: {lane: 1, speed_kmh: 78}
+    actors:
+      - id: lead
+        lane: 1
+        gap_m: 20
+        speed_kmh: 78
+        events:
+          - {when: {gap_m_below: 35, ref: stopped}, do: {change_lane: {to_lane: 0, duration_s: 1.5}}}
+      - id: stopped
+        lane: 1
+        ttc_s: 7
+        speed_kmh: 0
+    sample:
+      n: 30
+      seed: 323
+      ranges:
+        ego.speed_kmh: [78, 95]
+        actors[0].speed_kmh: [80, 97]
+        actors[0].gap_m: [12, 30]
+        actors[0].lateral_m: [-0.3, 0.3]
+        actors[0].events[0].when.gap_m_below: [20, 50]
+        actors[0].events[0].do.change_lane.to_lane: {choice: [0, 2]}
+        actors[0].events[0].do.change_lane.duration_s: [1.0, 2.0]
+        actors[1].ttc_s: [6.0, 9.0]
         actors[1].type: {choice: [car, car, truck, obstacle]}
         conditions.lighting: {choice: [day, day, dusk, night_lit, night_unlit]}
         conditions.weather: {choice: [clear, clear, rain, fog, snow]}

@@ -70,7 +70,7 @@ def _summary_table(doc: dict) -> Table:
             f"[red]{s['failed']}[/]" if s["failed"] else "0", f"[red]{s['errors']}[/]" if s["errors"] else "0",
             f"{s['avoided']}/{s['baseline_collisions']}", pct(s["avoidance_rate"]),
             f"{s['false_warnings']}/{s['baseline_safe']}", num(s["warning_lead_s"]["median"]),
-            f"{s['ncap_points']['sum']:.2f}/{s['ncap_points']['max']:.0f}", num(s["neuroncap_score"]), style=style,
+            f"{s['ncap_points']['sum']:g}/{s['ncap_points']['max']:.0f}", num(s["neuroncap_score"]), style=style,
         )
 
     for suite, s in doc["summary"]["suites"].items():
@@ -123,7 +123,7 @@ def run_command(
     if report:
         with Progress(*columns[:5], console=console, transient=True) as bar:
             task = bar.add_task("report", total=len(doc["episodes"]))
-            build_report(out, progress=lambda: bar.update(task, advance=1))
+            build_report(out, progress=lambda: bar.update(task, advance=1), workers=workers)
     Console(width=max(Console().width, 132)).print(_summary_table(doc))
     overall = doc["summary"]["overall"]
     for v in doc["summary"]["nhtsa_fcw"]:
