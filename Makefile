@@ -28,7 +28,7 @@ bench: venv
 	$(BIN)/python bench/run_all.py
 
 model: venv
-	$(BIN)/testbed train --config model/recipes/default.yaml
+	$(BIN)/testbed build-model --recipe model/recipes/default.yaml --workers 2
 
 # Regenerate the exact pins from the current venv (then commit constraints.txt).
 lock:

@@ -208,12 +208,12 @@ class Event(_Model):
 class EgoConfig(_Model):
     """The vehicle under test.
 
-    :param lane: starting lane (0 = leftmost; highway, merge)
+    :param lane: starting lane (0 = leftmost; highway, merge; ignored at an intersection)
     :param speed_kmh: initial speed [km/h]
     :param driver: nominal longitudinal driver: ``cruise`` holds the current speed (a test driver without ACC),
         ``idm`` follows the in-path lead with the Intelligent Driver Model
     :param target_speed_kmh: IDM desired speed [km/h] (default: the initial speed)
-    :param x_m: starting position of the ego's centre along the road [m] (highway, merge)
+    :param x_m: starting position of the ego's centre along the road [m] (highway, merge; ignored at an intersection)
     :param distance_m: intersection only: distance of the front bumper to the intersection centre [m]
     :param turn: intersection only: path through the intersection
     :param type: vehicle class of the ego (its dimensions)

@@ -5,6 +5,11 @@ positive demand the brake actuator (:mod:`envs.brake`) takes over the longitudin
 One ``step`` is one decision step of ``physics_hz / fps`` physics ticks. The observation is a small float32
 kinematic vector (:data:`OBS_FIELDS`); the full ground truth is ``info["truth"]`` (:class:`envs.truth.StepTruth`).
 
+The in-path lead is the nearest body ahead (bumper gap along the ego's heading) that overlaps the ego's
+straight-ahead path, or that is on a collision course within :data:`CONFLICT_HORIZON_S` (a crossing or cutting-in
+vehicle); its TTC is the constant-velocity time until the two boxes first overlap (:func:`time_to_overlap`),
+which is gap / closing speed for a body straight ahead. First contact is placed within its physics tick.
+
 Episode end: ``terminated`` at the ego's first contact with any body, or once the ego has stopped and no body
 is closing on it; ``truncated`` at ``duration_s``. The reward is minus the impact speed [m/s] at contact, 0
 otherwise (a minimal signal for RL experiments; the runner scores episodes with its own metrics).
@@ -123,7 +128,8 @@ class ScenarioEnv(gym.Env):
     # ------------------------------------------------------------------------------------------ gym API
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
-        """Build the road and vehicles. ``options["brake"]``: a :class:`BrakeConfig` (default ``BrakeConfig()``).
+        """Build the road and vehicles. ``options["brake"]``: a :class:`BrakeConfig` or a dict of its fields
+        (default ``BrakeConfig()``: 0.1 s latency, 40 m/s³ jerk, 9.81 m/s² system limit).
         Without a seed the first reset uses the scenario's ``seed``; later ones continue the generator."""
         if seed is None and not self._seeded:
             seed = self.scenario.seed
@@ -132,8 +138,10 @@ class ScenarioEnv(gym.Env):
             self._seed, self._seeded = int(seed), True
         options = options or {}
         brake = options.get("brake", BrakeConfig())
+        if isinstance(brake, dict):
+            brake = BrakeConfig(**brake)
         if not isinstance(brake, BrakeConfig):
-            raise TypeError(f"options['brake'] must be a BrakeConfig (got {type(brake).__name__})")
+            raise TypeError(f"options['brake'] must be a BrakeConfig or its fields as a dict (got {type(brake).__name__})")
         sc = self.scenario
         restore_highway_env_globals()
         self.layout = build_road(sc.road, self.np_random)
@@ -183,9 +191,9 @@ class ScenarioEnv(gym.Env):
 
     def _physics_tick(self, driver_accel: float) -> None:
         now = self._tick / self.scenario.physics_hz
-        self._fire_events(now)
         for actor in self._scripted_vehicles:
             actor.now_s = now
+        self._fire_events(now)
         level = self.brake.tick(self._demand)
         ego = self.ego
         if level > 0.0:

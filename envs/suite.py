@@ -13,7 +13,8 @@ A suite file holds ``suite`` (id), ``description``, ``defaults`` (deep-merged un
 key may link several paths with ``|`` to sweep them together (``ego.speed_kmh|actors.target.speed_kmh``). A PATH is dotted, with
 list indices or actor ids: ``ego.speed_kmh``, ``actors[0].lateral_m``, ``actors.target.events[0].do.brake.decel_ms2``.
 Ids are templated with ``{PATH}`` or ``{last_name}`` placeholders (``ccrs-{speed_kmh}kmh``); without placeholders
-the sweep values are appended. Every problem raises :class:`envs.errors.InputError` naming file and field.
+a matrix appends its values (``ccrb-30``), a sample its draw number (``s-007``), a perturbation ``~NAME+DELTA`` or
+``~NAME-VALUE``. Every problem raises :class:`envs.errors.InputError` naming file and field.
 """
 
 from __future__ import annotations
@@ -149,13 +150,13 @@ def _expand_entry(entry: dict, defaults: dict, suite_id: str, fname: str, where:
         raise InputError("required: a non-empty id string" if base_id is None else f"must be a string (got {base_id!r})",
                          file=fname, field=f"{where}.id")
     expanded: list[tuple[str, dict, dict]] = []
-    for params in variants:
+    sweep = "matrix" if "matrix" in entry else "sample" if "sample" in entry else None
+    for k, params in enumerate(variants):
         data = copy.deepcopy(merged)
         for key, value in params.items():
             for p in key.split("|"):
                 _set_path(data, p, value, fname, f"{where}.{'matrix' if 'matrix' in entry else 'sample'}.{key}")
-        expanded.append((_format_id(base_id, params, bool(entry.get("matrix") or entry.get("sample")), fname, where),
-                         data, params))
+        expanded.append((_format_id(base_id, params, sweep, k, fname, where), data, params))
     if "perturb" in entry:
         expanded = [v for item in expanded for v in _perturb(item, entry["perturb"], fname, f"{where}.perturb")]
     out = []
@@ -253,10 +254,14 @@ def _defaults_view(data: dict, sid: str, fname: str, where: str) -> dict:
         raise _input_error(err, fname, where.rsplit(".", 1)[0]) from None
 
 
-def _format_id(template: str, params: dict, sweep: bool, fname: str, where: str) -> str:
+def _format_id(template: str, params: dict, sweep: str | None, index: int, fname: str, where: str) -> str:
+    """The id of one sweep variant: placeholders filled in; without placeholders a matrix appends its values,
+    a sample its draw number."""
     names = _PLACEHOLDER.findall(template)
     if not names:
-        return "-".join([template, *(_fmt(v) for v in params.values())]) if sweep else template
+        if sweep == "matrix":
+            return "-".join([template, *(_fmt(v) for v in params.values())])
+        return f"{template}-{index:03d}" if sweep == "sample" else template
 
     def value_of(name: str) -> str:
         if name in params:
@@ -371,6 +376,9 @@ def check_scenario(sc: Scenario) -> tuple[str, str] | None:
     for j, a in enumerate(sc.actors):
         if a.id == "ego" or ids.index(a.id) != j:
             return f"actors[{j}].id", f"duplicate actor id {a.id!r}" if a.id != "ego" else "'ego' is reserved"
+    misplaced = sorted({"distance_m", "turn"} & sc.ego.model_fields_set) if road.kind != "intersection" else []
+    if misplaced:  # (lane and x_m on an intersection are ignored: suite defaults often set them)
+        return f"ego.{misplaced[0]}", f"only on an intersection road (got {road.kind})"
     if road.kind == "intersection":
         if sc.traffic.count:
             return "traffic.count", "background traffic needs a highway or merge road (got intersection)"

@@ -10,7 +10,7 @@ defaults:
   duration_s: 6.0
   road: {kind: highway, lanes: 3}
   ego: {lane: 1, speed_kmh: 80, driver: cruise}
-  expect: {baseline: safe, warning: false, collision: false}
+  expect: {baseline: safe, warning: false, collision: false, false_activation_g: {max: 0.25}}   # FMVSS 127 S5.3
 scenarios:
   - id: fa-pass-through-parked-{speed_kmh}kmh
     family: false-alarm

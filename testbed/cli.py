@@ -37,7 +37,8 @@ for module in (scenarios, render, run, modelcmd, dataset, demo, knowledge):
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the console script; returns the exit code."""
     try:
-        app(args=argv, standalone_mode=False)
+        # Non-standalone click returns the command's exit code (typer.Exit included) instead of exiting.
+        rc = app(args=argv, standalone_mode=False)
     except InputError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
@@ -53,7 +54,7 @@ def main(argv: list[str] | None = None) -> int:
             err.show()
             return 2
         raise
-    return 0
+    return rc if isinstance(rc, int) else 0
 
 
 if __name__ == "__main__":

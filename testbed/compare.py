@@ -2,7 +2,8 @@
 
 Episodes are matched by ``episode_id``. A regression is an overall avoidance-rate drop larger than
 ``max_avoidance_drop``, a false-warning-rate rise larger than ``max_false_warning_rise`` (both as fractions,
-0.05 = 5 percentage points), or an episode that ran in BASE and errors in NEW.
+0.05 = 5 percentage points), an episode that ran in BASE and errors in NEW, or an NHTSA FCW verdict that turns
+from pass to fail.
 """
 
 from __future__ import annotations
@@ -70,6 +71,17 @@ def compare_results(
         lb, ln = b["warning_lead_s"], n["warning_lead_s"]
         if (lb is None) != (ln is None) or (lb is not None and abs(lb - ln) >= LEAD_CHANGE_S):
             change("warning lead [s]", lb, ln, ln is None or (lb is not None and ln < lb))
+
+    base_fcw = {(v["suite"], v["scenario_id"]): v for v in base["summary"]["nhtsa_fcw"]}
+    for v in new["summary"]["nhtsa_fcw"]:
+        b = base_fcw.get((v["suite"], v["scenario_id"]))
+        if b is not None and b["passed"] != v["passed"]:
+            name = f"{v['suite']}/{v['scenario_id']}"
+            cmp.changes.append({"episode_id": name, "kind": "NHTSA FCW", "base": f"{b['met']}/{b['trials']}",
+                                "new": f"{v['met']}/{v['trials']}", "worse": not v["passed"]})
+            if not v["passed"]:
+                cmp.regressions.append(f"{name}: NHTSA FCW verdict pass → fail ({v['met']}/{v['trials']} trials, "
+                                       f"need {v['required']})")
 
     bs, ns = base["summary"]["overall"], new["summary"]["overall"]
     for key in ("avoidance_rate", "false_warning_rate", "passed", "failed", "errors"):

@@ -11,6 +11,7 @@ scenario, captioned with P(accident) and the warning state. Baselines are simula
 from __future__ import annotations
 
 import json
+import os
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -142,6 +143,12 @@ def run_demo(out: str | Path = Path("out/demo"), *, quick: bool = False, suite_p
     from testbed.report import build_report
     from testbed.runner import RunConfig, run_suites
 
+    # One torch thread per process: the streaming model does tiny per-frame ops, and on a loaded 2-core machine two
+    # threads made an episode 20x slower (0.75 s → 14.7 s). Spawned workers inherit the variable.
+    os.environ["OMP_NUM_THREADS"] = "1"
+    import torch
+
+    torch.set_num_threads(1)
     out = Path(out)
     if not Path(checkpoint).is_file():
         raise InputError("shipped checkpoint not found (run `make model` to rebuild it)", file=str(checkpoint),

@@ -101,6 +101,12 @@ def episode_figure(rows: list[dict[str, str]], episode: Mapping[str, Any]) -> Fi
     panels = [("ego speed [m/s]", "ego_speed_ms"), ("gap to lead [m]", "gap_m"), ("TTC [s]", "ttc_s"),
               ("P(accident)", "probability")]
     for ax, (label, col) in zip(axes, panels):
+        if col in ("gap_m", "ttc_s") and not any(
+            math.isfinite(v) and (col == "gap_m" or v <= TTC_PLOT_MAX_S)
+            for run in ("baseline", "intervention") for v in _column(rows, run, col)
+        ):
+            ax.text(0.5, 0.5, "no in-path lead" if col == "gap_m" else "never closing", transform=ax.transAxes,
+                    ha="center", va="center", color="0.5")
         for run, style in (("baseline", dict(color="0.55", ls="--", lw=1.4)), ("intervention", dict(color="#1565c0", lw=1.8))):
             t = _column(rows, run, "time_s")
             y = _column(rows, run, col)

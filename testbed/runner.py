@@ -99,7 +99,7 @@ def decimation(scenario: Any, anticipator: Anticipator, source: str = "--anticip
             "divide exactly (frames are decimated, never resampled)",
             file=source, field="fps",
         )
-    return scenario.fps // anticipator.fps
+    return int(scenario.fps // anticipator.fps)
 
 
 # -------------------------------------------------------------------------------------------- components
@@ -259,10 +259,10 @@ def _run_job(args: tuple[EpisodeJob, RunConfig, Path | None, Sequence[EpisodeObs
 
 def validate(jobs: Sequence[EpisodeJob], config: RunConfig) -> None:
     """Fail fast, before any episode runs: the specs parse and every scenario's frame rate fits the anticipator."""
-    make_policy(config.policy)
-    anticipator = make_anticipator(config.anticipator)
+    _component("policy", config.policy, make_policy)
+    anticipator = _component("anticipator", config.anticipator, make_anticipator)  # reused by in-process episodes
     if config.driver:
-        make_driver(config.driver)
+        _component("driver", config.driver, make_driver)
     for job in jobs:
         decimation(job.scenario, anticipator)
 

@@ -136,7 +136,8 @@ def test_signal_and_timed_lane_change():
 def test_step_api_contract():
     sc = scenario([{"id": "lead", "lane": 1, "gap_m": 30.0, "speed_kmh": 36.0}], ego_speed_ms=20.0)
     env = ScenarioEnv(sc)
-    obs, info = env.reset(seed=5, options={"brake": BrakeConfig(latency_s=0.1, jerk_ms3=40.0)})
+    obs, info = env.reset(seed=5, options={"brake": {"latency_s": 0.1, "jerk_ms3": 40.0}})
+    assert env.brake.config == BrakeConfig(latency_s=0.1, jerk_ms3=40.0)
     assert obs.dtype == np.float32 and env.observation_space.contains(obs)
     assert info["episode"].seed == 5 and info["episode"].physics_hz == PHYSICS_HZ
     assert info["truth"].lead_id == "lead" and info["truth"].ttc_s == pytest.approx(3.0)

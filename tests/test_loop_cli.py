@@ -13,7 +13,6 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 from types import SimpleNamespace
 
-import pytest
 
 from envs.suite import load_suites
 from testbed import cli
@@ -103,7 +102,7 @@ def test_run_writes_all_outputs_and_exit_codes(tmp_path, capsys):
 
 def test_compare_gates_regressions(tmp_path, capsys):
     suite = write_suite(tmp_path)
-    for name, policy in (("base", "warning-aeb"), ("new", "none")):
+    for name, policy in (("base", "warning-aeb"), ("new", "none"), ("late", "ttc-aeb")):
         main(["run", str(suite), "--policy", policy, "--out", str(tmp_path / name), "--no-cache", "--no-report"])
     base, new = str(tmp_path / "base" / "results.json"), str(tmp_path / "new")
     assert main(["compare", base, base]) == 0
@@ -112,6 +111,10 @@ def test_compare_gates_regressions(tmp_path, capsys):
     text = capsys.readouterr().out
     assert "avoidance rate dropped 100.0% → 0.0%" in text and "mini/ccrs-30" in text
     assert main(["compare", base, new, "--max-avoidance-drop", "1.0"]) == 0
+    capsys.readouterr()
+    assert main(["compare", base, str(tmp_path / "late")]) == 1  # still avoids, but warns too late for FCW
+    text = capsys.readouterr().out
+    assert "mini/fcw: NHTSA FCW verdict pass → fail (0/3 trials, need 3)" in text and "avoidance rate" not in text
     assert main(["compare", base, str(tmp_path / "missing.json")]) == 2
 
 

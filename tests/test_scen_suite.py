@@ -82,6 +82,8 @@ def test_sample_is_seeded_and_typed(tmp_path):
     assert [s.model_dump() for s in a] == [s.model_dump() for s in b]
     assert all(isinstance(s.params["ego.speed_kmh"], int) and 30 <= s.ego.speed_kmh <= 80 for s in a)
     assert all(-0.5 <= s.actors[0].lateral_m <= 0.5 and s.conditions.surface in ("dry", "wet") for s in a)
+    untemplated = with_entry(id="s", sample={"n": 3, "ranges": {"ego.speed_kmh": [30.0, 80.0]}})
+    assert load_suite(write(tmp_path, untemplated, "plain.yaml")).ids == ["s-000", "s-001", "s-002"]
 
 
 def test_perturb_one_at_a_time_with_defaults_as_nominal(tmp_path):
@@ -136,6 +138,8 @@ BAD_CASES = [
      "scenarios[0].id: unknown placeholder {speed} (sweep parameters: ego.speed_kmh)"),
     ("bad matrix path", with_entry(matrix={"actors.nobody.gap_m": [10]}),
      "scenarios[0].matrix.actors.nobody.gap_m: no such parameter path 'actors.nobody.gap_m' (no item with id 'nobody')"),
+    ("ego field of another road kind", with_entry(ego={"distance_m": 30}),
+     "scenarios[0].ego.distance_m: only on an intersection road (got highway)"),
     ("unknown top-level key", {**BASE, "defualts": {}}, "defualts: unknown key"),
     ("variant failing", with_entry(id="v", matrix={"ego.speed_kmh": [50, -10]}),
      "scenarios[0].ego.speed_kmh: must be >= 0 (got -10) (in v--10)"),

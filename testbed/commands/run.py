@@ -37,7 +37,8 @@ Exit codes: 0 all passed, 1 failures or errors, 2 usage or input errors.
 COMPARE_HELP = """Compare two runs episode by episode; exit 1 on a regression beyond the limits (a CI gate).
 
 A regression: the overall avoidance rate drops by more than --max-avoidance-drop, the false-warning rate rises
-by more than --max-false-warning-rise (fractions: 0.05 = 5 points), or an episode that ran in BASE errors in NEW.
+by more than --max-false-warning-rise (fractions: 0.05 = 5 points), an episode that ran in BASE errors in NEW,
+or an NHTSA FCW verdict turns from pass to fail.
 
 Example:
 

@@ -1,0 +1,77 @@
+"""The shipped checkpoint and ``testbed demo --quick``."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from pathlib import Path
+
+import pytest
+import torch
+
+os.environ.setdefault("SDL_VIDEODRIVER", "offscreen")
+
+from model.checkpoint import read_metadata  # noqa: E402
+from testbed.demo import DEFAULT_CHECKPOINT, demo_suite  # noqa: E402
+from testbed.recipe import load_recipe  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+CKPT = ROOT / DEFAULT_CHECKPOINT
+
+
+@pytest.fixture(autouse=True)
+def _in_repo(monkeypatch):
+    monkeypatch.chdir(ROOT)  # the demo's defaults are repository paths
+    torch.set_num_threads(1)
+
+
+def test_shipped_checkpoint_metadata_matches_the_code():
+    from model.learned import LearnedAnticipator
+
+    assert CKPT.stat().st_size <= 20 * 2**20
+    meta = read_metadata(CKPT)
+    assert meta["encoder"] == {"name": "simcnn", "dim": 1024} and meta["fps"] == 20
+    assert meta["text_bank"]["encoder"] == "minilm" and meta["text_bank"]["classes"][:2] == ["non_accident", "accident"]
+    recipe = load_recipe(ROOT / "model" / "recipes" / "default.yaml")
+    assert meta["recipe"]["sha256"] == recipe.sha256(), "checkpoint is stale: rerun `make model`"
+    assert len(meta["recipe"]["data_sha256"]) == 64 and set(meta["recipe"]["splits"]) == set(recipe.data.splits)
+    assert meta["config"]["hidden_dim"] == recipe.train.hidden_dim and meta["window"] == recipe.train.window
+    assert json.loads(CKPT.with_suffix(".json").read_text()) == meta
+    model = LearnedAnticipator.from_checkpoint(CKPT)
+    assert 0.0 < model.threshold < 1.0 and model.fps == 20
+
+
+def test_shipped_checkpoint_warns_in_a_crash_scenario_closed_loop():
+    from testbed.runner import EpisodeJob, RunConfig, run_episode
+
+    scenario = demo_suite("scenarios/demo.yaml").get("ccrs-50kmh")
+    result = run_episode(EpisodeJob(scenario, 0, scenario.seed),
+                         RunConfig(policy="warning-aeb", anticipator=f"model:{CKPT}"))
+    assert result["status"] == "ok", result.get("error")
+    assert result["baseline"]["collision"] and result["first_warning_time_s"] is not None
+    assert math.isfinite(result["min_gap_m"])
+
+
+def test_demo_quick_writes_every_output(tmp_path):
+    from testbed.cli import main
+
+    out = tmp_path / "demo"
+    assert main(["demo", "--quick", "--out", str(out), "--workers", "1", "--no-report"]) == 0  # report: tested by its own issue
+    for run in ("model", "ttc-aeb", "none"):
+        doc = json.loads((out / run / "results.json").read_text())
+        assert len(doc["episodes"]) == 2 and all(e["status"] == "ok" for e in doc["episodes"])
+        assert (out / run / "junit.xml").is_file() and (out / run / "episodes").is_dir()
+    table = json.loads((out / "comparison.json").read_text())
+    assert set(table) == {"ccrs", "false-alarm", "all"} and set(table["all"]) == {"model", "ttc-aeb", "none"}
+    ttc = table["ccrs"]["ttc-aeb"]
+    assert (ttc["baseline_collisions"], ttc["avoided"]) == (1, 1)  # the reference AEB avoids CCRs at 50 km/h
+    assert table["false-alarm"]["none"]["baseline_safe"] == 1
+    assert (out / "warning.mp4").stat().st_size > 0
+
+
+def test_demo_refuses_a_missing_checkpoint(tmp_path, capsys):
+    from testbed.cli import main
+
+    assert main(["demo", "--quick", "--out", str(tmp_path), "--checkpoint", str(tmp_path / "none.safetensors")]) == 2
+    assert "shipped checkpoint not found" in capsys.readouterr().err
