@@ -3,13 +3,15 @@
 Tensors: ``model.*`` (the :class:`DualBranchModel`, text-bank embeddings included), ``loss.*`` (learned loss weights),
 ``encoder.*`` (the frame encoder when it is small enough to ship, i.e. simcnn). Metadata (``testbed`` key): format,
 model config, frame encoder, fps, window, text bank (hash, encoder, classes), learned threshold (τ and σ(τ)), data
-summary, metrics, training config. Nothing time-dependent is written, so the same training gives the same bytes.
+summary, metrics, training config, and for a resumed training its lineage (``resume``: parent checkpoint sha256, the
+parent's and the new text-bank hashes). Nothing time-dependent is written, so the same training gives the same bytes.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import torch
@@ -23,12 +25,14 @@ REQUIRED_META = ("format", "config", "encoder", "fps", "text_bank", "threshold")
 
 @dataclass
 class Checkpoint:
-    """A loaded checkpoint: the model in eval mode, its metadata, and the frame encoder's tensors (if shipped)."""
+    """A loaded checkpoint: the model in eval mode, its metadata, the frame encoder's tensors (if shipped) and the
+    learned loss weights (``loss.*``, empty when absent; what a resumed training starts from)."""
 
     model: DualBranchModel
     meta: dict
     encoder_state: dict[str, torch.Tensor]
     path: Path
+    loss_state: dict[str, torch.Tensor] = field(default_factory=dict)
 
     @property
     def fps(self) -> float:
@@ -56,6 +60,15 @@ def save_checkpoint(path: str | Path, model: DualBranchModel, meta: dict,
             "threshold": {"tau": float(model.tau.detach()), "probability": model.threshold_probability}}
     save_file(tensors, str(path), metadata={"testbed": json.dumps(full, sort_keys=True)})
     return path
+
+
+def file_sha256(path: str | Path) -> str:
+    """sha256 of a file's bytes: the identity of a parent checkpoint in a resumed checkpoint's lineage."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
 
 
 def read_metadata(path: str | Path) -> dict:
@@ -111,4 +124,5 @@ def load_checkpoint(path: str | Path) -> Checkpoint:
         raise InputError(f"tensors do not match the config: {str(err).splitlines()[0][:200]}", file=str(path),
                          field="checkpoint") from None
     encoder_state = {k[len("encoder."):]: v for k, v in tensors.items() if k.startswith("encoder.")}
-    return Checkpoint(model.eval(), meta, encoder_state, path)
+    loss_state = {k[len("loss."):]: v for k, v in tensors.items() if k.startswith("loss.")}
+    return Checkpoint(model.eval(), meta, encoder_state, path, loss_state)

@@ -19,7 +19,7 @@ batch forward on the same prefix.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 
 import torch
 import torch.nn.functional as F
@@ -194,6 +194,25 @@ class DualBranchModel(nn.Module):
         inst = self.ffn(v_attn + x) + x
         inst = F.normalize(inst + self.mlp(inst), dim=-1)
         return (F.normalize(v, dim=-1)[..., None, :] * inst).sum(-1) / self.config.temperature
+
+    def with_text_embeddings(self, text_embeddings: torch.Tensor) -> "DualBranchModel":
+        """A copy of this model with another report bank X (C'×E): every learnt weight kept, only X replaced.
+
+        Why it works: no parameter depends on C — the text projection, FFN and MLP act row-wise on X, and the prompt
+        weights of the rows come from the two-class head — so a bank grown by new rows (e.g. one per collision type)
+        can be swapped in and training continued (the self-improving loop). The embedding size E must stay the same,
+        since the text projection is E→D.
+
+        :raises ValueError: when ``text_embeddings`` is not C'×E with C' >= 2 and E = ``config.text_dim``
+        """
+        shape = tuple(text_embeddings.shape)
+        if len(shape) != 2 or shape[1] != self.config.text_dim or shape[0] < 2:
+            raise ValueError(f"text embeddings must be C×{self.config.text_dim} with C >= 2 (got {shape})")
+        model = DualBranchModel(replace(self.config, num_classes=shape[0]), text_embeddings)
+        state = self.state_dict()
+        state["text_embeddings"] = model.text_embeddings
+        model.load_state_dict(state, strict=True)
+        return model.train(self.training)
 
     @property
     def threshold_probability(self) -> float:

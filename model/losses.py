@@ -59,8 +59,14 @@ def frame_time_loss(adjusted_logits: torch.Tensor, labels: torch.Tensor, toas: t
 def mil_loss(similarities: torch.Tensor, labels: torch.Tensor, lengths: torch.Tensor, k: int = 20) -> torch.Tensor:
     """L_mil: per class, the mean of the top-k frame similarities (k = min(k, length)), then softmax cross-entropy.
 
-    With C > 2 text classes (row 0 non-accident, rows 1.. accident kinds) a positive's target is "any accident row":
-    the loss is ``-log Σ_{c>=1} softmax(I)_c``, which is the usual cross-entropy for C = 2.
+    Class targets with C > 2 rows (a ``--per-type`` bank: row 0 ``non_accident``, row 1 ``accident``, rows 2..
+    ``accident:<collision type>``): video labels are binary in every dataset kind, so a negative's target is row 0
+    and a positive's target is the *set* of accident rows 1..C-1, scored by its total probability,
+    ``-log Σ_{c>=1} softmax(I)_c`` — the likelihood of "accident" under the C-way softmax. This is exactly the usual
+    cross-entropy for C = 2, never forces a positive toward a collision type it was not labelled with, and leaves the
+    accident rows free to compete among themselves (the most similar type is what the alerts report). With many rows
+    the accident set starts with more prior mass ((C-1)/C at equal similarities), a bias the learnt similarities
+    offset during training.
 
     :param similarities: B×T×C
     """

@@ -117,13 +117,28 @@ class SignalHeads(nn.Module):
         return self.linear(feats)
 
 
-def signal_loss(pred: torch.Tensor, target: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-    """(mean loss, per-target loss): BCE on binary targets, smooth L1 ×10 on the others, masked where undefined."""
+def positive_weights(targets: torch.Tensor, cap: float = 20.0) -> torch.Tensor:
+    """Per target, negatives / positives among the frames where it is defined (capped; 1 for continuous targets):
+    a lit indicator is in 2 % of the frames, and without the weight the head learns "never"."""
+    weights = torch.ones(len(TARGETS))
+    for j, name in enumerate(TARGETS):
+        if name in BINARY:
+            col = targets[:, j] if name not in MASK_BY else targets[targets[:, TARGETS.index(MASK_BY[name])] > 0.5, j]
+            pos = float((col > 0.5).sum())
+            weights[j] = min(cap, max(1.0, (col.numel() - pos) / max(pos, 1.0)))
+    return weights
+
+
+def signal_loss(pred: torch.Tensor, target: torch.Tensor,
+                pos_weight: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+    """(mean loss, per-target loss): BCE on binary targets (positives weighted by ``pos_weight``), smooth L1 ×10 on
+    the others, masked where undefined."""
     losses = []
     for j, name in enumerate(TARGETS):
         mask = torch.ones_like(target[:, j]) if name not in MASK_BY else target[:, TARGETS.index(MASK_BY[name])]
         if name in BINARY:
-            per = F.binary_cross_entropy_with_logits(pred[:, j], target[:, j], reduction="none")
+            w = None if pos_weight is None else pos_weight[j:j + 1]
+            per = F.binary_cross_entropy_with_logits(pred[:, j], target[:, j], reduction="none", pos_weight=w)
         else:
             per = 10.0 * F.smooth_l1_loss(pred[:, j], target[:, j], beta=0.1, reduction="none")
         losses.append((per * mask).sum() / mask.sum().clamp(min=1.0))
@@ -133,7 +148,8 @@ def signal_loss(pred: torch.Tensor, target: torch.Tensor) -> tuple[torch.Tensor,
 
 @torch.no_grad()
 def head_metrics(pred: torch.Tensor, target: torch.Tensor) -> dict[str, float]:
-    """Accuracy of binary targets (at logit 0) and mean absolute error of the others, where defined."""
+    """Balanced accuracy (mean of the hit rates on positives and on negatives, at logit 0; a constant scores 0.5)
+    of binary targets, mean absolute error of the others, where defined."""
     out = {}
     for j, name in enumerate(TARGETS):
         mask = torch.ones_like(target[:, j], dtype=torch.bool) if name not in MASK_BY else \
@@ -141,7 +157,10 @@ def head_metrics(pred: torch.Tensor, target: torch.Tensor) -> dict[str, float]:
         if not mask.any():
             out[name] = math.nan
         elif name in BINARY:
-            out[name] = float(((pred[mask, j] > 0) == (target[mask, j] > 0.5)).float().mean())
+            hit = (pred[mask, j] > 0) == (target[mask, j] > 0.5)
+            pos = target[mask, j] > 0.5
+            rates = [float(hit[sel].float().mean()) for sel in (pos, ~pos) if sel.any()]
+            out[name] = sum(rates) / len(rates)
         else:
             out[name] = float((pred[mask, j] - target[mask, j]).abs().mean())
     return out
@@ -159,7 +178,7 @@ def _batched_forward(encoder: SimCNNEncoder, heads: SignalHeads, frames: np.ndar
 
 def pretrain_simcnn(config: PretrainConfig) -> dict:
     """Train the SimCNN trunk on :data:`TARGETS`; write its weights to ``config.out``; return the validation metrics
-    (``{"val": {target: accuracy or MAE}, "chance": {...}, "frames": N, "weights_sha256": ...}``)."""
+    (``{"val": {target: balanced accuracy or MAE}, "chance": {... of the best constant}, "frames": N, ...}``)."""
     from safetensors.torch import save_file
 
     folder = split_dir(config.dataset, config.split)
@@ -181,6 +200,7 @@ def pretrain_simcnn(config: PretrainConfig) -> dict:
     steps = config.epochs * math.ceil(train_idx.size / config.batch_size)
     sched = torch.optim.lr_scheduler.OneCycleLR(optim, max_lr=config.lr, total_steps=steps, pct_start=0.15)
     y = torch.from_numpy(targets)
+    pos_weight = positive_weights(y[torch.as_tensor(train_idx)])
     with _progress(config.progress) as bar:
         task = bar.add_task("pretraining simcnn", total=steps, info="")
         for epoch in range(config.epochs):
@@ -189,7 +209,7 @@ def pretrain_simcnn(config: PretrainConfig) -> dict:
             running = 0.0
             for b in range(0, order.size, config.batch_size):
                 idx = order[b:b + config.batch_size]
-                loss, _ = signal_loss(heads(net(encoder.preprocess(frames[idx]))), y[idx])
+                loss, _ = signal_loss(heads(net(encoder.preprocess(frames[idx]))), y[idx], pos_weight)
                 optim.zero_grad()
                 loss.backward()
                 optim.step()
@@ -207,8 +227,7 @@ def pretrain_simcnn(config: PretrainConfig) -> dict:
         if col.numel() == 0:
             chance[name] = math.nan
         elif name in BINARY:
-            p = float((col > 0.5).float().mean())
-            chance[name] = max(p, 1 - p)
+            chance[name] = 0.5 if 0 < int((col > 0.5).sum()) < col.numel() else 1.0
         else:
             chance[name] = float((col - col.median()).abs().mean())
     out = Path(config.out)

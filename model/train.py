@@ -5,6 +5,13 @@ ReduceLROnPlateau factor 0.5 / patience 3, batch 10, 30 epochs, loss weights lea
 epoch with the best validation AP — the validation split is drawn (stratified, seeded) from the training split; the
 test split is never looked at. Seeded and deterministic on the CPU: the same config and thread count give the same
 checkpoint bytes.
+
+Resuming (``TrainConfig.resume_from``, the paper's self-improving loop): the parent checkpoint's model weights, τ and
+learned loss weights are loaded (safetensors, no pickles); the optimiser and the LR schedule are not stored, so they
+start afresh at ``lr``. With ``text_bank`` the new bank's class embeddings X replace the parent's (same encoder and
+embedding size; the number of rows may change, e.g. a bank grown by ``textbank build --from-archive --per-type``),
+otherwise the parent's X is kept. The model shape comes from the parent. The new checkpoint's ``resume`` metadata
+records the parent's sha256 and both bank hashes.
 """
 
 from __future__ import annotations
@@ -17,7 +24,7 @@ import numpy as np
 import torch
 
 from envs.errors import InputError
-from model.checkpoint import load_checkpoint, save_checkpoint
+from model.checkpoint import Checkpoint, file_sha256, load_checkpoint, save_checkpoint
 from model.datasets import ClipDataset, get_dataset, parse_dataset_spec
 from model.encoders.frame import FrameEncoder
 from model.dual_branch import DualBranchConfig, DualBranchModel
@@ -36,11 +43,14 @@ class TrainConfig:
     :param out: checkpoint file to write (``.safetensors``)
     :param split: training split of the dataset
     :param dataset_kwargs: extra keyword arguments for the dataset factory (e.g. ``fps`` for ``paper``)
-    :param text_bank: saved :class:`TextBank` (``.npz``); None builds one from the built-in reports with ``text_encoder``
+    :param text_bank: saved :class:`TextBank` (``.npz``); None builds one from the built-in reports with
+        ``text_encoder`` (or, when resuming, keeps the parent's bank)
     :param text_encoder: encoder for the built-in reports
     :param cache_dir: text-bank cache folder
     :param encoder_weights: weights file of the frame encoder the features came from (simcnn), shipped in the checkpoint
     :param limit: use only the first N clips of the split (quick runs)
+    :param resume_from: parent checkpoint to continue training from (its model shape overrides ``hidden_dim``,
+        ``num_heads``, ``window`` and ``dropout``); ``text_bank`` then swaps in a new bank, None keeps the parent's
     """
 
     dataset: str
@@ -66,6 +76,7 @@ class TrainConfig:
     dropout: float = 0.1
     mil_k: int = 20
     limit: int | None = None
+    resume_from: Path | None = None
     progress: bool = True
 
     def __post_init__(self) -> None:
@@ -205,22 +216,128 @@ def _encoder_state(encoder: str | None, weights: Path | None) -> dict[str, torch
     return SimCNNEncoder(weights).state_dict()
 
 
+@dataclass
+class Resumed:
+    """Starting point of a resumed training.
+
+    :param model: the parent's weights with the (possibly swapped) bank, in train mode
+    :param loss_weights: the parent's learned loss weights (1:1:1 when the parent stored none)
+    :param bank: the bank now in the model (the new one, or the parent's rebuilt from its checkpoint)
+    :param parent: the loaded parent checkpoint
+    :param lineage: what goes into the new checkpoint's ``resume`` metadata
+    """
+
+    model: DualBranchModel
+    loss_weights: LearnedLossWeights
+    bank: TextBank
+    parent: Checkpoint
+    lineage: dict
+
+
+def _parent_bank(ckpt: Checkpoint) -> TextBank:
+    """The parent's bank as a :class:`TextBank`, from its X tensor and its ``text_bank`` metadata."""
+    info = ckpt.meta.get("text_bank") or {}
+    x = ckpt.model.text_embeddings.numpy().copy()
+    names = info.get("classes") or ["non_accident", "accident"] + [f"class{i}" for i in range(2, x.shape[0])]
+    try:
+        return TextBank(x, tuple(names), str(info.get("encoder") or "unknown"), str(info.get("hash") or ""))
+    except InputError as err:
+        raise InputError(f"text_bank metadata does not match its tensor: {err.reason}", file=str(ckpt.path),
+                         field="text_bank") from None
+
+
+def resume_model(checkpoint: str | Path, text_bank: str | Path | TextBank | None = None) -> Resumed:
+    """Load ``checkpoint`` for further training, swapping in ``text_bank``'s class embeddings when given.
+
+    The text projection is E→D, so the new bank must have the parent's embedding size E and come from the parent's
+    text encoder (another encoder's space means nothing to the learnt projection even at the same E); the number of
+    rows may differ (:meth:`DualBranchModel.with_text_embeddings`).
+
+    :raises InputError: a missing or corrupt checkpoint (naming it), or a bank of another size or encoder (naming the
+        bank file and both sides)
+    """
+    parent = load_checkpoint(checkpoint)
+    old = _parent_bank(parent)
+    model = parent.model
+    bank = old
+    if text_bank is not None:
+        bank = text_bank if isinstance(text_bank, TextBank) else TextBank.load(text_bank)
+        where = None if isinstance(text_bank, TextBank) else str(text_bank)
+        theirs = f"{old.dim}-d {old.encoder} embeddings" if old.encoder != "unknown" else f"{old.dim}-d embeddings"
+        if bank.dim != model.config.text_dim:
+            raise InputError(f"the bank holds {bank.dim}-d {bank.encoder} embeddings but the text projection of "
+                             f"{parent.path} takes {theirs}: rebuild the bank with the checkpoint's text encoder",
+                             file=where, field="text_bank")
+        if old.encoder != "unknown" and bank.encoder != old.encoder:
+            raise InputError(f"the bank was encoded with {bank.encoder} but {parent.path} was trained on {theirs}: "
+                             f"rebuild the bank with --encoder {old.encoder}", file=where, field="text_bank")
+        model = model.with_text_embeddings(torch.from_numpy(bank.embeddings))
+    loss_weights = LearnedLossWeights(LOSS_NAMES)
+    if parent.loss_state:
+        try:
+            loss_weights.load_state_dict(parent.loss_state, strict=True)
+        except RuntimeError as err:
+            raise InputError(f"loss weights do not match: {str(err).splitlines()[0][:200]}", file=str(parent.path),
+                             field="checkpoint") from None
+    lineage = {"parent": str(checkpoint), "parent_sha256": file_sha256(parent.path),
+               "parent_best_epoch": (parent.meta.get("metrics") or {}).get("best_epoch"),
+               "parent_text_bank_hash": old.content_hash, "text_bank_hash": bank.content_hash,
+               "parent_text_bank": {"hash": old.content_hash, "encoder": old.encoder, "classes": list(old.class_names)},
+               "text_bank_swapped": text_bank is not None and bank.content_hash != old.content_hash}
+    return Resumed(model.train(), loss_weights, bank, parent, lineage)
+
+
+def _check_resume_data(parent: Checkpoint, dataset: ClipDataset, data: FeatureSet, path: str) -> None:
+    """The resumed data must look like the parent's: same frame encoder, feature size and fps."""
+    want = parent.model.config.input_dim
+    if parent.encoder is not None and dataset.encoder is not None and parent.encoder != dataset.encoder:
+        raise InputError(f"features come from {dataset.encoder} but {parent.path} was trained on {parent.encoder}",
+                         file=path, field="dataset")
+    if int(data.features.shape[2]) != want:
+        raise InputError(f"features are {int(data.features.shape[2])}-d but {parent.path} expects {want}-d",
+                         file=path, field="dataset")
+    if data.fps != parent.fps:
+        raise InputError(f"clips are at {data.fps:g} fps but {parent.path} was trained at {parent.fps:g} fps",
+                         file=path, field="dataset")
+
+
 def train(config: TrainConfig) -> Path:
-    """Train on ``config.dataset``, keep the epoch with the best validation AP, write and return the checkpoint."""
+    """Train on ``config.dataset``, keep the epoch with the best validation AP, write and return the checkpoint.
+
+    With ``config.resume_from`` training continues from that checkpoint (see the module docstring); the parent and the
+    bank are checked before any data is read.
+    """
     torch.manual_seed(config.seed)
+    resumed = None
+    if config.resume_from is not None:
+        resumed = resume_model(config.resume_from, config.text_bank)
+        pc = resumed.model.config
+        config = replace(config, hidden_dim=pc.hidden_dim, num_heads=pc.num_heads, window=pc.window,
+                         dropout=pc.dropout)
     kind, path = parse_dataset_spec(config.dataset)
     dataset = get_dataset(kind, path, config.split, **config.dataset_kwargs)
     data = load_features(dataset, config.limit, config.progress)
-    bank = _text_bank(config)
     train_idx, val_idx = stratified_split(data.labels.numpy(), config.val_fraction, config.seed)
     if train_idx.size == 0 or val_idx.size == 0:
         raise InputError(f"{len(data)} clips are too few for a validation split", file=str(path), field="dataset")
 
-    mcfg = DualBranchConfig(input_dim=int(data.features.shape[2]), hidden_dim=config.hidden_dim,
-                            num_heads=config.num_heads, window=config.window, text_dim=bank.dim,
-                            num_classes=len(bank.class_names), dropout=config.dropout)
-    model = DualBranchModel(mcfg, torch.from_numpy(bank.embeddings))
-    loss_weights = LearnedLossWeights(LOSS_NAMES)
+    if resumed is not None:
+        _check_resume_data(resumed.parent, dataset, data, str(path))
+        model, loss_weights, bank = resumed.model, resumed.loss_weights, resumed.bank
+        mcfg = model.config
+        torch.manual_seed(config.seed)  # dropout and shuffling independent of how the parent was rebuilt
+        model.eval()
+        with torch.no_grad():  # the parent's state on this run's validation batch, before any step
+            start = compute_losses(model, loss_weights, *data.batch(val_idx), data.fps, config.mil_k)[1]
+        resumed.lineage.update(start_val_loss=float(start.sum()),
+                               start_val_losses=dict(zip(LOSS_NAMES, start.tolist())))
+    else:
+        bank = _text_bank(config)
+        mcfg = DualBranchConfig(input_dim=int(data.features.shape[2]), hidden_dim=config.hidden_dim,
+                                num_heads=config.num_heads, window=config.window, text_dim=bank.dim,
+                                num_classes=len(bank.class_names), dropout=config.dropout)
+        model = DualBranchModel(mcfg, torch.from_numpy(bank.embeddings))
+        loss_weights = LearnedLossWeights(LOSS_NAMES)
     main = [p for n, p in model.named_parameters() if n != "tau"]
     optim = torch.optim.Adam([
         {"params": main, "lr": config.lr, "weight_decay": config.weight_decay},
@@ -280,8 +397,12 @@ def train(config: TrainConfig) -> Path:
         "history": history,
         "train": config.to_dict(),
     }
-    return save_checkpoint(config.out, model, meta, loss_weights.state_dict(),
-                           _encoder_state(dataset.encoder, config.encoder_weights))
+    if resumed is not None:
+        meta["resume"] = resumed.lineage
+    encoder_state = _encoder_state(dataset.encoder, config.encoder_weights)
+    if resumed is not None and resumed.parent.encoder_state and config.encoder_weights is None:
+        encoder_state = resumed.parent.encoder_state  # the frame encoder the parent's features came from
+    return save_checkpoint(config.out, model, meta, loss_weights.state_dict(), encoder_state)
 
 
 def evaluate_checkpoint(checkpoint: str | Path, dataset: str, split: str = "test", modes: tuple[str, ...] = MODES,

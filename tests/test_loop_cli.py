@@ -15,7 +15,7 @@ from types import SimpleNamespace
 
 
 from envs.suite import load_suites
-from testbed import cli
+from testbed.cli import main
 from testbed.observers import EpisodeObserver
 from testbed.results import read_episode_csv
 from testbed.runner import RunConfig, run_suites
@@ -49,14 +49,6 @@ def write_suite(tmp_path: Path, speeds=(30, 50)) -> Path:
     path = tmp_path / "mini.yaml"
     path.write_text(SUITE.replace("SPEEDS", ", ".join(str(s) for s in speeds)))
     return path
-
-
-def main(argv: list[str]) -> int:
-    """Exit code of ``testbed ARGV`` run in this process."""
-    try:
-        return cli.main(argv)
-    except SystemExit as exit_:
-        return int(exit_.code or 0)
 
 
 def results(out: Path) -> dict:

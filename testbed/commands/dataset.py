@@ -105,7 +105,7 @@ def signal_table(result: dict) -> Table:
     for col in ("target", "metric", "encoder", "constant guess"):
         table.add_column(col, justify="left" if col in ("target", "metric") else "right")
     for name, value in result["val"].items():
-        table.add_row(name, "accuracy" if name in BINARY else "MAE", f"{value:.3f}", f"{result['chance'][name]:.3f}")
+        table.add_row(name, "balanced accuracy" if name in BINARY else "MAE", f"{value:.3f}", f"{result['chance'][name]:.3f}")
     return table
 
 

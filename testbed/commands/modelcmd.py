@@ -31,7 +31,13 @@ def train_cmd(
     dataset: str = typer.Option(..., "--dataset", help="KIND:PATH of per-frame features: dad, ccd, a3d, paper, sim."),
     out: Path = typer.Option(Path("out/model.safetensors"), "--out", help="Checkpoint file to write."),
     split: str = typer.Option("train", "--split", help="Training split; validation is drawn from it."),
-    text_bank: Optional[Path] = typer.Option(None, "--text-bank", help="Saved text bank (.npz); default: built-in reports."),
+    text_bank: Optional[Path] = typer.Option(None, "--text-bank",
+                                             help="Saved text bank (.npz); default: built-in reports (with --resume: "
+                                                  "the parent's bank; a given bank replaces it)."),
+    resume: Optional[Path] = typer.Option(None, "--resume",
+                                          help="Continue training from this checkpoint (its weights, τ and loss "
+                                               "weights; a fresh optimiser). Its model shape is kept: --window, "
+                                               "--hidden-dim and --heads are ignored."),
     text_encoder: str = typer.Option("minilm", "--text-encoder",
                                      help="Encoder for the built-in reports: minilm, openclip:ARCH[:PRETRAINED], "
                                           "longclip:[ARCH:]FILE."),
@@ -57,9 +63,15 @@ def train_cmd(
     Features must be pre-extracted. In the closed loop (--anticipator model:CHECKPOINT) the frame encoder runs on
     every frame: vgg16 costs about 0.4 s a frame on this CPU (correct but slow), simcnn about 2 ms.
 
-    Example:
+    With --resume the run continues from a checkpoint, optionally with a grown bank (same text encoder and
+    embedding size; more rows allowed), and the new checkpoint records the parent's sha256 and both bank hashes.
+
+    Examples:
 
       testbed train --dataset dad:data/dad --out out/dad.safetensors
+
+      testbed train --dataset dad:data/dad --resume out/dad.safetensors --text-bank banks/grown.npz --epochs 5 \\
+        --out out/dad-r1.safetensors
     """
     from model.train import TrainConfig, train
 
@@ -67,7 +79,7 @@ def train_cmd(
                          text_bank=text_bank, text_encoder=text_encoder, encoder_weights=encoder_weights,
                          epochs=epochs, batch_size=batch_size, lr=lr, threshold_lr=threshold_lr,
                          weight_decay=weight_decay, val_fraction=val_fraction, window=window, hidden_dim=hidden_dim,
-                         num_heads=heads, seed=seed, limit=limit)
+                         num_heads=heads, seed=seed, limit=limit, resume_from=resume)
     path = train(config)
     from model.checkpoint import read_metadata
 
@@ -82,6 +94,11 @@ def train_cmd(
     console = Console()
     console.print(table)
     console.print(f"threshold τ = {meta['threshold']['tau']:.4f}  (P(accident) >= {meta['threshold']['probability']:.4f})")
+    if "resume" in meta:
+        r = meta["resume"]
+        swapped = (f"bank {r['parent_text_bank_hash'][:12]} → {r['text_bank_hash'][:12]} "
+                   f"({len(meta['text_bank']['classes'])} classes)" if r["text_bank_swapped"] else "parent's bank kept")
+        console.print(f"resumed from {r['parent']} (sha256 {r['parent_sha256'][:12]}); {swapped}")
 
 
 def eval_cmd(

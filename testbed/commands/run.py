@@ -46,13 +46,6 @@ Example:
 """
 
 
-def _exit(code: int) -> None:
-    """End the command with ``code``. SystemExit, not typer.Exit: ``testbed.cli.main`` runs click with
-    ``standalone_mode=False``, where a typer.Exit code is returned by ``app()`` and then dropped."""
-    if code:
-        raise SystemExit(code)
-
-
 def _summary_table(doc: dict) -> Table:
     table = Table(title=f"{doc['policy']} / {doc['anticipator']}", title_justify="left")
     for name in ("suite", "family", "episodes", "passed", "failed", "errors", "avoided", "avoidance", "false warn",
@@ -131,7 +124,7 @@ def run_command(
         console.print(f"NHTSA FCW {v['suite']}/{v['scenario_id']}: TTC >= {v['ttc_s']:g} s in {v['met']}/{v['trials']} "
                       f"trials (need {v['required']}): " + ("[green]pass[/]" if v["passed"] else "[red]fail[/]"))
     console.print(f"wrote {out / 'results.json'}, {out / 'junit.xml'}" + (f", {out / 'report.html'}" if report else ""))
-    _exit(0 if overall["all_passed"] else 1)
+    raise typer.Exit(0 if overall["all_passed"] else 1)
 
 
 def compare_command(
@@ -165,7 +158,7 @@ def compare_command(
         console.print(f"[red]regression:[/] {reason}")
     if not cmp.regressions:
         console.print("[green]no regression[/]")
-    _exit(1 if cmp.regressions else 0)
+    raise typer.Exit(1 if cmp.regressions else 0)
 
 
 def register(app: typer.Typer) -> None:
