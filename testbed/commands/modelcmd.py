@@ -70,8 +70,7 @@ def train_cmd(
 
       testbed train --dataset dad:data/dad --out out/dad.safetensors
 
-      testbed train --dataset dad:data/dad --resume out/dad.safetensors --text-bank banks/grown.npz --epochs 5 \\
-        --out out/dad-r1.safetensors
+      testbed train --dataset dad:data/dad --resume out/dad.safetensors --text-bank grown.npz --out out/r1.safetensors
     """
     from model.train import TrainConfig, train
 
