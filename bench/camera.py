@@ -3,12 +3,16 @@
 
 Scenes: a testbed scenario (``scenarios/cut-in.yaml``, one actor, through ``ScenarioEnv``) and highway-v0 with 5 and
 20 vehicles (its road and vehicles converted to a ground truth). Run: ``.venv/bin/python bench/camera.py [--repeat N]``.
-Prints a rich table; the ratio column is dashcam / top-down (< 1: the dashcam is faster).
+Each scene is drawn on a clear day and at night in rain on a wet road (street lights, headlight cone, haze, rain
+streaks, wet reflections), all timed interleaved in one run. Prints a rich table: the contract column checks the
+issue's limits (2 ms at 224×224, 4 ms at 640×360); the ratio column is dashcam / highway-env ``render()`` (< 1: the
+dashcam is faster).
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import itertools
 import os
 import statistics
@@ -79,35 +83,50 @@ def scenario_frames(size: tuple[int, int], steps: int = 40):  # noqa: ANN201
     return env.unwrapped.road, info["episode"], truths
 
 
+CONDITIONS = {"clear day": Conditions(), "night+rain+wet": Conditions("rain", "night_lit", "wet")}
+LIMIT_MS = {(224, 224): 2.0, (640, 360): 4.0}
+"""The issue's speed contract: median dashcam ms per frame at each size."""
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=100, help="timed renders per measurement")
     args = parser.parse_args()
-    episode = EpisodeInfo("bench", "bench", "bench", 0, 15, 15, 10.0, Conditions(), 0.9)
-    table = Table(title="dashcam vs highway-env top-down render(), median ms per frame")
-    columns = ("scene", "size", "dashcam", "dashcam night+rain", "top-down (ours)", "highway-env render()", "ratio")
+    table = Table(title="dashcam vs highway-env top-down render(), median ms per frame (same run, interleaved)")
+    columns = ("scene", "size", "conditions", "dashcam", "contract", "top-down (ours)", "highway-env render()",
+               "ratio")
     for column in columns:
         table.add_column(column, justify="right")
-    night = EpisodeInfo("bench", "bench", "bench", 0, 15, 15, 10.0, Conditions("rain", "night_lit", "wet"), 0.9)
+
+    def add_rows(scene: str, label: str, limit: float, t: dict) -> None:
+        for name in CONDITIONS:
+            ours = t[name]
+            table.add_row(scene, label, name, f"{ours:.2f}", f"{'ok' if ours <= limit else 'OVER'} (<= {limit:g})",
+                          f"{t['top']:.2f}" if "top" in t else "", f"{t['theirs']:.2f}", f"{ours / t['theirs']:.2f}")
+
     for size in SIZES:
-        label = f"{size[0]}x{size[1]}"
+        label, limit = f"{size[0]}x{size[1]}", LIMIT_MS[size]
         for vehicles in (5, 20):
             env, road, truth = highway_scene(vehicles, size)
-            cam, dark, view = Dashcam(road, episode, *size), Dashcam(road, night, *size), TopDown(road, *size)
-            t = _medians_ms({"ours": lambda: cam.render(truth), "night": lambda: dark.render(truth),
-                             "top": lambda: view.render(truth), "theirs": env.render}, args.repeat)
-            table.add_row(f"highway-v0, {len(truth.actors)} NPC", label, f"{t['ours']:.2f}", f"{t['night']:.2f}",
-                          f"{t['top']:.2f}", f"{t['theirs']:.2f}", f"{t['ours'] / t['theirs']:.2f}")
+            fns = {}
+            for name, conditions in CONDITIONS.items():
+                cam = Dashcam(road, EpisodeInfo("bench", "bench", "bench", 0, 15, 15, 10.0, conditions, 0.9), *size)
+                fns[name] = lambda cam=cam: cam.render(truth)
+            view = TopDown(road, *size)
+            fns |= {"top": lambda: view.render(truth), "theirs": env.render}
+            add_rows(f"highway-v0, {len(truth.actors)} NPC", label, limit, _medians_ms(fns, args.repeat))
             env.close()
         road, ep, truths = scenario_frames(size)
-        cam = Dashcam(road, ep, *size)
-        frames = itertools.cycle(truths)
+        fns = {}
+        for name, conditions in CONDITIONS.items():
+            cam = Dashcam(road, dataclasses.replace(ep, conditions=conditions), *size)
+            frames = itertools.cycle(truths)
+            fns[name] = lambda cam=cam, frames=frames: cam.render(next(frames))
         env, _, _ = highway_scene(5, size)
-        t = _medians_ms({"ours": lambda: cam.render(next(frames)), "theirs": env.render}, args.repeat)
+        fns["theirs"] = env.render
+        add_rows("cut-in scenario, 1 actor", label, limit, _medians_ms(fns, args.repeat))
         env.close()
-        table.add_row("cut-in scenario, 1 actor", label, f"{t['ours']:.2f}", "", "", f"{t['theirs']:.2f}",
-                      f"{t['ours'] / t['theirs']:.2f}")
-    Console(width=130).print(table)
+    Console(width=150).print(table)
 
 
 if __name__ == "__main__":

@@ -10,9 +10,10 @@ from __future__ import annotations
 
 import hashlib
 import json
+import re
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from envs.camera.config import CameraConfig
 
@@ -205,13 +206,19 @@ class Event(_Model):
 # --------------------------------------------------------------------------------------------------- actors
 
 
+DRIVER_PATTERN = r"^(cruise|idm|sb3:[^,\s][^,]*(,[A-Za-z_][A-Za-z0-9_]*=[^,]+)*)$"
+"""``ego.driver``: a named driver or ``sb3:<path>`` with optional ``key=value`` options."""
+
+
 class EgoConfig(_Model):
     """The vehicle under test.
 
     :param lane: starting lane (0 = leftmost; highway, merge; ignored at an intersection)
     :param speed_kmh: initial speed [km/h]
     :param driver: nominal longitudinal driver: ``cruise`` holds the current speed (a test driver without ACC),
-        ``idm`` follows the in-path lead with the Intelligent Driver Model
+        ``idm`` follows the in-path lead with the Intelligent Driver Model, ``sb3:<model.zip>[,algo=PPO]
+        [,accel_scale_ms2=1.0]`` a stable-baselines3 model (a relative path is relative to the suite file's
+        folder; the runner loads it and injects it, the environment itself knows only ``cruise`` and ``idm``)
     :param target_speed_kmh: IDM desired speed [km/h] (default: the initial speed)
     :param x_m: starting position of the ego's centre along the road [m] (highway, merge; ignored at an intersection)
     :param distance_m: intersection only: distance of the front bumper to the intersection centre [m]
@@ -221,12 +228,20 @@ class EgoConfig(_Model):
 
     lane: int = Field(0, ge=0)
     speed_kmh: float = Field(ge=0.0, le=250.0)
-    driver: Literal["cruise", "idm"] = "cruise"
+    driver: str = Field("cruise", pattern=DRIVER_PATTERN)
     target_speed_kmh: float | None = Field(None, gt=0.0, le=250.0)
     x_m: float = Field(100.0, ge=0.0)
     distance_m: float = Field(60.0, gt=0.0)
     turn: Turn = "straight"
     type: Literal["car", "truck"] = "car"
+
+    @field_validator("driver", mode="before")
+    @classmethod
+    def _driver_form(cls, value):
+        """A readable error for a bad driver (the pattern alone would print the regular expression)."""
+        if isinstance(value, str) and not re.match(DRIVER_PATTERN, value):
+            raise ValueError(f"must be cruise, idm or sb3:<model.zip>[,algo=PPO][,accel_scale_ms2=1.0] (got {value!r})")
+        return value
 
 
 class ActorConfig(_Model):

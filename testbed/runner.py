@@ -10,7 +10,9 @@ worker; results are ordered by the suite's episode order, not by completion.
 
 from __future__ import annotations
 
+import hashlib
 import math
+import os
 import traceback
 from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -66,11 +68,16 @@ class EpisodeJob:
     :param scenario: an expanded :class:`envs.scenario.Scenario`
     :param trial: trial index, ``0 .. scenario.trials - 1``
     :param seed: the episode seed (scenario seed + trial + run seed offset)
+    :param driver: the scenario's own ``sb3:`` driver with its model path resolved (None: ``cruise`` / ``idm``,
+        which the environment builds itself)
+    :param source: the suite file, for error messages
     """
 
     scenario: Any
     trial: int
     seed: int
+    driver: str | None = None
+    source: str | None = None
 
     @property
     def episode_id(self) -> str:
@@ -81,12 +88,27 @@ class EpisodeJob:
 
 def plan_episodes(suites: Sequence[Any], seed_offset: int = 0) -> list[EpisodeJob]:
     """All episodes of the suites, in suite order, scenario order, trial order."""
-    return [
-        EpisodeJob(scenario, trial, scenario.seed + trial + seed_offset)
-        for suite in suites
-        for scenario in suite.scenarios
-        for trial in range(scenario.trials)
-    ]
+    jobs = []
+    for suite in suites:
+        source = str(getattr(suite, "path", "") or "") or None
+        for scenario in suite.scenarios:
+            driver = scenario_driver(scenario, source)
+            jobs.extend(EpisodeJob(scenario, trial, scenario.seed + trial + seed_offset, driver, source)
+                        for trial in range(scenario.trials))
+    return jobs
+
+
+def scenario_driver(scenario: Any, suite_file: str | None) -> str | None:
+    """A scenario's ``ego.driver: sb3:<path>[,key=value...]`` with the path made absolute against the suite
+    file's folder; None for the drivers the environment builds itself (``cruise``, ``idm``)."""
+    spec = scenario.ego.driver
+    if not spec.startswith("sb3:"):
+        return None
+    path, sep, options = spec[len("sb3:"):].partition(",")
+    model = Path(path).expanduser()
+    if not model.is_absolute():
+        model = (Path(suite_file).parent if suite_file else Path.cwd()) / model
+    return f"sb3:{os.path.abspath(model)}{sep}{options}"
 
 
 def decimation(scenario: Any, anticipator: Anticipator, source: str = "--anticipator") -> int:
@@ -122,6 +144,39 @@ def make_driver(spec: str | None):
     from policies.sb3_driver import make_sb3_driver  # SB3 imports torch: only when asked for
 
     return make_sb3_driver(spec)
+
+
+def episode_driver(job: EpisodeJob, config: RunConfig) -> str | None:
+    """The injected nominal driver of an episode: ``--driver`` overrides the scenario's own ``sb3:`` driver."""
+    return config.driver or job.driver or scenario_driver(job.scenario, job.source)
+
+
+def _job_driver(job: EpisodeJob, config: RunConfig):
+    """The loaded driver of an episode (once per process and spec); a scenario's missing or broken model is an
+    error naming the suite file and the scenario's ``ego.driver``."""
+    spec = episode_driver(job, config)
+    if spec is None:
+        return None
+    if config.driver:
+        return _component("driver", spec, make_driver)
+    try:
+        return _component("driver", spec, make_driver)
+    except InputError as err:  # re-addressed to where the user wrote the driver; the model file stays named
+        where = f" ({err.file})" if err.file and err.file != "--driver" else ""
+        raise InputError(f"{err.reason}{where}", file=job.source or job.scenario.suite,
+                         field=f"{job.scenario.id}.ego.driver") from None
+
+
+def _driver_key(spec: str | None) -> str | None:
+    """The baseline-cache identity of a driver: the spec plus a digest of the model file (retraining a model
+    changes its baselines)."""
+    if spec is None:
+        return None
+    model = Path(spec[len("sb3:"):].partition(",")[0])
+    try:
+        return f"{spec}#{hashlib.sha256(model.read_bytes()).hexdigest()[:16]}"
+    except OSError:
+        return spec
 
 
 # --------------------------------------------------------------------------------------------- the loop
@@ -217,9 +272,9 @@ def run_episode(
     try:
         policy = _component("policy", config.policy, make_policy)
         anticipator = _component("anticipator", config.anticipator, make_anticipator)
-        driver = _component("driver", config.driver, make_driver) if config.driver else None
+        driver = _job_driver(job, config)
         cache = BaselineCache(config.cache_dir) if config.cache_dir else None
-        key = cache.key(result["scenario_hash"], job.seed, config.driver) if cache else None
+        key = cache.key(result["scenario_hash"], job.seed, _driver_key(episode_driver(job, config))) if cache else None
         base_truths = cache.get(key) if cache else None
         if base_truths is None:
             base_truths = simulate(scenario, job.seed, BrakeConfig(), driver).log.truths
@@ -265,6 +320,7 @@ def validate(jobs: Sequence[EpisodeJob], config: RunConfig) -> None:
         _component("driver", config.driver, make_driver)
     for job in jobs:
         decimation(job.scenario, anticipator)
+        _job_driver(job, config)  # a scenario's missing or unloadable SB3 model: exit 2 before anything starts
 
 
 def run_suites(
@@ -276,6 +332,7 @@ def run_suites(
     resume: bool = False,
     observers: Sequence[EpisodeObserver] = (),
     on_result: Callable[[dict], None] | None = None,
+    identity: dict[str, Any] | None = None,
 ) -> dict:
     """Run every episode of ``suites`` and write ``out/results.json``; returns the results document.
 
@@ -283,12 +340,13 @@ def run_suites(
     :param resume: skip episodes already recorded in ``out`` (same config required)
     :param observers: picklable :class:`EpisodeObserver` instances (copied into each worker)
     :param on_result: called in this process after each finished (or resumed) episode, e.g. a progress bar
+    :param identity: further fields that define the results, e.g. the alert backend (``--resume`` checks them)
     """
     if workers < 1:
         raise InputError(f"must be >= 1 (got {workers})", file="--workers")
     jobs = plan_episodes(suites, config.seed)
     validate(jobs, config)
-    identity = {**config.identity(), "suites": [
+    identity = {**config.identity(), **(identity or {}), "suites": [
         {"suite": s.suite, "scenarios": [sc.content_hash() for sc in s.scenarios]} for s in suites
     ]}
     run_dir = RunDir(out, identity, resume)

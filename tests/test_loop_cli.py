@@ -63,6 +63,7 @@ def test_run_writes_all_outputs_and_exit_codes(tmp_path, capsys):
     suite = write_suite(tmp_path)
     out = tmp_path / "ref"
     assert main(["run", str(suite), "--policy", "ttc-aeb", "--out", str(out), "--no-cache"]) == 1
+    assert "3 failed" in capsys.readouterr().err  # the progress bar counts the failed FCW verdict too
     doc = results(out)
     assert doc["schema_version"] == 1 and doc["policy"] == "ttc-aeb" and doc["anticipator"] == "ttc-oracle"
     assert [e["episode_id"] for e in doc["episodes"]] == [

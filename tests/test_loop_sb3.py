@@ -65,3 +65,64 @@ def test_sb3_driver_spec_errors(model_zip, tmp_path):
         make_sb3_driver(f"sb3:{model_zip},algo=ppo2")
     with pytest.raises(InputError, match="unknown key"):
         make_sb3_driver(f"sb3:{model_zip},speed=3")
+
+
+SB3_SUITE = """\
+suite: sb3suite
+scenarios:
+  - id: follow
+    family: ccrm
+    duration_s: 2.0
+    ego: {speed_kmh: 60, driver: "DRIVER"}
+    actors: [{id: lead, type: car, lane: 0, gap_m: 200.0, speed_kmh: 60}]
+    expect: {baseline: safe}
+"""
+
+
+def _suite(folder, driver: str):
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / "suite.yaml"
+    path.write_text(SB3_SUITE.replace("DRIVER", driver))
+    return path
+
+
+def test_sb3_driver_from_the_suite_file_resolves_against_its_folder(model_zip, tmp_path, monkeypatch):
+    from envs.suite import load_suites
+    from testbed.results import read_episode_csv
+    from testbed.runner import plan_episodes, run_suites
+
+    (tmp_path / "suites" / "models").mkdir(parents=True)
+    (tmp_path / "suites" / "models" / "driver.zip").write_bytes(model_zip.read_bytes())
+    suite = _suite(tmp_path / "suites", "sb3:models/driver.zip,algo=PPO")
+    (tmp_path / "elsewhere").mkdir()
+    monkeypatch.chdir(tmp_path / "elsewhere")  # the model path is relative to the suite file, not the cwd
+    loaded = load_suites([suite])
+    [job] = plan_episodes(loaded)
+    assert job.driver == f"sb3:{tmp_path / 'suites' / 'models' / 'driver.zip'},algo=PPO"
+    out = tmp_path / "out"
+    doc = run_suites(loaded, RunConfig(policy="none", cache_dir=tmp_path / "cache"), out)
+    assert doc["episodes"][0]["status"] == "ok", doc["episodes"][0].get("error")
+    driver = make_sb3_driver(f"sb3:{model_zip}")
+    obs, _ = ScenarioEnv(loaded[0].scenarios[0], driver=driver).reset(seed=0)
+    expected = float(np.clip(driver.model.predict(obs, deterministic=True)[0][0], -2.0, 2.0))
+    rows = [r for r in read_episode_csv(out / "episodes" / "sb3suite_follow.csv.gz") if r["run"] == "baseline"]
+    assert float(rows[1]["ego_accel_ms2"]) == pytest.approx(expected, abs=1e-4)  # the model drove, in both runs
+    again = run_suites(loaded, RunConfig(policy="none", cache_dir=tmp_path / "cache"), tmp_path / "out2")
+    assert again["episodes"][0]["min_gap_m"] == doc["episodes"][0]["min_gap_m"]  # cached baseline, same episode
+
+
+def test_sb3_driver_in_a_suite_file_errors(model_zip, tmp_path):
+    from envs.suite import load_suites
+    from testbed.runner import plan_episodes, validate
+
+    suite = _suite(tmp_path, "sb3:missing.zip")
+    loaded = load_suites([suite])
+    with pytest.raises(InputError) as err:
+        validate(plan_episodes(loaded), RunConfig())
+    assert str(err.value) == f"{suite}: follow.ego.driver: model file not found ({tmp_path / 'missing.zip'})"
+    (tmp_path / "driver.zip").write_bytes(model_zip.read_bytes())
+    with pytest.raises(InputError, match=r"follow\.ego\.driver: unknown algorithm 'ppo2'"):
+        validate(plan_episodes(load_suites([_suite(tmp_path, "sb3:driver.zip,algo=ppo2")])), RunConfig())
+    for bad in ("sb3:", "sb3:,algo=PPO", "ppo", "sb3:driver.zip,algo"):
+        with pytest.raises(InputError, match=r"scenarios\[0\]\.ego\.driver: must be cruise, idm or sb3:<model\.zip>"):
+            load_suites([_suite(tmp_path, bad)])

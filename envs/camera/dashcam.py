@@ -44,6 +44,8 @@ LIT_RGB = {
 _SUN = np.array((-0.35, -0.45, 0.82)) / np.linalg.norm((-0.35, -0.45, 0.82))
 """Direction toward the sun (world frame) for Lambert shading of body faces."""
 _MIRROR = np.array((1.0, 1.0, -1.0))
+_RAIN_SLANT = np.array((0.18, 1.0))
+"""Rain streaks run 0.18 px across per px down."""
 _PLAIN, _LAMP, _DULL_LAMP = 0, 1, 2
 """Paint kinds of road users' polygons: body, lit (emissive) lamp, unlit lamp."""
 UNLIT_RGB = {"brake": (118, 26, 30), "ind": (178, 124, 66), "head": (210, 210, 204)}
@@ -94,6 +96,106 @@ class _Grid:
         return np.sort(np.concatenate(found)) if found else np.empty(0, dtype=np.int64)
 
 
+_ROLES = ("brake", "cbrake", "ind_left", "ind_right", "head")
+
+
+class _Template:
+    """The candidate polygons of one body model under one look, in the vehicle frame and a fixed order, with what
+    decides per actor whether each is drawn, where it goes in the draw order and its colour.
+
+    Per actor the draw order is: the mirror image of its low sides on a wet road (they lie "under" everything else),
+    its shadow, the seen faces of its boxes (far box first), its lit lamps' streaks on a wet road, its lamps.
+    """
+
+    def __init__(self, body: Body, look: Look, lamp_haze: np.ndarray) -> None:
+        surface = np.array(look.surface, dtype=np.float64)
+        if look.reflective:
+            low = np.flatnonzero((body.face_axis < 2) & (body.boxes[body.face_part, 4] < 0.5))
+        else:
+            low = np.empty(0, dtype=np.int64)
+        faces = len(body.faces)
+        self.plain_face = np.concatenate((low, [faces], np.arange(faces)))  # face that must be seen; ``faces``: always
+        self.face_axis, self.face_bound, self.face_sign = body.face_axis, body.face_bound, body.face_sign
+        self.face_part = body.face_part
+        self.face_k = np.arange(len(body.faces)) % 5
+        self.centres = 0.5 * (body.boxes[:, 0::2] + body.boxes[:, 1::2])
+        self.base = np.concatenate((0.7 * surface + 0.3 * body.colours[body.face_part[low]],
+                                    np.array(SHADOW_RGB, dtype=np.float64)[None], body.colours[body.face_part]))
+        self.face_at = slice(len(low) + 1, len(low) + 1 + faces)
+        lamps = body.lamps
+        self.lamp_face = body.lamp_face
+        self.role = np.array([_ROLES.index(lamp.role) for lamp in lamps], dtype=np.int64)
+        self.always_drawn = self.role != _ROLES.index("cbrake")
+        self.always_lit = (self.role == _ROLES.index("brake")) & look.lights_on
+        on = {"brake": LIT_RGB["brake"], "cbrake": LIT_RGB["cbrake"], "ind_left": LIT_RGB["ind"],
+              "ind_right": LIT_RGB["ind"], "head": LIT_RGB["head"]}
+        off = {"brake": LIT_RGB["tail"] if look.lights_on else UNLIT_RGB["brake"], "cbrake": (0, 0, 0),
+               "ind_left": UNLIT_RGB["ind"], "ind_right": UNLIT_RGB["ind"], "head": UNLIT_RGB["head"]}
+        self.rgb_on = np.array([on[lamp.role] for lamp in lamps], dtype=np.float64).reshape(-1, 3)
+        self.rgb_off = np.array([off[lamp.role] for lamp in lamps], dtype=np.float64).reshape(-1, 3)
+        self.lights_on = look.lights_on
+        self.reflective = look.reflective
+        self.surface = surface
+        self.lamp_haze = lamp_haze
+        polys = [body.faces[low] * _MIRROR, body.footprint[None], body.faces]
+        if look.reflective:  # lit lamps streak down a wet road
+            quads = body.lamp_quads
+            streaks = quads * _MIRROR
+            z0, z1 = quads[:, 0, 2], quads[:, 2, 2]
+            streaks[:, 2:, 2] = -(z1 + 2.5 * (z1 - z0) + 0.4)[:, None]
+            polys.append(streaks)
+        polys.append(body.lamp_quads)
+        self.polys = np.concatenate(polys)
+        # draw order within an actor: section * 64 + place; the faces' place (box rank * 5 + side) comes per frame
+        lamp_keys = np.arange(len(lamps))
+        self.keys = np.concatenate((np.arange(len(low)), [64], 128 + self.face_k,
+                                    *((192 + lamp_keys,) if look.reflective else ()), 256 + lamp_keys))
+
+    def polygons(
+        self, rows: np.ndarray, eye: np.ndarray, sun: np.ndarray, shade: tuple, signals: tuple
+    ) -> tuple[np.ndarray, ...]:
+        """The drawn polygons of actors ``rows`` (their draw ranks) of this body: ``(sort keys, vehicle-frame
+        polygons, colours, paint kinds, rows)``, one entry per polygon.
+
+        :param eye: the camera in each actor's frame ``(n, 3)`` [m]
+        :param sun: the direction toward the sun in each actor's frame ``(n, 3)``
+        :param shade: ``(gain (n,), add (n, 3), haze (n,))`` at each actor
+        :param signals: ``(brake light, left indicator lit, right indicator lit)``, each ``(n,)`` bool
+        """
+        gain, add, haze = shade
+        count = len(rows)
+        seen = self.face_sign * (eye[:, self.face_axis] - self.face_bound) > 0.0
+        lambert = 0.55 + 0.45 * np.clip(self.face_sign * sun[:, self.face_axis], 0.0, None)
+        dist = np.linalg.norm(self.centres[None] - eye[:, None], axis=2)
+        rank = np.argsort(np.argsort(-dist, axis=1, kind="stable"), axis=1)  # of each box, far first
+        visible = [np.concatenate((seen, np.ones((count, 1), dtype=bool)), axis=1)[:, self.plain_face]]
+        mult = np.repeat(gain[:, None], len(self.plain_face), axis=1)
+        mult[:, self.face_at] = lambert * gain[:, None]
+        colours = [self.base[None] * mult[..., None] + add[:, None, :]]
+        kinds = [np.full(mult.shape, _PLAIN)]
+
+        brake, left, right = signals
+        on = np.stack((brake, brake, left, right, np.full(count, self.lights_on)), axis=1)[:, self.role]
+        emissive = on | self.always_lit
+        lamp_seen = (on | self.always_drawn) & seen[:, self.lamp_face]
+        lamp_rgb = np.where(on[..., None], self.rgb_on, self.rgb_off)
+        veil = (0.6 * haze)[:, None, None]
+        lit = (1.0 - veil) * lamp_rgb + veil * self.lamp_haze
+        lamp_colour = np.where(emissive[..., None], lit, lamp_rgb * gain[:, None, None] + add[:, None, :])
+        if self.reflective:
+            visible.append(lamp_seen & emissive)
+            colours.append(lamp_colour * 0.45 + (self.surface * gain[:, None] * 0.55)[:, None, :])
+            kinds.append(np.full(on.shape, _PLAIN))
+        visible.append(lamp_seen)
+        colours.append(lamp_colour)
+        kinds.append(np.where(emissive, _LAMP, _DULL_LAMP))
+        r, t = np.nonzero(np.concatenate(visible, axis=1))
+        key = self.keys[t] + 512 * rows[r]
+        at_face = (t >= self.face_at.start) & (t < self.face_at.stop)
+        key[at_face] += 5 * rank[r[at_face], self.face_part[t[at_face] - self.face_at.start]]
+        return key, self.polys[t], np.concatenate(colours, axis=1)[r, t], np.concatenate(kinds, axis=1)[r, t], rows[r]
+
+
 class Dashcam:
     """First-person camera on the ego of one episode.
 
@@ -135,6 +237,21 @@ class Dashcam:
         self._background = self._make_background()
         self._ground_gain, self._ground_add = self._make_ground_maps()
         self._lamp_haze = self._haze_rgb(1.0)  # what veils a lamp in haze
+        self._templates: dict[int, tuple[Body, _Template]] = {}
+        self._rain_span = np.array((float(self.width), float(self.height)))
+        self._rain_rgb = tuple(float(v) for v in (np.array((200.0, 205.0, 215.0)) * max(self.look.ambient, 0.35)))
+        # The ground only reaches the rows below the horizon (with two rows of margin for rounding): the rows above
+        # it are lit here, once, and a frame lights only the rows from ``_lit_row`` down.
+        self._lit_row = 0
+        if self._ground_gain is not None:
+            hits = self._ground_rays()[0].any(axis=1)
+            self._lit_row = max(0, (int(np.argmax(hits)) if hits.any() else self.height) - 2)
+            top = self._background[: self._lit_row]
+            if len(top):
+                cv2.multiply(top, self._ground_gain[: self._lit_row], dst=top, scale=1.0 / 255.0)
+                cv2.add(top, self._ground_add[: self._lit_row], dst=top)
+            self._ground_gain = self._ground_gain[self._lit_row :]
+            self._ground_add = self._ground_add[self._lit_row :]
         self._prev: np.ndarray | None = None
         self._prev_step = -2
 
@@ -198,11 +315,13 @@ class Dashcam:
         pose = self.camera.pose(ego.x_m, ego.y_m, ego.heading_rad)
         img = self._background.copy()
         self._draw_ground(img, pose)
-        if self._ground_gain is not None:
-            cv2.multiply(img, self._ground_gain, dst=img, scale=1.0 / 255.0)
-            cv2.add(img, self._ground_add, dst=img)
+        if self._ground_gain is not None and self._lit_row < self.height:
+            lower = img[self._lit_row :]
+            cv2.multiply(lower, self._ground_gain, dst=lower, scale=1.0 / 255.0)
+            cv2.add(lower, self._ground_add, dst=lower)
         self._draw_objects(img, pose, truth)
-        rng = np.random.default_rng([self.episode.seed & 0xFFFFFFFF, truth.step & 0xFFFFFFFF])
+        seeded = self.look.rain or self.look.snow or self.config.noise_std > 0.0
+        rng = np.random.default_rng([self.episode.seed & 0xFFFFFFFF, truth.step & 0xFFFFFFFF]) if seeded else None
         if self.look.rain:
             self._draw_rain(img, rng)
         if self.look.snow:
@@ -210,33 +329,28 @@ class Dashcam:
         img = self._sensor(img, truth.step, rng)
         return img
 
-    def _paint(
-        self,
-        img: np.ndarray,
-        polys: np.ndarray,
-        colours: list,
-        order: np.ndarray | range | list[int],
-        runs: np.ndarray | None = None,
-    ) -> None:
-        """Fill convex polygons ``polys[i]`` (camera coordinates ``(N, K, 3)``, clipped at the near plane) for ``i``
-        in ``order``, in that order, with ``colours[i]``. Consecutive polygons with the same ``runs`` id (which must
-        not overlap each other) go to OpenCV in one call."""
+    def _paint(self, img: np.ndarray, polys: np.ndarray, colours: list, runs: np.ndarray | None = None) -> None:
+        """Fill convex polygons ``polys`` (camera coordinates ``(N, K, 3)``, clipped at the near plane) in order with
+        ``colours[i]``. Consecutive polygons with the same ``runs`` id (which must not overlap each other) go to OpenCV
+        in one call."""
         pix, valid, clipped = self.camera.pixels(polys, SHIFT)
-        order = [i for i in order if valid[i]]
-        k = 0
-        while k < len(order):
-            i = order[k]
-            end = k + 1
-            if runs is not None:
-                while end < len(order) and runs[order[end]] == runs[i]:
-                    end += 1
+        order = np.flatnonzero(valid)
+        if not len(order):
+            return
+        if runs is None:
+            bounds = list(range(len(order) + 1))
+        else:
+            ids = runs[order]
+            bounds = [*np.flatnonzero(np.concatenate(([True], ids[1:] != ids[:-1]))).tolist(), len(order)]
+        listed = order.tolist()
+        for k, end in zip(bounds[:-1], bounds[1:]):
+            i = listed[k]
             if end - k == 1:
                 cv2.fillConvexPoly(img, clipped.get(i, pix[i]), colours[i], cv2.LINE_8, SHIFT)
             elif clipped:
-                cv2.fillPoly(img, [clipped.get(j, pix[j]) for j in order[k:end]], colours[i], cv2.LINE_8, SHIFT)
+                cv2.fillPoly(img, [clipped.get(j, pix[j]) for j in listed[k:end]], colours[i], cv2.LINE_8, SHIFT)
             else:
                 cv2.fillPoly(img, pix[order[k:end]], colours[i], cv2.LINE_8, SHIFT)
-            k = end
 
     def _draw_ground(self, img: np.ndarray, pose: Pose) -> None:
         """Ground quads near enough and inside the frustum (tested on bounding circles first), in layer order."""
@@ -253,8 +367,8 @@ class Dashcam:
             & (depth - r <= cam.far_m)
             & (np.abs(centre[:, 0]) <= cam.tan_x * (np.maximum(depth, 0.0) + r) + r)
         ]
-        pts = self.mesh.quads[ids] @ rot[:, :2].T + offset
-        self._paint(img, pts, [self._quad_rgb[i] for i in ids], range(len(ids)), self.mesh.strips[ids])
+        pts = (self.mesh.quads[ids].reshape(-1, 2) @ rot[:, :2].T + offset).reshape(-1, 4, 3)
+        self._paint(img, pts, [self._quad_rgb[i] for i in ids.tolist()], self.mesh.strips[ids])
 
     def _shade(self, pose: Pose, x_m: np.ndarray, y_m: np.ndarray, z_m: np.ndarray) -> tuple[np.ndarray, ...]:
         """Light and haze at world points (arrays [m]): ``(gain (N,), add (N, 3), haze (N,))`` so that a surface of
@@ -271,183 +385,179 @@ class Dashcam:
         return gain, add, haze
 
     def _draw_objects(self, img: np.ndarray, pose: Pose, truth: StepTruth) -> None:
-        """Street lights, then road users far to near. The polygons of all road users are gathered in draw order and
-        projected in one batch, since the cost is Python and numpy call overhead per object, not pixels."""
-        self._draw_street_lights(img, pose)
-        reach = self.camera.far_m
-        c, s = math.cos(pose.heading_rad), math.sin(pose.heading_rad)
-        items: list[tuple[float, int, VehicleState]] = []
-        for k, actor in enumerate(truth.actors):
-            dx, dy = actor.x_m - pose.x_m, actor.y_m - pose.y_m
-            d2 = dx * dx + dy * dy
-            if d2 <= (reach + actor.length_m) ** 2 and dx * c + dy * s >= -actor.length_m:
-                items.append((d2, k, actor))
-        if not items:
+        """Street lights, then road users far to near. Road users out of range or wholly outside the frustum are
+        culled first; the polygons of the rest are gathered in draw order, coloured and projected in one batch per
+        body model, since the cost is Python and numpy call overhead per object, not pixels."""
+        poles = self._poles_in_view(pose)
+        actors = truth.actors
+        index, x, y, height = self._actors_in_view(pose, actors)
+        lights = len(poles)
+        if not lights and not len(index):
             return
-        items.sort(key=lambda item: (-item[0], item[1]))
-        flash = blink_on(truth.time_s)
+        top = np.full(lights, STREET_LIGHT_HEIGHT_M / 2)  # one shading batch for street lights and road users
+        gain, add, haze = self._shade(pose, np.concatenate((poles[:, 0], x[index])),
+                                      np.concatenate((poles[:, 1], y[index])), np.concatenate((top, 0.5 * height[index])))
+        if lights:
+            self._draw_street_lights(img, pose, poles, (gain[:lights], add[:lights], haze[:lights]))
+        if not len(index):
+            return
+        gain, add, haze = gain[lights:], add[lights:], haze[lights:]
         rot, offset = self.camera.world_to_camera(pose)
-        camera_xyz = np.array((pose.x_m, pose.y_m, self.config.height_m))
-        polys, owners, colours, kinds, mats, shifts = [], [], [], [], [], []
-        shading = zip(*self._shade(pose, *(np.array([getattr(a, k) for _, _, a in items]) for k in ("x_m", "y_m")),
-                                   np.array([0.5 * a.height_m for _, _, a in items])))
-        for n, ((_, _, actor), shade) in enumerate(zip(items, shading)):
+        drawn = [actors[k] for k in index.tolist()]
+        count = len(drawn)
+        cos_h = np.array([math.cos(a.heading_rad) for a in drawn])
+        sin_h = np.array([math.sin(a.heading_rad) for a in drawn])
+        local_to_world = np.zeros((count, 3, 3))
+        local_to_world[:, 0, 0] = cos_h
+        local_to_world[:, 0, 1] = -sin_h
+        local_to_world[:, 1, 0] = sin_h
+        local_to_world[:, 1, 1] = cos_h
+        local_to_world[:, 2, 2] = 1.0
+        position = np.stack((x[index], y[index], np.zeros(count)), axis=1)
+        mats = rot @ local_to_world
+        shifts = position @ rot.T + offset
+        ex, ey = pose.x_m - position[:, 0], pose.y_m - position[:, 1]
+        eye = np.stack((cos_h * ex + sin_h * ey, cos_h * ey - sin_h * ex, np.full(count, self.config.height_m)), 1)
+        sun = np.stack((cos_h * _SUN[0] + sin_h * _SUN[1], cos_h * _SUN[1] - sin_h * _SUN[0],
+                        np.full(count, _SUN[2])), 1)
+        brake = np.array([a.brake_light for a in drawn])
+        flash = blink_on(truth.time_s)
+        left = np.array([flash and a.indicator in ("left", "hazard") for a in drawn])
+        right = np.array([flash and a.indicator in ("right", "hazard") for a in drawn])
+
+        groups: dict[int, list[int]] = {}
+        bodies: dict[int, Body] = {}
+        for n, actor in enumerate(drawn):
             body = body_for(actor.kind, actor.length_m, actor.width_m, actor.height_m, tuple(actor.color_rgb))
-            ca, sa = math.cos(actor.heading_rad), math.sin(actor.heading_rad)
-            local_to_world = np.array(((ca, -sa, 0.0), (sa, ca, 0.0), (0.0, 0.0, 1.0)))
-            position = np.array((actor.x_m, actor.y_m, 0.0))
-            mats.append(rot @ local_to_world)
-            shifts.append(rot @ position + offset)
-            eye = local_to_world.T @ (camera_xyz - position)  # the camera in the actor's frame
-            local, rgb, kind = self._actor_polygons(actor, body, local_to_world, eye, shade, flash)
-            polys.append(local)
-            owners.append(np.full(len(local), n))
-            colours.append(rgb)
-            kinds += kind
-        owner = np.concatenate(owners)
-        local = np.concatenate(polys)
-        cam_polys = np.einsum("nij,nkj->nki", np.stack(mats)[owner], local) + np.stack(shifts)[owner][:, None, :]
-        self._paint_objects(img, cam_polys, np.concatenate(colours).clip(0, 255), kinds)
+            groups.setdefault(id(body), []).append(n)
+            bodies[id(body)] = body
+        parts = []
+        for key, rows in groups.items():
+            rows_ = np.array(rows)
+            shade = (gain[rows_], add[rows_], haze[rows_])
+            signals = (brake[rows_], left[rows_], right[rows_])
+            parts.append(self._template(bodies[key]).polygons(rows_, eye[rows_], sun[rows_], shade, signals))
+        keys, local, colours, kinds, owner = (np.concatenate(p) for p in zip(*parts)) if len(parts) > 1 else parts[0]
+        order = np.argsort(keys)
+        owner = owner[order]
+        cam_polys = np.einsum("nij,nkj->nki", mats[owner], local[order]) + shifts[owner][:, None, :]
+        self._paint_objects(img, cam_polys, colours[order].clip(0, 255), kinds[order])
 
-    def _actor_polygons(
-        self, actor: VehicleState, body: Body, local_to_world: np.ndarray, eye: np.ndarray, shade: tuple, flash: bool
-    ) -> tuple[np.ndarray, np.ndarray, list[int]]:
-        """One road user's polygons in its own frame, in draw order, with colours and paint kinds: its mirror image
-        on a wet road, its shadow, the seen faces of its boxes (far box first), its lamps' streaks on a wet road,
-        its lamps."""
-        look = self.look
-        seen = body.face_sign * (eye[body.face_axis] - body.face_bound) > 0.0
-        lambert = 0.55 + 0.45 * np.clip((body.face_normal @ local_to_world.T) @ _SUN, 0.0, None)
-        gain, add, haze = shade
-        parts: list[np.ndarray] = []
-        rgb: list[np.ndarray] = []
-        if look.reflective:  # the low boxes' sides mirrored in the road: they lie "under" everything else
-            low = np.flatnonzero(seen & (body.face_axis < 2) & (body.boxes[body.face_part, 4] < 0.5))
-            parts.append(body.faces[low] * _MIRROR)
-            rgb.append((0.7 * np.array(look.surface) + 0.3 * body.colours[body.face_part[low]]) * gain + add)
-        parts.append(body.footprint[None])
-        rgb.append((np.array(SHADOW_RGB) * gain + add)[None])
-        centres = 0.5 * (body.boxes[:, 0::2] + body.boxes[:, 1::2])
-        far_first = np.argsort(-np.linalg.norm(centres - eye, axis=1), kind="stable")
-        faces = np.array([5 * p + k for p in far_first for k in range(5) if seen[5 * p + k]], dtype=np.int64)
-        parts.append(body.faces[faces])
-        rgb.append(body.colours[body.face_part[faces]] * (lambert[faces] * gain)[:, None] + add)
-        kinds = [_PLAIN] * sum(len(part) for part in parts)
+    def _actors_in_view(self, pose: Pose, actors: tuple[VehicleState, ...]) -> tuple[np.ndarray, ...]:
+        """Road users in range and not wholly outside the frustum: ``(their indices far to near, x, y, height)``, the
+        last three of all ``actors``."""
+        cam = self.camera
+        if not actors:
+            return np.empty(0, dtype=np.int64), np.empty(0), np.empty(0), np.empty(0)
+        x, y, length, width, height = np.array([(a.x_m, a.y_m, a.length_m, a.width_m, a.height_m) for a in actors]).T
+        dx, dy = x - pose.x_m, y - pose.y_m
+        d2 = dx * dx + dy * dy
+        c, s = math.cos(pose.heading_rad), math.sin(pose.heading_rad)
+        keep = (d2 <= (cam.far_m + length) ** 2) & (dx * c + dy * s >= -length)
+        rot, offset = cam.world_to_camera(pose)
+        # a sphere around the body, its mirror image and lamp streaks below the road, and lamp halos
+        radius = np.sqrt((0.5 * length + 0.7) ** 2 + (0.5 * width + 0.7) ** 2 + (height + 1.5) ** 2)
+        centre = np.stack((x, y, np.zeros_like(x)), axis=1) @ rot.T + offset
+        depth = centre[:, 2]
+        keep &= depth + radius >= cam.near_m
+        keep &= (np.abs(centre[:, 0]) - cam.tan_x * depth) <= radius * math.hypot(1.0, cam.tan_x)
+        keep &= (np.abs(centre[:, 1]) - cam.tan_y * depth) <= radius * math.hypot(1.0, cam.tan_y)
+        index = np.flatnonzero(keep)
+        return index[np.lexsort((index, -d2[index]))], x, y, height  # far to near, ties in actor order
 
-        lamps = [(i, *self._lamp_state(body.lamps[i].role, actor, flash)) for i in range(len(body.lamps))]
-        lamps = [(i, rgb_, lit_) for i, rgb_, lit_ in lamps if rgb_ is not None and seen[body.lamp_face[i]]]
-        if lamps:
-            index = np.array([i for i, _, _ in lamps])
-            emissive = np.array([e for _, _, e in lamps])
-            lamp_rgb = np.array([colour for _, colour, _ in lamps], dtype=np.float64)
-            veil = 0.6 * haze
-            lit = (1.0 - veil) * lamp_rgb + veil * self._lamp_haze
-            lamp_rgb = np.where(emissive[:, None], lit, lamp_rgb * gain + add)
-            quads = body.lamp_quads[index]
-            if look.reflective and emissive.any():  # lit lamps streak down a wet road
-                streaks = quads[emissive] * _MIRROR
-                z0, z1 = quads[emissive, 0, 2], quads[emissive, 2, 2]
-                streaks[:, 2:, 2] = -(z1 + 2.5 * (z1 - z0) + 0.4)[:, None]
-                parts.append(streaks)
-                rgb.append(lamp_rgb[emissive] * 0.45 + np.array(look.surface) * gain * 0.55)
-                kinds += [_PLAIN] * len(streaks)
-            parts.append(quads)
-            rgb.append(lamp_rgb)
-            kinds += [_LAMP if e else _DULL_LAMP for e in emissive]
-        return np.concatenate(parts), np.concatenate(rgb), kinds
+    def _template(self, body: Body) -> _Template:
+        """The candidate polygons of one body model under this look (built once per body)."""
+        found = self._templates.get(id(body))
+        if found is None or found[0] is not body:
+            found = (body, _Template(body, self.look, self._lamp_haze))
+            self._templates[id(body)] = found
+        return found[1]
 
-    def _lamp_state(self, role: str, actor: VehicleState, flash: bool) -> tuple[tuple[int, int, int] | None, bool]:
-        """(colour, emissive) of a lamp; colour None = not drawn."""
-        look = self.look
-        if role == "brake":
-            if actor.brake_light:
-                return LIT_RGB["brake"], True
-            return (LIT_RGB["tail"], True) if look.lights_on else (UNLIT_RGB["brake"], False)
-        if role == "cbrake":
-            return (LIT_RGB["cbrake"], True) if actor.brake_light else (None, False)
-        if role in ("ind_left", "ind_right"):
-            side = "left" if role == "ind_left" else "right"
-            if flash and actor.indicator in (side, "hazard"):
-                return LIT_RGB["ind"], True
-            return UNLIT_RGB["ind"], False
-        return (LIT_RGB["head"], True) if look.lights_on else (UNLIT_RGB["head"], False)
-
-    def _paint_objects(self, img: np.ndarray, polys: np.ndarray, colours: np.ndarray, kinds: list[int]) -> None:
+    def _paint_objects(self, img: np.ndarray, polys: np.ndarray, colours: np.ndarray, kinds: np.ndarray) -> None:
         """Fill road users' polygons (camera coordinates, draw order). Lamps narrower than 1.5 px become a dot when
         lit (and vanish when dark), so a far brake light is never lost; lit lamps glow at night and in fog."""
         glow = self.look.ambient < 0.7 or self.look.visibility_m < 200.0
         pix, valid, clipped = self.camera.pixels(polys, SHIFT)
         centres = pix.mean(axis=1) / _SCALE
-        small = np.ptp(pix, axis=1).max(axis=1) < 1.5 * _SCALE
+        small = ((pix.max(axis=1) - pix.min(axis=1)).max(axis=1) < 1.5 * _SCALE).tolist()
+        dots = np.rint(centres).astype(np.int64).tolist()
+        probe = np.clip(centres, 0, (self.width - 1, self.height - 1)).astype(np.int64).tolist()  # where a halo blends
+        lamps = kinds == _LAMP
+        halos = {}
+        if glow and lamps.any():
+            at = np.flatnonzero(lamps)
+            mid = centres[at, None, :] * _SCALE
+            halos = dict(zip(at.tolist(), np.rint(mid + 1.9 * (pix[at] - mid)).astype(np.int32)))
         rgb = colours.tolist()
+        kinds_ = kinds.tolist()
+        radius = 1 if glow else 0
         for i in np.flatnonzero(valid).tolist():
-            kind = kinds[i]
+            kind = kinds_[i]
             poly = clipped.get(i)
             if poly is None:
                 poly = pix[i]
                 if kind != _PLAIN and small[i]:
                     if kind == _LAMP:
-                        x, y = (int(v) for v in np.rint(centres[i]))
-                        cv2.circle(img, (x, y), 1 if glow else 0, rgb[i], -1)
+                        cv2.circle(img, tuple(dots[i]), radius, rgb[i], -1)
                     continue
                 if kind == _LAMP and glow:
-                    cx = int(np.clip(centres[i, 0], 0, self.width - 1))
-                    cy = int(np.clip(centres[i, 1], 0, self.height - 1))
-                    halo_rgb = (0.5 * colours[i] + 0.5 * img[cy, cx]).tolist()
-                    halo = np.rint(centres[i] * _SCALE + 1.9 * (poly - centres[i] * _SCALE)).astype(np.int32)
-                    cv2.fillConvexPoly(img, halo, halo_rgb, cv2.LINE_8, SHIFT)
+                    cx, cy = probe[i]
+                    under = img[cy, cx].tolist()
+                    halo_rgb = [0.5 * a + 0.5 * b for a, b in zip(rgb[i], under)]
+                    cv2.fillConvexPoly(img, halos[i], halo_rgb, cv2.LINE_8, SHIFT)
             cv2.fillConvexPoly(img, poly, rgb[i], cv2.LINE_8, SHIFT)
 
-    def _draw_street_lights(self, img: np.ndarray, pose: Pose) -> None:
-        """Poles within range ahead, with their lamps, as billboards facing the camera, far to near, in one batch.
-
-        They stand beyond the shoulder, so they are drawn before (behind) all road users; a pole that should hide
-        part of a vehicle farther away near the road edge does not.
-        """
+    def _poles_in_view(self, pose: Pose) -> np.ndarray:
+        """Street-light poles within range ahead ``(M, 2)`` [m], far to near."""
         poles = self.mesh.poles
         if not len(poles):
-            return
+            return poles
         c, s = math.cos(pose.heading_rad), math.sin(pose.heading_rad)
         dx, dy = poles[:, 0] - pose.x_m, poles[:, 1] - pose.y_m
         d2 = dx * dx + dy * dy
         pick = np.flatnonzero((d2 <= self.camera.far_m**2) & (dx * c + dy * s > 0.0))
-        if not len(pick):
-            return
-        pick = pick[np.argsort(-d2[pick], kind="stable")]
-        x, y = poles[pick, 0], poles[pick, 1]
+        return poles[pick[np.argsort(-d2[pick], kind="stable")]]
+
+    def _draw_street_lights(self, img: np.ndarray, pose: Pose, poles: np.ndarray, shade: tuple) -> None:
+        """Poles (far to near) with their lamps, as billboards facing the camera, in one batch; ``shade`` is
+        :meth:`_shade` at their mid-height.
+
+        They stand beyond the shoulder, so they are drawn before (behind) all road users; a pole that should hide
+        part of a vehicle farther away near the road edge does not.
+        """
+        x, y = poles[:, 0], poles[:, 1]
         top = STREET_LIGHT_HEIGHT_M
-        gain, add, haze = self._shade(pose, x, y, np.full(len(pick), top / 2))
+        gain, add, haze = shade
         pole_rgb = np.array(POLE_RGB) * gain[:, None] + add
         lamp_rgb = (1.0 - 0.6 * haze[:, None]) * np.array(LIT_RGB["street"]) + 0.6 * haze[:, None] * self._lamp_haze
-        pole = self._billboards(pose, x, y, 0.12, 0.0, top)
-        lamp = self._billboards(pose, x, y, 0.4, top - 0.3, top)
-        polys = np.stack((pole, lamp), 1)
+        polys = self._billboards(pose, x, y, np.array((0.12, 0.4)), np.array((0.0, top - 0.3)), np.array((top, top)))
         colours = np.stack((pole_rgb, lamp_rgb), 1).clip(0, 255)
-        self._paint(img, polys.reshape(-1, 4, 3), colours.reshape(-1, 3).tolist(), range(2 * len(pick)))
+        self._paint(img, polys.reshape(-1, 4, 3), colours.reshape(-1, 3).tolist())
 
     def _billboards(
-        self, pose: Pose, x_m: np.ndarray, y_m: np.ndarray, half_m: float, z0_m: float, z1_m: float
+        self, pose: Pose, x_m: np.ndarray, y_m: np.ndarray, half_m: np.ndarray, z0_m: np.ndarray, z1_m: np.ndarray
     ) -> np.ndarray:
-        """Camera coordinates ``(N, 4, 3)`` of upright rectangles at (x, y), ``2 * half_m`` wide across the view,
-        from z0 to z1 [m]."""
+        """Camera coordinates ``(N, M, 4, 3)`` of upright rectangles at (x, y) ``(N,)``, ``2 * half_m`` wide across
+        the view, from z0 to z1 [m] ``(M,)`` each."""
+        side = np.array((-1.0, 1.0, 1.0, -1.0))
         ox, oy = -math.sin(pose.heading_rad) * half_m, math.cos(pose.heading_rad) * half_m
-        xs = np.stack((x_m - ox, x_m + ox, x_m + ox, x_m - ox), 1)
-        ys = np.stack((y_m - oy, y_m + oy, y_m + oy, y_m - oy), 1)
-        zs = np.broadcast_to(np.array((z0_m, z0_m, z1_m, z1_m)), xs.shape)
-        return self.camera.to_camera(pose, xs, ys, zs)
+        world = np.empty((len(x_m), len(half_m), 4, 3))
+        world[..., 0] = x_m[:, None, None] + ox[:, None] * side
+        world[..., 1] = y_m[:, None, None] + oy[:, None] * side
+        world[..., 2] = np.stack((z0_m, z0_m, z1_m, z1_m), -1)
+        rot, offset = self.camera.world_to_camera(pose)
+        return (world.reshape(-1, 3) @ rot.T + offset).reshape(world.shape)
 
     # ------------------------------------------------------------------ overlays
 
     def _draw_rain(self, img: np.ndarray, rng: np.random.Generator) -> None:
         """Slanted streaks, lighter than the scene, lit by ambient light."""
         count = max(8, self.width * self.height // 450)
-        start = rng.uniform((0.0, 0.0), (self.width, self.height), size=(count, 2))
+        start = rng.random((count, 2)) * self._rain_span  # the draws of rng.uniform((0, 0), (width, height))
         length = rng.uniform(0.03, 0.09, size=count) * self.height
-        end = start + np.stack((0.18 * length, length), axis=1)
-        lines = np.round(np.stack((start, end), axis=1)).astype(np.int32)
-        level = max(self.look.ambient, 0.35)
-        colour = tuple(float(v) for v in (np.array((200.0, 205.0, 215.0)) * level))
-        cv2.polylines(img, list(lines), False, colour, 1, cv2.LINE_8)
+        end = start + length[:, None] * _RAIN_SLANT
+        lines = np.rint(np.stack((start, end), axis=1)).astype(np.int32)
+        cv2.polylines(img, lines, False, self._rain_rgb, 1, cv2.LINE_8)  # one (count, 2, 2) array: no per-line objects
 
     def _draw_snow(self, img: np.ndarray, rng: np.random.Generator) -> None:
         """Flakes as 1-px dots, a third of them 2×2 (nearer)."""
@@ -461,7 +571,7 @@ class Dashcam:
         for dx, dy in ((1, 0), (0, 1), (1, 1)):
             img[ys[big] + dy, xs[big] + dx] = colour.astype(np.uint8)
 
-    def _sensor(self, img: np.ndarray, step: int, rng: np.random.Generator) -> np.ndarray:
+    def _sensor(self, img: np.ndarray, step: int, rng: np.random.Generator | None) -> np.ndarray:
         """Motion blur (blend of the previous frame, only across consecutive steps) and Gaussian sensor noise."""
         cfg = self.config
         if cfg.motion_blur > 0.0:
@@ -469,6 +579,8 @@ class Dashcam:
                 img = cv2.addWeighted(img, 1.0 - cfg.motion_blur, self._prev, cfg.motion_blur, 0.0)
             self._prev, self._prev_step = img, step
         if cfg.noise_std > 0.0:
-            noise = rng.standard_normal(img.shape, dtype=np.float32) * np.float32(cfg.noise_std)
-            img = np.clip(img.astype(np.float32) + noise, 0, 255).astype(np.uint8)
+            noise = rng.standard_normal(img.shape, dtype=np.float32)  # in place: one float frame, no temporaries
+            noise *= np.float32(cfg.noise_std)
+            noise += img
+            img = np.clip(noise, 0, 255, out=noise).astype(np.uint8)
         return img

@@ -31,6 +31,11 @@ Example:
 
   testbed run scenarios/ccr.yaml --policy driver:reaction_s=1.5 --anticipator noisy-oracle:shift_s=0.3 --out out/new --workers 2
 
+Every warning onset produces an alert (--alerts template, the default, is offline and deterministic; llm asks an
+OpenAI-compatible endpoint and falls back to template; none switches alerts off): urgency, message and the
+legality check of its recommendations, stored in results.json, the step log and the report. Every episode is
+archived (anonymised accident / near-miss reports) in OUT/archive.sqlite unless --no-archive.
+
 Exit codes: 0 all passed, 1 failures or errors, 2 usage or input errors.
 """
 
@@ -88,11 +93,23 @@ def run_command(
     cache: Path = typer.Option(DEFAULT_CACHE, "--cache", help="Baseline cache folder."),
     no_cache: bool = typer.Option(False, "--no-cache", help="Always re-simulate baselines."),
     report: bool = typer.Option(True, "--report/--no-report", help="Write report.html."),
+    alerts: str = typer.Option("template", "--alerts", help="Alert every warning: template | llm | none."),
+    alert_rules: Path = typer.Option(None, "--alert-rules", help="Legality rule base YAML (default: the bundled one)."),
+    alert_llm_url: str = typer.Option(None, "--alert-llm-url",
+                                      help="OpenAI-compatible endpoint, e.g. http://127.0.0.1:8000/v1."),
+    alert_llm_model: str = typer.Option(None, "--alert-llm-model", help="Model name of the llm backend."),
+    alert_timeout: float = typer.Option(2.0, "--alert-timeout", help="llm timeout [s]; falls back to template."),
+    alert_llm_key_env: str = typer.Option(None, "--alert-llm-key-env", help="Env var holding the API key."),
+    archive: Path = typer.Option(None, "--archive", help="SQLite accident archive (default OUT/archive.sqlite)."),
+    no_archive: bool = typer.Option(False, "--no-archive", help="Do not archive the run's episodes."),
 ) -> None:
     from envs.suite import load_suites
     from testbed.junit import write_junit
     from testbed.report import build_report
     from testbed.runner import RunConfig, plan_episodes, run_suites, validate
+
+    from envs.errors import InputError
+    from testbed.scoring import nhtsa_fcw
 
     console = Console(stderr=True)
     loaded = load_suites([str(p) for p in suites])
@@ -100,7 +117,16 @@ def run_command(
                        cache_dir=None if no_cache else cache)
     jobs = plan_episodes(loaded, seed)
     validate(jobs, config)  # bad specs or frame rates: exit 2 before anything starts
+    backend = None if alerts.strip().lower() in ("none", "off", "") else alerts.strip().lower()
+    if backend not in (None, "template", "llm"):
+        raise InputError(f"unknown alert backend {alerts!r}; expected template, llm or none", file="--alerts")
+    observers = _observers(loaded, out, backend, alert_rules, alert_llm_url, alert_llm_model, alert_timeout,
+                           alert_llm_key_env, None if no_archive else (archive or out / "archive.sqlite"),
+                           f"{policy}@{anticipator}")
     total = len(jobs)
+    trials = {(s.suite, s.id): s.trials for suite in loaded for s in suite.scenarios if s.expect.nhtsa_fcw}
+    expects = {(s.suite, s.id): s.expect for suite in loaded for s in suite.scenarios if s.expect.nhtsa_fcw}
+    fcw_done: dict[tuple[str, str], list[dict]] = {}
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                TimeRemainingColumn(), TextColumn("[red]{task.fields[failed]} failed"))
     with Progress(*columns, console=console, transient=False) as bar:
@@ -108,11 +134,18 @@ def run_command(
 
         def on_result(result: dict) -> None:
             failed = bar.tasks[task].fields["failed"] + (0 if result.get("passed") else 1)
+            key = (result.get("suite"), result.get("scenario_id"))
+            if key in trials:  # an NHTSA FCW verdict fails once all its trials are in: count it with the failures
+                fcw_done.setdefault(key, []).append(result)
+                if len(fcw_done[key]) == trials[key]:
+                    [verdict] = nhtsa_fcw(fcw_done[key], {key: expects[key]})
+                    failed += 0 if verdict["passed"] else 1
             bar.update(task, advance=1, failed=failed)
             if result.get("status") == "error":
                 bar.console.print(f"[yellow]error[/] {result['episode_id']}: {result['error']}")
 
-        doc = run_suites(loaded, config, out, workers=workers, resume=resume, on_result=on_result)
+        doc = run_suites(loaded, config, out, workers=workers, resume=resume, observers=observers,
+                         on_result=on_result, identity={"alerts": backend})
     write_junit(doc, out / "junit.xml")
     if report:
         with Progress(*columns[:5], console=console, transient=True) as bar:
@@ -123,8 +156,29 @@ def run_command(
     for v in doc["summary"]["nhtsa_fcw"]:
         console.print(f"NHTSA FCW {v['suite']}/{v['scenario_id']}: TTC >= {v['ttc_s']:g} s in {v['met']}/{v['trials']} "
                       f"trials (need {v['required']}): " + ("[green]pass[/]" if v["passed"] else "[red]fail[/]"))
-    console.print(f"wrote {out / 'results.json'}, {out / 'junit.xml'}" + (f", {out / 'report.html'}" if report else ""))
+    console.print(f"wrote {out / 'results.json'}, {out / 'junit.xml'}" + (f", {out / 'report.html'}" if report else "")
+                  + ("" if no_archive else f", {archive or out / 'archive.sqlite'}"))
     raise typer.Exit(0 if overall["all_passed"] else 1)
+
+
+def _observers(loaded: list, out: Path, backend: str | None, rules: Path | None, llm_url: str | None,
+               llm_model: str | None, timeout_s: float, key_env: str | None, archive: Path | None,
+               run_policy: str) -> list:
+    """The run's observers: alerts first (the archive stores each warning's alert with its report), then the
+    archive. Both validate their options here, before any episode runs (bad ones exit 2)."""
+    observers = []
+    if backend is not None:
+        from testbed.alerts.observer import AlertObserver, roads_of
+
+        observers.append(AlertObserver(backend, rules_path=None if rules is None else str(rules), llm_url=llm_url,
+                                       llm_model=llm_model, timeout_s=timeout_s, api_key_env=key_env,
+                                       roads=roads_of(loaded)))
+    if archive is not None:
+        from testbed.archive.observer import ArchiveObserver, conditions_of
+
+        Path(archive).parent.mkdir(parents=True, exist_ok=True)
+        observers.append(ArchiveObserver(archive, run_policy, conditions=conditions_of(loaded)))
+    return observers
 
 
 def compare_command(
