@@ -34,6 +34,8 @@ from testbed.results import atomic_write, file_stem, load_results, read_episode_
 
 TTC_PLOT_MAX_S = 10.0
 MAX_EMBEDDED_VIDEO_BYTES = 8 * 2**20
+POOL_MIN_EPISODES = 60
+"""Fewer episodes are drawn in-process: a spawned worker needs seconds to import matplotlib, ~40 episodes' worth."""
 
 _CSS = """
 body{font-family:system-ui,-apple-system,Segoe UI,Roboto,sans-serif;margin:1.5em auto;max-width:1200px;color:#222}
@@ -325,7 +327,7 @@ def _alerts_table(alerts: list[Mapping[str, Any]]) -> str:
 
 
 def _pngs(out: Path, episodes: list[dict], workers: int, progress: Callable[[], None] | None) -> Iterator[bytes | None]:
-    if workers <= 1 or len(episodes) < 2:
+    if workers <= 1 or len(episodes) < POOL_MIN_EPISODES:
         for e in episodes:
             yield episode_png(out, e)
             if progress:
@@ -394,7 +396,7 @@ def build_report(out: Path, progress: Callable[[], None] | None = None, workers:
                         rows, classes))
     if episodes:
         parts.append("<h2>Episode plots</h2>")
-        parts.append(f'<p><img alt="key of the plots" src="data:image/png;base64,{base64.b64encode(legend_png()).decode()}">'
+        parts.append(f'<p><img alt="key to the episode plots" class="key" src="data:image/png;base64,{base64.b64encode(legend_png()).decode()}">'
                      f"<br><span class='muted'>TTC clipped at {TTC_PLOT_MAX_S:g} s; crosses on the time axis mark "
                      "contact.</span></p>")
     for e, png in zip(episodes, _pngs(out, episodes, workers, progress)):

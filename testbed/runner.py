@@ -157,11 +157,12 @@ def _job_driver(job: EpisodeJob, config: RunConfig):
     spec = episode_driver(job, config)
     if spec is None:
         return None
-    if config.driver:
-        return _component("driver", spec, make_driver)
     try:
         return _component("driver", spec, make_driver)
-    except InputError as err:  # re-addressed to where the user wrote the driver; the model file stays named
+    except InputError as err:
+        if config.driver:  # --driver: already addressed to the option
+            raise
+        # re-addressed to where the user wrote the driver; the model file stays named
         where = f" ({err.file})" if err.file and err.file != "--driver" else ""
         raise InputError(f"{err.reason}{where}", file=job.source or job.scenario.suite,
                          field=f"{job.scenario.id}.ego.driver") from None
@@ -174,9 +175,16 @@ def _driver_key(spec: str | None) -> str | None:
         return None
     model = Path(spec[len("sb3:"):].partition(",")[0])
     try:
-        return f"{spec}#{hashlib.sha256(model.read_bytes()).hexdigest()[:16]}"
+        st = model.stat()
+        stamp = (str(model), st.st_mtime_ns, st.st_size)
+        if stamp not in _DIGESTS:
+            _DIGESTS[stamp] = hashlib.sha256(model.read_bytes()).hexdigest()[:16]
+        return f"{spec}#{_DIGESTS[stamp]}"
     except OSError:
         return spec
+
+
+_DIGESTS: dict[tuple[str, int, int], str] = {}
 
 
 # --------------------------------------------------------------------------------------------- the loop

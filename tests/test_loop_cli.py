@@ -83,7 +83,8 @@ def test_run_writes_all_outputs_and_exit_codes(tmp_path, capsys):
         header = fh.readline().strip().split(",")
     assert {"time_s", "ego_speed_ms", "gap_m", "ttc_s", "probability", "warning", "brake_demand_ms2"} <= set(header)
     html = (out / "report.html").read_text()
-    assert html.count("data:image/png;base64,") == 6 and "mini/ccrs-50" in html and "FAILURES" in html
+    assert html.count('plots" src="data:image/png;base64,') == 6 and "mini/ccrs-50" in html and "FAILURES" in html
+    assert html.count("data:image/png;base64,") == 7  # and the plots' key, drawn once
 
     assert main(["run", str(suite), "--policy", "ttc-aeb:ttc_s=3", "--out", str(tmp_path / "ok"), "--no-cache",
                  "--no-report"]) == 0

@@ -25,7 +25,7 @@ def test_hash_ignores_comments_and_location_but_not_settings(tmp_path):
     same = tmp_path / "same.yaml"
     same.write_text("# another comment\n" + text)
     changed = tmp_path / "changed.yaml"
-    changed.write_text(text.replace("epochs: 30", "epochs: 29"))
+    changed.write_text(text.replace("  window: 50", "  window: 49"))
     base = load_recipe(DEFAULT).sha256()
     assert load_recipe(same).sha256() == base
     assert load_recipe(changed).sha256() != base
@@ -33,10 +33,10 @@ def test_hash_ignores_comments_and_location_but_not_settings(tmp_path):
 
 def test_bad_recipe_names_file_and_field(tmp_path):
     bad = tmp_path / "bad.yaml"
-    bad.write_text(DEFAULT.read_text().replace("  epochs: 30", "  epochz: 30"))
+    bad.write_text(DEFAULT.read_text().replace("  window: 50", "  windoww: 50"))
     with pytest.raises(InputError) as err:
         load_recipe(bad)
-    assert str(err.value).startswith(f"{bad}: train.epochz:")
+    assert str(err.value).startswith(f"{bad}: train.windoww:")
     with pytest.raises(InputError, match="needs a 'test' split"):
         nosplit = tmp_path / "nosplit.yaml"
         nosplit.write_text(DEFAULT.read_text().replace("    test: {", "    held: {"))

@@ -13,14 +13,14 @@ data:
     train: {suites: [scenarios/train/], episodes: 900, seed: 0}
     test: {suites: [scenarios/test/], episodes: 300, seed: 500000}
 pretrain:
-  frames_per_clip: 8
-  epochs: 4
+  frames_per_clip: 16
+  epochs: 8
   batch_size: 64
   lr: 0.002
   seed: 0
 train:
   text_encoder: minilm
-  epochs: 30
+  epochs: 24
   batch_size: 10
   lr: 0.001
   threshold_lr: 0.1
