@@ -249,7 +249,7 @@ def render(out: Path, target: Path) -> str:
         for name, r in p["at_threshold"].items():
             lines.append(f"| {name} | {r['threshold']:.3f} | {_pct(r['recall'])} | {_pct(r['false_alarm_rate'])} | "
                          f"{_f(r['mean_lead_s'], 2)} |")
-        lines += ["", "simcnn pretraining (validation frames; accuracy for flags, MAE for values, beside the best constant "
+        lines += ["", "simcnn pretraining (validation frames; balanced accuracy for flags, MAE for values, beside the best constant "
                   "guess):", "", "| target | encoder | constant |", "|---|---|---|"]
         for k, v in p["pretrain"]["val"].items():
             lines.append(f"| {k} | {_f(v)} | {_f(p['pretrain']['chance'][k])} |")

@@ -172,3 +172,11 @@ def test_pretraining_writes_weights_the_encoder_loads(generated, tmp_path):
     enc = SimCNNEncoder(out)
     assert enc.encode(np.zeros((2, 32, 32, 3), np.uint8)).shape == (2, 1024)
     assert not torch.equal(enc.state_dict()["body.0.weight"], SimCNNEncoder(seed=0).state_dict()["body.0.weight"])
+
+
+def test_rollout_key_ignores_names_but_not_physics():
+    from testbed.clips import rollout_key
+
+    sc = tiny_suite().scenarios[0]
+    assert rollout_key(sc.model_copy(update={"id": "renamed", "description": "x", "params": {"a": 1}})) == rollout_key(sc)
+    assert rollout_key(sc.model_copy(update={"duration_s": 7.0})) != rollout_key(sc)

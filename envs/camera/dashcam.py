@@ -5,7 +5,10 @@ surfaces, street-light pools, markings) in layer order, a per-pixel light/haze m
 the ground seen through a pitched, roll-free camera depends on the pixel only), then road users as shaded boxes from
 far to near with their lamps, then precipitation, motion blur and sensor noise. Static geometry is prepared once per
 episode; :meth:`Dashcam.render` reads only the :class:`~envs.truth.StepTruth` and never touches the simulation.
-The cost is mostly Python per drawn polygon, so everything per-vertex is vectorised with numpy.
+The cost is mostly Python and numpy call overhead per drawn polygon, not pixels, so: everything per-vertex is
+vectorised; the rows above the horizon are lit once per episode; each body model's candidate polygons (mirror images,
+shadow, faces, lamp streaks, lamps) are laid out once per episode, and per frame one batch of array operations per
+body model picks, orders and colours them for all its actors; road users wholly outside the frustum are culled first.
 """
 
 from __future__ import annotations
@@ -394,9 +397,10 @@ class Dashcam:
         lights = len(poles)
         if not lights and not len(index):
             return
-        top = np.full(lights, STREET_LIGHT_HEIGHT_M / 2)  # one shading batch for street lights and road users
+        # one shading batch for the street lights (at mid-height) and the road users
+        mid = np.concatenate((np.full(lights, STREET_LIGHT_HEIGHT_M / 2), 0.5 * height[index]))
         gain, add, haze = self._shade(pose, np.concatenate((poles[:, 0], x[index])),
-                                      np.concatenate((poles[:, 1], y[index])), np.concatenate((top, 0.5 * height[index])))
+                                      np.concatenate((poles[:, 1], y[index])), mid)
         if lights:
             self._draw_street_lights(img, pose, poles, (gain[:lights], add[:lights], haze[:lights]))
         if not len(index):
