@@ -9,6 +9,8 @@ import numpy as np
 import pytest
 import torch
 
+from model_support import write_paper_split
+
 from envs.errors import InputError
 from model.checkpoint import load_checkpoint, read_metadata
 from model.dual_branch import DualBranchConfig, DualBranchModel
@@ -23,15 +25,7 @@ PER_TYPE = ("non_accident", "accident", "accident:rear_end", "accident:side_swip
 
 
 def _write_split(folder, n, seed):
-    """Positives (every 3rd) ramp feature 0 up from frame 4 toward their accident at frame 12."""
-    rng = np.random.default_rng(seed)
-    folder.mkdir(parents=True)
-    for i in range(n):
-        label = int(i % 3 == 0)
-        x = rng.normal(size=(T, D)).astype(np.float32)
-        if label:
-            x[:, 0] += np.clip((np.arange(T) - 4) / 4, 0, None) * 2
-        np.savez(folder / f"v{i:03d}.npz", ffeat=x, label=np.array(label), toa=np.array(12 if label else T + 1))
+    write_paper_split(folder, n, seed, frames=T, dim=D, onset=4, toa=12)
 
 
 def _bank(names, dim=E, encoder="test-vectors", seed=2):

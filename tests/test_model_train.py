@@ -7,6 +7,8 @@ import numpy as np
 import pytest
 import torch
 
+from model_support import write_paper_split
+
 from envs.errors import InputError
 from envs.truth import Conditions, EpisodeInfo, StepTruth, VehicleState
 from model.checkpoint import load_checkpoint, read_metadata, save_checkpoint
@@ -22,15 +24,7 @@ T, D = 20, 16
 
 
 def _write_split(folder, n, seed):
-    """Paper-format clips: positives (every 3rd) ramp feature 0 up from frame 5 toward their accident at 15."""
-    rng = np.random.default_rng(seed)
-    folder.mkdir(parents=True)
-    for i in range(n):
-        label = int(i % 3 == 0)
-        x = rng.normal(size=(T, D)).astype(np.float32)
-        if label:
-            x[:, 0] += np.clip((np.arange(T) - 5) / 5, 0, None) * 2
-        np.savez(folder / f"v{i:03d}.npz", ffeat=x, label=np.array(label), toa=np.array(15 if label else T + 1))
+    write_paper_split(folder, n, seed, frames=T, dim=D, onset=5, toa=15)
 
 
 @pytest.fixture(scope="module")
