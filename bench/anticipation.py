@@ -6,8 +6,8 @@ Stages (each writes ``OUT/<stage>.json``; ``report`` renders every JSON present 
   AP, mTTA, TTA@R80, P@R80 in the ``ustring``, ``paper`` and ``seconds`` modes, plus the video-level recall and
   false-alarm rate at the learned threshold and at a fixed 0.5.
 * ``closed`` — closed loop on the demo suite and on the whole catalogue (``scenarios/*.yaml`` except the demo
-  suite): the model with ``warning-aeb``, the reference ``ttc-aeb`` (perfect state) and ``none`` (the model's
-  warnings without braking); avoidance, false-warning rate, warning lead (mean, p10), NCAP points, per family.
+  suite): the model with ``warning-aeb``, the reference ``ttc-aeb`` (perfect state) and, on the demo suite, ``none``
+  (the model's warnings without braking); avoidance, false-warning rate, warning lead (mean, p10), NCAP points.
 * ``threshold`` — ablation: the demo suite closed loop with a fixed 0.5 threshold instead of the learned one.
 * ``window`` / ``text`` — ablations retrained on the recipe's features: attention window W = 20 instead of the
   recipe's, and the text branch off (the MIL term on the text similarities dropped from the loss; the visual
@@ -100,8 +100,10 @@ def _run(suites, policy: str, anticipator: str, out: Path, workers: int) -> dict
     t0 = time.perf_counter()
     doc = run_suites(suites, config, out, workers=workers)
     return {"summary": doc["summary"], "seconds": time.perf_counter() - t0,
-            "episodes": [{k: e.get(k) for k in ("episode_id", "family", "status", "collision", "warning_lead_s",
-                                                 "false_warning", "first_warning_time_s", "ttc_at_warning_s")}
+            "episodes": [{**{k: e.get(k) for k in ("episode_id", "family", "status", "collision", "warning_lead_s",
+                                                    "false_warning", "first_warning_time_s", "ttc_at_warning_s",
+                                                    "ncap_points")},
+                          "baseline_collision": (e.get("baseline") or {}).get("collision")}
                          for e in doc["episodes"]]}
 
 
@@ -118,10 +120,10 @@ def stage_closed(out: Path, workers: int) -> dict:
     model = f"model:{CKPT}"
     runs = {"model": ("warning-aeb", model), "ttc-aeb": ("ttc-aeb", "ttc-oracle"), "none": ("none", model)}
     result = {}
-    for which in ("demo", "catalogue"):
+    for which in ("demo", "catalogue"):  # the catalogue without `none`: its open-loop warnings are in the demo rows
         suites = _suites(which)
         result[which] = {name: _run(suites, pol, ant, out / "runs" / which / name, workers)
-                         for name, (pol, ant) in runs.items()}
+                         for name, (pol, ant) in runs.items() if which == "demo" or name != "none"}
     return result
 
 
@@ -180,36 +182,26 @@ def _pct(v) -> str:
 
 
 def _family_rows(runs: dict, families: list[str]) -> list[str]:
+    """Per family and run, from the episode lists: crash families ``avoided/crashes · lead mean / p10``,
+    look-alikes ``false warnings/episodes``."""
     rows = []
     for fam in families:
         cells = []
-        for name, run in runs.items():
-            groups = {}
-            for suite in run["summary"]["suites"].values():
-                if fam in suite["families"]:
-                    groups = suite["families"][fam] if not groups else _merge(groups, suite["families"][fam])
-            if not groups:
-                cells.append("–")
-                continue
-            lead = groups["warning_lead_s"]
-            if groups["baseline_collisions"]:
-                cells.append(f"{groups['avoided']}/{groups['baseline_collisions']} · {_f(lead['mean'], 2)} / "
-                             f"{_f(lead['p10'], 2)} s")
-            else:
-                cells.append(f"{groups['false_warnings']}/{groups['baseline_safe']} false")
+        for run in runs.values():
+            eps = [e for e in run["episodes"] if e["family"] == fam and e["status"] == "ok"]
+            crashes = [e for e in eps if e["baseline_collision"]]
+            safe = [e for e in eps if not e["baseline_collision"]]
+            parts = []
+            if crashes:
+                leads = [e["warning_lead_s"] for e in crashes if e["warning_lead_s"] is not None]
+                mean = float(np.mean(leads)) if leads else None
+                p10 = float(np.percentile(leads, 10)) if leads else None
+                parts.append(f"{sum(not e['collision'] for e in crashes)}/{len(crashes)} · {_f(mean, 2)} / {_f(p10, 2)} s")
+            if safe:
+                parts.append(f"{sum(bool(e['false_warning']) for e in safe)}/{len(safe)} false")
+            cells.append("; ".join(parts) or "–")
         rows.append(f"| {fam} | " + " | ".join(cells) + " |")
     return rows
-
-
-def _merge(a: dict, b: dict) -> dict:
-    """Two family summaries of the same family from different suites (counts add; lead mean weighted)."""
-    la, lb = a["warning_lead_s"], b["warning_lead_s"]
-    n = la["n"] + lb["n"]
-    mean = None if n == 0 else ((la["mean"] or 0) * la["n"] + (lb["mean"] or 0) * lb["n"]) / n
-    p10 = min(x for x in (la["p10"], lb["p10"]) if x is not None) if n else None
-    out = {k: a[k] + b[k] for k in ("avoided", "baseline_collisions", "false_warnings", "baseline_safe")}
-    out["warning_lead_s"] = {"n": n, "mean": mean, "p10": p10}
-    return out
 
 
 def _overall_rows(runs: dict) -> list[str]:
@@ -268,7 +260,7 @@ def render(out: Path, target: Path) -> str:
                       "|---|---|---|---|---|---|---|---|", *_overall_rows(runs), "",
                       "Per family (crash families: avoided · warning lead mean / p10; look-alikes: false warnings):", "",
                       "| family | " + " | ".join(runs) + " |", "|---" * (len(runs) + 1) + "|"]
-            fams = sorted({f for r in runs.values() for s in r["summary"]["suites"].values() for f in s["families"]})
+            fams = sorted({e["family"] for r in runs.values() for e in r["episodes"]})
             lines += [*_family_rows(runs, fams), ""]
         demo = parts["closed"]["demo"]
         m, t = demo["model"]["summary"]["overall"], demo["ttc-aeb"]["summary"]["overall"]

@@ -30,11 +30,8 @@ def dataset_kinds() -> list[str]:
 
 
 def _load_plugins() -> None:
-    """Kinds defined outside this package register themselves on import (``sim`` lives with the simulator clips)."""
-    try:
-        import model.datasets.sim  # noqa: F401  (optional module of the simulator-clip work)
-    except ImportError:
-        pass
+    """Import the kinds that register themselves (``sim`` imports this registry, so it cannot load at the top)."""
+    import model.datasets.sim  # noqa: F401
 
 
 def get_dataset(kind: str, path: str | Path, split: str = "train", **kw: object) -> ClipDataset:

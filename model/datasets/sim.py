@@ -9,7 +9,8 @@ Layout of a dataset root::
 
 Keys of a clip file: ``frames`` T×S×S×3 uint8 RGB (already resized to the encoder's input size), ``signals`` T×K
 float32 ground-truth signals of each frame (names in :data:`SIGNALS`, used to pretrain the frame encoder), ``label``
-(1 = the baseline rollout collided), ``toa`` (0-based frame of first contact; T + 1 for negatives), ``fps`` [Hz],
+(1 = the baseline rollout collided), ``toa`` (0-based frame of first contact; T + 1 for negatives; the simulation
+stops at contact, so the frames after ``toa`` repeat the contact frame), ``fps`` [Hz],
 ``meta`` (a JSON string: scenario, suite, family, seed, conditions, params, contact step and impact speed).
 
 With ``features`` (a tag under ``features/``, or ``"auto"`` for the only one present) items carry per-frame

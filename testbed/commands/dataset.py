@@ -198,6 +198,7 @@ def build_model_cmd(
     Console().print(result["table"])
     Console().print(f"checkpoint {result['checkpoint']}  recipe {result['recipe_sha256'][:16]}  "
                     f"data {result['data_sha256'][:16]}")
+    Console().print("stage times: " + ", ".join(f"{k} {v:.0f} s" for k, v in result["seconds"].items()))
 
 
 def register(app: typer.Typer) -> None:
