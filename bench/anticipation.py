@@ -216,11 +216,15 @@ def _overall_rows(runs: dict) -> list[str]:
     return rows
 
 
-def render(out: Path, target: Path) -> str:
+def render(out: Path, target: Path, notes: Path | None = None) -> str:
+    """Markdown of every stage JSON in ``out``, then the hand-written ``notes`` (default ``bench/RESULTS-notes.md``)."""
     parts = {s: json.loads((out / f"{s}.json").read_text()) for s in STAGES if (out / f"{s}.json").is_file()}
     lines = ["# Measured results of the shipped anticipation model", "",
              "Written by `bench/anticipation.py` from `bench/out/*.json`; every number below comes from the command "
-             "given with it, on this 2-core CPU machine shared with other jobs (wall times are indicative only).", ""]
+             "given with it, on this 2-core CPU machine shared with other jobs (wall times are indicative only).", "",
+             "Reproduce everything: `make model` (rebuilds the checkpoint from its recipe), then",
+             "`python bench/anticipation.py --stage offline --stage closed --stage threshold --stage window --stage text "
+             "--stage report`.", ""]
     if "offline" in parts:
         p = parts["offline"]
         d = p["data"]
@@ -291,6 +295,9 @@ def render(out: Path, target: Path) -> str:
             lines.append(f"| {name} | {_f(r['modes']['seconds']['ap'])} | {_f(r['modes']['seconds']['mtta'])} | "
                          f"{_f(r['modes']['ustring']['ap'])} | {_f(r['modes']['ustring']['mtta'])} | {r['seconds']:.0f} |")
         lines.append("")
+    notes = out.parent / "RESULTS-notes.md" if notes is None else notes
+    if notes.is_file():
+        lines += [notes.read_text().rstrip(), ""]
     text = "\n".join(lines)
     target.write_text(text)
     return text

@@ -1,7 +1,8 @@
 # The default regression suite of `make demo` / `testbed demo`: a representative subset of the catalogue.
 # 18 crash scenarios (three each of CCRs, CCRm, CCRb, cut-in, cut-out, crossing; their baselines collide) and
 # 9 safe look-alikes (false-alarm: their baselines end safely and a warning there is a false warning).
-# The expectation is the anticipation task itself: warn in every crash scenario, never in a look-alike.
+# The expectation is the anticipation task itself: in every crash scenario a warning at least 1 s before the
+# baseline's impact (less is below a driver's reaction time), never a warning in a look-alike.
 # Avoidance, warning lead and NCAP points are reported beside it for each policy.
 suite: demo
 description: Default regression suite — 18 crash scenarios over six families and 9 false-alarm look-alikes.
@@ -9,7 +10,7 @@ defaults:
   duration_s: 10
   road: {kind: highway, lanes: 3}
   ego: {lane: 1, speed_kmh: 50}
-  expect: {baseline: collision, warning: true}
+  expect: {baseline: collision, warning: true, warning_lead_s: {min: 1.0}}
 scenarios:
   - id: ccrs-{speed_kmh}kmh
     family: ccrs

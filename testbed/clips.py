@@ -169,7 +169,9 @@ def frame_signals(truth: StepTruth) -> np.ndarray:
 
 
 def rollout(scenario: Any, seed: int) -> tuple[Any, list[StepTruth], Any]:
-    """Baseline rollout (no intervention): (env, truths of every decision step from reset on, episode info)."""
+    """Baseline rollout (no intervention): (env, truths of every decision step from reset on, episode info).
+
+    Like :func:`envs.scenario_env.rollout`, but keeps the environment, whose road the dashcam draws."""
     from envs.scenario_env import ScenarioEnv
 
     env = ScenarioEnv(scenario)

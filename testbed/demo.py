@@ -56,11 +56,17 @@ def demo_suite(path: str | Path = DEMO_SUITE, quick: bool = False):
     return Suite(suite.suite, suite.description, suite.path, [suite.get(s) for s in QUICK_SCENARIOS])
 
 
+WARMUP_S = 1.0
+"""A warning within this long after reset reacts to the starting scene, not to a developing threat [s]."""
+
+
 def _pick_warning_episode(doc: dict) -> dict | None:
-    """The model run's crash episode with the longest warning lead (ties: suite order)."""
+    """The model run's crash episode with the longest warning lead, preferring warnings raised after ``WARMUP_S``
+    (ties: suite order)."""
     warned = [e for e in doc["episodes"] if e.get("status") == "ok" and e["baseline"]["collision"]
               and e.get("warning_lead_s") is not None]
-    return max(warned, key=lambda e: e["warning_lead_s"]) if warned else None
+    late = [e for e in warned if e["first_warning_time_s"] >= WARMUP_S]
+    return max(late or warned, key=lambda e: e["warning_lead_s"]) if warned else None
 
 
 def warning_video(suite: Any, episode: dict, run: DemoRun, path: Path) -> Path:
