@@ -46,6 +46,10 @@ from testbed.recipe import load_recipe  # noqa: E402
 RECIPE = ROOT / "model" / "recipes" / "default.yaml"
 CKPT = ROOT / "model" / "checkpoints" / "default" / "model.safetensors"
 STAGES = ("offline", "closed", "threshold", "window", "text", "report")
+RUN_FLAGS = {"model": "--policy warning-aeb --anticipator model:CKPT", "ttc-aeb": "--policy ttc-aeb",
+             "none": "--policy none --anticipator model:CKPT",
+             "model, threshold 0.5": "--policy warning-aeb:threshold=0.5 --anticipator model:CKPT"}
+"""The ``testbed run`` options of each closed-loop run (CKPT = the shipped checkpoint)."""
 
 
 def _alarm_rates(checkpoint: Path, dataset: str, thresholds: dict[str, float]) -> dict:
@@ -258,8 +262,7 @@ def render(out: Path, target: Path, notes: Path | None = None) -> str:
                 runs = {**runs, **parts["threshold"]["demo"]}
             lines += [f"## Closed loop, {title}", "",
                       f"Command: `python bench/anticipation.py --stage closed{' --stage threshold' if which == 'demo' else ''}` "
-                      "(runs `testbed run` with `--policy warning-aeb --anticipator model:CKPT`, `--policy ttc-aeb`, "
-                      "`--policy none --anticipator model:CKPT`" + (", and `--policy warning-aeb:threshold=0.5`" if which == "demo" else "") + ").", "",
+                      "(the equivalent of `testbed run` with " + ", ".join(f"`{RUN_FLAGS[name]}`" for name in runs) + ").", "",
                       "| run | episodes | avoided | false warnings | lead mean [s] | lead p10 [s] | NCAP points | wall [s] |",
                       "|---|---|---|---|---|---|---|---|", *_overall_rows(runs), "",
                       "Per family (crash families: avoided · warning lead mean / p10; look-alikes: false warnings):", "",
