@@ -49,6 +49,9 @@ class LearnedAnticipator(Anticipator):
                              file=str(path), field="encoder")
         if name == "simcnn":
             encoder: FrameEncoder = SimCNNEncoder(state_dict=ckpt.encoder_state or None)
+            # Per-frame simcnn + streaming step is a chain of tiny ops: intra-op threads only add synchronisation
+            # (an episode took 14.7 s with 2 threads vs 0.75 s with 1 on this loaded 2-core machine).
+            torch.set_num_threads(1)
         else:
             encoder = get_frame_encoder(name, vgg16_weights or None)
         if encoder.dim != ckpt.model.config.input_dim:

@@ -146,6 +146,7 @@ def run_demo(out: str | Path = Path("out/demo"), *, quick: bool = False, suite_p
     :param on_result: called with (run name, episode result) after each episode
     """
     from testbed.junit import write_junit
+    from testbed.observers import standard_observers
     from testbed.report import build_report
     from testbed.runner import RunConfig, run_suites
 
@@ -166,7 +167,10 @@ def run_demo(out: str | Path = Path("out/demo"), *, quick: bool = False, suite_p
         config = RunConfig(policy=run.policy, anticipator=run.anticipator, cache_dir=out / "baselines")
         if on_run:
             on_run(run.name, sum(s.trials for s in suite.scenarios))
-        docs[run.name] = run_suites([suite], config, out / run.name, workers=workers,
+        observers = standard_observers([suite], f"{run.policy}@{run.anticipator}", alerts="template",
+                                       archive=out / run.name / "archive.sqlite")
+        docs[run.name] = run_suites([suite], config, out / run.name, workers=workers, observers=observers,
+                                    identity={"alerts": "template"},
                                     on_result=(lambda r, n=run.name: on_result(n, r)) if on_result else None)
         write_junit(docs[run.name], out / run.name / "junit.xml")
         if report:

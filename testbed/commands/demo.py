@@ -23,8 +23,8 @@ def demo_cmd(
 
     Three runs of the suite: the model with warning-aeb (OUT/model), the reference AEB on perfect state ttc-aeb
     (OUT/ttc-aeb), and the model's warnings without braking (OUT/none). Each writes results.json, junit.xml,
-    episode logs and report.html; OUT/comparison.json holds the table printed at the end and OUT/warning.mp4 the
-    dashcam of the model's earliest warning in a crash scenario.
+    episode logs, report.html (with the alert of every warning) and archive.sqlite; OUT/comparison.json holds the
+    table printed at the end and OUT/warning.mp4 the dashcam of the model's earliest warning in a crash scenario.
 
     Example:
 

@@ -106,6 +106,7 @@ def run_command(
     from envs.suite import load_suites
     from testbed.junit import write_junit
     from testbed.report import build_report
+    from testbed.observers import standard_observers
     from testbed.runner import RunConfig, plan_episodes, run_suites, validate
 
     from envs.errors import InputError
@@ -120,9 +121,10 @@ def run_command(
     backend = None if alerts.strip().lower() in ("none", "off", "") else alerts.strip().lower()
     if backend not in (None, "template", "llm"):
         raise InputError(f"unknown alert backend {alerts!r}; expected template, llm or none", file="--alerts")
-    observers = _observers(loaded, out, backend, alert_rules, alert_llm_url, alert_llm_model, alert_timeout,
-                           alert_llm_key_env, None if no_archive else (archive or out / "archive.sqlite"),
-                           f"{policy}@{anticipator}")
+    observers = standard_observers(loaded, f"{policy}@{anticipator}", alerts=backend, rules=alert_rules,
+                                   llm_url=alert_llm_url, llm_model=alert_llm_model, timeout_s=alert_timeout,
+                                   key_env=alert_llm_key_env,
+                                   archive=None if no_archive else (archive or out / "archive.sqlite"))
     total = len(jobs)
     trials = {(s.suite, s.id): s.trials for suite in loaded for s in suite.scenarios if s.expect.nhtsa_fcw}
     expects = {(s.suite, s.id): s.expect for suite in loaded for s in suite.scenarios if s.expect.nhtsa_fcw}
@@ -159,26 +161,6 @@ def run_command(
     console.print(f"wrote {out / 'results.json'}, {out / 'junit.xml'}" + (f", {out / 'report.html'}" if report else "")
                   + ("" if no_archive else f", {archive or out / 'archive.sqlite'}"))
     raise typer.Exit(0 if overall["all_passed"] else 1)
-
-
-def _observers(loaded: list, out: Path, backend: str | None, rules: Path | None, llm_url: str | None,
-               llm_model: str | None, timeout_s: float, key_env: str | None, archive: Path | None,
-               run_policy: str) -> list:
-    """The run's observers: alerts first (the archive stores each warning's alert with its report), then the
-    archive. Both validate their options here, before any episode runs (bad ones exit 2)."""
-    observers = []
-    if backend is not None:
-        from testbed.alerts.observer import AlertObserver, roads_of
-
-        observers.append(AlertObserver(backend, rules_path=None if rules is None else str(rules), llm_url=llm_url,
-                                       llm_model=llm_model, timeout_s=timeout_s, api_key_env=key_env,
-                                       roads=roads_of(loaded)))
-    if archive is not None:
-        from testbed.archive.observer import ArchiveObserver, conditions_of
-
-        Path(archive).parent.mkdir(parents=True, exist_ok=True)
-        observers.append(ArchiveObserver(archive, run_policy, conditions=conditions_of(loaded)))
-    return observers
 
 
 def compare_command(
