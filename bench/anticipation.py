@@ -157,21 +157,8 @@ def stage_window(out: Path) -> dict:
 
 
 def stage_text(out: Path) -> dict:
-    """The text branch off: the MIL loss on the text similarities contributes nothing (its raw value is kept at 0,
-    so its learned weight cannot matter), everything else as in the recipe."""
-    from unittest import mock
-
-    import model.train as mt
-
-    real = mt.compute_losses
-
-    def without_text(model, weights, feats, lengths, labels, toas, fps, mil_k):
-        total, parts = real(model, weights, feats, lengths, labels, toas, fps, mil_k)
-        parts = torch.stack([parts[0], parts[1], parts[2] * 0.0])
-        return weights(parts), parts
-
-    with mock.patch.object(mt, "compute_losses", without_text):
-        return {"text off": _retrain(out, "text-off")}
+    """The text branch off (``TrainConfig.text_loss=False``: no MIL loss), everything else as in the recipe."""
+    return {"text off": _retrain(out, "text-off", text_loss=False)}
 
 
 # -------------------------------------------------------------------------------------------------- report

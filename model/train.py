@@ -49,6 +49,8 @@ class TrainConfig:
     :param cache_dir: text-bank cache folder
     :param encoder_weights: weights file of the frame encoder the features came from (simcnn), shipped in the checkpoint
     :param limit: use only the first N clips of the split (quick runs)
+    :param text_loss: train with the text branch's MIL loss; False is the paper's "text branch removed" ablation
+        (the similarities then get no training signal and the classifier learns from L_ce and L_t alone)
     :param resume_from: parent checkpoint to continue training from (its model shape overrides ``hidden_dim``,
         ``num_heads``, ``window`` and ``dropout``); ``text_bank`` then swaps in a new bank, None keeps the parent's
     """
@@ -75,6 +77,7 @@ class TrainConfig:
     window: int = 50
     dropout: float = 0.1
     mil_k: int = 20
+    text_loss: bool = True
     limit: int | None = None
     resume_from: Path | None = None
     progress: bool = True
@@ -166,13 +169,17 @@ def stratified_split(labels: np.ndarray, fraction: float, seed: int) -> tuple[np
 
 
 def compute_losses(model: DualBranchModel, weights: LearnedLossWeights, feats, lengths, labels, toas, fps: float,
-                   mil_k: int) -> tuple[torch.Tensor, torch.Tensor]:
-    """(total, the three raw losses) of one batch, one batched forward."""
+                   mil_k: int, text_loss: bool = True) -> tuple[torch.Tensor, torch.Tensor]:
+    """(total, the three raw losses) of one batch, one batched forward.
+
+    With ``text_loss`` False the MIL loss is held at 0, so neither it nor its learned weight moves the model.
+    """
     out = model(feats)
+    mil = mil_loss(out.similarities, labels, lengths, mil_k)
     parts = torch.stack([
         video_ce_loss(out.adjusted_logits, labels, toas, lengths),
         frame_time_loss(out.adjusted_logits, labels, toas, lengths, fps),
-        mil_loss(out.similarities, labels, lengths, mil_k),
+        mil if text_loss else mil * 0.0,
     ])
     return weights(parts), parts
 
@@ -328,7 +335,8 @@ def train(config: TrainConfig) -> Path:
         torch.manual_seed(config.seed)  # dropout and shuffling independent of how the parent was rebuilt
         model.eval()
         with torch.no_grad():  # the parent's state on this run's validation batch, before any step
-            start = compute_losses(model, loss_weights, *data.batch(val_idx), data.fps, config.mil_k)[1]
+            start = compute_losses(model, loss_weights, *data.batch(val_idx), data.fps, config.mil_k,
+                                   config.text_loss)[1]
         resumed.lineage.update(start_val_loss=float(start.sum()),
                                start_val_losses=dict(zip(LOSS_NAMES, start.tolist())))
     else:
@@ -359,7 +367,8 @@ def train(config: TrainConfig) -> Path:
             total, parts_sum = 0.0, torch.zeros(3)
             for b in range(n_batches):
                 feats, lengths, labels, toas = data.batch(order[b * config.batch_size:(b + 1) * config.batch_size])
-                loss, parts = compute_losses(model, loss_weights, feats, lengths, labels, toas, data.fps, config.mil_k)
+                loss, parts = compute_losses(model, loss_weights, feats, lengths, labels, toas, data.fps, config.mil_k,
+                                             config.text_loss)
                 optim.zero_grad()
                 loss.backward()
                 optim.step()
@@ -370,7 +379,7 @@ def train(config: TrainConfig) -> Path:
             with torch.no_grad():
                 feats, lengths, labels, toas = data.batch(val_idx)
                 val_loss = float(compute_losses(model, loss_weights, feats, lengths, labels, toas, data.fps,
-                                                config.mil_k)[1].sum())
+                                                config.mil_k, config.text_loss)[1].sum())
             val = score(model, data, val_idx)["ustring"]
             ap = val["ap"] if not math.isnan(val["ap"]) else -1.0
             history.append({"epoch": epoch + 1, "train_loss": total, "train_losses": dict(zip(LOSS_NAMES, parts_sum.tolist())),

@@ -166,3 +166,23 @@ def test_cli_train_eval_model_info(synthetic, tmp_path, capsys):
     assert main(["eval", "--checkpoint", str(bank), "--dataset", f"paper:{root / 'data'}"]) == 2
     assert main(["eval", "--checkpoint", str(out), "--dataset", "nowhere"]) == 2
     assert "KIND:PATH" in capsys.readouterr().err
+
+
+def test_text_loss_off_holds_the_mil_loss_at_zero():
+    """The text-branch ablation: L_mil contributes nothing, the other two losses are untouched."""
+    from model.dual_branch import DualBranchConfig, DualBranchModel
+    from model.losses import LearnedLossWeights
+    from model.train import compute_losses
+
+    torch.manual_seed(0)
+    model = DualBranchModel(DualBranchConfig(input_dim=D, hidden_dim=16, num_heads=2, window=8, text_dim=8, dropout=0.0),
+                            torch.randn(2, 8))
+    weights = LearnedLossWeights()
+    feats = torch.randn(4, T, D)
+    lengths = torch.full((4,), T)
+    labels = torch.tensor([1, 0, 1, 0])
+    toas = torch.tensor([15, T + 1, 12, T + 1])
+    _, with_text = compute_losses(model, weights, feats, lengths, labels, toas, 10.0, 5)
+    _, without = compute_losses(model, weights, feats, lengths, labels, toas, 10.0, 5, text_loss=False)
+    assert with_text[2] > 0 and without[2] == 0
+    assert torch.equal(with_text[:2], without[:2])

@@ -54,6 +54,8 @@ def train_cmd(
     heads: int = typer.Option(8, help="Attention heads."),
     seed: int = typer.Option(0, help="Seed of initialisation, split and shuffling."),
     limit: Optional[int] = typer.Option(None, help="Use only the first N clips (quick runs)."),
+    text_loss: bool = typer.Option(True, "--text-loss/--no-text-loss",
+                                   help="Train with the text branch's MIL loss (off = the paper's text-branch ablation)."),
     dataset_opt: list[str] = typer.Option([], "--dataset-opt", help="Extra dataset option key=value, e.g. fps=20."),
 ) -> None:
     """Train the Dual-Branch anticipation model on pre-extracted per-frame features.
@@ -78,7 +80,7 @@ def train_cmd(
                          text_bank=text_bank, text_encoder=text_encoder, encoder_weights=encoder_weights,
                          epochs=epochs, batch_size=batch_size, lr=lr, threshold_lr=threshold_lr,
                          weight_decay=weight_decay, val_fraction=val_fraction, window=window, hidden_dim=hidden_dim,
-                         num_heads=heads, seed=seed, limit=limit, resume_from=resume)
+                         num_heads=heads, seed=seed, limit=limit, resume_from=resume, text_loss=text_loss)
     path = train(config)
     from model.checkpoint import read_metadata
 
