@@ -105,19 +105,20 @@ def _column(rows: list[dict[str, str]], run: str, name: str) -> np.ndarray:
     return np.array([float(r[name]) if r[name] != "" else math.nan for r in rows if r["run"] == run], dtype=float)
 
 
-def _ylim(*series: np.ndarray, floor: float | None = None) -> tuple[float, float]:
-    """Data limits of the finite values with matplotlib's 5% margins; (0, 1) when there are none."""
+def _ylim(*series: np.ndarray, min_span: float = 2.0) -> tuple[float, float]:
+    """Data limits of the finite values with matplotlib's 5% margins, at least ``min_span`` wide (short tick labels
+    that fit beside the fixed axis label); (0, 1) when there are none."""
     finite = [s[np.isfinite(s)] for s in series]
     finite = [s for s in finite if s.size]
     if not finite:
         return (0.0, 1.0)
     lo, hi = min(float(s.min()) for s in finite), max(float(s.max()) for s in finite)
-    if hi - lo < 1e-9:
-        pad = max(abs(hi) * 0.05, 0.5)
-        lo, hi = lo - pad, hi + pad
+    if hi - lo < min_span:
+        mid = 0.5 * (hi + lo)
+        lo, hi = mid - 0.5 * min_span, mid + 0.5 * min_span
     pad = 0.05 * (hi - lo)
     lo, hi = lo - pad, hi + pad
-    return (lo if floor is None else max(lo, floor), hi)
+    return (lo, hi)
 
 
 PANELS = (("ego speed [m/s]", "ego_speed_ms"), ("gap to lead [m]", "gap_m"), ("TTC [s]", "ttc_s"),
