@@ -49,7 +49,7 @@ def demo_cmd(
 
         result = run_demo(out, quick=quick, suite_path=suite, checkpoint=checkpoint, workers=workers, report=report,
                           on_result=on_result, on_run=on_run)
-    Console().print(result["table"])
+    Console(width=max(Console().width, 120)).print(result["table"])  # readable in CI logs (80 columns) too
     model = result["runs"]["model"]["summary"]["overall"]
     Console().print(f"model run: {model['passed']}/{model['episodes']} passed — outputs in {out}"
                     + (f", video {result['video']}" if result["video"] else ""))
