@@ -63,7 +63,7 @@ def save_checkpoint(path: str | Path, model: DualBranchModel, meta: dict,
 
 
 def file_sha256(path: str | Path) -> str:
-    """sha256 of a file's bytes: the identity of a parent checkpoint in a resumed checkpoint's lineage."""
+    """sha256 of a file's bytes: the identity of a parent checkpoint or of pretrained encoder weights."""
     digest = hashlib.sha256()
     with open(path, "rb") as fh:
         for block in iter(lambda: fh.read(1 << 20), b""):

@@ -13,7 +13,6 @@ After pretraining the trunk is frozen: :func:`extract_features` writes each clip
 
 from __future__ import annotations
 
-import hashlib
 import json
 import math
 from dataclasses import asdict, dataclass
@@ -25,6 +24,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from envs.errors import InputError
+from model.checkpoint import file_sha256
 from model.datasets.sim import ENCODER_FILE, FEATURES_DIR, SIGNALS, clip_files, read_clip, split_dir
 from model.encoders.frame import SimCNNEncoder
 
@@ -239,15 +239,6 @@ def pretrain_simcnn(config: PretrainConfig) -> dict:
                                                                  "targets": list(TARGETS)}, sort_keys=True)})
     return {"val": head_metrics(val_pred, val_y), "chance": chance, "frames": int(len(frames)),
             "val_frames": int(val_idx.size), "weights": str(out), "weights_sha256": file_sha256(out)}
-
-
-def file_sha256(path: str | Path) -> str:
-    """SHA-256 of a file's bytes."""
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for chunk in iter(lambda: fh.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
 
 
 def extract_features(dataset: str | Path, split: str, weights: str | Path | None, tag: str = "simcnn",

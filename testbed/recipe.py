@@ -10,18 +10,21 @@ metrics. The same recipe on the same thread count gives the same checkpoint byte
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, get_type_hints
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, create_model
 from rich.console import Console
 from rich.table import Table
 
 from envs.errors import InputError
+from model.pretrain import PretrainConfig
+from model.train import TrainConfig
 
 RECIPE_FORMAT = "testbed-recipe/1"
 
@@ -53,33 +56,24 @@ class DataBlock(_Model):
     splits: dict[str, SplitBlock]
 
 
-class PretrainBlock(_Model):
-    """Fields of :class:`model.pretrain.PretrainConfig`."""
+def _config_block(name: str, config_cls: type, fields: tuple[str, ...], doc: str) -> type[_Model]:
+    """A recipe block whose fields, types and defaults are those of the dataclass ``config_cls`` it feeds, so the
+    recipe file and the code cannot drift apart."""
+    hints = get_type_hints(config_cls)
+    defaults = {f.name: f.default for f in dataclasses.fields(config_cls)}
+    block = create_model(name, __base__=_Model, **{n: (hints[n], defaults[n]) for n in fields})
+    block.__doc__ = doc
+    return block
 
-    frames_per_clip: int = 8
-    epochs: int = 4
-    batch_size: int = 64
-    lr: float = 2e-3
-    weight_decay: float = 1e-4
-    seed: int = 0
 
-
-class TrainBlock(_Model):
-    """Fields of :class:`model.train.TrainConfig` (dataset, paths and the encoder come from the recipe)."""
-
-    text_encoder: str = "minilm"
-    epochs: int = 30
-    batch_size: int = 10
-    lr: float = 1e-3
-    threshold_lr: float = 0.1
-    weight_decay: float = 1e-4
-    val_fraction: float = 0.1
-    seed: int = 0
-    hidden_dim: int = 512
-    num_heads: int = 8
-    window: int = 50
-    dropout: float = 0.1
-    mil_k: int = 20
+PretrainBlock = _config_block(
+    "PretrainBlock", PretrainConfig, ("frames_per_clip", "epochs", "batch_size", "lr", "weight_decay", "seed"),
+    "Fields of :class:`model.pretrain.PretrainConfig`.")
+TrainBlock = _config_block(
+    "TrainBlock", TrainConfig,
+    ("text_encoder", "epochs", "batch_size", "lr", "threshold_lr", "weight_decay", "val_fraction", "seed",
+     "hidden_dim", "num_heads", "window", "dropout", "mil_k"),
+    "Fields of :class:`model.train.TrainConfig` (dataset, paths and the encoder come from the recipe).")
 
 
 class Recipe(_Model):
@@ -166,8 +160,9 @@ def build_model(recipe: Recipe, workers: int = 2, console: Console | None = None
     import torch
 
     from envs.suite import load_suites
-    from model.pretrain import PretrainConfig, extract_features, file_sha256, pretrain_simcnn
-    from model.train import TrainConfig, evaluate_checkpoint, train
+    from model.checkpoint import file_sha256
+    from model.pretrain import extract_features, pretrain_simcnn
+    from model.train import evaluate_checkpoint, train
     from testbed.clips import ClipSpec, generate_clips
 
     console = console or Console(stderr=True)

@@ -14,10 +14,9 @@ import numpy as np
 
 from envs.errors import InputError
 from model.datasets.base import ClipDataset, ClipRecord, npz_array
-from model.datasets.ccd import read_split_list
+from model.datasets.ccd import read_split_list, split_list_file
 
 FPS = 20.0
-SPLITS = {"train": "train.txt", "training": "train.txt", "test": "test.txt", "testing": "test.txt"}
 
 
 def clip_id(file_id: str) -> str:
@@ -46,12 +45,8 @@ def read_toa(path: Path) -> int:
 def load_a3d(path: str | Path, split: str = "train", **_: object) -> ClipDataset:
     """A3D split ``train``/``test``."""
     root = Path(path)
-    feat = root / "vgg16_features"
-    if not feat.is_dir():
-        raise InputError("not an A3D folder: expected vgg16_features/", file=str(root), field="dataset")
-    if split not in SPLITS:
-        raise InputError(f"unknown split {split!r} (use train or test)", field="split")
-    list_file = feat / SPLITS[split]
+    list_file = split_list_file(root, "A3D", split)
+    feat = list_file.parent
     records = []
     for n, (rel, label) in enumerate(read_split_list(list_file), start=1):
         parts = rel.split("/")

@@ -21,6 +21,16 @@ N_FRAMES = 50
 SPLITS = {"train": "train.txt", "training": "train.txt", "test": "test.txt", "testing": "test.txt"}
 
 
+def split_list_file(root: Path, dataset: str, split: str) -> Path:
+    """``<root>/vgg16_features/{train,test}.txt`` of a CCD-style release (CCD and UString's A3D share the layout)."""
+    feat = root / "vgg16_features"
+    if not feat.is_dir():
+        raise InputError(f"expected the vgg16_features/ folder of a {dataset} release", file=str(root), field="dataset")
+    if split not in SPLITS:
+        raise InputError(f"unknown split {split!r} (use train or test)", field="split")
+    return feat / SPLITS[split]
+
+
 def read_split_list(path: Path) -> list[tuple[str, int]]:
     """``<relative path> <label>`` lines → (path, label)."""
     if not path.is_file():
@@ -63,12 +73,9 @@ def read_crash_annotations(path: Path, n_frames: int = N_FRAMES) -> dict[str, di
 def load_ccd(path: str | Path, split: str = "train", **_: object) -> ClipDataset:
     """CCD split ``train``/``test``."""
     root = Path(path)
-    feat = root / "vgg16_features"
-    if not feat.is_dir():
-        raise InputError("not a CCD folder: expected vgg16_features/", file=str(root), field="dataset")
-    if split not in SPLITS:
-        raise InputError(f"unknown split {split!r} (use train or test)", field="split")
-    entries = read_split_list(feat / SPLITS[split])
+    list_file = split_list_file(root, "CCD", split)
+    feat = list_file.parent
+    entries = read_split_list(list_file)
     notes = read_crash_annotations(root / "videos" / "Crash-1500.txt")
     records = []
     for rel, _list_label in entries:
