@@ -16,6 +16,7 @@ import inspect
 import math
 import os
 from collections.abc import Callable, Mapping
+from contextlib import suppress
 from typing import Any, TypeVar
 
 from envs.errors import InputError
@@ -83,10 +84,8 @@ def _guess(raw: str) -> Any:
     if raw.lower() in ("true", "false"):
         return raw.lower() == "true"
     for kind in (int, float):
-        try:
+        with suppress(ValueError):
             return kind(raw)
-        except ValueError:
-            pass
     return raw
 
 
