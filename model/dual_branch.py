@@ -38,6 +38,9 @@ class DualBranchConfig:
     :param num_classes: C, rows of the text bank (>= 2)
     :param dropout: dropout on the attention output during training
     :param temperature: similarity temperature (0.07 in the paper)
+    :param object_dim: size of one object slot's feature (0 = frame-only, the paper's variant); slot channel 0 is
+        1 for a detected object and 0 for an empty slot
+    :param aux_dim: auxiliary per-frame read-outs of the hidden state trained on look-ahead targets (0 = none)
     """
 
     input_dim: int = 4096
@@ -48,8 +51,12 @@ class DualBranchConfig:
     num_classes: int = 2
     dropout: float = 0.1
     temperature: float = 0.07
+    object_dim: int = 0
+    aux_dim: int = 0
 
     def __post_init__(self) -> None:
+        if self.input_dim < 0 or self.object_dim < 0 or self.aux_dim < 0 or self.input_dim + self.object_dim == 0:
+            raise ValueError("input_dim and object_dim must be >= 0, and one of them > 0")
         if self.hidden_dim % self.num_heads:
             raise ValueError(f"hidden_dim {self.hidden_dim} must divide by num_heads {self.num_heads}")
         if self.window < 1 or self.num_classes < 2:
@@ -61,12 +68,37 @@ class DualBranchConfig:
 
 @dataclass
 class DualBranchOutput:
-    """Batch forward results, all B×T×…: raw logits O, threshold-adjusted logits, P(accident), similarities S."""
+    """Batch forward results, all B×T×…: raw logits O, threshold-adjusted logits, P(accident), similarities S,
+    and the auxiliary read-outs (B×T×aux_dim; None without them)."""
 
     logits: torch.Tensor
     adjusted_logits: torch.Tensor
     probs: torch.Tensor
     similarities: torch.Tensor
+    aux: torch.Tensor | None = None
+
+
+class ObjectPool(nn.Module):
+    """Object slots (…×K×F, channel 0 = present) → one …×D vector: a per-slot MLP, then attention pooling (a
+    learnt score per slot, softmax over the present ones) and max pooling, concatenated and projected. A frame
+    without objects gives the projection of zeros."""
+
+    def __init__(self, object_dim: int, dim: int) -> None:
+        super().__init__()
+        self.embed = nn.Sequential(nn.Linear(object_dim, dim), nn.GELU(), nn.Linear(dim, dim))
+        self.score = nn.Linear(dim, 1)
+        self.out = nn.Linear(2 * dim, dim)
+
+    def forward(self, objects: torch.Tensor) -> torch.Tensor:
+        present = objects[..., 0] > 0.5  # …×K
+        e = self.embed(objects)  # …×K×D
+        score = self.score(e)[..., 0].masked_fill(~present, float("-inf"))
+        any_present = present.any(dim=-1, keepdim=True)
+        w = torch.softmax(torch.where(any_present, score, torch.zeros_like(score)), dim=-1) * present
+        attn = (w[..., None] * e).sum(-2)
+        peak = e.masked_fill(~present[..., None], float("-inf")).amax(dim=-2)
+        peak = torch.where(any_present, peak, torch.zeros_like(peak))
+        return self.out(torch.cat((attn, peak), dim=-1))
 
 
 def alibi_slopes(num_heads: int) -> torch.Tensor:
@@ -167,7 +199,9 @@ class DualBranchModel(nn.Module):
             )
         self.config = config
         d = config.hidden_dim
-        self.projection = nn.Linear(config.input_dim, d)
+        self.projection = nn.Linear(config.input_dim, d) if config.input_dim else None
+        self.objects = ObjectPool(config.object_dim, d) if config.object_dim else None
+        self.aux_head = nn.Linear(d, config.aux_dim) if config.aux_dim else None
         self.norm_in = nn.LayerNorm(d)
         self.attention = CausalWindowAttention(d, config.num_heads, config.window)
         self.dropout = nn.Dropout(config.dropout)
@@ -183,6 +217,19 @@ class DualBranchModel(nn.Module):
         self._stream: _StreamState | None = None
 
     # ------------------------------------------------------------------ shared pieces
+    def _embed(self, features: torch.Tensor | None, objects: torch.Tensor | None) -> torch.Tensor:
+        """V: the frame projection plus the pooled objects (either may be absent, per the config)."""
+        cfg = self.config
+        if cfg.input_dim and features is None or cfg.object_dim and objects is None:
+            raise ValueError(f"the model takes {'frame features' if cfg.input_dim else ''}"
+                             f"{' and ' if cfg.input_dim and cfg.object_dim else ''}"
+                             f"{'object slots' if cfg.object_dim else ''}")
+        v = self.projection(features.float()) if self.projection is not None else None
+        if self.objects is not None:
+            pooled = self.objects(objects.float())
+            v = pooled if v is None else v + pooled
+        return v
+
     def _adjust(self, logits: torch.Tensor) -> torch.Tensor:
         """z₁ ← z₁ − τ."""
         return torch.stack([logits[..., 0], logits[..., 1] - self.tau], dim=-1)
@@ -220,16 +267,18 @@ class DualBranchModel(nn.Module):
         return float(torch.sigmoid(self.tau.detach()))
 
     # ------------------------------------------------------------------ batch
-    def forward(self, features: torch.Tensor) -> DualBranchOutput:
-        """features: B×T×D_in → :class:`DualBranchOutput`; output at t depends on frames 0..t only."""
-        v = self.projection(features)
+    def forward(self, features: torch.Tensor | None, objects: torch.Tensor | None = None) -> DualBranchOutput:
+        """features: B×T×D_in (None for an objects-only model), objects: B×T×K×F slots (with ``object_dim``) →
+        :class:`DualBranchOutput`; output at t depends on frames 0..t only."""
+        v = self._embed(features, objects)
         h = self.norm_out(v + self.dropout(self.attention(self.norm_in(v))))
         logits = self.head(h)
         weights = torch.softmax(logits, dim=-1)[..., self.class_source]  # B×T×C
         prompt_sum = torch.cumsum(weights[..., :, None] * v[..., None, :], dim=1)  # B×T×C×D
         sims = self._similarities(v, prompt_sum)
         probs = torch.sigmoid(logits[..., 1] - logits[..., 0])
-        return DualBranchOutput(logits, self._adjust(logits), probs, sims)
+        aux = self.aux_head(h) if self.aux_head is not None else None
+        return DualBranchOutput(logits, self._adjust(logits), probs, sims, aux)
 
     # ------------------------------------------------------------------ streaming
     def reset(self) -> None:
@@ -237,12 +286,13 @@ class DualBranchModel(nn.Module):
         self._stream = _StreamState(self)
 
     @torch.no_grad()
-    def step(self, feature: torch.Tensor) -> tuple[float, torch.Tensor]:
-        """Consume one frame feature (D_in,) → (P(accident), C similarities); needs eval mode for exactness."""
+    def step(self, feature: torch.Tensor | None, objects: torch.Tensor | None = None) -> tuple[float, torch.Tensor]:
+        """Consume one frame feature (D_in,) and/or its object slots (K×F) → (P(accident), C similarities); needs
+        eval mode for exactness."""
         if self._stream is None:
             self.reset()
         state = self._stream
-        v = self.projection(feature.float())
+        v = self._embed(feature, objects)
         h = self.norm_out(v + self.dropout(self.attention.step(self.norm_in(v), state.cache)))
         logits = self.head(h)
         state.prompt_sum += torch.softmax(logits, dim=-1)[self.class_source][:, None] * v[None, :]

@@ -63,10 +63,13 @@ class PretrainConfig:
     weight_decay: float = 1e-4
     val_fraction: float = 0.1
     seed: int = 0
+    crops_per_clip: int = 48
+    crop_epochs: int = 6
     progress: bool = True
 
     def __post_init__(self) -> None:
         checks = {"frames_per_clip": self.frames_per_clip >= 1, "epochs": self.epochs >= 1,
+                  "crops_per_clip": self.crops_per_clip >= 1, "crop_epochs": self.crop_epochs >= 1,
                   "batch_size": self.batch_size >= 1, "lr": self.lr > 0, "val_fraction": 0 < self.val_fraction < 1}
         for name, ok in checks.items():
             if not ok:
@@ -242,28 +245,43 @@ def pretrain_simcnn(config: PretrainConfig) -> dict:
 
 
 def extract_features(dataset: str | Path, split: str, weights: str | Path | None, tag: str = "simcnn",
-                     progress: bool = True) -> Path:
+                     progress: bool = True, crop_weights: str | Path | None = None) -> Path:
     """Encode every clip of a split with the frozen SimCNN (``weights``; None = seeded random) into
-    ``features/<tag>/<clip>.npy`` (T×1024 float32); clips already encoded with the same weights are kept."""
+    ``features/<tag>/<clip>.npy`` (T×1024 float32) and, with ``crop_weights`` (the crop encoder), its pixel object
+    slots into ``<clip>.objects.npy`` (:func:`clip_object_slots`); clips already encoded with the same weights are
+    kept."""
     folder = split_dir(dataset, split)
     files = clip_files(folder) if folder.is_dir() else []
     if not files:
         raise InputError(f"no clips in split {split!r}", file=str(folder), field="dataset")
     encoder = SimCNNEncoder(weights)
+    crop_encoder = None
+    if crop_weights is not None:
+        from model.encoders.crop import CropEncoder
+
+        crop_encoder = CropEncoder(crop_weights)
     digest = file_sha256(weights) if weights else "seed0"
+    if crop_weights is not None:
+        digest += "+" + file_sha256(crop_weights)
     target = folder / FEATURES_DIR / tag
     target.mkdir(parents=True, exist_ok=True)
     info_file = target / ENCODER_FILE
     info = {"encoder": encoder.name, "dim": encoder.dim, "weights_sha256": digest,
-            "weights": None if weights is None else str(weights)}
+            "weights": None if weights is None else str(weights),
+            "crop_weights": None if crop_weights is None else str(crop_weights)}
     if info_file.is_file() and json.loads(info_file.read_text()).get("weights_sha256") != digest:
-        for stale in target.glob("*.npy"):
+        for stale in target.glob("*.npy"):  # frame features and object slots alike
             stale.unlink()
     info_file.unlink(missing_ok=True)  # written last: a feature set without it is incomplete
     with _progress(progress) as bar:
         task = bar.add_task(f"encoding {split}", total=len(files), info="")
         for f in files:
             dest = target / f"{f.stem}.npy"
+            if crop_encoder is not None and not dest.with_suffix(".objects.npy").is_file():
+                clip = read_clip(f, ("det", "tracks", "crops", "frame_size", "fps"))
+                tmp = target / f".{f.stem}.objects.tmp.npy"
+                np.save(tmp, clip_object_slots(clip, crop_encoder).astype(np.float32))
+                tmp.replace(dest.with_suffix(".objects.npy"))
             if not dest.is_file():
                 frames = read_clip(f, ("frames",))["frames"]
                 tmp = target / f".{f.stem}.tmp.npy"
@@ -272,3 +290,113 @@ def extract_features(dataset: str | Path, split: str, weights: str | Path | None
             bar.advance(task)
     info_file.write_text(json.dumps(info, indent=1, sort_keys=True))
     return target
+
+
+# ------------------------------------------------------------------------------------------------ object crops
+
+CROP_TARGETS: tuple[str, ...] = ("brake_light", "indicator_left", "indicator_right", "road_user")
+"""What the crop encoder learns to read from one crop: lamps as lit in this frame (from the clip's exact relative
+states) and whether the box frames a road user at all (0 for the detector's false positives)."""
+
+
+def draw_crops(files: list[Path], per_clip: int, seed: int,
+               progress: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(crops N×32×32×3, targets N×len(CROP_TARGETS), clip index N): up to ``per_clip`` filled slots per clip,
+    drawn at random (seeded) over its distinct frames."""
+    from envs.camera.detector import FALSE_POSITIVE_ID0
+
+    rng = np.random.default_rng(seed)
+    crops, targets, owner = [], [], []
+    with _progress(progress) as bar:
+        task = bar.add_task("reading crops", total=len(files), info="")
+        for i, f in enumerate(files):
+            clip = read_clip(f, ("crops", "det", "tracks", "object_truth", "meta"))
+            meta = clip["meta"]
+            lo = int(meta.get("padded_start", 0))
+            hi = clip["det"].shape[0] - int(meta.get("padded_end", 0))
+            t_idx, k_idx = np.nonzero(clip["det"][lo:hi, :, 5] > 0)
+            if t_idx.size:
+                pick = rng.permutation(t_idx.size)[:per_clip]
+                t_sel, k_sel = t_idx[pick] + lo, k_idx[pick]
+                truth = clip["object_truth"][t_sel, k_sel]
+                real = (clip["tracks"][t_sel, k_sel] < FALSE_POSITIVE_ID0).astype(np.float32)
+                crops.append(clip["crops"][t_sel, k_sel])
+                targets.append(np.concatenate((truth[:, 4:7], real[:, None]), axis=1))
+                owner.extend([i] * len(pick))
+            bar.advance(task)
+    if not crops:
+        raise InputError("the clips hold no detected objects", field="pretrain.dataset")
+    return np.concatenate(crops), np.concatenate(targets).astype(np.float32), np.array(owner)
+
+
+def pretrain_crops(config: PretrainConfig, out: str | Path) -> dict:
+    """Train the crop encoder (:class:`model.encoders.crop.CropCNN`) with linear heads on :data:`CROP_TARGETS`
+    (positive-weighted BCE); write its weights to ``out``; return the validation balanced accuracies beside
+    chance (0.5) as ``{"val": {...}, "crops": N, "val_crops": M, "weights", "weights_sha256"}``."""
+    from safetensors.torch import save_file
+
+    from model.encoders.crop import CropEncoder
+
+    folder = split_dir(config.dataset, config.split)
+    files = clip_files(folder) if folder.is_dir() else []
+    if len(files) < 2:
+        raise InputError(f"needs at least 2 clips (found {len(files)})", file=str(folder), field="pretrain.dataset")
+    torch.manual_seed(config.seed)
+    crops, targets, owner = draw_crops(files, config.crops_per_clip, config.seed, config.progress)
+    rng = np.random.default_rng(config.seed + 1)
+    val_clips = rng.permutation(len(files))[: max(1, int(round(config.val_fraction * len(files))))]
+    is_val = np.isin(owner, val_clips)
+    train_idx, val_idx = np.flatnonzero(~is_val), np.flatnonzero(is_val)
+    encoder = CropEncoder(seed=config.seed)
+    net, heads = encoder.net, nn.Linear(encoder.dim, len(CROP_TARGETS))
+    y = torch.from_numpy(targets)
+    pos = y[torch.as_tensor(train_idx)].sum(0)
+    pos_weight = ((len(train_idx) - pos) / pos.clamp(min=1.0)).clamp(1.0, 20.0)
+    params = [*net.parameters(), *heads.parameters()]
+    optim = torch.optim.AdamW(params, lr=config.lr, weight_decay=config.weight_decay)
+    steps = config.crop_epochs * math.ceil(train_idx.size / config.batch_size)
+    sched = torch.optim.lr_scheduler.OneCycleLR(optim, max_lr=config.lr, total_steps=steps, pct_start=0.15)
+    with _progress(config.progress) as bar:
+        task = bar.add_task("pretraining the crop encoder", total=steps, info="")
+        for epoch in range(config.crop_epochs):
+            net.train()
+            order = train_idx[rng.permutation(train_idx.size)]
+            for b in range(0, order.size, config.batch_size):
+                idx = order[b:b + config.batch_size]
+                logits = heads(net(encoder.preprocess(crops[idx])))
+                loss = F.binary_cross_entropy_with_logits(logits, y[idx], pos_weight=pos_weight)
+                optim.zero_grad()
+                loss.backward()
+                optim.step()
+                sched.step()
+                bar.update(task, advance=1, info=f"epoch {epoch + 1} loss {float(loss):.3f}")
+    net.eval()
+    with torch.no_grad():
+        pred = torch.cat([heads(net(encoder.preprocess(crops[val_idx[s:s + 512]])))
+                          for s in range(0, val_idx.size, 512)])
+    val_y = y[torch.as_tensor(val_idx)]
+    val = {}
+    for j, name in enumerate(CROP_TARGETS):
+        hit = (pred[:, j] > 0) == (val_y[:, j] > 0.5)
+        rates = [float(hit[sel].float().mean()) for sel in (val_y[:, j] > 0.5, val_y[:, j] <= 0.5) if sel.any()]
+        val[name] = sum(rates) / len(rates) if rates else math.nan
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    save_file({k: v.detach().contiguous().clone() for k, v in net.state_dict().items()}, str(out),
+              metadata={"testbed": json.dumps({"pretrain": config.to_dict(), "targets": list(CROP_TARGETS)},
+                                              sort_keys=True)})
+    return {"val": val, "crops": int(len(crops)), "val_crops": int(val_idx.size), "weights": str(out),
+            "weights_sha256": file_sha256(out)}
+
+
+def clip_object_slots(clip: dict, crop_encoder) -> np.ndarray:
+    """T×19×(GEOMETRY_DIM + CROP_DIM) pixel object slots of one clip (keys det, tracks, crops, frame_size, fps):
+    box geometry over time from the boxes and tracker ids, crop features of the filled slots."""
+    from model.objects import clip_geometry, object_features
+
+    width, height = (int(v) for v in clip["frame_size"])
+    geometry = clip_geometry(clip["det"], clip["tracks"], width, height, float(clip["fps"]))
+    filled = clip["det"][..., 5] > 0
+    appearance = np.zeros((*filled.shape, crop_encoder.dim), dtype=np.float32)
+    appearance[filled] = crop_encoder.encode(clip["crops"][filled])
+    return np.stack([object_features(g, a) for g, a in zip(geometry, appearance)])

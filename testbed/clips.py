@@ -38,11 +38,17 @@ import cv2
 import numpy as np
 
 from envs.camera import Dashcam, blink_on
+from envs.camera.detector import MAX_OBJECTS, Detector, det_array
 from envs.errors import InputError
+from envs.sensors import STATE_FIELDS, ObjectSensor, relative_state
 from envs.truth import StepTruth
-from model.datasets.sim import (GENERATION_FILE, LEAD_RANGE_M, NEAR_RANGE_M, SIGNALS, clip_files, split_dir)
+from model.datasets.sim import (GENERATION_FILE, LEAD_RANGE_M, NEAR_RANGE_M, OBJECT_KEYS, SIGNALS, clip_files,
+                                split_dir)
+from model.objects import CROP_PX, crop_objects, pad_slots
 
 ALIGNS = ("dad", "ccd")
+CLIP_FORMAT = 2
+"""Version of the clip file layout (2: object slots — boxes, tracks, crops, sensor readings — beside the frames)."""
 DAD_TOA = 90
 """Contact frame of a ``dad``-aligned positive (0-based)."""
 CCD_LAST_S = 2.0
@@ -165,6 +171,29 @@ def frame_signals(truth: StepTruth) -> np.ndarray:
     return out
 
 
+def object_slots(frame: np.ndarray, truth: StepTruth, dets: tuple, states: np.ndarray) -> dict[str, np.ndarray]:
+    """One frame's object arrays (:data:`OBJECT_KEYS`, :data:`MAX_OBJECTS` slots): DAD-layout boxes, tracker ids,
+    crops of the full-size frame, the object-list sensor's readings and the exact relative states (pretraining
+    targets; zero for false positives)."""
+    det = det_array(dets)
+    exact = [relative_state(truth, truth.actor(d.actor_id)) if d.actor_id else np.zeros(len(STATE_FIELDS), np.float32)
+             for d in dets]
+    return {
+        "det": det,
+        "tracks": np.array([d.track_id for d in dets] + [0] * (MAX_OBJECTS - len(dets)), dtype=np.int64),
+        "crops": pad_crops(crop_objects(frame, det[: len(dets), :4])),
+        "sensor": pad_slots(states, len(STATE_FIELDS)),
+        "object_truth": pad_slots(exact, len(STATE_FIELDS)),
+    }
+
+
+def pad_crops(crops: np.ndarray) -> np.ndarray:
+    """K crops → :data:`MAX_OBJECTS` crops (zero crops appended)."""
+    out = np.zeros((MAX_OBJECTS, CROP_PX, CROP_PX, 3), np.uint8)
+    out[: len(crops)] = crops[:MAX_OBJECTS]
+    return out
+
+
 # ------------------------------------------------------------------------------------------------- rollout
 
 
@@ -226,10 +255,17 @@ def make_clip(job: ClipJob, spec: ClipSpec) -> dict:
         rng = np.random.default_rng([job.seed, job.index, 0x5C1])
         steps, toa, facts = clip_window(truths, spec, rng)
         camera = Dashcam(env.unwrapped.road, episode, width=sc.camera.width, height=sc.camera.height)
+        detector, sensor = Detector(episode, camera.width, camera.height), ObjectSensor(episode)
         rendered: dict[int, np.ndarray] = {}
-        for step in range(steps[0], steps[-1] + 1):  # in order, so blur and noise evolve as in the closed loop
+        objects: dict[int, dict[str, np.ndarray]] = {}
+        for step in range(steps[-1] + 1):  # detector from step 0 and frames in order, as in the closed loop
+            dets = detector.detect(truths[step])
+            states = sensor.measure(truths[step], dets)
+            if step < steps[0]:
+                continue
             frame = camera.render(truths[step])
             rendered[step] = cv2.resize(frame, (spec.size, spec.size), interpolation=cv2.INTER_AREA)
+            objects[step] = object_slots(frame, truths[step], dets, states)
     finally:
         env.close()
     contact = truths[-1].collision
@@ -243,6 +279,8 @@ def make_clip(job: ClipJob, spec: ClipSpec) -> dict:
     return {
         "frames": np.stack([rendered[s] for s in steps]),
         "signals": np.stack([frame_signals(truths[s]) for s in steps]),
+        **{key: np.stack([objects[s][key] for s in steps]) for key in OBJECT_KEYS},
+        "frame_size": np.array((camera.width, camera.height), dtype=np.int64),
         "label": np.int64(contact is not None),
         "toa": np.int64(toa),
         "fps": np.float64(spec.fps),
@@ -276,7 +314,7 @@ def _generate_one(args: tuple[ClipJob, ClipSpec, Path]) -> tuple[str, int]:
 def generation_identity(suites: Sequence[Any], spec: ClipSpec, episodes: int | None, seed: int) -> dict:
     """Everything the clips of a split depend on; its hash names the data config in checkpoints."""
     ident = {
-        "clip_spec": asdict(spec), "episodes": episodes, "seed": seed,
+        "clip_format": CLIP_FORMAT, "clip_spec": asdict(spec), "episodes": episodes, "seed": seed,
         "suites": [{"suite": s.suite, "scenarios": [rollout_key(sc)[:16] for sc in s.scenarios]} for s in suites],
     }
     ident["sha256"] = hashlib.sha256(json.dumps(ident, sort_keys=True).encode()).hexdigest()

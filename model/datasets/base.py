@@ -22,6 +22,7 @@ class ClipItem:
     :param features: T×D float32 per-frame features, or None for frame clips
     :param frames: T×H×W×3 uint8 RGB frames, or None for feature clips
     :param metadata: anything else the source knows (weather, source file, ...)
+    :param objects: T×K×F float32 object slots (channel 0 = present; see :mod:`model.objects`), or None
     """
 
     id: str
@@ -31,6 +32,7 @@ class ClipItem:
     features: np.ndarray | None = None
     frames: np.ndarray | None = None
     metadata: dict = field(default_factory=dict)
+    objects: np.ndarray | None = None
 
     @property
     def num_frames(self) -> int:
@@ -60,10 +62,13 @@ class ClipDataset(Sequence[ClipItem]):
     :param load: reads one record's per-frame array (features T×D or frames T×H×W×3); raises InputError naming its file
     :param fps: frame rate [Hz]
     :param encoder: frame encoder that produced the features (``vgg16``, ``simcnn``) or None when unknown
+    :param load_objects: reads one record's T×K×F object slots (None: the dataset has no object slots)
+    :param objects: what the object slots hold (e.g. ``"pixel"``, ``"sensor"``, ``"dad"``), None without them
     """
 
     def __init__(self, kind: str, root: Path, split: str, records: list[ClipRecord],
-                 load: Callable[[ClipRecord], np.ndarray], fps: float, encoder: str | None) -> None:
+                 load: Callable[[ClipRecord], np.ndarray], fps: float, encoder: str | None,
+                 load_objects: Callable[[ClipRecord], np.ndarray] | None = None, objects: str | None = None) -> None:
         if not records:
             raise InputError(f"no clips found for split {split!r}", file=str(root), field="dataset")
         self.kind = kind
@@ -73,6 +78,8 @@ class ClipDataset(Sequence[ClipItem]):
         self._load = load
         self.fps = float(fps)
         self.encoder = encoder
+        self._load_objects = load_objects
+        self.objects = objects if load_objects is not None else None
         self._dim: int | None = None
 
     def __len__(self) -> int:
@@ -91,10 +98,16 @@ class ClipDataset(Sequence[ClipItem]):
                 raise InputError(f"feature dimension {data.shape[1]} differs from the dataset's {self._dim}",
                                  file=str(rec.source))
         toa = rec.toa if rec.label == 1 else data.shape[0] + 1
+        objects = None
+        if self._load_objects is not None:
+            objects = np.ascontiguousarray(self._load_objects(rec), dtype=np.float32)
+            if objects.ndim != 3 or objects.shape[0] != data.shape[0]:
+                raise InputError(f"object slots must be T×K×F with T = {data.shape[0]} (got shape {objects.shape})",
+                                 file=str(rec.source))
         return ClipItem(id=rec.id, label=rec.label, toa=int(toa), fps=self.fps,
                         features=None if is_frames else np.ascontiguousarray(data, dtype=np.float32),
                         frames=data if is_frames else None,
-                        metadata={**rec.metadata, "source": str(rec.source)})
+                        metadata={**rec.metadata, "source": str(rec.source)}, objects=objects)
 
     def __iter__(self) -> Iterator[ClipItem]:
         for i in range(len(self)):
@@ -115,7 +128,7 @@ class ClipDataset(Sequence[ClipItem]):
         """Counts for checkpoints and reports."""
         labels = self.labels
         return {"kind": self.kind, "root": str(self.root), "split": self.split, "videos": int(labels.size),
-                "positives": int(labels.sum()), "fps": self.fps, "encoder": self.encoder}
+                "positives": int(labels.sum()), "fps": self.fps, "encoder": self.encoder, "objects": self.objects}
 
 
 def npz_array(path: Path, key: str, *, ndim: int | tuple[int, ...]) -> np.ndarray:

@@ -41,6 +41,12 @@ SIGNALS: tuple[str, ...] = (
 )
 """Names of the columns of a clip's ``signals``, in order."""
 
+OBJECT_KEYS: tuple[str, ...] = ("det", "tracks", "crops", "sensor", "object_truth")
+"""Per-frame object arrays of a clip (19 slots each): ``det`` T×19×6 boxes in DAD's layout (x1 y1 x2 y2 score
+class+1, px of the rendered ``frame_size`` frame), ``tracks`` T×19 tracker ids, ``crops`` T×19×32×32×3 uint8,
+``sensor`` T×19×7 object-list readings and ``object_truth`` T×19×7 exact relative states
+(:data:`envs.sensors.STATE_FIELDS`); zero rows are empty slots."""
+
 LEAD_RANGE_M = 80.0
 NEAR_RANGE_M = 60.0
 FEATURES_DIR = "features"
@@ -99,11 +105,21 @@ def encoder_info(folder: Path, tag: str) -> dict:
         raise InputError(f"cannot read: {err}", file=str(path)) from None
 
 
-def load_sim(path: str | Path, split: str = "train", features: str | None = "auto", **_: object) -> ClipDataset:
+OBJECT_KINDS = ("pixel", "sensor")
+"""What a ``sim`` item's object slots hold: ``pixel`` — box geometry and crop-encoder features, extracted with the
+frame features (``features/<tag>/<clip>.objects.npy``); ``sensor`` — the object-list sensor's readings
+(:func:`model.objects.sensor_features`, read from the clip itself; the items then carry no frame features)."""
+
+
+def load_sim(path: str | Path, split: str = "train", features: str | None = "auto", objects: str | None = None,
+             **_: object) -> ClipDataset:
     """Open split ``split`` of a generated clip folder.
 
     :param features: feature-set tag, ``"auto"`` (the only one present, else frames) or None (frames)
+    :param objects: object slots, one of :data:`OBJECT_KINDS`, or None (frame features only)
     """
+    if objects not in (None, *OBJECT_KINDS):
+        raise InputError(f"must be one of {', '.join(OBJECT_KINDS)} (got {objects!r})", field="objects")
     root = Path(path)
     folder = split_dir(root, split)
     if not folder.is_dir():
@@ -113,7 +129,9 @@ def load_sim(path: str | Path, split: str = "train", features: str | None = "aut
     files = clip_files(folder)
     if not files:
         raise InputError(f"no clips in split {split!r}", file=str(folder), field="dataset")
-    if features == "auto":
+    if objects == "sensor":
+        features = None
+    elif features == "auto":
         tags = feature_tags(folder)
         if len(tags) > 1:
             raise InputError(f"several feature sets ({', '.join(tags)}): pick one with features=TAG",
@@ -141,16 +159,35 @@ def load_sim(path: str | Path, split: str = "train", features: str | None = "aut
         raise InputError(f"clips have different frame rates ({sorted(fps_seen)})", file=str(folder), field="fps")
 
     def load(rec: ClipRecord) -> np.ndarray:
+        if objects == "sensor":  # an objects-only item: T×0 frame features
+            return np.zeros((npz_array(rec.source, "tracks", ndim=2).shape[0], 0), dtype=np.float32)
         if rec.key is None:
             return npz_array(rec.source, "frames", ndim=4)
-        try:
-            return np.load(rec.key, allow_pickle=False)
-        except FileNotFoundError:
-            raise InputError("features not extracted for this clip", file=str(rec.key)) from None
-        except Exception as err:
-            raise InputError(f"cannot read features: {err}", file=str(rec.key)) from None
+        return _npy(rec.key, "features")
 
-    return ClipDataset("sim", root, split, records, load, fps_seen.pop(), encoder)
+    def load_objects(rec: ClipRecord) -> np.ndarray:
+        if objects == "pixel":
+            if rec.key is None:
+                raise InputError("pixel object slots need extracted features (testbed dataset features ...)",
+                                 file=str(rec.source), field="objects")
+            return _npy(rec.key.with_suffix(".objects.npy"), "object slots")
+        from model.objects import sensor_features
+
+        sensor, det = npz_array(rec.source, "sensor", ndim=3), npz_array(rec.source, "det", ndim=3)
+        return np.stack([sensor_features(s, d) for s, d in zip(sensor, det)])
+
+    return ClipDataset("sim", root, split, records, load, fps_seen.pop(), encoder,
+                       load_objects if objects else None, objects)
+
+
+def _npy(path: Path, what: str) -> np.ndarray:
+    """One extracted array; every failure is one InputError naming the file."""
+    try:
+        return np.load(path, allow_pickle=False)
+    except FileNotFoundError:
+        raise InputError(f"{what} not extracted for this clip", file=str(path)) from None
+    except Exception as err:
+        raise InputError(f"cannot read {what}: {err}", file=str(path)) from None
 
 
 register_dataset("sim", load_sim)
