@@ -1,19 +1,26 @@
-"""Accident-anticipation metrics: AP, mTTA, TTA@R80 and P@R80 over per-frame accident probabilities.
+"""Accident-anticipation metrics: AP, mTTA, TTA@R80 and P@R80 over per-frame accident probabilities, and the
+fixed-false-alarm view (recall and TTA at a given false-alarm rate, :func:`tta_at_far`).
 
 Three modes, all video-level (a video "alarms" at the first scored frame whose probability reaches the threshold):
 
 * ``ustring`` — the published UString/DSTA semantics, without their defects: thresholds from the minimum scored
-  probability in steps of 0.001 (below 1.0); recall groups take their maximum precision and relative time, except the
-  top recall group, which takes the point of its lowest threshold; trapezoid AP from a first rectangle; mTTA is the
-  mean relative time ``1 - t0/toa`` over recall groups scaled by ``T/fps``; TTA@R80 at the recall closest to 0.8;
-  P@R80 at the first recall >= 0.8. No fixed-size buffer, no real group is dropped, negatives are never true
-  positives (the original's ``score*label >= 0`` trick counts them when a score is 0).
+  probability in steps of 0.001 (below 1.0); recall groups take their maximum precision and their maximum relative
+  time (possibly from different thresholds, as the original does), except the top recall group, which takes the point
+  of its lowest threshold; trapezoid AP from a first rectangle; mTTA is the mean relative time ``1 - t0/toa`` over
+  recall groups scaled by ``T/fps``; TTA@R80 at the recall closest to 0.8; P@R80 at the first recall >= 0.8. No
+  fixed-size buffer, no real group is dropped, negatives are never true positives (the original's
+  ``score*label >= 0`` trick counts them when a score is 0).
 * ``paper`` — the Dual-Branch paper's evaluator: the grid reaches 1.0 inclusive and mTTA / TTA@R80 are scaled by the
   mean positive toa / fps; the same deterministic group rules as ``ustring`` (the original's top-group pick depends on
   an unstable sort).
 * ``seconds`` — clean: every distinct scored probability is a threshold; TTA of a video is ``(toa - t0)/fps`` [s];
+  each recall level is ONE operating point — the threshold of highest precision in the group, and among equal
+  precisions the lowest threshold (earliest alarms), with precision and TTA both read at that threshold;
   step-interpolated AP; mTTA is the mean over recall levels of the mean true TTA; TTA@R80 and P@R80 are both taken at
   the first recall >= 0.8 (one operating point).
+
+``T`` (the clip length in ``ustring``'s ``T/fps`` and ``paper``'s ``toa <= T``) is the nominal clip length, the
+maximum of ``lengths`` — never the width of a padded array, so extra padding columns change nothing in any mode.
 
 Only frames strictly before ``toa`` of a positive are scored (the accident itself must not count as anticipation);
 negatives are scored on all their frames. ``toa`` is a 0-based frame index, ``T + 1`` for negatives by convention.
@@ -31,6 +38,8 @@ from envs.errors import InputError
 Mode = Literal["ustring", "paper", "seconds"]
 MODES: tuple[str, ...] = ("ustring", "paper", "seconds")
 STEP = 0.001
+FAR_RATE = 0.05
+"""Default false-alarm rate of :func:`tta_at_far` (5 % of the negative clips alarm)."""
 
 
 @dataclass(frozen=True)
@@ -132,8 +141,14 @@ def _points(segs, labels, toas, fps, thresholds, *, seconds: bool, keep_empty: b
     return pts
 
 
-def _groups(points: list[_Point]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Collapse points of equal recall: max precision and time per group; the top group takes its lowest threshold."""
+def _groups(points: list[_Point], one_point: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Collapse points of equal recall into one (recall, precision, time) per recall level.
+
+    ``one_point=False`` (ustring, paper): max precision and max time of each group, which may come from different
+    thresholds; the top group takes its lowest threshold. ``one_point=True`` (seconds): every group, the top one
+    included, is the single point of highest precision, ties broken by the lowest threshold (within a recall group
+    the alarmed positives are the same clips, so a lower threshold only alarms them earlier).
+    """
     by_recall: dict[float, list[_Point]] = {}
     for p in points:
         by_recall.setdefault(p.recall, []).append(p)
@@ -141,7 +156,11 @@ def _groups(points: list[_Point]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     rec, prec, time = [], [], []
     for k, r in enumerate(recalls):
         members = by_recall[r]
-        if k == len(recalls) - 1:
+        if one_point:
+            best = max(members, key=lambda p: (p.precision, -p.threshold))
+            prec.append(best.precision)
+            time.append(best.time)
+        elif k == len(recalls) - 1:
             low = min(members, key=lambda p: p.threshold)
             prec.append(low.precision)
             time.append(low.time)
@@ -164,6 +183,71 @@ def _nan_result(mode: str, n: int, n_pos: int) -> dict:
             "mode": mode, "n_videos": n, "n_pos": n_pos}
 
 
+def _check_rate(rate) -> float:
+    if isinstance(rate, bool) or not isinstance(rate, (int, float)) or not (0.0 <= rate <= 1.0):
+        raise InputError(f"must be a false-alarm rate in [0, 1] (got {rate!r})", field="far")
+    return float(rate)
+
+
+def _far_point(segs: list[np.ndarray], labels: np.ndarray, toas: np.ndarray, fps: float, rate: float) -> dict:
+    """:func:`tta_at_far` on validated segments (see there)."""
+    pos = labels == 1
+    n_pos, n_neg = int(pos.sum()), int((~pos).sum())
+    nan = float("nan")
+    if n_neg == 0:
+        return {"rate": rate, "threshold": nan, "far": nan, "recall": nan, "tta_s": nan, "tta_alarmed_s": nan,
+                "n_alarmed": 0, "n_pos": n_pos, "n_neg": 0}
+    neg_max = np.sort([seg.max() for seg, p in zip(segs, pos) if not p])
+    allowed = int(np.floor(rate * n_neg + 1e-9))  # most negatives that may alarm; 1e-9 absorbs 0.29*100 = 28.99…
+    candidates = np.unique(np.concatenate(segs))
+    n_neg_alarm = n_neg - np.searchsorted(neg_max, candidates, side="left")  # negatives with max >= candidate
+    ok = np.flatnonzero(n_neg_alarm <= allowed)  # non-increasing count: ok is a tail of the candidates
+    threshold = float(candidates[ok[0]]) if ok.size else float("inf")
+    t0 = _first_alarms(segs, np.array([threshold]))[:, 0]
+    alarmed = t0 < np.array([seg.size for seg in segs])
+    warned = alarmed & pos
+    tta = np.where(warned, (toas - t0) / fps, 0.0)[pos]
+    n_warned = int(warned.sum())
+    return {"rate": rate, "threshold": threshold, "far": float(alarmed[~pos].mean()),
+            "recall": n_warned / n_pos if n_pos else nan,
+            "tta_s": float(tta.mean()) if n_pos else nan,
+            "tta_alarmed_s": float(tta[warned[pos]].mean()) if n_warned else nan,
+            "n_alarmed": n_warned, "n_pos": n_pos, "n_neg": n_neg}
+
+
+def tta_at_far(
+    scores: np.ndarray,
+    labels: Sequence[int],
+    toas: Sequence[float],
+    fps: float,
+    rate: float = FAR_RATE,
+    lengths: Sequence[int] | None = None,
+) -> dict:
+    """Recall and mean TTA of the positives at a fixed false-alarm rate of the negatives (one operating point).
+
+    AP and mTTA average over every threshold, including ones no deployed system would use; this view fixes the
+    operating point instead: the threshold at which the share of negative clips that alarm (any frame, up to the
+    clip's end, with probability >= threshold) is ``rate``.
+
+    * Thresholds are the distinct scored probabilities (the operating point of any threshold between two of them is
+      that of the upper one). The false-alarm rate falls in steps, and ties between negatives can skip ``rate``: the
+      threshold is the LOWEST one whose false-alarm rate is <= ``rate`` (the achieved rate is reported as ``far``).
+      When even the highest scored probability makes too many negatives alarm, nothing may alarm: ``threshold`` is
+      ``inf``, ``far`` and ``recall`` are 0.
+    * A positive alarms at its first frame >= threshold before ``toa``; its TTA is ``(toa - t0)/fps`` [s].
+    * ``tta_s`` is the mean over ALL positives, an unwarned one counting 0 s (it rewards recall and earliness at
+      once); ``tta_alarmed_s`` is the mean over the warned ones only (NaN when none is).
+
+    :param rate: false-alarm rate in [0, 1] (default 0.05)
+    :return: ``{"rate", "threshold", "far", "recall", "tta_s", "tta_alarmed_s", "n_alarmed", "n_pos", "n_neg"}``;
+        every value is NaN without negatives (no rate is defined), recall and the TTAs are NaN without positives
+    :raises InputError: as :func:`evaluate`, and ``far`` outside [0, 1]
+    """
+    rate = _check_rate(rate)
+    scores, labels, toas, lengths = _validate(scores, labels, toas, fps, lengths)
+    return _far_point(_segments(scores, labels, toas, lengths), labels, toas, fps, rate)
+
+
 def evaluate(
     scores: np.ndarray,
     labels: Sequence[int],
@@ -171,33 +255,42 @@ def evaluate(
     fps: float,
     mode: Mode = "ustring",
     lengths: Sequence[int] | None = None,
+    far: float = FAR_RATE,
 ) -> dict:
-    """AP, mTTA [s], TTA@R80 [s] and P@R80 of per-frame accident probabilities.
+    """AP, mTTA [s], TTA@R80 [s] and P@R80 of per-frame accident probabilities, and the fixed-false-alarm view.
 
     :param scores: N×T probabilities in [0, 1] (frame t of video i; frames at or beyond ``lengths[i]`` are ignored)
     :param labels: N video labels, 1 = accident
     :param toas: N times of accident, 0-based frame index (T+1 for negatives; ignored for them)
     :param fps: frame rate of the scores [Hz]
     :param mode: ``ustring``, ``paper`` or ``seconds`` (module docstring)
-    :param lengths: optional N valid lengths [frames] for padded inputs
-    :return: ``{"ap", "mtta", "tta_r80", "p_r80", "mode", "n_videos", "n_pos"}``; the four metrics are NaN when there
-        is no positive video (AP is undefined)
-    :raises InputError: shapes disagree, NaN or out-of-range scores, bad labels, toa or fps
+    :param lengths: optional N valid lengths [frames] for padded inputs; their maximum is the nominal clip length T
+    :param far: false-alarm rate of the ``far`` entry (:func:`tta_at_far`)
+    :return: ``{"ap", "mtta", "tta_r80", "p_r80", "mode", "n_videos", "n_pos", "far"}``; the four metrics are NaN when
+        there is no positive video (AP is undefined); ``far`` is :func:`tta_at_far`'s dict, the same in every mode
+    :raises InputError: shapes disagree, NaN or out-of-range scores, bad labels, toa, fps or far
     """
     if mode not in MODES:
         raise InputError(f"must be one of {', '.join(MODES)} (got {mode!r})", field="mode")
+    rate = _check_rate(far)
     scores, labels, toas, lengths = _validate(scores, labels, toas, fps, lengths)
-    n, t = scores.shape
+    segs = _segments(scores, labels, toas, lengths)
+    return {**_ranking_metrics(segs, labels, toas, fps, mode, int(lengths.max())),
+            "far": _far_point(segs, labels, toas, fps, rate)}
+
+
+def _ranking_metrics(segs, labels, toas, fps, mode: str, t: int) -> dict:
+    """AP, mTTA, TTA@R80, P@R80 of ``mode`` (module docstring); ``t`` is the nominal clip length [frames]."""
+    n = len(segs)
     n_pos = int(labels.sum())
     if n_pos == 0:
         return _nan_result(mode, n, n_pos)
-    segs = _segments(scores, labels, toas, lengths)
     min_p = max(float(min(seg.min() for seg in segs)), 0.0)
 
     if mode == "seconds":
         thresholds = np.unique(np.concatenate(segs))[::-1]
         pts = _points(segs, labels, toas, fps, thresholds, seconds=True, keep_empty=False)
-        rec, prec, time = _groups(pts)
+        rec, prec, time = _groups(pts, one_point=True)
         # Step-interpolated AP: precision of each recall level times the recall it adds.
         ap = float(np.sum(np.diff(np.concatenate([[0.0], rec])) * prec))
         mtta = float(np.mean(time))
