@@ -3,8 +3,9 @@
 Stages (each writes ``OUT/<stage>.json``; ``report`` renders every JSON present into the markdown file):
 
 * ``offline`` — the shipped checkpoint on the held-out ``test`` clips of the recipe (other seeds, wider ranges):
-  AP, mTTA, TTA@R80, P@R80 in the ``ustring``, ``paper`` and ``seconds`` modes, plus the video-level recall and
-  false-alarm rate at the learned threshold and at a fixed 0.5.
+  AP, mTTA, TTA@R80, P@R80 in the ``ustring``, ``paper`` and ``seconds`` modes, the fixed-false-alarm view (recall
+  and mean TTA at the lowest threshold where at most 5 % of the negative clips alarm, ``model.metrics.tta_at_far``),
+  plus the video-level recall and false-alarm rate at the learned threshold and at a fixed 0.5.
 * ``closed`` — closed loop on the demo suite and on the whole catalogue (``scenarios/*.yaml`` except the demo
   suite): the model with ``warning-aeb``, the reference ``ttc-aeb`` (perfect state) and, on the demo suite, ``none``
   (the model's warnings without braking); avoidance, false-warning rate, warning lead (mean, p10), NCAP points.
@@ -207,6 +208,19 @@ def _overall_rows(runs: dict) -> list[str]:
     return rows
 
 
+def _far_rows(far: dict | None) -> list[str]:
+    """The fixed-false-alarm table of the offline stage (nothing for a stage JSON written before it existed)."""
+    if not far:
+        return []
+    return ["Fixed false-alarm view (`model.metrics.tta_at_far`; AP and mTTA average over thresholds no deployed "
+            f"system would use): the lowest threshold at which at most {_pct(far['rate'])} of the {far['n_neg']} negative "
+            "clips alarm; TTA = (toa − first alarm)/fps.", "",
+            "| false-alarm rate (target / achieved) | threshold | recall | mean TTA, unwarned = 0 [s] | "
+            "mean TTA, warned [s] |", "|---|---|---|---|---|",
+            f"| {_pct(far['rate'])} / {_pct(far['far'])} | {_f(far['threshold'], 4)} | {_pct(far['recall'])} "
+            f"({far['n_alarmed']}/{far['n_pos']}) | {_f(far['tta_s'], 2)} | {_f(far['tta_alarmed_s'], 2)} |", ""]
+
+
 def render(out: Path, target: Path, notes: Path | None = None) -> str:
     """Markdown of every stage JSON in ``out``, then the hand-written ``notes`` (default ``bench/RESULTS-notes.md``)."""
     parts = {s: json.loads((out / f"{s}.json").read_text()) for s in STAGES if (out / f"{s}.json").is_file()}
@@ -230,7 +244,9 @@ def render(out: Path, target: Path, notes: Path | None = None) -> str:
             lines.append(f"| {mode} | {_f(m['ap'])} | {_f(m['mtta'])} | {_f(m['tta_r80'])} | {_f(m['p_r80'])} |")
         s = p["modes"]["seconds"]
         lines += ["", f"Targets: AP ≥ 0.90 — **{'met' if s['ap'] >= 0.9 else 'missed'}** ({_f(s['ap'])}, seconds mode); "
-                  f"mTTA ≥ 2.0 s — **{'met' if s['mtta'] >= 2.0 else 'missed'}** ({_f(s['mtta'])} s).", "",
+                  f"mTTA ≥ 2.0 s — **{'met' if s['mtta'] >= 2.0 else 'missed'}** ({_f(s['mtta'])} s).", ""]
+        lines += _far_rows(s.get("far"))
+        lines += [
                   "Video-level operating points (a clip alarms at its first frame ≥ threshold, before contact):", "",
                   "| threshold | value | recall | false-alarm rate | mean lead [s] |", "|---|---|---|---|---|"]
         for name, r in p["at_threshold"].items():

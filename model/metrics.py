@@ -183,9 +183,10 @@ def _nan_result(mode: str, n: int, n_pos: int) -> dict:
             "mode": mode, "n_videos": n, "n_pos": n_pos}
 
 
-def _check_rate(rate) -> float:
+def check_rate(rate, field: str = "far") -> float:
+    """``rate`` as a float false-alarm rate in [0, 1]; :class:`InputError` on ``field`` otherwise (NaN, bool, text)."""
     if isinstance(rate, bool) or not isinstance(rate, (int, float)) or not (0.0 <= rate <= 1.0):
-        raise InputError(f"must be a false-alarm rate in [0, 1] (got {rate!r})", field="far")
+        raise InputError(f"must be a false-alarm rate in [0, 1] (got {rate!r})", field=field)
     return float(rate)
 
 
@@ -243,7 +244,7 @@ def tta_at_far(
         every value is NaN without negatives (no rate is defined), recall and the TTAs are NaN without positives
     :raises InputError: as :func:`evaluate`, and ``far`` outside [0, 1]
     """
-    rate = _check_rate(rate)
+    rate = check_rate(rate)
     scores, labels, toas, lengths = _validate(scores, labels, toas, fps, lengths)
     return _far_point(_segments(scores, labels, toas, lengths), labels, toas, fps, rate)
 
@@ -272,7 +273,7 @@ def evaluate(
     """
     if mode not in MODES:
         raise InputError(f"must be one of {', '.join(MODES)} (got {mode!r})", field="mode")
-    rate = _check_rate(far)
+    rate = check_rate(far)
     scores, labels, toas, lengths = _validate(scores, labels, toas, fps, lengths)
     segs = _segments(scores, labels, toas, lengths)
     return {**_ranking_metrics(segs, labels, toas, fps, mode, int(lengths.max())),

@@ -29,7 +29,7 @@ from model.datasets import ClipDataset, get_dataset, parse_dataset_spec
 from model.encoders.frame import FrameEncoder
 from model.dual_branch import DualBranchConfig, DualBranchModel
 from model.losses import LearnedLossWeights, frame_time_loss, mil_loss, video_ce_loss
-from model.metrics import MODES, evaluate
+from model.metrics import FAR_RATE, MODES, evaluate
 from model.textbank import DEFAULT_REPORTS, TextBank, build_text_bank
 
 LOSS_NAMES = ("ce", "time", "mil")
@@ -199,13 +199,13 @@ def predict(model: DualBranchModel, data: FeatureSet, idx: np.ndarray | None = N
 
 
 def score(model: DualBranchModel, data: FeatureSet, idx: np.ndarray | None = None,
-          modes: tuple[str, ...] = ("ustring",)) -> dict[str, dict]:
-    """Metrics of the model on ``data`` in each mode."""
+          modes: tuple[str, ...] = ("ustring",), far: float = FAR_RATE) -> dict[str, dict]:
+    """Metrics of the model on ``data`` in each mode (each with the view at false-alarm rate ``far``)."""
     idx = np.arange(len(data)) if idx is None else idx
     scores, lengths = predict(model, data, idx)
     labels = data.labels[torch.as_tensor(idx)].numpy()
     toas = data.toas[torch.as_tensor(idx)].numpy()
-    return {m: evaluate(scores, labels, toas, data.fps, mode=m, lengths=lengths) for m in modes}
+    return {m: evaluate(scores, labels, toas, data.fps, mode=m, lengths=lengths, far=far) for m in modes}
 
 
 def _text_bank(config: TrainConfig) -> TextBank:
@@ -415,7 +415,8 @@ def train(config: TrainConfig) -> Path:
 
 
 def evaluate_checkpoint(checkpoint: str | Path, dataset: str, split: str = "test", modes: tuple[str, ...] = MODES,
-                        dataset_kwargs: dict | None = None, progress: bool = False, vgg16_weights: str = "") -> dict:
+                        dataset_kwargs: dict | None = None, progress: bool = False, vgg16_weights: str = "",
+                        far: float = FAR_RATE) -> dict:
     """Metrics of a checkpoint on a dataset split: ``{"modes": {mode: metrics}, "data", "checkpoint", "threshold"}``.
 
     Clips that hold frames are encoded with the checkpoint's frame encoder (as the closed loop does).
@@ -439,5 +440,5 @@ def evaluate_checkpoint(checkpoint: str | Path, dataset: str, split: str = "test
     if data.fps != ckpt.fps:
         raise InputError(f"clips are at {data.fps:g} fps but the checkpoint was trained at {ckpt.fps:g} fps",
                          file=str(path), field="dataset")
-    return {"modes": score(ckpt.model, data, None, modes), "data": ds.summary(), "checkpoint": str(checkpoint),
+    return {"modes": score(ckpt.model, data, None, modes, far), "data": ds.summary(), "checkpoint": str(checkpoint),
             "threshold": ckpt.meta["threshold"]}

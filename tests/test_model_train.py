@@ -148,7 +148,8 @@ def test_eval_encodes_frame_clips_with_the_checkpoint_encoder(tmp_path):
                                                     "text_bank": {"hash": "h"}}, encoder_state=enc.state_dict())
     result = evaluate_checkpoint(path, f"frames-test:{tmp_path}", modes=("seconds",))
     direct = score(model, load_features(factory(tmp_path), encoder=enc), modes=("seconds",))
-    assert result["modes"] == direct
+    # compared as JSON: an undefined value (e.g. the far view's TTA when no positive warns) is NaN, and NaN != NaN
+    assert json.dumps(result["modes"], sort_keys=True) == json.dumps(direct, sort_keys=True)
 
 
 def test_cli_train_eval_model_info(synthetic, tmp_path, capsys):
@@ -158,9 +159,14 @@ def test_cli_train_eval_model_info(synthetic, tmp_path, capsys):
                  "--hidden-dim", "32", "--heads", "4", "--window", "8", "--val-fraction", "0.25",
                  "--out", str(out)]) == 0
     assert main(["eval", "--checkpoint", str(out), "--dataset", f"paper:{root / 'data'}", "--mode", "ustring",
-                 "--out", str(tmp_path / "m.json")]) == 0
+                 "--far", "0.25", "--out", str(tmp_path / "m.json")]) == 0
     metrics = json.loads((tmp_path / "m.json").read_text())
     assert set(metrics["modes"]) == {"ustring"} and 0 <= metrics["modes"]["ustring"]["ap"] <= 1
+    far = metrics["modes"]["ustring"]["far"]
+    assert far["rate"] == 0.25 and far["far"] <= 0.25 and 0 <= far["recall"] <= 1
+    assert "at 25.0% false alarms" in capsys.readouterr().out
+    assert main(["eval", "--checkpoint", str(out), "--dataset", f"paper:{root / 'data'}", "--far", "1.5"]) == 2
+    assert "--far" in capsys.readouterr().err
     assert main(["model-info", str(out), "--steps", "5"]) == 0
     assert "FLOPs per frame" in capsys.readouterr().out
     assert main(["eval", "--checkpoint", str(bank), "--dataset", f"paper:{root / 'data'}"]) == 2

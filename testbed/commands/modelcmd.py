@@ -27,6 +27,15 @@ def _kv(values: list[str], flag: str) -> dict:
     return out
 
 
+def _far_line(f: dict) -> str:
+    """One line of :func:`model.metrics.tta_at_far`'s operating point."""
+    if f["n_neg"] == 0:
+        return f"at {f['rate']:.1%} false alarms: undefined (no negative clip)"
+    return (f"at {f['rate']:.1%} false alarms (threshold p >= {f['threshold']:.4f}, {f['far']:.1%} of "
+            f"{f['n_neg']} negatives alarm): recall {f['recall']:.3f} ({f['n_alarmed']}/{f['n_pos']}), mean TTA "
+            f"{f['tta_s']:.3f} s (unwarned = 0), {f['tta_alarmed_s']:.3f} s over the warned")
+
+
 def train_cmd(
     dataset: str = typer.Option(..., "--dataset", help="KIND:PATH of per-frame features: dad, ccd, a3d, paper, sim."),
     out: Path = typer.Option(Path("out/model.safetensors"), "--out", help="Checkpoint file to write."),
@@ -107,34 +116,42 @@ def eval_cmd(
     dataset: str = typer.Option(..., "--dataset", help="KIND:PATH of per-frame features."),
     split: str = typer.Option("test", "--split", help="Split to score."),
     mode: str = typer.Option("all", "--mode", help=MODE_HELP),
+    far: float = typer.Option(0.05, "--far", help="False-alarm rate of the fixed-false-alarm view: recall and mean "
+                                                 "TTA at the threshold where this share of negative clips alarm."),
     out: Optional[Path] = typer.Option(None, "--out", help="Write the metrics as JSON here."),
     dataset_opt: list[str] = typer.Option([], "--dataset-opt", help="Extra dataset option key=value."),
     vgg16_weights: str = typer.Option("", "--vgg16-weights",
                                       help="VGG-16 file for clips of frames under a vgg16 checkpoint (slow: ~0.4 s a "
                                            "frame on this CPU); default: torchvision's cache."),
 ) -> None:
-    """Score a checkpoint on a dataset split: AP, mTTA, TTA@R80, P@R80.
+    """Score a checkpoint on a dataset split: AP, mTTA, TTA@R80, P@R80, and recall / TTA at a fixed false-alarm rate.
 
-    Clips holding frames instead of features are encoded with the checkpoint's frame encoder.
+    Clips holding frames instead of features are encoded with the checkpoint's frame encoder. The fixed-false-alarm
+    line (--far, default 5 %) is one operating point, the same in every mode: the lowest threshold at which at most
+    that share of negative clips alarm; TTA = (toa - first alarm)/fps, an unwarned positive counting 0 s (and the
+    mean over the warned ones beside it).
 
     Example:
 
       testbed eval --checkpoint out/dad.safetensors --dataset dad:data/dad --mode ustring --out out/dad-test.json
     """
-    from model.metrics import MODES
+    from model.metrics import MODES, check_rate
     from model.train import evaluate_checkpoint
 
     if mode != "all" and mode not in MODES:
         raise InputError(f"must be one of {', '.join(MODES)} or all (got {mode!r})", field="--mode")
+    far = check_rate(far, "--far")
     modes = MODES if mode == "all" else (mode,)
     result = evaluate_checkpoint(checkpoint, dataset, split, modes, _kv(dataset_opt, "--dataset-opt"), progress=True,
-                                 vgg16_weights=vgg16_weights)
+                                 vgg16_weights=vgg16_weights, far=far)
     table = Table(title=f"{dataset} [{split}] — {result['data']['videos']} clips, {result['data']['positives']} positive")
     for col in ("mode", "AP", "mTTA (s)", "TTA@R80 (s)", "P@R80"):
         table.add_column(col)
     for name, m in result["modes"].items():
         table.add_row(name, f"{m['ap']:.4f}", f"{m['mtta']:.3f}", f"{m['tta_r80']:.3f}", f"{m['p_r80']:.3f}")
-    Console().print(table)
+    console = Console()
+    console.print(table)
+    console.print(_far_line(next(iter(result["modes"].values()))["far"]))
     if out is not None:
         out.parent.mkdir(parents=True, exist_ok=True)
         out.write_text(json.dumps(result, indent=2, sort_keys=True))
