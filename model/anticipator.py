@@ -9,10 +9,29 @@ Oracles read the ground truth; learned models read only the frame.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from dataclasses import dataclass
 
 import numpy as np
 
 from envs.truth import EpisodeInfo, StepTruth
+
+
+@dataclass(frozen=True)
+class OperatingPoint:
+    """How an anticipator's probabilities become warnings by default: the threshold and the warning logic's
+    debounce and latch (:class:`policies.warning.WarningLogic`). A policy's own ``threshold``/``k``/``n``/``hold_s``
+    keys override each field.
+
+    :param threshold: probability at or above which a frame is a warning frame
+    :param k: warning frames needed among the last ``n``
+    :param n: debounce window [frames]
+    :param hold_s: latch time [s]
+    """
+
+    threshold: float = 0.5
+    k: int = 1
+    n: int = 1
+    hold_s: float = 0.0
 
 
 class Anticipator(ABC):
@@ -28,6 +47,12 @@ class Anticipator(ABC):
     threshold: float = 0.5
     fps: int | None = None
     needs_frames: bool = False
+
+    @property
+    def operating_point(self) -> OperatingPoint:
+        """The default warning operating point: :attr:`threshold` with a plain (1-of-1, no latch) warning; a learned
+        checkpoint stores the one chosen for it in the closed loop."""
+        return OperatingPoint(self.threshold)
 
     @abstractmethod
     def reset(self, episode: EpisodeInfo) -> None:

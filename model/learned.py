@@ -1,4 +1,17 @@
-"""``model:<checkpoint>`` as a closed-loop anticipator: frame → frame encoder → streaming step → P(accident)."""
+"""``model:<checkpoint>`` as a closed-loop anticipator: frame → encoders → streaming step → P(accident).
+
+Three kinds of checkpoint run here, told apart by their metadata:
+
+* frame-only (the paper's variant): the frame encoder's feature of each frame;
+* ``pixel`` objects: that feature plus, per object the detector sensor model reports (:mod:`envs.camera.detector`),
+  its box geometry over time and the crop encoder's feature of its crop of the frame (:mod:`model.objects`);
+* ``sensor`` objects (the perception-free ``objects`` reference): per detected object the object-list sensor's noisy
+  range, range rate, lateral offset, lateral speed and lamp flags (:mod:`envs.sensors`); no frame is rendered.
+
+The detector and the sensor are seeded by the episode, so a closed-loop run and the clip generated from the same
+rollout see the same boxes and readings. A checkpoint whose operating point was chosen in the closed loop
+(``operating_point`` in its metadata) warns by it unless the policy's keys say otherwise.
+"""
 
 from __future__ import annotations
 
@@ -9,28 +22,40 @@ import torch
 
 from envs.errors import InputError
 from envs.truth import EpisodeInfo, StepTruth
-from model.anticipator import Anticipator
-from model.checkpoint import load_checkpoint
+from model.anticipator import Anticipator, OperatingPoint
+from model.checkpoint import Checkpoint, load_checkpoint
 from model.encoders.frame import FrameEncoder, SimCNNEncoder, get_frame_encoder
+
+OBJECT_KINDS = ("pixel", "sensor")
 
 
 class LearnedAnticipator(Anticipator):
     """A trained Dual-Branch checkpoint run online.
 
-    ``threshold`` is the learned τ in probability space, σ(τ): the model's P(accident) reaches it exactly when the
-    threshold-adjusted accident logit beats the non-accident one. ``fps`` is the clip rate it was trained at.
-    With ``vgg16`` each frame costs about 0.4 s on this CPU; ``simcnn`` about 2 ms.
+    ``threshold`` is the stored closed-loop operating point's, else the learned τ in probability space, σ(τ): the
+    model's P(accident) reaches it exactly when the threshold-adjusted accident logit beats the non-accident one.
+    ``fps`` is the clip rate it was trained at. With ``vgg16`` each frame costs about 0.4 s on this CPU; ``simcnn``
+    about 2 ms.
     """
 
-    needs_frames = True
-
-    def __init__(self, model, encoder: FrameEncoder, fps: float, name: str) -> None:
+    def __init__(self, model, encoder: FrameEncoder | None, fps: float, name: str, objects: str | None = None,
+                 crop_encoder=None, point: OperatingPoint | None = None) -> None:
         self.model = model.eval()
         self.encoder = encoder
         self.fps = int(round(fps)) if float(fps).is_integer() else fps  # type: ignore[assignment]
-        self.threshold = model.threshold_probability
+        self.objects = objects
+        self.crop_encoder = crop_encoder
+        self.threshold = model.threshold_probability if point is None else point.threshold
+        self._point = point
         self.name = name
+        self.needs_frames = model.config.input_dim > 0 or objects == "pixel"
         self.last_similarities: np.ndarray | None = None
+
+    @property
+    def operating_point(self) -> OperatingPoint:
+        if self._point is None:
+            return OperatingPoint(self.threshold)
+        return OperatingPoint(self.threshold, self._point.k, self._point.n, self._point.hold_s)
 
     @classmethod
     def from_checkpoint(cls, path: str | Path, vgg16_weights: str = "",
@@ -38,26 +63,35 @@ class LearnedAnticipator(Anticipator):
         """Load ``path``.
 
         :param vgg16_weights: VGG-16 weights file for vgg16 checkpoints ("" = torchvision's cache)
-        :param threshold: warning threshold in probability space instead of the learned σ(τ) (another operating point)
+        :param threshold: warning threshold in probability space instead of the stored one (another operating point)
         """
         if threshold is not None and not 0.0 < threshold < 1.0:
             raise InputError(f"must be in (0, 1) (got {threshold})", field="threshold", file=f"model:{path}")
         ckpt = load_checkpoint(path)
-        name = ckpt.encoder
-        if name is None:
-            raise InputError("checkpoint was trained on features of an unknown encoder; it cannot run on frames",
-                             file=str(path), field="encoder")
-        if name == "simcnn":
-            encoder: FrameEncoder = SimCNNEncoder(state_dict=ckpt.encoder_state or None)
-            # Per-frame simcnn + streaming step is a chain of tiny ops: intra-op threads only add synchronisation
-            # (an episode took 14.7 s with 2 threads vs 0.75 s with 1 on this loaded 2-core machine).
-            torch.set_num_threads(1)
-        else:
-            encoder = get_frame_encoder(name, vgg16_weights or None)
-        if encoder.dim != ckpt.model.config.input_dim:
-            raise InputError(f"{name} gives {encoder.dim}-d features but the model expects "
-                             f"{ckpt.model.config.input_dim}-d", file=str(path), field="encoder")
-        anticipator = cls(ckpt.model, encoder, ckpt.fps, f"model:{path}")
+        objects = (ckpt.meta.get("objects") or {}).get("kind")
+        if objects not in (None, *OBJECT_KINDS):
+            raise InputError(f"object slots of kind {objects!r} cannot run in the closed loop (only "
+                             f"{', '.join(OBJECT_KINDS)})", file=str(path), field="objects")
+        encoder = _frame_encoder(ckpt, path, vgg16_weights) if ckpt.model.config.input_dim else None
+        crop_encoder = None
+        if objects == "pixel":
+            from model.encoders.crop import CropEncoder
+
+            state = {k[len("crop."):]: v for k, v in ckpt.encoder_state.items() if k.startswith("crop.")}
+            if not state:
+                raise InputError("pixel object checkpoint without its crop encoder (encoder.crop.* tensors)",
+                                 file=str(path), field="checkpoint")
+            crop_encoder = CropEncoder(state_dict=state)
+        torch.set_num_threads(1)  # per-frame tiny ops: intra-op threads only add synchronisation
+        stored = ckpt.meta.get("operating_point")
+        point = None
+        if stored is not None:
+            try:
+                point = OperatingPoint(float(stored["threshold"]), int(stored["k"]), int(stored["n"]),
+                                       float(stored["hold_s"]))
+            except (KeyError, TypeError, ValueError) as err:
+                raise InputError(f"bad operating_point metadata: {err}", file=str(path), field="operating_point") from None
+        anticipator = cls(ckpt.model, encoder, ckpt.fps, f"model:{path}", objects, crop_encoder, point)
         if threshold is not None:
             anticipator.threshold = threshold
         return anticipator
@@ -65,11 +99,51 @@ class LearnedAnticipator(Anticipator):
     def reset(self, episode: EpisodeInfo) -> None:
         self.model.reset()
         self.last_similarities = None
+        if self.objects is not None:
+            from envs.camera.detector import Detector
+            from envs.sensors import ObjectSensor
+            from model.objects import BoxTracks
+
+            self.detector = Detector(episode)
+            self.sensor = ObjectSensor(episode) if self.objects == "sensor" else None
+            self.tracks = BoxTracks(self.detector.width, self.detector.height, episode.fps)
 
     def step(self, frame: np.ndarray | None, truth: StepTruth) -> float:
-        if frame is None:
+        if frame is None and self.needs_frames:
             raise InputError("needs a rendered frame every step", field=self.name)
-        feature = torch.from_numpy(self.encoder.encode(frame)[0])
-        prob, sims = self.model.step(feature)
+        feature = None if self.encoder is None else torch.from_numpy(self.encoder.encode(frame)[0])
+        slots = None if self.objects is None else torch.from_numpy(self._slots(frame, truth))
+        prob, sims = self.model.step(feature, slots)
         self.last_similarities = sims.numpy()
         return prob
+
+    def _slots(self, frame: np.ndarray | None, truth: StepTruth) -> np.ndarray:
+        """This frame's object slots (19 × object_dim), as :mod:`model.objects` builds them for training."""
+        from envs.camera.detector import MAX_OBJECTS, det_array
+        from model.objects import crop_objects, object_features, pad_slots, sensor_features
+
+        dets = self.detector.detect(truth)
+        det = det_array(dets)
+        tracks = np.array([d.track_id for d in dets] + [0] * (MAX_OBJECTS - len(dets)), dtype=np.int64)
+        geometry = self.tracks.update(det, tracks)
+        if self.sensor is not None:
+            return sensor_features(pad_slots(self.sensor.measure(truth, dets), 7), det)
+        appearance = pad_slots(self.crop_encoder.encode(crop_objects(frame, det[: len(dets), :4])),
+                               self.crop_encoder.dim)
+        return object_features(geometry, appearance)
+
+
+def _frame_encoder(ckpt: Checkpoint, path: str | Path, vgg16_weights: str) -> FrameEncoder:
+    name = ckpt.encoder
+    if name is None:
+        raise InputError("checkpoint was trained on features of an unknown encoder; it cannot run on frames",
+                         file=str(path), field="encoder")
+    if name == "simcnn":
+        state = {k: v for k, v in ckpt.encoder_state.items() if not k.startswith("crop.")}
+        encoder: FrameEncoder = SimCNNEncoder(state_dict=state or None)
+    else:
+        encoder = get_frame_encoder(name, vgg16_weights or None)
+    if encoder.dim != ckpt.model.config.input_dim:
+        raise InputError(f"{name} gives {encoder.dim}-d features but the model expects "
+                         f"{ckpt.model.config.input_dim}-d", file=str(path), field="encoder")
+    return encoder

@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
+import torch.nn.functional as F
 
 from envs.errors import InputError
 from model.checkpoint import Checkpoint, file_sha256, load_checkpoint, save_checkpoint
@@ -33,6 +34,10 @@ from model.metrics import FAR_RATE, MODES, evaluate
 from model.textbank import DEFAULT_REPORTS, TextBank, build_text_bank
 
 LOSS_NAMES = ("ce", "time", "mil")
+AUX_HORIZONS_S = (1.0, 2.0, 3.0)
+"""Horizons of the auxiliary look-ahead targets: a frame of a positive clip is 1 for horizon h when its contact is at
+most h seconds ahead (negatives: 0 everywhere)."""
+SELECT_BY = ("ap", "tta_at_far")
 
 
 @dataclass
@@ -48,11 +53,16 @@ class TrainConfig:
     :param text_encoder: encoder for the built-in reports
     :param cache_dir: text-bank cache folder
     :param encoder_weights: weights file of the frame encoder the features came from (simcnn), shipped in the checkpoint
+    :param crop_weights: weights file of the crop encoder the pixel object slots came from, shipped in the checkpoint
     :param limit: use only the first N clips of the split (quick runs)
     :param text_loss: train with the text branch's MIL loss; False is the paper's "text branch removed" ablation
         (the similarities then get no training signal and the classifier learns from L_ce and L_t alone)
     :param resume_from: parent checkpoint to continue training from (its model shape overrides ``hidden_dim``,
         ``num_heads``, ``window`` and ``dropout``); ``text_bank`` then swaps in a new bank, None keeps the parent's
+    :param aux_weight: weight of the auxiliary look-ahead loss (per frame, "contact within h seconds" for each h in
+        :data:`AUX_HORIZONS_S`, from the clip's toa; 0 = off, the paper's three losses alone)
+    :param select_by: validation metric that picks the kept epoch: ``ap`` (the paper's), or ``tta_at_far`` (mean
+        time-to-accident of positives at a 5 % false-alarm rate on the validation clips, AP breaking ties)
     """
 
     dataset: str
@@ -63,6 +73,7 @@ class TrainConfig:
     text_encoder: str = "minilm"
     cache_dir: Path | None = None
     encoder_weights: Path | None = None
+    crop_weights: Path | None = None
     epochs: int = 30
     batch_size: int = 10
     lr: float = 1e-3
@@ -78,6 +89,8 @@ class TrainConfig:
     dropout: float = 0.1
     mil_k: int = 20
     text_loss: bool = True
+    aux_weight: float = 0.0
+    select_by: str = "ap"
     limit: int | None = None
     resume_from: Path | None = None
     progress: bool = True
@@ -85,7 +98,8 @@ class TrainConfig:
     def __post_init__(self) -> None:
         checks = {"epochs": self.epochs >= 1, "batch_size": self.batch_size >= 1, "lr": self.lr > 0,
                   "threshold_lr": self.threshold_lr >= 0, "weight_decay": self.weight_decay >= 0,
-                  "val_fraction": 0 < self.val_fraction < 1, "window": self.window >= 1, "mil_k": self.mil_k >= 1}
+                  "val_fraction": 0 < self.val_fraction < 1, "window": self.window >= 1, "mil_k": self.mil_k >= 1,
+                  "aux_weight": self.aux_weight >= 0, "select_by": self.select_by in SELECT_BY}
         for name, ok in checks.items():
             if not ok:
                 raise InputError(f"out of range (got {getattr(self, name)!r})", field=name)
@@ -97,7 +111,8 @@ class TrainConfig:
 
 @dataclass
 class FeatureSet:
-    """A dataset split in memory: N×T×D features (zero padded), lengths, labels, toas."""
+    """A dataset split in memory: N×T×D features (zero padded), lengths, labels, toas, and optionally N×T×K×F object
+    slots (K = the most slots any frame fills)."""
 
     features: torch.Tensor
     lengths: torch.Tensor
@@ -105,6 +120,7 @@ class FeatureSet:
     toas: torch.Tensor
     fps: float
     ids: list[str]
+    objects: torch.Tensor | None = None
 
     def __len__(self) -> int:
         return int(self.labels.numel())
@@ -113,6 +129,13 @@ class FeatureSet:
         sel = torch.as_tensor(idx, dtype=torch.long)
         t = int(self.lengths[sel].max())
         return self.features[sel, :t].float(), self.lengths[sel], self.labels[sel], self.toas[sel]
+
+    def objects_for(self, idx: np.ndarray) -> torch.Tensor | None:
+        """The object slots of the clips ``idx``, cut to the same frames as :meth:`batch` (None without slots)."""
+        if self.objects is None:
+            return None
+        sel = torch.as_tensor(idx, dtype=torch.long)
+        return self.objects[sel, : int(self.lengths[sel].max())].float()
 
 
 def _progress(enabled: bool):
@@ -150,8 +173,17 @@ def load_features(dataset: ClipDataset, limit: int | None = None, progress: bool
     feats = torch.zeros(n, t, d, dtype=dtype)
     for i, it in enumerate(items):
         feats[i, : it.num_frames] = torch.from_numpy(it.features).to(dtype)
+    objects = None
+    if items[0].objects is not None:
+        k = max(1, max(int(np.flatnonzero((it.objects[..., 0] > 0.5).any(axis=0)).max(initial=-1)) + 1
+                       for it in items))
+        f = items[0].objects.shape[2]
+        odtype = torch.float16 if n * t * k * f * 4 > 512 * 2**20 else torch.float32
+        objects = torch.zeros(n, t, k, f, dtype=odtype)
+        for i, it in enumerate(items):
+            objects[i, : it.num_frames] = torch.from_numpy(it.objects[:, :k]).to(odtype)
     return FeatureSet(feats, torch.tensor([it.num_frames for it in items]), torch.tensor([it.label for it in items]),
-                      torch.tensor([it.toa for it in items]), dataset.fps, [it.id for it in items])
+                      torch.tensor([it.toa for it in items]), dataset.fps, [it.id for it in items], objects)
 
 
 def stratified_split(labels: np.ndarray, fraction: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
@@ -168,20 +200,37 @@ def stratified_split(labels: np.ndarray, fraction: float, seed: int) -> tuple[np
     return np.sort(np.array(train, dtype=np.int64)), np.sort(np.array(val, dtype=np.int64))
 
 
+def aux_targets(labels: torch.Tensor, toas: torch.Tensor, t: int, fps: float) -> torch.Tensor:
+    """B×T×len(AUX_HORIZONS_S) look-ahead targets: 1 where a positive's contact is 0..h seconds ahead."""
+    ahead = (toas.float()[:, None] - torch.arange(t, dtype=torch.float32)[None, :]) / fps  # B×T [s]
+    horizons = torch.tensor(AUX_HORIZONS_S)
+    within = (ahead[..., None] >= 0) & (ahead[..., None] <= horizons)
+    return (within & labels.bool()[:, None, None]).float()
+
+
 def compute_losses(model: DualBranchModel, weights: LearnedLossWeights, feats, lengths, labels, toas, fps: float,
-                   mil_k: int, text_loss: bool = True) -> tuple[torch.Tensor, torch.Tensor]:
+                   mil_k: int, text_loss: bool = True, objects: torch.Tensor | None = None,
+                   aux_weight: float = 0.0) -> tuple[torch.Tensor, torch.Tensor]:
     """(total, the three raw losses) of one batch, one batched forward.
 
-    With ``text_loss`` False the MIL loss is held at 0, so neither it nor its learned weight moves the model.
+    With ``text_loss`` False the MIL loss is held at 0, so neither it nor its learned weight moves the model. With
+    ``aux_weight`` > 0 (and a model with auxiliary heads) the total adds ``aux_weight`` × the mean BCE of the
+    look-ahead read-outs on real frames (:func:`aux_targets`).
     """
-    out = model(feats)
+    out = model(feats if model.config.input_dim else None, objects)
     mil = mil_loss(out.similarities, labels, lengths, mil_k)
     parts = torch.stack([
         video_ce_loss(out.adjusted_logits, labels, toas, lengths),
         frame_time_loss(out.adjusted_logits, labels, toas, lengths, fps),
         mil if text_loss else mil * 0.0,
     ])
-    return weights(parts), parts
+    total = weights(parts)
+    if aux_weight > 0 and out.aux is not None:
+        t = out.aux.shape[1]
+        valid = (torch.arange(t)[None, :] < lengths[:, None]).float()[..., None]
+        bce = F.binary_cross_entropy_with_logits(out.aux, aux_targets(labels, toas, t, fps), reduction="none")
+        total = total + aux_weight * (bce * valid).sum() / (valid.sum() * out.aux.shape[2])
+    return total, parts
 
 
 @torch.no_grad()
@@ -194,7 +243,8 @@ def predict(model: DualBranchModel, data: FeatureSet, idx: np.ndarray | None = N
     scores = np.zeros((len(idx), t), dtype=np.float64)
     for s in range(0, len(idx), batch_size):
         feats, lengths, _, _ = data.batch(idx[s:s + batch_size])
-        scores[s:s + len(lengths), : feats.shape[1]] = model(feats).probs.double().numpy()
+        out = model(feats if model.config.input_dim else None, data.objects_for(idx[s:s + batch_size]))
+        scores[s:s + len(lengths), : feats.shape[1]] = out.probs.double().numpy()
     return scores, data.lengths[torch.as_tensor(idx)].numpy()
 
 
@@ -214,13 +264,20 @@ def _text_bank(config: TrainConfig) -> TextBank:
     return build_text_bank(DEFAULT_REPORTS, encoder=config.text_encoder, cache_dir=config.cache_dir)
 
 
-def _encoder_state(encoder: str | None, weights: Path | None) -> dict[str, torch.Tensor]:
-    """Tensors of the frame encoder to ship in the checkpoint (simcnn only; vgg16 comes from torchvision's file)."""
-    if encoder != "simcnn":
-        return {}
-    from model.encoders.frame import SimCNNEncoder
+def _encoder_state(encoder: str | None, weights: Path | None,
+                   crop_weights: Path | None = None) -> dict[str, torch.Tensor]:
+    """Tensors of the encoders to ship in the checkpoint: the frame encoder's (simcnn only; vgg16 comes from
+    torchvision's file) and the crop encoder's under ``crop.`` (pixel object slots)."""
+    state: dict[str, torch.Tensor] = {}
+    if encoder == "simcnn":
+        from model.encoders.frame import SimCNNEncoder
 
-    return SimCNNEncoder(weights).state_dict()
+        state.update(SimCNNEncoder(weights).state_dict())
+    if crop_weights is not None:
+        from model.encoders.crop import CropEncoder
+
+        state.update({f"crop.{k}": v for k, v in CropEncoder(crop_weights).state_dict().items()})
+    return state
 
 
 @dataclass
@@ -336,14 +393,16 @@ def train(config: TrainConfig) -> Path:
         model.eval()
         with torch.no_grad():  # the parent's state on this run's validation batch, before any step
             start = compute_losses(model, loss_weights, *data.batch(val_idx), data.fps, config.mil_k,
-                                   config.text_loss)[1]
+                                   config.text_loss, data.objects_for(val_idx))[1]
         resumed.lineage.update(start_val_loss=float(start.sum()),
                                start_val_losses=dict(zip(LOSS_NAMES, start.tolist())))
     else:
         bank = _text_bank(config)
         mcfg = DualBranchConfig(input_dim=int(data.features.shape[2]), hidden_dim=config.hidden_dim,
                                 num_heads=config.num_heads, window=config.window, text_dim=bank.dim,
-                                num_classes=len(bank.class_names), dropout=config.dropout)
+                                num_classes=len(bank.class_names), dropout=config.dropout,
+                                object_dim=0 if data.objects is None else int(data.objects.shape[3]),
+                                aux_dim=len(AUX_HORIZONS_S) if config.aux_weight > 0 else 0)
         model = DualBranchModel(mcfg, torch.from_numpy(bank.embeddings))
         loss_weights = LearnedLossWeights(LOSS_NAMES)
     main = [p for n, p in model.named_parameters() if n != "tau"]
@@ -366,9 +425,10 @@ def train(config: TrainConfig) -> Path:
             order = train_idx[rng.permutation(train_idx.size)]
             total, parts_sum = 0.0, torch.zeros(3)
             for b in range(n_batches):
-                feats, lengths, labels, toas = data.batch(order[b * config.batch_size:(b + 1) * config.batch_size])
+                sel = order[b * config.batch_size:(b + 1) * config.batch_size]
+                feats, lengths, labels, toas = data.batch(sel)
                 loss, parts = compute_losses(model, loss_weights, feats, lengths, labels, toas, data.fps, config.mil_k,
-                                             config.text_loss)
+                                             config.text_loss, data.objects_for(sel), config.aux_weight)
                 optim.zero_grad()
                 loss.backward()
                 optim.step()
@@ -379,16 +439,18 @@ def train(config: TrainConfig) -> Path:
             with torch.no_grad():
                 feats, lengths, labels, toas = data.batch(val_idx)
                 val_loss = float(compute_losses(model, loss_weights, feats, lengths, labels, toas, data.fps,
-                                                config.mil_k, config.text_loss)[1].sum())
+                                                config.mil_k, config.text_loss, data.objects_for(val_idx))[1].sum())
             val = score(model, data, val_idx)["ustring"]
             ap = val["ap"] if not math.isnan(val["ap"]) else -1.0
+            far_tta = val["far"]["tta_s"] if not math.isnan(val["far"]["tta_s"]) else -1.0
             history.append({"epoch": epoch + 1, "train_loss": total, "train_losses": dict(zip(LOSS_NAMES, parts_sum.tolist())),
                             "val_loss": val_loss, "val_ap": val["ap"], "val_mtta": val["mtta"],
+                            "val_tta_at_far": val["far"]["tta_s"],
                             "tau": float(model.tau.detach()), "lr": optim.param_groups[0]["lr"],
                             "loss_weights": loss_weights.weights().tolist()})
             bar.update(task, info=f"epoch {epoch + 1} loss {total:.3f} val AP {val['ap']:.3f}")
             sched.step(ap)
-            key = (ap, -val_loss)
+            key = (ap, -val_loss) if config.select_by == "ap" else (round(far_tta, 2), ap)
             if best is None or key > best:
                 best = key
                 best_state = ({k: v.clone() for k, v in model.state_dict().items()},
@@ -398,6 +460,8 @@ def train(config: TrainConfig) -> Path:
     val_metrics = score(model, data, val_idx, MODES)
     meta = {
         "encoder": {"name": dataset.encoder, "dim": mcfg.input_dim},
+        "objects": None if data.objects is None else {"kind": dataset.objects, "dim": mcfg.object_dim,
+                                                      "slots": int(data.objects.shape[2])},
         "fps": data.fps,
         "text_bank": {"hash": bank.content_hash, "encoder": bank.encoder, "classes": list(bank.class_names)},
         "data": {**dataset.summary(), "used": len(data), "train_videos": int(train_idx.size),
@@ -408,7 +472,7 @@ def train(config: TrainConfig) -> Path:
     }
     if resumed is not None:
         meta["resume"] = resumed.lineage
-    encoder_state = _encoder_state(dataset.encoder, config.encoder_weights)
+    encoder_state = _encoder_state(dataset.encoder, config.encoder_weights, config.crop_weights)
     if resumed is not None and resumed.parent.encoder_state and config.encoder_weights is None:
         encoder_state = resumed.parent.encoder_state  # the frame encoder the parent's features came from
     return save_checkpoint(config.out, model, meta, loss_weights.state_dict(), encoder_state)

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 from envs.errors import InputError
 from envs.truth import EpisodeInfo, StepTruth
+from model.anticipator import OperatingPoint
 from policies.warning import WarningLogic
 
 
@@ -36,16 +37,25 @@ class Decision:
 class WarningParams:
     """Warning keys every policy accepts.
 
-    :param threshold: probability threshold; None = the anticipator's own
+    Each left None takes the anticipator's :class:`~model.anticipator.OperatingPoint` (a learned checkpoint's
+    stored one; else the anticipator's threshold, 1 of 1, no latch).
+
+    :param threshold: probability threshold
     :param k: debounce: warning frames needed among the last ``n``
     :param n: debounce window [frames]
     :param hold_s: latch time [s]
     """
 
     threshold: float | None = None
-    k: int = 1
-    n: int = 1
-    hold_s: float = 0.0
+    k: int | None = None
+    n: int | None = None
+    hold_s: float | None = None
+
+    def resolve(self, point: OperatingPoint) -> OperatingPoint:
+        """The operating point in force: these keys where set, ``point``'s elsewhere."""
+        pick = lambda mine, theirs: theirs if mine is None else mine  # noqa: E731
+        return OperatingPoint(float(pick(self.threshold, point.threshold)), int(pick(self.k, point.k)),
+                              int(pick(self.n, point.n)), float(pick(self.hold_s, point.hold_s)))
 
 
 @dataclass(frozen=True)
@@ -87,9 +97,9 @@ class Policy(ABC):
                     raise InputError(f"must be > 0 (got {getattr(params, field)})", file=source, field=field)
             if params.latency_s < 0:
                 raise InputError(f"must be >= 0 (got {params.latency_s})", file=source, field="latency_s")
-        # Validate the warning keys now (with a placeholder threshold) so bad specs fail before any episode.
-        WarningLogic(0.5 if params.threshold is None else params.threshold, params.k, params.n, params.hold_s, source)
-        self.warning = WarningLogic(0.5, params.k, params.n, params.hold_s, source)
+        # Validate the warning keys now (on a plain operating point) so bad specs fail before any episode.
+        point = params.resolve(OperatingPoint(0.5, params.k or 1, max(params.n or 1, params.k or 1), 0.0))
+        self.warning = WarningLogic(point.threshold, point.k, point.n, point.hold_s, source)
 
     @property
     def latency_s(self) -> float:
@@ -101,11 +111,12 @@ class Policy(ABC):
         """Brake actuator jerk limit [m/s³] the environment should apply."""
         return self.params.jerk_ms3 if isinstance(self.params, BrakingParams) else math.inf
 
-    def reset(self, episode: EpisodeInfo, anticipator_threshold: float) -> None:
-        """Start an episode; the warning threshold is the policy's override or else the anticipator's."""
-        p = self.params
-        threshold = anticipator_threshold if p.threshold is None else p.threshold
-        self.warning = WarningLogic(threshold, p.k, p.n, p.hold_s, self.source)
+    def reset(self, episode: EpisodeInfo, anticipator: OperatingPoint | float) -> None:
+        """Start an episode; each warning key is the policy's override or else the anticipator's operating point
+        (a bare number is a threshold with a plain warning)."""
+        point = anticipator if isinstance(anticipator, OperatingPoint) else OperatingPoint(float(anticipator))
+        p = self.params.resolve(point)
+        self.warning = WarningLogic(p.threshold, p.k, p.n, p.hold_s, self.source)
         self.episode = episode
 
     @abstractmethod
@@ -118,8 +129,8 @@ class BrakingPolicy(Policy):
 
     params_type = BrakingParams
 
-    def reset(self, episode: EpisodeInfo, anticipator_threshold: float) -> None:
-        super().reset(episode, anticipator_threshold)
+    def reset(self, episode: EpisodeInfo, anticipator: OperatingPoint | float) -> None:
+        super().reset(episode, anticipator)
         self._engaged_s: float | None = None
 
     def warning_active(self, truth: StepTruth, probability: float | None) -> bool:

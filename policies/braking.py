@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 from envs.errors import InputError
 from envs.truth import StepTruth
+from model.anticipator import OperatingPoint
 from policies.base import BrakingParams, BrakingPolicy, Decision, Policy, WarningParams
 
 _EPS_S = 1e-9
@@ -56,8 +57,8 @@ class TTCAEB(WarningAEB):
         if not params.ttc_s > 0:
             raise InputError(f"must be > 0 (got {params.ttc_s})", file=source, field="ttc_s")
 
-    def reset(self, episode, anticipator_threshold: float) -> None:  # the TTC test is binary: threshold 0.5
-        super().reset(episode, 0.5)
+    def reset(self, episode, anticipator) -> None:  # the TTC test is binary: threshold 0.5, the anticipator ignored
+        super().reset(episode, OperatingPoint(0.5))
 
     def warning_active(self, truth: StepTruth, probability: float | None) -> bool:
         frame = 1.0 if truth.ttc_s <= self.params.ttc_s and not truth.collided else 0.0

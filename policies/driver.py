@@ -48,8 +48,8 @@ class HumanDriver(BrakingPolicy):
         if not 0.0 <= params.miss_prob <= 1.0:
             raise InputError(f"must be in [0, 1] (got {params.miss_prob})", file=source, field="miss_prob")
 
-    def reset(self, episode: EpisodeInfo, anticipator_threshold: float) -> None:
-        super().reset(episode, anticipator_threshold)
+    def reset(self, episode: EpisodeInfo, anticipator) -> None:
+        super().reset(episode, anticipator)
         self._rng = np.random.default_rng([self.params.seed, episode.seed])
         self._was_warning = False
         self._react_at_s: float | None = None

@@ -223,7 +223,7 @@ def simulate(
         episode = info["episode"]
         if anticipator is not None and policy is not None:
             anticipator.reset(episode)
-            policy.reset(episode, anticipator.threshold)
+            policy.reset(episode, anticipator.operating_point)
         needs_frames = anticipator is not None and anticipator.needs_frames
         camera = None
         if needs_frames or video:
