@@ -1,9 +1,10 @@
 """Nominal longitudinal drivers of the ego.
 
 A driver is asked once per decision step for an acceleration [m/s²]; the environment holds it for the step's
-physics ticks, caps it at the friction limit and ignores it while the intervention's brake is engaged. Lane
-keeping is not the driver's job (the ego's lateral controller does it). Anything with these two methods is a
-driver, e.g. a stable-baselines3 policy wrapped by ``policies/``.
+physics ticks, caps it at the friction limit and, while the intervention's brake delivers, applies the harder of
+the two (the brake never cancels the driver's own braking). Lane keeping is not the driver's job (the ego's
+lateral controller does it). Anything with these two methods is a driver, e.g. a stable-baselines3 policy wrapped
+by ``policies/``.
 """
 
 from __future__ import annotations

@@ -354,6 +354,17 @@ class NhtsaFcw(_Model):
     required: int = Field(5, ge=1)
 
 
+NcapKpi = Literal["v_rel_impact", "v_impact", "v_reduction", "fcw_ttc"]
+"""Euro NCAP 2026 KPIs of the official rating code (see :mod:`testbed.scoring`)."""
+
+
+class NcapExpect(_Model):
+    """How the scenario earns Euro NCAP points: the KPI that scores it (default: its family's) under ``protocol``."""
+
+    kpi: NcapKpi
+    protocol: Literal[2026] = 2026
+
+
 class Expect(_Model):
     """Declared outcomes. ``baseline`` is the outcome without intervention (checked by the catalogue test); the
     rest are expectations of the intervention run, checked by the runner."""
@@ -372,6 +383,7 @@ class Expect(_Model):
     ncap_points: Bound | None = None
     neuroncap_score: Bound | None = None
     nhtsa_fcw: NhtsaFcw | None = None
+    ncap: NcapExpect | None = None
 
 
 # ------------------------------------------------------------------------------------------------- scenario

@@ -1,7 +1,8 @@
 """ScenarioEnv: one scripted scenario on highway-env's road, vehicle and collision code, as a gymnasium env.
 
-The action is the intervention's brake demand [m/s², >= 0]; with 0 the ego follows its nominal driver, with a
-positive demand the brake actuator (:mod:`envs.brake`) takes over the longitudinal control (lane keeping stays).
+The action is the intervention's brake demand [m/s², >= 0]; with 0 the ego follows its nominal driver. While the
+brake actuator (:mod:`envs.brake`) delivers deceleration the ego takes the harder of the two, acceleration =
+min(driver's, −delivered): the brake adds to a braking driver, never replaces it (lane keeping stays).
 One ``step`` is one decision step of ``physics_hz / fps`` physics ticks. The observation is a small float32
 kinematic vector (:data:`OBS_FIELDS`); the full ground truth is ``info["truth"]`` (:class:`envs.truth.StepTruth`).
 
@@ -152,6 +153,7 @@ class ScenarioEnv(gym.Env):
         self._step = 0
         self._demand = 0.0
         self._delivered = 0.0
+        self._driver_decel = 0.0
         self._collision: Collision | None = None
         self._prev_speed = {b.actor_id: b.speed for b in self.bodies}
         self._events = {a.actor_id: list(cfg.events) for a, cfg in zip(self._scripted, sc.actors)}
@@ -174,6 +176,7 @@ class ScenarioEnv(gym.Env):
         self._demand = min(max(demand, 0.0), MAX_DEMAND_MS2)
         cap = self.scenario.friction_mu * G_MS2
         driver_accel = float(np.clip(self.driver.accel_ms2(self._obs, self.truth), -cap, cap))
+        self._driver_decel = max(0.0, -driver_accel)
         for _ in range(self.scenario.ticks_per_step):
             if self._collision is not None or self._tick >= self._end_tick:
                 break
@@ -198,7 +201,7 @@ class ScenarioEnv(gym.Env):
         ego = self.ego
         if level > 0.0:
             self._delivered = min(level, ego.speed / self.dt)
-            ego.accel_cmd_ms2 = -level
+            ego.accel_cmd_ms2 = min(driver_accel, -level)
         else:
             self._delivered = 0.0
             ego.accel_cmd_ms2 = driver_accel
@@ -413,7 +416,8 @@ class ScenarioEnv(gym.Env):
         self._lead_body = lead
         return StepTruth(step=self._step, time_s=self._tick / self.scenario.physics_hz, ego=states[0], actors=tuple(states[1:]),
                          lead_id=None if lead is None else lead.actor_id, gap_m=gap, ttc_s=ttc,
-                         brake_demand_ms2=self._demand, brake_decel_ms2=self._delivered, collision=self._collision)
+                         brake_demand_ms2=self._demand, brake_decel_ms2=self._delivered,
+                         driver_decel_ms2=self._driver_decel, collision=self._collision)
 
     def _observe(self) -> np.ndarray:
         t, ego, lead = self.truth, self.ego, self._lead_body

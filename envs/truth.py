@@ -89,6 +89,8 @@ class StepTruth:
     :param ttc_s: constant-velocity time to collision with the lead [s]; inf when not closing
     :param brake_demand_ms2: deceleration requested by the intervention this step [m/s²] (0 = none)
     :param brake_decel_ms2: deceleration the brake actuator delivered at the end of the step [m/s²]
+    :param driver_decel_ms2: deceleration the nominal driver commanded over the step [m/s², >= 0] (0 when it
+        accelerates or holds speed); the ego brakes at the larger of the two
     :param collision: first contact, if it has happened (at or before this step)
     """
 
@@ -101,6 +103,7 @@ class StepTruth:
     ttc_s: float
     brake_demand_ms2: float = 0.0
     brake_decel_ms2: float = 0.0
+    driver_decel_ms2: float = 0.0
     collision: Collision | None = None
 
     @property

@@ -150,7 +150,7 @@ def load_results(path: Path) -> dict:
 
 CSV_COLUMNS = (
     "run", "step", "time_s", "ego_x_m", "ego_speed_ms", "ego_accel_ms2", "lead_id", "lead_speed_ms", "gap_m",
-    "ttc_s", "probability", "warning", "brake_demand_ms2", "brake_decel_ms2", "collided", "alert",
+    "ttc_s", "probability", "warning", "brake_demand_ms2", "brake_decel_ms2", "driver_decel_ms2", "collided", "alert",
 )
 
 
@@ -163,7 +163,7 @@ def _csv_rows(run: str, log: StepLog) -> Iterable[list]:
             run, t.step, repr(t.time_s), repr(t.ego.x_m), repr(t.ego.speed_ms), repr(t.ego.accel_ms2),
             t.lead_id or "", repr(lead.speed_ms) if lead else "", repr(t.gap_m), repr(t.ttc_s),
             repr(log.probability[i]), int(log.warning[i]), repr(log.brake_demand_ms2[i]), repr(t.brake_decel_ms2),
-            int(t.collided), json.dumps(alert["alert"], sort_keys=True) if alert else "",
+            repr(t.driver_decel_ms2), int(t.collided), json.dumps(alert["alert"], sort_keys=True) if alert else "",
         ]
 
 

@@ -27,6 +27,7 @@ import numpy as np
 from envs.brake import BrakeConfig
 from envs.errors import InputError
 from envs.truth import StepTruth
+from envs.vehicles import KMH
 from model.anticipator import Anticipator
 from model.registry import make_anticipator
 from policies import Decision, Policy, make_policy
@@ -71,6 +72,9 @@ class EpisodeJob:
     :param driver: the scenario's own ``sb3:`` driver with its model path resolved (None: ``cruise`` / ``idm``,
         which the environment builds itself)
     :param source: the suite file, for error messages
+    :param ncap_test_speed_ms: for a perturbation variant (``~`` id), its nominal scenario's ego speed [m/s]: the
+        Euro NCAP row it is scored on, as the official robustness layer judges a variant against its nominal
+        point (None: the episode's own test speed)
     """
 
     scenario: Any
@@ -78,6 +82,7 @@ class EpisodeJob:
     seed: int
     driver: str | None = None
     source: str | None = None
+    ncap_test_speed_ms: float | None = None
 
     @property
     def episode_id(self) -> str:
@@ -91,9 +96,12 @@ def plan_episodes(suites: Sequence[Any], seed_offset: int = 0) -> list[EpisodeJo
     jobs = []
     for suite in suites:
         source = str(getattr(suite, "path", "") or "") or None
+        by_id = {scenario.id: scenario for scenario in suite.scenarios}
         for scenario in suite.scenarios:
             driver = scenario_driver(scenario, source)
-            jobs.extend(EpisodeJob(scenario, trial, scenario.seed + trial + seed_offset, driver, source)
+            nominal = by_id.get(scenario.id.split("~", 1)[0]) if "~" in scenario.id else None
+            ncap_speed_ms = nominal.ego.speed_kmh * KMH if nominal is not None else None
+            jobs.extend(EpisodeJob(scenario, trial, scenario.seed + trial + seed_offset, driver, source, ncap_speed_ms)
                         for trial in range(scenario.trials))
     return jobs
 
@@ -293,7 +301,8 @@ def run_episode(
         run = simulate(scenario, job.seed, brake, driver, anticipator, policy, observers, config.video)
         intervention = run.log
         result.update(status="ok", error=None, duration_s=intervention.truths[-1].time_s)
-        result.update(score_episode(baseline, intervention, scenario.fps, scenario.expect))
+        result.update(score_episode(baseline, intervention, scenario.fps, scenario.expect, family=scenario.family,
+                                    ncap_test_speed_ms=job.ncap_test_speed_ms))
         result["baseline"]["duration_s"] = base_truths[-1].time_s
         result["alerts"] = intervention.alerts
         if out is not None:

@@ -3,11 +3,15 @@
 Every number here is a plain function of the two runs' ground truth and the intervention's step log, so it can be
 recomputed from ``episodes/<id>.csv.gz``. Anchors (see ``docs/results.md``):
 
-* Euro NCAP 2026 CA-FC colour bands on the relative impact speed, by test speed, with its 2 km/h tolerance:
-  green 1, yellow 0.75, orange 0.5, brown 0.25, red 0 points.
+* Euro NCAP 2026 Crash Avoidance colour bands, as the official rating code (Euro-NCAP/euroncap_rating_2026)
+  computes a test point's measured colour: one KPI per test class (:data:`FAMILY_NCAP_KPI`), green 1, yellow
+  0.75, orange 0.5, brown 0.25, red 0 points. The 2 km/h tolerance only decides whether an OEM's *predicted*
+  colour is accepted; we have no predictions, so it plays no part.
 * NeuroNCAP: 5 if avoided, else ``4 * max(0, 1 - v_impact / v_baseline)``.
-* FMVSS 127 false activation: peak intervention deceleration in a baseline-safe episode, limit 0.25 g.
-* NHTSA NCAP FCW: the warning's TTC meets the criterion in at least ``required`` (5) of the scenario's trials (7).
+* FMVSS 127 false activation: peak deceleration the intervention added to the driver's own braking in a
+  baseline-safe episode; it fails at 0.25 g or more.
+* NHTSA NCAP FCW: the warning's TTC meets the criterion in at least ``required`` (5) of the scenario's trials (7);
+  these scenarios earn no Euro NCAP points.
 """
 
 from __future__ import annotations
@@ -19,11 +23,54 @@ from typing import Any
 
 import numpy as np
 
-from envs.scenario import G_MS2
+from envs.scenario import G_MS2, NcapKpi
 from envs.truth import StepTruth
 
 FMVSS127_FALSE_ACTIVATION_G = 0.25
-NCAP_TOLERANCE_KMH = 2.0
+"""FMVSS 127 false-activation limit [g]: a peak at or above it fails."""
+
+FAMILY_NCAP_KPI: dict[str, NcapKpi | None] = {
+    "ccrs": "v_rel_impact", "ccrm": "v_rel_impact", "ccrb": "v_rel_impact", "ccrb2026": "v_rel_impact",
+    "cut-in": "v_rel_impact", "cut-out": "v_rel_impact", "merge": "v_rel_impact", "false-alarm": "v_rel_impact",
+    "crossing": "v_impact",
+    "nhtsa-fcw": None,
+}
+"""Euro NCAP 2026 KPI per scenario family (the official code's KPI per test class; ``expect.ncap.kpi`` overrides):
+
+* ``v_rel_impact`` (mitigation or avoidance: CCRs/m/b, CMR*, CPNA...) for the rear-end families and for cut-in,
+  cut-out and merge, whose conflict is a rear-end one; also for ``false-alarm`` and any family not listed (a
+  false-alarm look-alike whose baseline collides is scored like a rear-end test);
+* ``v_impact`` (avoidance only: CCFtap, CCCscp, CPTA...: green only at 0, else red) for ``crossing``, which holds
+  the straight-crossing and turn-across scenarios;
+* ``v_reduction`` (mitigation only: CCFhos/hol) and ``fcw_ttc`` (warning: CPLA/CBLA FCW) have no family of ours;
+  a scenario opts in with ``expect.ncap: {kpi: ...}``;
+* None: NHTSA FCW scenarios keep their own criterion (:func:`nhtsa_fcw`) and earn no Euro NCAP points, as does
+  any scenario that declares ``expect.nhtsa_fcw`` without ``expect.ncap``.
+"""
+
+NCAP_GRID_KMH = (10, 20, 30, 40, 50)
+"""Test-speed rows of the v_rel_impact band table [km/h]; the 50 km/h row holds every speed from 50 km/h up."""
+
+_NCAP_V_REL_IMPACT_BANDS: dict[int, tuple[tuple[float, str, float], ...]] = {
+    10: ((math.inf, "red", 0.0),),
+    20: ((math.inf, "red", 0.0),),
+    30: ((10.0, "brown", 0.25), (math.inf, "red", 0.0)),
+    40: ((10.0, "orange", 0.5), (20.0, "brown", 0.25), (math.inf, "red", 0.0)),
+    50: ((10.0, "yellow", 0.75), (20.0, "orange", 0.5), (30.0, "brown", 0.25), (math.inf, "red", 0.0)),
+}
+"""Per row: (upper edge [km/h], colour, points) above the green point v = 0; an edge belongs to the band above."""
+
+_NCAP_V_REDUCTION_BANDS: tuple[tuple[float, str, float], ...] = (
+    (10.0, "red", 0.0), (20.0, "orange", 0.5), (30.0, "green", 1.0), (math.inf, "red", 0.0))
+"""(upper edge [km/h], colour, points) of the speed reduction, an edge belonging to the band below, as coded in
+the official rating code (it scores a reduction above 30 km/h red)."""
+
+_EDGE_EPS_KMH = 1e-9
+"""A value this close to a band edge [km/h] counts as on it: a km/h edge survives the m/s round trip
+(30 / 3.6 * 3.6 = 30.000000000000004)."""
+
+NCAP_FCW_TTC_S = 1.7
+"""Euro NCAP 2026 warning band: a TTC at the warning of at least this [s] is green, below it red."""
 BOUNDED_METRICS = (
     "ttc_at_warning_s",
     "warning_lead_s",
@@ -39,6 +86,8 @@ BOUNDED_METRICS = (
     "first_warning_time_s",
     "brake_onset_time_s",
 )
+EXCLUSIVE_MAX_METRICS = frozenset({"false_activation_g"})
+"""Metrics whose ``expect`` maximum is exclusive: reaching it fails."""
 
 
 @dataclass
@@ -78,33 +127,71 @@ class StepLog:
         return next((t.collision for t in self.truths if t.collision is not None), None)
 
 
-def ncap_band(test_speed_ms: float, impact_speed_ms: float) -> tuple[str, float]:
-    """Euro NCAP 2026 colour band and points for a relative impact speed [m/s] at a test (ego) speed [m/s].
+def ncap_row_kmh(test_speed_ms: float) -> int:
+    """The row of the v_rel_impact band table that scores a test speed [m/s]: the grid row at or below it.
 
-    Test speeds are rounded to the protocol's 10 km/h grid; the 2 km/h impact-speed tolerance is applied.
+    The rule does not depend on parity (45 km/h is scored on the 40 row, 55 on the 50 row, 35 on the 30 row) and
+    errs on the strict side: a lower row's bands are never more lenient than a higher one's. Below 10 km/h the
+    10 row; from 50 km/h up the 50 row (the official code's rule).
     """
-    v_test_kmh = round(test_speed_ms * 3.6 / 10.0) * 10
-    v_impact_kmh = max(0.0, impact_speed_ms * 3.6 - NCAP_TOLERANCE_KMH)
-    if v_impact_kmh == 0.0:
+    v_kmh = test_speed_ms * 3.6
+    row = 10 * math.floor((v_kmh + _EDGE_EPS_KMH) / 10.0)
+    return min(max(row, NCAP_GRID_KMH[0]), NCAP_GRID_KMH[-1])
+
+
+def ncap_band(test_speed_ms: float, impact_speed_ms: float, kpi: NcapKpi = "v_rel_impact", *,
+              ttc_at_warning_s: float | None = None) -> tuple[str, float]:
+    """Euro NCAP 2026 measured colour band and points of one test, as the official rating code computes them.
+
+    :param test_speed_ms: the test (ego) speed [m/s]; selects the row of the ``v_rel_impact`` table
+        (:func:`ncap_row_kmh`)
+    :param impact_speed_ms: ``v_rel_impact``, ``v_impact``: the relative impact speed [m/s], 0 when avoided;
+        ``v_reduction``: the ego's speed at impact [m/s] (0 when it stopped), the KPI being the speed reduction
+        ``test_speed_ms - impact_speed_ms``; not read for ``fcw_ttc``
+    :param kpi: ``v_rel_impact`` (mitigation or avoidance): green only at v = 0; at 10 and 20 km/h any impact is
+        red; 30: brown 0 < v < 10 km/h; 40: orange 0 < v < 10, brown 10 <= v < 20; from 50: yellow 0 < v < 10,
+        orange 10 <= v < 20, brown 20 <= v < 30; red above (an edge belongs to the band above, so 10.0 km/h is
+        orange at 60 km/h). ``v_impact`` (avoidance only): green at 0, else red. ``v_reduction`` (mitigation
+        only): red <= 10 km/h, orange <= 20, green <= 30, red above. ``fcw_ttc`` (warning): green when
+        ``ttc_at_warning_s >= 1.7`` s, red below or without a warning.
+    :param ttc_at_warning_s: ``fcw_ttc`` only: TTC at the warning [s], None when nothing warned
+    """
+    if kpi == "fcw_ttc":
+        return ("green", 1.0) if ttc_at_warning_s is not None and ttc_at_warning_s >= NCAP_FCW_TTC_S else ("red", 0.0)
+    if kpi == "v_reduction":
+        reduction_kmh = (test_speed_ms - impact_speed_ms) * 3.6
+        return next((c, p) for edge, c, p in _NCAP_V_REDUCTION_BANDS if reduction_kmh <= edge + _EDGE_EPS_KMH)
+    if kpi not in ("v_rel_impact", "v_impact"):
+        raise ValueError(f"unknown Euro NCAP KPI {kpi!r} (expected v_rel_impact, v_impact, v_reduction or fcw_ttc)")
+    if impact_speed_ms <= 0.0:
         return "green", 1.0
-    if v_test_kmh <= 20:
-        bands: tuple[tuple[float, str, float], ...] = ()
-    elif v_test_kmh == 30:
-        bands = ((10.0, "brown", 0.25),)
-    elif v_test_kmh == 40:
-        bands = ((10.0, "orange", 0.5), (20.0, "brown", 0.25))
-    else:
-        bands = ((10.0, "yellow", 0.75), (20.0, "orange", 0.5), (30.0, "brown", 0.25))
-    for limit_kmh, colour, points in bands:
-        if v_impact_kmh <= limit_kmh:
-            return colour, points
-    return "red", 0.0
+    v_kmh = impact_speed_ms * 3.6
+    bands = _NCAP_V_REL_IMPACT_BANDS[ncap_row_kmh(test_speed_ms)] if kpi == "v_rel_impact" else ((math.inf, "red", 0.0),)
+    return next((c, p) for edge, c, p in bands if v_kmh < edge - _EDGE_EPS_KMH)
+
+
+def ncap_kpi(family: str, expect: Mapping | Any = None) -> NcapKpi | None:
+    """The Euro NCAP KPI that scores a scenario: ``expect.ncap.kpi`` if stated, else None for a scenario that
+    declares ``expect.nhtsa_fcw``, else its family's (:data:`FAMILY_NCAP_KPI`, ``v_rel_impact`` if not listed)."""
+    expect = _as_dict(expect)
+    stated = _as_dict(expect.get("ncap")).get("kpi")
+    if stated is not None:
+        return stated
+    if expect.get("nhtsa_fcw") is not None:
+        return None
+    return FAMILY_NCAP_KPI.get(family, "v_rel_impact")
 
 
 def neuroncap_score(impact_speed_ms: float | None, baseline_impact_speed_ms: float) -> float:
-    """NeuroNCAP score: 5 if avoided (``impact_speed_ms`` None), else ``4 * max(0, 1 - v_i / v_r)``."""
+    """NeuroNCAP score: 5 if avoided (``impact_speed_ms`` None), else ``4 * max(0, 1 - v_i / v_r)``.
+
+    A contact against a baseline contact at ``v_r = 0`` (touching) scores 0: it reduced nothing, the formula's
+    value for any ``v_i >= v_r``.
+    """
     if impact_speed_ms is None:
         return 5.0
+    if baseline_impact_speed_ms <= 0.0:
+        return 0.0
     return 4.0 * max(0.0, 1.0 - impact_speed_ms / baseline_impact_speed_ms)
 
 
@@ -124,11 +211,21 @@ def _as_dict(obj: Any) -> dict:
     return dict(obj)
 
 
-def score_episode(baseline: StepLog, intervention: StepLog, fps: float, expect: Mapping | Any = None) -> dict:
+def false_activation_g(truths: Sequence[StepTruth]) -> float:
+    """Peak deceleration the intervention added to the driver's own braking, in g: the maximum over the steps of
+    ``max(0, brake_decel_ms2 - driver_decel_ms2) / g`` (a brake that only matches a braking driver adds nothing)."""
+    return max((max(0.0, t.brake_decel_ms2 - t.driver_decel_ms2) for t in truths), default=0.0) / G_MS2
+
+
+def score_episode(baseline: StepLog, intervention: StepLog, fps: float, expect: Mapping | Any = None, *,
+                  family: str | None = None, ncap_test_speed_ms: float | None = None) -> dict:
     """Score one episode; returns the metric fields of its ``results.json`` entry (see ``docs/results.md``).
 
     :param fps: decision rate [Hz] (for the jerk)
     :param expect: the scenario's ``expect`` block (dict or pydantic model)
+    :param family: the scenario family; with ``expect`` it picks the Euro NCAP KPI (:func:`ncap_kpi`)
+    :param ncap_test_speed_ms: the speed whose row of the Euro NCAP table scores the episode [m/s]: for a
+        perturbation variant its nominal scenario's (the runner passes it); None = the ego's speed at reset
     """
     base_hit, hit = baseline.collision, intervention.collision
     truths = intervention.truths
@@ -138,6 +235,7 @@ def score_episode(baseline: StepLog, intervention: StepLog, fps: float, expect: 
     test_speed_ms = baseline.truths[0].ego.speed_ms
     accel = np.array([t.ego.accel_ms2 for t in pre])
     warned = i_warn is not None
+    kpi = ncap_kpi(family, expect)
 
     result: dict[str, Any] = {
         "collision": hit is not None,
@@ -158,8 +256,10 @@ def score_episode(baseline: StepLog, intervention: StepLog, fps: float, expect: 
         "max_decel_ms2": float(max(0.0, -accel.min())),
         "max_jerk_ms3": float(np.abs(np.diff(accel)).max() * fps) if len(accel) > 1 else 0.0,
         "false_warning": warned and base_hit is None,
-        "false_activation_g": (max(t.brake_decel_ms2 for t in truths) / G_MS2) if base_hit is None else None,
+        "false_activation_g": false_activation_g(truths) if base_hit is None else None,
         "impact_speed_reduction_ms": None,
+        "ncap_kpi": kpi,
+        "ncap_row_kmh": None,
         "ncap_band": None,
         "ncap_points": None,
         "neuroncap_score": None,
@@ -167,15 +267,28 @@ def score_episode(baseline: StepLog, intervention: StepLog, fps: float, expect: 
     if base_hit is not None:
         v_impact = hit.impact_speed_ms if hit else 0.0
         result["impact_speed_reduction_ms"] = base_hit.impact_speed_ms - v_impact
-        result["ncap_band"], result["ncap_points"] = ncap_band(test_speed_ms, v_impact)
         result["neuroncap_score"] = neuroncap_score(hit.impact_speed_ms if hit else None, base_hit.impact_speed_ms)
+        if kpi is not None:
+            speed_ms, measured = test_speed_ms, v_impact
+            if kpi == "v_rel_impact":
+                speed_ms = test_speed_ms if ncap_test_speed_ms is None else ncap_test_speed_ms
+                result["ncap_row_kmh"] = ncap_row_kmh(speed_ms)
+            elif kpi == "v_reduction":
+                measured = hit.ego_speed_ms if hit else 0.0
+            result["ncap_band"], result["ncap_points"] = ncap_band(speed_ms, measured, kpi,
+                                                                   ttc_at_warning_s=result["ttc_at_warning_s"])
     result["failures"] = check_expect(result, warned, expect)
     result["passed"] = not result["failures"]
     return result
 
 
 def check_expect(result: Mapping[str, Any], warned: bool, expect: Mapping | Any) -> list[str]:
-    """Failure reasons of one scored episode against the scenario's ``expect`` block (empty = passed)."""
+    """Failure reasons of one scored episode against the scenario's ``expect`` block (empty = passed).
+
+    A bound is ``min <= value <= max``, except for the metrics in :data:`EXCLUSIVE_MAX_METRICS`, whose ``max`` is a
+    limit the value must stay below (``false_activation_g: {max: 0.25}`` fails at 0.25 g, as FMVSS 127 and the
+    summary's ``false_activations`` count do).
+    """
     expect = _as_dict(expect)
     failures: list[str] = []
     if "baseline" in expect:
@@ -191,10 +304,12 @@ def check_expect(result: Mapping[str, Any], warned: bool, expect: Mapping | Any)
             continue
         value = result[key]
         lo, hi = bound.get("min"), bound.get("max")
-        want = " and ".join(s for s in (f">= {lo:g}" if lo is not None else "", f"<= {hi:g}" if hi is not None else "") if s)
+        below = key in EXCLUSIVE_MAX_METRICS
+        want = " and ".join(s for s in (f">= {lo:g}" if lo is not None else "",
+                                        f"{'<' if below else '<='} {hi:g}" if hi is not None else "") if s)
         if value is None:
             failures.append(f"{key}: no value, expected {want}")
-        elif (lo is not None and value < lo) or (hi is not None and value > hi):
+        elif (lo is not None and value < lo) or (hi is not None and (value >= hi if below else value > hi)):
             failures.append(f"{key}: {value:.3f}, expected {want}")
     return failures
 
@@ -240,7 +355,7 @@ def summarize_group(episodes: Sequence[Mapping[str, Any]], fcw: Sequence[Mapping
     avoided = [e for e in base_hit if not e["collision"]]
     false_warnings = [e for e in base_safe if e["false_warning"]]
     false_act = [e for e in base_safe if e["false_activation_g"] >= FMVSS127_FALSE_ACTIVATION_G]
-    ncap = [e["ncap_points"] for e in base_hit]
+    ncap = [e["ncap_points"] for e in base_hit if e.get("ncap_points") is not None]
     return {
         "episodes": len(episodes),
         "passed": sum(1 for e in ok if e["passed"]),

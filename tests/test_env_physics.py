@@ -92,6 +92,34 @@ def test_actuator_unit_behaviour():
     assert release[-1] == 0.0 and not act.engaged
 
 
+class BrakingDriver:
+    """A nominal driver that brakes at a constant ``decel_ms2``."""
+
+    def __init__(self, decel_ms2: float) -> None:
+        self.decel_ms2 = decel_ms2
+
+    def reset(self, episode) -> None:
+        """Stateless."""
+
+    def accel_ms2(self, obs, truth) -> float:
+        return -self.decel_ms2
+
+
+@pytest.mark.parametrize("driver_b, aeb_b", [(3.0, 5.0), (3.0, 2.0), (0.0, 4.0)])
+def test_brake_adds_to_a_braking_driver(driver_b, aeb_b):
+    """The ego decelerates at the harder of driver and brake: v(t) = v0 - max(b_driver, b_aeb) t (a brake weaker
+    than the driver no longer releases the driver's braking); the truth carries both decelerations."""
+    v0 = 20.0
+    sc = scenario(ego_speed_ms=v0, duration_s=2.0, expect={"baseline": "safe"})
+    truths = rollout(sc, demand=lambda t: aeb_b, brake=BrakeConfig.ideal(), driver=BrakingDriver(driver_b))
+    b = max(driver_b, aeb_b)
+    assert truths[0].driver_decel_ms2 == 0.0 and truths[-1].time_s == pytest.approx(2.0)
+    for t in truths[1:]:
+        assert t.ego.speed_ms == pytest.approx(v0 - b * t.time_s, abs=1e-6)
+        assert t.ego.accel_ms2 == pytest.approx(-b, abs=1e-6)
+        assert t.driver_decel_ms2 == driver_b and t.brake_decel_ms2 == pytest.approx(aeb_b)
+
+
 def test_cruise_holds_speed_and_stop_terminates():
     sc = scenario(ego_speed_ms=15.0, duration_s=3.0, expect={"baseline": "safe"})
     truths = rollout(sc)
