@@ -59,3 +59,16 @@ def approach(v0_ms: float = 20.0, gap0_m: float = 40.0, fps: int = 20, duration_
         v = v_next
         lead_x += lead_speed_ms * dt
     return truths
+
+
+class BrakingDriver:
+    """A nominal driver of the ego (:class:`envs.drivers.Driver`) that brakes at a constant ``decel_ms2``."""
+
+    def __init__(self, decel_ms2: float) -> None:
+        self.decel_ms2 = decel_ms2
+
+    def reset(self, episode: EpisodeInfo) -> None:
+        """Stateless."""
+
+    def accel_ms2(self, obs, truth: StepTruth) -> float:
+        return -self.decel_ms2

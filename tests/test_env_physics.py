@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 import pytest
+from loop_support import BrakingDriver
 
 from envs.brake import BrakeActuator, BrakeConfig
 from envs.scenario import FRICTION_MU, G_MS2, Scenario
@@ -90,19 +91,6 @@ def test_actuator_unit_behaviour():
     release = [act.tick(0.0) for _ in range(15)]
     assert release[2] == pytest.approx(8.0) and release[3] == pytest.approx(7.0)
     assert release[-1] == 0.0 and not act.engaged
-
-
-class BrakingDriver:
-    """A nominal driver that brakes at a constant ``decel_ms2``."""
-
-    def __init__(self, decel_ms2: float) -> None:
-        self.decel_ms2 = decel_ms2
-
-    def reset(self, episode) -> None:
-        """Stateless."""
-
-    def accel_ms2(self, obs, truth) -> float:
-        return -self.decel_ms2
 
 
 @pytest.mark.parametrize("driver_b, aeb_b", [(3.0, 5.0), (3.0, 2.0), (0.0, 4.0)])
