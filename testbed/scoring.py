@@ -66,11 +66,12 @@ _NCAP_V_REDUCTION_BANDS: tuple[tuple[float, str, float], ...] = (
 the official rating code (it scores a reduction above 30 km/h red)."""
 
 _EDGE_EPS_KMH = 1e-9
-"""A value this close to a band edge [km/h] counts as on it: a km/h edge survives the m/s round trip
-(30 / 3.6 * 3.6 = 30.000000000000004)."""
+"""A value this close to a band edge [km/h] counts as on it, so an edge survives the km/h → m/s → km/h round trip
+(30 km/h comes back as 30.000000000000004, 9.99 as 9.989999999999998)."""
 
 NCAP_FCW_TTC_S = 1.7
 """Euro NCAP 2026 warning band: a TTC at the warning of at least this [s] is green, below it red."""
+
 BOUNDED_METRICS = (
     "ttc_at_warning_s",
     "warning_lead_s",
