@@ -431,8 +431,22 @@ class Scenario(_Model):
 
     def content_hash(self) -> str:
         """SHA-256 (first 16 hex digits) of the canonical JSON of everything that defines the scenario."""
-        payload = json.dumps(self.model_dump(mode="json"), sort_keys=True, separators=(",", ":"))
-        return hashlib.sha256(payload.encode()).hexdigest()[:16]
+        return _canonical_hash(self.model_dump(mode="json"))
+
+    def simulation_hash(self) -> str:
+        """Hash (as :meth:`content_hash`) of what the simulation depends on: the scenario without its names (id,
+        suite, description, sweep params) and its expectations. Keys baseline caches and clips; ``testbed compare``
+        gates on a change."""
+        return _canonical_hash(self.model_dump(mode="json", exclude={"id", "suite", "description", "params", "expect"}))
+
+    def expectations_hash(self) -> str:
+        """Hash (as :meth:`content_hash`) of the expectations alone (``expect``)."""
+        return _canonical_hash(self.expect.model_dump(mode="json"))
+
+
+def _canonical_hash(data: object) -> str:
+    """SHA-256 (first 16 hex digits) of the canonical JSON of ``data``."""
+    return hashlib.sha256(json.dumps(data, sort_keys=True, separators=(",", ":")).encode()).hexdigest()[:16]
 
 
 class SuiteFile(_Model):

@@ -96,14 +96,7 @@ class ClipJob:
 
     @property
     def clip_id(self) -> str:
-        return f"{self.index:05d}_{self.scenario.suite}_{rollout_key(self.scenario)[:8]}"
-
-
-def rollout_key(scenario: Any) -> str:
-    """SHA-256 of what a baseline rollout and its frames depend on: the scenario without its names (id, suite,
-    description, sweep params) and expectations, so renaming a scenario keeps its clips."""
-    body = scenario.model_dump(mode="json", exclude={"id", "suite", "description", "params", "expect"})
-    return hashlib.sha256(json.dumps(body, sort_keys=True, separators=(",", ":")).encode()).hexdigest()
+        return f"{self.index:05d}_{self.scenario.suite}_{self.scenario.simulation_hash()[:8]}"
 
 
 def plan_clips(suites: Sequence[Any], episodes: int | None, seed: int = 0) -> list[ClipJob]:
@@ -277,7 +270,7 @@ def generation_identity(suites: Sequence[Any], spec: ClipSpec, episodes: int | N
     """Everything the clips of a split depend on; its hash names the data config in checkpoints."""
     ident = {
         "clip_spec": asdict(spec), "episodes": episodes, "seed": seed,
-        "suites": [{"suite": s.suite, "scenarios": [rollout_key(sc)[:16] for sc in s.scenarios]} for s in suites],
+        "suites": [{"suite": s.suite, "scenarios": [sc.simulation_hash() for sc in s.scenarios]} for s in suites],
     }
     ident["sha256"] = hashlib.sha256(json.dumps(ident, sort_keys=True).encode()).hexdigest()
     return ident

@@ -25,8 +25,8 @@ def _archive(path, seeds=(1, 2)):
     with Archive(path) as archive:
         for seed in seeds:
             ep = episode(seed=seed)
-            archive.add_episode(scenario_id=ep.scenario_id, seed=seed, policy="warning-aeb", family="ccrs",
-                                outcome="avoided", reports=[
+            archive.add_episode(suite="s", scenario_id=ep.scenario_id, seed=seed, policy="warning-aeb",
+                                scenario_hash="0123456789abcdef", models={}, family="ccrs", outcome="avoided", reports=[
                                     ArchivedReport("baseline_collision",
                                                    accident_report(rear_end(v_ms=10.0 + seed), ep)),
                                     ArchivedReport("safe", non_accident_report(follow_safely(), ep))])

@@ -174,9 +174,16 @@ def test_pretraining_writes_weights_the_encoder_loads(generated, tmp_path):
     assert not torch.equal(enc.state_dict()["body.0.weight"], SimCNNEncoder(seed=0).state_dict()["body.0.weight"])
 
 
-def test_rollout_key_ignores_names_but_not_physics():
-    from testbed.clips import rollout_key
+def test_simulation_and_expectations_hashes_split_the_content_hash():
+    from testbed.clips import ClipJob
 
     sc = tiny_suite().scenarios[0]
-    assert rollout_key(sc.model_copy(update={"id": "renamed", "description": "x", "params": {"a": 1}})) == rollout_key(sc)
-    assert rollout_key(sc.model_copy(update={"duration_s": 7.0})) != rollout_key(sc)
+    renamed = sc.model_copy(update={"id": "renamed", "description": "x", "params": {"a": 1}})
+    reexpected = sc.model_copy(update={"expect": sc.expect.model_copy(update={"warning": True})})
+    longer = sc.model_copy(update={"duration_s": 7.0})
+    assert renamed.simulation_hash() == reexpected.simulation_hash() == sc.simulation_hash() != longer.simulation_hash()
+    assert renamed.expectations_hash() == longer.expectations_hash() == sc.expectations_hash() != reexpected.expectations_hash()
+    assert len({sc.content_hash(), renamed.content_hash(), reexpected.content_hash(), longer.content_hash()}) == 4
+    # clip ids follow the simulation alone: renaming a scenario or changing what it expects keeps its clips
+    assert ClipJob(0, renamed, 0).clip_id == ClipJob(0, reexpected, 0).clip_id == ClipJob(0, sc, 0).clip_id
+    assert ClipJob(0, longer, 0).clip_id != ClipJob(0, sc, 0).clip_id

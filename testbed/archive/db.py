@@ -2,16 +2,20 @@
 
 stdlib ``sqlite3`` in WAL mode, so several worker processes append at once (each write is one ``BEGIN
 IMMEDIATE`` transaction, waiting up to ``busy_timeout``). The schema version is SQLite's ``user_version``;
-:data:`MIGRATIONS` upgrades an older file on open. Episodes are deduplicated by (scenario, seed, policy): a
-second write of the same episode is skipped whole. Everything stored passes through
-:mod:`testbed.archive.anonymise` first.
+:data:`MIGRATIONS` upgrades an older file on open. Episodes are deduplicated by what determines them — suite,
+scenario, seed, ``POLICY@ANTICIPATOR``, the scenario's simulation hash and the digests of the model files the
+run's specs name — so a changed scenario or a retrained model at the same path is archived anew; a second write
+of the same episode is skipped whole and counted (``duplicates_skipped`` in :meth:`Archive.stats`). Episodes
+archived before version 3 keep their older key (without suite, hash and digests; those columns are NULL): a
+re-run of one is archived anew rather than matched against a record of unknown scenario and model. Everything
+stored passes through :mod:`testbed.archive.anonymise` first.
 """
 
 from __future__ import annotations
 
 import json
 import sqlite3
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -52,7 +56,14 @@ MIGRATIONS: tuple[str, ...] = (
     ALTER TABLE reports ADD COLUMN alert_json TEXT;
     CREATE INDEX reports_by_class ON reports (kind, collision_type, severity);
     """,
+    # 3: what the dedup key now also holds: suite and scenario simulation hash (pseudonyms), model file digests
+    """
+    ALTER TABLE episodes ADD COLUMN suite TEXT;
+    ALTER TABLE episodes ADD COLUMN scenario_hash TEXT;
+    ALTER TABLE episodes ADD COLUMN models TEXT;
+    """,
 )
+EPISODE_COLUMNS = "episode_key, scenario, family, policy, outcome, suite, scenario_hash, models"
 SCHEMA_VERSION = len(MIGRATIONS)
 
 
@@ -66,9 +77,15 @@ class ArchivedReport:
     alert: dict | None = None
 
 
-def episode_key(scenario_id: str, seed: int, policy: str, salt: str) -> str:
-    """Dedup key of an episode: keyed hash of (scenario, seed, policy)."""
-    return pseudonym(f"{scenario_id}\x1f{seed}\x1f{policy}", salt)
+def models_text(models: Mapping[str, str]) -> str:
+    """Canonical text of the model digests of an episode (role → sha256), as keyed and stored."""
+    return json.dumps(dict(models), sort_keys=True, separators=(",", ":"))
+
+
+def episode_key(suite: str, scenario_id: str, seed: int, policy: str, scenario_hash: str,
+                models: Mapping[str, str], salt: str) -> str:
+    """Dedup key of an episode: keyed hash of (suite, scenario, seed, policy, simulation hash, model digests)."""
+    return pseudonym("\x1f".join([suite, scenario_id, str(seed), policy, scenario_hash, models_text(models)]), salt)
 
 
 class Archive:
@@ -122,24 +139,32 @@ class Archive:
         return row[0] if row else None
 
     # -- writing ----------------------------------------------------------------------------------------
-    def add_episode(self, *, scenario_id: str, seed: int, policy: str, family: str | None, outcome: str,
+    def add_episode(self, *, suite: str, scenario_id: str, seed: int, policy: str, scenario_hash: str,
+                    models: Mapping[str, str], family: str | None, outcome: str,
                     reports: Sequence[ArchivedReport], identifiers: Sequence[str] = ()) -> bool:
-        """Archive one episode and its reports in one transaction; False when it was already archived.
+        """Archive one episode and its reports in one transaction; False (and ``duplicates_skipped`` counted)
+        when it was already archived.
 
+        :param scenario_hash: the scenario's :meth:`~envs.scenario.Scenario.simulation_hash`
+        :param models: sha256 of the model files the run's specs name, by role (``anticipator``, ``driver``;
+            the episode's ``files_sha256``); empty when they name none
         :param identifiers: further raw ids (episode, actors) to scrub from free text
         """
         for r in reports:
             if r.origin not in ORIGINS:
                 raise ValueError(f"unknown origin {r.origin!r}")
         idents = [scenario_id, *identifiers]
-        key = episode_key(scenario_id, seed, policy, self.salt)
+        key = episode_key(suite, scenario_id, seed, policy, scenario_hash, models, self.salt)
         self.conn.execute("BEGIN IMMEDIATE")
         try:
             cur = self.conn.execute(
-                "INSERT OR IGNORE INTO episodes (episode_key, scenario, family, policy, outcome) VALUES (?,?,?,?,?)",
-                (key, pseudonym(scenario_id, self.salt), family, policy, outcome))
+                f"INSERT OR IGNORE INTO episodes ({EPISODE_COLUMNS}) VALUES (?,?,?,?,?,?,?,?)",
+                (key, pseudonym(scenario_id, self.salt), family, policy, outcome, pseudonym(suite, self.salt),
+                 pseudonym(scenario_hash, self.salt), models_text(models)))
             if cur.rowcount == 0:
-                self.conn.execute("ROLLBACK")
+                self.conn.execute("INSERT INTO meta VALUES ('duplicates_skipped', '1') ON CONFLICT (key) "
+                                  "DO UPDATE SET value = CAST(value AS INTEGER) + 1")
+                self.conn.execute("COMMIT")
                 return False
             episode_id = cur.lastrowid
             counts: dict[str, int] = {}
@@ -172,13 +197,12 @@ class Archive:
                 raise InputError("archive uses a different salt; merge needs archives made with the same "
                                  "TESTBED_ARCHIVE_SALT", file=str(source))
             added = skipped = 0
-            episodes = src.conn.execute(
-                "SELECT id, episode_key, scenario, family, policy, outcome FROM episodes ORDER BY id").fetchall()
+            episodes = src.conn.execute(f"SELECT id, {EPISODE_COLUMNS} FROM episodes ORDER BY id").fetchall()
             self.conn.execute("BEGIN IMMEDIATE")
             try:
                 for src_id, *row in episodes:
-                    cur = self.conn.execute("INSERT OR IGNORE INTO episodes (episode_key, scenario, family, policy,"
-                                            " outcome) VALUES (?,?,?,?,?)", row)
+                    cur = self.conn.execute(f"INSERT OR IGNORE INTO episodes ({EPISODE_COLUMNS}) "
+                                            "VALUES (?,?,?,?,?,?,?,?)", row)
                     if cur.rowcount == 0:
                         skipped += 1
                         continue
@@ -206,7 +230,8 @@ class Archive:
             yield Report.from_json(text, file=str(self.path))
 
     def stats(self) -> dict:
-        """Counts: episodes by outcome, reports by origin, and accident reports by collision type and severity."""
+        """Counts: episodes by outcome (and the repeated writes skipped as duplicates), reports by origin, and
+        accident reports by collision type and severity."""
 
         def grouped(sql: str) -> dict:
             return {(k if k is not None else "unknown"): n for k, n in self.conn.execute(sql)}
@@ -214,6 +239,7 @@ class Archive:
         return {
             "schema_version": self.version,
             "episodes": self.conn.execute("SELECT COUNT(*) FROM episodes").fetchone()[0],
+            "duplicates_skipped": int(self.meta("duplicates_skipped") or 0),
             "outcomes": grouped("SELECT outcome, COUNT(*) FROM episodes GROUP BY outcome ORDER BY outcome"),
             "reports": self.conn.execute("SELECT COUNT(*) FROM reports").fetchone()[0],
             "origins": grouped("SELECT origin, COUNT(*) FROM reports GROUP BY origin ORDER BY origin"),

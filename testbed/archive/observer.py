@@ -2,11 +2,13 @@
 
 Per episode: a predicted-accident report for every warning onset (with its alert, when an alert observer ran
 before this one), an accident report for every collision that occurred (the intervention run's and the
-baseline replay's), and a non-accident report when the intervention run stayed safe.
+baseline replay's), and a non-accident report when the intervention run stayed safe. An episode archived
+already (see :mod:`testbed.archive.db` for the key) is skipped with a logged warning and counted by the archive.
 """
 
 from __future__ import annotations
 
+import logging
 import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -16,6 +18,8 @@ from envs.truth import Conditions, EpisodeInfo, StepTruth
 from model.reports.derive import accident_report, non_accident_report, predicted_report
 from testbed.archive.db import Archive, ArchivedReport
 from testbed.observers import EpisodeObserver
+
+log = logging.getLogger(__name__)
 
 
 def episode_reports(result: dict, episode: EpisodeInfo, baseline_truths: Sequence[StepTruth],
@@ -92,12 +96,16 @@ class ArchiveObserver(EpisodeObserver):
         if episode is None:
             episode = _episode_from_result(result, intervention_truths, self.conditions.get(result["scenario_id"]))
         actor_ids = {a.actor_id for t in intervention_truths[:1] + list(baseline_truths[:1]) for a in t.actors}
-        self.archive.add_episode(
-            scenario_id=result["scenario_id"], seed=int(result["seed"]), policy=self.policy,
-            family=result.get("family"), outcome=outcome(baseline_truths, intervention_truths),
+        added = self.archive.add_episode(
+            suite=result["suite"], scenario_id=result["scenario_id"], seed=int(result["seed"]), policy=self.policy,
+            scenario_hash=result["simulation_hash"], models=result["files_sha256"], family=result.get("family"),
+            outcome=outcome(baseline_truths, intervention_truths),
             reports=episode_reports(result, episode, baseline_truths, intervention_truths, warnings),
             identifiers=[str(result.get("episode_id", "")), *sorted(actor_ids)],
         )
+        if not added:  # the same episode (same scenario, seed, policy and model files) ran before, e.g. on resume
+            log.warning("archive %s: %s is archived already (same suite, scenario, seed, policy, simulation and "
+                        "model files): kept the earlier record", self.path, result.get("episode_id"))
 
 
 def _episode_from_result(result: dict, truths: Sequence[StepTruth], conditions: dict | None) -> EpisodeInfo:

@@ -200,7 +200,8 @@ def archive_stats(
         typer.echo(json.dumps(stats, indent=1, sort_keys=True))
         return
     console = Console()
-    console.print(f"{db}: schema v{stats['schema_version']}, {stats['episodes']} episodes, {stats['reports']} reports")
+    console.print(f"{db}: schema v{stats['schema_version']}, {stats['episodes']} episodes, {stats['reports']} reports, "
+                  f"{stats['duplicates_skipped']} repeated episodes skipped")
     for key, title in (("outcomes", "episodes by outcome"), ("origins", "reports by origin"),
                        ("collision_types", "accident reports by collision type"),
                        ("severities", "accident reports by severity")):
