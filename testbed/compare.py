@@ -3,7 +3,16 @@
 Episodes are matched by ``episode_id``. A regression is an overall avoidance-rate drop larger than
 ``max_avoidance_drop``, a false-warning-rate rise larger than ``max_false_warning_rise`` (both as fractions,
 0.05 = 5 percentage points), an episode that ran in BASE and errors in NEW, or an NHTSA FCW verdict that turns
-from pass to fail.
+from pass to fail (unless ``allow_verdict_flips``). Unless a flag allows them, these are regressions too:
+
+* ``allow_missing``: an episode of BASE that NEW lacks (and a suite of BASE that NEW did not run at all);
+* ``allow_verdict_flips``: an episode whose expectations passed in BASE and fail in NEW;
+* ``allow_changed_scenarios``: an episode whose scenario simulates something else in NEW (its simulation hash
+  changed: the two results are not of the same test). A change of the expectations alone is reported, not
+  gated; for a BASE written before the split (``scenario_hash`` only), a changed ``scenario_hash`` counts as a
+  changed scenario, since it cannot tell the two apart.
+
+A regression a flag allows is listed in :attr:`Comparison.allowed` instead.
 """
 
 from __future__ import annotations
@@ -22,12 +31,21 @@ class Comparison:
 
     :param changes: per-episode changes (``episode_id``, ``kind``, ``base``, ``new``, ``worse``)
     :param rates: metric → (base, new) for the overall summary
-    :param regressions: reasons the gate fails (empty = pass)
+    :param regressions: reasons the gate fails (empty = pass), each naming its episode, suite or rate
+    :param allowed: (flag, reason) of the regressions that a flag let pass
     """
 
     changes: list[dict] = field(default_factory=list)
     rates: dict[str, tuple[Any, Any]] = field(default_factory=dict)
     regressions: list[str] = field(default_factory=list)
+    allowed: list[tuple[str, str]] = field(default_factory=list)
+
+    def gate(self, reason: str, allow: str | None = None, allowed: bool = False) -> None:
+        """Record a regression, or, when the flag ``allow`` lets it pass, an allowed one."""
+        if allowed:
+            self.allowed.append((allow or "", reason))
+        else:
+            self.regressions.append(reason)
 
 
 def _outcome(e: Mapping[str, Any] | None) -> str:
@@ -40,10 +58,33 @@ def _outcome(e: Mapping[str, Any] | None) -> str:
     return "avoided" if e["baseline"]["collision"] else "safe"
 
 
+def _scenario_change(b: Mapping[str, Any], n: Mapping[str, Any]) -> tuple[str, Any, Any] | None:
+    """How the scenario of an episode differs between BASE and NEW: (what, base hash, new hash), or None.
+
+    ``what`` is ``simulation``, or ``scenario`` when one side predates the simulation hash and its
+    ``scenario_hash`` (all of the scenario) changed.
+    """
+    if b.get("simulation_hash") and n.get("simulation_hash"):
+        if b["simulation_hash"] != n["simulation_hash"]:
+            return "simulation", b["simulation_hash"], n["simulation_hash"]
+        return None
+    if b.get("scenario_hash") != n.get("scenario_hash"):
+        return "scenario", b.get("scenario_hash"), n.get("scenario_hash")
+    return None
+
+
 def compare_results(
-    base: Mapping[str, Any], new: Mapping[str, Any], max_avoidance_drop: float = 0.0, max_false_warning_rise: float = 0.0
+    base: Mapping[str, Any],
+    new: Mapping[str, Any],
+    max_avoidance_drop: float = 0.0,
+    max_false_warning_rise: float = 0.0,
+    *,
+    allow_missing: bool = False,
+    allow_verdict_flips: bool = False,
+    allow_changed_scenarios: bool = False,
 ) -> Comparison:
-    """Compare two results documents (see :func:`testbed.results.load_results`)."""
+    """Compare two results documents (see :func:`testbed.results.load_results`); the module docstring says
+    what the gate fails on and what each ``allow_*`` flag lets pass."""
     cmp = Comparison()
     base_eps = {e["episode_id"]: e for e in base["episodes"]}
     new_eps = {e["episode_id"]: e for e in new["episodes"]}
@@ -53,6 +94,20 @@ def compare_results(
         def change(kind: str, old: Any, now: Any, worse: bool) -> None:
             cmp.changes.append({"episode_id": episode_id, "kind": kind, "base": old, "new": now, "worse": worse})
 
+        if b is not None and n is None:
+            change("status", _outcome(b), "missing", True)
+            cmp.gate(f"{episode_id}: in BASE, missing from NEW", "--allow-missing", allow_missing)
+            continue
+        if b is not None and n is not None:
+            scenario = _scenario_change(b, n)
+            if scenario is not None:
+                what, old_hash, new_hash = scenario
+                change(f"{what} hash", old_hash, new_hash, True)
+                cmp.gate(f"{episode_id}: the scenario changed ({what} hash {old_hash} → {new_hash}), so BASE and NEW "
+                         "are not the same test", "--allow-changed-scenarios", allow_changed_scenarios)
+            eb, en = b.get("expectations_hash"), n.get("expectations_hash")
+            if eb and en and eb != en:
+                change("expectations hash", eb, en, False)  # reported: the verdicts are judged by other expectations
         if b is None or n is None or b.get("status") != "ok" or n.get("status") != "ok":
             if _outcome(b) != _outcome(n):
                 change("status", _outcome(b), _outcome(n), n is not None and n.get("status") != "ok")
@@ -66,11 +121,20 @@ def compare_results(
             change("outcome", _outcome(b), _outcome(n), worse)
         if b["passed"] != n["passed"]:
             change("verdict", "pass" if b["passed"] else "fail", "pass" if n["passed"] else "fail", not n["passed"])
+            if b["passed"]:
+                cmp.gate(f"{episode_id}: verdict pass → fail ({'; '.join(n.get('failures') or []) or 'no reason given'})",
+                         "--allow-verdict-flips", allow_verdict_flips)
         if b["false_warning"] != n["false_warning"]:
             change("false warning", b["false_warning"], n["false_warning"], n["false_warning"])
         lb, ln = b["warning_lead_s"], n["warning_lead_s"]
         if (lb is None) != (ln is None) or (lb is not None and abs(lb - ln) >= LEAD_CHANGE_S):
             change("warning lead [s]", lb, ln, ln is None or (lb is not None and ln < lb))
+
+    new_suites = {s["suite"] for s in new.get("suites") or []} | {e["suite"] for e in new["episodes"]}
+    for s in base.get("suites") or []:
+        if s["suite"] not in new_suites:
+            cmp.gate(f"suite {s['suite']}: in BASE, not run in NEW ({s['episodes']} episodes missing)",
+                     "--allow-missing", allow_missing)
 
     base_fcw = {(v["suite"], v["scenario_id"]): v for v in base["summary"]["nhtsa_fcw"]}
     for v in new["summary"]["nhtsa_fcw"]:
@@ -80,8 +144,8 @@ def compare_results(
             cmp.changes.append({"episode_id": name, "kind": "NHTSA FCW", "base": f"{b['met']}/{b['trials']}",
                                 "new": f"{v['met']}/{v['trials']}", "worse": not v["passed"]})
             if not v["passed"]:
-                cmp.regressions.append(f"{name}: NHTSA FCW verdict pass → fail ({v['met']}/{v['trials']} trials, "
-                                       f"need {v['required']})")
+                cmp.gate(f"{name}: NHTSA FCW verdict pass → fail ({v['met']}/{v['trials']} trials, need {v['required']})",
+                         "--allow-verdict-flips", allow_verdict_flips)
 
     bs, ns = base["summary"]["overall"], new["summary"]["overall"]
     for key in ("avoidance_rate", "false_warning_rate", "passed", "failed", "errors"):

@@ -3,9 +3,11 @@ logs, and the baseline cache.
 
 Crash safety: each finished episode is appended (and fsynced) to ``DIR/episodes.jsonl`` as soon as it is scored;
 the final ``results.json`` is written atomically (temporary file + ``os.replace``), so a reader never sees a
-half-written file. ``--resume`` reloads ``episodes.jsonl`` and skips what it holds (a torn last line from a kill is
-ignored). Baselines (the no-intervention runs) are cached as gzipped JSON keyed by the scenario's content hash,
-the seed, the nominal driver and a hash of the simulator's source, so changing any of them re-simulates.
+half-written file. ``--resume`` reloads ``episodes.jsonl`` and skips the episodes it holds that finished without
+an error (a torn last line from a kill is cut off first, so the next record starts on a line of its own); a fresh
+run first deletes the outputs of the previous one. Baselines (the no-intervention runs) are cached as gzipped
+JSON keyed by the scenario's simulation hash, the seed, the nominal driver and a hash of the simulator's source,
+so changing any of them re-simulates.
 """
 
 from __future__ import annotations
@@ -32,6 +34,8 @@ _UMASK = os.umask(0)
 os.umask(_UMASK)
 PROGRESS_FILE = "episodes.jsonl"
 RUN_FILE = "run.json"
+OUTPUT_FILES = ("results.json", "junit.xml", "report.html")  # a fresh run deletes these of the previous run
+EPISODE_FILES = ("*.csv.gz", "*.mp4")  # ... and these under episodes/
 
 
 def json_safe(value: Any) -> Any:
@@ -75,18 +79,19 @@ class RunDir:
     """The output folder of one ``testbed run``.
 
     :param out: the folder
-    :param run: the run's identity (suites, policy, anticipator, driver, seed); ``--resume`` requires it unchanged
-    :param resume: keep and reuse finished episodes instead of starting over
+    :param run: the run's identity (suites, policy, anticipator, driver, seed, digests of the files they name);
+        ``--resume`` requires it unchanged
+    :param resume: keep and reuse finished episodes instead of starting over; needs the ``run.json`` of an
+        interrupted run (:class:`InputError` otherwise)
     """
 
     def __init__(self, out: Path, run: Mapping[str, Any], resume: bool) -> None:
         self.out = Path(out)
         self.run = dict(run)
         self.progress = self.out / PROGRESS_FILE
-        self.out.mkdir(parents=True, exist_ok=True)
-        (self.out / "episodes").mkdir(exist_ok=True)
         run_file = self.out / RUN_FILE
-        if resume and run_file.exists():
+        if resume:
+            self.require_resumable(self.out)
             before = json.loads(run_file.read_text())
             changed = [k for k in self.run if before.get(k) != json_safe(self.run[k])]
             if changed:
@@ -95,12 +100,44 @@ class RunDir:
                     f"({', '.join(f'{k}={before.get(k)!r}' for k in changed)})",
                     file=str(run_file), field="--resume",
                 )
+            self._trim_torn_tail()
         else:
-            self.progress.unlink(missing_ok=True)
+            self._clear_previous()
+        self.out.mkdir(parents=True, exist_ok=True)
+        (self.out / "episodes").mkdir(exist_ok=True)
         atomic_write(run_file, dumps(self.run).encode())
 
+    @staticmethod
+    def require_resumable(out: Path) -> None:
+        """Raise :class:`InputError` unless ``out`` holds the ``run.json`` of a run to resume (checked before
+        anything is written there)."""
+        if not (Path(out) / RUN_FILE).is_file():
+            raise InputError(f"cannot resume: no {RUN_FILE} in this folder, so no interrupted run to continue "
+                             "(run without --resume to start one)", file=str(out), field="--resume")
+
+    def _clear_previous(self) -> None:
+        """Delete what a previous run left here (progress, results, JUnit, report, step logs and clips), so that
+        nothing stale sits beside the new ``run.json``; anything else in the folder (the archive) stays."""
+        for name in (PROGRESS_FILE, *OUTPUT_FILES):
+            (self.out / name).unlink(missing_ok=True)
+        for pattern in EPISODE_FILES:
+            for path in (self.out / "episodes").glob(pattern):
+                path.unlink(missing_ok=True)
+
+    def _trim_torn_tail(self) -> None:
+        """Cut a torn last line (a write killed mid-record) off the progress file, durably."""
+        if not self.progress.exists():
+            return
+        data = self.progress.read_bytes()
+        keep = data.rfind(b"\n") + 1
+        if keep < len(data):
+            with open(self.progress, "r+b") as fh:
+                fh.truncate(keep)
+                fh.flush()
+                os.fsync(fh.fileno())
+
     def finished(self) -> dict[str, dict]:
-        """Episodes already scored (episode id → result); a torn last line is ignored."""
+        """Episodes recorded so far (episode id → its last record, errored ones included)."""
         done: dict[str, dict] = {}
         if not self.progress.exists():
             return done
@@ -108,7 +145,7 @@ class RunDir:
             try:
                 result = json.loads(line)
             except json.JSONDecodeError:
-                continue  # the write that was cut short; that episode runs again
+                continue  # a write cut short (resume has cut it off already); that episode runs again
             done[result["episode_id"]] = result
         return done
 
@@ -230,9 +267,10 @@ class BaselineCache:
 
         self._sim_hash = _source_hash(Path(envs.__file__).parent)
 
-    def key(self, scenario_hash: str, seed: int, driver: str | None) -> str:
-        """Cache key of the baseline of a scenario (by content hash) at a seed with a nominal driver spec."""
-        text = json.dumps([SCHEMA_VERSION, scenario_hash, seed, driver, self._sim_hash])
+    def key(self, simulation_hash: str, seed: int, driver: str | None) -> str:
+        """Cache key of the baseline of a scenario (by :meth:`~envs.scenario.Scenario.simulation_hash`) at a seed
+        with a nominal driver spec."""
+        text = json.dumps([SCHEMA_VERSION, simulation_hash, seed, driver, self._sim_hash])
         return hashlib.sha256(text.encode()).hexdigest()[:32]
 
     def get(self, key: str) -> list[StepTruth] | None:

@@ -10,7 +10,6 @@ worker; results are ordered by the suite's episode order, not by completion.
 
 from __future__ import annotations
 
-import hashlib
 import math
 import os
 import traceback
@@ -168,23 +167,50 @@ def _job_driver(job: EpisodeJob, config: RunConfig):
                          field=f"{job.scenario.id}.ego.driver") from None
 
 
+def spec_file(spec: str | None) -> Path | None:
+    """The file a ``model:<checkpoint>`` or ``sb3:<model.zip>`` spec names (its first item); None for the specs
+    that name none."""
+    if spec is None:
+        return None
+    name, _, rest = spec.strip().partition(":")
+    if name.strip() not in ("model", "sb3") or not rest.strip():
+        return None
+    return Path(rest.split(",")[0].strip()).expanduser()
+
+
+def spec_digest(spec: str | None) -> str | None:
+    """sha256 of the file a spec names (:func:`model.checkpoint.file_sha256`, read once per path, inode, mtime and
+    size); None when the spec names no file or it cannot be read (loading it reports that)."""
+    path = spec_file(spec)
+    if path is None:
+        return None
+    try:
+        st = path.stat()
+        stamp = (os.path.abspath(path), st.st_ino, st.st_mtime_ns, st.st_size)
+        if stamp not in _DIGESTS:
+            from model.checkpoint import file_sha256  # imports torch: only when a spec names a file
+
+            _DIGESTS[stamp] = file_sha256(path)
+        return _DIGESTS[stamp]
+    except OSError:
+        return None
+
+
+_DIGESTS: dict[tuple[str, int, int, int], str] = {}
+
+
+def episode_files(job: EpisodeJob, config: RunConfig) -> dict[str, str]:
+    """sha256 of the files an episode's specs name: ``anticipator`` (``model:<checkpoint>``) and ``driver`` (the
+    episode's ``sb3:`` driver); only those that name one."""
+    digests = {"anticipator": spec_digest(config.anticipator), "driver": spec_digest(episode_driver(job, config))}
+    return {role: digest for role, digest in digests.items() if digest is not None}
+
+
 def _driver_key(spec: str | None) -> str | None:
     """The baseline-cache identity of a driver: the spec plus a digest of the model file (retraining a model
     changes its baselines)."""
-    if spec is None:
-        return None
-    model = Path(spec[len("sb3:"):].partition(",")[0])
-    try:
-        st = model.stat()
-        stamp = (str(model), st.st_mtime_ns, st.st_size)
-        if stamp not in _DIGESTS:
-            _DIGESTS[stamp] = hashlib.sha256(model.read_bytes()).hexdigest()[:16]
-        return f"{spec}#{_DIGESTS[stamp]}"
-    except OSError:
-        return spec
-
-
-_DIGESTS: dict[tuple[str, int, int], str] = {}
+    digest = spec_digest(spec)
+    return spec if digest is None else f"{spec}#{digest[:16]}"
 
 
 # --------------------------------------------------------------------------------------------- the loop
@@ -276,13 +302,16 @@ def run_episode(
         "seed": job.seed,
         "params": dict(scenario.params),
         "scenario_hash": scenario.content_hash(),
+        "simulation_hash": scenario.simulation_hash(),
+        "expectations_hash": scenario.expectations_hash(),
+        "files_sha256": episode_files(job, config),
     }
     try:
         policy = _component("policy", config.policy, make_policy)
         anticipator = _component("anticipator", config.anticipator, make_anticipator)
         driver = _job_driver(job, config)
         cache = BaselineCache(config.cache_dir) if config.cache_dir else None
-        key = cache.key(result["scenario_hash"], job.seed, _driver_key(episode_driver(job, config))) if cache else None
+        key = cache.key(result["simulation_hash"], job.seed, _driver_key(episode_driver(job, config))) if cache else None
         base_truths = cache.get(key) if cache else None
         if base_truths is None:
             base_truths = simulate(scenario, job.seed, BrakeConfig(), driver).log.truths
@@ -331,6 +360,18 @@ def validate(jobs: Sequence[EpisodeJob], config: RunConfig) -> None:
         _job_driver(job, config)  # a scenario's missing or unloadable SB3 model: exit 2 before anything starts
 
 
+def run_identity(suites: Sequence[Any], jobs: Sequence[EpisodeJob], config: RunConfig,
+                 extra: dict[str, Any] | None = None) -> dict[str, Any]:
+    """What defines a run's results (``run.json``; ``--resume`` requires it unchanged): the config, ``extra``
+    (e.g. the alert backend), each suite's scenario hashes, and ``files_sha256``, the sha256 of every file the
+    specs name (``model:<checkpoint>``, ``--driver`` and the scenarios' ``sb3:`` drivers), so that a model retrained
+    at the same path does not resume into a mixed run."""
+    specs = dict.fromkeys([config.anticipator, config.driver, *(episode_driver(job, config) for job in jobs)])
+    return {**config.identity(), **(extra or {}), "suites": [
+        {"suite": s.suite, "scenarios": [sc.content_hash() for sc in s.scenarios]} for s in suites
+    ], "files_sha256": {spec: digest for spec in specs if (digest := spec_digest(spec)) is not None}}
+
+
 def run_suites(
     suites: Sequence[Any],
     config: RunConfig,
@@ -345,7 +386,8 @@ def run_suites(
     """Run every episode of ``suites`` and write ``out/results.json``; returns the results document.
 
     :param workers: processes; results are identical for any number
-    :param resume: skip episodes already recorded in ``out`` (same config required)
+    :param resume: skip episodes already finished without an error in ``out`` (same config, suites and model
+        files required)
     :param observers: picklable :class:`EpisodeObserver` instances (copied into each worker)
     :param on_result: called in this process after each finished (or resumed) episode, e.g. a progress bar
     :param identity: further fields that define the results, e.g. the alert backend (``--resume`` checks them)
@@ -354,11 +396,9 @@ def run_suites(
         raise InputError(f"must be >= 1 (got {workers})", file="--workers")
     jobs = plan_episodes(suites, config.seed)
     validate(jobs, config)
-    identity = {**config.identity(), **(identity or {}), "suites": [
-        {"suite": s.suite, "scenarios": [sc.content_hash() for sc in s.scenarios]} for s in suites
-    ]}
-    run_dir = RunDir(out, identity, resume)
-    done = run_dir.finished() if resume else {}
+    run_dir = RunDir(out, run_identity(suites, jobs, config, identity), resume)
+    # errored episodes run again on resume (the new record supersedes the old one)
+    done = {k: r for k, r in run_dir.finished().items() if r.get("status") == "ok"} if resume else {}
     results: dict[str, dict] = {}
     for job in jobs:
         if job.episode_id in done:

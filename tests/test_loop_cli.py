@@ -104,7 +104,9 @@ def test_compare_gates_regressions(tmp_path, capsys):
     assert main(["compare", base, new]) == 1
     text = capsys.readouterr().out
     assert "avoidance rate dropped 100.0% → 0.0%" in text and "mini/ccrs-30" in text
-    assert main(["compare", base, new, "--max-avoidance-drop", "1.0"]) == 0
+    assert main(["compare", base, new, "--max-avoidance-drop", "1.0"]) == 1  # the verdicts still flip
+    assert "regression: mini/ccrs-30: verdict pass → fail (collision: expected false, got true)" in capsys.readouterr().out
+    assert main(["compare", base, new, "--max-avoidance-drop", "1.0", "--allow-verdict-flips"]) == 0
     capsys.readouterr()
     assert main(["compare", base, str(tmp_path / "late")]) == 1  # still avoids, but warns too late for FCW
     text = capsys.readouterr().out
@@ -134,6 +136,43 @@ def test_resume_after_kill_equals_an_unbroken_run(tmp_path):
     ids = [json.loads(line)["episode_id"] for line in progress.read_text().splitlines() if line.strip()]
     assert len(ids) == len(set(ids)) == 12  # finished episodes were not run again
     assert main(["run", str(suite), "--policy", "none", "--out", str(out), "--resume"]) == 2  # other config
+
+
+def test_resume_needs_run_json_and_leaves_the_folder_alone(tmp_path, capsys):
+    suite = write_suite(tmp_path)
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "episodes.jsonl").write_text('{"episode_id": "mini/follow"}\n')
+    assert main(["run", str(suite), "--out", str(out), "--no-cache", "--no-report", "--resume"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"error: {out}: --resume: cannot resume: no run.json") and "\n" not in err
+    assert sorted(p.name for p in out.iterdir()) == ["episodes.jsonl"]
+
+
+class FailsOnce(EpisodeObserver):
+    """Raises at the end of one episode, once (a transient fault: a full disk, a dropped connection)."""
+
+    def __init__(self, episode_id: str) -> None:
+        self.episode_id, self.raised, self.ended = episode_id, False, []
+
+    def on_episode_end(self, result, baseline_truths, intervention_truths):
+        self.ended.append(result["episode_id"])
+        if result["episode_id"] == self.episode_id and not self.raised:
+            self.raised = True
+            raise OSError("no space left on device")
+
+
+def test_resume_retries_errored_episodes(tmp_path):
+    suites = load_suites([write_suite(tmp_path)])
+    observer = FailsOnce("mini/ccrs-50")
+    first = run_suites(suites, RunConfig(), tmp_path / "o", observers=[observer])
+    assert [e["episode_id"] for e in first["episodes"] if e["status"] == "error"] == ["mini/ccrs-50"]
+    observer.ended.clear()
+    again = run_suites(suites, RunConfig(), tmp_path / "o", resume=True, observers=[observer])
+    assert observer.ended == ["mini/ccrs-50"]  # only the errored episode ran again
+    assert [e["status"] for e in again["episodes"]] == ["ok"] * 6 and again["summary"]["overall"]["errors"] == 0
+    unbroken = run_suites(suites, RunConfig(), tmp_path / "u")
+    assert comparable(again) == comparable(unbroken)
 
 
 class AlertOnWarning(EpisodeObserver):

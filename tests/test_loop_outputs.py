@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import stat
@@ -11,9 +12,11 @@ import pytest
 from loop_support import approach
 
 from envs.errors import InputError
+from envs.suite import load_suites
 from testbed.junit import junit_tree
 from testbed.results import (BaselineCache, RunDir, atomic_write, dumps, load_results, truth_from_dict, truth_to_dict,
                              write_episode_csv)
+from testbed.runner import RunConfig, plan_episodes, run_identity
 from testbed.scoring import StepLog, summarize
 
 
@@ -32,10 +35,73 @@ def test_resume_bookkeeping(tmp_path):
     d.append({"episode_id": "s/a", "x": 1})
     with open(d.progress, "a") as fh:
         fh.write('{"episode_id": "s/b", "x"')  # killed mid-write
-    assert set(RunDir(tmp_path, run, resume=True).finished()) == {"s/a"}
+    resumed = RunDir(tmp_path, run, resume=True)
+    assert set(resumed.finished()) == {"s/a"}
+    resumed.append({"episode_id": "s/c", "x": 3})  # must not be glued onto the torn "s/b"
+    assert resumed.finished() == {"s/a": {"episode_id": "s/a", "x": 1}, "s/c": {"episode_id": "s/c", "x": 3}}
+    assert d.progress.read_text() == '{"episode_id": "s/a", "x": 1}\n{"episode_id": "s/c", "x": 3}\n'
     with pytest.raises(InputError, match="cannot resume: policy differ"):
         RunDir(tmp_path, {**run, "policy": "none"}, resume=True)
     assert RunDir(tmp_path, run, resume=False).finished() == {}  # no --resume: start over
+
+
+def test_resume_needs_an_interrupted_run(tmp_path):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "episodes.jsonl").write_text('{"episode_id": "s/a"}\n')  # someone else's progress, no run.json
+    with pytest.raises(InputError) as err:
+        RunDir(out, {"policy": "none"}, resume=True)
+    assert (err.value.file, err.value.field) == (str(out), "--resume") and "no run.json" in err.value.reason
+    assert (out / "episodes.jsonl").read_text() == '{"episode_id": "s/a"}\n'  # left untouched
+    assert sorted(p.name for p in out.iterdir()) == ["episodes.jsonl"]
+    with pytest.raises(InputError, match="no run.json"):
+        RunDir(tmp_path / "nowhere", {"policy": "none"}, resume=True)
+    assert not (tmp_path / "nowhere").exists()
+
+
+def test_a_fresh_run_clears_the_previous_outputs(tmp_path):
+    run = {"policy": "none"}
+    d = RunDir(tmp_path, run, resume=False)
+    d.append({"episode_id": "s/a"})
+    stale = [tmp_path / n for n in ("results.json", "junit.xml", "report.html")] + [
+        tmp_path / "episodes" / n for n in ("s_a.csv.gz", "s_a.mp4")]
+    for path in stale:
+        path.write_text("old")
+    kept = [tmp_path / "archive.sqlite", tmp_path / "notes.txt"]
+    for path in kept:
+        path.write_text("mine")
+    RunDir(tmp_path, run, resume=True)  # resuming keeps everything
+    assert all(p.exists() for p in stale) and d.finished() == {"s/a": {"episode_id": "s/a"}}
+    RunDir(tmp_path, run, resume=False)
+    assert [p.name for p in stale if p.exists()] == [] and not d.progress.exists()
+    assert all(p.read_text() == "mine" for p in kept) and (tmp_path / "run.json").is_file()
+
+
+def test_resume_identity_holds_the_digests_of_the_model_files(tmp_path):
+    ckpt, drv = tmp_path / "model.safetensors", tmp_path / "drv.zip"
+    ckpt.write_bytes(b"weights v1")
+    drv.write_bytes(b"driver v1")
+    (tmp_path / "s.yaml").write_text(
+        "suite: s\nscenarios:\n  - id: a\n    ego: {speed_kmh: 30, driver: 'sb3:drv.zip'}\n"
+        "    actors: [{id: gvt, lane: 0, gap_m: 40, speed_kmh: 0}]\n    expect: {baseline: collision}\n")
+    suites = load_suites([tmp_path / "s.yaml"])
+    config = RunConfig(anticipator=f"model:{ckpt},threshold=0.4")
+
+    def identity() -> dict:
+        return run_identity(suites, plan_episodes(suites), config, {"alerts": None})
+
+    first = identity()
+    assert first["files_sha256"] == {f"model:{ckpt},threshold=0.4": hashlib.sha256(b"weights v1").hexdigest(),
+                                     f"sb3:{drv}": hashlib.sha256(b"driver v1").hexdigest()}
+    out = tmp_path / "out"
+    RunDir(out, first, resume=False)
+    for path, retrained in ((ckpt, b"weights v2, retrained"), (drv, b"driver v2, retrained")):
+        before = path.read_bytes()
+        path.write_bytes(retrained)  # retrained at the same path: the run may not resume into a mixed one
+        with pytest.raises(InputError, match="cannot resume: files_sha256 differ"):
+            RunDir(out, identity(), resume=True)
+        path.write_bytes(before)
+    assert RunDir(out, identity(), resume=True).finished() == {}
 
 
 def test_load_results_errors(tmp_path):

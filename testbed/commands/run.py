@@ -14,7 +14,8 @@ DEFAULT_CACHE = Path(os.environ.get("TESTBED_CACHE", Path.home() / ".cache" / "a
 
 RUN_HELP = """Run suites closed-loop: each episode once without intervention (baseline) and once with the policy.
 
-Writes OUT/results.json (schema: docs/results.md), OUT/junit.xml, OUT/episodes/<id>.csv.gz and OUT/report.html.
+Writes OUT/results.json (schema: docs/results.md), OUT/junit.xml, OUT/episodes/<id>.csv.gz and OUT/report.html;
+without --resume it first deletes those of a previous run in OUT.
 
 Specs are NAME[:key=value,...]:
 
@@ -41,9 +42,20 @@ Exit codes: 0 all passed, 1 failures or errors, 2 usage or input errors.
 
 COMPARE_HELP = """Compare two runs episode by episode; exit 1 on a regression beyond the limits (a CI gate).
 
-A regression: the overall avoidance rate drops by more than --max-avoidance-drop, the false-warning rate rises
-by more than --max-false-warning-rise (fractions: 0.05 = 5 points), an episode that ran in BASE errors in NEW,
-or an NHTSA FCW verdict turns from pass to fail.
+A regression, each reported on a line naming its episode (or suite, or rate):
+
+  the overall avoidance rate drops by more than --max-avoidance-drop, or the false-warning rate rises by more
+  than --max-false-warning-rise (fractions: 0.05 = 5 points); an episode that ran in BASE errors in NEW;
+
+  an episode of BASE is missing from NEW, or a suite of BASE was not run (--allow-missing lets it pass);
+
+  an episode's verdict (its expectations) or an NHTSA FCW verdict turns from pass to fail
+  (--allow-verdict-flips lets it pass);
+
+  an episode's scenario simulates something else in NEW: its simulation hash changed, so the two are not the
+  same test (--allow-changed-scenarios lets it pass). Changed expectations alone are listed, not gated.
+
+A regression a flag lets pass is still printed, as "allowed (--flag)".
 
 Example:
 
@@ -88,7 +100,8 @@ def run_command(
     driver: str = typer.Option(None, "--driver", help="Override the ego's nominal driver: sb3:<model.zip>."),
     workers: int = typer.Option(1, "--workers", "-j", help="Worker processes (results identical to 1)."),
     seed: int = typer.Option(0, "--seed", help="Offset added to every scenario's trial seeds."),
-    resume: bool = typer.Option(False, "--resume", help="Skip episodes already finished in OUT."),
+    resume: bool = typer.Option(False, "--resume", help="Continue the interrupted run in OUT (its run.json): keep "
+                                "its finished episodes, run the errored and missing ones."),
     video: bool = typer.Option(False, "--video", help="Save the dashcam clip of each episode and embed it."),
     cache: Path = typer.Option(DEFAULT_CACHE, "--cache", help="Baseline cache folder."),
     no_cache: bool = typer.Option(False, "--no-cache", help="Always re-simulate baselines."),
@@ -107,6 +120,7 @@ def run_command(
     from testbed.junit import write_junit
     from testbed.report import build_report
     from testbed.observers import standard_observers
+    from testbed.results import RunDir
     from testbed.runner import RunConfig, plan_episodes, run_suites, validate
 
     from envs.errors import InputError
@@ -118,6 +132,8 @@ def run_command(
                        cache_dir=None if no_cache else cache)
     jobs = plan_episodes(loaded, seed)
     validate(jobs, config)  # bad specs or frame rates: exit 2 before anything starts
+    if resume:
+        RunDir.require_resumable(out)  # before the archive is created there
     backend = None if alerts.strip().lower() in ("none", "off", "") else alerts.strip().lower()
     if backend not in (None, "template", "llm"):
         raise InputError(f"unknown alert backend {alerts!r}; expected template, llm or none", file="--alerts")
@@ -168,11 +184,21 @@ def compare_command(
     new: Path = typer.Argument(..., help="NEW results.json (or its folder).", show_default=False),
     max_avoidance_drop: float = typer.Option(0.0, help="Allowed drop of the avoidance rate (fraction)."),
     max_false_warning_rise: float = typer.Option(0.0, help="Allowed rise of the false-warning rate (fraction)."),
+    allow_missing: bool = typer.Option(False, "--allow-missing",
+                                       help="Pass when NEW lacks episodes or suites of BASE (a partial run)."),
+    allow_verdict_flips: bool = typer.Option(False, "--allow-verdict-flips",
+                                             help="Pass when verdicts turn from pass to fail."),
+    allow_changed_scenarios: bool = typer.Option(False, "--allow-changed-scenarios",
+                                                 help="Pass when a scenario's simulation changed between the runs."),
 ) -> None:
+    from rich.markup import escape
+
     from testbed.compare import compare_results
     from testbed.results import load_results
 
-    cmp = compare_results(load_results(base), load_results(new), max_avoidance_drop, max_false_warning_rise)
+    cmp = compare_results(load_results(base), load_results(new), max_avoidance_drop, max_false_warning_rise,
+                          allow_missing=allow_missing, allow_verdict_flips=allow_verdict_flips,
+                          allow_changed_scenarios=allow_changed_scenarios)
     console = Console()
     if cmp.changes:
         table = Table(title="changed episodes", title_justify="left")
@@ -190,8 +216,10 @@ def compare_command(
     for key, (b, n) in cmp.rates.items():
         rates.add_row(key, "–" if b is None else f"{b:.3g}", "–" if n is None else f"{n:.3g}")
     console.print(rates)
+    for flag, reason in cmp.allowed:  # one unwrapped line each, so that CI logs can be grepped by episode
+        console.print(f"[yellow]allowed ({flag}):[/] {escape(reason)}", soft_wrap=True)
     for reason in cmp.regressions:
-        console.print(f"[red]regression:[/] {reason}")
+        console.print(f"[red]regression:[/] {escape(reason)}", soft_wrap=True)
     if not cmp.regressions:
         console.print("[green]no regression[/]")
     raise typer.Exit(1 if cmp.regressions else 0)
