@@ -27,7 +27,7 @@ from envs.brake import BrakeConfig
 from envs.errors import InputError
 from envs.truth import StepTruth
 from model.anticipator import Anticipator
-from model.registry import make_anticipator
+from model.registry import LEARNED_PREFIX, make_anticipator, parse_spec
 from policies import Decision, Policy, make_policy
 from testbed import __version__
 from testbed.observers import EpisodeObserver
@@ -168,14 +168,15 @@ def _job_driver(job: EpisodeJob, config: RunConfig):
 
 
 def spec_file(spec: str | None) -> Path | None:
-    """The file a ``model:<checkpoint>`` or ``sb3:<model.zip>`` spec names (its first item); None for the specs
-    that name none."""
+    """The file a ``model:<checkpoint>`` or ``sb3:<model.zip>`` spec names (its first item, as the loader reads
+    it); None for the specs that name none (and for malformed ones, which the loader reports)."""
     if spec is None:
         return None
-    name, _, rest = spec.strip().partition(":")
-    if name.strip() not in ("model", "sb3") or not rest.strip():
+    try:
+        name, positional, _ = parse_spec(spec, "spec")
+    except InputError:
         return None
-    return Path(rest.split(",")[0].strip()).expanduser()
+    return Path(positional[0]) if name in (LEARNED_PREFIX, "sb3") and positional else None
 
 
 def spec_digest(spec: str | None) -> str | None:
