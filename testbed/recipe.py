@@ -15,7 +15,7 @@ import hashlib
 import json
 import time
 from pathlib import Path
-from typing import Any, get_type_hints
+from typing import Any, Literal, get_type_hints
 
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, create_model
@@ -67,13 +67,25 @@ def _config_block(name: str, config_cls: type, fields: tuple[str, ...], doc: str
 
 
 PretrainBlock = _config_block(
-    "PretrainBlock", PretrainConfig, ("frames_per_clip", "epochs", "batch_size", "lr", "weight_decay", "seed"),
+    "PretrainBlock", PretrainConfig, ("frames_per_clip", "epochs", "batch_size", "lr", "weight_decay", "seed",
+                                      "crops_per_clip", "crop_epochs"),
     "Fields of :class:`model.pretrain.PretrainConfig`.")
 TrainBlock = _config_block(
     "TrainBlock", TrainConfig,
     ("text_encoder", "epochs", "batch_size", "lr", "threshold_lr", "weight_decay", "val_fraction", "seed",
-     "hidden_dim", "num_heads", "window", "dropout", "mil_k"),
+     "hidden_dim", "num_heads", "window", "dropout", "mil_k", "aux_weight", "select_by"),
     "Fields of :class:`model.train.TrainConfig` (dataset, paths and the encoder come from the recipe).")
+
+
+class SelectBlock(_Model):
+    """Closed-loop choice of the operating point (:mod:`testbed.selection`) on validation suites of its own."""
+
+    suites: list[str] = Field(min_length=1)
+    thresholds: list[float] = Field(default=[0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8], min_length=1)
+    debounce: list[tuple[int, int]] = Field(default=[(1, 1), (2, 3), (3, 5)], min_length=1)
+    hold_s: list[float] = Field(default=[0.0, 1.0], min_length=1)
+    max_false_warnings: int = Field(1, ge=0)
+    finalists: int = Field(3, ge=1)
 
 
 class Recipe(_Model):
@@ -81,8 +93,12 @@ class Recipe(_Model):
 
     :param name: recipe name
     :param data: where clips go, their shape, and the splits to generate (``train`` trains, ``test`` is held out)
-    :param pretrain: simcnn pretraining settings
+    :param inputs: what the temporal model reads: ``frame`` (frame features only, the paper's variant), ``pixel``
+        (frame features and per-object box geometry and crop features from the detector sensor model) or
+        ``sensor`` (per-object readings of the object-list sensor only: the perception-free ``objects`` reference)
+    :param pretrain: simcnn and crop-encoder pretraining settings
     :param train: temporal-model training settings
+    :param select: closed-loop selection of the operating point (None = keep the learned threshold)
     :param out: folder of the shipped checkpoint (``model.safetensors`` and ``model.json``)
     :param threads: torch threads (the checkpoint bytes depend on it)
     """
@@ -91,8 +107,10 @@ class Recipe(_Model):
     name: str
     description: str = ""
     data: DataBlock
+    inputs: Literal["frame", "pixel", "sensor"] = "frame"
     pretrain: PretrainBlock = Field(default_factory=PretrainBlock)
     train: TrainBlock = Field(default_factory=TrainBlock)
+    select: SelectBlock | None = None
     out: str
     threads: int = Field(2, ge=1, le=64)
     path: str = ""
@@ -154,14 +172,34 @@ def stamp_checkpoint(src: Path, dest: Path, extra: dict[str, Any]) -> dict:
     return meta
 
 
+def _done(console: Console, t0: float) -> float:
+    """Seconds since ``t0``, printed as the stage's time."""
+    seconds = time.perf_counter() - t0
+    console.print(f"  [dim]{seconds:.0f} s[/]")
+    return seconds
+
+
+def _reuse_or_run(stamp: Path, key: dict, weights: Path, run, console: Console) -> dict:
+    """A pretraining stage: reuse the weights when ``stamp`` records the same ``key`` and their digest, else run."""
+    from model.checkpoint import file_sha256
+
+    done = json.loads(stamp.read_text()) if stamp.is_file() else None
+    if done is not None and done.get("key") == key and weights.is_file() and \
+            done["result"]["weights_sha256"] == file_sha256(weights):
+        console.print("  reusing the pretrained encoder")
+        return done["result"]
+    result = run()
+    stamp.write_text(json.dumps({"key": key, "result": result}, indent=1, sort_keys=True))
+    return result
+
+
 def build_model(recipe: Recipe, workers: int = 2, console: Console | None = None) -> dict:
     """Run the recipe end to end; returns ``{"checkpoint", "recipe_sha256", "data_sha256", "test", "table",
     "seconds"}`` (seconds per stage)."""
     import torch
 
     from envs.suite import load_suites
-    from model.checkpoint import file_sha256
-    from model.pretrain import extract_features, pretrain_simcnn
+    from model.pretrain import extract_features, pretrain_crops, pretrain_simcnn
     from model.train import evaluate_checkpoint, train
     from testbed.clips import ClipSpec, generate_clips
 
@@ -185,46 +223,62 @@ def build_model(recipe: Recipe, workers: int = 2, console: Console | None = None
                                      lambda _id, _label: bar.advance(task))
         identities[split] = summary["identity"]["sha256"]
         console.print(f"  {summary['clips']} clips, {summary['positives']} positive")
-        seconds[f"clips_{split}"] = time.perf_counter() - t0
+        seconds[f"clips_{split}"] = _done(console, t0)
     data_sha = hashlib.sha256(json.dumps(identities, sort_keys=True).encode()).hexdigest()
 
-    t0 = _stage(console, "pretraining simcnn on per-frame ground truth")
-    weights = root / "simcnn.safetensors"
-    pcfg = PretrainConfig(dataset=root, out=weights, split="train", **recipe.pretrain.model_dump())
-    stamp_file = root / "simcnn.json"
-    key = {"pretrain": pcfg.to_dict(), "data": identities["train"]}
-    done = json.loads(stamp_file.read_text()) if stamp_file.is_file() else None
-    if done is not None and done.get("key") == key and weights.is_file() and \
-            done["result"]["weights_sha256"] == file_sha256(weights):
-        pre = done["result"]
-        console.print("  reusing the pretrained encoder")
-    else:
-        pre = pretrain_simcnn(pcfg)
-        stamp_file.write_text(json.dumps({"key": key, "result": pre}, indent=1, sort_keys=True))
-    seconds["pretrain"] = time.perf_counter() - t0
+    pre: dict[str, Any] = {}
+    weights = crop_weights = None
+    pcfg = PretrainConfig(dataset=root, out=root / "simcnn.safetensors", split="train", **recipe.pretrain.model_dump())
+    if recipe.inputs != "sensor":
+        t0 = _stage(console, "pretraining simcnn on per-frame ground truth")
+        weights = pcfg.out
+        pre["simcnn"] = _reuse_or_run(root / "simcnn.json", {"pretrain": pcfg.to_dict(), "data": identities["train"]},
+                                      weights, lambda: pretrain_simcnn(pcfg), console)
+        seconds["pretrain"] = _done(console, t0)
+    if recipe.inputs == "pixel":
+        t0 = _stage(console, "pretraining the crop encoder on per-object lamps and false positives")
+        crop_weights = root / "cropcnn.safetensors"
+        pre["crops"] = _reuse_or_run(root / "cropcnn.json", {"pretrain": pcfg.to_dict(), "data": identities["train"]},
+                                     crop_weights, lambda: pretrain_crops(pcfg, crop_weights), console)
+        seconds["pretrain_crops"] = _done(console, t0)
+    if recipe.inputs != "sensor":
+        t0 = _stage(console, "extracting frozen features")
+        for split in recipe.data.splits:
+            extract_features(root, split, weights, "simcnn", crop_weights=crop_weights)
+        seconds["features"] = _done(console, t0)
 
-    t0 = _stage(console, "extracting frozen features")
-    for split in recipe.data.splits:
-        extract_features(root, split, weights, "simcnn")
-    seconds["features"] = time.perf_counter() - t0
-
-    t0 = _stage(console, "training the Dual-Branch model")
-    raw = root / "model.safetensors"
-    tcfg = TrainConfig(dataset=f"sim:{root}", out=raw, split="train", encoder_weights=weights,
-                       cache_dir=root / "textbank", dataset_kwargs={"features": "simcnn"},
-                       **recipe.train.model_dump())
+    t0 = _stage(console, f"training the Dual-Branch model ({recipe.inputs} inputs)")
+    raw = root / f"{recipe.name}.raw.safetensors"
+    kwargs = {"frame": {"features": "simcnn"}, "pixel": {"features": "simcnn", "objects": "pixel"},
+              "sensor": {"objects": "sensor"}}[recipe.inputs]
+    tcfg = TrainConfig(dataset=f"sim:{root}", out=raw, split="train", encoder_weights=weights, crop_weights=crop_weights,
+                       cache_dir=root / "textbank", dataset_kwargs=kwargs, **recipe.train.model_dump())
     train(tcfg)
-    seconds["train"] = time.perf_counter() - t0
+    seconds["train"] = _done(console, t0)
 
     t0 = _stage(console, "scoring the held-out test split")
-    test = evaluate_checkpoint(raw, f"sim:{root}", "test", dataset_kwargs={"features": "simcnn"})
-    seconds["test"] = time.perf_counter() - t0
+    test = evaluate_checkpoint(raw, f"sim:{root}", "test", dataset_kwargs=kwargs)
+    seconds["test"] = _done(console, t0)
+
+    extra: dict[str, Any] = {}
+    if recipe.select is not None:
+        from testbed.selection import SelectionGrid, policy_spec, select_operating_point
+
+        t0 = _stage(console, f"choosing the operating point closed-loop on {', '.join(recipe.select.suites)}")
+        sel = recipe.select
+        grid = SelectionGrid(tuple(sel.thresholds), tuple(tuple(d) for d in sel.debounce), tuple(sel.hold_s),
+                             sel.max_false_warnings, sel.finalists)
+        chosen = select_operating_point(raw, sel.suites, root / f"select-{recipe.name}", grid, workers, console)
+        extra["operating_point"] = dataclasses.asdict(chosen.point)
+        extra["selection"] = chosen.to_dict()
+        console.print(f"  chosen: {policy_spec(chosen.point)}")
+        seconds["select"] = _done(console, t0)
 
     dest = Path(recipe.out) / "model.safetensors"
-    extra = {"recipe": {"name": recipe.name, "file": recipe.path, "sha256": recipe.sha256(), "data_sha256": data_sha,
-                        "splits": identities, "pretrain": {k: pre[k] for k in ("val", "chance", "frames",
-                                                                                 "weights_sha256")},
-                        "test": {"modes": test["modes"], "data": test["data"]}}}
+    extra["recipe"] = {"name": recipe.name, "file": recipe.path, "sha256": recipe.sha256(), "data_sha256": data_sha,
+                       "splits": identities, "inputs": recipe.inputs,
+                       "pretrain": {k: {f: v[f] for f in ("val", "weights_sha256") if f in v} for k, v in pre.items()},
+                       "test": {"modes": test["modes"], "data": test["data"]}, "seconds": seconds}
     stamp_checkpoint(raw, dest, extra)
     return {"checkpoint": str(dest), "recipe_sha256": extra["recipe"]["sha256"], "data_sha256": data_sha,
             "test": test["modes"], "seconds": seconds,

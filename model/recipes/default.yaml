@@ -1,13 +1,17 @@
-# The recipe of the model shipped in model/checkpoints/default/ — `make model` runs it:
-#   clips (baseline rollouts of scenarios/train/ and the held-out scenarios/test/) → simcnn pretrained on per-frame
-#   ground truth → frozen features → Dual-Branch training (simcnn features + MiniLM text branch) → test metrics.
+# The recipe of the model shipped in model/checkpoints/default/ — `make model` runs it (and objects.yaml after it):
+#   clips (baseline rollouts of scenarios/train/ and the held-out scenarios/test/, with the detector sensor model's
+#   boxes, crops and the object-list sensor's readings) → simcnn pretrained on per-frame ground truth → crop encoder
+#   pretrained on per-object lamps → frozen frame + object features → Dual-Branch training (frame features, object
+#   slots pooled by attention, MiniLM text branch, auxiliary look-ahead heads) → test metrics → the operating point
+#   chosen closed-loop on scenarios/val/.
 # The checkpoint's metadata records this recipe's SHA-256 (of its validated content; comments do not count) and the
 # data config's. Work files (clips, features, the raw checkpoint) go to data.root, which git ignores.
 format: testbed-recipe/1
 name: default
-description: Dual-Branch on pretrained simcnn features of simulator clips, text branch on MiniLM.
+description: Object-level Dual-Branch (detector boxes + crops + frame features), text branch on MiniLM.
+inputs: pixel
 data:
-  root: out/recipe-default
+  root: out/recipe-data
   clips: {fps: 20, frames: 100, align: dad, size: 112}
   splits:
     train: {suites: [scenarios/train/], episodes: 900, seed: 0}
@@ -18,6 +22,8 @@ pretrain:
   batch_size: 64
   lr: 0.002
   seed: 0
+  crops_per_clip: 48
+  crop_epochs: 6
 train:
   text_encoder: minilm
   epochs: 24
@@ -27,8 +33,13 @@ train:
   weight_decay: 0.0001
   val_fraction: 0.1
   seed: 0
-  hidden_dim: 256
-  num_heads: 8
+  hidden_dim: 128
+  num_heads: 4
   window: 50
+  aux_weight: 1.0
+  select_by: tta_at_far
+select:
+  suites: [scenarios/val/]
+  max_false_warnings: 1
 out: model/checkpoints/default
 threads: 2

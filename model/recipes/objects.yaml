@@ -1,0 +1,42 @@
+# The recipe of the `objects` reference shipped in model/checkpoints/objects/ — `make model` runs it after
+# default.yaml, on the same clips: per detected object (the detector sensor model's boxes) the object-list sensor's
+# noisy range, range rate, lateral offset, lateral speed and brake/indicator flags — never TTC, never the future —
+# through the same temporal model, losses, text branch and closed-loop choice of the operating point. It tells how
+# much of the pixel model's gap to a TTC rule is perception and how much anticipation.
+format: testbed-recipe/1
+name: objects
+description: The perception-free reference — the same temporal model on the object-list sensor's noisy range, range rate, lateral offset, lateral speed and lamp flags per detected object.
+inputs: sensor
+data:
+  root: out/recipe-data
+  clips: {fps: 20, frames: 100, align: dad, size: 112}
+  splits:
+    train: {suites: [scenarios/train/], episodes: 900, seed: 0}
+    test: {suites: [scenarios/test/], episodes: 300, seed: 500000}
+pretrain:
+  frames_per_clip: 16
+  epochs: 8
+  batch_size: 64
+  lr: 0.002
+  seed: 0
+  crops_per_clip: 48
+  crop_epochs: 6
+train:
+  text_encoder: minilm
+  epochs: 24
+  batch_size: 10
+  lr: 0.001
+  threshold_lr: 0.1
+  weight_decay: 0.0001
+  val_fraction: 0.1
+  seed: 0
+  hidden_dim: 128
+  num_heads: 4
+  window: 50
+  aux_weight: 1.0
+  select_by: tta_at_far
+select:
+  suites: [scenarios/val/]
+  max_false_warnings: 1
+out: model/checkpoints/objects
+threads: 2
