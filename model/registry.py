@@ -5,6 +5,7 @@ The same spec grammar names anticipators (``--anticipator``) and policies (``--p
     ttc-oracle                              defaults
     noisy-oracle:shift_s=0.5,noise_std=1    keyword arguments of the class
     model:ckpt/best.pt,threshold=0.4        a learned checkpoint (path first, then keywords)
+    objects                                 the shipped perception-free reference checkpoint
 
 Values are coerced to the type of the constructor's default (``float``, ``int``, ``bool``, ``str``; ``inf`` is a
 float; a ``None`` default means an optional float). Unknown names and keys raise :class:`envs.errors.InputError` listing the valid ones.
@@ -17,6 +18,7 @@ import math
 import os
 from collections.abc import Callable, Mapping
 from contextlib import suppress
+from pathlib import Path
 from typing import Any, TypeVar
 
 from envs.errors import InputError
@@ -27,6 +29,10 @@ T = TypeVar("T")
 
 ANTICIPATORS: dict[str, type[Anticipator]] = {"ttc-oracle": TTCOracle, "noisy-oracle": NoisyOracle}
 LEARNED_PREFIX = "model"
+OBJECTS_NAME = "objects"
+OBJECTS_CHECKPOINT = Path(__file__).resolve().parent / "checkpoints" / "objects" / "model.safetensors"
+"""``objects[:checkpoint=PATH,threshold=..]``: the perception-free reference (object-list sensor readings per detected
+object through the same temporal model), shipped in ``model/checkpoints/objects/``."""
 
 
 def parse_spec(spec: str, source: str) -> tuple[str, list[str], dict[str, str]]:
@@ -123,6 +129,12 @@ def build(factory: Callable[..., T], keywords: Mapping[str, str], source: str) -
 def make_anticipator(spec: str, source: str = "--anticipator") -> Anticipator:
     """Build an anticipator from a spec string, e.g. ``"noisy-oracle:shift_s=0.3"`` or ``"model:ckpt.pt"``."""
     name, positional, keywords = parse_spec(spec, source)
+    if name == OBJECTS_NAME:  # the shipped perception-free reference, or another objects checkpoint
+        if positional:
+            raise InputError(f"unexpected item {positional[0]!r}: use checkpoint=PATH", file=source)
+        path = keywords.pop("checkpoint", str(OBJECTS_CHECKPOINT))
+        return make_anticipator(",".join([f"{LEARNED_PREFIX}:{path}", *(f"{k}={v}" for k, v in keywords.items())]),
+                                source)
     if name == LEARNED_PREFIX:
         if len(positional) != 1:
             raise InputError("expected model:<checkpoint>[,key=value,...]", file=source)
@@ -133,7 +145,7 @@ def make_anticipator(spec: str, source: str = "--anticipator") -> Anticipator:
         kwargs = typed_kwargs(LearnedAnticipator.from_checkpoint, keywords, source, skip=("path",))
         return LearnedAnticipator.from_checkpoint(positional[0], **kwargs)
     if name not in ANTICIPATORS:
-        valid = ", ".join([*ANTICIPATORS, f"{LEARNED_PREFIX}:<checkpoint>"])
+        valid = ", ".join([*ANTICIPATORS, OBJECTS_NAME, f"{LEARNED_PREFIX}:<checkpoint>"])
         raise InputError(f"unknown anticipator {name!r} (valid: {valid})", file=source)
     if positional:
         raise InputError(f"unexpected item {positional[0]!r}: use key=value", file=source)

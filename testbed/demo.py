@@ -1,8 +1,9 @@
 """``testbed demo`` / ``make demo``: the main job end to end on the default regression suite.
 
 The shipped checkpoint (``model/checkpoints/default/model.safetensors``) drives ``warning-aeb`` over
-``scenarios/demo.yaml``; the same suite runs with ``ttc-aeb`` (the reference AEB on perfect state) and with ``none``
-(the model's warnings, no braking: open-loop warning lead and false warnings). Each run writes the closed-loop
+``scenarios/demo.yaml``; the same suite runs with the perception-free ``objects`` reference
+(``model/checkpoints/objects/``), with ``ttc-aeb`` (the reference AEB on perfect state) and with ``none`` (the
+model's warnings, no braking: open-loop warning lead and false warnings). Each run writes the closed-loop
 outputs (``results.json``, ``junit.xml``, episode logs, ``report.html``) under ``OUT/<run>/``; ``OUT/comparison.json``
 holds the side-by-side numbers and ``OUT/warning.mp4`` the dashcam of the model's earliest warning in a crash
 scenario, captioned with P(accident) and the warning state. Baselines are simulated once and shared (``OUT/baselines``).
@@ -23,6 +24,7 @@ from envs.errors import InputError
 
 DEMO_SUITE = Path("scenarios/demo.yaml")
 DEFAULT_CHECKPOINT = Path("model/checkpoints/default/model.safetensors")
+OBJECTS_CHECKPOINT = Path("model/checkpoints/objects/model.safetensors")
 QUICK_SCENARIOS = ("ccrs-50kmh", "fa-queue-stop")
 """The two scenarios of ``--quick``: one crash, one look-alike."""
 
@@ -36,11 +38,14 @@ class DemoRun:
     anticipator: str
 
 
-def demo_runs(checkpoint: str | Path) -> list[DemoRun]:
-    """The model with ``warning-aeb``, the reference ``ttc-aeb``, and the model's warnings without braking."""
+def demo_runs(checkpoint: str | Path, objects: str | Path | None = OBJECTS_CHECKPOINT) -> list[DemoRun]:
+    """The model with ``warning-aeb``, the perception-free ``objects`` reference with ``warning-aeb`` (when its
+    checkpoint exists), the reference ``ttc-aeb``, and the model's warnings without braking."""
     model = f"model:{checkpoint}"
-    return [DemoRun("model", "warning-aeb", model), DemoRun("ttc-aeb", "ttc-aeb", "ttc-oracle"),
-            DemoRun("none", "none", model)]
+    runs = [DemoRun("model", "warning-aeb", model)]
+    if objects is not None and Path(objects).is_file():
+        runs.append(DemoRun("objects", "warning-aeb", f"model:{objects}"))
+    return [*runs, DemoRun("ttc-aeb", "ttc-aeb", "ttc-oracle"), DemoRun("none", "none", model)]
 
 
 def demo_suite(path: str | Path = DEMO_SUITE, quick: bool = False):
