@@ -193,6 +193,30 @@ def _reuse_or_run(stamp: Path, key: dict, weights: Path, run, console: Console) 
     return result
 
 
+SIMCNN_WEIGHTS, CROP_WEIGHTS = "simcnn.safetensors", "cropcnn.safetensors"
+"""File names of the pretrained frame and crop encoders under the recipe's data root."""
+INPUT_DATASET_KWARGS = {"frame": {"features": "simcnn"}, "pixel": {"features": "simcnn", "objects": "pixel"},
+                        "sensor": {"objects": "sensor"}}
+"""The ``sim`` dataset options that give the temporal model the inputs a recipe names (``Recipe.inputs``)."""
+
+
+def dataset_kwargs(recipe: Recipe) -> dict[str, str]:
+    """The ``sim`` dataset options of the recipe's inputs (training, scoring and :func:`model.train.predict`)."""
+    return dict(INPUT_DATASET_KWARGS[recipe.inputs])
+
+
+def train_config(recipe: Recipe, out: Path, **overrides: Any) -> TrainConfig:
+    """The temporal-model training run of the recipe, writing ``out``: its data root's clips, the pretrained encoders
+    its inputs need and its ``train`` block, with ``overrides`` replacing fields of that block (the bench's
+    retrained ablations)."""
+    root = Path(recipe.data.root)
+    return TrainConfig(dataset=f"sim:{root}", out=out, split="train",
+                       encoder_weights=root / SIMCNN_WEIGHTS if recipe.inputs != "sensor" else None,
+                       crop_weights=root / CROP_WEIGHTS if recipe.inputs == "pixel" else None,
+                       cache_dir=root / "textbank", dataset_kwargs=dataset_kwargs(recipe),
+                       **{**recipe.train.model_dump(), **overrides})
+
+
 def build_model(recipe: Recipe, workers: int = 2, console: Console | None = None) -> dict:
     """Run the recipe end to end; returns ``{"checkpoint", "recipe_sha256", "data_sha256", "test", "table",
     "seconds"}`` (seconds per stage)."""
@@ -228,7 +252,7 @@ def build_model(recipe: Recipe, workers: int = 2, console: Console | None = None
 
     pre: dict[str, Any] = {}
     weights = crop_weights = None
-    pcfg = PretrainConfig(dataset=root, out=root / "simcnn.safetensors", split="train", **recipe.pretrain.model_dump())
+    pcfg = PretrainConfig(dataset=root, out=root / SIMCNN_WEIGHTS, split="train", **recipe.pretrain.model_dump())
     if recipe.inputs != "sensor":
         t0 = _stage(console, "pretraining simcnn on per-frame ground truth")
         weights = pcfg.out
@@ -237,7 +261,7 @@ def build_model(recipe: Recipe, workers: int = 2, console: Console | None = None
         seconds["pretrain"] = _done(console, t0)
     if recipe.inputs == "pixel":
         t0 = _stage(console, "pretraining the crop encoder on per-object lamps and false positives")
-        crop_weights = root / "cropcnn.safetensors"
+        crop_weights = root / CROP_WEIGHTS
         pre["crops"] = _reuse_or_run(root / "cropcnn.json", {"pretrain": pcfg.to_dict(), "data": identities["train"]},
                                      crop_weights, lambda: pretrain_crops(pcfg, crop_weights), console)
         seconds["pretrain_crops"] = _done(console, t0)
@@ -249,11 +273,8 @@ def build_model(recipe: Recipe, workers: int = 2, console: Console | None = None
 
     t0 = _stage(console, f"training the Dual-Branch model ({recipe.inputs} inputs)")
     raw = root / f"{recipe.name}.raw.safetensors"
-    kwargs = {"frame": {"features": "simcnn"}, "pixel": {"features": "simcnn", "objects": "pixel"},
-              "sensor": {"objects": "sensor"}}[recipe.inputs]
-    tcfg = TrainConfig(dataset=f"sim:{root}", out=raw, split="train", encoder_weights=weights, crop_weights=crop_weights,
-                       cache_dir=root / "textbank", dataset_kwargs=kwargs, **recipe.train.model_dump())
-    train(tcfg)
+    kwargs = dataset_kwargs(recipe)
+    train(train_config(recipe, raw))
     seconds["train"] = _done(console, t0)
 
     t0 = _stage(console, "scoring the held-out test split")
