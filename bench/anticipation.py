@@ -240,7 +240,8 @@ def _retrain(out: Path, name: str, **overrides) -> dict:
     t0 = time.perf_counter()
     path = train(train_config(recipe, out / f"ablation-{name}.safetensors", progress=False, **overrides))
     res = evaluate_checkpoint(path, f"sim:{recipe.data.root}", "test", MODES, dataset_kwargs(recipe))
-    return {"overrides": overrides, "modes": res["modes"], "seconds": time.perf_counter() - t0}
+    return {"overrides": {k: v if isinstance(v, (bool, int, float, str)) else str(v) for k, v in overrides.items()},
+            "modes": res["modes"], "seconds": time.perf_counter() - t0}
 
 
 def stage_window(out: Path) -> dict:
@@ -365,7 +366,7 @@ def _offline_section(name: str, p: dict) -> list[str]:
               "Video-level operating points (a clip alarms at the first frame the closed loop's warning logic would "
               "warn, before contact):", "",
               "| point | threshold | k/n | recall | false-alarm rate | mean lead [s] |", "|---|---|---|---|---|---|"]
-    for label, r in p["at_threshold"].items():
+    for label, r in sorted(p["at_threshold"].items(), key=lambda kv: kv[0] != "operating point"):
         pt = r["point"]
         lines.append(f"| {label} | {pt['threshold']:.3f} | {pt['k']}/{pt['n']} | {_pct(r['recall'])} | "
                      f"{_pct(r['false_alarm_rate'])} | {_f(r['mean_lead_s'], 2)} |")
@@ -443,7 +444,8 @@ def target_checks(parts: dict, name: str) -> list[tuple[str, bool | None, str]]:
                        f"{m['false_warnings']}/{m['baseline_safe']}"))
     m = _overall(closed.get("test", {}).get("runs", {}), name)
     if m:
-        checks.append(("scenarios/test/: false warnings ≤ 5 %", (m["false_warning_rate"] or 0) <= 0.05,
+        rate = m["false_warning_rate"]
+        checks.append(("scenarios/test/: false warnings ≤ 5 %", None if rate is None else rate <= 0.05,
                        f"{m['false_warnings']}/{m['baseline_safe']} ({_pct(m['false_warning_rate'])})"))
     off = parts.get("offline", {}).get("models", {}).get(name)
     if off:
