@@ -27,8 +27,10 @@ test: venv
 bench: venv
 	$(BIN)/python bench/run_all.py
 
+# Both shipped checkpoints from their recipes (they share the clips under out/recipe-data).
 model: venv
 	$(BIN)/testbed build-model --recipe model/recipes/default.yaml --workers 2
+	$(BIN)/testbed build-model --recipe model/recipes/objects.yaml --workers 2
 
 # Regenerate the exact pins from the current venv (then commit constraints.txt).
 lock:
