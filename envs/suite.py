@@ -1,7 +1,10 @@
 """Suite files: YAML loading, ``defaults`` merge, sweep expansion and validation.
 
-A suite file holds ``suite`` (id), ``description``, ``defaults`` (deep-merged under every scenario entry) and
-``scenarios``. An entry may carry one sweep, expanded into several scenarios:
+A suite file holds ``suite`` (id), ``description``, ``defaults`` and ``scenarios``. ``defaults`` is deep-merged
+under every scenario entry (mappings merge, lists replace), except ``expect``: an entry that gives ``expect``
+states its expectations as a whole and the default ``expect`` does not apply to it (:data:`REPLACED_KEYS`), so
+a safe look-alike in a suite of crash scenarios does not inherit ``warning_lead_s``. An entry may carry one
+sweep, expanded into several scenarios:
 
 * ``matrix: {PATH: [v1, v2, ...], ...}`` — the full grid over dotted parameter paths;
 * ``sample: {n: N, seed: S, ranges: {PATH: [lo, hi] | {choice: [...]}}}`` — N seeded random draws
@@ -39,6 +42,8 @@ from envs.scenario import Scenario, SuiteFile
 from envs.vehicles import DIMENSIONS, KMH, start_offset_m
 
 SWEEP_KEYS = ("matrix", "sample", "perturb")
+REPLACED_KEYS = ("expect",)
+"""Keys an entry gives as a whole: its value replaces the one in ``defaults`` instead of merging with it."""
 _PLACEHOLDER = re.compile(r"\{([^{}]+)\}")
 _TOKEN = re.compile(r"^([^\[\]]+)((?:\[\d+\])*)$")
 
@@ -136,7 +141,7 @@ def parse_suite(data: Any, fname: str, path: Path | None = None) -> Suite:
 
 def _expand_entry(entry: dict, defaults: dict, suite_id: str, fname: str, where: str) -> list[Scenario]:
     body = {k: v for k, v in entry.items() if k not in SWEEP_KEYS}
-    merged = deep_merge(defaults, body)
+    merged = merge_defaults(defaults, body)
     if "matrix" in entry and "sample" in entry:
         raise InputError("give matrix or sample, not both", file=fname, field=f"{where}.sample")
     if "matrix" in entry:
@@ -342,6 +347,12 @@ def _short(p: str) -> str:
     return str(p).split("|")[0].split(".")[-1].split("[")[0]
 
 
+def merge_defaults(defaults: dict, entry: dict) -> dict:
+    """A scenario entry on top of the suite's ``defaults``: deep-merged, but a key of :data:`REPLACED_KEYS`
+    that the entry gives replaces the default's value as a whole."""
+    return deep_merge({k: v for k, v in defaults.items() if not (k in REPLACED_KEYS and k in entry)}, entry)
+
+
 def deep_merge(base: dict, over: dict) -> dict:
     """``over`` on top of ``base``: mappings merge recursively, anything else (lists too) replaces."""
     out = copy.deepcopy(base)
@@ -524,7 +535,8 @@ def suite_json_schema() -> dict:
     defs = entry.pop("$defs", {})
     props = {k: v for k, v in entry["properties"].items() if k not in ("suite", "params")}
     defaults = {"type": "object", "title": "ScenarioDefaults", "additionalProperties": False,
-                "description": "Deep-merged under every scenario entry (mappings merge, lists replace).",
+                "description": ("Deep-merged under every scenario entry (mappings merge, lists replace); an "
+                               "entry's own expect replaces the default expect as a whole."),
                 "properties": {k: v for k, v in props.items() if k != "id"}}
     sweeps = {
         "matrix": {"type": "object", "minProperties": 1, "additionalProperties": {"type": "array", "minItems": 1},

@@ -1,11 +1,12 @@
 # The default regression suite of `make demo` / `testbed demo`: a representative subset of the catalogue.
-# 18 crash scenarios (three each of CCRs, CCRm, CCRb, cut-in, cut-out, crossing; their baselines collide) and
+# 19 crash scenarios (three each of CCRs, CCRm, cut-in, cut-out, crossing, four of CCRb; their baselines collide) and
 # 9 safe look-alikes (false-alarm: their baselines end safely and a warning there is a false warning).
 # The expectation is the anticipation task itself: in every crash scenario a warning at least 1 s before the
 # baseline's impact (less is below a driver's reaction time), never a warning in a look-alike.
-# Avoidance, warning lead and NCAP points are reported beside it for each policy.
+# Avoidance, warning lead and NCAP points are reported beside it for each policy. The crash expectation is the
+# default `expect`; each look-alike gives its own `expect`, which replaces the default one as a whole.
 suite: demo
-description: Default regression suite — 18 crash scenarios over six families and 9 false-alarm look-alikes.
+description: Default regression suite — 19 crash scenarios over six families and 9 false-alarm look-alikes.
 defaults:
   duration_s: 10
   road: {kind: highway, lanes: 3}

@@ -47,6 +47,18 @@ def test_defaults_merge_deeply_and_lists_replace():
     assert deep_merge({"a": {"b": 1, "c": [1]}, "d": 1}, {"a": {"c": [2]}, "e": 2}) == {"a": {"b": 1, "c": [2]}, "d": 1, "e": 2}
 
 
+def test_an_entry_expect_replaces_the_default_expect(tmp_path):
+    """``expect`` is stated as a whole per entry; other mappings (``ego``) still merge."""
+    data = json.loads(json.dumps(BASE))
+    data["defaults"]["expect"] = {"baseline": "collision", "warning": True, "warning_lead_s": {"min": 1.0}}
+    data["scenarios"].append({"id": "b", "ego": {"speed_kmh": 30}, "expect": {"baseline": "safe", "warning": False},
+                              "actors": [{"id": "target", "lane": 0, "gap_m": 20, "speed_kmh": 0}]})
+    a, b = load_suite(write(tmp_path, data)).scenarios
+    assert a.expect.model_dump(exclude_none=True) == data["defaults"]["expect"]
+    assert b.expect.model_dump(exclude_none=True) == {"baseline": "safe", "warning": False}
+    assert (b.ego.lane, b.ego.speed_kmh) == (1, 30)
+
+
 def test_load_and_defaults(tmp_path):
     suite = load_suite(write(tmp_path, with_entry(ego={"speed_kmh": 30})))
     (sc,) = suite.scenarios
