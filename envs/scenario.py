@@ -2,8 +2,9 @@
 
 A suite file (see :mod:`envs.suite`) holds a list of scenario entries; after ``defaults`` are merged and sweeps
 (``matrix`` / ``sample`` / ``perturb``) expanded, every entry is validated into a :class:`Scenario`. Every model
-forbids unknown keys, so a typo is an error, not a silently ignored setting. Units are SI except the speeds a
-test engineer writes in km/h (``speed_kmh``); every field name carries its unit.
+forbids unknown keys, so a typo is an error, not a silently ignored setting, and every number must be finite
+(no NaN or infinity). Units are SI except the speeds a test engineer writes in km/h (``speed_kmh``); every
+field name carries its unit.
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ Approach = Literal["left", "right", "oncoming"]
 
 
 class _Model(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 # ----------------------------------------------------------------------------------------------------- road
@@ -73,7 +74,7 @@ class RoadConfig(_Model):
     @classmethod
     def _kind_defaults(cls, data):
         """Fill ``lanes``, ``speed_limit_kmh`` and ``length_m`` with the defaults of the road kind."""
-        if isinstance(data, dict) and data.get("kind") in ROAD_KIND_DEFAULTS:
+        if isinstance(data, dict) and isinstance(data.get("kind"), str) and data["kind"] in ROAD_KIND_DEFAULTS:
             data = {**ROAD_KIND_DEFAULTS[data["kind"]], **data}
         return data
 

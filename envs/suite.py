@@ -17,7 +17,10 @@ key may link several paths with ``|`` to sweep them together (``ego.speed_kmh|ac
 list indices or actor ids: ``ego.speed_kmh``, ``actors[0].lateral_m``, ``actors.target.events[0].do.brake.decel_ms2``.
 Ids are templated with ``{PATH}`` or ``{last_name}`` placeholders (``ccrs-{speed_kmh}kmh``); without placeholders
 a matrix appends its values (``ccrb-30``), a sample its draw number (``s-007``), a perturbation ``~NAME+DELTA`` or
-``~NAME-VALUE``. Every problem raises :class:`envs.errors.InputError` naming file and field.
+``~NAME-VALUE``. Every problem raises :class:`envs.errors.InputError` naming file and field, malformed YAML,
+YAML aliases that would expand past :data:`MAX_NODES` (a "billion laughs") or nest past :data:`MAX_DEPTH`, and
+sweeps that would expand an entry past :data:`MAX_VARIANTS` or a suite past :data:`MAX_SCENARIOS` included: they are
+refused before anything is expanded.
 """
 
 from __future__ import annotations
@@ -26,6 +29,7 @@ import copy
 import itertools
 import math
 import re
+import reprlib
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -44,6 +48,16 @@ from envs.vehicles import DIMENSIONS, KMH, start_offset_m
 SWEEP_KEYS = ("matrix", "sample", "perturb")
 REPLACED_KEYS = ("expect",)
 """Keys an entry gives as a whole: its value replaces the one in ``defaults`` instead of merging with it."""
+MAX_NODES = 1_000_000
+"""Most values (mappings, lists, scalars) a suite file may hold once its YAML aliases are expanded."""
+MAX_DEPTH = 64
+"""Deepest nesting of mappings and lists in a suite file."""
+MAX_VARIANTS = 10_000
+"""Most scenarios one entry's sweeps (matrix or sample, times perturb) may expand into."""
+MAX_SCENARIOS = 20_000
+"""Most scenarios one suite file may expand into."""
+SAMPLE_BOUND = 1e12
+"""Largest magnitude of a ``sample`` range bound and of a ``perturb`` delta and its nominal value."""
 _PLACEHOLDER = re.compile(r"\{([^{}]+)\}")
 _TOKEN = re.compile(r"^([^\[\]]+)((?:\[\d+\])*)$")
 
@@ -110,6 +124,10 @@ def load_suite(path: str | Path) -> Suite:
         where = f"line {mark.line + 1}: " if mark is not None else ""
         problem = getattr(err, "problem", None) or str(err).splitlines()[0]
         raise InputError(f"invalid YAML: {where}{problem}", file=fname) from None
+    except RecursionError:
+        raise InputError(f"invalid YAML: nested too deeply (at most {MAX_DEPTH} levels)", file=fname) from None
+    except (ValueError, OverflowError) as err:  # a scalar the YAML constructors refuse (a 5,000-digit int, 2024-13-45)
+        raise InputError(f"invalid YAML: {_show(str(err).splitlines()[0] if str(err) else err)}", file=fname) from None
     return parse_suite(data, fname, path)
 
 
@@ -117,6 +135,7 @@ def parse_suite(data: Any, fname: str, path: Path | None = None) -> Suite:
     """Expand and validate already-parsed suite data (``fname`` names the source in errors)."""
     if not isinstance(data, dict):
         raise InputError(f"must be a mapping with suite, description, defaults, scenarios (got {_kind(data)})", file=fname)
+    check_size(data, fname)
     try:
         top = SuiteFile.model_validate(data)
     except ValidationError as err:
@@ -127,7 +146,7 @@ def parse_suite(data: Any, fname: str, path: Path | None = None) -> Suite:
         where = f"scenarios[{i}]"
         if not isinstance(entry, dict):
             raise InputError(f"must be a mapping (got {_kind(entry)})", file=fname, field=where)
-        for scenario in _expand_entry(entry, top.defaults, top.suite, fname, where):
+        for scenario in _expand_entry(entry, top.defaults, top.suite, fname, where, MAX_SCENARIOS - len(scenarios)):
             if scenario.id in first_at:
                 raise InputError(f"duplicate scenario id {scenario.id!r} (first at scenarios[{first_at[scenario.id]}])",
                                  file=fname, field=f"{where}.id")
@@ -139,21 +158,58 @@ def parse_suite(data: Any, fname: str, path: Path | None = None) -> Suite:
 # -------------------------------------------------------------------------------------------- expansion
 
 
-def _expand_entry(entry: dict, defaults: dict, suite_id: str, fname: str, where: str) -> list[Scenario]:
+def check_size(data: Any, fname: str) -> None:
+    """Refuse parsed YAML that nests past :data:`MAX_DEPTH`, holds a recursive alias, or would hold more than
+    :data:`MAX_NODES` values with its aliases expanded (a "billion laughs"); linear in the distinct nodes."""
+    sizes: dict[int, int] = {}
+    open_: set[int] = set()
+
+    def size(node: Any, depth: int) -> int:
+        if not isinstance(node, (dict, list)):
+            return 1
+        if id(node) in sizes:
+            return sizes[id(node)]
+        if id(node) in open_:
+            raise InputError("a recursive YAML alias (a value that contains itself)", file=fname)
+        if depth > MAX_DEPTH:
+            raise InputError(f"nested too deeply (at most {MAX_DEPTH} levels)", file=fname)
+        open_.add(id(node))
+        total = 1
+        for child in (node.values() if isinstance(node, dict) else node):
+            total += size(child, depth + 1)
+            if total > MAX_NODES:
+                raise InputError(f"YAML aliases expand to more than {MAX_NODES:,} values (an alias bomb?)", file=fname)
+        open_.discard(id(node))
+        sizes[id(node)] = total
+        return total
+
+    size(data, 0)
+
+
+def _expand_entry(entry: dict, defaults: dict, suite_id: str, fname: str, where: str,
+                  room: int = MAX_SCENARIOS) -> list[Scenario]:
+    """The scenarios of one entry (at most ``room``: the suite's scenarios left)."""
     body = {k: v for k, v in entry.items() if k not in SWEEP_KEYS}
     merged = merge_defaults(defaults, body)
     if "matrix" in entry and "sample" in entry:
         raise InputError("give matrix or sample, not both", file=fname, field=f"{where}.sample")
+    limit = min(MAX_VARIANTS, room)
     if "matrix" in entry:
-        variants = _matrix(entry["matrix"], fname, f"{where}.matrix")
+        variants = _matrix(entry["matrix"], fname, f"{where}.matrix", limit)
     elif "sample" in entry:
         variants = _sample(entry["sample"], fname, f"{where}.sample")
     else:
         variants = [{}]
+    extra = _perturb_count(entry["perturb"], fname, f"{where}.perturb") if "perturb" in entry else 0
+    sweeps = [k for k in SWEEP_KEYS if k in entry]
+    _check_count(len(variants) * (1 + extra), limit, fname, f"{where}.{sweeps[-1]}" if sweeps else where)
     base_id = merged.get("id")
     if not isinstance(base_id, str) or not base_id:
-        raise InputError("required: a non-empty id string" if base_id is None else f"must be a string (got {base_id!r})",
+        raise InputError("required: a non-empty id string" if base_id is None else f"must be a string (got {_show(base_id)})",
                          file=fname, field=f"{where}.id")
+    own_params = merged.get("params", {})
+    if not isinstance(own_params, dict):
+        raise InputError(f"must be a mapping (got {_kind(own_params)})", file=fname, field=f"{where}.params")
     expanded: list[tuple[str, dict, dict]] = []
     sweep = "matrix" if "matrix" in entry else "sample" if "sample" in entry else None
     for k, params in enumerate(variants):
@@ -167,19 +223,34 @@ def _expand_entry(entry: dict, defaults: dict, suite_id: str, fname: str, where:
     out = []
     for sid, data, params in expanded:
         data["id"], data["suite"] = sid, suite_id
-        data["params"] = {**data.get("params", {}),
+        data["params"] = {**own_params,
                           **{p: _plain(v) for key, v in params.items() for p in key.split("|")}}
         out.append(_validate(data, fname, where, sid if len(expanded) > 1 else None))
     return out
 
 
-def _matrix(spec: Any, fname: str, where: str) -> list[dict]:
+def _check_count(count: int, limit: int, fname: str, where: str) -> None:
+    if count > limit:
+        cap = (f"one entry expands into at most {MAX_VARIANTS:,}" if limit == MAX_VARIANTS
+               else f"a suite expands into at most {MAX_SCENARIOS:,}, {limit:,} are left")
+        raise InputError(f"expands into {count:,} scenarios; {cap}", file=fname, field=where)
+
+
+def _check_paths(spec: dict, fname: str, where: str) -> None:
+    for p in spec:
+        if not isinstance(p, str) or not p:
+            raise InputError(f"a parameter path must be a non-empty string (got {_show(p)})", file=fname, field=where)
+
+
+def _matrix(spec: Any, fname: str, where: str, limit: int = MAX_VARIANTS) -> list[dict]:
     if not isinstance(spec, dict) or not spec:
         raise InputError(f"must be a non-empty mapping of PATH: [values] (got {_kind(spec)})", file=fname, field=where)
+    _check_paths(spec, fname, where)
     for p, values in spec.items():
         if not isinstance(values, list) or not values:
             raise InputError(f"must be a non-empty list of values (got {_kind(values)})", file=fname, field=f"{where}.{p}")
     keys = list(spec)
+    _check_count(math.prod(len(spec[k]) for k in keys), limit, fname, where)
     return [dict(zip(keys, combo)) for combo in itertools.product(*(spec[k] for k in keys))]
 
 
@@ -190,24 +261,28 @@ def _sample(spec: Any, fname: str, where: str) -> list[dict]:
     if unknown:
         raise InputError("unknown key", file=fname, field=f"{where}.{sorted(unknown)[0]}")
     n, seed, ranges = spec.get("n"), spec.get("seed", 0), spec.get("ranges")
-    if not isinstance(n, int) or isinstance(n, bool) or not 1 <= n <= 10000:
-        raise InputError(f"must be an integer in 1..10000 (got {n!r})", file=fname, field=f"{where}.n")
-    if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
-        raise InputError(f"must be an integer >= 0 (got {seed!r})", file=fname, field=f"{where}.seed")
+    if not isinstance(n, int) or isinstance(n, bool) or not 1 <= n <= MAX_VARIANTS:
+        raise InputError(f"must be an integer in 1..{MAX_VARIANTS} (got {_show(n)})", file=fname, field=f"{where}.n")
+    if not isinstance(seed, int) or isinstance(seed, bool) or not 0 <= seed < 2**128:
+        raise InputError(f"must be an integer in 0..2**128-1 (got {_show(seed)})", file=fname, field=f"{where}.seed")
     if not isinstance(ranges, dict) or not ranges:
         raise InputError(f"must be a non-empty mapping of PATH: [lo, hi] | {{choice: [...]}} (got {_kind(ranges)})",
                          file=fname, field=f"{where}.ranges")
+    _check_paths(ranges, fname, f"{where}.ranges")
     draws: list[tuple[str, Any]] = []
     for p, r in ranges.items():
         f = f"{where}.ranges.{p}"
         if isinstance(r, dict) and set(r) == {"choice"} and isinstance(r["choice"], list) and r["choice"]:
             draws.append((p, ("choice", r["choice"])))
         elif (isinstance(r, list) and len(r) == 2 and all(_is_number(x) for x in r)):
+            if not all(abs(x) <= SAMPLE_BOUND for x in r):  # (False for NaN)
+                raise InputError(f"bounds must be finite numbers within ±{SAMPLE_BOUND:g} (got {_show(r)})",
+                                 file=fname, field=f)
             if r[0] > r[1]:
-                raise InputError(f"low must be <= high (got {r[0]} > {r[1]})", file=fname, field=f)
+                raise InputError(f"low must be <= high (got {_fmt(r[0])} > {_fmt(r[1])})", file=fname, field=f)
             draws.append((p, ("int" if all(isinstance(x, int) for x in r) else "float", r)))
         else:
-            raise InputError(f"must be [lo, hi] or {{choice: [...]}} (got {r!r})", file=fname, field=f)
+            raise InputError(f"must be [lo, hi] or {{choice: [...]}} (got {_show(r)})", file=fname, field=f)
     rng = np.random.default_rng(seed)
     variants = []
     for _ in range(n):
@@ -223,16 +298,24 @@ def _sample(spec: Any, fname: str, where: str) -> list[dict]:
     return variants
 
 
-def _perturb(item: tuple[str, dict, dict], spec: Any, fname: str, where: str) -> list[tuple[str, dict, dict]]:
-    sid, data, params = item
+def _perturb_count(spec: Any, fname: str, where: str) -> int:
+    """The variants a ``perturb`` block adds to each nominal scenario (after checking its shape)."""
     if not isinstance(spec, dict) or not spec:
         raise InputError(f"must be a non-empty mapping of PATH: [deltas or values] (got {_kind(spec)})",
                          file=fname, field=where)
+    _check_paths(spec, fname, where)
+    for p, changes in spec.items():
+        if not isinstance(changes, list) or not changes:
+            raise InputError(f"must be a non-empty list (got {_kind(changes)})", file=fname, field=f"{where}.{p}")
+    return sum(len(changes) for changes in spec.values())
+
+
+def _perturb(item: tuple[str, dict, dict], spec: Any, fname: str, where: str) -> list[tuple[str, dict, dict]]:
+    sid, data, params = item
+    _perturb_count(spec, fname, where)
     out = [item]
     for p, changes in spec.items():
         f = f"{where}.{p}"
-        if not isinstance(changes, list) or not changes:
-            raise InputError(f"must be a non-empty list (got {_kind(changes)})", file=fname, field=f)
         try:
             nominal = _get_path(data, p, fname, f)
         except InputError:  # not written in the file: the model's default
@@ -240,8 +323,12 @@ def _perturb(item: tuple[str, dict, dict], spec: Any, fname: str, where: str) ->
         for change in changes:
             variant = copy.deepcopy(data)
             if _is_number(change):
-                if not _is_number(nominal):
-                    raise InputError(f"a numeric delta needs a numeric nominal value (got {nominal!r})", file=fname, field=f)
+                if not _is_number(nominal) or not abs(nominal) <= SAMPLE_BOUND:
+                    raise InputError(f"a numeric delta needs a finite numeric nominal value within ±{SAMPLE_BOUND:g} "
+                                     f"(got {_show(nominal)})", file=fname, field=f)
+                if not abs(change) <= SAMPLE_BOUND:
+                    raise InputError(f"a delta must be a finite number within ±{SAMPLE_BOUND:g} (got {_fmt(change)})",
+                                     file=fname, field=f)
                 value = _plain(round(nominal + change, 6))
                 label = f"{_short(p)}{'+' if change >= 0 else ''}{_fmt(change)}"
             else:
@@ -465,8 +552,9 @@ _MESSAGES = {
     "less_than": lambda e: f"must be < {_fmt(e['ctx']['lt'])} (got {_fmt(e['input'])})",
     "extra_forbidden": lambda e: "unknown key",
     "missing": lambda e: "required",
-    "literal_error": lambda e: f"must be one of {e['ctx']['expected']} (got {e['input']!r})",
-    "string_pattern_mismatch": lambda e: f"may only contain letters, digits and _ . - + ~ (got {e['input']!r})",
+    "literal_error": lambda e: f"must be one of {e['ctx']['expected']} (got {_show(e['input'])})",
+    "string_pattern_mismatch": lambda e: f"may only contain letters, digits and _ . - + ~ (got {_show(e['input'])})",
+    "finite_number": lambda e: f"must be a finite number (got {_fmt(e['input'])})",
 }
 
 
@@ -487,7 +575,7 @@ def _input_error(err: ValidationError, fname: str, where: str, suffix: str = "")
         expected = kind.split("_")[0].replace("int", "an integer").replace("float", "a number").replace(
             "bool", "true or false").replace("string", "a string").replace("dict", "a mapping").replace(
             "model", "a mapping").replace("list", "a list").replace("tuple", "a list")
-        reason = f"must be {expected} (got {e['input']!r})"
+        reason = f"must be {expected} (got {_show(e['input'])})"
     else:
         reason = e["msg"][0].lower() + e["msg"][1:]
     path = where
@@ -515,7 +603,18 @@ def _fmt(v: Any) -> str:
         return "true" if v else "false"
     if isinstance(v, float):
         return f"{v:g}"
-    return str(v)
+    if isinstance(v, int):
+        return str(v) if abs(v) < 10**15 else _show(v)
+    return _show(v) if isinstance(v, (dict, list)) else str(v)
+
+
+_SHOWN = reprlib.Repr()
+_SHOWN.maxlevel, _SHOWN.maxlist, _SHOWN.maxdict, _SHOWN.maxstring, _SHOWN.maxlong, _SHOWN.maxother = 2, 4, 4, 60, 20, 60
+
+
+def _show(x: Any) -> str:
+    """A short ``repr`` of user input for a message (bounded however large or deep the value)."""
+    return _SHOWN.repr(x)
 
 
 def _kind(x: Any) -> str:
