@@ -1,7 +1,10 @@
 """The ``testbed`` command line.
 
 Each command group lives in its own module under :mod:`testbed.commands` and registers itself on the app.
-User errors (:class:`envs.errors.InputError`) print one line to stderr and exit with code 2, no traceback.
+User errors print one line to stderr and exit with code 2, no traceback: bad input
+(:class:`envs.errors.InputError`), usage errors of the command line itself (an unknown option or command, a value
+of the wrong type, a missing argument; the framework's message, with its "Did you mean" hint), and a path that
+names a file where a folder must go or the reverse.
 """
 
 from __future__ import annotations
@@ -10,8 +13,23 @@ import sys
 
 import typer
 
+try:  # typer >= 0.24 vendors click as typer._click and raises its exceptions, not click's
+    from typer._click.exceptions import ClickException, NoArgsIsHelpError
+except ImportError:  # pragma: no cover - an older typer on the real click
+    from click.exceptions import ClickException, NoArgsIsHelpError
+
 from envs.errors import InputError
 from testbed.commands import dataset, demo, knowledge, modelcmd, render, run, scenarios
+
+USAGE_EXIT = 2
+"""Exit code of usage and input errors."""
+
+PATH_KIND_ERRORS = {
+    FileExistsError: "exists and is not a folder",
+    NotADirectoryError: "a part of this path is a file, not a folder",
+    IsADirectoryError: "is a folder, not a file",
+}
+"""OS errors of a path that names the wrong kind of thing (``--out README.md`` for a folder), as reasons."""
 
 app = typer.Typer(
     name="testbed",
@@ -38,23 +56,32 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of the console script; returns the exit code."""
     try:
         # Non-standalone click returns the command's exit code (typer.Exit included) instead of exiting.
-        rc = app(args=argv, standalone_mode=False)
+        rc = app(args=argv, prog_name="testbed", standalone_mode=False)
     except InputError as err:
-        print(f"error: {err}", file=sys.stderr)
-        return 2
+        return usage_error(str(err))
     except typer.Exit as exit_:
         return exit_.exit_code
     except (typer.Abort, KeyboardInterrupt):
         print("aborted", file=sys.stderr)
         return 130
-    except Exception as err:  # click usage errors come through here in non-standalone mode
-        import click
-
-        if isinstance(err, click.ClickException):
+    except NoArgsIsHelpError as err:  # a group without its command: the help is the message
+        if err.format_message().strip():  # (rich help is printed to stdout when it is built)
             err.show()
-            return 2
-        raise
+        return USAGE_EXIT
+    except ClickException as err:  # usage errors come through here in non-standalone mode
+        command = getattr(getattr(err, "ctx", None), "command_path", None)
+        return usage_error(f"{command}: {err.format_message()}" if command else err.format_message())
+    except tuple(PATH_KIND_ERRORS) as err:
+        if err.filename is None:
+            raise
+        return usage_error(str(InputError(PATH_KIND_ERRORS[type(err)], file=str(err.filename))))
     return rc if isinstance(rc, int) else 0
+
+
+def usage_error(message: str) -> int:
+    """Print ``error: MESSAGE`` as one line on stderr; the exit code of a usage error."""
+    print(f"error: {' '.join(message.split())}", file=sys.stderr)
+    return USAGE_EXIT
 
 
 if __name__ == "__main__":
