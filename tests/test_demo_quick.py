@@ -13,11 +13,13 @@ import torch
 os.environ.setdefault("SDL_VIDEODRIVER", "offscreen")
 
 from model.checkpoint import read_metadata  # noqa: E402
-from testbed.demo import DEFAULT_CHECKPOINT, demo_suite  # noqa: E402
+from model.anticipator import OperatingPoint  # noqa: E402
+from testbed.demo import DEFAULT_CHECKPOINT, OBJECTS_CHECKPOINT, demo_suite  # noqa: E402
 from testbed.recipe import load_recipe  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 CKPT = ROOT / DEFAULT_CHECKPOINT
+CATALOGUE_CRASH = "ccrs-60kmh-lat0m"
 
 
 @pytest.fixture(autouse=True)
@@ -26,30 +28,50 @@ def _in_repo(monkeypatch):
     torch.set_num_threads(1)
 
 
-def test_shipped_checkpoint_metadata_matches_the_code():
+SHIPPED = {"default": (CKPT, {"name": "simcnn", "dim": 1024}, "pixel"),
+           "objects": (ROOT / OBJECTS_CHECKPOINT, {"name": None, "dim": 0}, "sensor")}
+
+
+def test_shipped_files_fit_in_20_mb():
+    files = [p for path, _, _ in SHIPPED.values() for p in (path, path.with_suffix(".json"))]
+    assert sum(p.stat().st_size for p in files) <= 20 * 2**20
+
+
+@pytest.mark.parametrize("name", sorted(SHIPPED))
+def test_shipped_checkpoint_metadata_matches_the_code(name):
     from model.learned import LearnedAnticipator
 
-    assert CKPT.stat().st_size <= 20 * 2**20
-    meta = read_metadata(CKPT)
-    assert meta["encoder"] == {"name": "simcnn", "dim": 1024} and meta["fps"] == 20
+    path, encoder, objects = SHIPPED[name]
+    meta = read_metadata(path)
+    assert meta["encoder"] == encoder and meta["fps"] == 20 and meta["objects"]["kind"] == objects
     assert meta["text_bank"]["encoder"] == "minilm" and meta["text_bank"]["classes"][:2] == ["non_accident", "accident"]
-    recipe = load_recipe(ROOT / "model" / "recipes" / "default.yaml")
+    recipe = load_recipe(ROOT / "model" / "recipes" / f"{name}.yaml")
     assert meta["recipe"]["sha256"] == recipe.sha256(), "checkpoint is stale: rerun `make model`"
     assert len(meta["recipe"]["data_sha256"]) == 64 and set(meta["recipe"]["splits"]) == set(recipe.data.splits)
     assert meta["config"]["hidden_dim"] == recipe.train.hidden_dim and meta["window"] == recipe.train.window
-    assert json.loads(CKPT.with_suffix(".json").read_text()) == meta
-    model = LearnedAnticipator.from_checkpoint(CKPT)
+    assert json.loads(path.with_suffix(".json").read_text()) == meta
+    # the operating point was chosen closed-loop on the validation suites alone, and is what model:<ckpt> uses
+    assert meta["selection"]["suites"] == recipe.select.suites == ["scenarios/val/"]
+    model = LearnedAnticipator.from_checkpoint(path)
+    point = meta["operating_point"]
+    assert model.operating_point == OperatingPoint(point["threshold"], point["k"], point["n"], point["hold_s"])
     assert 0.0 < model.threshold < 1.0 and model.fps == 20
 
 
-def test_shipped_checkpoint_warns_in_a_crash_scenario_closed_loop():
+@pytest.mark.parametrize("name", sorted(SHIPPED))
+def test_shipped_checkpoint_warns_a_second_ahead_in_a_crash_scenario_outside_the_demo(name):
+    """A Euro NCAP CCRs test of the catalogue (scenarios/ccr.yaml) that the demo suite does not hold: the warning
+    comes at least 1 s before the baseline's contact, with the checkpoint's stored operating point."""
+    from envs.suite import load_suite
     from testbed.runner import EpisodeJob, RunConfig, run_episode
 
-    scenario = demo_suite("scenarios/demo.yaml").get("ccrs-50kmh")
+    scenario = load_suite(ROOT / "scenarios" / "ccr.yaml").get(CATALOGUE_CRASH)
+    assert CATALOGUE_CRASH not in demo_suite("scenarios/demo.yaml").ids
     result = run_episode(EpisodeJob(scenario, 0, scenario.seed),
-                         RunConfig(policy="warning-aeb", anticipator=f"model:{CKPT}"))
+                         RunConfig(policy="warning-aeb", anticipator=f"model:{SHIPPED[name][0]}"))
     assert result["status"] == "ok", result.get("error")
-    assert result["baseline"]["collision"] and result["first_warning_time_s"] is not None
+    assert result["baseline"]["collision"] and result["warning_lead_s"] is not None
+    assert result["warning_lead_s"] >= 1.0
     assert math.isfinite(result["min_gap_m"])
 
 
@@ -58,12 +80,12 @@ def test_demo_quick_writes_every_output(tmp_path):
 
     out = tmp_path / "demo"
     assert main(["demo", "--quick", "--out", str(out), "--workers", "1", "--no-report"]) == 0  # report: tested by its own issue
-    for run in ("model", "ttc-aeb", "none"):
+    for run in ("model", "objects", "ttc-aeb", "none"):
         doc = json.loads((out / run / "results.json").read_text())
         assert len(doc["episodes"]) == 2 and all(e["status"] == "ok" for e in doc["episodes"])
         assert (out / run / "junit.xml").is_file() and (out / run / "episodes").is_dir()
     table = json.loads((out / "comparison.json").read_text())
-    assert set(table) == {"ccrs", "false-alarm", "all"} and set(table["all"]) == {"model", "ttc-aeb", "none"}
+    assert set(table) == {"ccrs", "false-alarm", "all"} and set(table["all"]) == {"model", "objects", "ttc-aeb", "none"}
     ttc = table["ccrs"]["ttc-aeb"]
     assert (ttc["baseline_collisions"], ttc["avoided"]) == (1, 1)  # the reference AEB avoids CCRs at 50 km/h
     assert table["false-alarm"]["none"]["baseline_safe"] == 1

@@ -72,7 +72,7 @@ def test_spec_parsing_and_errors_list_valid_names_and_keys():
     assert parse_spec("model:ckpt/a.pt,threshold=0.4", "x") == ("model", ["ckpt/a.pt"], {"threshold": "0.4"})
     assert make_anticipator("noisy-oracle:shift_s=0.5,seed=3").seed == 3
     assert make_policy("ttc-aeb:jerk_ms3=inf").jerk_ms3 == math.inf
-    with pytest.raises(InputError, match="valid: ttc-oracle, noisy-oracle, model:<checkpoint>"):
+    with pytest.raises(InputError, match="valid: ttc-oracle, noisy-oracle, objects, model:<checkpoint>"):
         make_anticipator("oracle")
     with pytest.raises(InputError, match=r"--policy: decel: unknown key \(valid: threshold, k, n, hold_s, decel_ms2"):
         make_policy("warning-aeb:decel=3")
