@@ -71,6 +71,7 @@ class BoxTracks:
         self.width, self.height, self.fps = float(width), float(height), float(fps)
         self.frame = 0
         self._history: dict[int, list[tuple[int, float, float]]] = {}  # id → [(frame, log h, centre x)]
+        self._first: dict[int, int] = {}  # id → frame of first sight (the history keeps only the last spans)
 
     def update(self, det: np.ndarray, tracks: np.ndarray) -> np.ndarray:
         """``det`` K×6 (x1 y1 x2 y2 score class+1, zero rows empty) and ``tracks`` K ids → K×GEOMETRY_DIM rows."""
@@ -83,6 +84,7 @@ class BoxTracks:
             w, h = max(x2 - x1, 1.0), max(y2 - y1, 1.0)
             cx, logh = (0.5 * (x1 + x2)) / self.width, math.log(h)
             hist = self._history.setdefault(int(tid), [])
+            first = self._first.setdefault(int(tid), self.frame)
             hist.append((self.frame, logh, cx))
             while hist and hist[0][0] < self.frame - keep:
                 hist.pop(0)
@@ -93,7 +95,7 @@ class BoxTracks:
                 dt = (self.frame - old[0]) / self.fps
                 motion.append(((logh - old[1]) / dt, (cx - old[2]) / dt) if dt > 0 else (0.0, 0.0))
             feats += [m[0] for m in motion] + [m[1] for m in motion]
-            feats += [min((self.frame - hist[0][0]) / self.fps, 1.0), score]
+            feats += [min((self.frame - first) / self.fps, 1.0), score]
             onehot = [0.0] * len(CLASSES)
             onehot[int(cls) - 1] = 1.0
             out[i] = feats + onehot

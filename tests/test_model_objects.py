@@ -1,0 +1,157 @@
+"""Object inputs: crops of detected boxes show what the box frames (a lit brake light), box geometry over time
+(looming = inverse time to contact, lateral drift), slot layout and sensor slot scaling."""
+
+from __future__ import annotations
+
+import math
+import os
+
+os.environ.setdefault("SDL_VIDEODRIVER", "offscreen")
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+from envs.camera import Dashcam  # noqa: E402
+from envs.camera.detector import CLASSES, Detector  # noqa: E402
+from envs.suite import parse_suite  # noqa: E402
+from model.objects import (CROP_PX, GEOMETRY_DIM, GEOMETRY_FIELDS, SENSOR_DIM, SPANS, BoxTracks,  # noqa: E402
+                           clip_geometry, crop_objects, object_features, pad_slots, sensor_features)
+from testbed.clips import rollout  # noqa: E402
+
+COL = {name: i for i, name in enumerate(GEOMETRY_FIELDS)}
+
+
+def _brake_red(img: np.ndarray) -> np.ndarray:
+    """Saturated lamp red (as in test_camera_cues)."""
+    r, g, b = (img[..., k].astype(int) for k in range(3))
+    return (r > 200) & (g < 90) & (b < 90)
+
+
+def braking_lead_suite():
+    """A grey lead 15 m ahead at the ego's speed that brakes hard at t = 1 s."""
+    return parse_suite({
+        "suite": "crops",
+        "defaults": {"duration_s": 2, "road": {"kind": "highway", "lanes": 3}, "ego": {"lane": 1, "speed_kmh": 54}},
+        "scenarios": [{"id": "brake", "family": "ccrb", "expect": {"baseline": "collision"}, "actors": [
+            {"id": "lead", "lane": 1, "gap_m": 15, "speed_kmh": 54, "color_rgb": [150, 150, 150],
+             "events": [{"when": {"time_s": 1.0}, "do": {"brake": {"decel_ms2": 6.0}}}]}]}],
+    }, "crops.yaml")
+
+
+def test_crop_of_a_braking_leads_box_shows_its_lit_brake_lights():
+    env, truths, ep = rollout(braking_lead_suite().scenarios[0], 0)
+    try:
+        cam = Dashcam(env.unwrapped.road, ep, 224, 224)
+        det = Detector(ep, 224, 224)
+        lit, dark = [], []
+        for tr in truths:
+            frame = cam.render(tr)
+            boxes = [d.box_px for d in det.detect(tr) if d.actor_id == "lead"]
+            if not boxes:
+                continue
+            crop = crop_objects(frame, np.array(boxes))[0]
+            assert crop.shape == (CROP_PX, CROP_PX, 3) and crop.dtype == np.uint8
+            red = _brake_red(crop)
+            # the two rear clusters: one in each half of the crop
+            (lit if tr.actor("lead").brake_light else dark).append((red[:, :16].sum(), red[:, 16:].sum()))
+    finally:
+        env.close()
+    assert len(dark) >= 15 and len(lit) >= 15
+    assert all(left == 0 and right == 0 for left, right in dark)  # a cruising lead shows no lit lamp red
+    assert all(left >= 3 and right >= 3 for left, right in lit), lit
+    assert np.mean([sum(x) for x in lit]) >= 20
+
+
+def test_crop_resamples_the_grown_box():
+    frame = np.zeros((100, 200, 3), np.uint8)
+    frame[40:60, 50:90] = (255, 0, 0)  # a red 40×20 block
+    frame[:, 150:] = (0, 0, 255)
+    crops = crop_objects(frame, np.array([(50.0, 40.0, 89.0, 59.0), (150.0, 0.0, 199.0, 99.0)]))
+    assert crops.shape == (2, CROP_PX, CROP_PX, 3)
+    inner = crops[0, 6:-6, 6:-6]
+    assert (inner[..., 0] == 255).all() and (inner[..., 1:] == 0).all()  # the block fills the crop's middle
+    assert (crops[0, :2, :, 0] == 0).all() and (crops[0, -2:, :, 0] == 0).all()  # margin: the dark above and below
+    # grown by 15 % + 0.5 px each side (8 dark columns on the left), clipped at the frame's right edge
+    assert (crops[1, ..., 2] > 0).mean() == pytest.approx(50 / 58, abs=0.04)
+
+
+def _box_row(cx: float, h: float, aspect: float = 1.2, score: float = 0.9, cls: str = "car") -> np.ndarray:
+    w = aspect * h
+    return np.array((cx - w / 2, 240.0 - h / 2, cx + w / 2, 240.0 + h / 2, score, CLASSES.index(cls) + 1),
+                    dtype=np.float32)
+
+
+def test_looming_is_the_inverse_time_to_contact_of_a_closing_body():
+    fps, focal, height_m, d0, v = 20.0, 320.0, 1.5, 40.0, 10.0
+    tracks = BoxTracks(640, 480, fps)
+    depth = lambda n: d0 - v * n / fps  # noqa: E731
+    rows = []
+    for n in range(60):  # 40 m → 10.5 m
+        det = np.stack([_box_row(320.0, focal * height_m / depth(n)), np.zeros(6, np.float32)])
+        rows.append(tracks.update(det, np.array([7, 0])))
+    rows = np.stack(rows)
+    assert rows.shape == (60, 2, GEOMETRY_DIM) and not rows[:, 1].any()  # the empty slot stays a zero row
+    assert rows[0, 0, COL["looming_5"]] == 0.0 and rows[0, 0, COL["age"]] == 0.0
+    for n in range(max(SPANS), 60):
+        for span in SPANS:
+            dt = span / fps
+            exact = math.log(depth(n - span) / depth(n)) / dt  # the finite difference of log h = log(f H) - log d
+            assert rows[n, 0, COL[f"looming_{span}"]] == pytest.approx(exact, rel=1e-4, abs=1e-4)
+        for span in SPANS:  # the inverse time to contact at the middle of the span, to second order
+            ttc_mid = (depth(n) + 0.5 * v * span / fps) / v
+            assert rows[n, 0, COL[f"looming_{span}"]] == pytest.approx(1.0 / ttc_mid, rel=0.03)
+        assert rows[n, 0, COL["drift_5"]] == pytest.approx(0.0, abs=1e-6)
+    assert rows[-1, 0, COL["looming_5"]] > 2.5 * rows[15, 0, COL["looming_5"]]  # grows as contact nears
+    assert rows[10, 0, COL["age"]] == pytest.approx(0.5)  # seconds since first sight
+    assert rows[30, 0, COL["age"]] == pytest.approx(1.0)  # capped at 1 s (longer than the kept history)
+    n = 30
+    h = focal * height_m / depth(n)
+    assert rows[n, 0, COL["height"]] == pytest.approx(h / 480, rel=1e-5)
+    assert rows[n, 0, COL["log_height"]] == pytest.approx(math.log(h) / 5.0, rel=1e-5)
+    assert rows[n, 0, COL["score"]] == pytest.approx(0.9) and rows[n, 0, COL["class_car"]] == 1.0
+
+
+def test_lateral_drift_has_the_sign_and_speed_of_the_box():
+    fps, width = 20.0, 640
+    rows = []
+    tracks = BoxTracks(width, 480, fps)
+    for n in range(20):  # one box moving right 2 px per frame, another moving left 3 px per frame
+        det = np.stack([_box_row(200.0 + 2.0 * n, 30.0), _box_row(500.0 - 3.0 * n, 30.0, cls="truck")])
+        rows.append(tracks.update(det, np.array([1, 2])))
+    last = rows[-1]
+    for span in SPANS:
+        assert last[0, COL[f"drift_{span}"]] == pytest.approx(2.0 * fps / width, rel=1e-4)
+        assert last[1, COL[f"drift_{span}"]] == pytest.approx(-3.0 * fps / width, rel=1e-4)
+        assert last[0, COL[f"looming_{span}"]] == pytest.approx(0.0, abs=1e-5)
+    assert last[0, COL["centre_x"]] == pytest.approx(2 * (238.0 / width) - 1)
+    assert last[1, COL["class_truck"]] == 1.0
+    # tracker ids keep histories apart: swapping slots does not mix the two boxes' motion
+    swapped = tracks.update(np.stack([_box_row(500.0 - 60.0, 30.0), _box_row(240.0, 30.0)]), np.array([2, 1]))
+    assert swapped[0, COL["drift_5"]] < 0 < swapped[1, COL["drift_5"]]
+    # the clip form equals frame-by-frame updates
+    det = np.stack([np.stack([_box_row(200.0 + 2.0 * n, 30.0), np.zeros(6, np.float32)]) for n in range(12)])
+    ids = np.tile(np.array([4, 0]), (12, 1))
+    by_frame = BoxTracks(width, 480, fps)
+    np.testing.assert_array_equal(clip_geometry(det, ids, width, 480, fps),
+                                  np.stack([by_frame.update(d, t) for d, t in zip(det, ids)]))
+
+
+def test_slot_rows_pad_and_zero_empty_slots():
+    geo = np.zeros((3, GEOMETRY_DIM), np.float32)
+    geo[:2, 0] = 1.0
+    app = np.ones((3, 4), np.float32)
+    rows = object_features(geo, app)
+    assert rows.shape == (3, GEOMETRY_DIM + 4) and (rows[:2, GEOMETRY_DIM:] == 1).all() and not rows[2].any()
+    padded = pad_slots(rows, GEOMETRY_DIM + 4)
+    assert padded.shape == (19, GEOMETRY_DIM + 4) and not padded[3:].any()
+    np.testing.assert_array_equal(padded[:3], rows)
+
+
+def test_sensor_slots_scale_the_readings_by_hand():
+    states = np.array([(25.0, -1.5, -4.0, 0.6, 1.0, 0.0, 1.0), (0.0,) * 7], np.float32)
+    det = np.array([(1, 2, 3, 4, 0.8, CLASSES.index("truck") + 1), (0,) * 6], np.float32)
+    rows = sensor_features(states, det)
+    assert rows.shape == (2, SENSOR_DIM)
+    np.testing.assert_allclose(rows[0, :8], (1.0, 0.5, -0.3, -0.4, 0.2, 1.0, 0.0, 1.0), rtol=1e-6)
+    assert rows[0, 8 + CLASSES.index("truck")] == 1.0 and rows[0, 8:].sum() == 1.0
+    assert not rows[1].any()
