@@ -150,3 +150,150 @@ def test_register_a_new_kind(tmp_path):
     (tmp_path / "testing").mkdir()
     np.savez(tmp_path / "testing" / "a.npz", ffeat=np.ones((T, 5), np.float32), label=np.array(0))
     assert len(get_dataset("paper-alias", tmp_path, "test")) == 1
+
+
+# ------------------------------------------------------------------------------------------------ object slots
+
+K = 19  # object slots per frame, as in DAD's release
+
+
+def dad_det(seed, t=T):
+    """T×19×6 boxes (x1 y1 x2 y2 prob cls) in 1280×720 pixels: slots 0 and 1 filled, slot 2 from frame 3 on."""
+    rng = np.random.default_rng(seed)
+    det = np.zeros((t, K, 6), np.float32)
+    for k, frames in ((0, range(t)), (1, range(t)), (2, range(3, t))):
+        for f in frames:
+            x1, y1 = rng.uniform(0, 1000), rng.uniform(0, 600)
+            det[f, k] = (x1, y1, x1 + rng.uniform(10, 200), y1 + rng.uniform(10, 100), rng.uniform(0.3, 1), 1 + k)
+    return det
+
+
+def check_dad_slots(objects, data, det):
+    from model.objects import GEOMETRY_DIM, GEOMETRY_FIELDS
+
+    col = {name: i for i, name in enumerate(GEOMETRY_FIELDS)}
+    t, d = data.shape[0], data.shape[2]
+    assert objects.shape == (t, K, GEOMETRY_DIM + d) and objects.dtype == np.float32
+    present = det[..., 2] > det[..., 0]
+    np.testing.assert_array_equal(objects[..., 0], present.astype(np.float32))
+    np.testing.assert_allclose(objects[..., GEOMETRY_DIM:][present], data[:, 1:, :][present], rtol=1e-6)
+    assert not objects[~present].any()  # an empty slot is a zero row, its feature dropped
+    x1, y1, x2, y2, prob = (det[..., i][present] for i in range(5))
+    np.testing.assert_allclose(objects[present][:, col["centre_x"]], (x1 + x2) / 1280 - 1, rtol=1e-5, atol=1e-6)
+    np.testing.assert_allclose(objects[present][:, col["bottom_y"]], y2 / 720, rtol=1e-5)
+    np.testing.assert_allclose(objects[present][:, col["width"]], (x2 - x1) / 1280, rtol=1e-5)
+    np.testing.assert_allclose(objects[present][:, col["height"]], (y2 - y1) / 720, rtol=1e-5)
+    np.testing.assert_allclose(objects[present][:, col["log_height"]], np.log(y2 - y1) / 5, rtol=1e-5)
+    np.testing.assert_allclose(objects[present][:, col["score"]], prob, rtol=1e-6)
+
+
+def test_dad_object_slots_per_video(tmp_path):
+    folder = tmp_path / "vgg16_features" / "training"
+    folder.mkdir(parents=True)
+    for i, label in enumerate([1, 0]):
+        name = f"b001_00050{i}"
+        np.savez_compressed(folder / f"{name}.npz", data=feats(i, objects=K + 1), labels=onehot(label),
+                            det=dad_det(i), ID=name)
+    ds = get_dataset("dad", tmp_path, "train", objects="dad")
+    assert ds.objects == "dad" and ds.summary()["objects"] == "dad"
+    for i, item in enumerate(ds):
+        np.testing.assert_array_equal(item.features, feats(i, objects=K + 1)[:, 0, :])  # slot 0 stays the frame
+        check_dad_slots(item.objects, feats(i, objects=K + 1), dad_det(i))
+    assert get_dataset("dad", tmp_path, "train")[0].objects is None  # frame-only unless asked
+
+
+def test_dad_object_slots_original_batches(tmp_path):
+    folder = tmp_path / "features" / "training"
+    folder.mkdir(parents=True)
+    data = np.stack([feats(i, objects=K + 1) for i in range(3)])
+    det = np.stack([dad_det(10 + i) for i in range(3)])
+    np.savez(folder / "batch_001.npz", data=data, labels=np.stack([onehot(1), onehot(0), onehot(1)]), det=det,
+             ID=np.array([b"000490", b"000491", b"000492"]))
+    ds = get_dataset("dad", tmp_path, "train", objects="dad")
+    for k, item in enumerate(ds):
+        check_dad_slots(item.objects, data[k], det[k])
+
+
+def test_dad_object_slots_refuse_a_wrong_det_shape(tmp_path):
+    folder = tmp_path / "vgg16_features" / "training"
+    folder.mkdir(parents=True)
+    np.savez(folder / "b001_000001.npz", data=feats(0, objects=K + 1), labels=onehot(1),
+             det=np.zeros((T, 2, 6), np.float32), ID="b001_000001")
+    ds = get_dataset("dad", tmp_path, "train", objects="dad")
+    with pytest.raises(InputError, match="'det' must be T×19×6") as err:
+        ds[0]
+    assert "b001_000001.npz" in str(err.value)
+    np.savez(folder / "b001_000001.npz", data=feats(0, objects=K + 1), labels=onehot(1),
+             det=np.zeros((T, K * 6), np.float32), ID="b001_000001")
+    with pytest.raises(InputError, match="'det' must have 3 dimensions") as err:
+        ds[0]
+    assert "b001_000001.npz" in str(err.value)
+    with pytest.raises(InputError, match="'dad'"):
+        get_dataset("dad", tmp_path, "train", objects="pixel")
+
+
+def write_sim_clip(folder, name, seed, t=T):
+    """One clip in the exact ``sim`` layout (testbed.clips.make_clip's keys), its object arrays by hand: two tracked
+    actors in every frame, a false positive in frames 2-3, the other slots empty."""
+    from envs.camera.detector import FALSE_POSITIVE_ID0
+    from testbed.clips import write_clip
+
+    rng = np.random.default_rng(seed)
+    det = np.zeros((t, K, 6), np.float32)
+    tracks = np.zeros((t, K), np.int64)
+    for f in range(t):
+        det[f, 0] = (100 + 2 * f, 110, 130 + 2 * f, 130 + f, 0.9, 1)  # a car drifting right and looming
+        det[f, 1] = (20, 100, 60, 140, 0.8, 2)  # a truck
+        tracks[f, :2] = (1, 2)
+        if f in (2, 3):
+            det[f, 2] = (150, 105, 160, 112, 0.4, 1)
+            tracks[f, 2] = FALSE_POSITIVE_ID0
+    filled = det[..., 5] > 0
+    crops = np.where(filled[..., None, None, None], rng.integers(0, 256, (t, K, 32, 32, 3)), 0).astype(np.uint8)
+    sensor = np.where(filled[..., None], rng.normal(size=(t, K, 7)), 0).astype(np.float32)
+    write_clip(folder / f"{name}.npz", {
+        "frames": rng.integers(0, 256, (t, 32, 32, 3)).astype(np.uint8), "signals": np.zeros((t, 9), np.float32),
+        "det": det, "tracks": tracks, "crops": crops, "sensor": sensor, "object_truth": sensor.copy(),
+        "frame_size": np.array((224, 224), np.int64), "label": np.int64(seed % 2), "toa": np.int64(4),
+        "fps": np.float64(20.0), "meta": np.array('{"family": "ccrs", "scenario_id": "s", "suite": "x", "seed": 1}'),
+    })
+    return det, tracks, crops, sensor
+
+
+def test_sim_object_slots_round_trip_pixel_and_sensor(tmp_path):
+    from safetensors.torch import save_file
+
+    from model.encoders.crop import CROP_DIM, CropEncoder
+    from model.objects import GEOMETRY_DIM, SENSOR_DIM, clip_geometry, sensor_features
+    from model.pretrain import extract_features
+
+    folder = tmp_path / "train"
+    folder.mkdir()
+    clips = [write_sim_clip(folder, f"c{i}", i) for i in range(2)]
+    with pytest.raises(InputError, match="need extracted features"):
+        get_dataset("sim", tmp_path, "train", objects="pixel")[0]
+    with pytest.raises(InputError, match="pixel, sensor"):
+        get_dataset("sim", tmp_path, "train", objects="dad")
+    encoder = CropEncoder(seed=7)  # not the default seed: the slots must come from the weights file
+    save_file({k: v.contiguous() for k, v in encoder.state_dict().items()}, str(tmp_path / "crop.safetensors"))
+    extract_features(tmp_path, "train", None, "rand", progress=False, crop_weights=tmp_path / "crop.safetensors")
+    pixel = get_dataset("sim", tmp_path, "train", objects="pixel")
+    assert pixel.objects == "pixel" and pixel.encoder == "simcnn"
+    for item, (det, tracks, crops, _) in zip(pixel, clips):
+        assert item.features.shape == (T, 1024)
+        assert item.objects.shape == (T, K, GEOMETRY_DIM + CROP_DIM)
+        filled = det[..., 5] > 0
+        np.testing.assert_array_equal(item.objects[..., 0], filled.astype(np.float32))
+        np.testing.assert_allclose(item.objects[..., :GEOMETRY_DIM], clip_geometry(det, tracks, 224, 224, 20.0),
+                                   rtol=1e-6)
+        appearance = item.objects[..., GEOMETRY_DIM:]
+        np.testing.assert_allclose(appearance[filled], encoder.encode(crops[filled]), rtol=1e-5, atol=1e-6)
+        assert not appearance[~filled].any()
+        assert not np.allclose(appearance[filled], CropEncoder(seed=0).encode(crops[filled]))
+    sensor = get_dataset("sim", tmp_path, "train", objects="sensor")
+    assert sensor.objects == "sensor" and sensor.feature_dim == 0  # objects only: no frame features
+    for item, (det, _, _, readings) in zip(sensor, clips):
+        assert item.features.shape == (T, 0) and item.objects.shape == (T, K, SENSOR_DIM)
+        np.testing.assert_array_equal(item.objects, np.stack([sensor_features(s, d) for s, d in zip(readings, det)]))
+        np.testing.assert_allclose(item.objects[:, 0, 1], readings[:, 0, 0] / 50.0, rtol=1e-6)  # range / 50 m
+        assert item.objects[2, 2, 0] == 1.0 and item.objects[4, 2, 0] == 0.0  # the false positive's frames only
