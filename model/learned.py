@@ -106,7 +106,8 @@ class LearnedAnticipator(Anticipator):
 
             self.detector = Detector(episode)
             self.sensor = ObjectSensor(episode) if self.objects == "sensor" else None
-            self.tracks = BoxTracks(self.detector.width, self.detector.height, episode.fps)
+            # box motion per second at the rate the model steps (a decimated run steps every few decision steps)
+            self.tracks = BoxTracks(self.detector.width, self.detector.height, self.fps)
 
     def step(self, frame: np.ndarray | None, truth: StepTruth) -> float:
         if frame is None and self.needs_frames:

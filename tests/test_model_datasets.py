@@ -261,12 +261,14 @@ def write_sim_clip(folder, name, seed, t=T):
 
 
 def test_sim_object_slots_round_trip_pixel_and_sensor(tmp_path):
+    import torch
     from safetensors.torch import save_file
 
     from model.encoders.crop import CROP_DIM, CropEncoder
     from model.objects import GEOMETRY_DIM, SENSOR_DIM, clip_geometry, sensor_features
     from model.pretrain import extract_features
 
+    torch.set_num_threads(1)  # tiny convolutions: threads only add contention
     folder = tmp_path / "train"
     folder.mkdir()
     clips = [write_sim_clip(folder, f"c{i}", i) for i in range(2)]

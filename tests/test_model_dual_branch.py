@@ -128,3 +128,101 @@ def test_loss_weights_start_equal_and_do_not_collapse():
         opt.step()
     # optimum of exp(-s)·L + s is s = log L: every weight 1/L > 0
     assert torch.allclose(w.weights(), 1 / losses, rtol=0.02)
+
+
+# ------------------------------------------------------------------------------------------------ object slots
+
+F = 7  # object slot size (channel 0 = present)
+
+
+def slots(batch: int, frames: int, k: int, present: int, seed: int = 0) -> torch.Tensor:
+    """B×T×K×F slots: the first ``present`` filled (channel 0 = 1), the rest zero rows."""
+    g = torch.Generator().manual_seed(seed)
+    out = torch.zeros(batch, frames, k, F)
+    out[:, :, :present] = torch.randn(batch, frames, present, F, generator=g)
+    out[:, :, :present, 0] = 1.0
+    return out
+
+
+def object_model(input_dim: int, aux_dim: int = 0) -> DualBranchModel:
+    torch.manual_seed(1)
+    cfg = DualBranchConfig(input_dim=input_dim, hidden_dim=32, num_heads=4, window=6, text_dim=12, num_classes=3,
+                           object_dim=F, aux_dim=aux_dim)
+    return DualBranchModel(cfg, torch.randn(3, 12)).eval()
+
+
+@pytest.mark.parametrize("input_dim", [24, 0])  # frame + objects, and an objects-only model
+def test_object_model_streaming_equals_batch(input_dim):
+    model = object_model(input_dim, aux_dim=3)
+    x = torch.randn(1, 3 * 6 + 2, input_dim) if input_dim else None
+    obj = slots(1, 3 * 6 + 2, 19, 4)
+    obj[0, 5:9, 2:] = 0.0  # objects leave and come back
+    obj[0, 11] = 0.0  # a frame without any object
+    with torch.no_grad():
+        batch = model(x, obj)
+    assert batch.aux.shape == (1, 20, 3)
+    model.reset()
+    for t in range(obj.shape[1]):
+        prob, sims = model.step(x[0, t] if input_dim else None, obj[0, t])
+        assert abs(prob - float(batch.probs[0, t])) < 1e-5
+        assert torch.allclose(sims, batch.similarities[0, t], atol=1e-5)
+    with pytest.raises(ValueError, match="object slots"):
+        model(x, None)
+
+
+def test_objects_only_model_has_no_frame_projection():
+    model = object_model(0)
+    assert model.projection is None and model.objects is not None
+    with pytest.raises(ValueError):
+        DualBranchConfig(input_dim=0, object_dim=0)
+    with torch.no_grad():
+        a = model(None, slots(2, 5, 19, 3, seed=1)).probs
+        b = model(None, slots(2, 5, 19, 3, seed=2)).probs
+    assert a.shape == (2, 5) and not torch.allclose(a, b)  # the output reads the objects
+
+
+@pytest.mark.parametrize("input_dim", [24, 0])
+def test_future_objects_do_not_change_past_outputs(input_dim):
+    model = object_model(input_dim)
+    x = torch.randn(2, 16, input_dim) if input_dim else None
+    obj = slots(2, 16, 19, 5)
+    later = obj.clone()
+    later[:, 9:] = slots(2, 7, 19, 8, seed=3) * 5  # other, more and bigger objects from frame 9 on
+    with torch.no_grad():
+        a, b = model(x, obj), model(x, later)
+    assert torch.equal(a.probs[:, :9], b.probs[:, :9])
+    assert torch.equal(a.similarities[:, :9], b.similarities[:, :9])
+    assert not torch.allclose(a.probs[:, 9:], b.probs[:, 9:])
+
+
+def test_empty_slots_change_nothing():
+    model = object_model(24)
+    x = torch.randn(2, 8, 24)
+    few = slots(2, 8, 3, 3)
+    few[:, 4, 1:] = 0.0  # one object in frame 4
+    few[:, 6] = 0.0  # none in frame 6
+    many = torch.zeros(2, 8, 19, F)
+    many[:, :, [2, 7, 15]] = few  # the same objects in other slots among empty ones
+    with torch.no_grad():
+        a, b = model(x, few), model(x, many)
+    assert torch.allclose(a.probs, b.probs, atol=1e-6)
+    assert torch.allclose(a.similarities, b.similarities, atol=1e-5)
+    junk = many.clone()
+    junk[:, :, 0, 1:] = 9.0  # garbage in a slot marked empty (channel 0 = 0) is ignored too
+    with torch.no_grad():
+        assert torch.allclose(model(x, junk).probs, a.probs, atol=1e-6)
+    # and an object that is present does change the output
+    more = many.clone()
+    more[:, :, 0] = slots(2, 8, 1, 1, seed=5)[:, :, 0]
+    with torch.no_grad():
+        assert not torch.allclose(model(x, more).probs, a.probs, atol=1e-4)
+
+
+def test_frames_without_objects_give_finite_gradients():
+    model = object_model(0).train()
+    obj = slots(2, 6, 19, 3)
+    obj[:, 2:] = 0.0  # four frames with nothing detected
+    out = model(None, obj)
+    (out.probs.sum() + out.similarities.sum()).backward()
+    grads = [p.grad for p in model.parameters() if p.grad is not None]
+    assert grads and all(torch.isfinite(g).all() for g in grads)

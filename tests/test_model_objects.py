@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 import os
 
@@ -10,6 +11,7 @@ os.environ.setdefault("SDL_VIDEODRIVER", "offscreen")
 
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
+import torch  # noqa: E402
 
 from envs.camera import Dashcam  # noqa: E402
 from envs.camera.detector import CLASSES, Detector  # noqa: E402
@@ -18,6 +20,7 @@ from model.objects import (CROP_PX, GEOMETRY_DIM, GEOMETRY_FIELDS, SENSOR_DIM, S
                            clip_geometry, crop_objects, object_features, pad_slots, sensor_features)
 from testbed.clips import rollout  # noqa: E402
 
+torch.set_num_threads(1)  # per-crop tiny convolutions: threads only add contention
 COL = {name: i for i, name in enumerate(GEOMETRY_FIELDS)}
 
 
@@ -155,3 +158,98 @@ def test_sensor_slots_scale_the_readings_by_hand():
     np.testing.assert_allclose(rows[0, :8], (1.0, 0.5, -0.3, -0.4, 0.2, 1.0, 0.0, 1.0), rtol=1e-6)
     assert rows[0, 8 + CLASSES.index("truck")] == 1.0 and rows[0, 8:].sum() == 1.0
     assert not rows[1].any()
+
+
+def ccrs_suite():
+    """The ego (54 km/h) closing on a stopped car 60 m ahead: contact at t = 4 s, 112×112 camera."""
+    return parse_suite({
+        "suite": "loop-objects",
+        "defaults": {"duration_s": 5, "road": {"kind": "highway", "lanes": 3}, "ego": {"lane": 1, "speed_kmh": 54},
+                     "camera": {"width": 112, "height": 112}},
+        "scenarios": [{"id": "hit", "family": "ccrs", "expect": {"baseline": "collision"},
+                       "actors": [{"id": "t", "lane": 1, "gap_m": 60, "speed_kmh": 0}]}],
+    }, "loop-objects.yaml")
+
+
+class _Recorder:
+    """Stands in for the model's ``step``: keeps the object slots the anticipator hands it."""
+
+    def __init__(self, model) -> None:  # noqa: ANN001
+        self.model, self.slots = model, []
+
+    def __call__(self, feature, objects):  # noqa: ANN001, ANN204
+        self.slots.append(objects.numpy().copy())
+        return self.model.__class__.step(self.model, feature, objects)
+
+
+def _pixel_anticipator(fps: float):
+    from model.dual_branch import DualBranchConfig, DualBranchModel
+    from model.encoders.crop import CROP_DIM, CropEncoder
+    from model.learned import LearnedAnticipator
+
+    torch.manual_seed(0)
+    cfg = DualBranchConfig(input_dim=0, hidden_dim=16, num_heads=2, window=4, text_dim=8,
+                           object_dim=GEOMETRY_DIM + CROP_DIM)
+    model = DualBranchModel(cfg, torch.randn(2, 8))
+    ant = LearnedAnticipator(model, None, fps, "model:test", "pixel", CropEncoder(seed=3))
+    recorder = _Recorder(ant.model)
+    ant.model.step = recorder
+    return ant, recorder
+
+
+def test_closed_loop_object_slots_equal_the_training_clips():
+    from model.encoders.crop import CropEncoder
+    from model.pretrain import clip_object_slots
+    from testbed.clips import ClipJob, ClipSpec, make_clip
+
+    sc = ccrs_suite().scenarios[0]
+    clip = make_clip(ClipJob(0, sc, 4), ClipSpec(fps=20, frames=100, align="dad", size=32))
+    expected = clip_object_slots(clip, CropEncoder(seed=3))
+    meta = json.loads(str(clip["meta"]))
+    env, truths, ep = rollout(sc, 4)
+    try:
+        cam = Dashcam(env.unwrapped.road, ep)  # as the runner: the scenario's camera block
+        ant, rec = _pixel_anticipator(20.0)
+        ant.reset(ep)
+        for truth in truths:
+            ant.step(cam.render(truth), truth)
+    finally:
+        env.close()
+    toa, contact = int(clip["toa"]), int(meta["contact_step"])
+    assert meta["steps"][0] == 0 and toa == 90 and meta["padded_start"] == toa - contact
+    compared = 0
+    for k in range(len(expected)):
+        step = k - (toa - contact)  # clip frame k shows this step (its first frames repeat step 0)
+        if step < 20 or step > contact:  # 1 s in (age capped, motion history of real frames only), up to contact
+            continue
+        np.testing.assert_allclose(rec.slots[step], expected[k], rtol=1e-5, atol=1e-5, err_msg=f"step {step}")
+        compared += expected[k][:, 0].sum() > 0
+    assert compared >= 30  # frames with the target detected
+
+
+def test_decimated_closed_loop_measures_looming_per_second():
+    from envs.camera.detector import DetectorConfig
+
+    sc = ccrs_suite().scenarios[0]
+    env, truths, ep = rollout(sc, 4)
+    try:
+        cam = Dashcam(env.unwrapped.road, ep)
+        ant, rec = _pixel_anticipator(10.0)  # a 10 Hz model on a 20 Hz scenario: every other step
+        ant.reset(ep)
+        ant.detector = Detector(ep, config=DetectorConfig(miss_prob=0.0, jitter_frac=0.0, jitter_px=0.0,
+                                                          false_positive_rate=0.0))
+        seen = truths[::2]
+        for truth in seen:
+            ant.step(cam.render(truth), truth)
+    finally:
+        env.close()
+    checked = 0
+    for n in range(5, len(seen)):
+        a, b = seen[n - 5], seen[n]
+        rear = lambda tr: tr.actor("t").x_m - 0.5 * tr.actor("t").length_m - tr.ego.x_m - 0.8  # noqa: E731
+        if not (5.0 < rear(b) < 30.0) or b.collided:
+            continue
+        looming = rec.slots[n][0, COL["looming_5"]]  # the target is the only (so the largest) box
+        assert looming == pytest.approx(math.log(rear(a) / rear(b)) / 0.5, rel=0.1), n
+        checked += 1
+    assert checked >= 5

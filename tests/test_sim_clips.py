@@ -187,3 +187,32 @@ def test_simulation_and_expectations_hashes_split_the_content_hash():
     # clip ids follow the simulation alone: renaming a scenario or changing what it expects keeps its clips
     assert ClipJob(0, renamed, 0).clip_id == ClipJob(0, reexpected, 0).clip_id == ClipJob(0, sc, 0).clip_id
     assert ClipJob(0, longer, 0).clip_id != ClipJob(0, sc, 0).clip_id
+
+
+def test_clips_store_the_object_slots_of_the_detector(generated):
+    from envs.camera.detector import FALSE_POSITIVE_ID0, MAX_OBJECTS
+    from model.datasets.sim import OBJECT_KEYS, clip_files, read_clip, split_dir
+    from model.objects import SENSOR_DIM
+
+    root, _ = generated
+    hit = read_clip(clip_files(split_dir(root, "train"))[0], (*OBJECT_KEYS, "frame_size", "toa"))
+    t = SPEC.frames
+    assert hit["det"].shape == (t, MAX_OBJECTS, 6) and hit["det"].dtype == np.float32
+    assert hit["tracks"].shape == (t, MAX_OBJECTS) and hit["crops"].shape == (t, MAX_OBJECTS, 32, 32, 3)
+    assert hit["sensor"].shape == hit["object_truth"].shape == (t, MAX_OBJECTS, 7)
+    assert tuple(hit["frame_size"]) == (64, 64)  # the scenario's camera block: the boxes' pixel frame
+    filled = hit["det"][..., 5] > 0
+    assert np.array_equal(filled, hit["tracks"] > 0)
+    assert not hit["crops"][~filled].any() and not hit["sensor"][~filled].any()
+    assert (hit["det"][filled][:, [0, 1]] < hit["det"][filled][:, [2, 3]]).all()
+    assert (hit["det"][filled][:, :4] <= 63).all()
+    # the stopped target: tracked under id 1 once near enough to be seen, its exact range falling to contact
+    target = (hit["tracks"] == 1) & filled
+    frames = np.flatnonzero(target.any(axis=1))
+    assert len(frames) > 20 and frames[-1] >= int(hit["toa"]) - 1
+    ranges = hit["object_truth"][target][:, 0]
+    assert (np.diff(ranges) <= 1e-4).all() and ranges[-1] < 2.0
+    assert not hit["object_truth"][hit["tracks"] >= FALSE_POSITIVE_ID0].any()  # ghosts have no truth
+    item = get_dataset("sim", root, "train", objects="sensor")[0]
+    assert item.objects.shape == (t, MAX_OBJECTS, SENSOR_DIM)
+    np.testing.assert_array_equal(item.objects[..., 0], filled.astype(np.float32))
