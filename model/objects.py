@@ -27,17 +27,21 @@ CROP_PX = 32
 """Side of an object crop [px]."""
 CROP_MARGIN = 0.15
 """Crops extend each box by this fraction of its size on every side."""
-SPANS = (5, 10)
-"""Frame spans of the box-motion features (0.25 s and 0.5 s at 20 fps)."""
+SPANS = (10, 20)
+"""Frame spans of the box-motion features (0.5 s and 1 s at 20 fps): least-squares slopes over the boxes of the
+track within the span."""
 GEOMETRY_FIELDS: tuple[str, ...] = (
     "present", "centre_x", "bottom_y", "width", "height", "log_height",
     *(f"looming_{k}" for k in SPANS), *(f"drift_{k}" for k in SPANS), "age", "score",
     *(f"class_{c}" for c in CLASSES),
 )
 """Columns of :meth:`BoxTracks.update` rows: centre/bottom/size in frame units, log height, box growth rate
-d(log h)/dt [1/s] and lateral drift d(centre_x)/dt [frame widths/s] over each span, track age [s, capped at 1],
+d(log h)/dt [1/s] and lateral drift d(centre_x)/dt [frame widths/s] fitted over each span, track age [s, capped at 1],
 detector score, class one-hot."""
 GEOMETRY_DIM = len(GEOMETRY_FIELDS)
+SLOTS_FORMAT = f"slots-2:{','.join(GEOMETRY_FIELDS)}:{CROP_PX}:{CROP_MARGIN}"
+"""Identity of the pixel slot layout and of how it is computed (bump the number when the computation changes):
+extracted slots of another format are recomputed."""
 SENSOR_DIM = 1 + 7 + len(CLASSES)
 """``objects`` slot: present, the 7 sensor readings (scaled), class one-hot."""
 
@@ -89,11 +93,7 @@ class BoxTracks:
             while hist and hist[0][0] < self.frame - keep:
                 hist.pop(0)
             feats = [1.0, 2.0 * cx - 1.0, y2 / self.height, w / self.width, h / self.height, logh / 5.0]
-            motion = []
-            for span in SPANS:
-                old = next((p for p in hist if p[0] >= self.frame - span), hist[-1])
-                dt = (self.frame - old[0]) / self.fps
-                motion.append(((logh - old[1]) / dt, (cx - old[2]) / dt) if dt > 0 else (0.0, 0.0))
+            motion = [self._slopes([p for p in hist if p[0] >= self.frame - span]) for span in SPANS]
             feats += [m[0] for m in motion] + [m[1] for m in motion]
             feats += [min((self.frame - first) / self.fps, 1.0), score]
             onehot = [0.0] * len(CLASSES)
@@ -101,6 +101,18 @@ class BoxTracks:
             out[i] = feats + onehot
         self.frame += 1
         return out
+
+
+    def _slopes(self, points: list[tuple[int, float, float]]) -> tuple[float, float]:
+        """Least-squares slopes per second of log h and of centre x over ``points`` (frame, log h, centre x):
+        a detector's boxes jitter frame to frame, and a fit over the span averages that out where a two-point
+        difference would double it. (0, 0) for fewer than two points."""
+        if len(points) < 2:
+            return 0.0, 0.0
+        arr = np.asarray(points, dtype=np.float64)
+        t = (arr[:, 0] - arr[:, 0].mean()) / self.fps
+        var = float(t @ t)
+        return float(t @ arr[:, 1]) / var, float(t @ arr[:, 2]) / var
 
 
 def object_features(geometry: np.ndarray, appearance: np.ndarray | None) -> np.ndarray:

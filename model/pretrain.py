@@ -261,16 +261,23 @@ def extract_features(dataset: str | Path, split: str, weights: str | Path | None
 
         crop_encoder = CropEncoder(crop_weights)
     digest = file_sha256(weights) if weights else "seed0"
+    slots_digest = None
     if crop_weights is not None:
-        digest += "+" + file_sha256(crop_weights)
+        from model.objects import SLOTS_FORMAT
+
+        slots_digest = f"{file_sha256(crop_weights)}+{SLOTS_FORMAT}"
     target = folder / FEATURES_DIR / tag
     target.mkdir(parents=True, exist_ok=True)
     info_file = target / ENCODER_FILE
     info = {"encoder": encoder.name, "dim": encoder.dim, "weights_sha256": digest,
-            "weights": None if weights is None else str(weights),
+            "weights": None if weights is None else str(weights), "objects_sha256": slots_digest,
             "crop_weights": None if crop_weights is None else str(crop_weights)}
-    if info_file.is_file() and json.loads(info_file.read_text()).get("weights_sha256") != digest:
+    old = json.loads(info_file.read_text()) if info_file.is_file() else {}
+    if old and old.get("weights_sha256") != digest:
         for stale in target.glob("*.npy"):  # frame features and object slots alike
+            stale.unlink()
+    elif old and old.get("objects_sha256") != slots_digest:  # other crop weights or another slot layout
+        for stale in target.glob("*.objects.npy"):
             stale.unlink()
     info_file.unlink(missing_ok=True)  # written last: a feature set without it is incomplete
     with _progress(progress) as bar:

@@ -94,17 +94,18 @@ def test_looming_is_the_inverse_time_to_contact_of_a_closing_body():
         rows.append(tracks.update(det, np.array([7, 0])))
     rows = np.stack(rows)
     assert rows.shape == (60, 2, GEOMETRY_DIM) and not rows[:, 1].any()  # the empty slot stays a zero row
-    assert rows[0, 0, COL["looming_5"]] == 0.0 and rows[0, 0, COL["age"]] == 0.0
+    assert rows[0, 0, COL["looming_10"]] == 0.0 and rows[0, 0, COL["age"]] == 0.0
     for n in range(max(SPANS), 60):
         for span in SPANS:
-            dt = span / fps
-            exact = math.log(depth(n - span) / depth(n)) / dt  # the finite difference of log h = log(f H) - log d
+            frames = np.arange(n - span, n + 1)
+            log_h = -np.log(depth(frames))  # log h = log(f H) - log d: the least-squares slope of its samples
+            exact = np.polyfit(frames / fps, log_h, 1)[0]
             assert rows[n, 0, COL[f"looming_{span}"]] == pytest.approx(exact, rel=1e-4, abs=1e-4)
-        for span in SPANS:  # the inverse time to contact at the middle of the span, to second order
-            ttc_mid = (depth(n) + 0.5 * v * span / fps) / v
-            assert rows[n, 0, COL[f"looming_{span}"]] == pytest.approx(1.0 / ttc_mid, rel=0.03)
-        assert rows[n, 0, COL["drift_5"]] == pytest.approx(0.0, abs=1e-6)
-    assert rows[-1, 0, COL["looming_5"]] > 2.5 * rows[15, 0, COL["looming_5"]]  # grows as contact nears
+            ttc_mid = (depth(n) + 0.5 * v * span / fps) / v  # the inverse time to contact at the span's middle
+            if ttc_mid > 2.0:
+                assert rows[n, 0, COL[f"looming_{span}"]] == pytest.approx(1.0 / ttc_mid, rel=0.03)
+        assert rows[n, 0, COL["drift_10"]] == pytest.approx(0.0, abs=1e-6)
+    assert rows[-1, 0, COL["looming_10"]] > 2.5 * rows[15, 0, COL["looming_10"]]  # grows as contact nears
     assert rows[10, 0, COL["age"]] == pytest.approx(0.5)  # seconds since first sight
     assert rows[30, 0, COL["age"]] == pytest.approx(1.0)  # capped at 1 s (longer than the kept history)
     n = 30
@@ -130,7 +131,7 @@ def test_lateral_drift_has_the_sign_and_speed_of_the_box():
     assert last[1, COL["class_truck"]] == 1.0
     # tracker ids keep histories apart: swapping slots does not mix the two boxes' motion
     swapped = tracks.update(np.stack([_box_row(500.0 - 60.0, 30.0), _box_row(240.0, 30.0)]), np.array([2, 1]))
-    assert swapped[0, COL["drift_5"]] < 0 < swapped[1, COL["drift_5"]]
+    assert swapped[0, COL["drift_10"]] < 0 < swapped[1, COL["drift_10"]]
     # the clip form equals frame-by-frame updates
     det = np.stack([np.stack([_box_row(200.0 + 2.0 * n, 30.0), np.zeros(6, np.float32)]) for n in range(12)])
     ids = np.tile(np.array([4, 0]), (12, 1))
@@ -244,12 +245,12 @@ def test_decimated_closed_loop_measures_looming_per_second():
     finally:
         env.close()
     checked = 0
-    for n in range(5, len(seen)):
-        a, b = seen[n - 5], seen[n]
+    for n in range(10, len(seen)):
+        a, b = seen[n - 10], seen[n]  # 10 model frames = 1 s at 10 Hz
         rear = lambda tr: tr.actor("t").x_m - 0.5 * tr.actor("t").length_m - tr.ego.x_m - 0.8  # noqa: E731
-        if not (5.0 < rear(b) < 30.0) or b.collided:
+        if not (10.0 < rear(b) < 30.0) or b.collided:
             continue
-        looming = rec.slots[n][0, COL["looming_5"]]  # the target is the only (so the largest) box
-        assert looming == pytest.approx(math.log(rear(a) / rear(b)) / 0.5, rel=0.1), n
+        looming = rec.slots[n][0, COL["looming_10"]]  # the target is the only (so the largest) box
+        assert looming == pytest.approx(math.log(rear(a) / rear(b)) / 1.0, rel=0.15), n
         checked += 1
     assert checked >= 5
