@@ -179,20 +179,31 @@ def _batched_forward(encoder: SimCNNEncoder, heads: SignalHeads, frames: np.ndar
     return torch.cat(outs)
 
 
+def _pretrain_files(config: PretrainConfig) -> list[Path]:
+    """The clip files of the pretraining split (at least two)."""
+    folder = split_dir(config.dataset, config.split)
+    files = clip_files(folder) if folder.is_dir() else []
+    if len(files) < 2:
+        raise InputError(f"needs at least 2 clips (found {len(files)})", file=str(folder), field="pretrain.dataset")
+    return files
+
+
+def _held_out(owner: np.ndarray, clips: int, fraction: float, rng: np.random.Generator) -> np.ndarray:
+    """Mask of the samples whose clip is among a seeded ``fraction`` of the clips (at least one) held out."""
+    val_clips = rng.permutation(clips)[: max(1, int(round(fraction * clips)))]
+    return np.isin(owner, val_clips)
+
+
 def pretrain_simcnn(config: PretrainConfig) -> dict:
     """Train the SimCNN trunk on :data:`TARGETS`; write its weights to ``config.out``; return the validation metrics
     (``{"val": {target: balanced accuracy or MAE}, "chance": {... of the best constant}, "frames": N, ...}``)."""
     from safetensors.torch import save_file
 
-    folder = split_dir(config.dataset, config.split)
-    files = clip_files(folder) if folder.is_dir() else []
-    if len(files) < 2:
-        raise InputError(f"needs at least 2 clips (found {len(files)})", file=str(folder), field="pretrain.dataset")
+    files = _pretrain_files(config)
     torch.manual_seed(config.seed)
     frames, targets, owner = draw_frames(files, config.frames_per_clip, config.seed, config.progress)
     rng = np.random.default_rng(config.seed)
-    val_clips = set(rng.permutation(len(files))[: max(1, int(round(config.val_fraction * len(files))))].tolist())
-    is_val = np.isin(owner, sorted(val_clips))
+    is_val = _held_out(owner, len(files), config.val_fraction, rng)
     train_idx, val_idx = np.flatnonzero(~is_val), np.flatnonzero(is_val)
 
     encoder = SimCNNEncoder(seed=config.seed)
@@ -344,15 +355,11 @@ def pretrain_crops(config: PretrainConfig, out: str | Path) -> dict:
 
     from model.encoders.crop import CropEncoder
 
-    folder = split_dir(config.dataset, config.split)
-    files = clip_files(folder) if folder.is_dir() else []
-    if len(files) < 2:
-        raise InputError(f"needs at least 2 clips (found {len(files)})", file=str(folder), field="pretrain.dataset")
+    files = _pretrain_files(config)
     torch.manual_seed(config.seed)
     crops, targets, owner = draw_crops(files, config.crops_per_clip, config.seed, config.progress)
     rng = np.random.default_rng(config.seed + 1)
-    val_clips = rng.permutation(len(files))[: max(1, int(round(config.val_fraction * len(files))))]
-    is_val = np.isin(owner, val_clips)
+    is_val = _held_out(owner, len(files), config.val_fraction, rng)
     train_idx, val_idx = np.flatnonzero(~is_val), np.flatnonzero(is_val)
     encoder = CropEncoder(seed=config.seed)
     net, heads = encoder.net, nn.Linear(encoder.dim, len(CROP_TARGETS))
@@ -376,7 +383,7 @@ def pretrain_crops(config: PretrainConfig, out: str | Path) -> dict:
                 loss.backward()
                 optim.step()
                 sched.step()
-                bar.update(task, advance=1, info=f"epoch {epoch + 1} loss {float(loss):.3f}")
+                bar.update(task, advance=1, info=f"epoch {epoch + 1} loss {float(loss.detach()):.3f}")
     net.eval()
     with torch.no_grad():
         pred = torch.cat([heads(net(encoder.preprocess(crops[val_idx[s:s + 512]])))

@@ -63,8 +63,10 @@ def parse_spec(spec: str, source: str) -> tuple[str, list[str], dict[str, str]]:
     return name, positional, keywords
 
 
-def _coerce(raw: str, default: Any, source: str, key: str) -> Any:
-    kind = float if default is None else type(default)  # optional numbers default to None ("not set")
+def _coerce(raw: str, default: Any, source: str, key: str, annotation: Any = None) -> Any:
+    # optional numbers default to None ("not set"): an ``int | None`` annotation makes them ints, else floats
+    optional_int = isinstance(annotation, str) and annotation.replace(" ", "").startswith("int|")
+    kind = (int if optional_int else float) if default is None else type(default)
     try:
         if kind is bool:
             lowered = raw.lower()
@@ -104,7 +106,7 @@ def typed_kwargs(
     """
     signature = inspect.signature(factory).parameters.values()
     params = {
-        p.name: p.default
+        p.name: (p.default, p.annotation)
         for p in signature
         if p.default is not inspect.Parameter.empty and p.name not in skip
     }
@@ -112,7 +114,8 @@ def typed_kwargs(
     kwargs: dict[str, Any] = {}
     for key, raw in keywords.items():
         if key in params:
-            kwargs[key] = _coerce(raw, params[key], source, key)
+            default, annotation = params[key]
+            kwargs[key] = _coerce(raw, default, source, key, annotation)
         elif open_ended:
             kwargs[key] = _guess(raw)
         else:

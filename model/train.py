@@ -61,6 +61,8 @@ class TrainConfig:
         ``num_heads``, ``window`` and ``dropout``); ``text_bank`` then swaps in a new bank, None keeps the parent's
     :param aux_weight: weight of the auxiliary look-ahead loss (per frame, "contact within h seconds" for each h in
         :data:`AUX_HORIZONS_S`, from the clip's toa; 0 = off, the paper's three losses alone)
+    :param frame_features: feed the frame encoder's features to the model; False with object slots trains on the
+        slots alone (the frame features of the dataset are not read into the model)
     :param select_by: validation metric that picks the kept epoch: ``ap`` (the paper's), or ``tta_at_far`` (mean
         time-to-accident of positives at a 5 % false-alarm rate on the validation clips, AP breaking ties)
     """
@@ -91,6 +93,7 @@ class TrainConfig:
     text_loss: bool = True
     aux_weight: float = 0.0
     select_by: str = "ap"
+    frame_features: bool = True
     limit: int | None = None
     resume_from: Path | None = None
     progress: bool = True
@@ -398,7 +401,10 @@ def train(config: TrainConfig) -> Path:
                                start_val_losses=dict(zip(LOSS_NAMES, start.tolist())))
     else:
         bank = _text_bank(config)
-        mcfg = DualBranchConfig(input_dim=int(data.features.shape[2]), hidden_dim=config.hidden_dim,
+        if not config.frame_features and data.objects is None:
+            raise InputError("frame_features=False needs object slots (dataset option objects=...)", field="dataset")
+        mcfg = DualBranchConfig(input_dim=int(data.features.shape[2]) if config.frame_features else 0,
+                                hidden_dim=config.hidden_dim,
                                 num_heads=config.num_heads, window=config.window, text_dim=bank.dim,
                                 num_classes=len(bank.class_names), dropout=config.dropout,
                                 object_dim=0 if data.objects is None else int(data.objects.shape[3]),
@@ -459,7 +465,7 @@ def train(config: TrainConfig) -> Path:
     loss_weights.load_state_dict(best_state[1])
     val_metrics = score(model, data, val_idx, MODES)
     meta = {
-        "encoder": {"name": dataset.encoder, "dim": mcfg.input_dim},
+        "encoder": {"name": dataset.encoder if mcfg.input_dim else None, "dim": mcfg.input_dim},
         "objects": None if data.objects is None else {"kind": dataset.objects, "dim": mcfg.object_dim,
                                                       "slots": int(data.objects.shape[2])},
         "fps": data.fps,
@@ -472,7 +478,8 @@ def train(config: TrainConfig) -> Path:
     }
     if resumed is not None:
         meta["resume"] = resumed.lineage
-    encoder_state = _encoder_state(dataset.encoder, config.encoder_weights, config.crop_weights)
+    encoder_state = _encoder_state(dataset.encoder if mcfg.input_dim else None, config.encoder_weights,
+                                   config.crop_weights)
     if resumed is not None and resumed.parent.encoder_state and config.encoder_weights is None:
         encoder_state = resumed.parent.encoder_state  # the frame encoder the parent's features came from
     return save_checkpoint(config.out, model, meta, loss_weights.state_dict(), encoder_state)
@@ -498,7 +505,7 @@ def evaluate_checkpoint(checkpoint: str | Path, dataset: str, split: str = "test
         encoder = LearnedAnticipator.from_checkpoint(checkpoint, vgg16_weights=vgg16_weights).encoder
     data = load_features(ds, progress=progress, encoder=encoder)
     dim = int(data.features.shape[2])
-    if dim != ckpt.model.config.input_dim:
+    if ckpt.model.config.input_dim and dim != ckpt.model.config.input_dim:
         raise InputError(f"features are {dim}-d but the checkpoint expects {ckpt.model.config.input_dim}-d",
                          file=str(path), field="dataset")
     if data.fps != ckpt.fps:

@@ -23,6 +23,7 @@ from rich.console import Console
 from rich.table import Table
 
 from envs.errors import InputError
+from model.checkpoint import file_sha256
 from model.pretrain import PretrainConfig
 from model.train import TrainConfig
 
@@ -73,7 +74,7 @@ PretrainBlock = _config_block(
 TrainBlock = _config_block(
     "TrainBlock", TrainConfig,
     ("text_encoder", "epochs", "batch_size", "lr", "threshold_lr", "weight_decay", "val_fraction", "seed",
-     "hidden_dim", "num_heads", "window", "dropout", "mil_k", "aux_weight", "select_by"),
+     "hidden_dim", "num_heads", "window", "dropout", "mil_k", "aux_weight", "select_by", "frame_features"),
     "Fields of :class:`model.train.TrainConfig` (dataset, paths and the encoder come from the recipe).")
 
 
@@ -81,7 +82,8 @@ class SelectBlock(_Model):
     """Closed-loop choice of the operating point (:mod:`testbed.selection`) on validation suites of its own."""
 
     suites: list[str] = Field(min_length=1)
-    thresholds: list[float] = Field(default=[0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8], min_length=1)
+    thresholds: list[float] = Field(default=[0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.85, 0.9, 0.95, 0.98],
+                                    min_length=1)
     debounce: list[tuple[int, int]] = Field(default=[(1, 1), (2, 3), (3, 5)], min_length=1)
     hold_s: list[float] = Field(default=[0.0, 1.0], min_length=1)
     max_false_warnings: int = Field(1, ge=0)
@@ -179,14 +181,14 @@ def _done(console: Console, t0: float) -> float:
     return seconds
 
 
-def _reuse_or_run(stamp: Path, key: dict, weights: Path, run, console: Console) -> dict:
-    """A pretraining stage: reuse the weights when ``stamp`` records the same ``key`` and their digest, else run."""
-    from model.checkpoint import file_sha256
-
+def _reuse_or_run(stamp: Path, key: dict, weights: Path, run, console: Console,
+                  what: str = "the pretrained encoder") -> dict:
+    """A stage that writes ``weights``: reuse them when ``stamp`` records the same ``key`` and their digest, else
+    run (``run`` returns a dict with ``weights_sha256``) and record it."""
     done = json.loads(stamp.read_text()) if stamp.is_file() else None
     if done is not None and done.get("key") == key and weights.is_file() and \
             done["result"]["weights_sha256"] == file_sha256(weights):
-        console.print("  reusing the pretrained encoder")
+        console.print(f"  reusing {what}")
         return done["result"]
     result = run()
     stamp.write_text(json.dumps({"key": key, "result": result}, indent=1, sort_keys=True))
@@ -274,7 +276,11 @@ def build_model(recipe: Recipe, workers: int = 2, console: Console | None = None
     t0 = _stage(console, f"training the Dual-Branch model ({recipe.inputs} inputs)")
     raw = root / f"{recipe.name}.raw.safetensors"
     kwargs = dataset_kwargs(recipe)
-    train(train_config(recipe, raw))
+    tcfg = train_config(recipe, raw)
+    key = {"train": tcfg.to_dict(), "data": identities["train"], "threads": recipe.threads,
+           "encoders": {k: v.get("weights_sha256") for k, v in pre.items()}}
+    _reuse_or_run(root / f"{recipe.name}.raw.json", key, raw,
+                  lambda: {"weights_sha256": file_sha256(train(tcfg))}, console, "the trained model")
     seconds["train"] = _done(console, t0)
 
     t0 = _stage(console, "scoring the held-out test split")

@@ -42,7 +42,7 @@ class SelectionGrid:
     :param lead_cap_s: a warning lead counts at most this much in the ranking of stage 1 [s]
     """
 
-    thresholds: tuple[float, ...] = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8)
+    thresholds: tuple[float, ...] = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.85, 0.9, 0.95, 0.98)
     debounce: tuple[tuple[int, int], ...] = ((1, 1), (2, 3), (3, 5))
     hold_s: tuple[float, ...] = (0.0, 1.0)
     max_false_warnings: int = 1
