@@ -40,6 +40,9 @@ train:
   select_by: tta_at_far
 select:
   suites: [scenarios/val/]
+  thresholds: [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.85, 0.9, 0.95, 0.98]
+  debounce: [[1, 1], [2, 3], [3, 5]]
+  hold_s: [0.0, 1.0]
   max_false_warnings: 1
 out: model/checkpoints/default
 threads: 2
