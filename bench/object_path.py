@@ -100,11 +100,11 @@ def run(path: str, repeats: int = 3) -> dict[str, float]:
                     crops = timer("crops", crop_objects, frame, boxes[: len(dets), :4])
                     app = timer("crop encoder", ant.crop_encoder.encode, crops)
                     geo = timer("box geometry", tracks.update, boxes, ids)
-                    slots = object_features(geo, pad_slots(app, ant.crop_encoder.dim))
+                    slots = object_features(geo, pad_slots(app, ant.crop_encoder.dim))[: max(1, len(dets))]
                     prob, _ = timer("model step", ant.model.step, feat, torch.from_numpy(slots))
                 else:
                     states = timer("sensor", sensor.measure, truth, dets)
-                    slots = sensor_features(pad_slots(states, 7), boxes)
+                    slots = sensor_features(pad_slots(states, 7), boxes)[: max(1, len(dets))]
                     prob, _ = timer("model step", ant.model.step, None, torch.from_numpy(slots))
             decision = timer("policy", policy.step, truth, prob)
             _, _, term, trunc, info = timer("sim step", env.step, np.array([decision.brake_demand_ms2], np.float32))

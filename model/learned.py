@@ -119,7 +119,8 @@ class LearnedAnticipator(Anticipator):
         return prob
 
     def _slots(self, frame: np.ndarray | None, truth: StepTruth) -> np.ndarray:
-        """This frame's object slots (19 × object_dim), as :mod:`model.objects` builds them for training."""
+        """This frame's filled object slots (at least one row; K × object_dim), as :mod:`model.objects` builds them
+        for training. Empty slots change nothing in the model's pooling, so they are not fed to it."""
         from envs.camera.detector import MAX_OBJECTS, det_array
         from model.objects import crop_objects, object_features, pad_slots, sensor_features
 
@@ -127,11 +128,12 @@ class LearnedAnticipator(Anticipator):
         det = det_array(dets)
         tracks = np.array([d.track_id for d in dets] + [0] * (MAX_OBJECTS - len(dets)), dtype=np.int64)
         geometry = self.tracks.update(det, tracks)
+        filled = max(1, len(dets))
         if self.sensor is not None:
-            return sensor_features(pad_slots(self.sensor.measure(truth, dets), 7), det)
+            return sensor_features(pad_slots(self.sensor.measure(truth, dets), 7), det)[:filled]
         appearance = pad_slots(self.crop_encoder.encode(crop_objects(frame, det[: len(dets), :4])),
                                self.crop_encoder.dim)
-        return object_features(geometry, appearance)
+        return object_features(geometry, appearance)[:filled]
 
 
 def _frame_encoder(ckpt: Checkpoint, path: str | Path, vgg16_weights: str) -> FrameEncoder:

@@ -19,7 +19,7 @@ from testbed.recipe import load_recipe  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 CKPT = ROOT / DEFAULT_CHECKPOINT
-CATALOGUE_CRASH = "ccrs-60kmh-lat0m"
+CATALOGUE_CRASH = ("cut-in.yaml", "cut-in-signalled-40m")
 
 
 @pytest.fixture(autouse=True)
@@ -60,13 +60,13 @@ def test_shipped_checkpoint_metadata_matches_the_code(name):
 
 @pytest.mark.parametrize("name", sorted(SHIPPED))
 def test_shipped_checkpoint_warns_a_second_ahead_in_a_crash_scenario_outside_the_demo(name):
-    """A Euro NCAP CCRs test of the catalogue (scenarios/ccr.yaml) that the demo suite does not hold: the warning
-    comes at least 1 s before the baseline's contact, with the checkpoint's stored operating point."""
+    """A signalled cut-in of the catalogue that the demo suite does not hold — the indicator is a cue a TTC rule
+    cannot see: the warning comes at least 1 s before the baseline's contact, at the stored operating point."""
     from envs.suite import load_suite
     from testbed.runner import EpisodeJob, RunConfig, run_episode
 
-    scenario = load_suite(ROOT / "scenarios" / "ccr.yaml").get(CATALOGUE_CRASH)
-    assert CATALOGUE_CRASH not in demo_suite("scenarios/demo.yaml").ids
+    scenario = load_suite(ROOT / "scenarios" / CATALOGUE_CRASH[0]).get(CATALOGUE_CRASH[1])
+    assert CATALOGUE_CRASH[1] not in demo_suite("scenarios/demo.yaml").ids
     result = run_episode(EpisodeJob(scenario, 0, scenario.seed),
                          RunConfig(policy="warning-aeb", anticipator=f"model:{SHIPPED[name][0]}"))
     assert result["status"] == "ok", result.get("error")

@@ -223,7 +223,9 @@ def test_closed_loop_object_slots_equal_the_training_clips():
         step = k - (toa - contact)  # clip frame k shows this step (its first frames repeat step 0)
         if step < 20 or step > contact:  # 1 s in (age capped, motion history of real frames only), up to contact
             continue
-        np.testing.assert_allclose(rec.slots[step], expected[k], rtol=1e-5, atol=1e-5, err_msg=f"step {step}")
+        got = rec.slots[step]  # the filled slots (the model's pooling ignores empty ones, so they are not fed)
+        assert not expected[k][len(got):].any(), f"step {step}: a filled slot was dropped"
+        np.testing.assert_allclose(got, expected[k][: len(got)], rtol=1e-5, atol=1e-5, err_msg=f"step {step}")
         compared += expected[k][:, 0].sum() > 0
     assert compared >= 30  # frames with the target detected
 
