@@ -164,7 +164,8 @@ def offline_one(name: str, checkpoint: Path | None = None) -> dict:
             "selection": {k: (meta.get("selection") or {}).get(k) for k in ("finalists", "suites")},
             "objects": meta.get("objects"), "at_threshold": alarm_rates(ckpt, dataset, kwargs, points),
             "best_epoch": meta["metrics"]["best_epoch"], "pretrain": info.get("pretrain", {}),
-            "build_seconds": info.get("seconds", {}), "recipe_sha256": info.get("sha256"),
+            "build_seconds": info.get("seconds", {}), "reused_stages": info.get("reused_stages", []),
+            "recipe_sha256": info.get("sha256"),
             "checkpoint_bytes": ckpt.stat().st_size,
             "json_bytes": ckpt.with_suffix(".json").stat().st_size if ckpt.with_suffix(".json").is_file() else 0,
             "seconds": time.perf_counter() - t0}
@@ -406,10 +407,13 @@ def _build_rows(models: dict) -> list[str]:
         lines.append(f"| {st} [s] | " + " | ".join(_f(p["build_seconds"].get(st), 0) for p in models.values()) + " |")
     lines.append("| total [min] | " + " | ".join(f"{t / 60:.1f}" for t in totals.values()) + " |")
     build = sum(totals.values())
+    reused = sorted({f"{LABELS.get(n, n)}: {st}" for n, p in models.items() for st in p.get("reused_stages", [])})
+    measured = build and not reused  # a build that took stages from disk did not pay for them
     lines += ["", f"* shipped files ≤ 20 MB in all: {_verdict(total_bytes <= SHIPPED_TARGET_BYTES)} "
               f"({total_bytes / 1e6:.2f} MB, MB = 10⁶ bytes)",
-              f"* `make model` ≤ 45 min for both recipes: {_verdict(build <= BUILD_TARGET_S if build else None)} "
-              f"({build / 60:.1f} min)", ""]
+              f"* `make model` ≤ 45 min for both recipes: {_verdict(build <= BUILD_TARGET_S if measured else None)} "
+              f"({build / 60:.1f} min" + (f"; stages reused from disk, so not a from-scratch time: {', '.join(reused)}"
+                                          if reused else "") + ")", ""]
     return lines
 
 

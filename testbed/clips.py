@@ -382,6 +382,7 @@ def generate_clips(
                 pool.shutdown(wait=False, cancel_futures=True)
                 raise
     return {"split": split, "folder": str(folder), "clips": len(labels), "positives": sum(labels.values()),
+            "generated": len(todo),
             "identity": identity}
 
 

@@ -189,7 +189,7 @@ def _reuse_or_run(stamp: Path, key: dict, weights: Path, run, console: Console,
     if done is not None and done.get("key") == key and weights.is_file() and \
             done["result"]["weights_sha256"] == file_sha256(weights):
         console.print(f"  reusing {what}")
-        return done["result"]
+        return {**done["result"], "reused": True}
     result = run()
     stamp.write_text(json.dumps({"key": key, "result": result}, indent=1, sort_keys=True))
     return result
@@ -234,6 +234,7 @@ def build_model(recipe: Recipe, workers: int = 2, console: Console | None = None
     root = Path(recipe.data.root)
     spec = ClipSpec(**recipe.data.clips.model_dump())
     seconds: dict[str, float] = {}
+    reused: list[str] = []  # stages taken from disk: their seconds are a check, not their cost
     identities = {}
     for split, block in recipe.data.splits.items():
         t0 = _stage(console, f"clips: {split} ({block.episodes or 'all'} from {', '.join(block.suites)})")
@@ -250,6 +251,8 @@ def build_model(recipe: Recipe, workers: int = 2, console: Console | None = None
         identities[split] = summary["identity"]["sha256"]
         console.print(f"  {summary['clips']} clips, {summary['positives']} positive")
         seconds[f"clips_{split}"] = _done(console, t0)
+        if summary["generated"] == 0:
+            reused.append(f"clips_{split}")
     data_sha = hashlib.sha256(json.dumps(identities, sort_keys=True).encode()).hexdigest()
 
     pre: dict[str, Any] = {}
@@ -261,12 +264,14 @@ def build_model(recipe: Recipe, workers: int = 2, console: Console | None = None
         pre["simcnn"] = _reuse_or_run(root / "simcnn.json", {"pretrain": pcfg.to_dict(), "data": identities["train"]},
                                       weights, lambda: pretrain_simcnn(pcfg), console)
         seconds["pretrain"] = _done(console, t0)
+        reused += ["pretrain"] if pre["simcnn"].get("reused") else []
     if recipe.inputs == "pixel":
         t0 = _stage(console, "pretraining the crop encoder on per-object lamps and false positives")
         crop_weights = root / CROP_WEIGHTS
         pre["crops"] = _reuse_or_run(root / "cropcnn.json", {"pretrain": pcfg.to_dict(), "data": identities["train"]},
                                      crop_weights, lambda: pretrain_crops(pcfg, crop_weights), console)
         seconds["pretrain_crops"] = _done(console, t0)
+        reused += ["pretrain_crops"] if pre["crops"].get("reused") else []
     if recipe.inputs != "sensor":
         t0 = _stage(console, "extracting frozen features")
         for split in recipe.data.splits:
@@ -279,9 +284,10 @@ def build_model(recipe: Recipe, workers: int = 2, console: Console | None = None
     tcfg = train_config(recipe, raw)
     key = {"train": tcfg.to_dict(), "data": identities["train"], "threads": recipe.threads,
            "encoders": {k: v.get("weights_sha256") for k, v in pre.items()}}
-    _reuse_or_run(root / f"{recipe.name}.raw.json", key, raw,
-                  lambda: {"weights_sha256": file_sha256(train(tcfg))}, console, "the trained model")
+    trained = _reuse_or_run(root / f"{recipe.name}.raw.json", key, raw,
+                            lambda: {"weights_sha256": file_sha256(train(tcfg))}, console, "the trained model")
     seconds["train"] = _done(console, t0)
+    reused += ["train"] if trained.get("reused") else []
 
     t0 = _stage(console, "scoring the held-out test split")
     test = evaluate_checkpoint(raw, f"sim:{root}", "test", dataset_kwargs=kwargs)
@@ -305,7 +311,8 @@ def build_model(recipe: Recipe, workers: int = 2, console: Console | None = None
     extra["recipe"] = {"name": recipe.name, "file": recipe.path, "sha256": recipe.sha256(), "data_sha256": data_sha,
                        "splits": identities, "inputs": recipe.inputs,
                        "pretrain": {k: {f: v[f] for f in ("val", "weights_sha256") if f in v} for k, v in pre.items()},
-                       "test": {"modes": test["modes"], "data": test["data"]}, "seconds": seconds}
+                       "test": {"modes": test["modes"], "data": test["data"]}, "seconds": seconds,
+                       "reused_stages": reused}
     stamp_checkpoint(raw, dest, extra)
     return {"checkpoint": str(dest), "recipe_sha256": extra["recipe"]["sha256"], "data_sha256": data_sha,
             "test": test["modes"], "seconds": seconds,

@@ -6,6 +6,7 @@ import json
 import numpy as np
 import pytest
 
+import bench.anticipation as bench
 from bench.anticipation import FORMAT, crash_leads, family_stats, render, target_checks, video_alarms
 from model.anticipator import OperatingPoint
 
@@ -84,3 +85,15 @@ def test_render_skips_older_layouts_and_reports_targets(tmp_path):
     assert "Skipped stage files of an older layout: offline.json" in text
     assert "| demo, cut-in: median lead (unwarned = 0) ≥ ttc-aeb's + 0.5 s | **met** (1.20 s vs 0.60 s" in text
     assert "| cut-in | model | 2/3 | 2/3 | 1.20 |" in text
+
+
+def test_build_time_is_judged_only_on_a_build_that_ran_every_stage():
+    fresh = {"checkpoint_bytes": 2_000_000, "json_bytes": 50_000, "build_seconds": {"clips_train": 600.0, "train": 300.0},
+             "reused_stages": []}
+    text = "\n".join(bench._build_rows({"model": fresh}))
+    assert "≤ 45 min for both recipes: **met** (15.0 min)" in text
+    slow = {**fresh, "build_seconds": {"clips_train": 2400.0, "train": 600.0}}
+    assert "**missed** (50.0 min)" in "\n".join(bench._build_rows({"model": slow}))
+    reused = {**fresh, "build_seconds": {"clips_train": 1.0, "train": 0.5}, "reused_stages": ["clips_train", "train"]}
+    text = "\n".join(bench._build_rows({"model": reused}))
+    assert "≤ 45 min for both recipes: not measured" in text and "not a from-scratch time" in text
