@@ -285,7 +285,7 @@ class DualBranchModel(nn.Module):
         """Start a new stream (forget cached keys/values and the prompt sum)."""
         self._stream = _StreamState(self)
 
-    @torch.no_grad()
+    @torch.inference_mode()
     def step(self, feature: torch.Tensor | None, objects: torch.Tensor | None = None) -> tuple[float, torch.Tensor]:
         """Consume one frame feature (D_in,) and/or its object slots (K×F) → (P(accident), C similarities); needs
         eval mode for exactness."""

@@ -71,7 +71,7 @@ class CropEncoder:
                              field="crops")
         return torch.from_numpy(crops).permute(0, 3, 1, 2).float().div(127.5).sub(1.0).contiguous()
 
-    @torch.no_grad()
+    @torch.inference_mode()
     def encode(self, crops: np.ndarray) -> np.ndarray:
         """N crops → N×dim float32 (N may be 0)."""
         if len(crops) == 0:

@@ -79,7 +79,7 @@ class FrameEncoder(ABC):
     def network(self) -> nn.Module:
         """The torch module applied to :meth:`preprocess` output."""
 
-    @torch.no_grad()
+    @torch.inference_mode()
     def encode(self, frames: np.ndarray) -> np.ndarray:
         """N×H×W×3 uint8 RGB (or one H×W×3 frame) → N×dim float32."""
         frames = np.asarray(frames)
