@@ -51,7 +51,7 @@ class Timer:
 def run(path: str, repeats: int = 3) -> dict[str, float]:
     """Median ms per frame of each part of ``path`` over ``repeats`` episodes."""
     from envs.camera.dashcam import Dashcam
-    from envs.camera.detector import MAX_OBJECTS, Detector, det_array
+    from envs.camera.detector import Detector, det_array, track_array
     from envs.scenario_env import ScenarioEnv
     from envs.sensors import ObjectSensor
     from envs.suite import load_suite
@@ -95,7 +95,7 @@ def run(path: str, repeats: int = 3) -> dict[str, float]:
             else:
                 dets = timer("detector", det.detect, truth)
                 boxes = det_array(dets)
-                ids = np.array([d.track_id for d in dets] + [0] * (MAX_OBJECTS - len(dets)))
+                ids = track_array(dets)
                 if path == "pixel":
                     crops = timer("crops", crop_objects, frame, boxes[: len(dets), :4])
                     app = timer("crop encoder", ant.crop_encoder.encode, crops)

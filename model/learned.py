@@ -20,11 +20,14 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from envs.camera.detector import Detector, det_array, track_array
 from envs.errors import InputError
+from envs.sensors import STATE_FIELDS, ObjectSensor
 from envs.truth import EpisodeInfo, StepTruth
 from model.anticipator import Anticipator, OperatingPoint
 from model.checkpoint import Checkpoint, load_checkpoint
 from model.encoders.frame import FrameEncoder, SimCNNEncoder, get_frame_encoder
+from model.objects import BoxTracks, crop_objects, object_features, pad_slots, sensor_features
 
 OBJECT_KINDS = ("pixel", "sensor")
 
@@ -100,10 +103,6 @@ class LearnedAnticipator(Anticipator):
         self.model.reset()
         self.last_similarities = None
         if self.objects is not None:
-            from envs.camera.detector import Detector
-            from envs.sensors import ObjectSensor
-            from model.objects import BoxTracks
-
             self.detector = Detector(episode)
             self.sensor = ObjectSensor(episode) if self.objects == "sensor" else None
             # box motion per second at the rate the model steps (a decimated run steps every few decision steps)
@@ -121,16 +120,13 @@ class LearnedAnticipator(Anticipator):
     def _slots(self, frame: np.ndarray | None, truth: StepTruth) -> np.ndarray:
         """This frame's filled object slots (at least one row; K × object_dim), as :mod:`model.objects` builds them
         for training. Empty slots change nothing in the model's pooling, so they are not fed to it."""
-        from envs.camera.detector import MAX_OBJECTS, det_array
-        from model.objects import crop_objects, object_features, pad_slots, sensor_features
-
         dets = self.detector.detect(truth)
         det = det_array(dets)
-        tracks = np.array([d.track_id for d in dets] + [0] * (MAX_OBJECTS - len(dets)), dtype=np.int64)
+        tracks = track_array(dets)
         geometry = self.tracks.update(det, tracks)
         filled = max(1, len(dets))
         if self.sensor is not None:
-            return sensor_features(pad_slots(self.sensor.measure(truth, dets), 7), det)[:filled]
+            return sensor_features(pad_slots(self.sensor.measure(truth, dets), len(STATE_FIELDS)), det)[:filled]
         appearance = pad_slots(self.crop_encoder.encode(crop_objects(frame, det[: len(dets), :4])),
                                self.crop_encoder.dim)
         return object_features(geometry, appearance)[:filled]

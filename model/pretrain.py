@@ -149,6 +149,15 @@ def signal_loss(pred: torch.Tensor, target: torch.Tensor,
     return parts.mean(), parts
 
 
+def balanced_accuracy(logits: torch.Tensor, target: torch.Tensor) -> float:
+    """Mean of the hit rates (at logit 0) on the positives and on the negatives that are present; a constant
+    guess scores 0.5."""
+    hit = (logits > 0) == (target > 0.5)
+    pos = target > 0.5
+    rates = [float(hit[sel].float().mean()) for sel in (pos, ~pos) if sel.any()]
+    return sum(rates) / len(rates)
+
+
 @torch.no_grad()
 def head_metrics(pred: torch.Tensor, target: torch.Tensor) -> dict[str, float]:
     """Balanced accuracy (mean of the hit rates on positives and on negatives, at logit 0; a constant scores 0.5)
@@ -160,10 +169,7 @@ def head_metrics(pred: torch.Tensor, target: torch.Tensor) -> dict[str, float]:
         if not mask.any():
             out[name] = math.nan
         elif name in BINARY:
-            hit = (pred[mask, j] > 0) == (target[mask, j] > 0.5)
-            pos = target[mask, j] > 0.5
-            rates = [float(hit[sel].float().mean()) for sel in (pos, ~pos) if sel.any()]
-            out[name] = sum(rates) / len(rates)
+            out[name] = balanced_accuracy(pred[mask, j], target[mask, j])
         else:
             out[name] = float((pred[mask, j] - target[mask, j]).abs().mean())
     return out
@@ -391,9 +397,7 @@ def pretrain_crops(config: PretrainConfig, out: str | Path) -> dict:
     val_y = y[torch.as_tensor(val_idx)]
     val = {}
     for j, name in enumerate(CROP_TARGETS):
-        hit = (pred[:, j] > 0) == (val_y[:, j] > 0.5)
-        rates = [float(hit[sel].float().mean()) for sel in (val_y[:, j] > 0.5, val_y[:, j] <= 0.5) if sel.any()]
-        val[name] = sum(rates) / len(rates) if rates else math.nan
+        val[name] = balanced_accuracy(pred[:, j], val_y[:, j]) if len(val_y) else math.nan
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     save_file({k: v.detach().contiguous().clone() for k, v in net.state_dict().items()}, str(out),

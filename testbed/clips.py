@@ -38,7 +38,7 @@ import cv2
 import numpy as np
 
 from envs.camera import Dashcam, blink_on
-from envs.camera.detector import MAX_OBJECTS, Detector, det_array
+from envs.camera.detector import MAX_OBJECTS, Detector, det_array, track_array
 from envs.errors import InputError
 from envs.sensors import STATE_FIELDS, ObjectSensor, relative_state
 from envs.truth import StepTruth
@@ -173,7 +173,7 @@ def object_slots(frame: np.ndarray, truth: StepTruth, dets: tuple, states: np.nd
              for d in dets]
     return {
         "det": det,
-        "tracks": np.array([d.track_id for d in dets] + [0] * (MAX_OBJECTS - len(dets)), dtype=np.int64),
+        "tracks": track_array(dets),
         "crops": pad_crops(crop_objects(frame, det[: len(dets), :4])),
         "sensor": pad_slots(states, len(STATE_FIELDS)),
         "object_truth": pad_slots(exact, len(STATE_FIELDS)),

@@ -27,7 +27,7 @@ from pathlib import Path
 
 from model.anticipator import OperatingPoint
 from policies.warning import WarningLogic
-from testbed.results import read_episode_csv
+from testbed.results import file_stem, read_episode_csv
 
 
 @dataclass(frozen=True)
@@ -93,8 +93,6 @@ def stream_score(streams: Sequence[Stream], point: OperatingPoint, lead_cap_s: f
 
 def read_streams(results: dict, out: Path) -> list[Stream]:
     """The per-step probabilities of a ``none``-policy run's episodes (from their step CSVs)."""
-    from testbed.results import file_stem
-
     streams = []
     for ep in results["episodes"]:
         if ep.get("error"):

@@ -26,7 +26,7 @@ import numpy as np
 
 from envs.camera.config import CameraConfig
 from envs.camera.dashcam import camera_config
-from envs.camera.projection import Pinhole
+from envs.camera.projection import Pinhole, Pose
 from envs.errors import InputError
 from envs.truth import Conditions, EpisodeInfo, StepTruth, VehicleState
 
@@ -146,10 +146,14 @@ class Detector:
         self._fps: list[list] = []  # [track id, remaining frames, box]
         self._next_fp = FALSE_POSITIVE_ID0
 
-    def project(self, truth: StepTruth, actor: VehicleState) -> tuple[tuple[float, float, float, float], float] | None:
-        """Noise-free box of ``actor`` (clipped to the frame) and its depth [m], or None when it is not in view."""
+    def project(self, truth: StepTruth, actor: VehicleState,
+                pose: Pose | None = None) -> tuple[tuple[float, float, float, float], float] | None:
+        """Noise-free box of ``actor`` (clipped to the frame) and its depth [m], or None when it is not in view.
+
+        :param pose: the camera pose of ``truth`` when the caller has it already (one per frame)
+        """
         cam = self.camera
-        pose = cam.pose(truth.ego.x_m, truth.ego.y_m, truth.ego.heading_rad)
+        pose = pose or cam.pose(truth.ego.x_m, truth.ego.y_m, truth.ego.heading_rad)
         pts = cam.to_camera(pose, *body_corners(actor).T)
         front = pts[:, 2] >= cam.near_m
         if not front.any() or pts[:, 2].min() > cam.far_m:
@@ -169,8 +173,9 @@ class Detector:
         """This frame's detections, largest box first (at most :data:`MAX_OBJECTS`)."""
         cfg, rng = self.config, self.rng
         seen = []
+        pose = self.camera.pose(truth.ego.x_m, truth.ego.y_m, truth.ego.heading_rad)
         for actor in truth.actors:
-            proj = self.project(truth, actor)
+            proj = self.project(truth, actor, pose)
             if proj is not None:
                 seen.append((proj[1], actor, proj[0]))
         seen.sort(key=lambda item: item[0])
@@ -222,6 +227,14 @@ def _normal(u: np.ndarray) -> np.ndarray:
     u = np.clip(u, 1e-12, 1.0)
     r = np.sqrt(-2.0 * np.log(u[0::2]))
     return np.concatenate((r * np.cos(2 * np.pi * u[1::2]), r * np.sin(2 * np.pi * u[1::2])))
+
+
+def track_array(detections: tuple[Detection, ...] | list[Detection], slots: int = MAX_OBJECTS) -> np.ndarray:
+    """The tracker ids of :func:`det_array`'s rows (0 for empty slots), int64."""
+    out = np.zeros(slots, dtype=np.int64)
+    ids = [d.track_id for d in detections[:slots]]
+    out[: len(ids)] = ids
+    return out
 
 
 def det_array(detections: tuple[Detection, ...] | list[Detection], slots: int = MAX_OBJECTS) -> np.ndarray:
