@@ -25,6 +25,11 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+AUX_HORIZONS_S = (1.0, 2.0, 3.0)
+"""Horizons of the auxiliary look-ahead read-outs: "contact within h seconds" (trained by :mod:`model.train`)."""
+READOUTS = ("accident", *(f"within_{h:g}s" for h in AUX_HORIZONS_S))
+"""What a checkpoint's warnings may read: the paper's P(accident), or one of the look-ahead heads."""
+
 
 @dataclass(frozen=True)
 class DualBranchConfig:
@@ -175,13 +180,14 @@ class KVCache:
 
 
 class _StreamState:
-    """Everything :meth:`DualBranchModel.step` remembers between frames."""
+    """Everything :meth:`DualBranchModel.step` remembers between frames (and the last frame's auxiliary read-outs)."""
 
     def __init__(self, model: "DualBranchModel") -> None:
         cfg = model.config
         attn = model.attention
         self.cache = KVCache(cfg.num_heads, attn.head_dim, cfg.window)
         self.prompt_sum = torch.zeros(cfg.num_classes, cfg.hidden_dim)
+        self.aux: torch.Tensor | None = None
 
 
 class DualBranchModel(nn.Module):
@@ -297,4 +303,13 @@ class DualBranchModel(nn.Module):
         logits = self.head(h)
         state.prompt_sum += torch.softmax(logits, dim=-1)[self.class_source][:, None] * v[None, :]
         sims = self._similarities(v, state.prompt_sum)
+        if self.aux_head is not None:
+            state.aux = torch.sigmoid(self.aux_head(h))
         return float(torch.sigmoid(logits[1] - logits[0])), sims
+
+    def readout_probability(self, readout: str) -> float:
+        """The last :meth:`step`'s probability of read-out ``readout`` (:data:`READOUTS`): ``accident`` is the
+        paper's P(accident); ``within_<h>s`` the auxiliary look-ahead head "contact within h seconds"."""
+        if readout == READOUTS[0] or self._stream is None or self._stream.aux is None:
+            raise ValueError(f"read-out {readout!r} needs a model with auxiliary heads after a step")
+        return float(self._stream.aux[READOUTS.index(readout) - 1])

@@ -9,8 +9,10 @@ Three kinds of checkpoint run here, told apart by their metadata:
   range, range rate, lateral offset, lateral speed and lamp flags (:mod:`envs.sensors`); no frame is rendered.
 
 The detector and the sensor are seeded by the episode, so a closed-loop run and the clip generated from the same
-rollout see the same boxes and readings. A checkpoint whose operating point was chosen in the closed loop
-(``operating_point`` in its metadata) warns by it unless the policy's keys say otherwise.
+rollout see the same boxes and readings. A checkpoint trained with the ego's own speed and acceleration
+(``objects.ego`` in its metadata) gets them from the ego's state, as a car's CAN bus gives them. A checkpoint whose
+operating point was chosen in the closed loop (``operating_point`` in its metadata) warns by it unless the policy's
+keys say otherwise, and reads the probability its ``readout`` names (the paper's P(accident), or a look-ahead head).
 """
 
 from __future__ import annotations
@@ -26,8 +28,9 @@ from envs.sensors import STATE_FIELDS, ObjectSensor
 from envs.truth import EpisodeInfo, StepTruth
 from model.anticipator import Anticipator, OperatingPoint
 from model.checkpoint import Checkpoint, load_checkpoint
+from model.dual_branch import READOUTS
 from model.encoders.frame import FrameEncoder, SimCNNEncoder, get_frame_encoder
-from model.objects import BoxTracks, crop_objects, object_features, pad_slots, sensor_features
+from model.objects import BoxTracks, crop_objects, object_features, pad_slots, sensor_features, with_ego
 
 OBJECT_KINDS = ("pixel", "sensor")
 
@@ -42,7 +45,8 @@ class LearnedAnticipator(Anticipator):
     """
 
     def __init__(self, model, encoder: FrameEncoder | None, fps: float, name: str, objects: str | None = None,
-                 crop_encoder=None, point: OperatingPoint | None = None) -> None:
+                 crop_encoder=None, point: OperatingPoint | None = None, ego: bool = False,
+                 readout: str = READOUTS[0]) -> None:
         self.model = model.eval()
         self.encoder = encoder
         self.fps = int(round(fps)) if float(fps).is_integer() else fps  # type: ignore[assignment]
@@ -52,6 +56,8 @@ class LearnedAnticipator(Anticipator):
         self._point = point
         self.name = name
         self.needs_frames = model.config.input_dim > 0 or objects == "pixel"
+        self.ego = ego
+        self.readout = readout
         self.last_similarities: np.ndarray | None = None
 
     @property
@@ -61,12 +67,13 @@ class LearnedAnticipator(Anticipator):
         return OperatingPoint(self.threshold, self._point.k, self._point.n, self._point.hold_s)
 
     @classmethod
-    def from_checkpoint(cls, path: str | Path, vgg16_weights: str = "",
-                        threshold: float | None = None) -> "LearnedAnticipator":
+    def from_checkpoint(cls, path: str | Path, vgg16_weights: str = "", threshold: float | None = None,
+                        readout: str | None = None) -> "LearnedAnticipator":
         """Load ``path``.
 
         :param vgg16_weights: VGG-16 weights file for vgg16 checkpoints ("" = torchvision's cache)
         :param threshold: warning threshold in probability space instead of the stored one (another operating point)
+        :param readout: probability the warnings read instead of the stored one (:data:`model.dual_branch.READOUTS`)
         """
         if threshold is not None and not 0.0 < threshold < 1.0:
             raise InputError(f"must be in (0, 1) (got {threshold})", field="threshold", file=f"model:{path}")
@@ -94,7 +101,13 @@ class LearnedAnticipator(Anticipator):
                                        float(stored["hold_s"]))
             except (KeyError, TypeError, ValueError) as err:
                 raise InputError(f"bad operating_point metadata: {err}", file=str(path), field="operating_point") from None
-        anticipator = cls(ckpt.model, encoder, ckpt.fps, f"model:{path}", objects, crop_encoder, point)
+        readout = readout or str(ckpt.meta.get("readout") or READOUTS[0])
+        if readout not in READOUTS or (readout != READOUTS[0] and not ckpt.model.config.aux_dim):
+            have = READOUTS if ckpt.model.config.aux_dim else READOUTS[:1]
+            raise InputError(f"unknown read-out {readout!r} (this checkpoint has: {', '.join(have)})",
+                             file=f"model:{path}", field="readout")
+        ego = bool((ckpt.meta.get("objects") or {}).get("ego"))
+        anticipator = cls(ckpt.model, encoder, ckpt.fps, f"model:{path}", objects, crop_encoder, point, ego, readout)
         if threshold is not None:
             anticipator.threshold = threshold
         return anticipator
@@ -115,7 +128,7 @@ class LearnedAnticipator(Anticipator):
         slots = None if self.objects is None else torch.from_numpy(self._slots(frame, truth))
         prob, sims = self.model.step(feature, slots)
         self.last_similarities = sims.numpy()
-        return prob
+        return prob if self.readout == READOUTS[0] else self.model.readout_probability(self.readout)
 
     def _slots(self, frame: np.ndarray | None, truth: StepTruth) -> np.ndarray:
         """This frame's filled object slots (at least one row; K × object_dim), as :mod:`model.objects` builds them
@@ -126,10 +139,12 @@ class LearnedAnticipator(Anticipator):
         geometry = self.tracks.update(det, tracks)
         filled = max(1, len(dets))
         if self.sensor is not None:
-            return sensor_features(pad_slots(self.sensor.measure(truth, dets), len(STATE_FIELDS)), det)[:filled]
-        appearance = pad_slots(self.crop_encoder.encode(crop_objects(frame, det[: len(dets), :4])),
-                               self.crop_encoder.dim)
-        return object_features(geometry, appearance)[:filled]
+            rows = sensor_features(pad_slots(self.sensor.measure(truth, dets), len(STATE_FIELDS)), det)[:filled]
+        else:
+            appearance = pad_slots(self.crop_encoder.encode(crop_objects(frame, det[: len(dets), :4])),
+                                   self.crop_encoder.dim)
+            rows = object_features(geometry, appearance)[:filled]
+        return with_ego(rows, np.array((truth.ego.speed_ms, truth.ego.accel_ms2))) if self.ego else rows
 
 
 def _frame_encoder(ckpt: Checkpoint, path: str | Path, vgg16_weights: str) -> FrameEncoder:

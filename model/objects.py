@@ -44,6 +44,12 @@ SLOTS_FORMAT = f"slots-2:{','.join(GEOMETRY_FIELDS)}:{CROP_PX}:{CROP_MARGIN}"
 extracted slots of another format are recomputed."""
 SENSOR_DIM = 1 + 7 + len(CLASSES)
 """``objects`` slot: present, the 7 sensor readings (scaled), class one-hot."""
+EGO_FIELDS = ("speed_ms", "accel_ms2")
+"""What the ego knows of itself (its CAN bus), appended to every filled slot by :func:`with_ego` where a model was
+trained with it: a closing object means something else when the ego is already braking."""
+EGO_SCALE = np.array((30.0, 5.0), dtype=np.float32)
+"""Scale of the :data:`EGO_FIELDS` columns (m/s, m/s²)."""
+EGO_DIM = len(EGO_FIELDS)
 
 
 def crop_objects(frame: np.ndarray, boxes: np.ndarray, size: int = CROP_PX, margin: float = CROP_MARGIN) -> np.ndarray:
@@ -113,6 +119,15 @@ class BoxTracks:
         t = (arr[:, 0] - arr[:, 0].mean()) / self.fps
         var = float(t @ t)
         return float(t @ arr[:, 1]) / var, float(t @ arr[:, 2]) / var
+
+
+def with_ego(slots: np.ndarray, ego: np.ndarray) -> np.ndarray:
+    """Slots ``…×K×F`` → ``…×K×(F + EGO_DIM)``: the ego's :data:`EGO_FIELDS` (``…×EGO_DIM``, one row per frame)
+    scaled and appended to every filled slot (channel 0 > 0); empty slots stay zero."""
+    ego = np.asarray(ego, dtype=np.float32) / EGO_SCALE
+    cols = np.broadcast_to(ego[..., None, :], (*slots.shape[:-1], EGO_DIM))
+    cols = np.where(slots[..., :1] > 0, cols, 0.0).astype(np.float32)
+    return np.concatenate((slots.astype(np.float32, copy=False), cols), axis=-1)
 
 
 def object_features(geometry: np.ndarray, appearance: np.ndarray | None) -> np.ndarray:

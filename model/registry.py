@@ -64,9 +64,10 @@ def parse_spec(spec: str, source: str) -> tuple[str, list[str], dict[str, str]]:
 
 
 def _coerce(raw: str, default: Any, source: str, key: str, annotation: Any = None) -> Any:
-    # optional numbers default to None ("not set"): an ``int | None`` annotation makes them ints, else floats
-    optional_int = isinstance(annotation, str) and annotation.replace(" ", "").startswith("int|")
-    kind = (int if optional_int else float) if default is None else type(default)
+    # optional values default to None ("not set"): an ``int | None`` annotation makes them ints, ``str | None``
+    # strings, else floats
+    optional = annotation.replace(" ", "").split("|")[0] if isinstance(annotation, str) else ""
+    kind = {"int": int, "str": str}.get(optional, float) if default is None else type(default)
     try:
         if kind is bool:
             lowered = raw.lower()

@@ -28,15 +28,14 @@ from envs.errors import InputError
 from model.checkpoint import Checkpoint, file_sha256, load_checkpoint, save_checkpoint
 from model.datasets import ClipDataset, get_dataset, parse_dataset_spec
 from model.encoders.frame import FrameEncoder
-from model.dual_branch import DualBranchConfig, DualBranchModel
+from model.dual_branch import AUX_HORIZONS_S, DualBranchConfig, DualBranchModel
 from model.losses import LearnedLossWeights, frame_time_loss, mil_loss, video_ce_loss
 from model.metrics import FAR_RATE, MODES, evaluate
 from model.textbank import DEFAULT_REPORTS, TextBank, build_text_bank
 
 LOSS_NAMES = ("ce", "time", "mil")
-AUX_HORIZONS_S = (1.0, 2.0, 3.0)
-"""Horizons of the auxiliary look-ahead targets: a frame of a positive clip is 1 for horizon h when its contact is at
-most h seconds ahead (negatives: 0 everywhere)."""
+# AUX_HORIZONS_S (from model.dual_branch): a frame of a positive clip is 1 for horizon h when its contact is at most
+# h seconds ahead (negatives: 0 everywhere).
 SELECT_BY = ("ap", "tta_at_far")
 
 
@@ -466,8 +465,8 @@ def train(config: TrainConfig) -> Path:
     val_metrics = score(model, data, val_idx, MODES)
     meta = {
         "encoder": {"name": dataset.encoder if mcfg.input_dim else None, "dim": mcfg.input_dim},
-        "objects": None if data.objects is None else {"kind": dataset.objects, "dim": mcfg.object_dim,
-                                                      "slots": int(data.objects.shape[2])},
+        "objects": None if data.objects is None else {"kind": dataset.objects, "ego": dataset.ego,
+                                                      "dim": mcfg.object_dim, "slots": int(data.objects.shape[2])},
         "fps": data.fps,
         "text_bank": {"hash": bank.content_hash, "encoder": bank.encoder, "classes": list(bank.class_names)},
         "data": {**dataset.summary(), "used": len(data), "train_videos": int(train_idx.size),

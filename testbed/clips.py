@@ -47,14 +47,15 @@ from model.datasets.sim import (GENERATION_FILE, LEAD_RANGE_M, NEAR_RANGE_M, OBJ
 from model.objects import CROP_PX, crop_objects, pad_slots
 
 ALIGNS = ("dad", "ccd")
-CLIP_FORMAT = 2
-"""Version of the clip file layout (2: object slots — boxes, tracks, crops, sensor readings — beside the frames)."""
+CLIP_FORMAT = 3
+"""Version of the clip file layout (2: object slots — boxes, tracks, crops, sensor readings — beside the frames;
+3: the ego's own speed and acceleration per frame, ``ego``)."""
 DAD_TOA = 90
 """Contact frame of a ``dad``-aligned positive (0-based)."""
 CCD_LAST_S = 2.0
 """``ccd``: contact falls within the last this-many seconds of the clip [s]."""
 NEGATIVE_AFTER_S = 1.0
-"""Negatives: the clip ends up to this long after the most critical moment [s]."""
+"""Negatives: by default the clip ends up to this long after the most critical moment [s]."""
 
 
 @dataclass(frozen=True)
@@ -65,12 +66,16 @@ class ClipSpec:
     :param frames: frames per clip
     :param align: ``dad`` (contact at frame 90 of 100) or ``ccd`` (contact in the last 2 s)
     :param size: stored frame width and height [px]
+    :param negative_after_s: a negative clip ends a seeded 0..this many seconds after the rollout's most critical
+        moment [s]; longer spans show the model more of what follows a near miss (a stopped queue, a cleared
+        junction), which the closed loop runs through too
     """
 
     fps: int = 20
     frames: int = 100
     align: str = "dad"
     size: int = 112
+    negative_after_s: float = NEGATIVE_AFTER_S
 
     def __post_init__(self) -> None:
         if self.align not in ALIGNS:
@@ -79,6 +84,8 @@ class ClipSpec:
             raise InputError(f"must be in 1..240 (got {self.fps})", field="--fps")
         if self.size < 16:
             raise InputError(f"must be >= 16 (got {self.size})", field="--size")
+        if not 0.0 <= self.negative_after_s <= 60.0:
+            raise InputError(f"must be in 0..60 (got {self.negative_after_s})", field="negative_after_s")
         need = DAD_TOA + 1 if self.align == "dad" else int(round(CCD_LAST_S * self.fps)) + 1
         if self.frames < need:
             raise InputError(f"must be >= {need} for align={self.align} at {self.fps} fps (got {self.frames})",
@@ -164,6 +171,11 @@ def frame_signals(truth: StepTruth) -> np.ndarray:
     return out
 
 
+def ego_state(truth: StepTruth) -> tuple[float, float]:
+    """What the ego knows of itself at a decision step (its CAN bus): :data:`model.objects.EGO_FIELDS`."""
+    return truth.ego.speed_ms, truth.ego.accel_ms2
+
+
 def object_slots(frame: np.ndarray, truth: StepTruth, dets: tuple, states: np.ndarray) -> dict[str, np.ndarray]:
     """One frame's object arrays (:data:`OBJECT_KEYS`, :data:`MAX_OBJECTS` slots): DAD-layout boxes, tracker ids,
     crops of the full-size frame, the object-list sensor's readings and the exact relative states (pretraining
@@ -230,7 +242,7 @@ def clip_window(truths: Sequence[StepTruth], spec: ClipSpec, rng: np.random.Gene
         steps = [min(max(start + k, 0), contact) for k in range(t)]
         return steps, toa, {"contact_step": contact, "padded_start": max(-start, 0), "padded_end": t - 1 - toa}
     critical = critical_step(truths)
-    end = min(critical + int(rng.integers(0, int(round(NEGATIVE_AFTER_S * spec.fps)) + 1)), len(truths) - 1)
+    end = min(critical + int(rng.integers(0, int(round(spec.negative_after_s * spec.fps)) + 1)), len(truths) - 1)
     end = max(end, min(t - 1, len(truths) - 1))
     start = end - t + 1
     steps = [min(max(start + k, 0), len(truths) - 1) for k in range(t)]
@@ -272,6 +284,7 @@ def make_clip(job: ClipJob, spec: ClipSpec) -> dict:
     return {
         "frames": np.stack([rendered[s] for s in steps]),
         "signals": np.stack([frame_signals(truths[s]) for s in steps]),
+        "ego": np.array([ego_state(truths[s]) for s in steps], dtype=np.float32),
         **{key: np.stack([objects[s][key] for s in steps]) for key in OBJECT_KEYS},
         "frame_size": np.array((camera.width, camera.height), dtype=np.int64),
         "label": np.int64(contact is not None),

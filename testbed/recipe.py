@@ -24,6 +24,7 @@ from rich.table import Table
 
 from envs.errors import InputError
 from model.checkpoint import file_sha256
+from model.dual_branch import READOUTS
 from model.pretrain import PretrainConfig
 from model.train import TrainConfig
 
@@ -41,6 +42,7 @@ class ClipsBlock(_Model):
     frames: int = 100
     align: str = "dad"
     size: int = 112
+    negative_after_s: float = 1.0
 
 
 class SplitBlock(_Model):
@@ -88,6 +90,7 @@ class SelectBlock(_Model):
     hold_s: list[float] = Field(default=[0.0, 1.0], min_length=1)
     max_false_warnings: int = Field(1, ge=0)
     finalists: int = Field(3, ge=1)
+    readouts: list[Literal[READOUTS]] = Field(default=["accident"], min_length=1)  # type: ignore[valid-type]
 
 
 class Recipe(_Model):
@@ -100,6 +103,8 @@ class Recipe(_Model):
         ``sensor`` (per-object readings of the object-list sensor only: the perception-free ``objects`` reference)
     :param pretrain: simcnn and crop-encoder pretraining settings
     :param train: temporal-model training settings
+    :param ego: the ego's own speed and acceleration (what its CAN bus gives) join every object slot
+        (``pixel`` and ``sensor`` inputs only)
     :param select: closed-loop selection of the operating point (None = keep the learned threshold)
     :param out: folder of the shipped checkpoint (``model.safetensors`` and ``model.json``)
     :param threads: torch threads (the checkpoint bytes depend on it)
@@ -112,6 +117,7 @@ class Recipe(_Model):
     inputs: Literal["frame", "pixel", "sensor"] = "frame"
     pretrain: PretrainBlock = Field(default_factory=PretrainBlock)
     train: TrainBlock = Field(default_factory=TrainBlock)
+    ego: bool = False
     select: SelectBlock | None = None
     out: str
     threads: int = Field(2, ge=1, le=64)
@@ -141,6 +147,9 @@ def load_recipe(path: str | Path) -> Recipe:
         raise InputError(first["msg"], file=str(path), field=".".join(map(str, first["loc"]))) from None
     if recipe.format != RECIPE_FORMAT:
         raise InputError(f"unsupported format (expected {RECIPE_FORMAT})", file=str(path), field="format")
+    if recipe.ego and recipe.inputs == "frame":
+        raise InputError("the ego's speed and acceleration join object slots: needs inputs pixel or sensor",
+                         file=str(path), field="ego")
     for split in ("train", "test"):
         if split not in recipe.data.splits:
             raise InputError(f"needs a {split!r} split", file=str(path), field="data.splits")
@@ -202,9 +211,9 @@ INPUT_DATASET_KWARGS = {"frame": {"features": "simcnn"}, "pixel": {"features": "
 """The ``sim`` dataset options that give the temporal model the inputs a recipe names (``Recipe.inputs``)."""
 
 
-def dataset_kwargs(recipe: Recipe) -> dict[str, str]:
+def dataset_kwargs(recipe: Recipe) -> dict[str, Any]:
     """The ``sim`` dataset options of the recipe's inputs (training, scoring and :func:`model.train.predict`)."""
-    return dict(INPUT_DATASET_KWARGS[recipe.inputs])
+    return {**INPUT_DATASET_KWARGS[recipe.inputs], **({"ego": True} if recipe.ego else {})}
 
 
 def train_config(recipe: Recipe, out: Path, **overrides: Any) -> TrainConfig:
@@ -300,11 +309,12 @@ def build_model(recipe: Recipe, workers: int = 2, console: Console | None = None
         t0 = _stage(console, f"choosing the operating point closed-loop on {', '.join(recipe.select.suites)}")
         sel = recipe.select
         grid = SelectionGrid(tuple(sel.thresholds), tuple(tuple(d) for d in sel.debounce), tuple(sel.hold_s),
-                             sel.max_false_warnings, sel.finalists)
+                             sel.max_false_warnings, sel.finalists, readouts=tuple(sel.readouts))
         chosen = select_operating_point(raw, sel.suites, root / f"select-{recipe.name}", grid, workers, console)
         extra["operating_point"] = dataclasses.asdict(chosen.point)
+        extra["readout"] = chosen.readout
         extra["selection"] = chosen.to_dict()
-        console.print(f"  chosen: {policy_spec(chosen.point)}")
+        console.print(f"  chosen: read-out {chosen.readout}, {policy_spec(chosen.point)}")
         seconds["select"] = _done(console, t0)
 
     dest = Path(recipe.out) / "model.safetensors"

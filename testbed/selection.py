@@ -8,10 +8,10 @@ demo, training and test suites; selection never reads those). It maximises crash
 
 Two stages keep that affordable:
 
-1. **Stream.** One run with the ``none`` policy records P(accident) at every step of every episode. Until the
-   first warning an intervention run is the baseline step for step, so each grid point's first-warning time
-   follows exactly from the stream: its false warnings exactly, its warning lead before each baseline contact
-   exactly.
+1. **Stream.** One run with the ``none`` policy per read-out (the paper's P(accident), and any look-ahead head
+   "contact within h s" the grid names) records its probability at every step of every episode. Until the first
+   warning an intervention run is the baseline step for step, so each grid point's first-warning time follows
+   exactly from the stream: its false warnings exactly, its warning lead before each baseline contact exactly.
 2. **Closed loop.** The ``finalists`` feasible points with the longest mean lead (an unwarned crash counts 0, a
    lead is counted up to ``lead_cap_s``) are run with ``warning-aeb``; the most crashes avoided wins, then fewer
    false warnings, then the longer mean lead, then the grid order (a higher threshold first).
@@ -34,6 +34,8 @@ from testbed.results import file_stem, read_episode_csv
 class SelectionGrid:
     """The operating points to try and the rule that picks one.
 
+    :param readouts: which of the checkpoint's probabilities the warnings may read
+        (:data:`model.dual_branch.READOUTS`)
     :param thresholds: probability thresholds
     :param debounce: (k, n) pairs: k warning frames among the last n
     :param hold_s: latch times [s]
@@ -48,6 +50,7 @@ class SelectionGrid:
     max_false_warnings: int = 1
     finalists: int = 3
     lead_cap_s: float = 3.0
+    readouts: tuple[str, ...] = ("accident",)
 
     def points(self) -> list[OperatingPoint]:
         return [OperatingPoint(t, k, n, h) for t, (k, n), h in
@@ -113,15 +116,17 @@ def policy_spec(point: OperatingPoint, policy: str = "warning-aeb") -> str:
 
 @dataclass
 class Selection:
-    """The chosen point and the evidence: every grid point's stage-1 numbers, the finalists' closed-loop ones."""
+    """The chosen point and read-out, and the evidence: every grid point's stage-1 numbers, the finalists'
+    closed-loop ones."""
 
     point: OperatingPoint
+    readout: str = "accident"
     grid: list[dict] = field(default_factory=list)
     finalists: list[dict] = field(default_factory=list)
     suites: list[str] = field(default_factory=list)
 
     def to_dict(self) -> dict:
-        return {"operating_point": asdict(self.point), "grid": self.grid, "finalists": self.finalists,
+        return {"operating_point": asdict(self.point), "readout": self.readout, "grid": self.grid, "finalists": self.finalists,
                 "suites": self.suites, "rule": "max avoided s.t. false warnings <= max_false_warnings on the "
                                                "validation campaign; then fewer false warnings, longer lead"}
 
@@ -133,14 +138,15 @@ def select_operating_point(checkpoint: str | Path, suite_paths: Sequence[str], o
     from testbed.runner import RunConfig, run_suites
 
     suites = load_suites(list(suite_paths))
-    spec = f"model:{checkpoint}"
     cache = Path(out) / "baselines"  # every run of the campaign shares its baselines
-    stream_out = Path(out) / "stream"
-    results = run_suites(suites, RunConfig(policy="none", anticipator=spec, cache_dir=cache), stream_out, workers=workers)
-    streams = read_streams(results, stream_out)
     rows = []
-    for point in grid.points():
-        rows.append({**asdict(point), **stream_score(streams, point, grid.lead_cap_s)})
+    for readout in grid.readouts:
+        stream_out = Path(out) / ("stream" if readout == "accident" else f"stream-{readout}")
+        results = run_suites(suites, RunConfig(policy="none", anticipator=anticipator_spec(checkpoint, readout),
+                                               cache_dir=cache), stream_out, workers=workers)
+        streams = read_streams(results, stream_out)
+        for point in grid.points():
+            rows.append({"readout": readout, **asdict(point), **stream_score(streams, point, grid.lead_cap_s)})
     feasible = [r for r in rows if r["false_warnings"] <= grid.max_false_warnings]
     if not feasible:  # nothing quiet enough: the quietest points go to the closed loop
         least = min(r["false_warnings"] for r in rows)
@@ -149,21 +155,26 @@ def select_operating_point(checkpoint: str | Path, suite_paths: Sequence[str], o
     finalists = []
     for i, row in enumerate(ranked):
         point = OperatingPoint(row["threshold"], row["k"], row["n"], row["hold_s"])
+        spec = anticipator_spec(checkpoint, row["readout"])
         res = run_suites(suites, RunConfig(policy=policy_spec(point), anticipator=spec, cache_dir=cache),
-                         Path(out) / f"final{i}",
-                         workers=workers)
+                         Path(out) / f"final{i}", workers=workers)
         s = res["summary"]["overall"]
-        finalists.append({**asdict(point), "avoided": s["avoided"], "baseline_collisions": s["baseline_collisions"],
+        finalists.append({"readout": row["readout"], **asdict(point), "avoided": s["avoided"], "baseline_collisions": s["baseline_collisions"],
                           "false_warnings": s["false_warnings"], "baseline_safe": s["baseline_safe"],
                           "warning_lead_mean_s": (s.get("warning_lead_s") or {}).get("mean"),
                           "stream_mean_lead_s": row["mean_lead_s"]})
         if console is not None:
-            console.print(f"  finalist {policy_spec(point)}: avoided {s['avoided']}/{s['baseline_collisions']}, "
+            console.print(f"  finalist {spec} {policy_spec(point)}: avoided {s['avoided']}/{s['baseline_collisions']}, "
                           f"false warnings {s['false_warnings']}/{s['baseline_safe']}")
     best = max(finalists, key=lambda f: (f["avoided"], -f["false_warnings"], _num(f["warning_lead_mean_s"]),
                                          -finalists.index(f)))
-    return Selection(OperatingPoint(best["threshold"], best["k"], best["n"], best["hold_s"]), rows, finalists,
-                     [str(p) for p in suite_paths])
+    return Selection(OperatingPoint(best["threshold"], best["k"], best["n"], best["hold_s"]), best["readout"], rows,
+                     finalists, [str(p) for p in suite_paths])
+
+
+def anticipator_spec(checkpoint: str | Path, readout: str = "accident") -> str:
+    """``model:<checkpoint>`` reading ``readout`` (the stored read-out's spelling left out for P(accident))."""
+    return f"model:{checkpoint}" + ("" if readout == "accident" else f",readout={readout}")
 
 
 def _num(value: float | None) -> float:

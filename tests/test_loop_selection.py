@@ -58,3 +58,52 @@ def test_recipes_select_on_the_validation_suites_only(recipe):
         assert Path(suite).parts[:2] == ("scenarios", "val"), suite
     used = {s for block in r.data.splits.values() for s in block.suites}
     assert not any("demo" in s or Path(s).parts[:2] == ("scenarios", "val") for s in used)
+
+
+def test_selection_streams_each_readout_and_keeps_the_chosen_one(tmp_path):
+    """Stage 1 scores every grid point on each read-out's own stream; the winner's read-out comes back with its
+    point, and the finalists ran with that read-out."""
+    import torch
+    import yaml
+
+    from model.checkpoint import save_checkpoint
+    from model.dual_branch import DualBranchConfig, DualBranchModel
+    from model.objects import SENSOR_DIM
+    from testbed.selection import anticipator_spec, select_operating_point
+
+    torch.manual_seed(0)
+    cfg = DualBranchConfig(input_dim=0, hidden_dim=16, num_heads=2, window=4, text_dim=8, object_dim=SENSOR_DIM,
+                           aux_dim=3)
+    path = save_checkpoint(tmp_path / "m", DualBranchModel(cfg, torch.randn(2, 8)).eval(),
+                           {"encoder": {"name": None, "dim": 0}, "fps": 20, "text_bank": {"hash": "h"},
+                            "objects": {"kind": "sensor", "dim": SENSOR_DIM, "slots": 19}})
+    suite = tmp_path / "val.yaml"
+    suite.write_text(yaml.safe_dump({
+        "suite": "val-tiny",
+        "defaults": {"duration_s": 4, "road": {"kind": "highway", "lanes": 3}, "ego": {"lane": 1, "speed_kmh": 54}},
+        "scenarios": [
+            {"id": "hit", "family": "ccrs", "expect": {"baseline": "collision"},
+             "actors": [{"id": "t", "lane": 1, "gap_m": 45, "speed_kmh": 0}]},
+            {"id": "pass", "family": "false-alarm", "expect": {"baseline": "safe"},
+             "actors": [{"id": "t", "lane": 2, "gap_m": 30, "speed_kmh": 0}]}]}))
+    grid = SelectionGrid(thresholds=(0.3, 0.6), debounce=((1, 1),), hold_s=(0.0,), finalists=2,
+                         readouts=("accident", "within_1s"))
+    chosen = select_operating_point(path, [str(suite)], tmp_path / "sel", grid)
+    assert [r["readout"] for r in chosen.grid] == ["accident"] * 2 + ["within_1s"] * 2
+    assert {r["crashes"] for r in chosen.grid} == {1}
+    assert chosen.readout in grid.readouts and chosen.to_dict()["readout"] == chosen.readout
+    best = max(chosen.finalists, key=lambda f: f["avoided"])
+    assert best["avoided"] == max(f["avoided"] for f in chosen.finalists)
+    assert (tmp_path / "sel" / "stream").is_dir() and (tmp_path / "sel" / "stream-within_1s").is_dir()
+    assert anticipator_spec(path, "within_1s") == f"model:{path},readout=within_1s"
+    assert anticipator_spec(path) == f"model:{path}"
+
+
+def test_recipe_refuses_an_unknown_readout(tmp_path):
+    from envs.errors import InputError
+
+    text = (ROOT / "model" / "recipes" / "objects.yaml").read_text()
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(text.replace("readouts: [accident,", "readouts: [soon,"))
+    with pytest.raises(InputError, match=r"select\.readouts\.0"):
+        load_recipe(bad)

@@ -2,6 +2,7 @@
 
 import math
 
+import numpy as np
 import pytest
 import torch
 
@@ -168,6 +169,23 @@ def test_object_model_streaming_equals_batch(input_dim):
         assert torch.allclose(sims, batch.similarities[0, t], atol=1e-5)
     with pytest.raises(ValueError, match="object slots"):
         model(x, None)
+
+
+def test_look_ahead_readouts_stream_as_in_batch():
+    """Each "contact within h s" read-out after a step is σ of the auxiliary head on the batch pass's frame."""
+    from model.dual_branch import AUX_HORIZONS_S, READOUTS
+
+    model = object_model(0, aux_dim=len(AUX_HORIZONS_S))
+    obj = slots(1, 14, 19, 3)
+    with torch.no_grad():
+        aux = torch.sigmoid(model(None, obj).aux[0])
+    model.reset()
+    for t in range(obj.shape[1]):
+        model.step(None, obj[0, t])
+        got = [model.readout_probability(r) for r in READOUTS[1:]]
+        np.testing.assert_allclose(got, aux[t].numpy(), atol=1e-5)
+    with pytest.raises(ValueError, match="auxiliary"):
+        object_model(0).readout_probability("within_2s")
 
 
 def test_objects_only_model_has_no_frame_projection():

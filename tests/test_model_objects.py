@@ -17,7 +17,8 @@ from envs.camera import Dashcam  # noqa: E402
 from envs.camera.detector import CLASSES, Detector  # noqa: E402
 from envs.suite import parse_suite  # noqa: E402
 from model.objects import (CROP_PX, GEOMETRY_DIM, GEOMETRY_FIELDS, SENSOR_DIM, SPANS, BoxTracks,  # noqa: E402
-                           clip_geometry, crop_objects, object_features, pad_slots, sensor_features)
+                           clip_geometry, crop_objects, object_features, pad_slots, sensor_features,
+                           with_ego)
 from testbed.clips import rollout  # noqa: E402
 
 torch.set_num_threads(1)  # per-crop tiny convolutions: threads only add contention
@@ -161,6 +162,20 @@ def test_sensor_slots_scale_the_readings_by_hand():
     assert not rows[1].any()
 
 
+def test_ego_columns_join_filled_slots_only_by_hand():
+    slots = np.zeros((2, 3, 4), np.float32)  # T=2 frames, K=3 slots
+    slots[0, 0, 0] = slots[1, :2, 0] = 1.0
+    ego = np.array([(15.0, -2.5), (12.0, 0.0)], np.float32)  # speed [m/s], acceleration [m/s²]
+    out = with_ego(slots, ego)
+    assert out.shape == (2, 3, 6)
+    np.testing.assert_array_equal(out[..., :4], slots)
+    np.testing.assert_allclose(out[0, 0, 4:], (0.5, -0.5))  # 15/30, -2.5/5
+    np.testing.assert_allclose(out[1, :2, 4:], [(0.4, 0.0)] * 2)
+    assert not out[0, 1:, 4:].any() and not out[1, 2, 4:].any()
+    one = with_ego(slots[0], ego[0])  # one frame's K×F rows, as the closed loop feeds them
+    np.testing.assert_array_equal(one, out[0])
+
+
 def ccrs_suite():
     """The ego (54 km/h) closing on a stopped car 60 m ahead: contact at t = 4 s, 112×112 camera."""
     return parse_suite({
@@ -256,3 +271,39 @@ def test_decimated_closed_loop_measures_looming_per_second():
         assert looming == pytest.approx(math.log(rear(a) / rear(b)) / 1.0, rel=0.15), n
         checked += 1
     assert checked >= 5
+
+
+def test_sensor_checkpoint_with_ego_and_a_look_ahead_readout_runs_as_trained(tmp_path):
+    """A ``sensor`` checkpoint trained with the ego's state gets it appended to every filled slot, and a stored
+    look-ahead read-out is what its warnings read (an unknown one is one InputError line)."""
+    from envs.errors import InputError
+    from model.checkpoint import save_checkpoint
+    from model.dual_branch import DualBranchConfig, DualBranchModel
+    from model.learned import LearnedAnticipator
+    from model.registry import make_anticipator
+
+    torch.manual_seed(0)
+    cfg = DualBranchConfig(input_dim=0, hidden_dim=16, num_heads=2, window=4, text_dim=8,
+                           object_dim=SENSOR_DIM + 2, aux_dim=3)
+    model = DualBranchModel(cfg, torch.randn(2, 8)).eval()
+    meta = {"encoder": {"name": None, "dim": 0}, "fps": 20, "text_bank": {"hash": "h"}, "readout": "within_2s",
+            "objects": {"kind": "sensor", "ego": True, "dim": SENSOR_DIM + 2, "slots": 19}}
+    path = save_checkpoint(tmp_path / "ego", model, meta)
+    ant = LearnedAnticipator.from_checkpoint(path)
+    assert (ant.ego, ant.readout, ant.needs_frames) == (True, "within_2s", False)
+    rec = _Recorder(ant.model)
+    ant.model.step = rec
+    env, truths, ep = rollout(ccrs_suite().scenarios[0], 4)
+    env.close()
+    ant.reset(ep)
+    probs = [ant.step(None, tr) for tr in truths]
+    seen = [k for k, s in enumerate(rec.slots) if s[0, 0] > 0]
+    assert len(seen) > 20
+    for k in seen:
+        ego = truths[k].ego
+        np.testing.assert_allclose(rec.slots[k][:, -2:], [(ego.speed_ms / 30.0, ego.accel_ms2 / 5.0)] *
+                                   len(rec.slots[k]), rtol=1e-6)
+    assert probs[-1] == pytest.approx(ant.model.readout_probability("within_2s"))
+    assert make_anticipator(f"model:{path},readout=accident").readout == "accident"
+    with pytest.raises(InputError, match="unknown read-out 'within_9s'"):
+        LearnedAnticipator.from_checkpoint(path, readout="within_9s")

@@ -216,3 +216,41 @@ def test_clips_store_the_object_slots_of_the_detector(generated):
     item = get_dataset("sim", root, "train", objects="sensor")[0]
     assert item.objects.shape == (t, MAX_OBJECTS, SENSOR_DIM)
     np.testing.assert_array_equal(item.objects[..., 0], filled.astype(np.float32))
+
+
+def test_clips_store_the_egos_speed_and_the_loader_appends_it(generated):
+    from model.datasets.sim import read_clip
+    from model.objects import EGO_SCALE, SENSOR_DIM
+
+    root, _ = generated
+    path = sorted((root / "train").glob("*.npz"))[0]
+    ego = read_clip(path, ("ego",))["ego"]
+    assert ego.shape == (SPEC.frames, 2) and ego.dtype == np.float32
+    np.testing.assert_allclose(ego[:80, 0], 15.0, atol=1e-4)  # a constant 54 km/h ego, no braking
+    np.testing.assert_allclose(ego[:80, 1], 0.0, atol=1e-4)
+    item = get_dataset("sim", root, "train", objects="sensor", ego=True)[0]
+    plain = get_dataset("sim", root, "train", objects="sensor")[0]
+    assert item.objects.shape[-1] == SENSOR_DIM + 2
+    np.testing.assert_array_equal(item.objects[..., :SENSOR_DIM], plain.objects)
+    filled = plain.objects[..., 0] > 0
+    np.testing.assert_allclose(item.objects[filled][:, SENSOR_DIM:],
+                               np.broadcast_to(ego[:, None, :], (*filled.shape, 2))[filled] / EGO_SCALE)
+    assert not item.objects[~filled][:, SENSOR_DIM:].any()
+    with pytest.raises(InputError, match="needs objects"):
+        get_dataset("sim", root, "train", ego=True)
+
+
+def test_negative_clips_end_within_the_configured_span_after_the_critical_moment(tmp_path):
+    from model.datasets.sim import read_clip
+
+    for after_s in (0.0, 3.0):
+        spec = ClipSpec(fps=20, frames=100, align="dad", size=16, negative_after_s=after_s)
+        out = tmp_path / f"after{after_s:g}"
+        generate_clips([tiny_suite()], out, "train", spec, episodes=2)
+        meta = read_clip(sorted((out / "train").glob("*.npz"))[1])["meta"]
+        assert meta["family"] == "false-alarm"
+        end = meta["steps"][1]
+        lo = max(meta["critical_step"], spec.frames - 1)  # a clip is never shorter than its frames
+        assert lo <= end <= max(lo, meta["critical_step"] + int(after_s * 20))
+    with pytest.raises(InputError, match="negative_after_s"):
+        ClipSpec(negative_after_s=-1.0)

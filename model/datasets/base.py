@@ -64,11 +64,13 @@ class ClipDataset(Sequence[ClipItem]):
     :param encoder: frame encoder that produced the features (``vgg16``, ``simcnn``) or None when unknown
     :param load_objects: reads one record's T×K×F object slots (None: the dataset has no object slots)
     :param objects: what the object slots hold (e.g. ``"pixel"``, ``"sensor"``, ``"dad"``), None without them
+    :param ego: the slots end with the ego's own speed and acceleration (:func:`model.objects.with_ego`)
     """
 
     def __init__(self, kind: str, root: Path, split: str, records: list[ClipRecord],
                  load: Callable[[ClipRecord], np.ndarray], fps: float, encoder: str | None,
-                 load_objects: Callable[[ClipRecord], np.ndarray] | None = None, objects: str | None = None) -> None:
+                 load_objects: Callable[[ClipRecord], np.ndarray] | None = None, objects: str | None = None,
+                 ego: bool = False) -> None:
         if not records:
             raise InputError(f"no clips found for split {split!r}", file=str(root), field="dataset")
         self.kind = kind
@@ -80,6 +82,7 @@ class ClipDataset(Sequence[ClipItem]):
         self.encoder = encoder
         self._load_objects = load_objects
         self.objects = objects if load_objects is not None else None
+        self.ego = bool(ego) and self.objects is not None
         self._dim: int | None = None
 
     def __len__(self) -> int:

@@ -112,14 +112,18 @@ frame features (``features/<tag>/<clip>.objects.npy``); ``sensor`` — the objec
 
 
 def load_sim(path: str | Path, split: str = "train", features: str | None = "auto", objects: str | None = None,
-             **_: object) -> ClipDataset:
+             ego: bool = False, **_: object) -> ClipDataset:
     """Open split ``split`` of a generated clip folder.
 
     :param features: feature-set tag, ``"auto"`` (the only one present, else frames) or None (frames)
     :param objects: object slots, one of :data:`OBJECT_KINDS`, or None (frame features only)
+    :param ego: append the ego's own speed and acceleration (the clip's ``ego`` array, clip format 3) to every
+        filled slot (:func:`model.objects.with_ego`)
     """
     if objects not in (None, *OBJECT_KINDS):
         raise InputError(f"must be one of {', '.join(OBJECT_KINDS)} (got {objects!r})", field="objects")
+    if ego and objects is None:
+        raise InputError("the ego's speed and acceleration join the object slots: needs objects=...", field="ego")
     root = Path(path)
     folder = split_dir(root, split)
     if not folder.is_dir():
@@ -165,19 +169,23 @@ def load_sim(path: str | Path, split: str = "train", features: str | None = "aut
             return npz_array(rec.source, "frames", ndim=4)
         return _npy(rec.key, "features")
 
-    def load_objects(rec: ClipRecord) -> np.ndarray:
+    from model.objects import sensor_features, with_ego  # OpenCV and the detector: only for object slots
+
+    def slots(rec: ClipRecord) -> np.ndarray:
         if objects == "pixel":
             if rec.key is None:
                 raise InputError("pixel object slots need extracted features (testbed dataset features ...)",
                                  file=str(rec.source), field="objects")
             return _npy(rec.key.with_suffix(".objects.npy"), "object slots")
-        from model.objects import sensor_features
-
         sensor, det = npz_array(rec.source, "sensor", ndim=3), npz_array(rec.source, "det", ndim=3)
         return np.stack([sensor_features(s, d) for s, d in zip(sensor, det)])
 
+    def load_objects(rec: ClipRecord) -> np.ndarray:
+        # a format-2 clip has no 'ego' array: npz_array names the missing key and the file
+        return with_ego(slots(rec), npz_array(rec.source, "ego", ndim=2)) if ego else slots(rec)
+
     return ClipDataset("sim", root, split, records, load, fps_seen.pop(), encoder,
-                       load_objects if objects else None, objects)
+                       load_objects if objects else None, objects, ego)
 
 
 def _npy(path: Path, what: str) -> np.ndarray:

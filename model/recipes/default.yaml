@@ -2,8 +2,11 @@
 #   clips (baseline rollouts of scenarios/train/ and the held-out scenarios/test/, with the detector sensor model's
 #   boxes, crops and the object-list sensor's readings) → simcnn pretrained on per-frame ground truth → crop encoder
 #   pretrained on per-object lamps → frozen frame + object features → Dual-Branch training (frame features, object
-#   slots pooled by attention, MiniLM text branch, auxiliary look-ahead heads) → test metrics → the operating point
-#   chosen closed-loop on scenarios/val/.
+#   slots pooled by attention, the ego's own speed and acceleration in every slot, MiniLM text branch, auxiliary
+#   look-ahead heads "contact within 1/2/3 s") → test metrics → the read-out (P(accident) or a look-ahead head) and
+#   the operating point chosen closed-loop on scenarios/val/.
+# Negative clips end up to 3 s after their most critical moment, so the model also sees what follows a near miss
+# (a stopped queue, a cleared junction), as it does in the closed loop; scenarios/train/near-miss.yaml holds them.
 # The checkpoint's metadata records this recipe's SHA-256 (of its validated content; comments do not count) and the
 # data config's. Work files (clips, features, the raw checkpoint) go to data.root, which git ignores.
 format: testbed-recipe/1
@@ -12,9 +15,9 @@ description: Object-level Dual-Branch (detector boxes + crops + frame features),
 inputs: pixel
 data:
   root: out/recipe-data
-  clips: {fps: 20, frames: 100, align: dad, size: 112}
+  clips: {fps: 20, frames: 100, align: dad, size: 112, negative_after_s: 3.0}
   splits:
-    train: {suites: [scenarios/train/], episodes: 900, seed: 0}
+    train: {suites: [scenarios/train/], episodes: 1000, seed: 0}
     test: {suites: [scenarios/test/], episodes: 300, seed: 500000}
 pretrain:
   frames_per_clip: 16
@@ -38,11 +41,13 @@ train:
   window: 50
   aux_weight: 1.0
   select_by: tta_at_far
+ego: true
 select:
   suites: [scenarios/val/]
   thresholds: [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.85, 0.9, 0.95, 0.98]
   debounce: [[1, 1], [2, 3], [3, 5]]
   hold_s: [0.0, 1.0]
   max_false_warnings: 1
+  readouts: [accident, within_1s, within_2s, within_3s]
 out: model/checkpoints/default
 threads: 2

@@ -1,17 +1,18 @@
 # The recipe of the `objects` reference shipped in model/checkpoints/objects/ — `make model` runs it after
 # default.yaml, on the same clips: per detected object (the detector sensor model's boxes) the object-list sensor's
-# noisy range, range rate, lateral offset, lateral speed and brake/indicator flags — never TTC, never the future —
-# through the same temporal model, losses, text branch and closed-loop choice of the operating point. It tells how
-# much of the pixel model's gap to a TTC rule is perception and how much anticipation.
+# noisy range, range rate, lateral offset, lateral speed and brake/indicator flags, plus the ego's own speed and
+# acceleration — never TTC, never the future — through the same temporal model, losses, text branch and closed-loop
+# choice of the read-out and operating point. It tells how much of the pixel model's gap to a TTC rule is
+# perception and how much anticipation.
 format: testbed-recipe/1
 name: objects
 description: The perception-free reference — the same temporal model on the object-list sensor's noisy range, range rate, lateral offset, lateral speed and lamp flags per detected object.
 inputs: sensor
 data:
   root: out/recipe-data
-  clips: {fps: 20, frames: 100, align: dad, size: 112}
+  clips: {fps: 20, frames: 100, align: dad, size: 112, negative_after_s: 3.0}
   splits:
-    train: {suites: [scenarios/train/], episodes: 900, seed: 0}
+    train: {suites: [scenarios/train/], episodes: 1000, seed: 0}
     test: {suites: [scenarios/test/], episodes: 300, seed: 500000}
 pretrain:
   frames_per_clip: 16
@@ -35,11 +36,13 @@ train:
   window: 50
   aux_weight: 1.0
   select_by: tta_at_far
+ego: true
 select:
   suites: [scenarios/val/]
   thresholds: [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.85, 0.9, 0.95, 0.98]
   debounce: [[1, 1], [2, 3], [3, 5]]
   hold_s: [0.0, 1.0]
   max_false_warnings: 1
+  readouts: [accident, within_1s, within_2s, within_3s]
 out: model/checkpoints/objects
 threads: 2

@@ -40,6 +40,9 @@ def generate_cmd(
     frames: int = typer.Option(100, "--frames", help="Frames per clip."),
     align: str = typer.Option("dad", "--align", help="dad: contact at frame 90 of 100; ccd: contact in the last 2 s."),
     size: int = typer.Option(112, "--size", help="Stored frame size [px] (the simcnn input)."),
+    negative_after_s: float = typer.Option(1.0, "--negative-after-s",
+                                           help="A negative clip ends 0..this many seconds after its most critical "
+                                                "moment [s]."),
     seed: int = typer.Option(0, "--seed", help="Offset of every episode seed (use another one for held-out splits)."),
     workers: int = typer.Option(1, "--workers", "-j", help="Processes (clips identical for any number)."),
 ) -> None:
@@ -55,7 +58,7 @@ def generate_cmd(
     from envs.suite import load_suites
     from testbed.clips import ClipSpec, generate_clips, plan_clips
 
-    spec = ClipSpec(fps=fps, frames=frames, align=align, size=size)
+    spec = ClipSpec(fps=fps, frames=frames, align=align, size=size, negative_after_s=negative_after_s)
     suites = load_suites([str(p) for p in suite])
     total = len(plan_clips(suites, episodes, seed))
     console = Console(stderr=True)
