@@ -27,7 +27,7 @@ test: venv
 bench: venv
 	$(BIN)/python bench/run_all.py
 
-# Both shipped checkpoints from their recipes (they share the clips under out/recipe-data).
+# Both shipped checkpoints from their recipes (their clips: out/recipe-data-pixel and out/recipe-data).
 model: venv
 	$(BIN)/testbed build-model --recipe model/recipes/default.yaml --workers 2
 	$(BIN)/testbed build-model --recipe model/recipes/objects.yaml --workers 2

@@ -2,22 +2,26 @@
 #   clips (baseline rollouts of scenarios/train/ and the held-out scenarios/test/, with the detector sensor model's
 #   boxes, crops and the object-list sensor's readings) → simcnn pretrained on per-frame ground truth → crop encoder
 #   pretrained on per-object lamps → frozen frame + object features → Dual-Branch training (frame features, object
-#   slots pooled by attention, the ego's own speed and acceleration in every slot, MiniLM text branch, auxiliary
-#   look-ahead heads "contact within 1/2/3 s") → test metrics → the read-out (P(accident) or a look-ahead head) and
-#   the operating point chosen closed-loop on scenarios/val/.
-# Negative clips end up to 3 s after their most critical moment, so the model also sees what follows a near miss
-# (a stopped queue, a cleared junction), as it does in the closed loop; scenarios/train/near-miss.yaml holds them.
+#   slots pooled by attention, MiniLM text branch, auxiliary look-ahead heads) → test metrics → the operating point
+#   chosen closed-loop on scenarios/val/.
 # The checkpoint's metadata records this recipe's SHA-256 (of its validated content; comments do not count) and the
 # data config's. Work files (clips, features, the raw checkpoint) go to data.root, which git ignores.
+# This is the first design's recipe, kept as it built the shipped pixel checkpoint: its training split names the five
+# training suites it was built from (scenarios/train/ has since gained near-miss.yaml, which only the objects recipe
+# reads), and its clips have their own work folder, since the objects recipe now cuts its clips differently.
 format: testbed-recipe/1
 name: default
 description: Object-level Dual-Branch (detector boxes + crops + frame features), text branch on MiniLM.
 inputs: pixel
 data:
-  root: out/recipe-data
-  clips: {fps: 20, frames: 100, align: dad, size: 112, negative_after_s: 3.0}
+  root: out/recipe-data-pixel
+  clips: {fps: 20, frames: 100, align: dad, size: 112}
   splits:
-    train: {suites: [scenarios/train/], episodes: 1000, seed: 0}
+    train:
+      suites: [scenarios/train/ccr.yaml, scenarios/train/ccrb.yaml, scenarios/train/crossing.yaml,
+               scenarios/train/cut.yaml, scenarios/train/lookalike.yaml]
+      episodes: 900
+      seed: 0
     test: {suites: [scenarios/test/], episodes: 300, seed: 500000}
 pretrain:
   frames_per_clip: 16
@@ -41,13 +45,11 @@ train:
   window: 50
   aux_weight: 1.0
   select_by: tta_at_far
-ego: true
 select:
   suites: [scenarios/val/]
   thresholds: [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.85, 0.9, 0.95, 0.98]
   debounce: [[1, 1], [2, 3], [3, 5]]
   hold_s: [0.0, 1.0]
   max_false_warnings: 1
-  readouts: [accident, within_1s, within_2s, within_3s]
 out: model/checkpoints/default
 threads: 2
