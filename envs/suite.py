@@ -86,8 +86,9 @@ class Suite:
 # ------------------------------------------------------------------------------------------------ loading
 
 
-def load_suites(paths: Iterable[str | Path]) -> list[Suite]:
-    """Load suite files; a directory contributes its ``*.yaml`` / ``*.yml`` files in name order."""
+def load_suites(paths: Iterable[str | Path], ego: str | None = None) -> list[Suite]:
+    """Load suite files; a directory contributes its ``*.yaml`` / ``*.yml`` files in name order. A ``*.xosc``
+    file named explicitly is read as OpenSCENARIO (:mod:`envs.openscenario`; ``ego`` names its ego entity)."""
     files: list[Path] = []
     for p in paths:
         path = Path(p)
@@ -98,7 +99,7 @@ def load_suites(paths: Iterable[str | Path]) -> list[Suite]:
             files.extend(found)
         else:
             files.append(path)
-    suites = [load_suite(f) for f in files]
+    suites = [load_suite(f, ego) for f in files]
     seen: dict[str, Path] = {}
     for s in suites:
         if s.suite in seen:
@@ -107,10 +108,15 @@ def load_suites(paths: Iterable[str | Path]) -> list[Suite]:
     return suites
 
 
-def load_suite(path: str | Path) -> Suite:
-    """Load, expand and validate one suite file."""
+def load_suite(path: str | Path, ego: str | None = None) -> Suite:
+    """Load, expand and validate one suite file: YAML, or OpenSCENARIO for ``*.xosc`` (``ego``: the name of
+    its ego entity, default ``Ego`` in any case)."""
     path = Path(path)
     fname = str(path)
+    if path.suffix.lower() == ".xosc":
+        from envs.openscenario import load_openscenario
+
+        return load_openscenario(path, ego)
     try:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:

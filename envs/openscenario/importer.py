@@ -1,0 +1,1219 @@
+"""OpenSCENARIO 1.x → our scenario format: one file (or a distribution over one) → suite data.
+
+:func:`import_suite_data` returns the same mapping a YAML suite file holds (``suite``, ``description``,
+``scenarios``), which :func:`envs.suite.parse_suite` validates into :class:`envs.scenario.Scenario` s; so an
+imported file and the YAML written from it (``testbed scenarios import``) are the same scenarios, hash for hash.
+
+What maps (everything else is one ``FILE: element/path (line N): reason`` error, never a silently different
+scenario):
+
+* Entities: the ego is the entity named ``Ego`` (any case) or the one ``ego=`` names; vehicles of category car
+  and van are our ``car``, truck, bus and trailers ``truck``, motorbike ``motorcycle``, a ``MiscObject`` an
+  ``obstacle``. Our bodies keep our dimensions for their type; the file's bounding boxes (reference point,
+  length) set the bumper-to-bumper gaps, so gaps and conflict timing are the file's.
+* Init: ``TeleportAction`` to a ``LanePosition``, ``RelativeLanePosition``, ``RoadPosition``,
+  ``RelativeRoadPosition``, ``RelativeObjectPosition`` or ``WorldPosition`` on the straight road
+  (:mod:`envs.openscenario.opendrive`); a step ``SpeedAction``; an ``EnvironmentAction`` → ``conditions``.
+* Storyboard: actor ``SpeedAction`` (linear, by rate, time or distance) → ``brake`` / ``accelerate``;
+  ``LongitudinalDistanceAction`` (not continuous, at the start) → the actor's start gap; ``LaneChangeAction`` →
+  ``change_lane``; ``LightStateAction`` on indicators or warning lights → ``signal``; ``VariableAction`` s feed
+  ``VariableCondition`` s. Start triggers: ``SimulationTimeCondition``, ``StoryboardElementStateCondition`` on an
+  element whose time is known, ``ParameterCondition``, ``VariableCondition``, ``TraveledDistanceCondition`` of
+  an actor, ``RelativeDistanceCondition`` (freespace, longitudinal) and ``TimeToCollisionCondition`` between the
+  ego and the actor, the ego's ``SpeedCondition`` — at most one condition that depends on the run per event.
+* Stop trigger: a ``SimulationTimeCondition`` gives ``duration_s``; the end-of-test conditions of Euro NCAP files
+  (collision, ego standstill, ego slower than a speed or than the target, ego past the target) end our episodes
+  too (contact, standstill) or come after everything scored. Without a time, ``duration_s`` is the time the ego
+  would take to reach the nearest actor ahead without braking, plus :data:`DURATION_MARGIN_S` (at least
+  :data:`MIN_DURATION_S`), or the last event plus :data:`DURATION_MARGIN_S` when nothing is ahead.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from envs.errors import InputError
+from envs.openscenario.distribution import Distribution, read_distribution
+from envs.openscenario.expr import Value
+from envs.openscenario.ncap import classify, find_test
+from envs.openscenario.opendrive import StraightRoad, load_road
+from envs.openscenario.params import Catalogs, Resolver, Scope, attr_value, coerce_like, compare, declare, fail, typed
+from envs.openscenario.xmlsafe import Node, parse_xml
+
+KMH_PER_MS = 3.6
+DURATION_MARGIN_S = 2.0
+"""Time added after the predicted contact (or the last event) when the stop trigger gives no time [s]."""
+MIN_DURATION_S = 5.0
+"""Shortest duration the importer gives a scenario without a time in its stop trigger [s]."""
+MAX_DURATION_S = 600.0
+"""Longest episode of our format [s]."""
+VEHICLE_TYPES = {"car": "car", "van": "car", "truck": "truck", "bus": "truck", "trailer": "truck",
+                 "semitrailer": "truck", "motorbike": "motorcycle"}
+"""OpenSCENARIO vehicle categories → our actor types (bicycles and pedestrians wait for VRU actors)."""
+_ID_CHARS = re.compile(r"[^A-Za-z0-9_.\-]")
+
+
+# --------------------------------------------------------------------------------------------- entry points
+
+
+def is_distribution(root: Node) -> bool:
+    """Whether a parsed OpenSCENARIO file is a ``ParameterValueDistribution``."""
+    return root.child("ParameterValueDistribution") is not None
+
+
+def import_suite_data(path: Path, ego: str | None = None) -> dict:
+    """The suite data (as a YAML suite file holds it) of an OpenSCENARIO scenario or distribution file."""
+    root = _read(path)
+    suite_id = _safe_id(path.stem)[:100] or "openscenario"
+    if is_distribution(root):
+        dist = read_distribution(root.child("ParameterValueDistribution"), path.parent)
+        scenario_root = _read(dist.scenario_file)
+        entries = [_scenario_entry(scenario_root, dist.scenario_file, ego, values, _set_id(path, dist, values))
+                   for values in dist.sets]
+        description = f"Imported from {path.name}: {len(entries)} parameter sets of {dist.scenario_file.name}"
+    else:
+        entries = [_scenario_entry(root, path, ego, {}, suite_id)]
+        description = f"Imported from {path.name}"
+    return {"suite": suite_id, "description": description, "scenarios": entries}
+
+
+def _read(path: Path) -> Node:
+    root = parse_xml(path, "OpenSCENARIO")
+    if root.tag != "OpenSCENARIO":
+        raise InputError(f"not an OpenSCENARIO file (root element {root.tag!r})", file=str(path))
+    if root.child("Catalog") is not None:
+        raise InputError("a catalog file, not a scenario: catalogs are read through a scenario's CatalogLocations",
+                         file=str(path))
+    return root
+
+
+def _safe_id(text: str) -> str:
+    return _ID_CHARS.sub("_", text).strip("._-")
+
+
+def _set_id(path: Path, dist: Distribution, values: dict[str, str]) -> str:
+    """A parameter set's scenario id: ``NAMEVALUE`` of every varying parameter, or the file's stem."""
+    parts = [f"{name}{values[name]}" for name in dist.varying]
+    return _safe_id("-".join(parts))[:200] or _safe_id(path.stem)[:200]
+
+
+# ----------------------------------------------------------------------------------------------- model
+
+
+@dataclass(frozen=True)
+class Body:
+    """An entity as the importer needs it: our type and the file's bounding box.
+
+    :param center_x_m: x of the bounding box centre relative to the entity's reference point [m]
+    """
+
+    name: str
+    type: str
+    length_m: float
+    width_m: float
+    center_x_m: float
+    center_y_m: float
+
+
+@dataclass
+class Place:
+    """Where an entity starts: road lane id, reference point s and t [m], speed [m/s]."""
+
+    lane_id: int
+    s_m: float
+    t_m: float
+    speed_ms: float = 0.0
+
+
+@dataclass(frozen=True)
+class Cond:
+    """A condition (or trigger) reduced to what our format can express.
+
+    ``kind``: ``static`` (``value``: bool, decided by parameters), ``time`` (``value``: the simulation time [s] it
+    fires at), ``run`` (``value``: a tuple naming a condition on the run: ``("gap", a, b, m)``,
+    ``("ttc", a, b, s)``, ``("ego_speed_below", m/s)``) or ``end`` (an end-of-test condition: stop triggers only).
+    """
+
+    kind: str
+    value: Any = None
+
+
+NEVER, ALWAYS = Cond("static", False), Cond("static", True)
+
+
+@dataclass
+class Element:
+    """A storyboard element (story, act, maneuverGroup, maneuver, event, action) and its parent."""
+
+    type: str
+    node: Node
+    path: str
+    parent: Element | None = None
+    actors: tuple[str, ...] = ()
+    children: list[Element] = field(default_factory=list)
+
+
+# ------------------------------------------------------------------------------------------------ scenario
+
+
+def _scenario_entry(root: Node, path: Path, ego: str | None, overrides: dict[str, str], sid: str) -> dict:
+    """One scenario entry of the suite data."""
+    fname = str(path)
+    top = declare(root.child("ParameterDeclarations"), Scope(), "OpenSCENARIO/ParameterDeclarations", overrides,
+                  "the distribution's value")
+    catalogs = Catalogs.from_locations(root.child("CatalogLocations"), top, path.parent, "OpenSCENARIO/CatalogLocations")
+    resolver = Resolver(catalogs, top)
+    body = [c for c in root.children if c.tag not in ("ParameterDeclarations", "CatalogLocations", "FileHeader")]
+    resolved = [resolver.tree(c, top, f"OpenSCENARIO/{c.label}") for c in body]
+    doc = {c.tag: c for c in resolved}
+    for tag in ("RoadNetwork", "Entities", "Storyboard"):
+        if tag not in doc:
+            raise InputError(f"an OpenSCENARIO scenario needs {tag}", file=fname, field="OpenSCENARIO")
+    road = _road(doc["RoadNetwork"], path)
+    header = root.child("FileHeader")
+    builder = _Builder(fname, road, top, doc["Entities"], doc["Storyboard"], ego,
+                       root.child("VariableDeclarations"))
+    entry = builder.build()
+    params = {name: _plain(top.values[name]) for name in overrides}
+    header_text = str(header.attrs.get("description", "")) if header is not None else ""
+    test = find_test([str(v) for v in top.values.values() if isinstance(v, str)] + [path.stem, header_text])
+    ncap = classify(test, "2026" in header_text or "2026" in path.name)
+    entry = {"id": sid, "family": ncap[1] if ncap else "custom", **entry}
+    entry["description"] = _describe(ncap[0] if ncap else None, entry, path, builder.notes)
+    entry["params"] = params
+    entry["expect"] = {"baseline": "collision", **({"ncap": {"kpi": ncap[2]}} if ncap else {})}
+    return entry
+
+
+def _road(network: Node, path: Path) -> StraightRoad:
+    logic = network.child("LogicFile")
+    p = "OpenSCENARIO/RoadNetwork/LogicFile"
+    if logic is None or not logic.attrs.get("filepath"):
+        raise fail(network, p, "needs a LogicFile naming the OpenDRIVE road (our roads are built from it)")
+    file = Path(str(logic.attrs["filepath"]))
+    return load_road(file if file.is_absolute() else path.parent / file)
+
+
+def _describe(label: str | None, entry: dict, path: Path, notes: list[str]) -> str:
+    """A short description: the Euro NCAP test and its values, the source file, any mapping notes."""
+    parts = []
+    if label:
+        ego = entry["ego"]["speed_kmh"]
+        bits = [f"ego {ego:g} km/h"]
+        for a in entry["actors"][:1]:
+            bits.append(f"{a['id']} {a['speed_kmh']:g} km/h")
+            if a.get("gap_m") is not None:
+                bits.append(f"gap {a['gap_m']:g} m")
+            for ev in a.get("events", []):
+                if "brake" in ev["do"]:
+                    bits.append(f"{ev['do']['brake']['decel_ms2']:g} m/s2")
+            if a.get("lateral_m"):
+                bits.append(f"lateral {a['lateral_m']:+g} m")
+        parts.append(f"Euro NCAP {label}: {', '.join(bits)}.")
+    parts.append(f"Imported from {path.name}.")
+    parts.extend(notes)
+    return " ".join(parts)
+
+
+def _plain(v: Value) -> Value:
+    if isinstance(v, float) and v.is_integer() and abs(v) < 1e15:
+        return int(v)
+    return v
+
+
+def _r(x: float, nd: int = 6) -> float:
+    """A number rounded for the scenario (6 decimals: µm, µs), without negative zero."""
+    return round(x, nd) + 0.0
+
+
+class _Builder:
+    """Maps one resolved scenario onto a scenario entry (see the module docs)."""
+
+    def __init__(self, fname: str, road: StraightRoad, scope: Scope, entities: Node, storyboard: Node,
+                 ego: str | None, variables: Node | None) -> None:
+        self.fname, self.road, self.scope = fname, road, scope
+        self.storyboard = storyboard
+        self.notes: list[str] = []
+        self.bodies = self._bodies(entities)
+        self.ego = self._ego_name(entities, ego)
+        self.ids = self._actor_ids()
+        self.variables = self._variables(variables)
+        self.elements: dict[tuple[str, str], Element] = {}
+        self.events: list[Element] = []
+        self._starts: dict[int, Cond] = {}
+        self._ends: dict[int, float] = {}
+        self._busy: set[int] = set()
+        self.places: dict[str, Place] = {}
+        self.conditions: dict[str, str] = {}
+        self._index_storyboard()
+        self.setters = self._setters()
+
+    # ---------------------------------------------------------------------------------------- entities
+
+    def _bodies(self, entities: Node) -> dict[str, Body]:
+        bodies: dict[str, Body] = {}
+        for k, obj in enumerate(entities.children):
+            p = f"OpenSCENARIO/Entities/{obj.label}"
+            if obj.tag == "EntitySelection":
+                raise fail(obj, p, "entity selections are not supported")
+            name = str(obj.attrs.get("name", ""))
+            if not name or not obj.children:
+                raise fail(obj, p, "a ScenarioObject needs a name and an object")
+            bodies[name] = self._body(name, obj.children[0], f"{p}/{obj.children[0].tag}")
+        if not bodies:
+            raise fail(entities, "OpenSCENARIO/Entities", "no entities")
+        return bodies
+
+    def _body(self, name: str, obj: Node, p: str) -> Body:
+        if obj.tag == "Vehicle":
+            category = str(obj.attrs.get("vehicleCategory", "car"))
+            if category not in VEHICLE_TYPES:
+                raise fail(obj, p, f"vehicleCategory {category!r} needs the VRU actors (pedestrians, cyclists), "
+                                   "which the testbed does not have yet")
+            kind = VEHICLE_TYPES[category]
+        elif obj.tag == "MiscObject":
+            kind = "obstacle"
+        elif obj.tag == "Pedestrian":
+            raise fail(obj, p, "pedestrians need the VRU actors, which the testbed does not have yet")
+        else:
+            raise fail(obj, p, f"{obj.tag} entities are not supported (Vehicle, MiscObject)")
+        box = obj.child("BoundingBox")
+        if box is None or box.child("Dimensions") is None:
+            raise fail(obj, f"{p}/BoundingBox", "needs a BoundingBox with Dimensions")
+        dims, center = box.child("Dimensions"), box.child("Center")
+        num = self._num
+        return Body(name, kind, num(dims, "length", p), num(dims, "width", p),
+                    num(center, "x", p) if center is not None else 0.0,
+                    num(center, "y", p) if center is not None else 0.0)
+
+    def _ego_name(self, entities: Node, ego: str | None) -> str:
+        names = list(self.bodies)
+        wanted = [n for n in names if n == ego] if ego else [n for n in names if n.lower() == "ego"]
+        if len(wanted) != 1:
+            how = f"named {ego!r} (--ego)" if ego else "named Ego (any case); pass --ego NAME"
+            raise fail(entities, "OpenSCENARIO/Entities", f"no single entity {how} (entities: {', '.join(names)})")
+        if self.bodies[wanted[0]].type not in ("car", "truck"):
+            raise fail(entities, "OpenSCENARIO/Entities", f"the ego {wanted[0]!r} must be a car or a truck")
+        return wanted[0]
+
+    def _actor_ids(self) -> dict[str, str]:
+        ids: dict[str, str] = {self.ego: "ego"}
+        for name in self.bodies:
+            if name == self.ego:
+                continue
+            aid = _safe_id(name)[:64] or "actor"
+            if aid.lower() == "ego" or aid in ids.values():
+                aid = f"{aid}_{len(ids)}"
+            ids[name] = aid
+        return ids
+
+    def _variables(self, decls: Node | None) -> dict[str, Value]:
+        out: dict[str, Value] = {}
+        for d in decls.all("VariableDeclaration") if decls is not None else []:
+            p = f"OpenSCENARIO/VariableDeclarations/VariableDeclaration[{d.attrs.get('name', '')}]"
+            out[d.attrs.get("name", "")] = typed(attr_value(d.attrs.get("value", ""), self.scope, d, p),
+                                                 d.attrs.get("variableType", "double"), d, p)
+        return out
+
+    # ------------------------------------------------------------------------------------------ values
+
+    def _num(self, node: Node, attr: str, p: str, default: float | None = None) -> float:
+        """A numeric attribute (already resolved) as a finite float."""
+        if attr not in node.attrs:
+            if default is not None:
+                return default
+            raise fail(node, p, f"needs {attr}")
+        v = node.attrs[attr]
+        if isinstance(v, bool):
+            raise fail(node, p, f"{attr} needs a number (got a boolean)")
+        try:
+            x = float(v)
+        except (TypeError, ValueError):
+            raise fail(node, p, f"{attr} needs a number (got {str(v)[:60]!r})") from None
+        if not math.isfinite(x):
+            raise fail(node, p, f"{attr} needs a finite number (got {v!r})")
+        return x + 0.0
+
+    def _flag(self, node: Node, attr: str, default: bool) -> bool:
+        v = node.attrs.get(attr, default)
+        return v if isinstance(v, bool) else str(v).strip().lower() in ("true", "1")
+
+    def _actor(self, name: str, node: Node, p: str) -> str:
+        """Our id of an entity named by ``entityRef``."""
+        if name not in self.bodies:
+            raise fail(node, p, f"unknown entity {name!r} (entities: {', '.join(self.bodies)})")
+        return name
+
+    # ---------------------------------------------------------------------------------------- build
+
+    def build(self) -> dict:
+        init = self.storyboard.child("Init")
+        self._init(init)
+        actor_events = self._story_events()
+        duration = self._duration(actor_events)
+        return self._entry(actor_events, duration)
+
+    def _entry(self, actor_events: dict[str, list[dict]], duration: float) -> dict:
+        road = self.road
+        roadcfg = {"kind": "highway", "lanes": len(road.right_lanes), "lane_width_m": _r(road.our_lane_width_m),
+                   "length_m": _r(road.length_m)}
+        if road.speed_limit_kmh is not None:
+            roadcfg["speed_limit_kmh"] = _r(road.speed_limit_kmh)
+        if road.lane_width_m > road.our_lane_width_m:
+            self.notes.append(f"The file's {road.lane_width_m:g} m lanes are our widest, {road.our_lane_width_m:g} m.")
+        eb, ep = self.bodies[self.ego], self.places[self.ego]
+        ego_lane = road.our_lane(ep.lane_id)
+        if abs(ep.t_m - road.lane_center_t(ep.lane_id)) > 1e-6:
+            raise InputError("the ego must start on its lane centre (a lateral offset of the ego does not map)",
+                             file=self.fname, field="Storyboard/Init")
+        ego_x = ep.s_m + eb.center_x_m
+        entry: dict[str, Any] = {
+            "duration_s": duration,
+            "road": roadcfg,
+            "conditions": dict(self.conditions),
+            "ego": {"lane": ego_lane, "speed_kmh": _r(ep.speed_ms * KMH_PER_MS), "x_m": _r(ego_x), "driver": "cruise",
+                    "type": eb.type},
+            "actors": [],
+        }
+        for name, body in self.bodies.items():
+            if name == self.ego:
+                continue
+            if name not in self.places:
+                raise InputError(f"entity {name!r} is never placed (it needs a TeleportAction in Init)",
+                                 file=self.fname, field="Storyboard/Init")
+            entry["actors"].append(self._actor_entry(name, body, eb, ego_x, actor_events.get(name, [])))
+        return entry
+
+    def _actor_entry(self, name: str, body: Body, eb: Body, ego_x: float, events: list[dict]) -> dict:
+        place = self.places[name]
+        lane = self.road.our_lane(place.lane_id)
+        centre_s = place.s_m + body.center_x_m
+        centre_t = place.t_m + body.center_y_m
+        lateral = -(centre_t - self.road.lane_center_t(place.lane_id))
+        d = centre_s - ego_x
+        half = (eb.length_m + body.length_m) / 2
+        a: dict[str, Any] = {"id": self.ids[name], "type": body.type, "lane": lane}
+        if lane == self.road.our_lane(self.places[self.ego].lane_id) or abs(d) >= half:
+            a["gap_m"] = _r(d - half if d >= 0 else d + half)
+        else:
+            a["offset_m"] = _r(d)
+        a["lateral_m"] = _r(lateral)
+        a["speed_kmh"] = _r(place.speed_ms * KMH_PER_MS)
+        if body.type == "obstacle":
+            if place.speed_ms or events:
+                raise InputError(f"{name!r} is a MiscObject: it must stand still (our obstacles are static)",
+                                 file=self.fname, field="Storyboard")
+        else:
+            a["events"] = events
+        return a
+
+    # ------------------------------------------------------------------------------------------ init
+
+    def _init(self, init: Node | None) -> None:
+        actions = init.child("Actions") if init is not None else None
+        if actions is None:
+            raise InputError("needs Init actions placing the entities", file=self.fname, field="Storyboard/Init")
+        pending: list[tuple[str, Node, str]] = []
+        for node in actions.children:
+            p = f"Storyboard/Init/Actions/{node.label}"
+            if node.tag == "GlobalAction":
+                self._init_global(node, p)
+            elif node.tag == "Private":
+                name = self._actor(str(node.attrs.get("entityRef", "")), node, p)
+                for k, pa in enumerate(node.all("PrivateAction")):
+                    pending.append((name, pa, f"{p}/PrivateAction[{k}]"))
+            else:
+                raise fail(node, p, f"{node.tag} in Init is not supported")
+        teleports = [t for t in pending if t[1].child("TeleportAction") is not None]
+        others = [t for t in pending if t[1].child("TeleportAction") is None]
+        todo = list(teleports)
+        for _ in range(len(todo) + 1):  # relative positions may name an entity placed later in the file
+            left = []
+            for name, pa, p in todo:
+                pos = self._position(pa.child("TeleportAction"), name, f"{p}/TeleportAction")
+                if pos is None:
+                    left.append((name, pa, p))
+                else:
+                    self.places[name] = pos
+            todo = left
+        if todo:
+            name, pa, p = todo[0]
+            raise fail(pa, p, "its position refers to an entity that is never placed")
+        for name, pa, p in others:
+            self._init_private(name, pa, p)
+
+    def _init_global(self, node: Node, p: str) -> None:
+        env = node.child("EnvironmentAction")
+        if env is None:
+            inner = node.children[0].tag if node.children else "nothing"
+            raise fail(node, p, f"GlobalAction {inner} is not supported in Init")
+        environment = env.child("Environment")
+        if environment is None:
+            raise fail(env, f"{p}/EnvironmentAction", "needs an Environment (or a CatalogReference to one)")
+        self.conditions = self._environment(environment, f"{p}/EnvironmentAction/Environment")
+
+    def _init_private(self, name: str, pa: Node, p: str) -> None:
+        if not pa.children:
+            raise fail(pa, p, "an empty PrivateAction")
+        act = pa.children[0]
+        if act.tag == "LongitudinalAction" and act.child("SpeedAction") is not None:
+            sa = act.child("SpeedAction")
+            dyn = sa.child("SpeedActionDynamics")
+            if dyn is not None and dyn.attrs.get("dynamicsShape") != "step":
+                raise fail(sa, f"{p}/LongitudinalAction/SpeedAction",
+                           "an Init SpeedAction must be a step (our actors start at their speed)")
+            self.places[name].speed_ms = self._speed_target(sa, name, f"{p}/LongitudinalAction/SpeedAction",
+                                                            self.places[name].speed_ms)
+            return
+        if act.tag in ("ControllerAction", "ActivateControllerAction") and name == self.ego:
+            return  # the ego is driven by the testbed's driver and the policy under test
+        raise fail(act, f"{p}/{act.tag}", f"{act.tag} in Init is not supported"
+                   + (" (only TeleportAction and a step SpeedAction)" if name != self.ego else ""))
+
+    def _speed_target(self, sa: Node, name: str, p: str, current: float) -> float:
+        target = sa.child("SpeedActionTarget")
+        t = target.children[0] if target is not None and target.children else None
+        if t is None:
+            raise fail(sa, p, "needs a SpeedActionTarget")
+        if t.tag == "AbsoluteTargetSpeed":
+            v = self._num(t, "value", f"{p}/AbsoluteTargetSpeed")
+        elif t.tag == "RelativeTargetSpeed":
+            if self._flag(t, "continuous", False):
+                raise fail(t, f"{p}/RelativeTargetSpeed", "a continuous relative speed does not map")
+            ref = self._actor(str(t.attrs.get("entityRef", "")), t, f"{p}/RelativeTargetSpeed")
+            base = self.places[ref].speed_ms if ref in self.places else 0.0
+            value = self._num(t, "value", f"{p}/RelativeTargetSpeed")
+            v = base * value if t.attrs.get("speedTargetValueType") == "factor" else base + value
+        else:
+            raise fail(t, f"{p}/{t.tag}", f"unknown speed target {t.tag}")
+        if v < 0:
+            raise fail(t, p, f"a negative speed does not map (got {v:g} m/s)")
+        return v
+
+    # ------------------------------------------------------------------------------------- positions
+
+    def _position(self, teleport: Node, name: str, p: str) -> Place | None:
+        """The start place of a TeleportAction (None: it refers to an entity not placed yet)."""
+        pos = teleport.child("Position")
+        if pos is None or not pos.children:
+            raise fail(teleport, p, "needs a Position")
+        node = pos.children[0]
+        pp = f"{p}/Position/{node.tag}"
+        road = self.road
+        orient = node.child("Orientation")
+        if orient is not None and abs(self._num(orient, "h", pp, 0.0)) > 1e-6 and orient.attrs.get("type") != "absolute":
+            raise fail(orient, pp, "a heading off the lane does not map (our vehicles drive along their lane)")
+        try:
+            if node.tag == "LanePosition":
+                self._road_id(node, pp)
+                lane = int(self._num(node, "laneId", pp))
+                s = self._num(node, "s", pp)
+                return self._place(lane, s, road.lane_center_t(lane) + self._num(node, "offset", pp, 0.0), node, pp)
+            if node.tag == "RoadPosition":
+                self._road_id(node, pp)
+                return self._place_t(self._num(node, "s", pp), self._num(node, "t", pp), node, pp)
+            if node.tag == "WorldPosition":
+                dx, dy = self._num(node, "x", pp) - road.x0_m, self._num(node, "y", pp) - road.y0_m
+                c, s_ = math.cos(road.heading_rad), math.sin(road.heading_rad)
+                h = self._num(node, "h", pp, road.heading_rad)
+                if abs((h - road.heading_rad + math.pi) % (2 * math.pi) - math.pi) > 1e-6:
+                    raise fail(node, pp, "a heading off the road does not map (our vehicles drive along their lane)")
+                return self._place_t(dx * c + dy * s_, -dx * s_ + dy * c, node, pp)
+            if node.tag in ("RelativeLanePosition", "RelativeRoadPosition", "RelativeObjectPosition"):
+                ref = self._actor(str(node.attrs.get("entityRef", "")), node, pp)
+                if ref not in self.places:
+                    return None
+                base = self.places[ref]
+                if node.tag == "RelativeLanePosition":
+                    if "dsLane" in node.attrs and "ds" not in node.attrs:
+                        ds = self._num(node, "dsLane", pp)
+                    else:
+                        ds = self._num(node, "ds", pp)
+                    k = road.our_lane(base.lane_id) - int(self._num(node, "dLane", pp))
+                    if not 0 <= k < len(road.right_lanes):
+                        raise ValueError(f"dLane leaves the driving lanes of road {road.road_id}")
+                    lane = road.lane_id(k)
+                    return self._place(lane, base.s_m + ds, road.lane_center_t(lane) + self._num(node, "offset", pp, 0.0), node, pp)
+                if node.tag == "RelativeRoadPosition":
+                    return self._place_t(base.s_m + self._num(node, "ds", pp), base.t_m + self._num(node, "dt", pp), node, pp)
+                return self._place_t(base.s_m + self._num(node, "dx", pp), base.t_m + self._num(node, "dy", pp), node, pp)
+        except ValueError as err:
+            raise fail(node, pp, str(err)) from None
+        raise fail(node, pp, f"{node.tag} does not map (LanePosition, RelativeLanePosition, RoadPosition, "
+                             "RelativeRoadPosition, RelativeObjectPosition, WorldPosition)")
+
+    def _road_id(self, node: Node, pp: str) -> None:
+        rid = str(node.attrs.get("roadId", self.road.road_id))
+        if rid != self.road.road_id:
+            raise fail(node, pp, f"unknown road {rid!r} (the OpenDRIVE file has road {self.road.road_id!r})")
+
+    def _place(self, lane: int, s: float, t: float, node: Node, pp: str) -> Place:
+        self.road.our_lane(lane)
+        if not 0.0 <= s <= self.road.length_m:
+            raise fail(node, pp, f"s = {s:g} m is off the road (0..{self.road.length_m:g} m)")
+        return Place(lane, s, t)
+
+    def _place_t(self, s: float, t: float, node: Node, pp: str) -> Place:
+        lane, _ = self.road.locate_t(t)
+        return self._place(lane, s, t, node, pp)
+
+    # ----------------------------------------------------------------------------------- environment
+
+    def _environment(self, env: Node, p: str) -> dict[str, str]:
+        """Weather, sun and road condition → our ``conditions``."""
+        out = {"weather": "clear", "lighting": "day", "surface": "dry"}
+        weather = env.child("Weather")
+        if weather is not None:
+            precip, fog, sun = weather.child("Precipitation"), weather.child("Fog"), weather.child("Sun")
+            if precip is not None:
+                kind = str(precip.attrs.get("precipitationType", "dry"))
+                amount = self._num(precip, "precipitationIntensity", p, self._num(precip, "intensity", p, 1.0))
+                if kind in ("rain", "snow") and amount > 0:
+                    out["weather"] = kind
+            if out["weather"] == "clear" and fog is not None and self._num(fog, "visualRange", p, 1e9) < 1000:
+                out["weather"] = "fog"
+            if sun is not None:
+                lux = self._num(sun, "illuminance", p, self._num(sun, "intensity", p, 100000.0))
+                out["lighting"] = "day" if lux >= 1000 else "dusk" if lux >= 10 else "night_unlit"
+        cond = env.child("RoadCondition")
+        if cond is not None:
+            mu = self._num(cond, "frictionScaleFactor", p, 1.0)
+            out["surface"] = "dry" if mu >= 0.8 else "wet" if mu >= 0.5 else "snow" if mu >= 0.25 else "ice"
+            if str(cond.attrs.get("wetness", "dry")) not in ("dry", "") and out["surface"] == "dry":
+                out["surface"] = "wet"
+        return out
+
+    # ------------------------------------------------------------------------------------ storyboard
+
+    def _index_storyboard(self) -> None:
+        for story in self.storyboard.all("Story"):
+            sp = f"Storyboard/{story.label}"
+            s_el = self._add("story", story, sp, None)
+            for act in story.all("Act"):
+                ap = f"{sp}/{act.label}"
+                a_el = self._add("act", act, ap, s_el)
+                for group in act.all("ManeuverGroup"):
+                    gp = f"{ap}/{group.label}"
+                    actors_node = group.child("Actors")
+                    actors = tuple(self._actor(str(e.attrs.get("entityRef", "")), e, gp)
+                                   for e in (actors_node.all("EntityRef") if actors_node is not None else []))
+                    if actors_node is not None and self._flag(actors_node, "selectTriggeringEntities", False):
+                        raise fail(actors_node, gp, "selectTriggeringEntities does not map; name the actors")
+                    g_el = self._add("maneuverGroup", group, gp, a_el, actors)
+                    for man in group.all("Maneuver"):
+                        mp = f"{gp}/{man.label}"
+                        m_el = self._add("maneuver", man, mp, g_el, actors)
+                        for event in man.all("Event"):
+                            ep = f"{mp}/{event.label}"
+                            e_el = self._add("event", event, ep, m_el, actors)
+                            self.events.append(e_el)
+                            for action in event.all("Action"):
+                                self._add("action", action, f"{ep}/{action.label}", e_el, actors)
+
+    def _add(self, kind: str, node: Node, p: str, parent: Element | None, actors: tuple[str, ...] = ()) -> Element:
+        el = Element(kind, node, p, parent, actors)
+        if parent is not None:
+            parent.children.append(el)
+        self.elements.setdefault((kind, str(node.attrs.get("name", ""))), el)
+        return el
+
+    def _setters(self) -> dict[str, list[tuple[Element, Value]]]:
+        """Per variable, the events whose ``VariableAction`` sets it, and the value set."""
+        out: dict[str, list[tuple[Element, Value]]] = {}
+        for ev in self.events:
+            for action in ev.node.all("Action"):
+                g = action.child("GlobalAction")
+                va = g.child("VariableAction") if g is not None else None
+                if va is None:
+                    continue
+                name = str(va.attrs.get("variableRef", ""))
+                if name not in self.variables:
+                    raise fail(va, f"{ev.path}/{action.label}", f"unknown variable {name!r}")
+                setter = va.child("SetAction")
+                if setter is None:
+                    raise fail(va, f"{ev.path}/{action.label}", "only a VariableAction's SetAction maps")
+                p = f"{ev.path}/{action.label}/VariableAction"
+                out.setdefault(name, []).append((ev, coerce_like(setter.attrs.get("value", ""), self.variables[name], setter, p)))
+        return out
+
+    # -------------------------------------------------------------------------------- element timing
+
+    def start(self, el: Element, allow_end: bool = False) -> Cond:
+        """When a storyboard element starts."""
+        key = id(el)
+        if key in self._starts:
+            return self._starts[key]
+        if key in self._busy:
+            raise fail(el.node, el.path, "its start depends on itself (a cycle of storyboard element conditions)")
+        self._busy.add(key)
+        if el.type == "story":
+            cond = Cond("time", 0.0)
+        elif el.type in ("maneuverGroup", "maneuver", "action"):
+            cond = self.start(el.parent, allow_end)
+        else:  # act, event: the parent's start, then its own trigger
+            parent = self.start(el.parent, allow_end)
+            trig = el.node.child("StartTrigger")
+            own = self.trigger(trig, el, allow_end) if trig is not None else ALWAYS
+            cond = self._after(parent, own, el)
+        self._busy.discard(key)
+        self._starts[key] = cond
+        return cond
+
+    def _after(self, parent: Cond, own: Cond, el: Element) -> Cond:
+        """``own`` evaluated once ``parent`` has started."""
+        if parent == NEVER or own == NEVER:
+            return NEVER
+        if own == ALWAYS:
+            return parent
+        if parent.kind == "time" and own.kind == "time":
+            return Cond("time", max(parent.value, own.value))
+        if parent.kind == "time" and parent.value <= 1e-9:
+            return own
+        if own.kind == "end" or parent.kind == "end":
+            return Cond("end")
+        raise fail(el.node, el.path, "its start needs two conditions on the run one after the other "
+                                     "(our events have one trigger)")
+
+    def end_time(self, el: Element) -> float:
+        """When a storyboard element ends [s]; an error if that depends on the run."""
+        key = id(el)
+        if key in self._ends:
+            return self._ends[key]
+        if key in self._busy:
+            raise fail(el.node, el.path, "its end depends on itself")
+        self._busy.add(key)
+        if el.type == "action":
+            start = self.start(el)
+            if start.kind != "time":
+                raise fail(el.node, el.path, "a condition waits for this element's end, which depends on the run "
+                                             "(our triggers cannot express it)")
+            end = start.value + self._action_duration(el, start.value)
+        else:
+            ends = [self.end_time(c) for c in el.children if self.start(c) != NEVER]
+            end = max(ends) if ends else self._start_time(el)
+        self._busy.discard(key)
+        self._ends[key] = end
+        return end
+
+    def _start_time(self, el: Element) -> float:
+        s = self.start(el)
+        if s.kind != "time":
+            raise fail(el.node, el.path, "a condition waits for this element, whose time depends on the run")
+        return s.value
+
+    def _action_duration(self, el: Element, t: float) -> float:
+        """How long an action runs [s] (0 for instantaneous ones)."""
+        node = el.node
+        private = node.child("PrivateAction")
+        if private is None:
+            return 0.0
+        lon, lat = private.child("LongitudinalAction"), private.child("LateralAction")
+        if lon is not None and lon.child("SpeedAction") is not None and el.actors:
+            spec = self._speed_change(lon.child("SpeedAction"), el.actors[0], t, el.path)
+            return 0.0 if spec is None else abs(spec[1] - spec[2]) / spec[0]
+        if lat is not None and lat.child("LaneChangeAction") is not None and el.actors:
+            return self._lane_change_duration(lat.child("LaneChangeAction"), el.actors[0], t, el.path)
+        return 0.0
+
+    # ------------------------------------------------------------------------------------ conditions
+
+    def trigger(self, trig: Node, el: Element, allow_end: bool) -> Cond:
+        """A StartTrigger / StopTrigger: OR of condition groups, AND inside one."""
+        groups = []
+        for k, group in enumerate(trig.all("ConditionGroup")):
+            conds = [self.condition(c, f"{el.path}/{trig.tag}/ConditionGroup[{k}]/{c.label}", el, allow_end)
+                     for c in group.all("Condition")]
+            groups.append(self._all_of(conds, group, el.path))
+        if not groups:
+            return NEVER if trig.tag == "StopTrigger" else ALWAYS
+        return self._any_of(groups, trig, el.path)
+
+    def _all_of(self, conds: list[Cond], node: Node, p: str) -> Cond:
+        if any(c == NEVER for c in conds):
+            return NEVER
+        conds = [c for c in conds if c != ALWAYS]
+        if not conds:
+            return ALWAYS
+        if any(c.kind == "end" for c in conds):
+            return Cond("end")
+        times = [c.value for c in conds if c.kind == "time"]
+        runs = [c for c in conds if c.kind == "run"]
+        if len(runs) > 1:
+            raise fail(node, p, "a condition group with two conditions on the run does not map (our events have one trigger)")
+        if runs and times and max(times) > 1e-9:
+            raise fail(node, p, "a condition on the run together with a later time does not map")
+        return runs[0] if runs else Cond("time", max(times))
+
+    def _any_of(self, groups: list[Cond], node: Node, p: str) -> Cond:
+        if any(g == ALWAYS for g in groups):
+            return ALWAYS
+        groups = [g for g in groups if g != NEVER]
+        if not groups:
+            return NEVER
+        times = [g.value for g in groups if g.kind == "time"]
+        ends = [g for g in groups if g.kind == "end"]
+        runs = [g for g in groups if g.kind == "run"]
+        if times:
+            return Cond("time", min(times))  # an end-of-test condition can only end the episode earlier
+        if ends and not runs:
+            return Cond("end")
+        if len(runs) == 1 and not ends:
+            return runs[0]
+        raise fail(node, p, "several alternative conditions on the run do not map (our events have one trigger)")
+
+    def condition(self, c: Node, p: str, el: Element, allow_end: bool) -> Cond:
+        """One ``Condition``: its delay and edge applied."""
+        delay = self._num(c, "delay", p, 0.0)
+        edge = str(c.attrs.get("conditionEdge", "none"))
+        inner = c.child("ByValueCondition") or c.child("ByEntityCondition")
+        if inner is None:
+            raise fail(c, p, "needs a ByValueCondition or a ByEntityCondition")
+        if inner.tag == "ByValueCondition":
+            cond = self._by_value(inner.children[0] if inner.children else inner, p, el, allow_end)
+        else:
+            cond = self._by_entity(inner, p, el, allow_end)
+        if cond.kind == "static":
+            if edge != "none":
+                return NEVER  # a value that never changes has no edge
+            return Cond("time", delay) if cond.value and delay > 0 else cond
+        if edge not in ("none", "rising"):
+            raise fail(c, p, f"conditionEdge {edge} does not map (none or rising)")
+        if cond.kind == "time":
+            return Cond("time", cond.value + delay)
+        if delay > 0 and cond.kind == "run":
+            raise fail(c, p, "a delay after a condition on the run does not map")
+        return cond
+
+    def _by_value(self, v: Node, p: str, el: Element, allow_end: bool) -> Cond:
+        p = f"{p}/{v.tag}"
+        if v.tag == "SimulationTimeCondition":
+            t = self._num(v, "value", p)
+            rule = str(v.attrs.get("rule", ""))
+            if rule in ("greaterThan", "greaterOrEqual", "equalTo"):
+                return Cond("time", max(t, 0.0))
+            if rule in ("lessThan", "lessOrEqual"):
+                return ALWAYS if t > 0 else NEVER
+            raise fail(v, p, f"rule {rule!r} does not map")
+        if v.tag == "ParameterCondition":
+            name = str(v.attrs.get("parameterRef", ""))
+            try:
+                value = self.scope.lookup(name)
+            except KeyError:
+                raise fail(v, p, f"unknown parameter {name!r}") from None
+            return Cond("static", compare(str(v.attrs.get("rule", "")), value,
+                                          coerce_like(v.attrs.get("value", ""), value, v, p), v, p))
+        if v.tag == "VariableCondition":
+            return self._variable(v, p, el, allow_end)
+        if v.tag == "StoryboardElementStateCondition":
+            return self._element_state(v, p)
+        raise fail(v, p, f"{v.tag} does not map")
+
+    def _variable(self, v: Node, p: str, el: Element, allow_end: bool) -> Cond:
+        name = str(v.attrs.get("variableRef", ""))
+        if name not in self.variables:
+            raise fail(v, p, f"unknown variable {name!r}")
+        rule, initial = str(v.attrs.get("rule", "")), self.variables[name]
+        target = coerce_like(v.attrs.get("value", ""), initial, v, p)
+        now = compare(rule, initial, target, v, p)
+        setters = self.setters.get(name, [])
+        if not setters:
+            return Cond("static", now)
+        if now:
+            raise fail(v, p, f"variable {name!r} holds at the start and is set later; that does not map")
+        fires = [self.start(ev, allow_end=True) for ev, value in setters if compare(rule, value, target, v, p)]
+        return self._any_of(fires, v, p) if fires else NEVER
+
+    def _element_state(self, v: Node, p: str) -> Cond:
+        kind, ref = str(v.attrs.get("storyboardElementType", "")), str(v.attrs.get("storyboardElementRef", ""))
+        state = str(v.attrs.get("state", ""))
+        el = self.elements.get((kind, ref))
+        if el is None:
+            raise fail(v, p, f"no {kind} named {ref!r} in the storyboard")
+        if state in ("startTransition", "runningState"):
+            s = self.start(el)
+            if s.kind not in ("time", "static"):
+                raise fail(v, p, f"the start of {kind} {ref!r} depends on the run; waiting for it does not map")
+            return s
+        if state in ("endTransition", "completeState", "stopTransition"):
+            if self.start(el) == NEVER:
+                return NEVER
+            return Cond("time", self.end_time(el))
+        raise fail(v, p, f"state {state!r} does not map (startTransition, runningState, endTransition, completeState)")
+
+    def _by_entity(self, b: Node, p: str, el: Element, allow_end: bool) -> Cond:
+        te = b.child("TriggeringEntities")
+        refs = [self._actor(str(e.attrs.get("entityRef", "")), e, p) for e in (te.all("EntityRef") if te is not None else [])]
+        ec = b.child("EntityCondition")
+        if len(refs) != 1 or ec is None or not ec.children:
+            raise fail(b, p, "needs one triggering entity and an EntityCondition")
+        who, c = refs[0], ec.children[0]
+        p = f"{p}/{c.tag}"
+        rule = str(c.attrs.get("rule", "lessThan"))
+        if c.tag == "CollisionCondition":
+            if not allow_end:
+                raise fail(c, p, "a collision only ends the test (stop triggers, variables they read)")
+            return Cond("end")
+        if c.tag == "StandStillCondition" and who == self.ego and allow_end:
+            return Cond("end")
+        if c.tag == "SpeedCondition" and who == self.ego:
+            value = self._num(c, "value", p)
+            v0 = self.places[self.ego].speed_ms
+            if rule in ("greaterThan", "greaterOrEqual"):  # the ego never speeds up: true at the start or never
+                return Cond("time", 0.0) if compare(rule, v0, value, c, p) else NEVER
+            if rule in ("lessThan", "lessOrEqual"):
+                if value <= 0:
+                    return NEVER
+                if allow_end:
+                    return Cond("end")
+                return Cond("time", 0.0) if v0 < value else Cond("run", ("ego_speed_below", value))
+            raise fail(c, p, f"rule {rule!r} does not map")
+        if c.tag == "RelativeSpeedCondition" and who == self.ego and allow_end and rule in ("lessThan", "lessOrEqual"):
+            return Cond("end")
+        if c.tag == "RelativeDistanceCondition":
+            other = self._actor(str(c.attrs.get("entityRef", "")), c, p)
+            if rule in ("greaterThan", "greaterOrEqual") and allow_end:
+                return Cond("end")
+            if not self._flag(c, "freespace", False) or c.attrs.get("relativeDistanceType", "longitudinal") != "longitudinal":
+                raise fail(c, p, "only a freespace longitudinal distance maps (our gap is bumper to bumper)")
+            if rule not in ("lessThan", "lessOrEqual"):
+                raise fail(c, p, f"rule {rule!r} does not map (lessThan)")
+            return Cond("run", ("gap", who, other, self._num(c, "value", p)))
+        if c.tag == "TimeToCollisionCondition":
+            target = c.child("TimeToCollisionConditionTarget")
+            ent = target.child("EntityRef") if target is not None else None
+            if ent is None or rule not in ("lessThan", "lessOrEqual"):
+                raise fail(c, p, "only a TTC to an entity below a value maps")
+            other = self._actor(str(ent.attrs.get("entityRef", "")), ent, p)
+            return Cond("run", ("ttc", who, other, self._num(c, "value", p)))
+        if c.tag == "TraveledDistanceCondition" and who != self.ego:
+            speed = self.places[who].speed_ms
+            if speed <= 0 or any(self._changes_speed(ev, who) for ev in self.events):
+                raise fail(c, p, "the traveled distance of an actor maps to a time only while it keeps its start speed")
+            return Cond("time", self._num(c, "value", p) / speed)
+        if c.tag == "TraveledDistanceCondition":
+            raise fail(c, p, "the ego's traveled distance depends on the intervention; it does not map")
+        raise fail(c, p, f"{c.tag} of {who!r} does not map here")
+
+    def _changes_speed(self, ev: Element, who: str) -> bool:
+        return who in ev.actors and any(
+            a.child("PrivateAction") is not None and a.child("PrivateAction").child("LongitudinalAction") is not None
+            for a in ev.node.all("Action"))
+
+    # -------------------------------------------------------------------------------- story → events
+
+    def _story_events(self) -> dict[str, list[dict]]:
+        """Our events per actor entity name."""
+        out: dict[str, list[dict]] = {}
+        signals: dict[str, tuple[dict, float | None]] = {}
+        timeline: list[tuple[float, int, Element, Node]] = []
+        for order, ev in enumerate(self.events):
+            actions = ev.node.all("Action")
+            if all(self._is_variable(a) for a in actions):
+                continue
+            start = self.start(ev)
+            if start == NEVER:
+                continue
+            if start.kind == "end":
+                raise fail(ev.node, ev.path, "an event that waits for the end of the test does not map")
+            for action in actions:
+                if not self._is_variable(action):
+                    timeline.append((start.value if start.kind == "time" else math.inf, order, ev, action))
+        timeline.sort(key=lambda t: (t[0], t[1]))
+        for _t, _o, ev, action in timeline:
+            start = self.start(ev)
+            self._map_action(ev, action, start, out, signals)
+        return out
+
+    def _is_variable(self, action: Node) -> bool:
+        g = action.child("GlobalAction")
+        return g is not None and g.child("VariableAction") is not None
+
+    def _when(self, start: Cond, who: str, node: Node, p: str) -> dict:
+        """Our trigger for an actor's event."""
+        if start.kind == "time":
+            return {"time_s": _r(start.value)}
+        kind = start.value[0]
+        if kind == "ego_speed_below":
+            return {"ego_speed_kmh_below": _r(start.value[1] * KMH_PER_MS)}
+        _, a, b, x = start.value
+        if who not in (a, b):
+            raise fail(node, p, f"its trigger is a condition between {a!r} and {b!r}; our events trigger on the "
+                                "actor's own distance or TTC")
+        other = b if a == who else a
+        if kind == "ttc":
+            if other != self.ego:
+                raise fail(node, p, "a TTC trigger maps only between the actor and the ego")
+            return {"ttc_s_below": _r(x)}
+        return {"gap_m_below": _r(x), "ref": "ego" if other == self.ego else self.ids[other]}
+
+    def _map_action(self, ev: Element, action: Node, start: Cond, out: dict[str, list[dict]],
+                    signals: dict[str, tuple[dict, float | None]]) -> None:
+        p = f"{ev.path}/{action.label}"
+        private = action.child("PrivateAction")
+        if private is None:
+            inner = action.children[0].tag if action.children else "nothing"
+            raise fail(action, p, f"{inner} in the story does not map")
+        if not private.children:
+            raise fail(private, p, "an empty PrivateAction")
+        kind = private.children[0]
+        if not ev.actors:
+            raise fail(action, p, "a private action needs the maneuver group's Actors")
+        for who in ev.actors:
+            wp = f"{p}/PrivateAction/{kind.tag}"
+            if who == self.ego:
+                if kind.tag in ("ControllerAction", "ActivateControllerAction"):
+                    continue
+                raise fail(kind, wp, "the ego is driven by the testbed (its driver and the policy under test); "
+                                     "a scripted ego action does not map")
+            events = out.setdefault(who, [])
+            t = start.value if start.kind == "time" else None
+            if kind.tag == "LongitudinalAction":
+                self._longitudinal(kind, who, start, t, wp, events)
+            elif kind.tag == "LateralAction":
+                self._lateral(kind, who, start, t, wp, events)
+            elif kind.tag == "AppearanceAction" or kind.tag == "LightStateAction":
+                light = kind.child("LightStateAction") if kind.tag == "AppearanceAction" else kind
+                self._light(light, who, start, t, wp, events, signals)
+            elif kind.tag == "TeleportAction" and t is not None and t <= 1e-9:
+                place = self._position(kind, who, wp)
+                if place is None:
+                    raise fail(kind, wp, "refers to an entity not placed yet")
+                place.speed_ms = self.places[who].speed_ms
+                self.places[who] = place
+            else:
+                raise fail(kind, wp, f"{kind.tag} in the story does not map")
+
+    def _longitudinal(self, lon: Node, who: str, start: Cond, t: float | None, p: str, events: list[dict]) -> None:
+        sa, lda = lon.child("SpeedAction"), lon.child("LongitudinalDistanceAction")
+        if sa is not None:
+            spec = self._speed_change(sa, who, t, p)
+            if spec is None:
+                return
+            rate, v0, v1 = spec
+            kind = "brake" if v1 < v0 else "accelerate"
+            do = {"decel_ms2": _r(rate), "to_speed_kmh": _r(v1 * KMH_PER_MS)} if kind == "brake" else \
+                {"accel_ms2": _r(rate), "to_speed_kmh": _r(v1 * KMH_PER_MS)}
+            events.append({"when": self._when(start, who, sa, p), "do": {kind: do}})
+            return
+        if lda is not None:
+            self._distance(lda, who, t, f"{p}/LongitudinalDistanceAction")
+            return
+        inner = lon.children[0].tag if lon.children else "nothing"
+        raise fail(lon, p, f"{inner} does not map (SpeedAction, LongitudinalDistanceAction)")
+
+    def _speed_change(self, sa: Node, who: str, t: float | None, p: str) -> tuple[float, float, float] | None:
+        """(rate [m/s²], speed before, target speed) of a story SpeedAction; None when it changes nothing."""
+        v0 = self._speed_at(who, t)
+        v1 = self._speed_target(sa, who, f"{p}/SpeedAction", v0)
+        dyn = sa.child("SpeedActionDynamics")
+        if dyn is None:
+            raise fail(sa, p, "needs SpeedActionDynamics")
+        shape, dim = str(dyn.attrs.get("dynamicsShape", "")), str(dyn.attrs.get("dynamicsDimension", ""))
+        value = self._num(dyn, "value", p)
+        if abs(v1 - v0) < 1e-9:
+            return None
+        if shape != "linear":
+            raise fail(dyn, p, f"a {shape} speed change does not map (our actors change speed at a constant rate: "
+                               "linear)")
+        if dim == "rate":
+            rate = value
+        elif dim == "time":
+            rate = abs(v1 - v0) / value if value > 0 else math.inf
+        elif dim == "distance":
+            rate = abs(v1 ** 2 - v0 ** 2) / (2 * value) if value > 0 else math.inf
+        else:
+            raise fail(dyn, p, f"dynamicsDimension {dim!r} does not map")
+        if not 0 < rate < math.inf:
+            raise fail(dyn, p, f"needs a positive, finite rate (got {rate:g} m/s²)")
+        return abs(rate), v0, v1
+
+    def _speed_at(self, who: str, t: float | None) -> float:
+        """An actor's speed at time ``t`` (None: at a run-dependent time), from its scripted speed changes."""
+        v = self.places[who].speed_ms
+        changes = []
+        for ev in self.events:
+            if who not in ev.actors:
+                continue
+            if id(ev) in self._busy:
+                continue  # an event waiting for this one: it starts later
+            s = self.start(ev)
+            if s.kind != "time" or (t is not None and s.value >= t - 1e-9):
+                continue
+            for action in ev.node.all("Action"):
+                pa = action.child("PrivateAction")
+                lon = pa.child("LongitudinalAction") if pa is not None else None
+                if lon is not None and lon.child("SpeedAction") is not None:
+                    changes.append((s.value, lon.child("SpeedAction")))
+        for _time, sa in sorted(changes, key=lambda c: c[0]):
+            v = self._speed_target(sa, who, "", v)
+        return v
+
+    def _distance(self, lda: Node, who: str, t: float | None, p: str) -> None:
+        """A LongitudinalDistanceAction at the start: re-place the actor at that gap."""
+        if t is None or t > 1e-9 or self._flag(lda, "continuous", False):
+            raise fail(lda, p, "maps only at the start and not continuous (our actors do not keep distances)")
+        if lda.child("DynamicConstraints") is not None:
+            raise fail(lda, p, "dynamic constraints do not map (the gap is set at the start)")
+        ref = self._actor(str(lda.attrs.get("entityRef", "")), lda, p)
+        if "distance" in lda.attrs:
+            dist = self._num(lda, "distance", p)
+        else:
+            dist = self._num(lda, "timeGap", p) * self.places[ref].speed_ms
+        rb, ab = self.bodies[ref], self.bodies[who]
+        rp, ap = self.places[ref], self.places[who]
+        displacement = str(lda.attrs.get("displacement", "trailingReferencedEntity"))
+        ahead = (ap.s_m + ab.center_x_m) >= (rp.s_m + rb.center_x_m) if displacement == "any" else \
+            displacement == "leadingReferencedEntity"
+        sign = 1.0 if ahead else -1.0
+        if self._flag(lda, "freespace", False):
+            centre = rp.s_m + rb.center_x_m + sign * (abs(dist) + (rb.length_m + ab.length_m) / 2)
+        else:
+            centre = rp.s_m + sign * abs(dist) + ab.center_x_m
+        s = centre - ab.center_x_m
+        if not 0 <= s <= self.road.length_m:
+            raise fail(lda, p, f"puts {who!r} off the road (s = {s:g} m)")
+        ap.s_m = s
+
+    def _lateral(self, lat: Node, who: str, start: Cond, t: float | None, p: str, events: list[dict]) -> None:
+        lca = lat.child("LaneChangeAction")
+        if lca is None:
+            inner = lat.children[0].tag if lat.children else "nothing"
+            raise fail(lat, p, f"{inner} does not map (LaneChangeAction)")
+        p = f"{p}/LaneChangeAction"
+        if abs(self._num(lca, "targetLaneOffset", p, 0.0)) > 1e-9:
+            raise fail(lca, p, "targetLaneOffset does not map (our lane changes end on the lane centre)")
+        target = lca.child("LaneChangeTarget")
+        tgt = target.children[0] if target is not None and target.children else None
+        if tgt is None:
+            raise fail(lca, p, "needs a LaneChangeTarget")
+        try:
+            if tgt.tag == "AbsoluteTargetLane":
+                lane = self.road.our_lane(int(self._num(tgt, "value", p)))
+            elif tgt.tag == "RelativeTargetLane":
+                ref = self._actor(str(tgt.attrs.get("entityRef", "")), tgt, p)
+                lane = self._lane_of(ref, events if ref == who else []) - int(self._num(tgt, "value", p))
+                if not 0 <= lane < len(self.road.right_lanes):
+                    raise ValueError(f"the target lane leaves the driving lanes of road {self.road.road_id}")
+            else:
+                raise ValueError(f"unknown lane change target {tgt.tag}")
+        except ValueError as err:
+            raise fail(tgt, p, str(err)) from None
+        duration = self._lane_change_duration(lca, who, t, p)
+        events.append({"when": self._when(start, who, lca, p),
+                       "do": {"change_lane": {"to_lane": lane, "duration_s": _r(duration)}}})
+
+    def _lane_of(self, who: str, events: list[dict]) -> int:
+        lane = self.road.our_lane(self.places[who].lane_id)
+        for e in events:
+            if "change_lane" in e["do"]:
+                lane = e["do"]["change_lane"]["to_lane"]
+        return lane
+
+    def _lane_change_duration(self, lca: Node, who: str, t: float | None, p: str) -> float:
+        dyn = lca.child("LaneChangeActionDynamics")
+        if dyn is None:
+            raise fail(lca, p, "needs LaneChangeActionDynamics")
+        if dyn.attrs.get("dynamicsShape") == "step":
+            raise fail(dyn, p, "a step lane change (a jump) does not map")
+        dim, value = str(dyn.attrs.get("dynamicsDimension", "")), self._num(dyn, "value", p)
+        if dim == "time":
+            return value
+        if dim == "distance":
+            v = self._speed_at(who, t)
+            if v <= 0:
+                raise fail(dyn, p, "a lane change over a distance needs a moving actor")
+            return value / v
+        raise fail(dyn, p, f"dynamicsDimension {dim!r} does not map (time, distance)")
+
+    def _light(self, light: Node | None, who: str, start: Cond, t: float | None, p: str, events: list[dict],
+               signals: dict[str, tuple[dict, float | None]]) -> None:
+        if light is None:
+            raise fail(Node("AppearanceAction"), p, "only a LightStateAction maps")
+        lt, state = light.child("LightType"), light.child("LightState")
+        vl = lt.child("VehicleLight") if lt is not None else None
+        if vl is None or state is None:
+            raise fail(light, p, "needs LightType/VehicleLight and LightState")
+        kind, mode = str(vl.attrs.get("vehicleLightType", "")), str(state.attrs.get("mode", ""))
+        sides = {"indicatorLeft": "left", "indicatorRight": "right", "warningLights": "hazard"}
+        if kind not in sides:
+            raise fail(vl, p, f"{kind} does not map (indicators, warning lights; brake lamps follow the actor's braking)")
+        if mode in ("on", "flashing"):
+            event = {"when": self._when(start, who, light, p), "do": {"signal": {"side": sides[kind]}}}
+            events.append(event)
+            signals[who] = (event, t)
+            return
+        if mode == "off":
+            if who not in signals or signals[who][1] is None or t is None:
+                raise fail(light, p, "switching an indicator off maps only after a timed switch-on")
+            event, t_on = signals.pop(who)
+            event["do"]["signal"]["duration_s"] = _r(t - t_on)
+            return
+        raise fail(state, p, f"light mode {mode!r} does not map")
+
+    # ----------------------------------------------------------------------------------------- duration
+
+    def _duration(self, actor_events: dict[str, list[dict]]) -> float:
+        stop = self.storyboard.child("StopTrigger")
+        if stop is not None:
+            root = Element("storyboard", self.storyboard, "Storyboard")
+            cond = self.trigger(stop, root, allow_end=True)
+            if cond.kind == "time":
+                if not 0 < cond.value <= MAX_DURATION_S:
+                    raise fail(stop, "Storyboard/StopTrigger", f"stops at {cond.value:g} s; our episodes run 0..600 s")
+                return _r(cond.value, 3)
+            if cond.kind == "run":
+                raise fail(stop, "Storyboard/StopTrigger", "a stop on a run condition other than the end of the test "
+                                                          "does not map (contact, ego standstill, a time)")
+        return self._predicted_duration(actor_events)
+
+    def _predicted_duration(self, actor_events: dict[str, list[dict]]) -> float:
+        """The time the cruising ego needs to reach the nearest actor ahead in its lane, plus the margin."""
+        eb, ep = self.bodies[self.ego], self.places[self.ego]
+        ego_x, v_e = ep.s_m + eb.center_x_m, ep.speed_ms
+        last = 0.0
+        best = math.inf
+        for name, body in self.bodies.items():
+            if name == self.ego:
+                continue
+            events = actor_events.get(name, [])
+            last = max([last, *(e["when"].get("time_s", 0.0) for e in events)])
+            place = self.places[name]
+            if place.lane_id != ep.lane_id:
+                continue
+            gap = place.s_m + body.center_x_m - ego_x - (eb.length_m + body.length_m) / 2
+            if gap < 0:
+                continue
+            best = min(best, _contact_time(gap, v_e, place.speed_ms, events))
+        if math.isfinite(best):
+            duration = best + DURATION_MARGIN_S
+        else:
+            duration = last + DURATION_MARGIN_S
+        return _r(min(max(math.ceil(duration * 2) / 2, MIN_DURATION_S), MAX_DURATION_S), 3)
+
+
+def _contact_time(gap_m: float, v_ego: float, v_actor: float, events: list[dict],
+                  horizon_s: float = MAX_DURATION_S, dt: float = 0.01) -> float:
+    """When a cruising ego closes ``gap_m`` to an actor whose timed speed changes are ``events`` [s] (inf: never)."""
+    changes = sorted(((e["when"]["time_s"], e["do"]) for e in events if "time_s" in e["when"]
+                      and ("brake" in e["do"] or "accelerate" in e["do"])), key=lambda c: c[0])
+    v, t, k, target, rate = v_actor, 0.0, 0, v_actor, 0.0
+    while t < horizon_s:
+        while k < len(changes) and changes[k][0] <= t + 1e-9:
+            do = changes[k][1]
+            spec = do.get("brake") or do.get("accelerate")
+            target, rate = spec["to_speed_kmh"] / KMH_PER_MS, spec.get("decel_ms2", spec.get("accel_ms2"))
+            k += 1
+        if v != target:
+            v = max(v - rate * dt, target) if target < v else min(v + rate * dt, target)
+        gap_m -= (v_ego - v) * dt
+        t += dt
+        if gap_m <= 0:
+            return t
+        if v_ego <= v and k >= len(changes):
+            return math.inf
+    return math.inf
+
