@@ -14,6 +14,9 @@ DEFAULT_CACHE = Path(os.environ.get("TESTBED_CACHE", Path.home() / ".cache" / "a
 
 RUN_HELP = """Run suites closed-loop: each episode once without intervention (baseline) and once with the policy.
 
+Suites are YAML suite files (or folders of them) and OpenSCENARIO files (*.xosc, a scenario or a parameter
+distribution; --ego names its ego entity).
+
 Writes OUT/results.json (schema: docs/results.md), OUT/junit.xml, OUT/episodes/<id>.csv.gz and OUT/report.html;
 without --resume it first deletes those of a previous run in OUT.
 
@@ -93,11 +96,13 @@ def _summary_table(doc: dict) -> Table:
 
 
 def run_command(
-    suites: list[Path] = typer.Argument(..., help="Suite files or folders of them.", show_default=False),
+    suites: list[Path] = typer.Argument(..., help="Suite files (YAML, OpenSCENARIO *.xosc) or folders of YAML suites.",
+                                        show_default=False),
     out: Path = typer.Option(..., "--out", "-o", help="Output folder.", show_default=False),
     policy: str = typer.Option("warning-aeb", "--policy", "-p", help="Policy spec NAME[:key=value,...]."),
     anticipator: str = typer.Option("ttc-oracle", "--anticipator", "-a", help="Anticipator spec."),
     driver: str = typer.Option(None, "--driver", help="Override the ego's nominal driver: sb3:<model.zip>."),
+    ego: str = typer.Option(None, "--ego", help="OpenSCENARIO suites: the entity that is the ego (default: Ego)."),
     workers: int = typer.Option(1, "--workers", "-j", help="Worker processes (results identical to 1)."),
     seed: int = typer.Option(0, "--seed", help="Offset added to every scenario's trial seeds."),
     resume: bool = typer.Option(False, "--resume", help="Continue the interrupted run in OUT (its run.json): keep "
@@ -127,7 +132,7 @@ def run_command(
     from testbed.scoring import nhtsa_fcw
 
     console = Console(stderr=True)
-    loaded = load_suites([str(p) for p in suites])
+    loaded = load_suites([str(p) for p in suites], ego)
     config = RunConfig(policy=policy, anticipator=anticipator, driver=driver, seed=seed, video=video,
                        cache_dir=None if no_cache else cache)
     jobs = plan_episodes(loaded, seed)

@@ -1,4 +1,7 @@
-"""CLI commands: ``testbed scenarios list | validate | show | schema`` (registered by :func:`register`)."""
+"""CLI commands: ``testbed scenarios list | validate | show | import | schema`` (registered by :func:`register`).
+
+Every command that reads suites takes YAML suite files and OpenSCENARIO files (``*.xosc``: a scenario or a
+parameter distribution; :mod:`envs.openscenario`); ``--ego NAME`` names the ego entity of the latter."""
 
 from __future__ import annotations
 
@@ -11,7 +14,8 @@ from rich.console import Console
 from rich.table import Table
 
 from envs.errors import InputError
-from envs.suite import load_suite, load_suites, suite_json_schema
+from envs.openscenario import is_openscenario, openscenario_yaml
+from envs.suite import load_suite, load_suites, parse_suite, suite_json_schema
 
 scenarios_app = typer.Typer(
     name="scenarios",
@@ -20,12 +24,14 @@ scenarios_app = typer.Typer(
         "Example:\n\n"
         "  testbed scenarios list scenarios/\n\n"
         "  testbed scenarios validate scenarios/ccr.yaml my-suite.yaml\n\n"
-        "  testbed scenarios show scenarios/ccr.yaml ccrb-50kmh-12m-6ms2"
+        "  testbed scenarios show scenarios/ccr.yaml ccrb-50kmh-12m-6ms2\n\n"
+        "  testbed scenarios import NCAP_AEB_C2C_CCRb_Variation_2023.xosc --out ccrb.yaml"
     ),
     no_args_is_help=True,
 )
 
-PATHS_HELP = "Suite files or directories of *.yaml files."
+PATHS_HELP = "Suite files (YAML, or OpenSCENARIO *.xosc) or directories of *.yaml files."
+EGO_HELP = "OpenSCENARIO files: the entity that is the ego (default: the one named Ego, any case)."
 
 
 @scenarios_app.command("list")
@@ -33,12 +39,13 @@ def list_(
     paths: list[Path] = typer.Argument(..., help=PATHS_HELP),
     family: str | None = typer.Option(None, "--family", "-f", help="Only scenarios of this family, e.g. ccrs."),
     ids_only: bool = typer.Option(False, "--ids", help="Print bare ids, one per line (for scripts)."),
+    ego: str | None = typer.Option(None, "--ego", help=EGO_HELP),
 ) -> None:
     """List the expanded scenarios of suites as a table.
 
     Example: testbed scenarios list scenarios/ --family cut-in
     """
-    suites = load_suites(paths)
+    suites = load_suites(paths, ego)
     rows = [(s, sc) for s in suites for sc in s.scenarios if family is None or sc.family == family]
     if ids_only:
         for _, sc in rows:
@@ -59,7 +66,8 @@ def list_(
 
 
 @scenarios_app.command("validate")
-def validate(paths: list[Path] = typer.Argument(..., help=PATHS_HELP)) -> None:
+def validate(paths: list[Path] = typer.Argument(..., help=PATHS_HELP),
+             ego: str | None = typer.Option(None, "--ego", help=EGO_HELP)) -> None:
     """Validate suite files: print one line per file, errors as FILE: FIELD: REASON; exit 2 on any error.
 
     Example: testbed scenarios validate scenarios/
@@ -72,7 +80,7 @@ def validate(paths: list[Path] = typer.Argument(..., help=PATHS_HELP)) -> None:
     failed = 0
     for f in files:
         try:
-            suite = load_suite(f)
+            suite = load_suite(f, ego)
         except InputError as err:
             failed += 1
             typer.echo(f"error: {err}", err=True)
@@ -89,17 +97,43 @@ def show(
     path: Path = typer.Argument(..., help="A suite file."),
     scenario_id: str = typer.Argument(..., help="Expanded scenario id (see `testbed scenarios list`)."),
     as_json: bool = typer.Option(False, "--json", help="Print JSON instead of YAML."),
+    ego: str | None = typer.Option(None, "--ego", help=EGO_HELP),
 ) -> None:
     """Print one expanded scenario with every default filled in, and its content hash.
 
     Example: testbed scenarios show scenarios/ccr.yaml ccrs-50kmh-lat0m
     """
-    scenario = load_suite(path).get(scenario_id)
+    scenario = load_suite(path, ego).get(scenario_id)
     data = {"content_hash": scenario.content_hash(), **scenario.model_dump(mode="json")}
     if as_json:
         typer.echo(json.dumps(data, indent=2))
     else:
         typer.echo(yaml.safe_dump(data, sort_keys=False, allow_unicode=True), nl=False)
+
+
+@scenarios_app.command("import")
+def import_(
+    path: Path = typer.Argument(..., help="An OpenSCENARIO file (*.xosc): a scenario or a ParameterValueDistribution."),
+    out: Path | None = typer.Option(None, "--out", "-o", help="Write the YAML suite here instead of stdout."),
+    ego: str | None = typer.Option(None, "--ego", help=EGO_HELP),
+) -> None:
+    """Write the YAML suite equivalent to an OpenSCENARIO file; running it gives the same results.json entries
+    (scenario_hash included) as running the .xosc itself.
+
+    Example: testbed scenarios import NCAP_AEB_C2C_CCRb_Variation_2023.xosc --out ccrb.yaml
+    """
+    if not is_openscenario(path):
+        raise InputError("expected an OpenSCENARIO file (*.xosc)", file=str(path))
+    text = openscenario_yaml(path, ego)
+    direct = load_suite(path, ego)
+    again = parse_suite(yaml.safe_load(text), str(out or path), out or path)
+    if [s.content_hash() for s in again.scenarios] != [s.content_hash() for s in direct.scenarios]:
+        raise RuntimeError("the YAML suite does not reload into the imported scenarios")  # a bug, not bad input
+    if out is None:
+        typer.echo(text, nl=False)
+    else:
+        out.write_text(text, encoding="utf-8")
+        typer.echo(f"wrote {out}: suite {direct.suite}, {len(direct.scenarios)} scenarios")
 
 
 @scenarios_app.command("schema")

@@ -1,0 +1,245 @@
+"""OpenSCENARIO test files written by the tests themselves: a Euro NCAP-style car-to-car rear base scenario
+(parameters, derived ``${}`` parameters, catalogs, a straight OpenDRIVE road, a braking story switched by a
+``ParameterCondition``, stop triggers on variables a catalog maneuver sets) and distributions over it."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+XODR = """<?xml version="1.0" encoding="utf-8"?>
+<OpenDRIVE>
+  <header revMajor="1" revMinor="6" name="straight"/>
+  <road id="0" junction="-1" length="{length}">
+    <type s="0" type="motorway"><speed max="130" unit="km/h"/></type>
+    <planView><geometry s="0" x="0" y="0" hdg="0" length="{length}"><line/></geometry></planView>
+    <lanes>
+      <laneSection s="0">
+        <left>
+          <lane id="1" type="driving"><width sOffset="0" a="{width}" b="0" c="0" d="0"/></lane>
+        </left>
+        <center><lane id="0" type="none"/></center>
+        <right>
+          <lane id="-1" type="driving"><width sOffset="0" a="{width}" b="0" c="0" d="0"/></lane>
+          <lane id="-2" type="driving"><width sOffset="0" a="{width}" b="0" c="0" d="0"/></lane>
+          <lane id="-3" type="border"><width sOffset="0" a="0.5" b="0" c="0" d="0"/></lane>
+        </right>
+      </laneSection>
+    </lanes>
+  </road>
+</OpenDRIVE>
+"""
+
+VEHICLES = """<?xml version="1.0" encoding="utf-8"?>
+<OpenSCENARIO>
+  <FileHeader revMajor="1" revMinor="3" date="2026-01-01T00:00:00" author="tests" description="vehicles"/>
+  <Catalog name="Vehicles">
+    <Vehicle name="TestCar" vehicleCategory="car">
+      <ParameterDeclarations>
+        <ParameterDeclaration name="Length" parameterType="double" value="4.5"/>
+      </ParameterDeclarations>
+      <BoundingBox><Center x="1.3" y="0" z="0.75"/><Dimensions length="$Length" width="1.8" height="1.5"/></BoundingBox>
+      <Performance maxSpeed="70" maxAcceleration="5" maxDeceleration="10"/>
+      <Axles>
+        <FrontAxle maxSteering="0.5" wheelDiameter="0.6" trackWidth="1.5" positionX="2.7" positionZ="0.3"/>
+        <RearAxle maxSteering="0" wheelDiameter="0.6" trackWidth="1.5" positionX="0" positionZ="0.3"/>
+      </Axles>
+      <Properties/>
+    </Vehicle>
+  </Catalog>
+</OpenSCENARIO>
+"""
+
+MANEUVERS = """<?xml version="1.0" encoding="utf-8"?>
+<OpenSCENARIO>
+  <FileHeader revMajor="1" revMinor="3" date="2026-01-01T00:00:00" author="tests" description="maneuvers"/>
+  <Catalog name="ManeuverCatalog">
+    <Maneuver name="FlagCollision">
+      <ParameterDeclarations>
+        <ParameterDeclaration name="other" parameterType="string" value="Target"/>
+      </ParameterDeclarations>
+      <Event name="AtCollision" priority="parallel" maximumExecutionCount="1">
+        <Action name="SetFlag">
+          <GlobalAction><VariableAction variableRef="collided"><SetAction value="true"/></VariableAction></GlobalAction>
+        </Action>
+        <StartTrigger><ConditionGroup><Condition name="hit" delay="0" conditionEdge="none">
+          <ByEntityCondition>
+            <TriggeringEntities triggeringEntitiesRule="any"><EntityRef entityRef="Ego"/></TriggeringEntities>
+            <EntityCondition><CollisionCondition><EntityRef entityRef="$other"/></CollisionCondition></EntityCondition>
+          </ByEntityCondition>
+        </Condition></ConditionGroup></StartTrigger>
+      </Event>
+    </Maneuver>
+  </Catalog>
+</OpenSCENARIO>
+"""
+
+ENVIRONMENTS = """<?xml version="1.0" encoding="utf-8"?>
+<OpenSCENARIO>
+  <FileHeader revMajor="1" revMinor="3" date="2026-01-01T00:00:00" author="tests" description="environments"/>
+  <Catalog name="Environments">
+    <Environment name="Day">
+      <TimeOfDay animation="false" dateTime="2026-06-21T12:00:00"/>
+      <Weather fractionalCloudCover="zeroOktas"><Sun elevation="${65*pi/180}" azimuth="0" illuminance="100000"/></Weather>
+      <RoadCondition frictionScaleFactor="1.0"/>
+    </Environment>
+    <Environment name="WetNight">
+      <Weather><Sun elevation="0" azimuth="0" illuminance="0.1"/><Precipitation precipitationType="rain" precipitationIntensity="5"/></Weather>
+      <RoadCondition frictionScaleFactor="0.6"/>
+    </Environment>
+  </Catalog>
+</OpenSCENARIO>
+"""
+
+CCR = """<?xml version="1.0" encoding="utf-8"?>
+<OpenSCENARIO>
+  <FileHeader revMajor="1" revMinor="3" date="2026-01-01T00:00:00" author="tests" description="CCR base scenario (test)"/>
+  <ParameterDeclarations>
+    <ParameterDeclaration name="Ego_speed_kph" parameterType="double" value="50"/>
+    <ParameterDeclaration name="Target_speed_kph" parameterType="double" value="0"/>
+    <ParameterDeclaration name="Headway_s" parameterType="double" value="4">
+      <ConstraintGroup><ValueConstraint rule="greaterOrEqual" value="2"/></ConstraintGroup>
+    </ParameterDeclaration>
+    <ParameterDeclaration name="Offset_m" parameterType="double" value="0"/>
+    <ParameterDeclaration name="isBraking" parameterType="boolean" value="false"/>
+    <ParameterDeclaration name="Gap_m" parameterType="double" value="12"/>
+    <ParameterDeclaration name="Decel" parameterType="double" value="6"/>
+    <ParameterDeclaration name="Brake_delay_s" parameterType="double" value="1"/>
+    <ParameterDeclaration name="Scenario_ID" parameterType="string" value="CCRs"/>
+    <ParameterDeclaration name="Environment" parameterType="string" value="Day"/>
+    <ParameterDeclaration name="_ego_ms" parameterType="double" value="${$Ego_speed_kph/3.6}"/>
+    <ParameterDeclaration name="_target_ms" parameterType="double" value="${$Target_speed_kph / 3.6}"/>
+  </ParameterDeclarations>
+  <VariableDeclarations>
+    <VariableDeclaration name="collided" variableType="boolean" value="false"/>
+  </VariableDeclarations>
+  <CatalogLocations>
+    <VehicleCatalog><Directory path="catalogs/vehicles"/></VehicleCatalog>
+    <ManeuverCatalog><Directory path="catalogs/maneuvers"/></ManeuverCatalog>
+    <EnvironmentCatalog><Directory path="catalogs/environments"/></EnvironmentCatalog>
+  </CatalogLocations>
+  <RoadNetwork><LogicFile filepath="roads/straight.xodr"/></RoadNetwork>
+  <Entities>
+    <ScenarioObject name="Ego"><CatalogReference catalogName="Vehicles" entryName="TestCar"/></ScenarioObject>
+    <ScenarioObject name="Target">
+      <CatalogReference catalogName="Vehicles" entryName="TestCar">
+        <ParameterAssignments><ParameterAssignment parameterRef="Length" value="4.5"/></ParameterAssignments>
+      </CatalogReference>
+    </ScenarioObject>
+  </Entities>
+  <Storyboard>
+    <Init>
+      <Actions>
+        <GlobalAction><EnvironmentAction><CatalogReference catalogName="Environments" entryName="$Environment"/></EnvironmentAction></GlobalAction>
+        <Private entityRef="Ego">
+          <PrivateAction><TeleportAction><Position><LanePosition roadId="0" laneId="-1" s="{ego_s}"/></Position></TeleportAction></PrivateAction>
+          <PrivateAction><LongitudinalAction><SpeedAction>
+            <SpeedActionDynamics dynamicsShape="step" value="0" dynamicsDimension="time"/>
+            <SpeedActionTarget><AbsoluteTargetSpeed value="$_ego_ms"/></SpeedActionTarget>
+          </SpeedAction></LongitudinalAction></PrivateAction>
+        </Private>
+        <Private entityRef="Target">
+          <PrivateAction><TeleportAction><Position>
+            <RelativeLanePosition entityRef="Ego" dLane="0" ds="${{$Headway_s * ($_ego_ms - $_target_ms) + 4.5}}" offset="$Offset_m"/>
+          </Position></TeleportAction></PrivateAction>
+          <PrivateAction><LongitudinalAction><SpeedAction>
+            <SpeedActionDynamics dynamicsShape="step" value="0" dynamicsDimension="time"/>
+            <SpeedActionTarget><AbsoluteTargetSpeed value="$_target_ms"/></SpeedActionTarget>
+          </SpeedAction></LongitudinalAction></PrivateAction>
+        </Private>
+      </Actions>
+    </Init>
+    <Story name="Flags">
+      <Act name="Flags">
+        <ManeuverGroup name="Flags" maximumExecutionCount="1">
+          <Actors selectTriggeringEntities="false"/>
+          <CatalogReference catalogName="ManeuverCatalog" entryName="FlagCollision">
+            <ParameterAssignments><ParameterAssignment parameterRef="other" value="Target"/></ParameterAssignments>
+          </CatalogReference>
+        </ManeuverGroup>
+        <StartTrigger><ConditionGroup><Condition name="go" delay="0" conditionEdge="none">
+          <ByValueCondition><SimulationTimeCondition value="0" rule="greaterThan"/></ByValueCondition>
+        </Condition></ConditionGroup></StartTrigger>
+      </Act>
+    </Story>
+    <Story name="Braking">
+      <Act name="PlaceAndBrake">
+        <ManeuverGroup name="TargetGroup" maximumExecutionCount="1">
+          <Actors selectTriggeringEntities="false"><EntityRef entityRef="Target"/></Actors>
+          <Maneuver name="Place">
+            <Event name="PlaceEvent" priority="override">
+              <Action name="PlaceAction"><PrivateAction><LongitudinalAction>
+                <LongitudinalDistanceAction entityRef="Ego" distance="$Gap_m" freespace="true" continuous="false"
+                  displacement="leadingReferencedEntity" coordinateSystem="entity"/>
+              </LongitudinalAction></PrivateAction></Action>
+            </Event>
+          </Maneuver>
+          <Maneuver name="Brake">
+            <Event name="BrakeEvent" priority="override">
+              <Action name="BrakeAction"><PrivateAction><LongitudinalAction><SpeedAction>
+                <SpeedActionDynamics dynamicsShape="linear" value="$Decel" dynamicsDimension="rate"/>
+                <SpeedActionTarget><AbsoluteTargetSpeed value="0"/></SpeedActionTarget>
+              </SpeedAction></LongitudinalAction></PrivateAction></Action>
+              <StartTrigger><ConditionGroup><Condition name="after" delay="$Brake_delay_s" conditionEdge="none">
+                <ByValueCondition><StoryboardElementStateCondition storyboardElementType="maneuver"
+                  storyboardElementRef="Place" state="completeState"/></ByValueCondition>
+              </Condition></ConditionGroup></StartTrigger>
+            </Event>
+          </Maneuver>
+        </ManeuverGroup>
+        <StartTrigger><ConditionGroup><Condition name="isCCRb" delay="0" conditionEdge="none">
+          <ByValueCondition><ParameterCondition parameterRef="isBraking" rule="equalTo" value="true"/></ByValueCondition>
+        </Condition></ConditionGroup></StartTrigger>
+      </Act>
+    </Story>
+    <StopTrigger>
+      <ConditionGroup><Condition name="hit" delay="1" conditionEdge="none">
+        <ByValueCondition><VariableCondition variableRef="collided" rule="equalTo" value="true"/></ByValueCondition>
+      </Condition></ConditionGroup>
+      <ConditionGroup><Condition name="stopped" delay="1" conditionEdge="none">
+        <ByEntityCondition>
+          <TriggeringEntities triggeringEntitiesRule="any"><EntityRef entityRef="Ego"/></TriggeringEntities>
+          <EntityCondition><StandStillCondition duration="0.1"/></EntityCondition>
+        </ByEntityCondition>
+      </Condition></ConditionGroup>
+      <ConditionGroup><Condition name="time" delay="0" conditionEdge="none">
+        <ByValueCondition><SimulationTimeCondition value="{stop_s}" rule="greaterThan"/></ByValueCondition>
+      </Condition></ConditionGroup>
+    </StopTrigger>
+  </Storyboard>
+</OpenSCENARIO>
+"""
+
+
+def distribution(scenario_file: str, factors: dict[str, list[str]], multi: list[dict[str, str]] | None = None) -> str:
+    """A deterministic ParameterValueDistribution over ``scenario_file`` (one set per factor, plus value sets)."""
+    parts = []
+    for name, values in factors.items():
+        elements = "".join(f'<Element value="{v}"/>' for v in values)
+        parts.append(f'<DeterministicSingleParameterDistribution parameterName="{name}">'
+                     f"<DistributionSet>{elements}</DistributionSet></DeterministicSingleParameterDistribution>")
+    if multi:
+        sets = "".join("<ParameterValueSet>" + "".join(f'<ParameterAssignment parameterRef="{k}" value="{v}"/>'
+                                                        for k, v in s.items()) + "</ParameterValueSet>" for s in multi)
+        parts.append("<DeterministicMultiParameterDistribution><ValueSetDistribution>" + sets +
+                     "</ValueSetDistribution></DeterministicMultiParameterDistribution>")
+    return ('<?xml version="1.0" encoding="utf-8"?>\n<OpenSCENARIO>\n'
+            '  <FileHeader revMajor="1" revMinor="3" date="2026-01-01T00:00:00" author="tests" description="variations"/>\n'
+            f'  <ParameterValueDistribution><ScenarioFile filepath="{scenario_file}"/>'
+            f"<Deterministic>{''.join(parts)}</Deterministic></ParameterValueDistribution>\n</OpenSCENARIO>\n")
+
+
+def write_tree(root: Path, *, ego_s: float = 100.0, stop_s: float = 10.0, lane_width_m: float = 3.5,
+               length_m: float = 1500.0, ccr: str | None = None) -> Path:
+    """Write the base scenario, its catalogs and its road under ``root``; returns the scenario file."""
+    (root / "catalogs" / "vehicles").mkdir(parents=True, exist_ok=True)
+    (root / "catalogs" / "maneuvers").mkdir(parents=True, exist_ok=True)
+    (root / "catalogs" / "environments").mkdir(parents=True, exist_ok=True)
+    (root / "roads").mkdir(exist_ok=True)
+    (root / "catalogs" / "vehicles" / "Vehicles.xosc").write_text(VEHICLES)
+    (root / "catalogs" / "maneuvers" / "Maneuvers.xosc").write_text(MANEUVERS)
+    (root / "catalogs" / "environments" / "Environments.xosc").write_text(ENVIRONMENTS)
+    (root / "roads" / "straight.xodr").write_text(XODR.format(length=length_m, width=lane_width_m))
+    path = root / "ccr.xosc"
+    path.write_text((ccr or CCR).replace("{ego_s}", str(ego_s)).replace("{stop_s}", str(stop_s))
+                    .replace("${{", "${").replace("}}\"", "}\""))
+    return path
