@@ -1014,11 +1014,11 @@ class _Builder:
             raise fail(sa, p, "needs SpeedActionDynamics")
         shape, dim = str(dyn.attrs.get("dynamicsShape", "")), str(dyn.attrs.get("dynamicsDimension", ""))
         value = self._num(dyn, "value", p)
-        if abs(v1 - v0) < 1e-9:
-            return None
         if shape != "linear":
             raise fail(dyn, p, f"a {shape} speed change does not map (our actors change speed at a constant rate: "
                                "linear)")
+        if abs(v1 - v0) < 1e-9:
+            return None
         if dim == "rate":
             rate = value
         elif dim == "time":

@@ -1,0 +1,310 @@
+"""OpenSCENARIO import: expressions, parameters and distributions, the rollouts of xosc files against their YAML
+twins, the YAML written by ``testbed scenarios import`` (identical results), and broken or malicious files (one
+line, exit 2). Every xosc file here is written by the tests (tests/osc_support.py)."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import pytest
+import yaml
+
+from envs.errors import InputError
+from envs.openscenario import load_openscenario, openscenario_yaml
+from envs.openscenario.expr import ExpressionError, evaluate
+from envs.openscenario.ncap import NCAP_TESTS
+from envs.scenario_env import rollout
+from envs.suite import load_suite, parse_suite
+from osc_support import CCR, distribution, write_tree
+from testbed.cli import main
+from testbed.scoring import FAMILY_NCAP_KPI
+
+TWINS = """
+suite: twins
+defaults:
+  fps: 20
+  physics_hz: 60
+  duration_s: 10.0
+  road: {kind: highway, lanes: 2, lane_width_m: 3.5, length_m: 1500}
+  ego: {lane: 0, speed_kmh: 50}
+  expect: {baseline: collision}
+scenarios:
+  - id: ccrs
+    actors: [{id: target, lane: 0, ttc_s: 4.0, speed_kmh: 0}]
+  - id: ccrb
+    actors:
+      - id: target
+        lane: 0
+        gap_m: 12
+        speed_kmh: 50
+        events: [{when: {time_s: 1.0}, do: {brake: {decel_ms2: 6.0}}}]
+"""
+
+
+def cli(argv: list[str]) -> int:
+    """Exit code of the testbed CLI run in-process."""
+    try:
+        return main(argv)
+    except SystemExit as exit_:
+        return int(exit_.code)
+
+
+def one_line_error(capsys, argv: list[str]) -> str:
+    """Run the CLI, expect exit 2 and exactly one stderr line; return it."""
+    assert cli(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1, err
+    assert "Traceback" not in err[0]
+    return err[0]
+
+
+# ------------------------------------------------------------------------------------------- expressions
+
+
+@pytest.mark.parametrize("source, expected", [
+    ("1 + 2 * 3", 7.0),
+    ("(1 + 2) * 3", 9.0),
+    ("$a / $b * $c", 12.0),          # left-associative: (8 / 2) * 3
+    ("$a / ($b * $c)", 8.0 / 6.0),
+    ("2 - 3 - 4", -5.0),
+    ("-2 * 3", -6.0),                # unary minus binds tighter than *
+    ("-$a + 1", -7.0),
+    ("- -2", 2.0),
+    ("2 * -3", -6.0),
+    ("7 % 3", 1.0),
+    ("-7 % 3", -1.0),                # the C remainder
+    ("2.5e1 + .5", 25.5),
+    ("sign(-3) * abs(-2)", -2.0),
+    ("min(1.0, 100.0 - 75) + max(-1, -2)", 0.0),
+    ("round(2.5) + round(-2.5)", 0.0),  # half away from zero
+    ("floor(-1.5) + ceil(1.2)", 0.0),
+    ("sqrt(16) + pow(2, 10)", 1028.0),
+    ("$Ego_speed_kph / 3.6", 50 / 3.6),
+    ("1 + 2 < 4", True),
+    ("1 < 2 and 2 >= 3 or true", True),  # and binds tighter than or
+    ("not 1 == 1", False),
+    ("not $flag or false", False),
+    ("$flag == true", True),
+    ("65 * pi / 180", 65 * math.pi / 180),
+])
+def test_expressions(source, expected):
+    params = {"a": 8.0, "b": 2.0, "c": 3.0, "flag": True, "Ego_speed_kph": 50.0}
+    assert evaluate(source, params) == pytest.approx(expected) if not isinstance(expected, bool) else \
+        evaluate(source, params) is expected
+
+
+@pytest.mark.parametrize("source, message", [
+    ("__import__('os').system('true')", "unexpected character"),
+    ("().__class__", "unexpected"),
+    ("exec", "unknown name 'exec'"),
+    ("open", "unknown name"),
+    ("$missing + 1", "unknown parameter $missing"),
+    ("1 +", "unexpected end"),
+    ("1 / 0", "division by zero"),
+    ("sqrt(-1)", "negative"),
+    ("pow(10, 400)", "not"),
+    ("min(1)", "takes 2 arguments"),
+    ("true + 1", "needs numbers"),
+    ("(" * 100 + "1" + ")" * 100, "nested deeper"),
+    ("1" * 3000, "longer than"),
+])
+def test_bad_expressions_are_refused(source, message):
+    with pytest.raises(ExpressionError, match=None) as err:
+        evaluate(source, {"a": 1.0})
+    assert message in str(err.value)
+
+
+# ----------------------------------------------------------------------------------- twins and hashes
+
+
+def contact_time(scenario) -> float:
+    truths = rollout(scenario)
+    assert truths[-1].collision is not None, scenario.id
+    return truths[-1].collision.time_s
+
+
+def test_ccrs_and_ccrb_xosc_roll_out_like_their_yaml_twins(tmp_path):
+    base = write_tree(tmp_path)
+    ccrs = load_openscenario(base).scenarios[0]
+    (tmp_path / "ccrb.xosc").write_text(distribution("ccr.xosc", {
+        "Scenario_ID": ["CCRb"], "Target_speed_kph": ["50"], "isBraking": ["true"], "Gap_m": ["12"], "Decel": ["6"]}))
+    ccrb = load_openscenario(tmp_path / "ccrb.xosc").scenarios[0]
+    twins = parse_suite(yaml.safe_load(TWINS), "twins.yaml")
+    assert (ccrs.family, ccrb.family) == ("ccrs", "ccrb")
+    assert ccrs.expect.ncap.kpi == ccrb.expect.ncap.kpi == "v_rel_impact"
+    assert ccrb.actors[0].gap_m == 12 and ccrb.actors[0].events[0].when.time_s == 1.0  # delay after the placement
+    tick = 1.0 / 60
+    for osc, twin in ((ccrs, twins.get("ccrs")), (ccrb, twins.get("ccrb"))):
+        assert abs(contact_time(osc) - contact_time(twin)) <= tick, osc.id
+
+
+def test_distribution_expands_the_grid_with_ids_from_the_varying_values(tmp_path):
+    write_tree(tmp_path)
+    dist = tmp_path / "variations" / "grid.xosc"
+    dist.parent.mkdir()
+    dist.write_text(distribution("../ccr.xosc", {"Scenario_ID": ["CCRb"], "isBraking": ["true"],
+                                                 "Gap_m": ["12", "40"], "Decel": ["2", "6"]},
+                                 multi=[{"Target_speed_kph": "50", "Ego_speed_kph": "50"}]))
+    suite = load_openscenario(dist)
+    assert suite.suite == "grid"
+    assert suite.ids == ["Gap_m12-Decel2", "Gap_m12-Decel6", "Gap_m40-Decel2", "Gap_m40-Decel6"]
+    gaps = [(s.actors[0].gap_m, s.actors[0].events[0].do.brake.decel_ms2) for s in suite.scenarios]
+    assert gaps == [(12, 2), (12, 6), (40, 2), (40, 6)]
+    assert suite.scenarios[3].params == {"Scenario_ID": "CCRb", "isBraking": True, "Gap_m": 40, "Decel": 6,
+                                         "Target_speed_kph": 50, "Ego_speed_kph": 50}
+    assert all(s.family == "ccrb" for s in suite.scenarios)
+
+
+def test_a_distribution_range_and_the_environment_catalog(tmp_path):
+    write_tree(tmp_path)
+    rng = ('<DeterministicSingleParameterDistribution parameterName="Ego_speed_kph"><DistributionRange stepWidth="5">'
+           '<Range lowerLimit="10" upperLimit="20"/></DistributionRange></DeterministicSingleParameterDistribution>')
+    text = distribution("ccr.xosc", {"Environment": ["WetNight"]}).replace("<Deterministic>", "<Deterministic>" + rng)
+    (tmp_path / "range.xosc").write_text(text)
+    suite = load_openscenario(tmp_path / "range.xosc")
+    assert suite.ids == ["Ego_speed_kph10", "Ego_speed_kph15", "Ego_speed_kph20"]
+    assert [s.ego.speed_kmh for s in suite.scenarios] == [10, 15, 20]
+    assert suite.scenarios[0].conditions.model_dump() == {"weather": "rain", "lighting": "night_unlit", "surface": "wet"}
+
+
+def test_import_writes_a_yaml_suite_with_identical_results(tmp_path, capsys):
+    write_tree(tmp_path)
+    dist = tmp_path / "ccrb.xosc"
+    dist.write_text(distribution("ccr.xosc", {"Scenario_ID": ["CCRb"], "Target_speed_kph": ["50"],
+                                              "isBraking": ["true"], "Gap_m": ["12", "40"]}))
+    out = tmp_path / "ccrb.yaml"
+    assert cli(["scenarios", "import", str(dist), "--out", str(out)]) == 0
+    assert "wrote" in capsys.readouterr().out
+    assert [s.content_hash() for s in load_suite(out).scenarios] == \
+        [s.content_hash() for s in load_suite(dist).scenarios]
+    docs = []
+    for src in (dist, out):
+        run = tmp_path / f"run-{src.suffix[1:]}"
+        assert cli(["run", str(src), "--policy", "ttc-aeb", "--out", str(run), "--no-cache", "--no-report",
+                    "--no-archive", "--alerts", "none"]) in (0, 1)
+        docs.append(json.loads((run / "results.json").read_text()))
+    capsys.readouterr()
+    assert [e["episode_id"] for e in docs[0]["episodes"]] == ["ccrb/Gap_m12", "ccrb/Gap_m40"]
+    assert docs[0]["episodes"] == docs[1]["episodes"]
+    assert docs[0]["summary"] == docs[1]["summary"]
+
+
+def test_scenarios_show_and_list_read_xosc(tmp_path, capsys):
+    base = write_tree(tmp_path)
+    assert cli(["scenarios", "list", str(base), "--ids"]) == 0
+    assert capsys.readouterr().out.split() == ["ccr"]
+    assert cli(["scenarios", "show", str(base), "ccr", "--json"]) == 0
+    shown = json.loads(capsys.readouterr().out)
+    assert shown["family"] == "ccrs" and shown["actors"][0]["id"] == "Target" and shown["duration_s"] == 10
+
+
+def test_the_ego_is_named_by_ego_option(tmp_path, capsys):
+    base = write_tree(tmp_path, ccr=CCR.replace('"Ego"', '"VUT"'))
+    catalog = tmp_path / "catalogs" / "maneuvers" / "Maneuvers.xosc"
+    catalog.write_text(catalog.read_text().replace('"Ego"', '"VUT"'))
+    line = one_line_error(capsys, ["scenarios", "validate", str(base)])
+    assert "no single entity named Ego" in line and "VUT, Target" in line
+    assert cli(["scenarios", "validate", str(base), "--ego", "VUT"]) == 0
+
+
+def test_ncap_kpis_agree_with_the_scoring_table():
+    for _label, family, kpi in NCAP_TESTS.values():
+        if family in FAMILY_NCAP_KPI:
+            assert FAMILY_NCAP_KPI[family] == kpi, family
+
+
+# -------------------------------------------------------------------------------- broken and malicious
+
+
+BILLION_LAUGHS = """<?xml version="1.0"?>
+<!DOCTYPE lolz [<!ENTITY lol "lol"><!ENTITY lol1 "&lol;&lol;&lol;&lol;&lol;&lol;&lol;&lol;&lol;&lol;">
+<!ENTITY lol2 "&lol1;&lol1;&lol1;&lol1;&lol1;&lol1;&lol1;&lol1;&lol1;&lol1;">
+<!ENTITY lol3 "&lol2;&lol2;&lol2;&lol2;&lol2;&lol2;&lol2;&lol2;&lol2;&lol2;">]>
+<OpenSCENARIO><FileHeader description="&lol3;"/></OpenSCENARIO>
+"""
+EXTERNAL = """<?xml version="1.0"?>
+<!DOCTYPE x [<!ENTITY secret SYSTEM "file:///etc/passwd">]>
+<OpenSCENARIO><FileHeader description="&secret;"/></OpenSCENARIO>
+"""
+DANGLING = '<?xml version="1.0"?>\n<OpenSCENARIO><FileHeader description="&nothere;"/></OpenSCENARIO>\n'
+
+
+@pytest.mark.parametrize("text, message", [
+    (BILLION_LAUGHS, "line 2: a DOCTYPE declaration (DTDs and entity declarations are refused)"),
+    (EXTERNAL, "line 2: a DOCTYPE declaration"),
+    (DANGLING, "line 2: undefined entity"),
+    ("<OpenSCENARIO><FileHeader></OpenSCENARIO>", "mismatched tag"),
+    ("", "no element found"),
+])
+def test_malicious_or_broken_xml_fails_with_one_line(tmp_path, capsys, text, message):
+    path = tmp_path / "bad.xosc"
+    path.write_text(text)
+    line = one_line_error(capsys, ["scenarios", "validate", str(path)])
+    assert line.startswith(f"error: {path}: invalid OpenSCENARIO: ") and message in line
+
+
+def test_a_python_payload_in_an_expression_is_not_run(tmp_path, capsys):
+    marker = tmp_path / "pwned"
+    payload = f"${{__import__('os').system('touch {marker}')}}"
+    base = write_tree(tmp_path, ccr=CCR.replace('value="${$Ego_speed_kph/3.6}"', f'value="{payload}"'))
+    line = one_line_error(capsys, ["scenarios", "validate", str(base)])
+    assert "ParameterDeclaration[_ego_ms]" in line and "unexpected character" in line
+    assert not marker.exists()
+
+
+@pytest.mark.parametrize("change, message", [
+    (('name="Headway_s" parameterType="double" value="4"', 'name="Headway_s" parameterType="double" value="1"'),
+     "violates its ValueConstraint (greaterOrEqual 2)"),
+    (('entryName="TestCar"/></ScenarioObject>', 'entryName="NoSuchCar"/></ScenarioObject>'),
+     "catalog 'Vehicles' has no entry 'NoSuchCar'"),
+    (('<ScenarioObject name="Target">', '<ScenarioObject name="Walker"><Pedestrian name="p" mass="70" '
+      'pedestrianCategory="pedestrian"><BoundingBox><Center x="0" y="0" z="0"/><Dimensions width="0.5" length="0.5" '
+      'height="1.8"/></BoundingBox></Pedestrian></ScenarioObject><ScenarioObject name="Target">'),
+     "pedestrians need the VRU actors"),
+    (('dynamicsShape="linear" value="$Decel"', 'dynamicsShape="cubic" value="$Decel"'),
+     "a cubic speed change does not map"),
+    (('parameterRef="isBraking" rule="equalTo" value="true"', 'parameterRef="isBrakin" rule="equalTo" value="true"'),
+     "unknown parameter 'isBrakin'"),
+    (('s="{ego_s}"', 's="$Nope"'), "unknown parameter $Nope"),
+])
+def test_unsupported_or_wrong_content_fails_with_one_line(tmp_path, capsys, change, message):
+    text = CCR.replace(*change)
+    assert text != CCR
+    base = write_tree(tmp_path, ccr=text.replace('name="isBraking" parameterType="boolean" value="false"',
+                                                 'name="isBraking" parameterType="boolean" value="true"'))
+    line = one_line_error(capsys, ["scenarios", "validate", str(base)])
+    assert message in line and str(tmp_path) in line and "(line " in line, line
+
+
+def test_roads_that_do_not_map_fail_with_one_line(tmp_path, capsys):
+    base = write_tree(tmp_path)
+    road = tmp_path / "roads" / "straight.xodr"
+    road.write_text(road.read_text().replace("<line/>", '<arc curvature="0.01"/>'))
+    line = one_line_error(capsys, ["scenarios", "validate", str(base)])
+    assert "straight.xodr" in line and "only straight roads map" in line
+    road.write_text(road.read_text().replace("</OpenDRIVE>", '<junction id="1"/></OpenDRIVE>'))
+    line = one_line_error(capsys, ["scenarios", "validate", str(base)])
+    assert "intersections are not supported yet" in line
+
+
+def test_stochastic_distributions_and_missing_scenario_files_fail(tmp_path):
+    write_tree(tmp_path)
+    stochastic = distribution("ccr.xosc", {"Gap_m": ["12"]}).replace("<Deterministic>", "<Stochastic/><Deterministic>")
+    (tmp_path / "s.xosc").write_text(stochastic)
+    with pytest.raises(InputError, match="stochastic distributions are not supported"):
+        load_openscenario(tmp_path / "s.xosc")
+    (tmp_path / "m.xosc").write_text(distribution("missing.xosc", {"Gap_m": ["12"]}))
+    with pytest.raises(InputError, match="missing.xosc: no such file"):
+        load_openscenario(tmp_path / "m.xosc")
+    (tmp_path / "u.xosc").write_text(distribution("ccr.xosc", {"Gapp_m": ["12"]}))
+    with pytest.raises(InputError, match="the distribution's value of 'Gapp_m': no such parameter is declared"):
+        load_openscenario(tmp_path / "u.xosc")
+
+
+def test_yaml_written_by_import_reloads_identically(tmp_path):
+    base = write_tree(tmp_path)
+    text = openscenario_yaml(base)
+    again = parse_suite(yaml.safe_load(text), "again.yaml")
+    assert [s.content_hash() for s in again.scenarios] == [s.content_hash() for s in load_openscenario(base).scenarios]
