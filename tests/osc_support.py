@@ -243,3 +243,120 @@ def write_tree(root: Path, *, ego_s: float = 100.0, stop_s: float = 10.0, lane_w
     path.write_text((ccr or CCR).replace("{ego_s}", str(ego_s)).replace("{stop_s}", str(stop_s))
                     .replace("${{", "${").replace("}}\"", "}\""))
     return path
+
+
+CUT_IN = """<?xml version="1.0" encoding="utf-8"?>
+<OpenSCENARIO>
+  <FileHeader revMajor="1" revMinor="3" date="2026-01-01T00:00:00" author="tests" description="cut-in (test)"/>
+  <ParameterDeclarations>
+    <ParameterDeclaration name="Ego_speed" parameterType="double" value="25"/>
+    <ParameterDeclaration name="LaneChange_s" parameterType="double" value="2"/>
+  </ParameterDeclarations>
+  <CatalogLocations><VehicleCatalog><Directory path="catalogs/vehicles"/></VehicleCatalog></CatalogLocations>
+  <RoadNetwork><LogicFile filepath="roads/straight.xodr"/></RoadNetwork>
+  <Entities>
+    <ScenarioObject name="ego"><CatalogReference catalogName="Vehicles" entryName="TestCar"/></ScenarioObject>
+    <ScenarioObject name="Cutter"><CatalogReference catalogName="Vehicles" entryName="TestCar"/></ScenarioObject>
+    <ScenarioObject name="Lead"><CatalogReference catalogName="Vehicles" entryName="TestCar"/></ScenarioObject>
+  </Entities>
+  <Storyboard>
+    <Init>
+      <Actions>
+        <Private entityRef="ego">
+          <PrivateAction><TeleportAction><Position><RoadPosition roadId="0" s="200" t="-1.75"/></Position></TeleportAction></PrivateAction>
+          <PrivateAction><LongitudinalAction><SpeedAction>
+            <SpeedActionDynamics dynamicsShape="step" value="0" dynamicsDimension="time"/>
+            <SpeedActionTarget><AbsoluteTargetSpeed value="$Ego_speed"/></SpeedActionTarget>
+          </SpeedAction></LongitudinalAction></PrivateAction>
+        </Private>
+        <Private entityRef="Cutter">
+          <PrivateAction><TeleportAction><Position><RelativeObjectPosition entityRef="ego" dx="30" dy="-3.5"/></Position></TeleportAction></PrivateAction>
+          <PrivateAction><LongitudinalAction><SpeedAction>
+            <SpeedActionDynamics dynamicsShape="step" value="0" dynamicsDimension="time"/>
+            <SpeedActionTarget><RelativeTargetSpeed entityRef="ego" value="-5" speedTargetValueType="delta" continuous="false"/></SpeedActionTarget>
+          </SpeedAction></LongitudinalAction></PrivateAction>
+        </Private>
+        <Private entityRef="Lead">
+          <PrivateAction><TeleportAction><Position><LanePosition roadId="0" laneId="-1" s="300" offset="0.5"/></Position></TeleportAction></PrivateAction>
+          <PrivateAction><LongitudinalAction><SpeedAction>
+            <SpeedActionDynamics dynamicsShape="step" value="0" dynamicsDimension="time"/>
+            <SpeedActionTarget><AbsoluteTargetSpeed value="20"/></SpeedActionTarget>
+          </SpeedAction></LongitudinalAction></PrivateAction>
+        </Private>
+      </Actions>
+    </Init>
+    <Story name="S">
+      <Act name="A">
+        <ManeuverGroup name="CutterGroup" maximumExecutionCount="1">
+          <Actors selectTriggeringEntities="false"><EntityRef entityRef="Cutter"/></Actors>
+          <Maneuver name="CutIn">
+            <Event name="Blink" priority="parallel">
+              <Action name="BlinkOn"><PrivateAction><AppearanceAction><LightStateAction transitionTime="0">
+                <LightType><VehicleLight vehicleLightType="indicatorLeft"/></LightType><LightState mode="flashing"/>
+              </LightStateAction></AppearanceAction></PrivateAction></Action>
+              <StartTrigger><ConditionGroup><Condition name="t1" delay="0" conditionEdge="rising">
+                <ByValueCondition><SimulationTimeCondition value="1" rule="greaterThan"/></ByValueCondition>
+              </Condition></ConditionGroup></StartTrigger>
+            </Event>
+            <Event name="Change" priority="parallel">
+              <Action name="ChangeAction"><PrivateAction><LateralAction><LaneChangeAction>
+                <LaneChangeActionDynamics dynamicsShape="sinusoidal" value="$LaneChange_s" dynamicsDimension="time"/>
+                <LaneChangeTarget><RelativeTargetLane entityRef="Cutter" value="1"/></LaneChangeTarget>
+              </LaneChangeAction></LateralAction></PrivateAction></Action>
+              <StartTrigger><ConditionGroup><Condition name="after" delay="0.5" conditionEdge="none">
+                <ByValueCondition><StoryboardElementStateCondition storyboardElementType="event" storyboardElementRef="Blink" state="endTransition"/></ByValueCondition>
+              </Condition></ConditionGroup></StartTrigger>
+            </Event>
+            <Event name="BlinkOff" priority="parallel">
+              <Action name="BlinkOffAction"><PrivateAction><AppearanceAction><LightStateAction>
+                <LightType><VehicleLight vehicleLightType="indicatorLeft"/></LightType><LightState mode="off"/>
+              </LightStateAction></AppearanceAction></PrivateAction></Action>
+              <StartTrigger><ConditionGroup><Condition name="done" delay="0" conditionEdge="none">
+                <ByValueCondition><StoryboardElementStateCondition storyboardElementType="action" storyboardElementRef="ChangeAction" state="completeState"/></ByValueCondition>
+              </Condition></ConditionGroup></StartTrigger>
+            </Event>
+            <Event name="Go" priority="parallel">
+              <Action name="GoAction"><PrivateAction><LongitudinalAction><SpeedAction>
+                <SpeedActionDynamics dynamicsShape="linear" value="50" dynamicsDimension="distance"/>
+                <SpeedActionTarget><AbsoluteTargetSpeed value="10"/></SpeedActionTarget>
+              </SpeedAction></LongitudinalAction></PrivateAction></Action>
+              <StartTrigger><ConditionGroup><Condition name="ttc" delay="0" conditionEdge="none">
+                <ByEntityCondition>
+                  <TriggeringEntities triggeringEntitiesRule="any"><EntityRef entityRef="Cutter"/></TriggeringEntities>
+                  <EntityCondition><TimeToCollisionCondition value="1.5" rule="lessThan" freespace="true" coordinateSystem="entity"
+                    relativeDistanceType="longitudinal"><TimeToCollisionConditionTarget><EntityRef entityRef="ego"/></TimeToCollisionConditionTarget>
+                  </TimeToCollisionCondition></EntityCondition>
+                </ByEntityCondition>
+              </Condition></ConditionGroup></StartTrigger>
+            </Event>
+          </Maneuver>
+        </ManeuverGroup>
+        <ManeuverGroup name="LeadGroup" maximumExecutionCount="1">
+          <Actors selectTriggeringEntities="false"><EntityRef entityRef="Lead"/></Actors>
+          <Maneuver name="LeadBrakes">
+            <Event name="Brake" priority="parallel">
+              <Action name="BrakeAction"><PrivateAction><LongitudinalAction><SpeedAction>
+                <SpeedActionDynamics dynamicsShape="linear" value="4" dynamicsDimension="time"/>
+                <SpeedActionTarget><AbsoluteTargetSpeed value="0"/></SpeedActionTarget>
+              </SpeedAction></LongitudinalAction></PrivateAction></Action>
+              <StartTrigger><ConditionGroup><Condition name="close" delay="0" conditionEdge="none">
+                <ByEntityCondition>
+                  <TriggeringEntities triggeringEntitiesRule="any"><EntityRef entityRef="ego"/></TriggeringEntities>
+                  <EntityCondition><RelativeDistanceCondition entityRef="Lead" relativeDistanceType="longitudinal"
+                    freespace="true" rule="lessThan" value="40" coordinateSystem="entity"/></EntityCondition>
+                </ByEntityCondition>
+              </Condition></ConditionGroup></StartTrigger>
+            </Event>
+          </Maneuver>
+        </ManeuverGroup>
+        <StartTrigger><ConditionGroup><Condition name="go" delay="0" conditionEdge="none">
+          <ByValueCondition><SimulationTimeCondition value="0" rule="greaterOrEqual"/></ByValueCondition>
+        </Condition></ConditionGroup></StartTrigger>
+      </Act>
+    </Story>
+    <StopTrigger><ConditionGroup><Condition name="end" delay="0" conditionEdge="none">
+      <ByValueCondition><SimulationTimeCondition value="12" rule="greaterThan"/></ByValueCondition>
+    </Condition></ConditionGroup></StopTrigger>
+  </Storyboard>
+</OpenSCENARIO>
+"""

@@ -17,7 +17,7 @@ from envs.openscenario.expr import ExpressionError, evaluate
 from envs.openscenario.ncap import NCAP_TESTS
 from envs.scenario_env import rollout
 from envs.suite import load_suite, parse_suite
-from osc_support import CCR, distribution, write_tree
+from osc_support import CCR, CUT_IN, distribution, write_tree
 from testbed.cli import main
 from testbed.scoring import FAMILY_NCAP_KPI
 
@@ -308,3 +308,36 @@ def test_yaml_written_by_import_reloads_identically(tmp_path):
     text = openscenario_yaml(base)
     again = parse_suite(yaml.safe_load(text), "again.yaml")
     assert [s.content_hash() for s in again.scenarios] == [s.content_hash() for s in load_openscenario(base).scenarios]
+
+
+def test_lane_changes_indicators_and_run_triggers_map_onto_our_events(tmp_path):
+    """RoadPosition, RelativeObjectPosition, LanePosition offsets, a relative speed, an indicator switched on and
+    off around a relative lane change, a brake on a freespace distance and one on TTC (by distance)."""
+    write_tree(tmp_path)
+    (tmp_path / "cut.xosc").write_text(CUT_IN)
+    [sc] = load_openscenario(tmp_path / "cut.xosc").scenarios
+    assert (sc.ego.lane, sc.ego.speed_kmh, sc.duration_s, sc.family) == (0, 90, 12, "custom")
+    cutter, lead = (a.model_dump(exclude_none=True, exclude_defaults=True) for a in sc.actors)
+    assert cutter == {"id": "Cutter", "lane": 1, "gap_m": 25.5, "speed_kmh": 72.0, "events": [
+        {"when": {"time_s": 1.0}, "do": {"signal": {"side": "left", "duration_s": 2.5}}},
+        {"when": {"time_s": 1.5}, "do": {"change_lane": {"to_lane": 0, "duration_s": 2.0}}},
+        {"when": {"ttc_s_below": 1.5}, "do": {"brake": {"decel_ms2": 3.0, "to_speed_kmh": 36.0}}}]}
+    assert lead == {"id": "Lead", "lane": 0, "gap_m": 95.5, "lateral_m": -0.5, "speed_kmh": 72.0, "events": [
+        {"when": {"gap_m_below": 40.0}, "do": {"brake": {"decel_ms2": 5.0}}}]}
+
+
+def test_two_speed_changes_whose_order_depends_on_the_run_fail(tmp_path):
+    write_tree(tmp_path)
+    extra = CUT_IN.replace('<Event name="Brake" priority="parallel">', '''<Event name="Early" priority="parallel">
+              <Action name="EarlyAction"><PrivateAction><LongitudinalAction><SpeedAction>
+                <SpeedActionDynamics dynamicsShape="linear" value="1" dynamicsDimension="rate"/>
+                <SpeedActionTarget><AbsoluteTargetSpeed value="25"/></SpeedActionTarget>
+              </SpeedAction></LongitudinalAction></PrivateAction></Action>
+              <StartTrigger><ConditionGroup><Condition name="t" delay="0" conditionEdge="none">
+                <ByValueCondition><SimulationTimeCondition value="2" rule="greaterThan"/></ByValueCondition>
+              </Condition></ConditionGroup></StartTrigger>
+            </Event>
+            <Event name="Brake" priority="parallel">''')
+    (tmp_path / "cut.xosc").write_text(extra)
+    with pytest.raises(InputError, match="several speed changes, one of them on a condition on the run"):
+        load_openscenario(tmp_path / "cut.xosc")

@@ -45,8 +45,9 @@ from envs.openscenario.params import Catalogs, Resolver, Scope, attr_value, coer
 from envs.openscenario.xmlsafe import Node, parse_xml
 
 KMH_PER_MS = 3.6
-DURATION_MARGIN_S = 2.0
-"""Time added after the predicted contact (or the last event) when the stop trigger gives no time [s]."""
+DURATION_MARGIN_S = 5.0
+"""Time added after the predicted contact (or the last event) when the stop trigger gives no time [s]: room for
+an intervention that slows the ego to meet the target later (episodes end at ego standstill anyway)."""
 MIN_DURATION_S = 5.0
 """Shortest duration the importer gives a scenario without a time in its stop trigger [s]."""
 MAX_DURATION_S = 600.0
@@ -898,10 +899,14 @@ class _Builder:
             raise fail(c, p, "the ego's traveled distance depends on the intervention; it does not map")
         raise fail(c, p, f"{c.tag} of {who!r} does not map here")
 
-    def _changes_speed(self, ev: Element, who: str) -> bool:
-        return who in ev.actors and any(
-            a.child("PrivateAction") is not None and a.child("PrivateAction").child("LongitudinalAction") is not None
-            for a in ev.node.all("Action"))
+    def _changes_speed(self, ev: Element, who: str, speed_only: bool = False) -> bool:
+        """Whether an event changes the actor's longitudinal motion (``speed_only``: by a SpeedAction)."""
+        for a in ev.node.all("Action"):
+            pa = a.child("PrivateAction")
+            lon = pa.child("LongitudinalAction") if pa is not None else None
+            if who in ev.actors and lon is not None and (not speed_only or lon.child("SpeedAction") is not None):
+                return True
+        return False
 
     # -------------------------------------------------------------------------------- story → events
 
@@ -990,6 +995,10 @@ class _Builder:
     def _longitudinal(self, lon: Node, who: str, start: Cond, t: float | None, p: str, events: list[dict]) -> None:
         sa, lda = lon.child("SpeedAction"), lon.child("LongitudinalDistanceAction")
         if sa is not None:
+            starts = self._speed_starts(who)
+            if len(starts) > 1 and any(c.kind != "time" for c in starts):
+                raise fail(sa, p, f"{who!r} has several speed changes, one of them on a condition on the run: their "
+                                  "order (and so whether this one brakes or accelerates) depends on the run")
             spec = self._speed_change(sa, who, t, p)
             if spec is None:
                 return
@@ -1004,6 +1013,16 @@ class _Builder:
             return
         inner = lon.children[0].tag if lon.children else "nothing"
         raise fail(lon, p, f"{inner} does not map (SpeedAction, LongitudinalDistanceAction)")
+
+    def _speed_starts(self, who: str) -> list[Cond]:
+        """The starts of every SpeedAction of an actor that can happen."""
+        out = []
+        for ev in self.events:
+            if who in ev.actors and self._changes_speed(ev, who, speed_only=True):
+                start = self.start(ev)
+                if start != NEVER:
+                    out.append(start)
+        return out
 
     def _speed_change(self, sa: Node, who: str, t: float | None, p: str) -> tuple[float, float, float] | None:
         """(rate [m/s²], speed before, target speed) of a story SpeedAction; None when it changes nothing."""
