@@ -21,6 +21,8 @@ from osc_support import CCR, CUT_IN, distribution, write_tree
 from testbed.cli import main
 from testbed.scoring import FAMILY_NCAP_KPI
 
+ROOT = Path(__file__).resolve().parents[1]
+
 TWINS = """
 suite: twins
 defaults:
@@ -341,3 +343,13 @@ def test_two_speed_changes_whose_order_depends_on_the_run_fail(tmp_path):
     (tmp_path / "cut.xosc").write_text(extra)
     with pytest.raises(InputError, match="several speed changes, one of them on a condition on the run"):
         load_openscenario(tmp_path / "cut.xosc")
+
+
+def test_the_shipped_example_rolls_out_like_the_catalogue_ccrb():
+    """scenarios/openscenario/ccrb-variations.xosc (12 m, 6 m/s²) against scenarios/ccr.yaml's CCRb twin."""
+    examples = ROOT / "scenarios" / "openscenario"
+    osc = load_suite(examples / "ccrb-variations.xosc").get("Gap_m12-Decel6")
+    twin = load_suite(ROOT / "scenarios" / "ccr.yaml").get("ccrb-50kmh-12m-6ms2")
+    assert (osc.family, osc.expect.baseline) == (twin.family, twin.expect.baseline)
+    assert abs(contact_time(osc) - contact_time(twin)) <= 1.0 / twin.physics_hz
+    assert len(load_suite(examples / "ccrs-variations.xosc").scenarios) == 15
