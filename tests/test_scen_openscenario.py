@@ -353,3 +353,30 @@ def test_the_shipped_example_rolls_out_like_the_catalogue_ccrb():
     assert (osc.family, osc.expect.baseline) == (twin.family, twin.expect.baseline)
     assert abs(contact_time(osc) - contact_time(twin)) <= 1.0 / twin.physics_hz
     assert len(load_suite(examples / "ccrs-variations.xosc").scenarios) == 15
+
+
+STOP_GROUP = """<ConditionGroup><Condition name="c" delay="0" conditionEdge="none"><ByEntityCondition>
+  <TriggeringEntities triggeringEntitiesRule="any"><EntityRef entityRef="Ego"/></TriggeringEntities>
+  <EntityCondition>{}</EntityCondition></ByEntityCondition></Condition></ConditionGroup>"""
+
+
+@pytest.mark.parametrize("condition, duration", [
+    ('<RelativeSpeedCondition value="-1" rule="lessThan" entityRef="Target"/>', 9.0),
+    ('<RelativeDistanceCondition freespace="true" relativeDistanceType="longitudinal" value="20" rule="greaterThan" '
+     'entityRef="Target"/>', 9.0),
+    ('<SpeedCondition value="3" rule="lessThan"/>', 9.0),
+    ('<RelativeDistanceCondition freespace="true" relativeDistanceType="longitudinal" value="20" rule="lessThan" '
+     'entityRef="Target"/>', None),
+])
+def test_stop_triggers_end_of_test_conditions_and_the_predicted_duration(tmp_path, condition, duration):
+    """Euro NCAP end-of-test conditions leave duration_s to the importer's rule (contact at 4 s + 5 s); a stop on a
+    closing distance would cut the run short, which our format cannot say."""
+    start = CCR.index("    <StopTrigger>")
+    end = CCR.index("</StopTrigger>") + len("</StopTrigger>")
+    text = CCR[:start] + "    <StopTrigger>" + STOP_GROUP.format(condition) + "</StopTrigger>" + CCR[end:]
+    base = write_tree(tmp_path, ccr=text)
+    if duration is None:
+        with pytest.raises(InputError, match="a stop on a run condition"):
+            load_openscenario(base)
+    else:
+        assert load_openscenario(base).scenarios[0].duration_s == duration

@@ -73,6 +73,8 @@ def import_suite_data(path: Path, ego: str | None = None) -> dict:
     if is_distribution(root):
         dist = read_distribution(root.child("ParameterValueDistribution"), path.parent)
         scenario_root = _read(dist.scenario_file)
+        if is_distribution(scenario_root):
+            raise InputError("the ScenarioFile of a distribution is itself a distribution", file=str(dist.scenario_file))
         entries = [_scenario_entry(scenario_root, dist.scenario_file, ego, values, _set_id(path, dist, values))
                    for values in dist.sets]
         description = f"Imported from {path.name}: {len(entries)} parameter sets of {dist.scenario_file.name}"
@@ -445,7 +447,11 @@ class _Builder:
             name, pa, p = todo[0]
             raise fail(pa, p, "its position refers to an entity that is never placed")
         for name, pa, p in others:
+            if name not in self.places:
+                raise fail(pa, p, f"{name!r} needs a TeleportAction in Init before anything else")
             self._init_private(name, pa, p)
+        if self.ego not in self.places:
+            raise fail(actions, "Storyboard/Init/Actions", f"the ego {self.ego!r} needs a TeleportAction in Init")
 
     def _init_global(self, node: Node, p: str) -> None:
         env = node.child("EnvironmentAction")
@@ -506,8 +512,11 @@ class _Builder:
         pp = f"{p}/Position/{node.tag}"
         road = self.road
         orient = node.child("Orientation")
-        if orient is not None and abs(self._num(orient, "h", pp, 0.0)) > 1e-6 and orient.attrs.get("type") != "absolute":
-            raise fail(orient, pp, "a heading off the lane does not map (our vehicles drive along their lane)")
+        if orient is not None:
+            h = self._num(orient, "h", pp, 0.0)
+            along = road.heading_rad if orient.attrs.get("type") == "absolute" else 0.0
+            if abs((h - along + math.pi) % (2 * math.pi) - math.pi) > 1e-6:
+                raise fail(orient, pp, "a heading off the lane does not map (our vehicles drive along their lane)")
         try:
             if node.tag == "LanePosition":
                 self._road_id(node, pp)
@@ -1211,7 +1220,7 @@ class _Builder:
             duration = best + DURATION_MARGIN_S
         else:
             duration = last + DURATION_MARGIN_S
-        return _r(min(max(math.ceil(duration * 2) / 2, MIN_DURATION_S), MAX_DURATION_S), 3)
+        return _r(min(max(math.ceil(round(duration * 2, 3)) / 2, MIN_DURATION_S), MAX_DURATION_S), 3)
 
 
 def _contact_time(gap_m: float, v_ego: float, v_actor: float, events: list[dict],
@@ -1228,10 +1237,11 @@ def _contact_time(gap_m: float, v_ego: float, v_actor: float, events: list[dict]
             k += 1
         if v != target:
             v = max(v - rate * dt, target) if target < v else min(v + rate * dt, target)
-        gap_m -= (v_ego - v) * dt
+        closing = v_ego - v
+        if closing > 0 and gap_m - closing * dt <= 1e-9:
+            return t + gap_m / closing
+        gap_m -= closing * dt
         t += dt
-        if gap_m <= 0:
-            return t
         if v_ego <= v and k >= len(changes):
             return math.inf
     return math.inf
