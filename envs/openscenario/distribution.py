@@ -76,7 +76,8 @@ def read_distribution(node: Node, base: Path) -> Distribution:
                 sets.append({a.attrs.get("parameterRef", ""): a.attrs.get("value", "")
                              for a in pvs.all("ParameterAssignment")})
                 if "" in sets[-1]:
-                    raise no(pvs, f"{dp}/ValueSetDistribution/ParameterValueSet[{k}]", "a ParameterAssignment needs parameterRef")
+                    raise no(pvs, f"{dp}/ValueSetDistribution/ParameterValueSet[{k}]",
+                             "a ParameterAssignment needs parameterRef")
             if not sets:
                 raise no(vsd, f"{dp}/ValueSetDistribution", "needs at least one ParameterValueSet")
             factors.append(sets)
@@ -113,7 +114,8 @@ def _single(d: Node, where: str, no) -> list[str]:
             step = float(dr.attrs.get("stepWidth", "nan"))
             lo, hi = float(rng.attrs.get("lowerLimit", "nan")), float(rng.attrs.get("upperLimit", "nan"))
         except (AttributeError, ValueError):
-            raise no(dr, f"{where}/DistributionRange", "needs stepWidth and a Range with lowerLimit, upperLimit") from None
+            raise no(dr, f"{where}/DistributionRange",
+                     "needs stepWidth and a Range with lowerLimit, upperLimit") from None
         if not (math.isfinite(step) and math.isfinite(lo) and math.isfinite(hi)) or step <= 0 or lo > hi:
             raise no(dr, f"{where}/DistributionRange", f"needs stepWidth > 0 and lowerLimit <= upperLimit "
                                                        f"(got {step:g}, {lo:g}..{hi:g})")

@@ -255,7 +255,8 @@ class _Parser:
         if kind == "param":
             value = _lookup(self.lookup, text[1:])
             if isinstance(value, str):
-                raise ExpressionError(f"${text[1:]} is a string ({value[:40]!r}); expressions take numbers and booleans")
+                raise ExpressionError(f"${text[1:]} is a string ({value[:40]!r}); "
+                                      "expressions take numbers and booleans")
             return float(value) if not isinstance(value, bool) else value
         if kind == "name":
             if text in FUNCTIONS:

@@ -74,7 +74,8 @@ def import_suite_data(path: Path, ego: str | None = None) -> dict:
         dist = read_distribution(root.child("ParameterValueDistribution"), path.parent)
         scenario_root = _read(dist.scenario_file)
         if is_distribution(scenario_root):
-            raise InputError("the ScenarioFile of a distribution is itself a distribution", file=str(dist.scenario_file))
+            raise InputError("the ScenarioFile of a distribution is itself a distribution",
+                             file=str(dist.scenario_file))
         entries = [_scenario_entry(scenario_root, dist.scenario_file, ego, values, _set_id(path, dist, values))
                    for values in dist.sets]
         description = f"Imported from {path.name}: {len(entries)} parameter sets of {dist.scenario_file.name}"
@@ -168,7 +169,8 @@ def _scenario_entry(root: Node, path: Path, ego: str | None, overrides: dict[str
     fname = str(path)
     top = declare(root.child("ParameterDeclarations"), Scope(), "OpenSCENARIO/ParameterDeclarations", overrides,
                   "the distribution's value")
-    catalogs = Catalogs.from_locations(root.child("CatalogLocations"), top, path.parent, "OpenSCENARIO/CatalogLocations")
+    catalogs = Catalogs.from_locations(root.child("CatalogLocations"), top, path.parent,
+                                       "OpenSCENARIO/CatalogLocations")
     resolver = Resolver(catalogs, top)
     body = [c for c in root.children if c.tag not in ("ParameterDeclarations", "CatalogLocations", "FileHeader")]
     resolved = [resolver.tree(c, top, f"OpenSCENARIO/{c.label}") for c in body]
@@ -547,10 +549,13 @@ class _Builder:
                     if not 0 <= k < len(road.right_lanes):
                         raise ValueError(f"dLane leaves the driving lanes of road {road.road_id}")
                     lane = road.lane_id(k)
-                    return self._place(lane, base.s_m + ds, road.lane_center_t(lane) + self._num(node, "offset", pp, 0.0), node, pp)
+                    t = road.lane_center_t(lane) + self._num(node, "offset", pp, 0.0)
+                    return self._place(lane, base.s_m + ds, t, node, pp)
                 if node.tag == "RelativeRoadPosition":
-                    return self._place_t(base.s_m + self._num(node, "ds", pp), base.t_m + self._num(node, "dt", pp), node, pp)
-                return self._place_t(base.s_m + self._num(node, "dx", pp), base.t_m + self._num(node, "dy", pp), node, pp)
+                    ds, dt = self._num(node, "ds", pp), self._num(node, "dt", pp)
+                    return self._place_t(base.s_m + ds, base.t_m + dt, node, pp)
+                dx, dy = self._num(node, "dx", pp), self._num(node, "dy", pp)
+                return self._place_t(base.s_m + dx, base.t_m + dy, node, pp)
         except ValueError as err:
             raise fail(node, pp, str(err)) from None
         raise fail(node, pp, f"{node.tag} does not map (LanePosition, RelativeLanePosition, RoadPosition, "
@@ -647,7 +652,8 @@ class _Builder:
                 if setter is None:
                     raise fail(va, f"{ev.path}/{action.label}", "only a VariableAction's SetAction maps")
                 p = f"{ev.path}/{action.label}/VariableAction"
-                out.setdefault(name, []).append((ev, coerce_like(setter.attrs.get("value", ""), self.variables[name], setter, p)))
+                value = coerce_like(setter.attrs.get("value", ""), self.variables[name], setter, p)
+                out.setdefault(name, []).append((ev, value))
         return out
 
     # -------------------------------------------------------------------------------- element timing
@@ -753,7 +759,8 @@ class _Builder:
         times = [c.value for c in conds if c.kind == "time"]
         runs = [c for c in conds if c.kind == "run"]
         if len(runs) > 1:
-            raise fail(node, p, "a condition group with two conditions on the run does not map (our events have one trigger)")
+            raise fail(node, p, "a condition group with two conditions on the run does not map "
+                                "(our events have one trigger)")
         if runs and times and max(times) > 1e-9:
             raise fail(node, p, "a condition on the run together with a later time does not map")
         return runs[0] if runs else Cond("time", max(times))
@@ -856,7 +863,8 @@ class _Builder:
 
     def _by_entity(self, b: Node, p: str, el: Element, allow_end: bool) -> Cond:
         te = b.child("TriggeringEntities")
-        refs = [self._actor(str(e.attrs.get("entityRef", "")), e, p) for e in (te.all("EntityRef") if te is not None else [])]
+        named = te.all("EntityRef") if te is not None else []
+        refs = [self._actor(str(e.attrs.get("entityRef", "")), e, p) for e in named]
         ec = b.child("EntityCondition")
         if len(refs) != 1 or ec is None or not ec.children:
             raise fail(b, p, "needs one triggering entity and an EntityCondition")
@@ -887,7 +895,8 @@ class _Builder:
             other = self._actor(str(c.attrs.get("entityRef", "")), c, p)
             if rule in ("greaterThan", "greaterOrEqual") and allow_end:
                 return Cond("end")
-            if not self._flag(c, "freespace", False) or c.attrs.get("relativeDistanceType", "longitudinal") != "longitudinal":
+            longitudinal = c.attrs.get("relativeDistanceType", "longitudinal") == "longitudinal"
+            if not self._flag(c, "freespace", False) or not longitudinal:
                 raise fail(c, p, "only a freespace longitudinal distance maps (our gap is bumper to bumper)")
             if rule not in ("lessThan", "lessOrEqual"):
                 raise fail(c, p, f"rule {rule!r} does not map (lessThan)")
@@ -1168,7 +1177,8 @@ class _Builder:
         kind, mode = str(vl.attrs.get("vehicleLightType", "")), str(state.attrs.get("mode", ""))
         sides = {"indicatorLeft": "left", "indicatorRight": "right", "warningLights": "hazard"}
         if kind not in sides:
-            raise fail(vl, p, f"{kind} does not map (indicators, warning lights; brake lamps follow the actor's braking)")
+            raise fail(vl, p, f"{kind} does not map (indicators, warning lights; "
+                              "brake lamps follow the actor's braking)")
         if mode in ("on", "flashing"):
             event = {"when": self._when(start, who, light, p), "do": {"signal": {"side": sides[kind]}}}
             events.append(event)

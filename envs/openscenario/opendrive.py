@@ -120,13 +120,15 @@ def load_road(path: Path) -> StraightRoad:
     for g in geometries:
         kinds = [c.tag for c in g.children]
         if kinds != ["line"]:
-            raise no(g, f"{rp}/planView/geometry", f"only straight roads map to our highway (got {', '.join(kinds) or 'nothing'})")
+            raise no(g, f"{rp}/planView/geometry",
+                     f"only straight roads map to our highway (got {', '.join(kinds) or 'nothing'})")
         headings.add(round(float(g.attrs.get("hdg", "0")), 9))
     if len(headings) != 1:
         raise no(road, f"{rp}/planView", "the line geometries turn; only one straight line maps to our highway")
     lanes = road.child("lanes")
     if lanes is None or len(lanes.all("laneSection")) != 1:
-        raise no(lanes or road, f"{rp}/lanes", "needs exactly one laneSection (lanes that change along the road do not map)")
+        raise no(lanes or road, f"{rp}/lanes",
+                 "needs exactly one laneSection (lanes that change along the road do not map)")
     for off in lanes.all("laneOffset"):
         if any(abs(float(off.attrs.get(k, "0"))) > 1e-9 for k in "abcd"):
             raise no(off, f"{rp}/lanes/laneOffset", "a lane offset does not map to our highway")
@@ -136,7 +138,8 @@ def load_road(path: Path) -> StraightRoad:
     if not right:
         raise no(section, f"{rp}/lanes/laneSection", "no driving lane on the right of the reference line")
     if width < MIN_LANE_WIDTH_M:
-        raise no(section, f"{rp}/lanes/laneSection/right", f"lanes of {width:g} m are narrower than our narrowest ({MIN_LANE_WIDTH_M:g} m)")
+        raise no(section, f"{rp}/lanes/laneSection/right",
+                 f"lanes of {width:g} m are narrower than our narrowest ({MIN_LANE_WIDTH_M:g} m)")
     first = geometries[0]
     return StraightRoad(road_id=road.attrs.get("id", ""), length_m=length, lane_width_m=width,
                         right_lanes=tuple(right), left_lanes=tuple(left), inner_offset_m=inner_offset,
@@ -166,7 +169,8 @@ def _side(side: Node | None, sign: int, where: str, no) -> tuple[list[int], floa
         elif not driving:
             inner += w
     if len(widths) > 1:
-        raise no(side, where, f"driving lanes of several widths ({', '.join(f'{w:g}' for w in sorted(widths))} m) do not map")
+        shown = ", ".join(f"{w:g}" for w in sorted(widths))
+        raise no(side, where, f"driving lanes of several widths ({shown} m) do not map")
     return driving, inner, widths.pop() if widths else 0.0
 
 

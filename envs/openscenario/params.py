@@ -276,6 +276,5 @@ class Resolver:
         entry = self.catalogs.entry(catalog, name, node, path)
         entry_path = f"{path}->{catalog}/{entry.label}"
         inner = declare(entry.child("ParameterDeclarations"), self.root_scope, entry_path, assignments)
-        resolved = self.tree(replace(entry, children=tuple(c for c in entry.children if c.tag != "ParameterDeclarations")),
-                             inner, entry_path, depth + 1)
-        return resolved
+        body = replace(entry, children=tuple(c for c in entry.children if c.tag != "ParameterDeclarations"))
+        return self.tree(body, inner, entry_path, depth + 1)
