@@ -103,8 +103,9 @@ def load_road(path: Path) -> StraightRoad:
     if junctions or len(roads) != 1:
         node = junctions[0] if junctions else root
         raise no(node, "OpenDRIVE/junction" if junctions else "OpenDRIVE",
-                 f"intersections are not supported yet (crossing tests such as CCFtap, CCCscp): only one straight "
-                 f"road without junctions maps to our highway road (found {len(roads)} roads, {len(junctions)} junctions)")
+                 "intersections are not supported yet (crossing tests such as CCFtap, CCCscp): only one straight "
+                 f"road without junctions maps to our highway road (found {len(roads)} roads, "
+                 f"{len(junctions)} junctions)")
     road = roads[0]
     rp = f"OpenDRIVE/road[{road.attrs.get('id', '')}]"
     try:
