@@ -360,3 +360,106 @@ CUT_IN = """<?xml version="1.0" encoding="utf-8"?>
   </Storyboard>
 </OpenSCENARIO>
 """
+
+
+def _arm(rid: str, x: float, y: float, hdg: float, link: str) -> str:
+    lanes = ('<lanes><laneSection s="0"><left><lane id="1" type="driving"><width sOffset="0" a="3.5" b="0" c="0" '
+             'd="0"/></lane></left><center><lane id="0" type="none"/></center><right><lane id="-1" type="driving">'
+             '<width sOffset="0" a="3.5" b="0" c="0" d="0"/></lane></right></laneSection></lanes>')
+    return (f'<road id="{rid}" junction="-1" length="150"><link><{link} elementType="junction" elementId="100"/></link>'
+            f'<type s="0" type="town"><speed max="60" unit="km/h"/></type><planView><geometry s="0" x="{x}" y="{y}" '
+            f'hdg="{hdg}" length="150"><line/></geometry></planView>{lanes}</road>')
+
+
+XING_XODR = ('<?xml version="1.0" encoding="utf-8"?>\n<OpenDRIVE><header revMajor="1" revMinor="6" name="x"/>'
+             + _arm("1", 0, -160, 1.5707963267948966, "successor")    # south: the ego's approach
+             + _arm("2", -160, 0, 0, "successor")                    # west: left of the ego
+             + _arm("3", 0, 160, -1.5707963267948966, "successor")   # north: oncoming
+             + _arm("4", 10, 0, 0, "predecessor")                    # east: right, drawn away from the junction
+             + '<road id="10" junction="100" length="20"><planView><geometry s="0" x="1.75" y="-10" hdg="1.57" '
+               'length="20"><line/></geometry></planView><lanes><laneSection s="0"><center><lane id="0" '
+               'type="none"/></center><right><lane id="-1" type="driving"><width sOffset="0" a="3.5" b="0" c="0" '
+               'd="0"/></lane></right></laneSection></lanes></road>'
+             + '<junction id="100" name="x"><connection id="0" incomingRoad="1" connectingRoad="10" '
+               'contactPoint="start"/></junction></OpenDRIVE>\n')
+
+CROSSING = """<?xml version="1.0" encoding="utf-8"?>
+<OpenSCENARIO>
+  <FileHeader revMajor="1" revMinor="3" date="2026-01-01T00:00:00" author="tests" description="CCCscp-like crossing"/>
+  <ParameterDeclarations>
+    <ParameterDeclaration name="Ego_kph" parameterType="double" value="50"/>
+    <ParameterDeclaration name="Ego_distance" parameterType="double" value="60"/>
+    <ParameterDeclaration name="Target_kph" parameterType="double" value="30"/>
+    <ParameterDeclaration name="Target_distance" parameterType="double" value="36"/>
+    <ParameterDeclaration name="Target_road" parameterType="string" value="2"/>
+    <ParameterDeclaration name="Target_lane" parameterType="int" value="-1"/>
+    <ParameterDeclaration name="Target_s" parameterType="double" value="${160 - 3.55 - $Target_distance}"/>
+    <ParameterDeclaration name="Ego_exit" parameterType="string" value="3"/>
+    <ParameterDeclaration name="Start_time" parameterType="double" value="-1"/>
+    <ParameterDeclaration name="Start_kph" parameterType="double" value="30"/>
+  </ParameterDeclarations>
+  <CatalogLocations><VehicleCatalog><Directory path="catalogs/vehicles"/></VehicleCatalog></CatalogLocations>
+  <RoadNetwork><LogicFile filepath="roads/x.xodr"/></RoadNetwork>
+  <Entities>
+    <ScenarioObject name="Ego"><CatalogReference catalogName="Vehicles" entryName="TestCar"/></ScenarioObject>
+    <ScenarioObject name="Target"><CatalogReference catalogName="Vehicles" entryName="TestCar"/></ScenarioObject>
+  </Entities>
+  <Storyboard>
+    <Init>
+      <Actions>
+        <Private entityRef="Ego">
+          <PrivateAction><TeleportAction><Position><LanePosition roadId="1" laneId="-1" s="${160 - 3.55 - $Ego_distance}"/></Position></TeleportAction></PrivateAction>
+          <PrivateAction><LongitudinalAction><SpeedAction>
+            <SpeedActionDynamics dynamicsShape="step" value="0" dynamicsDimension="time"/>
+            <SpeedActionTarget><AbsoluteTargetSpeed value="${$Ego_kph / 3.6}"/></SpeedActionTarget>
+          </SpeedAction></LongitudinalAction></PrivateAction>
+          <PrivateAction><RoutingAction><AssignRouteAction><Route name="r" closed="false">
+            <Waypoint routeStrategy="shortest"><Position><LanePosition roadId="1" laneId="-1" s="0"/></Position></Waypoint>
+            <Waypoint routeStrategy="shortest"><Position><RoadPosition roadId="$Ego_exit" s="50" t="0"/></Position></Waypoint>
+          </Route></AssignRouteAction></RoutingAction></PrivateAction>
+        </Private>
+        <Private entityRef="Target">
+          <PrivateAction><TeleportAction><Position><LanePosition roadId="$Target_road" laneId="$Target_lane" s="$Target_s"/></Position></TeleportAction></PrivateAction>
+          <PrivateAction><LongitudinalAction><SpeedAction>
+            <SpeedActionDynamics dynamicsShape="step" value="0" dynamicsDimension="time"/>
+            <SpeedActionTarget><AbsoluteTargetSpeed value="${$Target_kph / 3.6}"/></SpeedActionTarget>
+          </SpeedAction></LongitudinalAction></PrivateAction>
+        </Private>
+      </Actions>
+    </Init>
+    <Story name="S">
+      <Act name="A">
+        <ManeuverGroup name="G" maximumExecutionCount="1">
+          <Actors selectTriggeringEntities="false"><EntityRef entityRef="Target"/></Actors>
+          <Maneuver name="M">
+            <Event name="SetOff" priority="override">
+              <Action name="Go"><PrivateAction><LongitudinalAction><SpeedAction>
+                <SpeedActionDynamics dynamicsShape="linear" value="3" dynamicsDimension="rate"/>
+                <SpeedActionTarget><AbsoluteTargetSpeed value="${$Start_kph / 3.6}"/></SpeedActionTarget>
+              </SpeedAction></LongitudinalAction></PrivateAction></Action>
+              <StartTrigger><ConditionGroup><Condition name="t" delay="0" conditionEdge="none">
+                <ByValueCondition><SimulationTimeCondition value="$Start_time" rule="greaterThan"/></ByValueCondition>
+              </Condition></ConditionGroup></StartTrigger>
+            </Event>
+          </Maneuver>
+        </ManeuverGroup>
+        <StartTrigger><ConditionGroup><Condition name="s" delay="0" conditionEdge="none">
+          <ByValueCondition><ParameterCondition parameterRef="Start_time" rule="greaterOrEqual" value="0"/></ByValueCondition>
+        </Condition></ConditionGroup></StartTrigger>
+      </Act>
+    </Story>
+    <StopTrigger><ConditionGroup><Condition name="end" delay="0" conditionEdge="none">
+      <ByValueCondition><SimulationTimeCondition value="8" rule="greaterThan"/></ByValueCondition>
+    </Condition></ConditionGroup></StopTrigger>
+  </Storyboard>
+</OpenSCENARIO>
+"""
+
+
+def write_crossing(root: Path) -> Path:
+    """Write the crossing scenario, its X-intersection and the vehicle catalog under ``root``."""
+    write_tree(root)
+    (root / "roads" / "x.xodr").write_text(XING_XODR)
+    path = root / "crossing.xosc"
+    path.write_text(CROSSING)
+    return path

@@ -17,7 +17,7 @@ from envs.openscenario.expr import ExpressionError, evaluate
 from envs.openscenario.ncap import NCAP_TESTS
 from envs.scenario_env import rollout
 from envs.suite import load_suite, parse_suite
-from osc_support import CCR, CUT_IN, distribution, write_tree
+from osc_support import CCR, CROSSING, CUT_IN, distribution, write_crossing, write_tree
 from testbed.cli import main
 from testbed.scoring import FAMILY_NCAP_KPI
 
@@ -288,7 +288,10 @@ def test_roads_that_do_not_map_fail_with_one_line(tmp_path, capsys):
     assert "straight.xodr" in line and "only straight roads map" in line
     road.write_text(road.read_text().replace("</OpenDRIVE>", '<junction id="1"/></OpenDRIVE>'))
     line = one_line_error(capsys, ["scenarios", "validate", str(base)])
-    assert "intersections are not supported yet" in line
+    assert "every road outside the junction must be an approach of junction 1" in line
+    road.write_text(road.read_text().replace('<junction id="1"/>', '<junction id="1"/><junction id="2"/>'))
+    line = one_line_error(capsys, ["scenarios", "validate", str(base)])
+    assert "one 4-way junction of straight arms" in line and "found 1 roads, 2 junctions" in line
 
 
 def test_stochastic_distributions_and_missing_scenario_files_fail(tmp_path):
@@ -380,3 +383,35 @@ def test_stop_triggers_end_of_test_conditions_and_the_predicted_duration(tmp_pat
             load_openscenario(base)
     else:
         assert load_openscenario(base).scenarios[0].duration_s == duration
+
+
+def test_crossing_xosc_files_roll_out_like_the_catalogue_crossings(tmp_path):
+    """An X-intersection: straight crossing from the left, a target setting off from the right, a left turn
+    (an AssignRouteAction) across an oncoming car, against scenarios/crossing.yaml."""
+    write_crossing(tmp_path)
+    (tmp_path / "x.xosc").write_text(distribution("crossing.xosc", {}, multi=[
+        {"Target_road": "2"},
+        {"Target_road": "4", "Target_lane": "1", "Target_s": "5.55", "Target_kph": "0", "Start_time": "2.5",
+         "Ego_kph": "40"},
+        {"Target_road": "3", "Target_distance": "30", "Ego_distance": "30", "Ego_kph": "30", "Ego_exit": "2"}]))
+    left, from_stop, turn = load_openscenario(tmp_path / "x.xosc").scenarios
+    assert [a.approach for s in (left, from_stop, turn) for a in s.actors] == ["left", "right", "oncoming"]
+    assert (turn.ego.turn, from_stop.actors[0].events[0].do.kind) == ("left", "cross")
+    assert left.family == "crossing" and left.expect.ncap.kpi == "v_impact"
+    twins = load_suite(ROOT / "scenarios" / "crossing.yaml")
+    for osc, twin_id in ((left, "crossing-ego50-target30-left"), (from_stop, "crossing-from-stop-right"),
+                         (turn, "left-turn-across-oncoming")):
+        twin = twins.get(twin_id)
+        assert abs(contact_time(osc) - contact_time(twin)) <= 1.0 / twin.physics_hz, twin_id
+
+
+def test_crossing_positions_that_do_not_map_fail(tmp_path, capsys):
+    base = write_crossing(tmp_path)
+    base.write_text(CROSSING.replace('value="-1"/>\n    <ParameterDeclaration name="Target_s"',
+                                     'value="1"/>\n    <ParameterDeclaration name="Target_s"'))
+    line = one_line_error(capsys, ["scenarios", "validate", str(base)])
+    assert "lane 1 of road 2 leaves the intersection" in line
+    base.write_text(CROSSING.replace('name="Target_road" parameterType="string" value="2"',
+                                     'name="Target_road" parameterType="string" value="1"'))
+    line = one_line_error(capsys, ["scenarios", "validate", str(base)])
+    assert "starts on the ego's own approach" in line

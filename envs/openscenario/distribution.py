@@ -34,7 +34,7 @@ class Distribution:
         names: list[str] = []
         for s in self.sets:
             for name in s:
-                if name not in names and len({t[name] for t in self.sets}) > 1:
+                if name not in names and len({t.get(name) for t in self.sets}) > 1:
                     names.append(name)
         return names
 

@@ -40,7 +40,7 @@ from envs.errors import InputError
 from envs.openscenario.distribution import Distribution, read_distribution
 from envs.openscenario.expr import Value
 from envs.openscenario.ncap import classify, find_test
-from envs.openscenario.opendrive import StraightRoad, load_road
+from envs.openscenario.opendrive import StraightRoad, XIntersection, load_road
 from envs.openscenario.params import Catalogs, Resolver, Scope, attr_value, coerce_like, compare, declare, fail, typed
 from envs.openscenario.xmlsafe import Node, parse_xml
 
@@ -101,7 +101,7 @@ def _safe_id(text: str) -> str:
 
 def _set_id(path: Path, dist: Distribution, values: dict[str, str]) -> str:
     """A parameter set's scenario id: ``NAMEVALUE`` of every varying parameter, or the file's stem."""
-    parts = [f"{name}{values[name]}" for name in dist.varying]
+    parts = [f"{name}{values[name]}" for name in dist.varying if name in values]
     return _safe_id("-".join(parts))[:200] or _safe_id(path.stem)[:200]
 
 
@@ -125,12 +125,13 @@ class Body:
 
 @dataclass
 class Place:
-    """Where an entity starts: road lane id, reference point s and t [m], speed [m/s]."""
+    """Where an entity starts: road lane id, reference point s and t [m], speed [m/s], road id."""
 
     lane_id: int
     s_m: float
     t_m: float
     speed_ms: float = 0.0
+    road_id: str = ""
 
 
 @dataclass(frozen=True)
@@ -194,7 +195,7 @@ def _scenario_entry(root: Node, path: Path, ego: str | None, overrides: dict[str
     return entry
 
 
-def _road(network: Node, path: Path) -> StraightRoad:
+def _road(network: Node, path: Path) -> StraightRoad | XIntersection:
     logic = network.child("LogicFile")
     p = "OpenSCENARIO/RoadNetwork/LogicFile"
     if logic is None or not logic.attrs.get("filepath"):
@@ -238,7 +239,7 @@ def _r(x: float, nd: int = 6) -> float:
 class _Builder:
     """Maps one resolved scenario onto a scenario entry (see the module docs)."""
 
-    def __init__(self, fname: str, road: StraightRoad, scope: Scope, entities: Node, storyboard: Node,
+    def __init__(self, fname: str, road: StraightRoad | XIntersection, scope: Scope, entities: Node, storyboard: Node,
                  ego: str | None, variables: Node | None) -> None:
         self.fname, self.road, self.scope = fname, road, scope
         self.storyboard = storyboard
@@ -253,6 +254,8 @@ class _Builder:
         self._ends: dict[int, float] = {}
         self._busy: set[int] = set()
         self.places: dict[str, Place] = {}
+        self.turns: dict[str, str] = {}
+        self.crossing = isinstance(road, XIntersection)
         self.conditions: dict[str, str] = {}
         self._index_storyboard()
         self.setters = self._setters()
@@ -363,6 +366,8 @@ class _Builder:
         return self._entry(actor_events, duration)
 
     def _entry(self, actor_events: dict[str, list[dict]], duration: float) -> dict:
+        if self.crossing:
+            return self._crossing_entry(actor_events, duration)
         road = self.road
         roadcfg = {"kind": "highway", "lanes": len(road.right_lanes), "lane_width_m": _r(road.our_lane_width_m),
                    "length_m": _r(road.length_m)}
@@ -392,6 +397,44 @@ class _Builder:
                                  file=self.fname, field="Storyboard/Init")
             entry["actors"].append(self._actor_entry(name, body, eb, ego_x, actor_events.get(name, [])))
         return entry
+
+    def _crossing_entry(self, actor_events: dict[str, list[dict]], duration: float) -> dict:
+        """The entry on our intersection road: approaches, turns and distances to the centre."""
+        road: XIntersection = self.road
+        roadcfg: dict[str, Any] = {"kind": "intersection", "lane_width_m": _r(road.lane_width_m),
+                                   "length_m": _r(road.approach_length_m)}
+        if road.speed_limit_kmh is not None:
+            roadcfg["speed_limit_kmh"] = _r(road.speed_limit_kmh)
+        ep = self.places[self.ego]
+        entry: dict[str, Any] = {
+            "duration_s": duration, "road": roadcfg, "conditions": dict(self.conditions),
+            "ego": {"speed_kmh": _r(ep.speed_ms * KMH_PER_MS), "distance_m": self._to_centre(self.ego),
+                    "turn": self.turns.get(self.ego, "straight"), "driver": "cruise", "type": self.bodies[self.ego].type},
+            "actors": [],
+        }
+        for name, body in self.bodies.items():
+            if name == self.ego:
+                continue
+            if name not in self.places:
+                raise InputError(f"entity {name!r} is never placed (it needs a TeleportAction in Init)",
+                                 file=self.fname, field="Storyboard/Init")
+            place = self.places[name]
+            side = road.relation(ep.road_id, place.road_id)
+            if side == "same":
+                raise InputError(f"{name!r} starts on the ego's own approach; our intersection actors come from the "
+                                 "left, the right or ahead", file=self.fname, field="Storyboard/Init")
+            a: dict[str, Any] = {"id": self.ids[name], "type": body.type, "approach": side,
+                                 "turn": self.turns.get(name, "straight"), "distance_m": self._to_centre(name),
+                                 "speed_kmh": _r(place.speed_ms * KMH_PER_MS)}
+            if body.type != "obstacle":
+                a["events"] = actor_events.get(name, [])
+            entry["actors"].append(a)
+        return entry
+
+    def _to_centre(self, name: str) -> float:
+        """Front bumper to intersection centre along the approach [m] (the file's bounding box)."""
+        body, place = self.bodies[name], self.places[name]
+        return _r(self.road.arm(place.road_id).to_centre_m(place.s_m) - body.center_x_m - body.length_m / 2)
 
     def _actor_entry(self, name: str, body: Body, eb: Body, ego_x: float, events: list[dict]) -> dict:
         place = self.places[name]
@@ -480,6 +523,9 @@ class _Builder:
             return
         if act.tag in ("ControllerAction", "ActivateControllerAction") and name == self.ego:
             return  # the ego is driven by the testbed's driver and the policy under test
+        if act.tag == "RoutingAction":
+            self._route(name, act, f"{p}/RoutingAction")
+            return
         raise fail(act, f"{p}/{act.tag}", f"{act.tag} in Init is not supported"
                    + (" (only TeleportAction and a step SpeedAction)" if name != self.ego else ""))
 
@@ -513,6 +559,8 @@ class _Builder:
         node = pos.children[0]
         pp = f"{p}/Position/{node.tag}"
         road = self.road
+        if self.crossing:
+            return self._crossing_position(node, pp)
         orient = node.child("Orientation")
         if orient is not None:
             h = self._num(orient, "h", pp, 0.0)
@@ -560,6 +608,44 @@ class _Builder:
             raise fail(node, pp, str(err)) from None
         raise fail(node, pp, f"{node.tag} does not map (LanePosition, RelativeLanePosition, RoadPosition, "
                              "RelativeRoadPosition, RelativeObjectPosition, WorldPosition)")
+
+    def _crossing_position(self, node: Node, pp: str) -> Place:
+        """A LanePosition on an approach lane of the X-intersection."""
+        if node.tag != "LanePosition":
+            raise fail(node, pp, f"{node.tag} does not map at an intersection (a LanePosition on an approach)")
+        rid = str(node.attrs.get("roadId", ""))
+        lane, s = int(self._num(node, "laneId", pp)), self._num(node, "s", pp)
+        try:
+            arm = self.road.arm(rid)
+        except ValueError as err:
+            raise fail(node, pp, str(err)) from None
+        if lane != arm.approach_lane:
+            raise fail(node, pp, f"lane {lane} of road {rid} leaves the intersection; our vehicles start on the "
+                                 f"approach lane ({arm.approach_lane})")
+        if abs(self._num(node, "offset", pp, 0.0)) > 1e-6:
+            raise fail(node, pp, "a lateral offset does not map at an intersection")
+        if not 0.0 <= s <= arm.length_m:
+            raise fail(node, pp, f"s = {s:g} m is off road {rid} (0..{arm.length_m:g} m)")
+        return Place(lane, s, 0.0, road_id=rid)
+
+    def _route(self, name: str, ra: Node, p: str) -> None:
+        """An AssignRouteAction: the turn at the intersection, from the road of the route's last waypoint."""
+        if not self.crossing:
+            raise fail(ra, p, "a route maps only at an intersection (it sets the turn)")
+        assign = ra.child("AssignRouteAction")
+        route = assign.child("Route") if assign is not None else None
+        points = route.all("Waypoint") if route is not None else []
+        if not points:
+            inner = ra.children[0].tag if ra.children else "nothing"
+            raise fail(ra, p, f"{inner} does not map (an AssignRouteAction with Waypoints sets the turn)")
+        pos = points[-1].child("Position")
+        last = pos.children[0] if pos is not None and pos.children else None
+        if last is None or "roadId" not in last.attrs:
+            raise fail(points[-1], p, "the last Waypoint needs a LanePosition or RoadPosition naming a road")
+        try:
+            self.turns[name] = self.road.turn(self.places[name].road_id, str(last.attrs["roadId"]))
+        except ValueError as err:
+            raise fail(last, p, str(err)) from None
 
     def _road_id(self, node: Node, pp: str) -> None:
         rid = str(node.attrs.get("roadId", self.road.road_id))
@@ -1021,9 +1107,13 @@ class _Builder:
             if spec is None:
                 return
             rate, v0, v1 = spec
-            kind = "brake" if v1 < v0 else "accelerate"
-            do = {"decel_ms2": _r(rate), "to_speed_kmh": _r(v1 * KMH_PER_MS)} if kind == "brake" else \
-                {"accel_ms2": _r(rate), "to_speed_kmh": _r(v1 * KMH_PER_MS)}
+            kind = "brake" if v1 < v0 else "cross" if self.crossing else "accelerate"
+            if kind == "brake":
+                do = {"decel_ms2": _r(rate), "to_speed_kmh": _r(v1 * KMH_PER_MS)}
+            elif kind == "cross":  # our intersection actors set off along their path with a cross action
+                do = {"accel_ms2": _r(rate), "speed_kmh": _r(v1 * KMH_PER_MS)}
+            else:
+                do = {"accel_ms2": _r(rate), "to_speed_kmh": _r(v1 * KMH_PER_MS)}
             events.append({"when": self._when(start, who, sa, p), "do": {kind: do}})
             return
         if lda is not None:
@@ -1091,6 +1181,8 @@ class _Builder:
 
     def _distance(self, lda: Node, who: str, t: float | None, p: str) -> None:
         """A LongitudinalDistanceAction at the start: re-place the actor at that gap."""
+        if self.crossing:
+            raise fail(lda, p, "does not map at an intersection (place the actor by its distance to the centre)")
         if t is None or t > 1e-9 or self._flag(lda, "continuous", False):
             raise fail(lda, p, "maps only at the start and not continuous (our actors do not keep distances)")
         if lda.child("DynamicConstraints") is not None:
@@ -1121,6 +1213,8 @@ class _Builder:
             inner = lat.children[0].tag if lat.children else "nothing"
             raise fail(lat, p, f"{inner} does not map (LaneChangeAction)")
         p = f"{p}/LaneChangeAction"
+        if self.crossing:
+            raise fail(lca, p, "lane changes need a straight road (our intersection has one lane each way)")
         if abs(self._num(lca, "targetLaneOffset", p, 0.0)) > 1e-9:
             raise fail(lca, p, "targetLaneOffset does not map (our lane changes end on the lane centre)")
         target = lca.child("LaneChangeTarget")
@@ -1209,8 +1303,14 @@ class _Builder:
         return self._predicted_duration(actor_events)
 
     def _predicted_duration(self, actor_events: dict[str, list[dict]]) -> float:
-        """The time the cruising ego needs to reach the nearest actor ahead in its lane, plus the margin."""
+        """The time the cruising ego needs to reach the nearest actor ahead in its lane (at an intersection: the
+        centre), plus the margin."""
         eb, ep = self.bodies[self.ego], self.places[self.ego]
+        if self.crossing:
+            last = max([0.0, *(e["when"].get("time_s", 0.0) for ev in actor_events.values() for e in ev)])
+            arrive = self._to_centre(self.ego) / ep.speed_ms if ep.speed_ms > 0 else last
+            duration = max(arrive, last) + DURATION_MARGIN_S
+            return _r(min(max(math.ceil(round(duration * 2, 3)) / 2, MIN_DURATION_S), MAX_DURATION_S), 3)
         ego_x, v_e = ep.s_m + eb.center_x_m, ep.speed_ms
         last = 0.0
         best = math.inf

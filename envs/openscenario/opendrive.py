@@ -1,4 +1,5 @@
-"""The part of OpenDRIVE (1.4-1.8) the importer maps: one straight road → our ``highway`` road.
+"""The part of OpenDRIVE (1.4-1.8) the importer maps: one straight road → our ``highway`` road, one 4-way
+junction of straight arms → our ``intersection`` road.
 
 A file maps when it holds one road without junctions whose plan view is straight (``line`` geometries, one
 heading), with constant-width lanes in one lane section and no lane offset. The driving lanes on the right of
@@ -7,6 +8,11 @@ the reference line (ids -1, -2, ...: the road's own direction under right-hand t
 one-direction highway has not: they may exist, but no entity may use them. Driving lanes must share one width;
 a width above :data:`MAX_LANE_WIDTH_M` (a test-track pad such as Euro NCAP's 28 m lanes) maps to our widest lane
 and the scenario says so in its description; lateral positions keep their metres from the lane centre.
+
+An X-intersection maps when the file holds one junction and four straight roads that end at it, meet at right
+angles, point at one centre and have one driving lane each way of one width; the junction's connecting roads are
+ignored, since our intersection lays its own paths (straight across, a right and a left turn arc). Positions on
+an approach keep their distance to the intersection centre, which sets the conflict timing.
 """
 
 from __future__ import annotations
@@ -87,7 +93,131 @@ class StraightRoad:
         return lane, t_m - self.lane_center_t(lane)
 
 
-def load_road(path: Path) -> StraightRoad:
+@dataclass(frozen=True)
+class Arm:
+    """One approach of an X-intersection: a straight road with one driving lane each way.
+
+    :param road_id: the arm road's id
+    :param junction_at_end: whether the arm meets the junction at s = length (else at s = 0)
+    :param length_m: the arm road's length [m]
+    :param end_to_centre_m: distance from the arm's junction end to the intersection centre [m]
+    :param outward: unit vector from the centre out along the arm
+    """
+
+    road_id: str
+    junction_at_end: bool
+    length_m: float
+    end_to_centre_m: float
+    outward: tuple[float, float]
+
+    @property
+    def approach_lane(self) -> int:
+        """The lane id that drives toward the junction (right-hand traffic: -1 along s, 1 against it)."""
+        return -1 if self.junction_at_end else 1
+
+    def to_centre_m(self, s_m: float) -> float:
+        """Distance along the arm from s to the intersection centre [m]."""
+        return (self.length_m - s_m if self.junction_at_end else s_m) + self.end_to_centre_m
+
+
+@dataclass(frozen=True)
+class XIntersection:
+    """An OpenDRIVE junction of four perpendicular straight arms with one lane each way → our ``intersection``."""
+
+    junction_id: str
+    arms: dict[str, Arm]
+    lane_width_m: float
+    speed_limit_kmh: float | None = None
+
+    @property
+    def approach_length_m(self) -> float:
+        """The shortest arm [m] (our approaches are all as long)."""
+        return min(a.length_m for a in self.arms.values())
+
+    def arm(self, road_id: str) -> Arm:
+        if road_id not in self.arms:
+            raise ValueError(f"road {road_id} is not an approach of junction {self.junction_id} "
+                             f"(approaches: {', '.join(self.arms)})")
+        return self.arms[road_id]
+
+    def relation(self, ego_road: str, other_road: str) -> str:
+        """Where another approach lies seen by the ego driving in: ``left``, ``right``, ``oncoming`` or ``same``."""
+        e, a = self.arm(ego_road).outward, self.arm(other_road).outward
+        dot = e[0] * a[0] + e[1] * a[1]
+        if dot > 0.5:
+            return "same"
+        if dot < -0.5:
+            return "oncoming"
+        left = (e[1], -e[0])  # left of the ego's heading (-e), rotated +90 degrees
+        return "left" if a[0] * left[0] + a[1] * left[1] > 0.5 else "right"
+
+    def turn(self, entry_road: str, exit_road: str) -> str:
+        """The turn from one approach to the exit of another: ``straight``, ``left`` or ``right``."""
+        side = self.relation(entry_road, exit_road)
+        if side == "same":
+            raise ValueError("a route back out of its own approach (a U-turn) does not map")
+        return {"oncoming": "straight", "left": "left", "right": "right"}[side]
+
+
+def _x_intersection(root: Node, junction: Node, no) -> XIntersection:
+    """Map one junction with four straight arms (and its connecting roads, whose geometry ours replaces)."""
+    jid = junction.attrs.get("id", "")
+    jp = f"OpenDRIVE/junction[{jid}]"
+    arms: dict[str, tuple[Arm, tuple[float, float]]] = {}
+    widths: set[float] = set()
+    for road in root.all("road"):
+        if road.attrs.get("junction", "-1") != "-1":
+            continue  # a connecting road inside the junction: our intersection lays its own paths
+        rp = f"OpenDRIVE/road[{road.attrs.get('id', '')}]"
+        link = road.child("link")
+        ends = [e for e in (link.children if link is not None else [])
+                if e.attrs.get("elementType") == "junction" and e.attrs.get("elementId") == jid]
+        if len(ends) != 1:
+            raise no(road, rp, f"every road outside the junction must be an approach of junction {jid}")
+        geometries = road.child("planView").all("geometry") if road.child("planView") is not None else []
+        if len(geometries) != 1 or [c.tag for c in geometries[0].children] != ["line"]:
+            raise no(road, f"{rp}/planView", "an approach must be one straight line")
+        g = geometries[0]
+        x0, y0, h = (float(g.attrs.get(k, "0")) for k in ("x", "y", "hdg"))
+        length = float(road.attrs.get("length", "0"))
+        at_end = ends[0].tag == "successor"
+        lanes = road.child("lanes")
+        section = lanes.child("laneSection") if lanes is not None else None
+        if section is None or len(lanes.all("laneSection")) != 1:
+            raise no(road, f"{rp}/lanes", "an approach needs exactly one laneSection")
+        right, _, wr = _side(section.child("right"), -1, f"{rp}/lanes/laneSection/right", no)
+        left, _, wl = _side(section.child("left"), 1, f"{rp}/lanes/laneSection/left", no)
+        if right != [-1] or left != [1]:
+            raise no(section, f"{rp}/lanes/laneSection", "our intersection has one driving lane each way on every approach")
+        widths.update((round(wr, 6), round(wl, 6)))
+        d = (math.cos(h), math.sin(h))
+        point = (x0 + length * d[0], y0 + length * d[1]) if at_end else (x0, y0)
+        outward = (-d[0], -d[1]) if at_end else d
+        arms[road.attrs.get("id", "")] = (Arm(road.attrs.get("id", ""), at_end, length, 0.0, outward), point)
+    if len(arms) != 4:
+        raise no(junction, jp, f"our intersection has four approaches (found {len(arms)})")
+    if len(widths) != 1:
+        raise no(junction, jp, "the approaches' lanes must share one width")
+    cx = sum(p[0] for _, p in arms.values()) / 4
+    cy = sum(p[1] for _, p in arms.values()) / 4
+    out: dict[str, Arm] = {}
+    for rid, (arm, (px, py)) in arms.items():
+        off_axis = (px - cx) * arm.outward[1] - (py - cy) * arm.outward[0]
+        if abs(off_axis) > 0.5:
+            raise no(junction, jp, f"approach {rid} does not point at the intersection centre")
+        out[rid] = Arm(rid, arm.junction_at_end, arm.length_m, math.hypot(px - cx, py - cy), arm.outward)
+    vectors = [a.outward for a in out.values()]
+    for v in vectors:
+        if sum(1 for u in vectors if abs(u[0] * v[0] + u[1] * v[1]) < 1e-3) != 2:
+            raise no(junction, jp, "the four approaches must meet at right angles")
+    width = widths.pop()
+    if not MIN_LANE_WIDTH_M <= width <= MAX_LANE_WIDTH_M:
+        raise no(junction, jp, f"lanes of {width:g} m do not map (our lanes are {MIN_LANE_WIDTH_M:g}..{MAX_LANE_WIDTH_M:g} m)")
+    limits = [_speed_limit(r) for r in root.all("road") if r.attrs.get("junction", "-1") == "-1"]
+    return XIntersection(jid, out, width, next((v for v in limits if v is not None), None))
+
+
+def load_road(path: Path) -> StraightRoad | XIntersection:
     """Read an OpenDRIVE file and map it to a :class:`StraightRoad`, or raise an :class:`InputError` saying why
     it cannot be (a junction, a curve, lanes of several widths ...)."""
     root = parse_xml(path, "OpenDRIVE")
@@ -100,12 +230,13 @@ def load_road(path: Path) -> StraightRoad:
         raise InputError(f"not an OpenDRIVE file (root element {root.tag!r})", file=fname)
     roads = root.all("road")
     junctions = root.all("junction")
+    if len(junctions) == 1:
+        return _x_intersection(root, junctions[0], no)
     if junctions or len(roads) != 1:
         node = junctions[0] if junctions else root
         raise no(node, "OpenDRIVE/junction" if junctions else "OpenDRIVE",
-                 "intersections are not supported yet (crossing tests such as CCFtap, CCCscp): only one straight "
-                 f"road without junctions maps to our highway road (found {len(roads)} roads, "
-                 f"{len(junctions)} junctions)")
+                 "only one straight road, or one 4-way junction of straight arms, maps to our roads "
+                 f"(found {len(roads)} roads, {len(junctions)} junctions)")
     road = roads[0]
     rp = f"OpenDRIVE/road[{road.attrs.get('id', '')}]"
     try:
