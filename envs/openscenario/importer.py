@@ -14,6 +14,10 @@ scenario):
 * Init: ``TeleportAction`` to a ``LanePosition``, ``RelativeLanePosition``, ``RoadPosition``,
   ``RelativeRoadPosition``, ``RelativeObjectPosition`` or ``WorldPosition`` on the straight road
   (:mod:`envs.openscenario.opendrive`); a step ``SpeedAction``; an ``EnvironmentAction`` → ``conditions``.
+  At an X-intersection (our ``intersection`` road): a ``LanePosition`` on an approach lane gives the approach
+  (left, right, oncoming: as seen by the ego) and the front bumper's distance to the centre; an
+  ``AssignRouteAction`` gives the turn (the road of its last waypoint; straight without one); an actor speeding
+  up sets off along its path (``cross``).
 * Storyboard: actor ``SpeedAction`` (linear, by rate, time or distance) → ``brake`` / ``accelerate``;
   ``LongitudinalDistanceAction`` (not continuous, at the start) → the actor's start gap; ``LaneChangeAction`` →
   ``change_lane``; ``LightStateAction`` on indicators or warning lights → ``signal``; ``VariableAction`` s feed
@@ -409,7 +413,8 @@ class _Builder:
         entry: dict[str, Any] = {
             "duration_s": duration, "road": roadcfg, "conditions": dict(self.conditions),
             "ego": {"speed_kmh": _r(ep.speed_ms * KMH_PER_MS), "distance_m": self._to_centre(self.ego),
-                    "turn": self.turns.get(self.ego, "straight"), "driver": "cruise", "type": self.bodies[self.ego].type},
+                    "turn": self.turns.get(self.ego, "straight"), "driver": "cruise",
+                    "type": self.bodies[self.ego].type},
             "actors": [],
         }
         for name, body in self.bodies.items():

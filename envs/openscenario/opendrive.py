@@ -188,7 +188,8 @@ def _x_intersection(root: Node, junction: Node, no) -> XIntersection:
         right, _, wr = _side(section.child("right"), -1, f"{rp}/lanes/laneSection/right", no)
         left, _, wl = _side(section.child("left"), 1, f"{rp}/lanes/laneSection/left", no)
         if right != [-1] or left != [1]:
-            raise no(section, f"{rp}/lanes/laneSection", "our intersection has one driving lane each way on every approach")
+            raise no(section, f"{rp}/lanes/laneSection",
+                     "our intersection has one driving lane each way on every approach")
         widths.update((round(wr, 6), round(wl, 6)))
         d = (math.cos(h), math.sin(h))
         point = (x0 + length * d[0], y0 + length * d[1]) if at_end else (x0, y0)
@@ -212,7 +213,8 @@ def _x_intersection(root: Node, junction: Node, no) -> XIntersection:
             raise no(junction, jp, "the four approaches must meet at right angles")
     width = widths.pop()
     if not MIN_LANE_WIDTH_M <= width <= MAX_LANE_WIDTH_M:
-        raise no(junction, jp, f"lanes of {width:g} m do not map (our lanes are {MIN_LANE_WIDTH_M:g}..{MAX_LANE_WIDTH_M:g} m)")
+        raise no(junction, jp, f"lanes of {width:g} m do not map "
+                               f"(our lanes are {MIN_LANE_WIDTH_M:g}..{MAX_LANE_WIDTH_M:g} m)")
     limits = [_speed_limit(r) for r in root.all("road") if r.attrs.get("junction", "-1") == "-1"]
     return XIntersection(jid, out, width, next((v for v in limits if v is not None), None))
 
