@@ -415,3 +415,32 @@ def test_crossing_positions_that_do_not_map_fail(tmp_path, capsys):
                                      'name="Target_road" parameterType="string" value="1"'))
     line = one_line_error(capsys, ["scenarios", "validate", str(base)])
     assert "starts on the ego's own approach" in line
+
+
+MUTANT_VALUES = ["", "-1", "0", "1e400", "nan", "$nope", "${1/0}", "${", "abc", "true", "99999999", "-0.5", "2"]
+
+
+@pytest.mark.parametrize("template", ["ccr", "cut-in", "crossing", "road"])
+def test_mutated_files_load_or_fail_with_one_input_error(tmp_path, template):
+    """Seeded mutations of every attribute kind: a file loads, or fails with an InputError naming the file
+    (never another exception, never a traceback)."""
+    import random
+    import re
+
+    rng = random.Random(template)
+    base = write_crossing(tmp_path) if template == "crossing" else write_tree(tmp_path)
+    if template == "cut-in":
+        base = tmp_path / "cut.xosc"
+        base.write_text(CUT_IN)
+    target = tmp_path / "roads" / "straight.xodr" if template == "road" else base
+    original = target.read_text()
+    attrs = list(re.finditer(r'(\w+)="([^"]*)"', original))
+    for k in range(60):
+        m = rng.choice(attrs)
+        text = original[:m.start(2)] + rng.choice(MUTANT_VALUES) + original[m.end(2):]
+        target.write_text(text)
+        try:
+            load_suite(base)
+        except InputError as err:
+            assert str(err).startswith(str(tmp_path)) and "\n" not in str(err), (k, m.group(0), str(err))
+    target.write_text(original)

@@ -32,6 +32,34 @@ SPEED_UNITS = {"m/s": 1.0, "km/h": 1.0 / 3.6, "mph": 0.44704}
 """OpenDRIVE speed units → m/s."""
 
 
+class _BadNumber(ValueError):
+    """A malformed number in an OpenDRIVE attribute (turned into an :class:`InputError` by :func:`load_road`)."""
+
+    def __init__(self, node: Node, attr: str, text: str) -> None:
+        super().__init__(attr)
+        self.node, self.attr, self.text = node, attr, text
+
+
+def _num(node: Node, attr: str, default: str = "0") -> float:
+    """A finite number attribute."""
+    text = node.attrs.get(attr, default)
+    try:
+        value = float(text)
+    except (TypeError, ValueError):
+        raise _BadNumber(node, attr, str(text)) from None
+    if not math.isfinite(value):
+        raise _BadNumber(node, attr, str(text))
+    return value
+
+
+def _int(node: Node, attr: str) -> int:
+    """An integer attribute (a lane id)."""
+    value = _num(node, attr)
+    if value != int(value):
+        raise _BadNumber(node, attr, node.attrs.get(attr, ""))
+    return int(value)
+
+
 @dataclass(frozen=True)
 class StraightRoad:
     """A straight OpenDRIVE road as the importer uses it.
@@ -178,8 +206,8 @@ def _x_intersection(root: Node, junction: Node, no) -> XIntersection:
         if len(geometries) != 1 or [c.tag for c in geometries[0].children] != ["line"]:
             raise no(road, f"{rp}/planView", "an approach must be one straight line")
         g = geometries[0]
-        x0, y0, h = (float(g.attrs.get(k, "0")) for k in ("x", "y", "hdg"))
-        length = float(road.attrs.get("length", "0"))
+        x0, y0, h = (_num(g, k) for k in ("x", "y", "hdg"))
+        length = _num(road, "length")
         at_end = ends[0].tag == "successor"
         lanes = road.child("lanes")
         section = lanes.child("laneSection") if lanes is not None else None
@@ -228,6 +256,16 @@ def load_road(path: Path) -> StraightRoad | XIntersection:
     def no(node: Node, where: str, reason: str) -> InputError:
         return InputError(reason, file=fname, field=f"{where} (line {node.line})")
 
+    try:
+        return _load(root, fname, no)
+    except _BadNumber as err:
+        raise no(err.node, f"OpenDRIVE/{err.node.tag}@{err.attr}",
+                 f"needs a finite number (got {err.text[:60]!r})") from None
+
+
+def _load(root: Node, fname: str, no) -> StraightRoad | XIntersection:
+    """:func:`load_road` on the parsed file."""
+
     if root.tag != "OpenDRIVE":
         raise InputError(f"not an OpenDRIVE file (root element {root.tag!r})", file=fname)
     roads = root.all("road")
@@ -241,11 +279,8 @@ def load_road(path: Path) -> StraightRoad | XIntersection:
                  f"(found {len(roads)} roads, {len(junctions)} junctions)")
     road = roads[0]
     rp = f"OpenDRIVE/road[{road.attrs.get('id', '')}]"
-    try:
-        length = float(road.attrs.get("length", "nan"))
-    except ValueError:
-        length = math.nan
-    if not math.isfinite(length) or length <= 0:
+    length = _num(road, "length", "nan")
+    if length <= 0:
         raise no(road, rp, f"needs a positive length (got {road.attrs.get('length')!r})")
     geometries = road.child("planView").all("geometry") if road.child("planView") is not None else []
     if not geometries:
@@ -256,7 +291,7 @@ def load_road(path: Path) -> StraightRoad | XIntersection:
         if kinds != ["line"]:
             raise no(g, f"{rp}/planView/geometry",
                      f"only straight roads map to our highway (got {', '.join(kinds) or 'nothing'})")
-        headings.add(round(float(g.attrs.get("hdg", "0")), 9))
+        headings.add(round(_num(g, "hdg"), 9))
     if len(headings) != 1:
         raise no(road, f"{rp}/planView", "the line geometries turn; only one straight line maps to our highway")
     lanes = road.child("lanes")
@@ -264,7 +299,7 @@ def load_road(path: Path) -> StraightRoad | XIntersection:
         raise no(lanes or road, f"{rp}/lanes",
                  "needs exactly one laneSection (lanes that change along the road do not map)")
     for off in lanes.all("laneOffset"):
-        if any(abs(float(off.attrs.get(k, "0"))) > 1e-9 for k in "abcd"):
+        if any(abs(_num(off, k)) > 1e-9 for k in "abcd"):
             raise no(off, f"{rp}/lanes/laneOffset", "a lane offset does not map to our highway")
     section = lanes.child("laneSection")
     right, inner_offset, width = _side(section.child("right"), -1, f"{rp}/lanes/laneSection/right", no)
@@ -277,24 +312,24 @@ def load_road(path: Path) -> StraightRoad | XIntersection:
     first = geometries[0]
     return StraightRoad(road_id=road.attrs.get("id", ""), length_m=length, lane_width_m=width,
                         right_lanes=tuple(right), left_lanes=tuple(left), inner_offset_m=inner_offset,
-                        speed_limit_kmh=_speed_limit(road), x0_m=float(first.attrs.get("x", "0")),
-                        y0_m=float(first.attrs.get("y", "0")), heading_rad=float(first.attrs.get("hdg", "0")))
+                        speed_limit_kmh=_speed_limit(road), x0_m=_num(first, "x"),
+                        y0_m=_num(first, "y"), heading_rad=_num(first, "hdg"))
 
 
 def _side(side: Node | None, sign: int, where: str, no) -> tuple[list[int], float, float]:
     """Driving lane ids of one side (innermost first), the width of non-driving lanes inside them, their width."""
     if side is None:
         return [], 0.0, 0.0
-    lanes = sorted(side.all("lane"), key=lambda n: abs(int(n.attrs.get("id", "0"))))
+    lanes = sorted(side.all("lane"), key=lambda n: abs(_int(n, "id")))
     driving: list[int] = []
     inner = 0.0
     widths: set[float] = set()
     for lane in lanes:
-        lid = int(lane.attrs.get("id", "0"))
+        lid = _int(lane, "id")
         records = lane.all("width")
-        if len(records) != 1 or any(abs(float(records[0].attrs.get(k, "0"))) > 1e-9 for k in "bcd"):
+        if len(records) != 1 or any(abs(_num(records[0], k)) > 1e-9 for k in "bcd"):
             raise no(lane, f"{where}/lane[{lid}]", "only lanes of constant width map (one width record, b = c = d = 0)")
-        w = float(records[0].attrs.get("a", "0"))
+        w = _num(records[0], "a")
         if lane.attrs.get("type") == "driving":
             if driving and abs(lid) != abs(driving[-1]) + 1:
                 raise no(lane, f"{where}/lane[{lid}]", "a non-driving lane between driving lanes does not map")
@@ -312,8 +347,5 @@ def _speed_limit(road: Node) -> float | None:
     for t in road.all("type"):
         speed = t.child("speed")
         if speed is not None and speed.attrs.get("max") not in (None, "no limit", "undefined"):
-            try:
-                return float(speed.attrs["max"]) * SPEED_UNITS.get(speed.attrs.get("unit", "m/s"), 1.0) * 3.6
-            except ValueError:
-                return None
+            return _num(speed, "max") * SPEED_UNITS.get(speed.attrs.get("unit", "m/s"), 1.0) * 3.6
     return None

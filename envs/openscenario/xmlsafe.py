@@ -113,6 +113,8 @@ def parse_xml_bytes(data: bytes, fname: str, what: str = "XML") -> Node:
     except xml.parsers.expat.ExpatError as err:
         message = xml.parsers.expat.ErrorString(err.code)
         raise InputError(f"invalid {what}: line {err.lineno}: {message}", file=fname) from None
+    except (LookupError, UnicodeError) as err:  # an unknown encoding in the XML declaration, undecodable bytes
+        raise InputError(f"invalid {what}: {err}", file=fname) from None
     except RecursionError:
         raise InputError(f"invalid {what}: nested too deeply", file=fname) from None
     if len(roots) != 1:
