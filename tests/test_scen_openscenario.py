@@ -270,6 +270,11 @@ def test_a_python_payload_in_an_expression_is_not_run(tmp_path, capsys):
     (('parameterRef="isBraking" rule="equalTo" value="true"', 'parameterRef="isBrakin" rule="equalTo" value="true"'),
      "unknown parameter 'isBrakin'"),
     (('s="{ego_s}"', 's="$Nope"'), "unknown parameter $Nope"),
+    (('<Event name="BrakeEvent" priority="override">', '<Event name="BrakeEvent" priority="override" '
+      'maximumExecutionCount="3">'), "maximumExecutionCount > 1 does not map"),
+    (('<Actors selectTriggeringEntities="false"><EntityRef entityRef="Target"/></Actors>',
+      '<Actors selectTriggeringEntities="false"><EntityRef entityRef="Ego"/></Actors>'),
+     "a scripted ego action does not map"),
 ])
 def test_unsupported_or_wrong_content_fails_with_one_line(tmp_path, capsys, change, message):
     text = CCR.replace(*change)

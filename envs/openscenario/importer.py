@@ -1033,6 +1033,9 @@ class _Builder:
                 continue
             if start.kind == "end":
                 raise fail(ev.node, ev.path, "an event that waits for the end of the test does not map")
+            for el in (ev, ev.parent.parent):  # the event and its maneuver group
+                if self._num(el.node, "maximumExecutionCount", el.path, 1.0) > 1:
+                    raise fail(el.node, el.path, "maximumExecutionCount > 1 does not map (our events happen once)")
             for action in actions:
                 if not self._is_variable(action):
                     timeline.append((start.value if start.kind == "time" else math.inf, order, ev, action))
