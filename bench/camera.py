@@ -22,12 +22,11 @@ os.environ.setdefault("SDL_VIDEODRIVER", "offscreen")
 
 import gymnasium as gym  # noqa: E402
 import highway_env  # noqa: E402,F401  (registers highway-v0)
-import numpy as np  # noqa: E402
 from rich.console import Console  # noqa: E402
 from rich.table import Table  # noqa: E402
 
 from envs.camera import Dashcam, TopDown  # noqa: E402
-from envs.scenario_env import ScenarioEnv  # noqa: E402
+from envs.loop import episode_steps  # noqa: E402
 from envs.suite import load_suite  # noqa: E402
 from envs.truth import Conditions, EpisodeInfo, StepTruth, VehicleState  # noqa: E402
 
@@ -71,16 +70,10 @@ def highway_scene(vehicles: int, size: tuple[int, int]):  # noqa: ANN201
 
 
 def scenario_frames(size: tuple[int, int], steps: int = 40):  # noqa: ANN201
+    """The first ``steps`` decision steps of a cut-in baseline (the one episode loop): (road, episode, truths)."""
     scenario = load_suite("scenarios/cut-in.yaml").get("cut-in-20m-60kmh-lane0")
-    env = ScenarioEnv(scenario)
-    _, info = env.reset(seed=0)
-    truths = [info["truth"]]
-    for _ in range(steps):
-        _, _, terminated, truncated, info = env.step(np.array([0.0], np.float32))
-        truths.append(info["truth"])
-        if terminated or truncated:
-            break
-    return env.unwrapped.road, info["episode"], truths
+    run = list(itertools.islice(episode_steps(scenario, 0), steps + 1))
+    return run[0].frames.env.unwrapped.road, run[0].episode, [step.truth for step in run]
 
 
 CONDITIONS = {"clear day": Conditions(), "night+rain+wet": Conditions("rain", "night_lit", "wet")}

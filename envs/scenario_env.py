@@ -427,25 +427,3 @@ class ScenarioEnv(gym.Env):
         raw = [t.ego.speed_ms, t.gap_m, closing, t.ttc_s, 0.0 if lead is None else lead.speed,
                t.ego.accel_ms2, lateral, t.brake_decel_ms2]
         return np.clip(np.array(raw, dtype=np.float64), OBS_LOW, OBS_HIGH).astype(np.float32)
-
-
-
-def rollout(scenario: Scenario, seed: int | None = None, demand=None, brake: BrakeConfig | None = None,
-            driver: Driver | None = None) -> list[StepTruth]:
-    """Run one episode to its end and return the ground truth of every decision step (reset included).
-
-    :param demand: brake demand per step, ``demand(truth) -> float`` [m/s²], from the latest truth; None = no
-        intervention (the baseline)
-    :param brake: actuator parameters (default ``BrakeConfig()``)
-    """
-    env = ScenarioEnv(scenario, driver=driver)
-    _, info = env.reset(seed=scenario.seed if seed is None else seed,
-                        options={"brake": brake or BrakeConfig()})
-    truths = [info["truth"]]
-    action = np.zeros(1, dtype=np.float32)
-    while True:
-        action[0] = 0.0 if demand is None else demand(truths[-1])
-        _, _, terminated, truncated, info = env.step(action)
-        truths.append(info["truth"])
-        if terminated or truncated:
-            return truths

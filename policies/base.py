@@ -15,6 +15,7 @@ import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
+from envs.brake import BrakeConfig
 from envs.errors import InputError
 from envs.truth import EpisodeInfo, StepTruth
 from model.anticipator import OperatingPoint
@@ -110,6 +111,10 @@ class Policy(ABC):
     def jerk_ms3(self) -> float:
         """Brake actuator jerk limit [m/s³] the environment should apply."""
         return self.params.jerk_ms3 if isinstance(self.params, BrakingParams) else math.inf
+
+    def brake_config(self) -> BrakeConfig:
+        """The brake actuator this policy's runs use (its ``latency_s`` and ``jerk_ms3``)."""
+        return BrakeConfig(latency_s=self.latency_s, jerk_ms3=self.jerk_ms3)
 
     def reset(self, episode: EpisodeInfo, anticipator: OperatingPoint | float) -> None:
         """Start an episode; each warning key is the policy's override or else the anticipator's operating point

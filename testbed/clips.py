@@ -28,23 +28,23 @@ import os
 import zipfile
 from collections import defaultdict
 from collections.abc import Callable, Sequence
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import asdict, dataclass
-from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
 import cv2
 import numpy as np
 
-from envs.camera import Dashcam, blink_on
+from envs.camera import blink_on
 from envs.camera.detector import MAX_OBJECTS, Detector, det_array, track_array
 from envs.errors import InputError
+from envs.loop import episode_steps
 from envs.sensors import STATE_FIELDS, ObjectSensor, relative_state
 from envs.truth import StepTruth
 from model.datasets.sim import (GENERATION_FILE, LEAD_RANGE_M, NEAR_RANGE_M, OBJECT_KEYS, SIGNALS, clip_files,
                                 split_dir)
 from model.objects import CROP_PX, crop_objects, pad_slots
+from testbed.pool import check_workers, run_pool
 
 ALIGNS = ("dad", "ccd")
 CLIP_FORMAT = 2
@@ -187,25 +187,7 @@ def pad_crops(crops: np.ndarray) -> np.ndarray:
     return out
 
 
-# ------------------------------------------------------------------------------------------------- rollout
-
-
-def rollout(scenario: Any, seed: int) -> tuple[Any, list[StepTruth], Any]:
-    """Baseline rollout (no intervention): (env, truths of every decision step from reset on, episode info).
-
-    Like :func:`envs.scenario_env.rollout`, but keeps the environment, whose road the dashcam draws."""
-    from envs.scenario_env import ScenarioEnv
-
-    env = ScenarioEnv(scenario)
-    _, info = env.reset(seed=seed)
-    truths = [info["truth"]]
-    done = False
-    zero = np.zeros(1, dtype=np.float32)
-    while not done:
-        _, _, terminated, truncated, info = env.step(zero)
-        truths.append(info["truth"])
-        done = terminated or truncated
-    return env, truths, info["episode"]
+# ------------------------------------------------------------------------------------------------- window
 
 
 def critical_step(truths: Sequence[StepTruth]) -> int:
@@ -243,24 +225,22 @@ def make_clip(job: ClipJob, spec: ClipSpec) -> dict:
     sc = job.scenario
     if sc.fps != spec.fps:
         raise InputError(f"runs at {sc.fps} fps but clips are {spec.fps} fps", file=sc.suite, field=f"{sc.id}.fps")
-    env, truths, episode = rollout(sc, job.seed)
-    try:
-        rng = np.random.default_rng([job.seed, job.index, 0x5C1])
-        steps, toa, facts = clip_window(truths, spec, rng)
-        camera = Dashcam(env.unwrapped.road, episode, width=sc.camera.width, height=sc.camera.height)
-        detector, sensor = Detector(episode, camera.width, camera.height), ObjectSensor(episode)
-        rendered: dict[int, np.ndarray] = {}
-        objects: dict[int, dict[str, np.ndarray]] = {}
-        for step in range(steps[-1] + 1):  # detector from step 0 and frames in order, as in the closed loop
-            dets = detector.detect(truths[step])
-            states = sensor.measure(truths[step], dets)
-            if step < steps[0]:
-                continue
-            frame = camera.render(truths[step])
-            rendered[step] = cv2.resize(frame, (spec.size, spec.size), interpolation=cv2.INTER_AREA)
-            objects[step] = object_slots(frame, truths[step], dets, states)
-    finally:
-        env.close()
+    run = list(episode_steps(sc, job.seed))  # the baseline: no intervention
+    truths = [step.truth for step in run]
+    rng = np.random.default_rng([job.seed, job.index, 0x5C1])
+    steps, toa, facts = clip_window(truths, spec, rng)
+    camera = run[0].frames.camera
+    detector, sensor = Detector(run[0].episode, camera.width, camera.height), ObjectSensor(run[0].episode)
+    rendered: dict[int, np.ndarray] = {}
+    objects: dict[int, dict[str, np.ndarray]] = {}
+    for step in range(steps[-1] + 1):  # detector from step 0 and frames in order, as in the closed loop
+        dets = detector.detect(truths[step])
+        states = sensor.measure(truths[step], dets)
+        if step < steps[0]:
+            continue
+        frame = run[step].frame()
+        rendered[step] = cv2.resize(frame, (spec.size, spec.size), interpolation=cv2.INTER_AREA)
+        objects[step] = object_slots(frame, truths[step], dets, states)
     contact = truths[-1].collision
     meta = {
         "clip_id": job.clip_id, "scenario_id": sc.id, "suite": sc.suite, "family": sc.family, "seed": job.seed,
@@ -331,8 +311,7 @@ def generate_clips(
     :param workers: processes (the clips are identical for any number)
     :param on_clip: called with (clip id, label) after each clip, resumed ones included (e.g. a progress bar)
     """
-    if workers < 1:
-        raise InputError(f"must be >= 1 (got {workers})", field="--workers")
+    check_workers(workers)
     folder = split_dir(out, split)
     folder.mkdir(parents=True, exist_ok=True)
     jobs = plan_clips(suites, episodes, seed)
@@ -367,20 +346,7 @@ def generate_clips(
         if on_clip:
             on_clip(clip_id, label)
 
-    if workers == 1 or len(todo) <= 1:
-        for job in todo:
-            finish(*_generate_one((job, spec, folder)))
-    else:
-        with ProcessPoolExecutor(max_workers=min(workers, len(todo)), mp_context=get_context("spawn")) as pool:
-            pending = {pool.submit(_generate_one, (job, spec, folder)) for job in todo}
-            try:
-                while pending:
-                    done, pending = wait(pending, return_when=FIRST_COMPLETED)
-                    for future in done:
-                        finish(*future.result())
-            except BaseException:
-                pool.shutdown(wait=False, cancel_futures=True)
-                raise
+    run_pool(_generate_one, [(job, spec, folder) for job in todo], workers, lambda done: finish(*done))
     return {"split": split, "folder": str(folder), "clips": len(labels), "positives": sum(labels.values()),
             "generated": len(todo),
             "identity": identity}

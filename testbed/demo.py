@@ -76,21 +76,20 @@ def _pick_warning_episode(doc: dict) -> dict | None:
 
 def warning_video(suite: Any, episode: dict, run: DemoRun, path: Path) -> Path:
     """Re-simulate one episode of ``run`` with the dashcam on; caption each frame with P(accident) and the warning."""
-    from envs.brake import BrakeConfig
     from envs.camera import caption, write_video
-    from model.registry import make_anticipator
+    from envs.loop import episode_steps
+    from model.registry import make_anticipator  # the model loads torch: only for the demo's video
     from policies import make_policy
-    from testbed.runner import simulate
 
     scenario = suite.get(episode["scenario_id"])
     policy = make_policy(run.policy)
     anticipator = make_anticipator(run.anticipator)
-    brake = BrakeConfig(latency_s=policy.latency_s, jerk_ms3=policy.jerk_ms3)
-    out = simulate(scenario, episode["seed"], brake, None, anticipator, policy, video=True)
     frames = []
-    for frame, truth, p, warn in zip(out.frames, out.log.truths, out.log.probability, out.log.warning):
-        text = f"{scenario.id}  t={truth.time_s:4.2f}s  P={p:.2f}" + ("  WARNING" if warn else "")
-        frames.append(caption(frame, text))
+    for step in episode_steps(scenario, episode["seed"], brake=policy.brake_config(), anticipator=anticipator,
+                              policy=policy):
+        text = (f"{scenario.id}  t={step.truth.time_s:4.2f}s  P={step.probability:.2f}"
+                + ("  WARNING" if step.warning else ""))
+        frames.append(caption(step.frame(), text))
     return write_video(path, frames, fps=scenario.fps)
 
 

@@ -10,28 +10,30 @@ worker; results are ordered by the suite's episode order, not by completion.
 
 from __future__ import annotations
 
-import math
 import os
 import traceback
 from collections.abc import Callable, Sequence
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
-from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from envs.brake import BrakeConfig
+from envs.drivers import Driver
 from envs.errors import InputError
-from envs.truth import StepTruth
+from envs.loop import decimation, episode_steps
+from envs.scenario import Scenario
+from envs.suite import Suite
+from envs.truth import EpisodeInfo
 from envs.vehicles import KMH
 from model.anticipator import Anticipator
 from model.registry import LEARNED_PREFIX, make_anticipator, parse_spec
-from policies import Decision, Policy, make_policy
+from policies import Policy, make_policy
 from testbed import __version__
 from testbed.observers import EpisodeObserver
+from testbed.pool import check_workers, run_pool
 from testbed.results import SCHEMA_VERSION, BaselineCache, RunDir, file_stem, write_episode_csv
 from testbed.scoring import StepLog, score_episode, summarize
 
@@ -76,7 +78,7 @@ class EpisodeJob:
         point (None: the episode's own test speed)
     """
 
-    scenario: Any
+    scenario: Scenario
     trial: int
     seed: int
     driver: str | None = None
@@ -90,7 +92,7 @@ class EpisodeJob:
         return f"{s.suite}/{s.id}" + (f"@t{self.trial}" if s.trials > 1 else "")
 
 
-def plan_episodes(suites: Sequence[Any], seed_offset: int = 0) -> list[EpisodeJob]:
+def plan_episodes(suites: Sequence[Suite], seed_offset: int = 0) -> list[EpisodeJob]:
     """All episodes of the suites, in suite order, scenario order, trial order."""
     jobs = []
     for suite in suites:
@@ -105,7 +107,7 @@ def plan_episodes(suites: Sequence[Any], seed_offset: int = 0) -> list[EpisodeJo
     return jobs
 
 
-def scenario_driver(scenario: Any, suite_file: str | None) -> str | None:
+def scenario_driver(scenario: Scenario, suite_file: str | None) -> str | None:
     """A scenario's ``ego.driver: sb3:<path>[,key=value...]`` with the path made absolute against the suite
     file's folder; None for the drivers the environment builds itself (``cruise``, ``idm``)."""
     spec = scenario.ego.driver
@@ -116,19 +118,6 @@ def scenario_driver(scenario: Any, suite_file: str | None) -> str | None:
     if not model.is_absolute():
         model = (Path(suite_file).parent if suite_file else Path.cwd()) / model
     return f"sb3:{os.path.abspath(model)}{sep}{options}"
-
-
-def decimation(scenario: Any, anticipator: Anticipator, source: str = "--anticipator") -> int:
-    """Decision steps per anticipator frame; the anticipator's rate must divide the scenario's exactly."""
-    if anticipator.fps is None or anticipator.fps == scenario.fps:
-        return 1
-    if anticipator.fps > scenario.fps or scenario.fps % anticipator.fps:
-        raise InputError(
-            f"anticipator runs at {anticipator.fps} Hz, scenario {scenario.id!r} at {scenario.fps} Hz: the rates must "
-            "divide exactly (frames are decimated, never resampled)",
-            file=source, field="fps",
-        )
-    return int(scenario.fps // anticipator.fps)
 
 
 # -------------------------------------------------------------------------------------------- components
@@ -144,8 +133,8 @@ def _component(kind: str, spec: str, factory: Callable[[str], Any]) -> Any:
     return _COMPONENTS[key]
 
 
-def make_driver(spec: str | None):
-    """The nominal-driver override for a spec (``sb3:<path.zip>[,algo=PPO]``), or None for the scenario's own."""
+def load_driver(spec: str | None) -> Driver | None:
+    """The injected nominal driver for a spec (``sb3:<path.zip>[,algo=PPO]``), or None for the scenario's own."""
     if spec is None:
         return None
     from policies.sb3_driver import make_sb3_driver  # SB3 imports torch: only when asked for
@@ -165,7 +154,7 @@ def _job_driver(job: EpisodeJob, config: RunConfig):
     if spec is None:
         return None
     try:
-        return _component("driver", spec, make_driver)
+        return _component("driver", spec, load_driver)
     except InputError as err:
         if config.driver:  # --driver: already addressed to the option
             raise
@@ -231,70 +220,40 @@ class RunOutput:
 
     log: StepLog
     frames: list[np.ndarray] = field(default_factory=list)
+    episode: EpisodeInfo | None = None
 
 
 def simulate(
-    scenario: Any,
+    scenario: Scenario,
     seed: int,
     brake: BrakeConfig,
-    driver: Any = None,
+    driver: Driver | None = None,
     anticipator: Anticipator | None = None,
     policy: Policy | None = None,
     observers: Sequence[EpisodeObserver] = (),
     video: bool = False,
 ) -> RunOutput:
-    """Run one episode of ``scenario`` closed-loop; without anticipator and policy it is the baseline.
+    """Run one episode of ``scenario`` closed-loop (:func:`envs.loop.episode_steps`) and log it; without
+    anticipator and policy it is the baseline. Observers hear every warning onset.
 
     :param brake: brake actuator parameters handed to the environment at reset
     :param driver: nominal-driver override (an :class:`envs.drivers.Driver`), None = the scenario's own
     """
-    from envs.scenario_env import ScenarioEnv
-
-    step_every = decimation(scenario, anticipator) if anticipator is not None else 1
-    env = ScenarioEnv(scenario, driver=driver)
-    try:
-        obs, info = env.reset(seed=seed, options={"brake": brake})
-        truth: StepTruth = info["truth"]
-        episode = info["episode"]
-        if anticipator is not None and policy is not None:
-            anticipator.reset(episode)
-            policy.reset(episode, anticipator.operating_point)
-        needs_frames = anticipator is not None and anticipator.needs_frames
-        camera = None
-        if needs_frames or video:
-            from envs.camera.dashcam import Dashcam
-
-            camera = Dashcam(env.unwrapped.road, episode)  # size from the scenario's camera block
-        out = RunOutput(StepLog())
-        probability = math.nan if anticipator is None else 0.0
-        was_warning, done, i = False, False, 0
-        max_steps = math.ceil(scenario.duration_s * scenario.fps) + 1
-        while True:
-            fresh = anticipator is not None and i % step_every == 0
-            frame = camera.render(truth) if camera is not None and (video or (needs_frames and fresh)) else None
-            new_p = None
-            if fresh:
-                probability = new_p = float(anticipator.step(frame if needs_frames else None, truth))
-            decision = policy.step(truth, new_p) if policy is not None else Decision(False)
-            out.log.append(truth, probability, decision.warning, decision.brake_demand_ms2)
-            if decision.warning and not was_warning:
-                for observer in observers:
-                    alert = observer.on_warning(episode, truth, probability)
-                    if alert is not None:
-                        out.log.alerts.append({"step": truth.step, "time_s": truth.time_s, "alert": alert})
-            was_warning = decision.warning
-            if video:
-                out.frames.append(frame)
-            if done:
-                return out
-            obs, _, terminated, truncated, info = env.step(np.array([decision.brake_demand_ms2], np.float32))
-            truth = info["truth"]
-            done = bool(terminated or truncated)
-            i += 1
-            if i > max_steps:
-                raise RuntimeError(f"the environment ran {i} steps without ending ({scenario.duration_s} s at {scenario.fps} Hz)")
-    finally:
-        env.close()
+    out = RunOutput(StepLog())
+    was_warning = False
+    for step in episode_steps(scenario, seed, brake=brake, driver=driver, anticipator=anticipator, policy=policy):
+        truth = step.truth
+        out.log.append(truth, step.probability, step.warning, step.brake_demand_ms2)
+        if step.warning and not was_warning:
+            for observer in observers:
+                alert = observer.on_warning(step.episode, truth, step.probability)
+                if alert is not None:
+                    out.log.alerts.append({"step": truth.step, "time_s": truth.time_s, "alert": alert})
+        was_warning = step.warning
+        if video:
+            out.frames.append(step.frame())
+        out.episode = step.episode
+    return out
 
 
 def run_episode(
@@ -327,8 +286,7 @@ def run_episode(
             if cache:
                 cache.put(key, base_truths)
         baseline = StepLog.passive(base_truths)
-        brake = BrakeConfig(latency_s=policy.latency_s, jerk_ms3=policy.jerk_ms3)
-        run = simulate(scenario, job.seed, brake, driver, anticipator, policy, observers, config.video)
+        run = simulate(scenario, job.seed, policy.brake_config(), driver, anticipator, policy, observers, config.video)
         intervention = run.log
         result.update(status="ok", error=None, duration_s=intervention.truths[-1].time_s)
         result.update(score_episode(baseline, intervention, scenario.fps, scenario.expect, family=scenario.family,
@@ -364,7 +322,7 @@ def validate(jobs: Sequence[EpisodeJob], config: RunConfig) -> None:
     _component("policy", config.policy, make_policy)
     anticipator = _component("anticipator", config.anticipator, make_anticipator)  # reused by in-process episodes
     if config.driver:
-        _component("driver", config.driver, make_driver)
+        _component("driver", config.driver, load_driver)
     for job in jobs:
         decimation(job.scenario, anticipator)
         _job_driver(job, config)  # a scenario's missing or unloadable SB3 model: exit 2 before anything starts
@@ -402,8 +360,7 @@ def run_suites(
     :param on_result: called in this process after each finished (or resumed) episode, e.g. a progress bar
     :param identity: further fields that define the results, e.g. the alert backend (``--resume`` checks them)
     """
-    if workers < 1:
-        raise InputError(f"must be >= 1 (got {workers})", file="--workers")
+    check_workers(workers)
     jobs = plan_episodes(suites, config.seed)
     validate(jobs, config)
     run_dir = RunDir(out, run_identity(suites, jobs, config, identity), resume)
@@ -423,20 +380,7 @@ def run_suites(
         if on_result:
             on_result(result)
 
-    if workers == 1 or len(todo) <= 1:
-        for job in todo:
-            finish(run_episode(job, config, run_dir.out, observers))
-    else:
-        with ProcessPoolExecutor(max_workers=min(workers, len(todo)), mp_context=get_context("spawn")) as pool:
-            pending = {pool.submit(_run_job, (job, config, run_dir.out, tuple(observers))) for job in todo}
-            try:
-                while pending:
-                    finished, pending = wait(pending, return_when=FIRST_COMPLETED)
-                    for future in finished:
-                        finish(future.result())
-            except BaseException:
-                pool.shutdown(wait=False, cancel_futures=True)
-                raise
+    run_pool(_run_job, [(job, config, run_dir.out, tuple(observers)) for job in todo], workers, finish)
 
     episodes = [results[job.episode_id] for job in jobs]
     expects = {(s.suite, s.id): s.expect for suite in suites for s in suite.scenarios}

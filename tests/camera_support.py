@@ -48,3 +48,11 @@ def magenta(img: np.ndarray) -> np.ndarray:
 
 
 MAGENTA = (230, 30, 230)
+
+
+def baseline_run(scenario, seed: int):
+    """A scenario's baseline through the one episode loop: (env, truths of every step, episode info)."""
+    from envs.loop import episode_steps
+
+    steps = list(episode_steps(scenario, seed))
+    return steps[0].frames.env, [s.truth for s in steps], steps[0].episode

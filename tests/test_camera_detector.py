@@ -9,12 +9,13 @@ import math
 import numpy as np
 import pytest
 from camera_support import EGO, LANE_M, MAGENTA, episode, magenta, straight_road, truth, vehicle
+from camera_support import baseline_run
 
 from envs.camera import Dashcam
 from envs.camera.detector import (CLASSES, FALSE_POSITIVE_ID0, MAX_OBJECTS, Detection, Detector, DetectorConfig,
                                   det_array)
 from envs.suite import parse_suite
-from testbed.clips import rollout
+
 
 CFG = DetectorConfig()
 # A 640×480 frame keeps a car at 110 m ~6 px wide, so boxes never fall under ``min_box_px``: every miss measured
@@ -66,7 +67,7 @@ def small_traffic_suite():
 
 
 def test_same_seed_gives_identical_detections_and_another_seed_other_noise():
-    env, truths, ep = rollout(small_traffic_suite().scenarios[0], 0)
+    env, truths, ep = baseline_run(small_traffic_suite().scenarios[0], 0)
     env.close()
     runs = {}
     for seed in (ep.seed, ep.seed, ep.seed + 1):

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from envs.scenario_env import rollout
+from envs.loop import rollout
 from envs.suite import load_suites
 
 CATALOGUE = Path(__file__).resolve().parents[1] / "scenarios"

@@ -16,7 +16,7 @@ from gymnasium.utils.env_checker import check_env
 
 import envs
 from envs.brake import BrakeConfig
-from envs.scenario_env import rollout
+from envs.loop import rollout
 from envs.suite import load_suite
 
 ROOT = Path(__file__).resolve().parents[1]

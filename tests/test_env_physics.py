@@ -11,7 +11,8 @@ from loop_support import BrakingDriver
 
 from envs.brake import BrakeActuator, BrakeConfig
 from envs.scenario import FRICTION_MU, G_MS2, Scenario
-from envs.scenario_env import ScenarioEnv, rollout
+from envs.loop import rollout
+from envs.scenario_env import ScenarioEnv
 
 PHYSICS_HZ = 100
 DT = 1.0 / PHYSICS_HZ

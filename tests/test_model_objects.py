@@ -18,7 +18,7 @@ from envs.camera.detector import CLASSES, Detector  # noqa: E402
 from envs.suite import parse_suite  # noqa: E402
 from model.objects import (CROP_PX, GEOMETRY_DIM, GEOMETRY_FIELDS, SENSOR_DIM, SPANS, BoxTracks,  # noqa: E402
                            clip_geometry, crop_objects, object_features, pad_slots, sensor_features)
-from testbed.clips import rollout  # noqa: E402
+from camera_support import baseline_run  # noqa: E402
 
 torch.set_num_threads(1)  # per-crop tiny convolutions: threads only add contention
 COL = {name: i for i, name in enumerate(GEOMETRY_FIELDS)}
@@ -42,7 +42,7 @@ def braking_lead_suite():
 
 
 def test_crop_of_a_braking_leads_box_shows_its_lit_brake_lights():
-    env, truths, ep = rollout(braking_lead_suite().scenarios[0], 0)
+    env, truths, ep = baseline_run(braking_lead_suite().scenarios[0], 0)
     try:
         cam = Dashcam(env.unwrapped.road, ep, 224, 224)
         det = Detector(ep, 224, 224)
@@ -207,7 +207,7 @@ def test_closed_loop_object_slots_equal_the_training_clips():
     clip = make_clip(ClipJob(0, sc, 4), ClipSpec(fps=20, frames=100, align="dad", size=32))
     expected = clip_object_slots(clip, CropEncoder(seed=3))
     meta = json.loads(str(clip["meta"]))
-    env, truths, ep = rollout(sc, 4)
+    env, truths, ep = baseline_run(sc, 4)
     try:
         cam = Dashcam(env.unwrapped.road, ep)  # as the runner: the scenario's camera block
         ant, rec = _pixel_anticipator(20.0)
@@ -234,7 +234,7 @@ def test_decimated_closed_loop_measures_looming_per_second():
     from envs.camera.detector import DetectorConfig
 
     sc = ccrs_suite().scenarios[0]
-    env, truths, ep = rollout(sc, 4)
+    env, truths, ep = baseline_run(sc, 4)
     try:
         cam = Dashcam(env.unwrapped.road, ep)
         ant, rec = _pixel_anticipator(10.0)  # a 10 Hz model on a 20 Hz scenario: every other step
