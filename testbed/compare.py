@@ -21,6 +21,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+from testbed.scoring import outcome_label, outcome_of
+
 LEAD_CHANGE_S = 0.05  # warning-lead differences below this are not reported (one step at 20 Hz is 0.05 s)
 IMPACT_CHANGE_MS = 0.1
 
@@ -46,16 +48,6 @@ class Comparison:
             self.allowed.append((allow or "", reason))
         else:
             self.regressions.append(reason)
-
-
-def _outcome(e: Mapping[str, Any] | None) -> str:
-    if e is None:
-        return "missing"
-    if e.get("status") != "ok":
-        return "error"
-    if e["collision"]:
-        return f"collision {e['impact_speed_ms']:.1f} m/s"
-    return "avoided" if e["baseline"]["collision"] else "safe"
 
 
 def _scenario_change(b: Mapping[str, Any], n: Mapping[str, Any]) -> tuple[str, Any, Any] | None:
@@ -95,7 +87,7 @@ def compare_results(
             cmp.changes.append({"episode_id": episode_id, "kind": kind, "base": old, "new": now, "worse": worse})
 
         if b is not None and n is None:
-            change("status", _outcome(b), "missing", True)
+            change("status", outcome_label(b), "missing", True)
             cmp.gate(f"{episode_id}: in BASE, missing from NEW", "--allow-missing", allow_missing)
             continue
         if b is not None and n is not None:
@@ -109,16 +101,16 @@ def compare_results(
             if eb and en and eb != en:
                 change("expectations hash", eb, en, False)  # reported: the verdicts are judged by other expectations
         if b is None or n is None or b.get("status") != "ok" or n.get("status") != "ok":
-            if _outcome(b) != _outcome(n):
-                change("status", _outcome(b), _outcome(n), n is not None and n.get("status") != "ok")
+            if outcome_label(b) != outcome_label(n):
+                change("status", outcome_label(b), outcome_label(n), n is not None and n.get("status") != "ok")
             if b is not None and b.get("status") == "ok" and n is not None and n.get("status") != "ok":
                 cmp.regressions.append(f"{episode_id}: errors in NEW ({n.get('error')})")
             continue
-        if b["collision"] != n["collision"] or (
+        if outcome_of(b) != outcome_of(n) or b["collision"] != n["collision"] or (
             b["collision"] and abs(b["impact_speed_ms"] - n["impact_speed_ms"]) >= IMPACT_CHANGE_MS
         ):
             worse = (n["impact_speed_ms"] or 0.0) > (b["impact_speed_ms"] or 0.0)
-            change("outcome", _outcome(b), _outcome(n), worse)
+            change("outcome", outcome_label(b), outcome_label(n), worse)
         if b["passed"] != n["passed"]:
             change("verdict", "pass" if b["passed"] else "fail", "pass" if n["passed"] else "fail", not n["passed"])
             if b["passed"]:

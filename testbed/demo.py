@@ -149,10 +149,8 @@ def run_demo(out: str | Path = Path("out/demo"), *, quick: bool = False, suite_p
     :param on_run: called with (run name, episode count) before each run (e.g. to start a progress bar)
     :param on_result: called with (run name, episode result) after each episode
     """
-    from testbed.junit import write_junit
-    from testbed.observers import standard_observers
-    from testbed.report import build_report
-    from testbed.runner import RunConfig, run_suites
+    from testbed.campaign import run_campaign  # the pipeline imports torch: only when the demo runs
+    from testbed.runner import RunConfig
 
     # One torch thread per process: the streaming model does tiny per-frame ops, and on a loaded 2-core machine two
     # threads made an episode 20x slower (0.75 s → 14.7 s). Spawned workers inherit the variable.
@@ -171,14 +169,9 @@ def run_demo(out: str | Path = Path("out/demo"), *, quick: bool = False, suite_p
         config = RunConfig(policy=run.policy, anticipator=run.anticipator, cache_dir=out / "baselines")
         if on_run:
             on_run(run.name, sum(s.trials for s in suite.scenarios))
-        observers = standard_observers([suite], f"{run.policy}@{run.anticipator}", alerts="template",
-                                       archive=out / run.name / "archive.sqlite")
-        docs[run.name] = run_suites([suite], config, out / run.name, workers=workers, observers=observers,
-                                    identity={"alerts": "template"},
-                                    on_result=(lambda r, n=run.name: on_result(n, r)) if on_result else None)
-        write_junit(docs[run.name], out / run.name / "junit.xml")
-        if report:
-            build_report(out / run.name)
+        docs[run.name] = run_campaign([suite], config, out / run.name, workers=workers, alerts="template",
+                                      archive=out / run.name / "archive.sqlite", report=report,
+                                      on_result=(lambda r, n=run.name: on_result(n, r)) if on_result else None)
     table_data = comparison(docs, suite.suite)
     (out / "comparison.json").write_text(json.dumps(table_data, indent=1, sort_keys=True) + "\n")
     clip = None

@@ -1,5 +1,8 @@
 """The runner's observer hook: a narrow interface for alerting and archiving, called from inside the loop.
 
+This module holds the interface only; the observers (:mod:`testbed.alerts.observer`,
+:mod:`testbed.archive.observer`) implement it and :func:`testbed.campaign.standard_observers` assembles them.
+
 Observers run in the process that runs the episode. With ``--workers N`` each worker receives a pickled copy of
 every observer, so an observer should hold only picklable configuration and open files, sockets or databases
 lazily (on first use in the worker), never in ``__init__``.
@@ -9,10 +12,9 @@ from __future__ import annotations
 
 from abc import ABC
 from collections.abc import Sequence
-from pathlib import Path
-from typing import Any
 
 from envs.truth import EpisodeInfo, StepTruth
+from testbed.scoring import EpisodeResult
 
 
 class EpisodeObserver(ABC):
@@ -27,41 +29,8 @@ class EpisodeObserver(ABC):
         """
         return None
 
-    def on_episode_end(
-        self, result: dict, baseline_truths: Sequence[StepTruth], intervention_truths: Sequence[StepTruth]
-    ) -> None:
-        """Called once per scored episode with its ``results.json`` entry and both runs' ground truth."""
+    def on_episode_end(self, result: EpisodeResult, episode: EpisodeInfo, baseline_truths: Sequence[StepTruth],
+                       intervention_truths: Sequence[StepTruth]) -> None:
+        """Called once per scored episode with its ``results.json`` entry, the intervention run's episode info
+        (the object every :meth:`on_warning` of the episode received) and both runs' ground truth."""
 
-
-def standard_observers(
-    suites: Sequence[Any],
-    run_policy: str,
-    *,
-    alerts: str | None = "template",
-    rules: str | Path | None = None,
-    llm_url: str | None = None,
-    llm_model: str | None = None,
-    timeout_s: float = 2.0,
-    key_env: str | None = None,
-    archive: str | Path | None = None,
-) -> list[EpisodeObserver]:
-    """The observers of a run: alerts first (the archive stores each warning's alert with its report), then the
-    accident archive. Both validate their options here, before any episode runs (bad ones raise InputError).
-
-    :param run_policy: the ``policy@anticipator`` string the archive deduplicates by
-    :param alerts: alert backend ``template`` | ``llm``, or None for no alerts
-    :param archive: SQLite archive path, or None for no archive
-    """
-    observers: list[EpisodeObserver] = []
-    if alerts is not None:
-        from testbed.alerts.observer import AlertObserver, roads_of
-
-        observers.append(AlertObserver(alerts, rules_path=None if rules is None else str(rules), llm_url=llm_url,
-                                       llm_model=llm_model, timeout_s=timeout_s, api_key_env=key_env,
-                                       roads=roads_of(suites)))
-    if archive is not None:
-        from testbed.archive.observer import ArchiveObserver, conditions_of
-
-        Path(archive).parent.mkdir(parents=True, exist_ok=True)
-        observers.append(ArchiveObserver(archive, run_policy, conditions=conditions_of(suites)))
-    return observers

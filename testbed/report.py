@@ -17,9 +17,7 @@ import base64
 import html
 import io
 import math
-from collections.abc import Callable, Iterator, Mapping
-from concurrent.futures import ProcessPoolExecutor
-from multiprocessing import get_context
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -31,6 +29,8 @@ from matplotlib.ticker import MaxNLocator
 from PIL import Image
 
 from testbed.results import atomic_write, file_stem, load_results, read_episode_csv
+from testbed.pool import run_pool
+from testbed.scoring import outcome_label
 
 TTC_PLOT_MAX_S = 10.0
 MAX_EMBEDDED_VIDEO_BYTES = 8 * 2**20
@@ -260,11 +260,8 @@ def episode_png(out: Path, episode: Mapping[str, Any]) -> bytes | None:
 
 
 def _outcome(e: Mapping[str, Any]) -> str:
-    if e.get("status") != "ok":
-        return '<span class="fail">error</span>'
-    if e["collision"]:
-        return f'collision {e["impact_speed_ms"]:.1f} m/s'
-    return "avoided" if e["baseline"]["collision"] else "safe"
+    label = outcome_label(e)
+    return f'<span class="fail">{label}</span>' if label == "error" else label
 
 
 def _alerts_cell(alerts: list[Mapping[str, Any]] | None) -> str:
@@ -327,18 +324,23 @@ def _alerts_table(alerts: list[Mapping[str, Any]]) -> str:
     return f"<table class='alerts'><tr>{head}</tr>{body}</table>"
 
 
-def _pngs(out: Path, episodes: list[dict], workers: int, progress: Callable[[], None] | None) -> Iterator[bytes | None]:
-    if workers <= 1 or len(episodes) < POOL_MIN_EPISODES:
-        for e in episodes:
-            yield episode_png(out, e)
-            if progress:
-                progress()
-        return
-    with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
-        for png in pool.map(episode_png, [out] * len(episodes), episodes, chunksize=4):
-            yield png
-            if progress:
-                progress()
+def _indexed_png(job: tuple[Path, int, dict]) -> tuple[int, bytes | None]:
+    out, index, episode = job
+    return index, episode_png(out, episode)
+
+
+def _pngs(out: Path, episodes: list[dict], workers: int, progress: Callable[[], None] | None) -> list[bytes | None]:
+    """Every episode's figure, in episode order (drawn by :func:`testbed.pool.run_pool`)."""
+    pngs: list[bytes | None] = [None] * len(episodes)
+
+    def done(item: tuple[int, bytes | None]) -> None:
+        pngs[item[0]] = item[1]
+        if progress:
+            progress()
+
+    workers = workers if workers > 1 and len(episodes) >= POOL_MIN_EPISODES else 1
+    run_pool(_indexed_png, [(out, i, e) for i, e in enumerate(episodes)], workers, done)
+    return pngs
 
 
 def build_report(out: Path, progress: Callable[[], None] | None = None, workers: int = 1) -> Path:

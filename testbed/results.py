@@ -27,9 +27,14 @@ from typing import Any
 
 from envs.errors import InputError
 from envs.truth import Collision, StepTruth, VehicleState
-from testbed.scoring import StepLog
+from testbed.scoring import EpisodeResult, StepLog, outcome_of
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
+"""Version of ``results.json`` this code writes (2: every episode holds its ``outcome``)."""
+READABLE_SCHEMA_VERSIONS = (1, 2)
+"""Versions :func:`load_results` reads (a version-1 episode gets its ``outcome`` derived on load)."""
+BASELINE_CACHE_FORMAT = 1
+"""Version of the baseline cache's records (part of every cache key; independent of the results schema)."""
 _UMASK = os.umask(0)
 os.umask(_UMASK)
 PROGRESS_FILE = "episodes.jsonl"
@@ -136,9 +141,9 @@ class RunDir:
                 fh.flush()
                 os.fsync(fh.fileno())
 
-    def finished(self) -> dict[str, dict]:
+    def finished(self) -> dict[str, EpisodeResult]:
         """Episodes recorded so far (episode id → its last record, errored ones included)."""
-        done: dict[str, dict] = {}
+        done: dict[str, EpisodeResult] = {}
         if not self.progress.exists():
             return done
         for line in self.progress.read_text().splitlines():
@@ -166,8 +171,18 @@ class RunDir:
         return path
 
 
+def upgrade_episode(entry: dict[str, Any]) -> EpisodeResult:
+    """An episode entry of any readable schema as the current one: a version-1 entry gets its ``outcome``
+    (:func:`testbed.scoring.outcome_of`)."""
+    if "outcome" not in entry:
+        entry["outcome"] = outcome_of(entry)
+    return entry  # type: ignore[return-value]  # a JSON object with the entry's keys
+
+
 def load_results(path: Path) -> dict:
-    """Read a ``results.json``; a missing file or another schema version is an :class:`InputError`."""
+    """Read a ``results.json`` of a readable schema version (:data:`READABLE_SCHEMA_VERSIONS`), its episodes
+    brought up to the current one (:func:`upgrade_episode`); a missing file or another version is an
+    :class:`InputError`."""
     path = Path(path)
     if path.is_dir():
         path = path / "results.json"
@@ -177,9 +192,11 @@ def load_results(path: Path) -> dict:
         raise InputError("no such file", file=str(path)) from None
     except json.JSONDecodeError as err:
         raise InputError(f"not valid JSON ({err.msg} at line {err.lineno})", file=str(path)) from None
-    if not isinstance(doc, dict) or doc.get("schema_version") != SCHEMA_VERSION:
+    if not isinstance(doc, dict) or doc.get("schema_version") not in READABLE_SCHEMA_VERSIONS:
         got = doc.get("schema_version") if isinstance(doc, dict) else None
-        raise InputError(f"expected schema_version {SCHEMA_VERSION} (got {got!r})", file=str(path), field="schema_version")
+        want = " or ".join(str(v) for v in READABLE_SCHEMA_VERSIONS)
+        raise InputError(f"expected schema_version {want} (got {got!r})", file=str(path), field="schema_version")
+    doc["episodes"] = [upgrade_episode(e) for e in doc.get("episodes") or []]
     return doc
 
 
@@ -270,7 +287,7 @@ class BaselineCache:
     def key(self, simulation_hash: str, seed: int, driver: str | None) -> str:
         """Cache key of the baseline of a scenario (by :meth:`~envs.scenario.Scenario.simulation_hash`) at a seed
         with a nominal driver spec."""
-        text = json.dumps([SCHEMA_VERSION, simulation_hash, seed, driver, self._sim_hash])
+        text = json.dumps([BASELINE_CACHE_FORMAT, simulation_hash, seed, driver, self._sim_hash])
         return hashlib.sha256(text.encode()).hexdigest()[:32]
 
     def get(self, key: str) -> list[StepTruth] | None:

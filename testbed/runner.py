@@ -34,8 +34,8 @@ from policies import Policy, make_policy
 from testbed import __version__
 from testbed.observers import EpisodeObserver
 from testbed.pool import check_workers, run_pool
-from testbed.results import SCHEMA_VERSION, BaselineCache, RunDir, file_stem, write_episode_csv
-from testbed.scoring import StepLog, score_episode, summarize
+from testbed.results import SCHEMA_VERSION, BaselineCache, RunDir, file_stem, upgrade_episode, write_episode_csv
+from testbed.scoring import EpisodeResult, StepLog, score_episode, summarize
 
 
 @dataclass(frozen=True)
@@ -258,10 +258,10 @@ def simulate(
 
 def run_episode(
     job: EpisodeJob, config: RunConfig, out: Path | None = None, observers: Sequence[EpisodeObserver] = ()
-) -> dict:
+) -> EpisodeResult:
     """Run and score one episode; write its step log (and clip) under ``out``. Exceptions become ``error`` results."""
     scenario = job.scenario
-    result: dict[str, Any] = {
+    result: EpisodeResult = {
         "episode_id": job.episode_id,
         "suite": scenario.suite,
         "scenario_id": scenario.id,
@@ -301,16 +301,17 @@ def run_episode(
                 clip = Path(out) / "episodes" / f"{file_stem(job.episode_id)}.mp4"
                 write_video(clip, run.frames, fps=scenario.fps)
                 result["video"] = f"episodes/{clip.name}"
+        assert run.episode is not None  # every run yields at least its reset step
         for observer in observers:
-            observer.on_episode_end(result, baseline.truths, intervention.truths)
+            observer.on_episode_end(result, run.episode, baseline.truths, intervention.truths)
     except Exception as err:  # one broken episode must not stop the suite
-        result.update(status="error", error=f"{type(err).__name__}: {err}", passed=False,
+        result.update(status="error", error=f"{type(err).__name__}: {err}", outcome=None, passed=False,
                       failures=[f"error: {type(err).__name__}: {err}"])
         result["traceback"] = traceback.format_exc(limit=8)
     return result
 
 
-def _run_job(args: tuple[EpisodeJob, RunConfig, Path | None, Sequence[EpisodeObserver]]) -> dict:
+def _run_job(args: tuple[EpisodeJob, RunConfig, Path | None, Sequence[EpisodeObserver]]) -> EpisodeResult:
     return run_episode(*args)
 
 
@@ -328,7 +329,7 @@ def validate(jobs: Sequence[EpisodeJob], config: RunConfig) -> None:
         _job_driver(job, config)  # a scenario's missing or unloadable SB3 model: exit 2 before anything starts
 
 
-def run_identity(suites: Sequence[Any], jobs: Sequence[EpisodeJob], config: RunConfig,
+def run_identity(suites: Sequence[Suite], jobs: Sequence[EpisodeJob], config: RunConfig,
                  extra: dict[str, Any] | None = None) -> dict[str, Any]:
     """What defines a run's results (``run.json``; ``--resume`` requires it unchanged): the config, ``extra``
     (e.g. the alert backend), each suite's scenario hashes, and ``files_sha256``, the sha256 of every file the
@@ -340,18 +341,45 @@ def run_identity(suites: Sequence[Any], jobs: Sequence[EpisodeJob], config: RunC
     ], "files_sha256": {spec: digest for spec in specs if (digest := spec_digest(spec)) is not None}}
 
 
-def run_suites(
-    suites: Sequence[Any],
-    config: RunConfig,
+@dataclass(frozen=True)
+class RunPlan:
+    """A run's episodes, validated (:func:`plan_run`): what :func:`run_plan` executes.
+
+    :param suites: the loaded suites
+    :param config: the run's configuration
+    :param jobs: every episode, in suite / scenario / trial order
+    """
+
+    suites: Sequence[Suite]
+    config: RunConfig
+    jobs: list[EpisodeJob]
+
+
+def plan_run(suites: Sequence[Suite], config: RunConfig) -> RunPlan:
+    """Plan the run's episodes and :func:`validate` them: bad specs, frame rates or drivers raise
+    :class:`InputError` here, before anything is written."""
+    jobs = plan_episodes(suites, config.seed)
+    validate(jobs, config)
+    return RunPlan(suites, config, jobs)
+
+
+def run_suites(suites: Sequence[Suite], config: RunConfig, out: Path, **options: Any) -> dict:
+    """Plan, validate and run every episode of ``suites`` (:func:`plan_run`, then :func:`run_plan` with
+    ``options``); returns the results document."""
+    return run_plan(plan_run(suites, config), out, **options)
+
+
+def run_plan(
+    plan: RunPlan,
     out: Path,
     *,
     workers: int = 1,
     resume: bool = False,
     observers: Sequence[EpisodeObserver] = (),
-    on_result: Callable[[dict], None] | None = None,
+    on_result: Callable[[EpisodeResult], None] | None = None,
     identity: dict[str, Any] | None = None,
 ) -> dict:
-    """Run every episode of ``suites`` and write ``out/results.json``; returns the results document.
+    """Run every episode of a validated plan and write ``out/results.json``; returns the results document.
 
     :param workers: processes; results are identical for any number
     :param resume: skip episodes already finished without an error in ``out`` (same config, suites and model
@@ -361,12 +389,12 @@ def run_suites(
     :param identity: further fields that define the results, e.g. the alert backend (``--resume`` checks them)
     """
     check_workers(workers)
-    jobs = plan_episodes(suites, config.seed)
-    validate(jobs, config)
+    suites, config, jobs = plan.suites, plan.config, plan.jobs
     run_dir = RunDir(out, run_identity(suites, jobs, config, identity), resume)
     # errored episodes run again on resume (the new record supersedes the old one)
-    done = {k: r for k, r in run_dir.finished().items() if r.get("status") == "ok"} if resume else {}
-    results: dict[str, dict] = {}
+    # records of an older schema (an interrupted run of an older version) are brought up to date
+    done = {k: upgrade_episode(r) for k, r in run_dir.finished().items() if r.get("status") == "ok"} if resume else {}
+    results: dict[str, EpisodeResult] = {}
     for job in jobs:
         if job.episode_id in done:
             results[job.episode_id] = done[job.episode_id]
@@ -374,7 +402,7 @@ def run_suites(
                 on_result(done[job.episode_id])
     todo = [job for job in jobs if job.episode_id not in results]
 
-    def finish(result: dict) -> None:
+    def finish(result: EpisodeResult) -> None:
         run_dir.append(result)
         results[result["episode_id"]] = result
         if on_result:

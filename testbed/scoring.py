@@ -19,7 +19,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal, TypedDict
 
 import numpy as np
 
@@ -89,6 +89,79 @@ BOUNDED_METRICS = (
 )
 EXCLUSIVE_MAX_METRICS = frozenset({"false_activation_g"})
 """Metrics whose ``expect`` maximum is exclusive: reaching it fails."""
+
+Outcome = Literal["avoided", "mitigated", "collided", "induced", "safe"]
+OUTCOMES: tuple[Outcome, ...] = ("avoided", "mitigated", "collided", "induced", "safe")
+"""The outcome vocabulary, the same in ``results.json``, the report, ``testbed compare`` and the archive:
+
+* ``avoided`` — the baseline collided, the intervention run did not;
+* ``mitigated`` — both collided, the intervention run at a lower impact speed;
+* ``collided`` — both collided, the intervention run no slower than the baseline;
+* ``induced`` — the baseline was safe, the intervention run collided;
+* ``safe`` — neither collided.
+
+A warning in a baseline-safe episode is not an outcome but a flag beside it (``false_warning``).
+"""
+
+
+class BaselineScores(TypedDict, total=False):
+    """The ``baseline`` object of an episode entry (``duration_s`` added by the runner)."""
+
+    collision: bool
+    collision_time_s: float | None
+    impact_speed_ms: float | None
+    duration_s: float
+
+
+class EpisodeScores(TypedDict, total=False):
+    """The metric fields of an episode entry of ``results.json`` (see ``docs/results.md``)."""
+
+    outcome: Outcome | None
+    collision: bool
+    collision_time_s: float | None
+    impact_speed_ms: float | None
+    baseline: BaselineScores
+    test_speed_ms: float
+    first_warning_time_s: float | None
+    ttc_at_warning_s: float | None
+    warning_lead_s: float | None
+    brake_onset_time_s: float | None
+    min_ttc_s: float | None
+    min_gap_m: float | None
+    max_decel_ms2: float
+    max_jerk_ms3: float
+    false_warning: bool
+    false_activation_g: float | None
+    impact_speed_reduction_ms: float | None
+    ncap_kpi: NcapKpi | None
+    ncap_row_kmh: int | None
+    ncap_band: str | None
+    ncap_points: float | None
+    neuroncap_score: float | None
+    failures: list[str]
+    passed: bool
+
+
+class EpisodeResult(EpisodeScores, total=False):
+    """One entry of ``results.json``'s ``episodes``: identity, status, scores, alerts (``docs/results.md``)."""
+
+    episode_id: str
+    suite: str
+    scenario_id: str
+    family: str
+    trial: int
+    seed: int
+    params: dict[str, Any]
+    scenario_hash: str
+    simulation_hash: str
+    expectations_hash: str
+    files_sha256: dict[str, str]
+    status: Literal["ok", "error"]
+    error: str | None
+    traceback: str
+    duration_s: float
+    alerts: list[dict[str, Any]]
+    video: str
 
 
 @dataclass
@@ -183,6 +256,38 @@ def ncap_kpi(family: str, expect: Mapping | Any = None) -> NcapKpi | None:
     return FAMILY_NCAP_KPI.get(family, "v_rel_impact")
 
 
+def classify_outcome(baseline_impact_speed_ms: float | None, impact_speed_ms: float | None) -> Outcome:
+    """The :data:`OUTCOMES` word of an episode from its two runs' impact speeds [m/s] (None: no contact)."""
+    if baseline_impact_speed_ms is not None:
+        if impact_speed_ms is None:
+            return "avoided"
+        return "mitigated" if impact_speed_ms < baseline_impact_speed_ms else "collided"
+    return "safe" if impact_speed_ms is None else "induced"
+
+
+def outcome_of(entry: Mapping[str, Any]) -> Outcome | None:
+    """An episode entry's outcome: its ``outcome`` field (schema 2), else derived from its collisions (schema 1
+    files, written before the field existed); None for an errored episode."""
+    if entry.get("status", "ok") != "ok":
+        return None
+    if entry.get("outcome") is not None:
+        return entry["outcome"]
+    base = entry["baseline"]
+    return classify_outcome(base.get("impact_speed_ms") or 0.0 if base["collision"] else None,
+                            entry.get("impact_speed_ms") or 0.0 if entry["collision"] else None)
+
+
+def outcome_label(entry: Mapping[str, Any] | None) -> str:
+    """An episode's outcome for people: ``missing`` (no entry), ``error``, or the outcome with the impact speed of
+    a collision, e.g. ``mitigated 3.2 m/s``."""
+    if entry is None:
+        return "missing"
+    outcome = outcome_of(entry)
+    if outcome is None:
+        return "error"
+    return f"{outcome} {entry['impact_speed_ms']:.1f} m/s" if entry["collision"] else outcome
+
+
 def neuroncap_score(impact_speed_ms: float | None, baseline_impact_speed_ms: float) -> float:
     """NeuroNCAP score: 5 if avoided (``impact_speed_ms`` None), else ``4 * max(0, 1 - v_i / v_r)``.
 
@@ -219,7 +324,7 @@ def false_activation_g(truths: Sequence[StepTruth]) -> float:
 
 
 def score_episode(baseline: StepLog, intervention: StepLog, fps: float, expect: Mapping | Any = None, *,
-                  family: str | None = None, ncap_test_speed_ms: float | None = None) -> dict:
+                  family: str | None = None, ncap_test_speed_ms: float | None = None) -> EpisodeScores:
     """Score one episode; returns the metric fields of its ``results.json`` entry (see ``docs/results.md``).
 
     :param fps: decision rate [Hz] (for the jerk)
@@ -238,7 +343,9 @@ def score_episode(baseline: StepLog, intervention: StepLog, fps: float, expect: 
     warned = i_warn is not None
     kpi = ncap_kpi(family, expect)
 
-    result: dict[str, Any] = {
+    result: EpisodeScores = {
+        "outcome": classify_outcome(base_hit.impact_speed_ms if base_hit else None,
+                                    hit.impact_speed_ms if hit else None),
         "collision": hit is not None,
         "collision_time_s": hit.time_s if hit else None,
         "impact_speed_ms": hit.impact_speed_ms if hit else None,
@@ -353,7 +460,7 @@ def summarize_group(episodes: Sequence[Mapping[str, Any]], fcw: Sequence[Mapping
     ok = [e for e in episodes if e.get("status") == "ok"]
     base_hit = [e for e in ok if e["baseline"]["collision"]]
     base_safe = [e for e in ok if not e["baseline"]["collision"]]
-    avoided = [e for e in base_hit if not e["collision"]]
+    avoided = [e for e in base_hit if outcome_of(e) == "avoided"]
     false_warnings = [e for e in base_safe if e["false_warning"]]
     false_act = [e for e in base_safe if e["false_activation_g"] >= FMVSS127_FALSE_ACTIVATION_G]
     ncap = [e["ncap_points"] for e in base_hit if e.get("ncap_points") is not None]

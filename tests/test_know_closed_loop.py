@@ -10,7 +10,7 @@ os.environ.setdefault("SDL_VIDEODRIVER", "offscreen")
 from envs.suite import load_suites  # noqa: E402
 from testbed.alerts.observer import AlertObserver, roads_of  # noqa: E402
 from testbed.archive import Archive  # noqa: E402
-from testbed.archive.observer import ArchiveObserver, conditions_of  # noqa: E402
+from testbed.archive.observer import ArchiveObserver  # noqa: E402
 from testbed.runner import RunConfig, plan_episodes, run_episode  # noqa: E402
 
 
@@ -19,7 +19,7 @@ def test_ccrs_episode_is_alerted_and_archived(tmp_path):
     job = next(j for j in plan_episodes(suites) if j.scenario.id == "ccrs-50kmh-lat0m")
     path = tmp_path / "archive.sqlite"
     observers = [AlertObserver("template", roads=roads_of(suites)),
-                 ArchiveObserver(path, "warning-aeb@ttc-oracle", conditions=conditions_of(suites))]
+                 ArchiveObserver(path, "warning-aeb@ttc-oracle")]
     config = RunConfig(policy="warning-aeb", anticipator="ttc-oracle", driver=None, seed=0, video=False,
                        cache_dir=None)
     result = run_episode(job, config, None, observers)

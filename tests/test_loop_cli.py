@@ -65,7 +65,7 @@ def test_run_writes_all_outputs_and_exit_codes(tmp_path, capsys):
     assert main(["run", str(suite), "--policy", "ttc-aeb", "--out", str(out), "--no-cache"]) == 1
     assert "3 failed" in capsys.readouterr().err  # the progress bar counts the failed FCW verdict too
     doc = results(out)
-    assert doc["schema_version"] == 1 and doc["policy"] == "ttc-aeb" and doc["anticipator"] == "ttc-oracle"
+    assert doc["schema_version"] == 2 and doc["policy"] == "ttc-aeb" and doc["anticipator"] == "ttc-oracle"
     assert [e["episode_id"] for e in doc["episodes"]] == [
         "mini/ccrs-30", "mini/ccrs-50", "mini/follow", "mini/fcw@t0", "mini/fcw@t1", "mini/fcw@t2"]
     # ttc-aeb at 1.5 s avoids the CCRs cases but leads by < 2 s, and its warning TTC < 2.1 s fails the FCW criterion
@@ -155,7 +155,7 @@ class FailsOnce(EpisodeObserver):
     def __init__(self, episode_id: str) -> None:
         self.episode_id, self.raised, self.ended = episode_id, False, []
 
-    def on_episode_end(self, result, baseline_truths, intervention_truths):
+    def on_episode_end(self, result, episode, baseline_truths, intervention_truths):
         self.ended.append(result["episode_id"])
         if result["episode_id"] == self.episode_id and not self.raised:
             self.raised = True
@@ -182,7 +182,7 @@ class AlertOnWarning(EpisodeObserver):
     def on_warning(self, episode, truth, probability):
         return {"level": "warn", "gap_m": round(truth.gap_m, 3), "p": round(probability, 3)}
 
-    def on_episode_end(self, result, baseline_truths, intervention_truths):
+    def on_episode_end(self, result, episode, baseline_truths, intervention_truths):
         assert baseline_truths[0].step == 0 and intervention_truths[0].step == 0
         self.ended.append(result["episode_id"])
 

@@ -143,6 +143,21 @@ def test_a_base_written_before_the_hash_split_is_read(runs, capsys):
     assert compare(capsys, old, runs["stricter"], "--allow-changed-scenarios")[0] == 0
 
 
+def test_a_version_1_base_is_read_and_its_outcomes_derived(runs, capsys):
+    doc = json.loads(runs["base"].read_text())
+    outcomes = {e["episode_id"]: e.pop("outcome") for e in doc["episodes"]}
+    assert doc["schema_version"] == 2 and outcomes == {"a/ccrs-30": "avoided", "a/follow": "safe", "b/ccrs-40": "avoided"}
+    doc["schema_version"] = 1
+    old = runs["root"] / "v1.json"
+    old.write_text(json.dumps(doc))
+    from testbed.results import load_results
+
+    assert {e["episode_id"]: e["outcome"] for e in load_results(old)["episodes"]} == outcomes
+    assert compare(capsys, old, runs["base"])[0] == 0  # a stored version-1 CI baseline keeps working
+    rc, lines = compare(capsys, old, runs["none"], "--max-avoidance-drop", "1.0", "--allow-verdict-flips")
+    assert rc == 0 and any("a/ccrs-30" in x and "avoided" in x and "collided" in x for x in lines)
+
+
 def test_compare_help_documents_the_flags(capsys):
     assert main(["compare", "--help"]) == 0
     text = capsys.readouterr().out

@@ -106,7 +106,7 @@ def test_resume_identity_holds_the_digests_of_the_model_files(tmp_path):
 
 def test_load_results_errors(tmp_path):
     (tmp_path / "results.json").write_text('{"schema_version": 0}')
-    with pytest.raises(InputError, match="expected schema_version 1"):
+    with pytest.raises(InputError, match="expected schema_version 1 or 2"):
         load_results(tmp_path)
     with pytest.raises(InputError, match="no such file"):
         load_results(tmp_path / "nope.json")

@@ -19,13 +19,17 @@ from envs.suite import load_suite
 from testbed.runner import plan_episodes
 from testbed.scoring import (
     FMVSS127_FALSE_ACTIVATION_G,
+    OUTCOMES,
     StepLog,
     check_expect,
+    classify_outcome,
     false_activation_g,
     ncap_band,
     ncap_kpi,
     ncap_row_kmh,
     neuroncap_score,
+    outcome_label,
+    outcome_of,
     score_episode,
     summarize,
     summarize_group,
@@ -149,6 +153,7 @@ def test_mitigated_collision_scores():
                                                        "ttc_at_warning_s": {"min": 1.6}})
     assert r["baseline"] == {"collision": True, "collision_time_s": 2.0, "impact_speed_ms": 20.0}
     assert r["collision"] and r["impact_speed_ms"] == pytest.approx(math.sqrt(80.0), abs=0.2)
+    assert r["outcome"] == "mitigated"
     assert r["first_warning_time_s"] == 0.5 and r["ttc_at_warning_s"] == pytest.approx(1.5)
     assert r["warning_lead_s"] == pytest.approx(1.5) and r["brake_onset_time_s"] == 1.0
     assert r["impact_speed_reduction_ms"] == pytest.approx(20.0 - r["impact_speed_ms"])
@@ -160,6 +165,18 @@ def test_mitigated_collision_scores():
     assert not r["false_warning"] and r["false_activation_g"] is None
     assert not r["passed"]
     assert r["failures"] == ["collision: expected false, got true", "ttc_at_warning_s: 1.500, expected >= 1.6"]
+
+
+def test_one_outcome_vocabulary_from_the_two_runs_impact_speeds():
+    assert OUTCOMES == ("avoided", "mitigated", "collided", "induced", "safe")
+    assert [classify_outcome(b, i) for b, i in ((10.0, None), (10.0, 4.0), (10.0, 10.0), (None, 3.0), (None, None))] \
+        == list(OUTCOMES)
+    entry = {"status": "ok", "collision": True, "impact_speed_ms": 4.0,
+             "baseline": {"collision": True, "impact_speed_ms": 10.0}}
+    assert outcome_of(entry) == "mitigated" and outcome_label(entry) == "mitigated 4.0 m/s"  # a version-1 entry
+    assert outcome_of({**entry, "outcome": "collided"}) == "collided"  # the stored field wins
+    assert outcome_of({"status": "error"}) is None and outcome_label({"status": "error"}) == "error"
+    assert outcome_label(None) == "missing"
 
 
 def test_mitigated_collision_band_by_hand():

@@ -10,19 +10,19 @@ from __future__ import annotations
 
 import logging
 import os
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
 
-from envs.truth import Conditions, EpisodeInfo, StepTruth
+from envs.truth import EpisodeInfo, StepTruth
 from model.reports.derive import accident_report, non_accident_report, predicted_report
 from testbed.archive.db import Archive, ArchivedReport
 from testbed.observers import EpisodeObserver
+from testbed.scoring import EpisodeResult
 
 log = logging.getLogger(__name__)
 
 
-def episode_reports(result: dict, episode: EpisodeInfo, baseline_truths: Sequence[StepTruth],
+def episode_reports(result: EpisodeResult, episode: EpisodeInfo, baseline_truths: Sequence[StepTruth],
                     intervention_truths: Sequence[StepTruth], warning_steps: Sequence[int]) -> list[ArchivedReport]:
     """The reports of one scored episode (see the module docstring)."""
     alerts = {a["step"]: a.get("alert") for a in result.get("alerts") or []}
@@ -38,35 +38,16 @@ def episode_reports(result: dict, episode: EpisodeInfo, baseline_truths: Sequenc
     return out
 
 
-def outcome(baseline_truths: Sequence[StepTruth], intervention_truths: Sequence[StepTruth]) -> str:
-    """``avoided``, ``mitigated`` (collided slower than the baseline), ``collided``, ``induced`` or ``safe``."""
-    base = next((t.collision for t in baseline_truths if t.collision), None)
-    hit = next((t.collision for t in intervention_truths if t.collision), None)
-    if base and not hit:
-        return "avoided"
-    if base and hit:
-        return "mitigated" if hit.impact_speed_ms < base.impact_speed_ms else "collided"
-    return "induced" if hit else "safe"
-
-
-def conditions_of(suites: Sequence[Any]) -> dict[str, dict]:
-    """Per expanded scenario id, its conditions (weather, lighting, surface) as a dict."""
-    return {sc.id: sc.conditions.model_dump() for suite in suites for sc in suite.scenarios}
-
-
 class ArchiveObserver(EpisodeObserver):
     """Archives each scored episode; picklable (the SQLite file is opened lazily, once per process).
 
     :param path: archive file (``OUT/archive.sqlite`` by default in ``testbed run``)
     :param policy: the run's policy spec (with the anticipator), part of the dedup key
-    :param conditions: per scenario id its conditions (``weather``, ``lighting``, ``surface``), for episodes
-        without a warning, whose :class:`EpisodeInfo` the observer never sees
     """
 
-    def __init__(self, path: str | Path, policy: str, conditions: Mapping[str, dict] | None = None) -> None:
+    def __init__(self, path: str | Path, policy: str) -> None:
         self.path = str(path)
         self.policy = policy
-        self.conditions = {k: dict(v) for k, v in (conditions or {}).items()}
         self._archive: Archive | None = None
         self._pid: int | None = None
         self._episode: EpisodeInfo | None = None
@@ -88,18 +69,15 @@ class ArchiveObserver(EpisodeObserver):
         self._warnings.append(truth.step)
         return None
 
-    def on_episode_end(self, result: dict, baseline_truths: Sequence[StepTruth],
+    def on_episode_end(self, result: EpisodeResult, episode: EpisodeInfo, baseline_truths: Sequence[StepTruth],
                        intervention_truths: Sequence[StepTruth]) -> None:
-        episode = self._episode if self._episode is not None and self._episode.scenario_id == result["scenario_id"] \
-            and self._episode.seed == result["seed"] else None
-        warnings, self._episode, self._warnings = (self._warnings if episode else []), None, []
-        if episode is None:
-            episode = _episode_from_result(result, intervention_truths, self.conditions.get(result["scenario_id"]))
+        warnings = self._warnings if self._episode is episode else []
+        self._episode, self._warnings = None, []
         actor_ids = {a.actor_id for t in intervention_truths[:1] + list(baseline_truths[:1]) for a in t.actors}
         added = self.archive.add_episode(
             suite=result["suite"], scenario_id=result["scenario_id"], seed=int(result["seed"]), policy=self.policy,
             scenario_hash=result["simulation_hash"], models=result["files_sha256"], family=result.get("family"),
-            outcome=outcome(baseline_truths, intervention_truths),
+            outcome=result["outcome"],
             reports=episode_reports(result, episode, baseline_truths, intervention_truths, warnings),
             identifiers=[str(result.get("episode_id", "")), *sorted(actor_ids)],
         )
@@ -107,13 +85,3 @@ class ArchiveObserver(EpisodeObserver):
             log.warning("archive %s: %s is archived already (same suite, scenario, seed, policy, simulation and "
                         "model files): kept the earlier record", self.path, result.get("episode_id"))
 
-
-def _episode_from_result(result: dict, truths: Sequence[StepTruth], conditions: dict | None) -> EpisodeInfo:
-    """An :class:`EpisodeInfo` rebuilt from a result entry when no warning handed one over (conditions from the
-    observer's table, else the result's ``conditions``, else the defaults)."""
-    dt = truths[1].time_s - truths[0].time_s if len(truths) > 1 else 0.1
-    cond = conditions or result.get("conditions") or {}
-    return EpisodeInfo(scenario_id=result["scenario_id"], suite=result.get("suite", ""),
-                       family=result.get("family", ""), seed=int(result["seed"]), fps=round(1 / dt) if dt > 0 else 10,
-                       physics_hz=0, duration_s=truths[-1].time_s, conditions=Conditions(**cond),
-                       friction_mu=float(result.get("friction_mu", 0.0)), params=dict(result.get("params") or {}))

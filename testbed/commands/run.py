@@ -116,39 +116,27 @@ def run_command(
     archive: Path = typer.Option(None, "--archive", help="SQLite accident archive (default OUT/archive.sqlite)."),
     no_archive: bool = typer.Option(False, "--no-archive", help="Do not archive the run's episodes."),
 ) -> None:
+    # the pipeline imports the model stack (torch): only when the command runs, not for `testbed --help`
     from envs.suite import load_suites
-    from testbed.junit import write_junit
-    from testbed.report import build_report
-    from testbed.observers import standard_observers
-    from testbed.results import RunDir
-    from testbed.runner import RunConfig, plan_episodes, run_suites, validate
-
-    from envs.errors import InputError
+    from testbed.campaign import prepare_campaign
+    from testbed.runner import RunConfig, plan_run
     from testbed.scoring import nhtsa_fcw
 
     console = Console(stderr=True)
     loaded = load_suites([str(p) for p in suites])
     config = RunConfig(policy=policy, anticipator=anticipator, driver=driver, seed=seed, video=video,
                        cache_dir=None if no_cache else cache)
-    jobs = plan_episodes(loaded, seed)
-    validate(jobs, config)  # bad specs or frame rates: exit 2 before anything starts
-    if resume:
-        RunDir.require_resumable(out)  # before the archive is created there
-    backend = None if alerts.strip().lower() in ("none", "off", "") else alerts.strip().lower()
-    if backend not in (None, "template", "llm"):
-        raise InputError(f"unknown alert backend {alerts!r}; expected template, llm or none", file="--alerts")
-    observers = standard_observers(loaded, f"{policy}@{anticipator}", alerts=backend, rules=alert_rules,
-                                   llm_url=alert_llm_url, llm_model=alert_llm_model, timeout_s=alert_timeout,
-                                   key_env=alert_llm_key_env,
-                                   archive=None if no_archive else (archive or out / "archive.sqlite"))
-    total = len(jobs)
+    plan = plan_run(loaded, config)  # bad specs or frame rates: exit 2 before anything starts
+    campaign = prepare_campaign(plan, config, out, resume=resume, alerts=alerts, alert_rules=alert_rules,
+                                llm_url=alert_llm_url, llm_model=alert_llm_model, alert_timeout_s=alert_timeout,
+                                llm_key_env=alert_llm_key_env, archive=False if no_archive else (archive or True))
     trials = {(s.suite, s.id): s.trials for suite in loaded for s in suite.scenarios if s.expect.nhtsa_fcw}
     expects = {(s.suite, s.id): s.expect for suite in loaded for s in suite.scenarios if s.expect.nhtsa_fcw}
     fcw_done: dict[tuple[str, str], list[dict]] = {}
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                TimeRemainingColumn(), TextColumn("[red]{task.fields[failed]} failed"))
     with Progress(*columns, console=console, transient=False) as bar:
-        task = bar.add_task("episodes", total=total, failed=0)
+        task = bar.add_task("episodes", total=len(plan.jobs), failed=0)
 
         def on_result(result: dict) -> None:
             failed = bar.tasks[task].fields["failed"] + (0 if result.get("passed") else 1)
@@ -162,13 +150,21 @@ def run_command(
             if result.get("status") == "error":
                 bar.console.print(f"[yellow]error[/] {result['episode_id']}: {result['error']}")
 
-        doc = run_suites(loaded, config, out, workers=workers, resume=resume, observers=observers,
-                         on_result=on_result, identity={"alerts": backend})
-    write_junit(doc, out / "junit.xml")
-    if report:
-        with Progress(*columns[:5], console=console, transient=True) as bar:
-            task = bar.add_task("report", total=len(doc["episodes"]))
-            build_report(out, progress=lambda: bar.update(task, advance=1), workers=workers)
+        reporting: list[Progress] = []  # the report's own (transient) bar, once the episodes are done
+
+        def on_report(total: int):
+            bar.stop()
+            report_bar = Progress(*columns[:5], console=console, transient=True)
+            report_bar.start()
+            report_task = report_bar.add_task("report", total=total)
+            reporting.append(report_bar)
+            return lambda: report_bar.update(report_task, advance=1)
+
+        try:
+            doc = campaign.run(workers=workers, report=report, on_result=on_result, on_report=on_report)
+        finally:
+            for report_bar in reporting:
+                report_bar.stop()
     Console(width=max(Console().width, 132)).print(_summary_table(doc))
     overall = doc["summary"]["overall"]
     for v in doc["summary"]["nhtsa_fcw"]:

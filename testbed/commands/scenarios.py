@@ -11,7 +11,6 @@ from rich.console import Console
 from rich.table import Table
 
 from envs.errors import InputError
-from envs.suite import load_suite, load_suites, suite_json_schema
 
 scenarios_app = typer.Typer(
     name="scenarios",
@@ -38,6 +37,8 @@ def list_(
 
     Example: testbed scenarios list scenarios/ --family cut-in
     """
+    from envs.suite import load_suites  # highway-env loads with the suite checks: not for `testbed --help`
+
     suites = load_suites(paths)
     rows = [(s, sc) for s in suites for sc in s.scenarios if family is None or sc.family == family]
     if ids_only:
@@ -69,6 +70,8 @@ def validate(paths: list[Path] = typer.Argument(..., help=PATHS_HELP)) -> None:
         files.extend(sorted([*p.glob("*.yaml"), *p.glob("*.yml")]) if p.is_dir() else [p])
     if not files:
         raise InputError("no *.yaml suite files found", file=" ".join(map(str, paths)))
+    from envs.suite import load_suite  # highway-env loads with the suite checks: not for `testbed --help`
+
     failed = 0
     for f in files:
         try:
@@ -94,6 +97,8 @@ def show(
 
     Example: testbed scenarios show scenarios/ccr.yaml ccrs-50kmh-lat0m
     """
+    from envs.suite import load_suite  # highway-env loads with the suite checks: not for `testbed --help`
+
     scenario = load_suite(path).get(scenario_id)
     data = {"content_hash": scenario.content_hash(), **scenario.model_dump(mode="json")}
     if as_json:
@@ -118,6 +123,8 @@ def schema(out: Path | None = typer.Option(None, "--out", "-o", help="Write here
 
 def schema_text() -> str:
     """The published schema file's exact text."""
+    from envs.suite import suite_json_schema  # highway-env loads with the suite module: not for `testbed --help`
+
     return json.dumps(suite_json_schema(), indent=2, ensure_ascii=False) + "\n"
 
 
