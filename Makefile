@@ -8,7 +8,7 @@ export HF_HUB_OFFLINE := 1
 export TRANSFORMERS_OFFLINE := 1
 export PYTHONHASHSEED := 0
 
-.PHONY: venv demo test bench model lock clean
+.PHONY: venv demo test test-fast bench model lock clean
 
 venv: $(STAMP)
 
@@ -23,6 +23,10 @@ demo: venv
 
 test: venv
 	$(BIN)/python -m pytest -q -p no:cacheprovider tests
+
+# The quick local selection: everything but the tests marked slow.
+test-fast: venv
+	$(BIN)/python -m pytest -q -p no:cacheprovider -m "not slow" tests
 
 bench: venv
 	$(BIN)/python bench/run_all.py

@@ -2,9 +2,6 @@
 
 from __future__ import annotations
 
-import os
-
-os.environ.setdefault("SDL_VIDEODRIVER", "offscreen")
 
 import numpy as np
 from highway_env.road.road import Road, RoadNetwork

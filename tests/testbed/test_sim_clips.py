@@ -3,20 +3,17 @@
 from __future__ import annotations
 
 import math
-import os
 
 import numpy as np
 import pytest
 import torch
 
-os.environ.setdefault("SDL_VIDEODRIVER", "offscreen")
-
-from envs.errors import InputError  # noqa: E402
-from envs.suite import parse_suite  # noqa: E402
-from envs.truth import StepTruth, VehicleState  # noqa: E402
-from model.datasets import get_dataset  # noqa: E402
-from model.datasets.sim import SIGNALS  # noqa: E402
-from testbed.clips import ClipSpec, export_clips, frame_signals, generate_clips, plan_clips  # noqa: E402
+from envs.errors import InputError
+from envs.suite import parse_suite
+from envs.truth import StepTruth, VehicleState
+from model.datasets import get_dataset
+from model.datasets.sim import SIGNALS
+from testbed.clips import ClipSpec, export_clips, frame_signals, generate_clips, plan_clips
 
 V_EGO_KMH = 54.0  # 15 m/s
 TTC_S = 5.0

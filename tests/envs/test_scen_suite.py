@@ -14,7 +14,7 @@ from envs.suite import deep_merge, load_suite, load_suites
 from testbed.cli import main
 from testbed.commands.scenarios import schema_text
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 BASE = {
     "suite": "t",

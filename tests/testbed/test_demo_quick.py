@@ -4,20 +4,17 @@ from __future__ import annotations
 
 import json
 import math
-import os
 from pathlib import Path
 
 import pytest
 import torch
 
-os.environ.setdefault("SDL_VIDEODRIVER", "offscreen")
+from model.checkpoint import read_metadata
+from model.anticipator import OperatingPoint
+from testbed.demo import DEFAULT_CHECKPOINT, OBJECTS_CHECKPOINT, demo_suite
+from testbed.recipe import load_recipe
 
-from model.checkpoint import read_metadata  # noqa: E402
-from model.anticipator import OperatingPoint  # noqa: E402
-from testbed.demo import DEFAULT_CHECKPOINT, OBJECTS_CHECKPOINT, demo_suite  # noqa: E402
-from testbed.recipe import load_recipe  # noqa: E402
-
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 CKPT = ROOT / DEFAULT_CHECKPOINT
 CATALOGUE_CRASH = ("cut-in.yaml", "cut-in-signalled-40m")
 

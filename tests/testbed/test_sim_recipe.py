@@ -9,7 +9,7 @@ import pytest
 from envs.errors import InputError
 from testbed.recipe import load_recipe
 
-DEFAULT = Path(__file__).resolve().parents[1] / "model" / "recipes" / "default.yaml"
+DEFAULT = Path(__file__).resolve().parents[2] / "model" / "recipes" / "default.yaml"
 
 
 def test_default_recipe_loads_with_train_and_test_splits():

@@ -10,7 +10,7 @@ import pytest
 from envs.loop import rollout
 from envs.suite import load_suites
 
-CATALOGUE = Path(__file__).resolve().parents[1] / "scenarios"
+CATALOGUE = Path(__file__).resolve().parents[2] / "scenarios"
 SUITES = load_suites([CATALOGUE])
 SCENARIOS = [sc for suite in SUITES for sc in suite.scenarios]
 

@@ -5,20 +5,17 @@ from __future__ import annotations
 
 import json
 import math
-import os
 
-os.environ.setdefault("SDL_VIDEODRIVER", "offscreen")
+import numpy as np
+import pytest
+import torch
 
-import numpy as np  # noqa: E402
-import pytest  # noqa: E402
-import torch  # noqa: E402
-
-from envs.camera import Dashcam  # noqa: E402
-from envs.camera.detector import CLASSES, Detector  # noqa: E402
-from envs.suite import parse_suite  # noqa: E402
-from model.objects import (CROP_PX, GEOMETRY_DIM, GEOMETRY_FIELDS, SENSOR_DIM, SPANS, BoxTracks,  # noqa: E402
+from envs.camera import Dashcam
+from envs.camera.detector import CLASSES, Detector
+from envs.suite import parse_suite
+from model.objects import (CROP_PX, GEOMETRY_DIM, GEOMETRY_FIELDS, SENSOR_DIM, SPANS, BoxTracks,
                            clip_geometry, crop_objects, object_features, pad_slots, sensor_features)
-from camera_support import baseline_run  # noqa: E402
+from camera_support import baseline_run
 
 torch.set_num_threads(1)  # per-crop tiny convolutions: threads only add contention
 COL = {name: i for i, name in enumerate(GEOMETRY_FIELDS)}

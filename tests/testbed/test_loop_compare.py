@@ -7,25 +7,11 @@ import json
 from pathlib import Path
 
 import pytest
+from suite_support import crash_and_lookalike
 
 from testbed.cli import main
 
-A = """\
-suite: a
-defaults: {duration_s: 6.0, fps: 20, physics_hz: 60}
-scenarios:
-  - id: ccrs-30
-    family: ccrs
-    ego: {speed_kmh: 30}
-    actors: [{id: gvt, type: car, lane: 0, gap_m: 40.0, speed_kmh: 0}]
-    expect: {baseline: collision, collision: false, warning_lead_s: {min: LEAD}}
-  - id: follow
-    family: false-alarm
-    duration_s: 3.0
-    ego: {speed_kmh: 72}
-    actors: [{id: lead, type: car, lane: 0, gap_m: 40.0, speed_kmh: 72}]
-    expect: {baseline: safe, warning: false}
-"""
+A = crash_and_lookalike("a", "ccrs-30", 30, ", warning_lead_s: {min: LEAD}")
 B = """\
 suite: b
 defaults: {duration_s: 6.0, fps: 20, physics_hz: 60}

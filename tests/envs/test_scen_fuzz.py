@@ -21,7 +21,7 @@ import yaml
 from envs.errors import InputError
 from envs.suite import load_suite
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 SUITES = sorted(p for p in (ROOT / "scenarios").rglob("*.yaml"))
 MUTANTS_PER_SUITE = 40
 SEED = 20260510

@@ -11,14 +11,12 @@ from pathlib import Path
 
 import numpy as np
 
-os.environ.setdefault("SDL_VIDEODRIVER", "offscreen")
+from envs.camera import Dashcam
+from envs.scenario_env import ScenarioEnv
+from envs.suite import load_suite
+from testbed.cli import main
 
-from envs.camera import Dashcam  # noqa: E402
-from envs.scenario_env import ScenarioEnv  # noqa: E402
-from envs.suite import load_suite  # noqa: E402
-from testbed.cli import main  # noqa: E402
-
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 SUITE = ROOT / "scenarios" / "cut-in.yaml"
 SCENARIO = "cut-in-20m-60kmh-lane0"
 STEPS = 12
@@ -27,6 +25,7 @@ HASH_SCRIPT = f"""
 import os, sys
 os.environ["SDL_VIDEODRIVER"] = "offscreen"
 sys.path.insert(0, {str(Path(__file__).parent)!r})
+sys.path.insert(0, {str(Path(__file__).parent.parent)!r})
 from test_camera_env import frame_digest
 print(frame_digest())
 """

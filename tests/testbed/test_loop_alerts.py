@@ -4,30 +4,14 @@ from __future__ import annotations
 
 import html
 import json
-import os
 
-os.environ.setdefault("SDL_VIDEODRIVER", "offscreen")
+from suite_support import crash_and_lookalike
 
-from testbed.archive import Archive  # noqa: E402
-from testbed.cli import main  # noqa: E402
-from testbed.results import read_episode_csv  # noqa: E402
+from testbed.archive import Archive
+from testbed.cli import main
+from testbed.results import read_episode_csv
 
-SUITE = """\
-suite: alerted
-defaults: {duration_s: 6.0, fps: 20, physics_hz: 60}
-scenarios:
-  - id: ccrs-50
-    family: ccrs
-    ego: {speed_kmh: 50}
-    actors: [{id: gvt, type: car, lane: 0, gap_m: 40.0, speed_kmh: 0}]
-    expect: {baseline: collision, collision: false}
-  - id: follow
-    family: false-alarm
-    duration_s: 3.0
-    ego: {speed_kmh: 72}
-    actors: [{id: lead, type: car, lane: 0, gap_m: 40.0, speed_kmh: 72}]
-    expect: {baseline: safe, warning: false}
-"""
+SUITE = crash_and_lookalike("alerted", "ccrs-50", 50)
 
 
 def test_run_alerts_every_warning_and_archives_by_default(tmp_path, capsys):

@@ -9,7 +9,7 @@ import pytest
 from envs.suite import load_suite
 from testbed.runner import RunConfig, plan_episodes, run_episode
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 DEMO = load_suite(ROOT / "scenarios" / "demo.yaml")
 LOOKALIKES = [s for s in DEMO.scenarios if s.family == "false-alarm"]
 

@@ -10,7 +10,7 @@ from model.anticipator import OperatingPoint
 from testbed.recipe import load_recipe
 from testbed.selection import SelectionGrid, Stream, first_warning_s, policy_spec, stream_score
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _stream(probs, contact_s=None, fps=20.0):

@@ -3,15 +3,12 @@
 from __future__ import annotations
 
 import json
-import os
 
-os.environ.setdefault("SDL_VIDEODRIVER", "offscreen")
-
-from envs.suite import load_suites  # noqa: E402
-from testbed.alerts.observer import AlertObserver, roads_of  # noqa: E402
-from testbed.archive import Archive  # noqa: E402
-from testbed.archive.observer import ArchiveObserver  # noqa: E402
-from testbed.runner import RunConfig, plan_episodes, run_episode  # noqa: E402
+from envs.suite import load_suites
+from testbed.alerts.observer import AlertObserver, roads_of
+from testbed.archive import Archive
+from testbed.archive.observer import ArchiveObserver
+from testbed.runner import RunConfig, plan_episodes, run_episode
 
 
 def test_ccrs_episode_is_alerted_and_archived(tmp_path):

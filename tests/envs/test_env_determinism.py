@@ -19,7 +19,7 @@ from envs.brake import BrakeConfig
 from envs.loop import rollout
 from envs.suite import load_suite
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 # seeded IDM background traffic, a scripted lane change with intervention braking, an intersection turn
 CASES = [("false-alarm.yaml", "fa-adjacent-traffic"), ("cut-in.yaml", "cut-in-signalled-30m"),
          ("crossing.yaml", "left-turn-across-oncoming")]
