@@ -1,31 +1,22 @@
-"""Spec strings ``NAME[:key=value,...]`` and the anticipator registry.
-
-The same spec grammar names anticipators (``--anticipator``) and policies (``--policy``)::
+"""The anticipator registry: spec strings (grammar in :mod:`envs.specs`) → :class:`model.anticipator.Anticipator`::
 
     ttc-oracle                              defaults
     noisy-oracle:shift_s=0.5,noise_std=1    keyword arguments of the class
     model:ckpt/best.pt,threshold=0.4        a learned checkpoint (path first, then keywords)
     objects                                 the shipped perception-free reference checkpoint
 
-Values are coerced to the type of the constructor's default (``float``, ``int``, ``bool``, ``str``; ``inf`` is a
-float; a ``None`` default means an optional float). Unknown names and keys raise :class:`envs.errors.InputError` listing the valid ones.
+Unknown names and keys raise :class:`envs.errors.InputError` listing the valid ones.
 """
 
 from __future__ import annotations
 
-import inspect
-import math
 import os
-from collections.abc import Callable, Mapping
-from contextlib import suppress
 from pathlib import Path
-from typing import Any, TypeVar
 
 from envs.errors import InputError
+from envs.specs import build, parse_spec, typed_kwargs
 from model.anticipator import Anticipator
 from model.oracles import NoisyOracle, TTCOracle
-
-T = TypeVar("T")
 
 ANTICIPATORS: dict[str, type[Anticipator]] = {"ttc-oracle": TTCOracle, "noisy-oracle": NoisyOracle}
 LEARNED_PREFIX = "model"
@@ -33,100 +24,6 @@ OBJECTS_NAME = "objects"
 OBJECTS_CHECKPOINT = Path(__file__).resolve().parent / "checkpoints" / "objects" / "model.safetensors"
 """``objects[:checkpoint=PATH,threshold=..]``: the perception-free reference (object-list sensor readings per detected
 object through the same temporal model), shipped in ``model/checkpoints/objects/``."""
-
-
-def parse_spec(spec: str, source: str) -> tuple[str, list[str], dict[str, str]]:
-    """Split ``NAME[:item,...]`` into the name, positional items and ``key=value`` items (raw strings).
-
-    :param source: where the spec came from (``"--policy"``), for error messages
-    """
-    spec = spec.strip()
-    name, _, rest = spec.partition(":")
-    name = name.strip()
-    if not name:
-        raise InputError(f"empty spec {spec!r}", file=source)
-    positional: list[str] = []
-    keywords: dict[str, str] = {}
-    for item in (part.strip() for part in rest.split(",")) if rest else ():
-        if not item:
-            raise InputError(f"empty item in spec {spec!r}", file=source)
-        key, eq, value = item.partition("=")
-        if not eq:
-            if keywords:
-                raise InputError(f"positional item {item!r} after keyword items in {spec!r}", file=source)
-            positional.append(item)
-            continue
-        key = key.strip()
-        if key in keywords:
-            raise InputError(f"given twice in {spec!r}", file=source, field=key)
-        keywords[key] = value.strip()
-    return name, positional, keywords
-
-
-def _coerce(raw: str, default: Any, source: str, key: str, annotation: Any = None) -> Any:
-    # optional numbers default to None ("not set"): an ``int | None`` annotation makes them ints, else floats
-    optional_int = isinstance(annotation, str) and annotation.replace(" ", "").startswith("int|")
-    kind = (int if optional_int else float) if default is None else type(default)
-    try:
-        if kind is bool:
-            lowered = raw.lower()
-            if lowered in ("1", "true", "yes", "on"):
-                return True
-            if lowered in ("0", "false", "no", "off"):
-                return False
-            raise ValueError
-        if kind is int:
-            return int(raw)
-        if kind is float:
-            value = float(raw)
-            if math.isnan(value):
-                raise ValueError
-            return value
-    except ValueError:
-        raise InputError(f"expected {kind.__name__}, got {raw!r}", file=source, field=key) from None
-    return raw
-
-
-def _guess(raw: str) -> Any:
-    """Type of a value for a factory that takes ``**kwargs``: bool, int, float or str, in that order."""
-    if raw.lower() in ("true", "false"):
-        return raw.lower() == "true"
-    for kind in (int, float):
-        with suppress(ValueError):
-            return kind(raw)
-    return raw
-
-
-def typed_kwargs(
-    factory: Callable[..., Any], keywords: Mapping[str, str], source: str, *, skip: tuple[str, ...] = ()
-) -> dict[str, Any]:
-    """``keywords`` coerced to the types of ``factory``'s defaults; unknown keys raise, listing the valid ones.
-
-    A factory with ``**kwargs`` accepts any further key, typed by :func:`_guess`.
-    """
-    signature = inspect.signature(factory).parameters.values()
-    params = {
-        p.name: (p.default, p.annotation)
-        for p in signature
-        if p.default is not inspect.Parameter.empty and p.name not in skip
-    }
-    open_ended = any(p.kind is inspect.Parameter.VAR_KEYWORD for p in signature)
-    kwargs: dict[str, Any] = {}
-    for key, raw in keywords.items():
-        if key in params:
-            default, annotation = params[key]
-            kwargs[key] = _coerce(raw, default, source, key, annotation)
-        elif open_ended:
-            kwargs[key] = _guess(raw)
-        else:
-            valid = ", ".join(params) or "none"
-            raise InputError(f"unknown key (valid: {valid})", file=source, field=key)
-    return kwargs
-
-
-def build(factory: Callable[..., T], keywords: Mapping[str, str], source: str) -> T:
-    """Call ``factory`` with ``keywords`` coerced by :func:`typed_kwargs`."""
-    return factory(**typed_kwargs(factory, keywords, source))
 
 
 def make_anticipator(spec: str, source: str = "--anticipator") -> Anticipator:

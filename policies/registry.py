@@ -8,7 +8,7 @@ policies also ``decel_ms2 latency_s jerk_ms3``.
 from __future__ import annotations
 
 from envs.errors import InputError
-from model.registry import build, parse_spec
+from envs.specs import build, parse_spec
 from policies.base import Policy
 from policies.braking import TTCAEB, NonePolicy, Staged, WarningAEB
 from policies.driver import HumanDriver

@@ -16,7 +16,7 @@ import numpy as np
 
 from envs.errors import InputError
 from envs.truth import EpisodeInfo, StepTruth
-from model.registry import parse_spec, typed_kwargs
+from envs.specs import parse_spec, typed_kwargs
 
 ALGORITHMS = ("PPO", "A2C", "SAC", "TD3", "DDPG", "DQN")
 

@@ -42,7 +42,7 @@ from envs.loop import episode_steps
 from envs.sensors import STATE_FIELDS, ObjectSensor, relative_state
 from envs.truth import StepTruth
 from model.datasets.sim import (GENERATION_FILE, LEAD_RANGE_M, NEAR_RANGE_M, OBJECT_KEYS, SIGNALS, clip_files,
-                                split_dir)
+                                load_sim, read_clip, split_dir)
 from model.objects import CROP_PX, crop_objects, pad_slots
 from testbed.pool import check_workers, run_pool
 
@@ -328,8 +328,6 @@ def generate_clips(
     stray = [p.name for p in clip_files(folder) if p.stem not in planned]
     if stray:
         raise InputError(f"holds clips this plan does not make (e.g. {stray[0]})", file=str(folder), field="--out")
-    from model.datasets.sim import read_clip
-
     labels: dict[str, int] = {}
     todo = []
     for job in jobs:
@@ -372,8 +370,6 @@ def export_clips(dataset: str | Path, split: str, fmt: str, out: str | Path, fea
 
     :param phase: folder name ``training`` / ``testing``; default from the split (``train`` → ``training``, ``test`` → ``testing``)
     """
-    from model.datasets.sim import load_sim
-
     if fmt not in EXPORT_FORMATS:
         raise InputError(f"must be one of {', '.join(EXPORT_FORMATS)} (got {fmt!r})", field="--format")
     phase = phase or {"train": "training", "test": "testing"}.get(split)

@@ -29,7 +29,8 @@ from envs.suite import Suite
 from envs.truth import EpisodeInfo
 from envs.vehicles import KMH
 from model.anticipator import Anticipator
-from model.registry import LEARNED_PREFIX, make_anticipator, parse_spec
+from envs.specs import parse_spec
+from model.registry import LEARNED_PREFIX, make_anticipator
 from policies import Policy, make_policy
 from testbed import __version__
 from testbed.observers import EpisodeObserver

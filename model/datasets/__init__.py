@@ -1,6 +1,6 @@
 """Dataset kinds behind one item type (:class:`ClipItem`) and a registry: ``get_dataset(kind, path, split, **kw)``.
 
-Built in: ``dad``, ``ccd``, ``a3d``, ``paper``. Another package adds a kind (e.g. the simulator clips ``sim``) with
+Built in: ``dad``, ``ccd``, ``a3d``, ``paper`` and the simulator clips ``sim``. Another package adds a kind with
 :func:`register_dataset`; a spec string ``KIND:PATH`` names a dataset on the command line.
 """
 
@@ -15,9 +15,10 @@ from model.datasets.base import ClipDataset, ClipItem, ClipRecord
 from model.datasets.ccd import load_ccd
 from model.datasets.dad import load_dad
 from model.datasets.paper import load_paper
+from model.datasets.sim import load_sim
 
 Factory = Callable[..., ClipDataset]
-_REGISTRY: dict[str, Factory] = {"dad": load_dad, "ccd": load_ccd, "a3d": load_a3d, "paper": load_paper}
+_REGISTRY: dict[str, Factory] = {"dad": load_dad, "ccd": load_ccd, "a3d": load_a3d, "paper": load_paper, "sim": load_sim}
 
 
 def register_dataset(kind: str, factory: Factory) -> None:
@@ -29,15 +30,8 @@ def dataset_kinds() -> list[str]:
     return sorted(_REGISTRY)
 
 
-def _load_plugins() -> None:
-    """Import the kinds that register themselves (``sim`` imports this registry, so it cannot load at the top)."""
-    import model.datasets.sim  # noqa: F401
-
-
 def get_dataset(kind: str, path: str | Path, split: str = "train", **kw: object) -> ClipDataset:
     """Open split ``split`` of the dataset of kind ``kind`` at ``path``."""
-    if kind not in _REGISTRY:
-        _load_plugins()
     if kind not in _REGISTRY:
         raise InputError(f"unknown dataset kind {kind!r} (known: {', '.join(dataset_kinds())})", field="dataset")
     if not Path(path).exists():

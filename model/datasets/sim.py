@@ -25,7 +25,6 @@ from pathlib import Path
 import numpy as np
 
 from envs.errors import InputError
-from model.datasets import register_dataset
 from model.datasets.base import ClipDataset, ClipRecord, npz_array
 
 SIGNALS: tuple[str, ...] = (
@@ -189,5 +188,3 @@ def _npy(path: Path, what: str) -> np.ndarray:
     except Exception as err:
         raise InputError(f"cannot read {what}: {err}", file=str(path)) from None
 
-
-register_dataset("sim", load_sim)
