@@ -16,6 +16,7 @@ import math
 from collections import deque
 from dataclasses import dataclass
 
+from envs.errors import InputError
 from envs.scenario import G_MS2
 
 
@@ -33,12 +34,13 @@ class BrakeConfig:
     max_decel_ms2: float = 9.81
 
     def __post_init__(self) -> None:
+        """The one check of the actuator parameters (a policy's ``latency_s``/``jerk_ms3`` included)."""
         if not (self.latency_s >= 0.0 and math.isfinite(self.latency_s)):
-            raise ValueError(f"latency_s must be finite and >= 0 (got {self.latency_s})")
+            raise InputError(f"must be finite and >= 0 (got {self.latency_s})", field="latency_s")
         if not self.jerk_ms3 > 0.0:
-            raise ValueError(f"jerk_ms3 must be > 0 (got {self.jerk_ms3})")
+            raise InputError(f"must be > 0 (got {self.jerk_ms3})", field="jerk_ms3")
         if not self.max_decel_ms2 > 0.0:
-            raise ValueError(f"max_decel_ms2 must be > 0 (got {self.max_decel_ms2})")
+            raise InputError(f"must be > 0 (got {self.max_decel_ms2})", field="max_decel_ms2")
 
     @classmethod
     def ideal(cls) -> BrakeConfig:

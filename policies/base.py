@@ -16,9 +16,9 @@ from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
 from envs.brake import BrakeConfig
-from envs.errors import InputError
 from envs.truth import EpisodeInfo, StepTruth
 from model.anticipator import OperatingPoint
+from policies.params import BrakingParams, WarningParams
 from policies.warning import WarningLogic
 
 
@@ -34,43 +34,11 @@ class Decision:
     brake_demand_ms2: float = 0.0
 
 
-@dataclass(frozen=True)
-class WarningParams:
-    """Warning keys every policy accepts.
-
-    Each left None takes the anticipator's :class:`~model.anticipator.OperatingPoint` (a learned checkpoint's
-    stored one; else the anticipator's threshold, 1 of 1, no latch).
-
-    :param threshold: probability threshold
-    :param k: debounce: warning frames needed among the last ``n``
-    :param n: debounce window [frames]
-    :param hold_s: latch time [s]
-    """
-
-    threshold: float | None = None
-    k: int | None = None
-    n: int | None = None
-    hold_s: float | None = None
-
-    def resolve(self, point: OperatingPoint) -> OperatingPoint:
-        """The operating point in force: these keys where set, ``point``'s elsewhere."""
-        pick = lambda mine, theirs: theirs if mine is None else mine  # noqa: E731
-        return OperatingPoint(float(pick(self.threshold, point.threshold)), int(pick(self.k, point.k)),
-                              int(pick(self.n, point.n)), float(pick(self.hold_s, point.hold_s)))
-
-
-@dataclass(frozen=True)
-class BrakingParams(WarningParams):
-    """Keys every braking policy accepts.
-
-    :param decel_ms2: full braking deceleration [m/s²] (the friction cap ``mu*g`` still applies)
-    :param latency_s: brake actuator dead time [s]
-    :param jerk_ms3: brake actuator jerk limit [m/s³]; ``inf`` = instantaneous step
-    """
-
-    decel_ms2: float = 8.0
-    latency_s: float = 0.1
-    jerk_ms3: float = 40.0
+def resolve(params: WarningParams, point: OperatingPoint) -> OperatingPoint:
+    """The operating point in force: the policy's warning keys where set, ``point``'s elsewhere."""
+    pick = lambda mine, theirs: theirs if mine is None else mine  # noqa: E731
+    return OperatingPoint(float(pick(params.threshold, point.threshold)), int(pick(params.k, point.k)),
+                          int(pick(params.n, point.n)), float(pick(params.hold_s, point.hold_s)))
 
 
 def threat_present(truth: StepTruth) -> bool:
@@ -92,14 +60,9 @@ class Policy(ABC):
     def __init__(self, params: WarningParams, source: str = "--policy") -> None:
         self.params = params
         self.source = source
-        if isinstance(params, BrakingParams):
-            for field in ("decel_ms2", "jerk_ms3"):
-                if not getattr(params, field) > 0:
-                    raise InputError(f"must be > 0 (got {getattr(params, field)})", file=source, field=field)
-            if params.latency_s < 0:
-                raise InputError(f"must be >= 0 (got {params.latency_s})", file=source, field="latency_s")
-        # Validate the warning keys now (on a plain operating point) so bad specs fail before any episode.
-        point = params.resolve(OperatingPoint(0.5, params.k or 1, max(params.n or 1, params.k or 1), 0.0))
+        self.brake_config()  # the actuator keys: checked by BrakeConfig, now, so bad specs fail before any episode
+        # The warning keys likewise, by the warning logic (on a plain operating point).
+        point = resolve(params, OperatingPoint(0.5, params.k or 1, max(params.n or 1, params.k or 1), 0.0))
         self.warning = WarningLogic(point.threshold, point.k, point.n, point.hold_s, source)
 
     @property
@@ -120,7 +83,7 @@ class Policy(ABC):
         """Start an episode; each warning key is the policy's override or else the anticipator's operating point
         (a bare number is a threshold with a plain warning)."""
         point = anticipator if isinstance(anticipator, OperatingPoint) else OperatingPoint(float(anticipator))
-        p = self.params.resolve(point)
+        p = resolve(self.params, point)
         self.warning = WarningLogic(p.threshold, p.k, p.n, p.hold_s, self.source)
         self.episode = episode
 

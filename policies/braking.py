@@ -7,12 +7,10 @@ decision is recorded as its warning so lead times compare across policies.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
-from envs.errors import InputError
 from envs.truth import StepTruth
 from model.anticipator import OperatingPoint
-from policies.base import BrakingParams, BrakingPolicy, Decision, Policy, WarningParams
+from policies.base import BrakingPolicy, Decision, Policy
+from policies.params import BrakingParams, StagedParams, TTCAEBParams, WarningParams
 
 _EPS_S = 1e-9
 
@@ -36,13 +34,6 @@ class WarningAEB(BrakingPolicy):
         return self.params.decel_ms2
 
 
-@dataclass(frozen=True)
-class TTCAEBParams(BrakingParams):
-    """:param ttc_s: brake when the ground-truth TTC to the in-path lead is at or below this [s]"""
-
-    ttc_s: float = 1.5
-
-
 class TTCAEB(WarningAEB):
     """Reference AEB on perfect state: full braking when ground-truth ``ttc_s <= ttc_s``.
 
@@ -52,31 +43,12 @@ class TTCAEB(WarningAEB):
     name = "ttc-aeb"
     params_type = TTCAEBParams
 
-    def __init__(self, params: TTCAEBParams, source: str = "--policy") -> None:
-        super().__init__(params, source)
-        if not params.ttc_s > 0:
-            raise InputError(f"must be > 0 (got {params.ttc_s})", file=source, field="ttc_s")
-
     def reset(self, episode, anticipator) -> None:  # the TTC test is binary: threshold 0.5, the anticipator ignored
         super().reset(episode, OperatingPoint(0.5))
 
     def warning_active(self, truth: StepTruth, probability: float | None) -> bool:
         frame = 1.0 if truth.ttc_s <= self.params.ttc_s and not truth.collided else 0.0
         return self.warning.update(truth.time_s, frame)
-
-
-@dataclass(frozen=True)
-class StagedParams(BrakingParams):
-    """Staged braking after the warning.
-
-    :param decel1_ms2: partial braking [m/s²] from ``t1_s`` after the warning
-    :param t1_s: warning-only phase [s]
-    :param t2_s: time after the warning at which full braking ``decel_ms2`` starts [s]
-    """
-
-    decel1_ms2: float = 4.0
-    t1_s: float = 0.6
-    t2_s: float = 1.2
 
 
 class Staged(BrakingPolicy):
@@ -87,13 +59,6 @@ class Staged(BrakingPolicy):
 
     name = "staged"
     params_type = StagedParams
-
-    def __init__(self, params: StagedParams, source: str = "--policy") -> None:
-        super().__init__(params, source)
-        if not 0 <= params.t1_s <= params.t2_s:
-            raise InputError(f"need 0 <= t1_s <= t2_s (got {params.t1_s}, {params.t2_s})", file=source, field="t1_s")
-        if not 0 < params.decel1_ms2 <= params.decel_ms2:
-            raise InputError(f"need 0 < decel1_ms2 <= decel_ms2 (got {params.decel1_ms2})", file=source, field="decel1_ms2")
 
     def demand(self, since_s: float) -> float:
         p = self.params

@@ -6,31 +6,13 @@ Defaults follow the human-factors anchors: 1.2 s reaction to an expected warning
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
-from envs.errors import InputError
 from envs.truth import EpisodeInfo, StepTruth
-from policies.base import BrakingParams, BrakingPolicy
+from policies.base import BrakingPolicy
+from policies.params import DriverParams
 
 _EPS_S = 1e-9
-
-
-@dataclass(frozen=True)
-class DriverParams(BrakingParams):
-    """Driver model.
-
-    :param reaction_s: time from the warning's onset to the first brake-pedal input [s]
-    :param ramp_ms3: rate at which the driver's demand builds up to ``decel_ms2`` [m/s³]
-    :param miss_prob: probability that the driver misses a warning event (drawn once per event)
-    :param seed: mixed with the episode seed for the miss draws
-    """
-
-    reaction_s: float = 1.2
-    ramp_ms3: float = 25.0
-    miss_prob: float = 0.0
-    seed: int = 0
 
 
 class HumanDriver(BrakingPolicy):
@@ -38,15 +20,6 @@ class HumanDriver(BrakingPolicy):
 
     name = "driver"
     params_type = DriverParams
-
-    def __init__(self, params: DriverParams, source: str = "--policy") -> None:
-        super().__init__(params, source)
-        if params.reaction_s < 0:
-            raise InputError(f"must be >= 0 (got {params.reaction_s})", file=source, field="reaction_s")
-        if not params.ramp_ms3 > 0:
-            raise InputError(f"must be > 0 (got {params.ramp_ms3})", file=source, field="ramp_ms3")
-        if not 0.0 <= params.miss_prob <= 1.0:
-            raise InputError(f"must be in [0, 1] (got {params.miss_prob})", file=source, field="miss_prob")
 
     def reset(self, episode: EpisodeInfo, anticipator) -> None:
         super().reset(episode, anticipator)

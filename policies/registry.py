@@ -1,8 +1,7 @@
-"""Policy specs ``NAME[:key=value,...]`` → :class:`policies.base.Policy`.
+"""Policy specs ``NAME[:key=value,...]`` (grammar in :mod:`envs.specs`) → :class:`policies.base.Policy`.
 
-Examples: ``none``, ``ttc-aeb:ttc_s=1.2,latency_s=0``, ``warning-aeb:k=2,n=3``, ``staged:decel1_ms2=3``,
-``driver:reaction_s=1.5,miss_prob=0.1``. Every policy takes the warning keys (``threshold k n hold_s``); braking
-policies also ``decel_ms2 latency_s jerk_ms3``.
+The names and their keys, defaults and checks are declared once, in :mod:`policies.params`
+(:func:`policies.params.spec_help` prints them), e.g. ``ttc-aeb:ttc_s=1.2,latency_s=0`` or ``warning-aeb:k=2,n=3``.
 """
 
 from __future__ import annotations
@@ -26,4 +25,9 @@ def make_policy(spec: str, source: str = "--policy") -> Policy:
     if positional:
         raise InputError(f"unexpected item {positional[0]!r}: use key=value", file=source)
     cls = POLICIES[name]
-    return cls(build(cls.params_type, keywords, source), source)
+    try:
+        return cls(build(cls.params_type, keywords, source), source)
+    except InputError as err:  # a key's check names the key; the spec names where it came from
+        if err.file:
+            raise
+        raise InputError(err.reason, file=source, field=err.field) from None

@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 import os
+import textwrap
 from pathlib import Path
 
 import typer
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 from rich.table import Table
+
+from policies.params import spec_help
 
 DEFAULT_CACHE = Path(os.environ.get("TESTBED_CACHE", Path.home() / ".cache" / "anticipation-testbed")) / "baselines"
 
@@ -19,9 +22,7 @@ without --resume it first deletes those of a previous run in OUT.
 
 Specs are NAME[:key=value,...]:
 
-  policies     none | ttc-aeb[:ttc_s=1.5] | warning-aeb | staged[:decel1_ms2=4,t1_s=0.6,t2_s=1.2] |
-               driver[:reaction_s=1.2,ramp_ms3=25,miss_prob=0,seed=0]; all take threshold,k,n,hold_s and the
-               braking ones decel_ms2 (8), latency_s (0.1), jerk_ms3 (40, inf = step)
+  policies     POLICIES
 
   anticipators ttc-oracle[:ttc0_s=2.5,scale_s=0.3] | noisy-oracle[:shift_s=0.5,noise_std=1,dropout=0.1,
                false_alarm_rate=0.01,seed=0] | model:<checkpoint>[,key=value]
@@ -39,6 +40,9 @@ archived (anonymised accident / near-miss reports) in OUT/archive.sqlite unless 
 
 Exit codes: 0 all passed, 1 failures or errors, 2 usage or input errors.
 """
+
+RUN_HELP = RUN_HELP.replace("POLICIES\n", textwrap.indent(spec_help(), " " * 15).lstrip() + "\n")
+"""The policies' lines are generated from their parameter dataclasses (:func:`policies.params.spec_help`)."""
 
 COMPARE_HELP = """Compare two runs episode by episode; exit 1 on a regression beyond the limits (a CI gate).
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import pytest
 from loop_support import approach, episode
@@ -162,3 +163,36 @@ def test_none_warns_but_never_brakes():
     decisions = run_policy("none", truths, TTCOracle())
     assert any(d.warning for d in decisions) and not any(d.brake_demand_ms2 for d in decisions)
     assert make_policy("none").latency_s == 0.0
+
+
+def test_each_policy_key_is_checked_once_and_named_with_its_spec():
+    from envs.brake import BrakeConfig
+    from policies.params import DriverParams
+
+    cases = {"driver:miss_prob=2": "--policy: miss_prob: must be in [0, 1] (got 2.0)",
+             "ttc-aeb:ttc_s=0": "--policy: ttc_s: must be > 0 (got 0.0)",
+             "warning-aeb:decel_ms2=-1": "--policy: decel_ms2: must be > 0 (got -1.0)",
+             "warning-aeb:latency_s=-0.1": "--policy: latency_s: must be finite and >= 0 (got -0.1)",
+             "staged:jerk_ms3=0": "--policy: jerk_ms3: must be > 0 (got 0.0)",
+             "staged:t1_s=2,t2_s=1": "--policy: t1_s: need 0 <= t1_s <= t2_s (got 2.0, 1.0)",
+             "none:threshold=1.5": "--policy: threshold: must be in [0, 1] (got 1.5)"}
+    for spec, message in cases.items():
+        with pytest.raises(InputError) as err:
+            make_policy(spec)
+        assert str(err.value) == message, spec
+    with pytest.raises(InputError, match="ramp_ms3: must be > 0"):
+        DriverParams(ramp_ms3=0.0)  # the dataclass is the check, with or without a spec
+    with pytest.raises(InputError, match="latency_s: must be finite"):
+        BrakeConfig(latency_s=math.inf)
+
+
+def test_spec_docs_are_generated_from_the_parameter_dataclasses():
+    from policies import POLICIES
+    from policies.params import POLICY_PARAMS, spec_help, spec_markdown
+    from testbed.commands.run import RUN_HELP
+
+    assert {name: cls.params_type for name, cls in POLICIES.items()} == POLICY_PARAMS
+    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text()
+    assert spec_markdown() in readme.splitlines(), "README's --policy row: regenerate with policies.params.spec_markdown()"
+    assert " ".join(spec_help().split()) in " ".join(RUN_HELP.split())
+    assert "staged[:decel1_ms2=4,t1_s=0.6,t2_s=1.2]" in spec_help() and "jerk_ms3 (40, inf = step)" in spec_help()
