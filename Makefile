@@ -8,7 +8,7 @@ export HF_HUB_OFFLINE := 1
 export TRANSFORMERS_OFFLINE := 1
 export PYTHONHASHSEED := 0
 
-.PHONY: venv demo test test-fast bench model lock clean
+.PHONY: venv demo test test-fast lint bench model lock clean
 
 venv: $(STAMP)
 
@@ -21,8 +21,12 @@ $(STAMP): pyproject.toml constraints.txt
 demo: venv
 	$(BIN)/testbed demo --out out/demo
 
-test: venv
+test: venv lint
 	$(BIN)/python -m pytest -q -p no:cacheprovider tests
+
+# Style and types, configured in pyproject.toml ([tool.ruff], [tool.mypy]); part of `make test`, so CI runs them.
+lint: venv
+	$(BIN)/ruff check .
 
 # The quick local selection: everything but the tests marked slow.
 test-fast: venv

@@ -104,9 +104,9 @@ def main() -> None:
             fns = {}
             for name, conditions in CONDITIONS.items():
                 cam = Dashcam(road, EpisodeInfo("bench", "bench", "bench", 0, 15, 15, 10.0, conditions, 0.9), *size)
-                fns[name] = lambda cam=cam: cam.render(truth)
+                fns[name] = lambda cam=cam, truth=truth: cam.render(truth)
             view = TopDown(road, *size)
-            fns |= {"top": lambda: view.render(truth), "theirs": env.render}
+            fns |= {"top": lambda view=view, truth=truth: view.render(truth), "theirs": env.render}
             add_rows(f"highway-v0, {len(truth.actors)} NPC", label, limit, _medians_ms(fns, args.repeat))
             env.close()
         road, ep, truths = scenario_frames(size)

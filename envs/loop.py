@@ -50,8 +50,13 @@ class Anticipating(Protocol):
 class BrakeDecision(Protocol):
     """What the loop reads of a policy's decision (``policies.Decision`` is one)."""
 
-    warning: bool
-    brake_demand_ms2: float
+    @property
+    def warning(self) -> bool:
+        """Warning active."""
+
+    @property
+    def brake_demand_ms2(self) -> float:
+        """Requested deceleration [m/s², >= 0]."""
 
 
 class Deciding(Protocol):
@@ -103,7 +108,7 @@ class Frames:
         if self._camera is None:
             from envs.camera.dashcam import Dashcam  # the renderer loads only for runs that draw frames
 
-            self._camera = Dashcam(self.env.unwrapped.road, self.episode)
+            self._camera = Dashcam(self.env.road, self.episode)
         return self._camera
 
     def render(self, truth: StepTruth) -> np.ndarray:

@@ -16,7 +16,6 @@ from highway_env.road.road import LaneIndex, Road, RoadNetwork
 from envs.scenario import RoadConfig, Turn
 from envs.vehicles import KMH
 
-
 MERGE_CONVERGE_M = 80.0
 """Length of the merge ramp's S-shaped converging section [m]."""
 
@@ -135,7 +134,7 @@ def _merge(config: RoadConfig, np_random: np.random.Generator) -> RoadLayout:
     amplitude = w
     y_accel = n * w
     x_k = x_b - MERGE_CONVERGE_M
-    c, s, none = LineType.CONTINUOUS_LINE, LineType.STRIPED, LineType.NONE
+    c, s = LineType.CONTINUOUS_LINE, LineType.STRIPED
     net.add_lane("j", "k", StraightLane([0.0, y_accel + 2 * amplitude], [x_k, y_accel + 2 * amplitude], width=w,
                                         line_types=[c, c], speed_limit=limit))
     net.add_lane("k", "b", SineLane([x_k, y_accel + amplitude], [x_b, y_accel + amplitude], amplitude,

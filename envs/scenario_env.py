@@ -19,7 +19,7 @@ otherwise (a minimal signal for RL experiments; the runner scores episodes with 
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import gymnasium as gym
 import numpy as np
@@ -31,8 +31,13 @@ from envs.errors import InputError
 from envs.road import APPROACH_CORNER, RoadLayout, build_road
 from envs.scenario import G_MS2, ActorConfig, Scenario
 from envs.truth import Collision, Conditions, EpisodeInfo, StepTruth, VehicleState
-from envs.vehicles import (DIMENSIONS, KMH, ActorVehicle, EgoVehicle, ObstacleBody, restore_highway_env_globals,
-                           start_offset_m)
+from envs.vehicles import DIMENSIONS, KMH, ActorVehicle, EgoVehicle, ObstacleBody, restore_highway_env_globals, start_offset_m
+
+if TYPE_CHECKING:
+    from highway_env.road.road import Road
+
+Body = EgoVehicle | ActorVehicle | ObstacleBody
+"""Any body on the road: the ego, a scripted or traffic vehicle, an obstacle."""
 
 OBS_FIELDS = ("ego_speed_ms", "gap_m", "closing_speed_ms", "ttc_s", "lead_speed_ms", "ego_accel_ms2",
               "lane_offset_m", "brake_decel_ms2")
@@ -119,12 +124,25 @@ class ScenarioEnv(gym.Env):
         self._end_tick = int(round(scenario.duration_s * scenario.physics_hz))
         self._seed = scenario.seed
         self._seeded = False
-        self.layout: RoadLayout | None = None
-        self.road = None
-        self.ego: EgoVehicle | None = None
-        self.bodies: list = []
-        self.episode: EpisodeInfo | None = None
-        self.truth: StepTruth | None = None
+        self._ready = False  # reset() has built an episode
+        # The episode's state, built by reset(): declared here with its types.
+        self.layout: RoadLayout
+        self.road: Road
+        self.brake: BrakeActuator
+        self.ego: EgoVehicle
+        self.bodies: list[Body] = []
+        self._scripted: list[ActorVehicle | ObstacleBody] = []
+        self._scripted_vehicles: list[ActorVehicle] = []
+        self._by_id: dict[str, Body] = {}
+        self._events: dict[str, list[Any]] = {}
+        self._prev_speed: dict[str, float] = {}
+        self._lead_body: Body | None = None
+        self._collision: Collision | None = None
+        self._tick = self._step = 0
+        self._demand = self._delivered = self._driver_decel = 0.0
+        self.episode: EpisodeInfo
+        self.truth: StepTruth
+        self._obs: np.ndarray
 
     # ------------------------------------------------------------------------------------------ gym API
 
@@ -154,7 +172,7 @@ class ScenarioEnv(gym.Env):
         self._demand = 0.0
         self._delivered = 0.0
         self._driver_decel = 0.0
-        self._collision: Collision | None = None
+        self._collision = None
         self._prev_speed = {b.actor_id: b.speed for b in self.bodies}
         self._events = {a.actor_id: list(cfg.events) for a, cfg in zip(self._scripted, sc.actors)}
         self.episode = EpisodeInfo(
@@ -165,10 +183,11 @@ class ScenarioEnv(gym.Env):
         self.truth = self._make_truth()
         obs = self._observe()
         self._obs = obs
+        self._ready = True
         return obs, {"truth": self.truth, "episode": self.episode}
 
     def step(self, action):
-        if self.ego is None:
+        if not self._ready:
             raise RuntimeError("call reset() before step()")
         demand = float(np.asarray(action, dtype=np.float64).reshape(-1)[0])
         if not math.isfinite(demand):
@@ -210,6 +229,7 @@ class ScenarioEnv(gym.Env):
         self._tick += 1
         if ego.crashed and self._collision is None:
             other = ego.contact
+            assert other is not None  # a crashed ego has recorded what it hit
             rel = ego.velocity - other.velocity
             self._collision = Collision(time_s=self._contact_time(rel), actor_id=other.actor_id,
                                         impact_speed_ms=float(np.hypot(*rel)), ego_speed_ms=float(ego.speed))
@@ -300,8 +320,8 @@ class ScenarioEnv(gym.Env):
         if layout.kind == "intersection":
             self.ego.plan_route_to(layout.exit_node(0, ego_cfg.turn))
         road.vehicles.append(self.ego)
-        self._scripted: list = []
-        self._scripted_vehicles: list[ActorVehicle] = []
+        self._scripted = []
+        self._scripted_vehicles = []
         for i, cfg in enumerate(sc.actors):
             body = self._make_actor(i, cfg, v_ego, ego_len)
             self._scripted.append(body)
@@ -319,11 +339,12 @@ class ScenarioEnv(gym.Env):
         length = DIMENSIONS[cfg.type].length_m
         color = cfg.color_rgb or PALETTE[i % len(PALETTE)]
         speed = cfg.speed_kmh * KMH
-        route = None
         if cfg.approach is not None:
+            assert cfg.distance_m is not None  # the scenario model requires it with an approach
             corner = APPROACH_CORNER[cfg.approach]
             pos, heading, index = layout.approach_pose(corner, cfg.distance_m, length)
         else:
+            assert cfg.lane is not None  # the scenario model requires a lane without an approach
             x = self.ego.position[0] + start_offset_m(cfg, v_ego, ego_len)
             pos, heading, index = layout.pose_on_lane(cfg.lane, x, cfg.lateral_m)
         if cfg.type == "obstacle":
@@ -387,7 +408,7 @@ class ScenarioEnv(gym.Env):
             brake_light=bool(accel < -BRAKE_LIGHT_DECEL_MS2 or held),
             indicator=getattr(body, "indicator", "off"), color_rgb=body.color_rgb)
 
-    def _lead(self) -> tuple[object | None, float, float]:
+    def _lead(self) -> tuple[Body | None, float, float]:
         """The lead: the nearest body ahead (by bumper gap along the ego's heading) that overlaps the ego's
         straight-ahead path now or is on a collision course within :data:`CONFLICT_HORIZON_S` (crossing,
         cutting in); with its gap [m] and constant-velocity TTC [s] (:func:`time_to_overlap`)."""

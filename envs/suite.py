@@ -464,7 +464,7 @@ def _validate(data: dict, fname: str, where: str, variant: str | None) -> Scenar
     return scenario
 
 
-def check_scenario(sc: Scenario) -> tuple[str, str] | None:
+def check_scenario(sc: Scenario) -> tuple[str, str] | None:  # noqa: C901 - one flat list of independent checks
     """Checks that need more than one field: lanes, actor references, start overlap. Returns (field, reason)."""
     road = sc.road
     layout = build_road(road, np.random.default_rng(0))
@@ -501,6 +501,7 @@ def check_scenario(sc: Scenario) -> tuple[str, str] | None:
         if road.kind == "intersection":
             if a.approach is None:
                 return f"{f}.approach", "required on an intersection road (left | right | oncoming), with turn and distance_m"
+            assert a.distance_m is not None  # the actor model requires it with an approach
             try:
                 pose = layout.approach_pose(APPROACH_CORNER[a.approach], a.distance_m, DIMENSIONS[a.type].length_m)
             except ValueError as err:
@@ -520,19 +521,22 @@ def check_scenario(sc: Scenario) -> tuple[str, str] | None:
         dims = DIMENSIONS[a.type]
         if hw_utils.are_polygons_intersecting(ego_poly, _polygon(pose[0], pose[1], dims.length_m, dims.width_m),
                                               np.zeros(2), np.zeros(2))[0]:
-            return f"{f}.{a.placement}", (f"the actor overlaps the ego at start (centres {np.hypot(*(pose[0] - ego_pose[0])):.2f} m "
+            centres_m = np.hypot(*(pose[0] - ego_pose[0]))
+            return f"{f}.{a.placement}", (f"the actor overlaps the ego at start (centres {centres_m:.2f} m "
                                           "apart); move it along or across")
         for k, event in enumerate(a.events):
             ef = f"{f}.events[{k}]"
             ref = event.when.ref
             if ref != "ego" and (ref not in ids or ref == a.id):
-                return f"{ef}.when.ref", f"unknown actor {ref!r} (must be 'ego' or another actor: {', '.join(i for i in ids if i != a.id) or 'none'})"
+                others = ", ".join(i for i in ids if i != a.id) or "none"
+                return f"{ef}.when.ref", f"unknown actor {ref!r} (must be 'ego' or another actor: {others})"
             kind = event.do.kind
             if kind == "change_lane":
                 if road.kind == "intersection":
                     return f"{ef}.do.change_lane", "lane changes need a highway or merge road"
-                if event.do.change_lane.to_lane not in lane_ids:
-                    return f"{ef}.do.change_lane.to_lane", f"unknown lane {event.do.change_lane.to_lane} (the road has {lane_text})"
+                to_lane = event.do.change_lane.to_lane if event.do.change_lane is not None else None
+                if to_lane not in lane_ids:
+                    return f"{ef}.do.change_lane.to_lane", f"unknown lane {to_lane} (the road has {lane_text})"
             if kind == "cross" and road.kind != "intersection":
                 return f"{ef}.do.cross", f"cross needs an intersection road (got {road.kind})"
     return None

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from highway_env.road.road import LaneIndex, Road
@@ -84,11 +85,19 @@ class _Body:
     kind: ActorKind
     height_m: float
     color_rgb: tuple[int, int, int]
+    # highway-env's state of the object this mixes into (its classes carry no type information)
+    road: Any
+    lane: Any
+    lane_index: LaneIndex
+    position: np.ndarray
+    heading: float
+    speed: float
 
     def _init_body(self, actor_id: str, kind: ActorKind, color_rgb, body: str) -> None:
         """Set identity and real dimensions (before highway-env's constructor reads LENGTH / WIDTH)."""
         dims = DIMENSIONS[body]
-        self.actor_id, self.kind, self.color_rgb = actor_id, kind, tuple(int(c) for c in color_rgb)
+        r, g, b = (int(c) for c in color_rgb)
+        self.actor_id, self.kind, self.color_rgb = actor_id, kind, (r, g, b)
         self.LENGTH, self.WIDTH, self.height_m = dims.length_m, dims.width_m, dims.height_m
 
     def on_state_update(self) -> None:
@@ -182,7 +191,7 @@ class ActorVehicle(_Body, IDMVehicle):
     LANE_CHANGE_MAX_BRAKING_IMPOSED = 2.0  # [m/s²]
     LANE_CHANGE_DELAY = 1.0  # [s]
 
-    def __init__(self, road: Road, position, heading: float, speed: float, *, actor_id: str, kind: str,
+    def __init__(self, road: Road, position, heading: float, speed: float, *, actor_id: str, kind: ActorKind,
                  color_rgb, physics_hz: int, behavior: str = "constant", lateral_m: float = 0.0,
                  parked: bool = False, target_lane_index: LaneIndex | None = None, route=None,
                  lane_changes: bool = False) -> None:
@@ -314,6 +323,7 @@ def start_offset_m(cfg: ActorConfig, v_ego_ms: float, ego_length_m: float) -> fl
     elif cfg.headway_s is not None:
         gap = cfg.headway_s * v_ego_ms
     else:
+        assert cfg.ttc_s is not None  # the actor model requires one of gap_m, headway_s, ttc_s
         gap = cfg.ttc_s * (v_ego_ms - cfg.speed_kmh * KMH)
     half = (ego_length_m + length) / 2
     return gap + half if gap >= 0 else gap - half

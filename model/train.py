@@ -27,8 +27,8 @@ import torch.nn.functional as F
 from envs.errors import InputError
 from model.checkpoint import Checkpoint, file_sha256, load_checkpoint, save_checkpoint
 from model.datasets import ClipDataset, get_dataset, parse_dataset_spec
-from model.encoders.frame import FrameEncoder
 from model.dual_branch import DualBranchConfig, DualBranchModel
+from model.encoders.frame import FrameEncoder
 from model.losses import LearnedLossWeights, frame_time_loss, mil_loss, video_ce_loss
 from model.metrics import FAR_RATE, MODES, evaluate
 from model.textbank import DEFAULT_REPORTS, TextBank, build_text_bank

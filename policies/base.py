@@ -96,6 +96,7 @@ class BrakingPolicy(Policy):
     """Engage on the warning, shape the demand over the time since engagement, release when safe again."""
 
     params_type = BrakingParams
+    params: BrakingParams
 
     def reset(self, episode: EpisodeInfo, anticipator: OperatingPoint | float) -> None:
         super().reset(episode, anticipator)

@@ -10,7 +10,7 @@ from __future__ import annotations
 from envs.truth import StepTruth
 from model.anticipator import OperatingPoint
 from policies.base import BrakingPolicy, Decision, Policy
-from policies.params import BrakingParams, StagedParams, TTCAEBParams, WarningParams
+from policies.params import StagedParams, TTCAEBParams, WarningParams
 
 _EPS_S = 1e-9
 
@@ -42,6 +42,7 @@ class TTCAEB(WarningAEB):
 
     name = "ttc-aeb"
     params_type = TTCAEBParams
+    params: TTCAEBParams
 
     def reset(self, episode, anticipator) -> None:  # the TTC test is binary: threshold 0.5, the anticipator ignored
         super().reset(episode, OperatingPoint(0.5))
@@ -59,6 +60,7 @@ class Staged(BrakingPolicy):
 
     name = "staged"
     params_type = StagedParams
+    params: StagedParams
 
     def demand(self, since_s: float) -> float:
         p = self.params

@@ -20,6 +20,7 @@ class HumanDriver(BrakingPolicy):
 
     name = "driver"
     params_type = DriverParams
+    params: DriverParams
 
     def reset(self, episode: EpisodeInfo, anticipator) -> None:
         super().reset(episode, anticipator)

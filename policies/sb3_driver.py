@@ -15,8 +15,8 @@ import os
 import numpy as np
 
 from envs.errors import InputError
-from envs.truth import EpisodeInfo, StepTruth
 from envs.specs import parse_spec, typed_kwargs
+from envs.truth import EpisodeInfo, StepTruth
 
 ALGORITHMS = ("PPO", "A2C", "SAC", "TD3", "DDPG", "DQN")
 

@@ -16,7 +16,7 @@ import typer
 try:  # typer >= 0.24 vendors click as typer._click and raises its exceptions, not click's
     from typer._click.exceptions import ClickException, NoArgsIsHelpError
 except ImportError:  # pragma: no cover - an older typer on the real click
-    from click.exceptions import ClickException, NoArgsIsHelpError
+    from click.exceptions import ClickException, NoArgsIsHelpError  # type: ignore[assignment]  # the same classes
 
 from envs.errors import InputError
 from testbed.commands import dataset, demo, knowledge, modelcmd, render, run, scenarios

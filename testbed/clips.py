@@ -41,8 +41,17 @@ from envs.errors import InputError
 from envs.loop import episode_steps
 from envs.sensors import STATE_FIELDS, ObjectSensor, relative_state
 from envs.truth import StepTruth
-from model.datasets.sim import (GENERATION_FILE, LEAD_RANGE_M, NEAR_RANGE_M, OBJECT_KEYS, SIGNALS, clip_files,
-                                load_sim, read_clip, split_dir)
+from model.datasets.sim import (
+    GENERATION_FILE,
+    LEAD_RANGE_M,
+    NEAR_RANGE_M,
+    OBJECT_KEYS,
+    SIGNALS,
+    clip_files,
+    load_sim,
+    read_clip,
+    split_dir,
+)
 from model.objects import CROP_PX, crop_objects, pad_slots
 from testbed.pool import check_workers, run_pool
 
@@ -107,7 +116,8 @@ class ClipJob:
 
 def plan_clips(suites: Sequence[Any], episodes: int | None, seed: int = 0) -> list[ClipJob]:
     """The clips of a split: scenarios shuffled (seeded) within each (suite, family) group, then interleaved
-    round-robin over the groups, so that any prefix covers every family and entry; ``episodes`` beyond the number of scenarios cycles through them again with new seeds.
+    round-robin over the groups, so that any prefix covers every family and entry; ``episodes`` beyond the number of
+    scenarios cycles through them again with new seeds.
 
     :param episodes: clips to plan (None = one per scenario)
     :param seed: offset of every episode seed (the held-out split uses another one)
@@ -368,7 +378,8 @@ def export_clips(dataset: str | Path, split: str, fmt: str, out: str | Path, fea
     * ``paper`` — the Dual-Branch paper's ``OUT/<phase>/{positive,negative}/<clip>.npz`` with ``ffeat`` T×D,
       ``label``, ``id`` and ``toa``.
 
-    :param phase: folder name ``training`` / ``testing``; default from the split (``train`` → ``training``, ``test`` → ``testing``)
+    :param phase: folder name ``training`` / ``testing``; default from the split (``train`` → ``training``,
+        ``test`` → ``testing``)
     """
     if fmt not in EXPORT_FORMATS:
         raise InputError(f"must be one of {', '.join(EXPORT_FORMATS)} (got {fmt!r})", field="--format")
@@ -384,6 +395,7 @@ def export_clips(dataset: str | Path, split: str, fmt: str, out: str | Path, fea
     for index, rec in enumerate(ds.records):
         item = ds[index]
         feats = item.features
+        assert feats is not None  # the dataset has an encoder: every item carries its features
         if fmt == "dad":
             if item.num_frames != 100 or (item.label == 1 and item.toa != DAD_TOA):
                 raise InputError(f"DAD needs 100-frame clips with contact at frame {DAD_TOA} "
@@ -393,7 +405,7 @@ def export_clips(dataset: str | Path, split: str, fmt: str, out: str | Path, fea
             data = np.zeros((item.num_frames, DAD_SLOTS, feats.shape[1]), dtype=np.float32)
             data[:, 0] = feats
             path = out / "vgg16_features" / phase / f"{vid}.npz"
-            arrays = {"data": data, "det": np.zeros((item.num_frames, DAD_SLOTS - 1, 6), dtype=np.float32),
+            arrays: dict[str, Any] = {"data": data, "det": np.zeros((item.num_frames, DAD_SLOTS - 1, 6), dtype=np.float32),
                       "labels": np.array([1 - item.label, item.label], dtype=np.float32), "ID": np.array(vid)}
         else:
             path = out / phase / ("positive" if item.label else "negative") / f"{item.id}.npz"

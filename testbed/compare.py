@@ -65,7 +65,7 @@ def _scenario_change(b: Mapping[str, Any], n: Mapping[str, Any]) -> tuple[str, A
     return None
 
 
-def compare_results(
+def compare_results(  # noqa: C901 - one gate per kind of regression, in the order they are reported
     base: Mapping[str, Any],
     new: Mapping[str, Any],
     max_avoidance_drop: float = 0.0,
@@ -83,7 +83,7 @@ def compare_results(
     for episode_id in [*base_eps, *(k for k in new_eps if k not in base_eps)]:
         b, n = base_eps.get(episode_id), new_eps.get(episode_id)
 
-        def change(kind: str, old: Any, now: Any, worse: bool) -> None:
+        def change(kind: str, old: Any, now: Any, worse: bool, episode_id: str = episode_id) -> None:
             cmp.changes.append({"episode_id": episode_id, "kind": kind, "base": old, "new": now, "worse": worse})
 
         if b is not None and n is None:

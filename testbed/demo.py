@@ -11,6 +11,7 @@ scenario, captioned with P(accident) and the warning state. Baselines are simula
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 from collections.abc import Callable
@@ -171,7 +172,7 @@ def run_demo(out: str | Path = Path("out/demo"), *, quick: bool = False, suite_p
             on_run(run.name, sum(s.trials for s in suite.scenarios))
         docs[run.name] = run_campaign([suite], config, out / run.name, workers=workers, alerts="template",
                                       archive=out / run.name / "archive.sqlite", report=report,
-                                      on_result=(lambda r, n=run.name: on_result(n, r)) if on_result else None)
+                                      on_result=functools.partial(on_result, run.name) if on_result else None)
     table_data = comparison(docs, suite.suite)
     (out / "comparison.json").write_text(json.dumps(table_data, indent=1, sort_keys=True) + "\n")
     clip = None

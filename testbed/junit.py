@@ -71,6 +71,6 @@ def junit_tree(doc: Mapping[str, Any]) -> ET.ElementTree:
 def write_junit(doc: Mapping[str, Any], path: Path) -> Path:
     """Write ``junit.xml`` atomically."""
     tree = junit_tree(doc)
-    data = ET.tostring(tree.getroot(), encoding="utf-8", xml_declaration=True) + b"\n"
+    data = ET.tostring(tree.getroot(), encoding="utf-8", xml_declaration=True) + b"\n"  # type: ignore[arg-type]  # the tree has its root
     atomic_write(Path(path), data)
     return Path(path)

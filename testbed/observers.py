@@ -10,14 +10,13 @@ lazily (on first use in the worker), never in ``__init__``.
 
 from __future__ import annotations
 
-from abc import ABC
 from collections.abc import Sequence
 
 from envs.truth import EpisodeInfo, StepTruth
 from testbed.scoring import EpisodeResult
 
 
-class EpisodeObserver(ABC):
+class EpisodeObserver:
     """Receives warning onsets and finished episodes. Both methods default to doing nothing."""
 
     def on_warning(self, episode: EpisodeInfo, truth: StepTruth, probability: float) -> dict | None:

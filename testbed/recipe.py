@@ -52,6 +52,8 @@ class SplitBlock(_Model):
 
 
 class DataBlock(_Model):
+    """The recipe's ``data`` block: where the clips go and how they are generated."""
+
     root: str
     clips: ClipsBlock = Field(default_factory=ClipsBlock)
     splits: dict[str, SplitBlock]
@@ -62,7 +64,7 @@ def _config_block(name: str, config_cls: type, fields: tuple[str, ...], doc: str
     recipe file and the code cannot drift apart."""
     hints = get_type_hints(config_cls)
     defaults = {f.name: f.default for f in dataclasses.fields(config_cls)}
-    block = create_model(name, __base__=_Model, **{n: (hints[n], defaults[n]) for n in fields})
+    block = create_model(name, __base__=_Model, **{n: (hints[n], defaults[n]) for n in fields})  # type: ignore[call-overload]  # fields built at run time
     block.__doc__ = doc
     return block
 
@@ -110,8 +112,8 @@ class Recipe(_Model):
     description: str = ""
     data: DataBlock
     inputs: Literal["frame", "pixel", "sensor"] = "frame"
-    pretrain: PretrainBlock = Field(default_factory=PretrainBlock)
-    train: TrainBlock = Field(default_factory=TrainBlock)
+    pretrain: PretrainBlock = Field(default_factory=PretrainBlock)  # type: ignore[valid-type]  # a model built at import
+    train: TrainBlock = Field(default_factory=TrainBlock)  # type: ignore[valid-type]  # a model built at import
     select: SelectBlock | None = None
     out: str
     threads: int = Field(2, ge=1, le=64)
@@ -216,7 +218,7 @@ def train_config(recipe: Recipe, out: Path, **overrides: Any) -> TrainConfig:
                        encoder_weights=root / SIMCNN_WEIGHTS if recipe.inputs != "sensor" else None,
                        crop_weights=root / CROP_WEIGHTS if recipe.inputs == "pixel" else None,
                        cache_dir=root / "textbank", dataset_kwargs=dataset_kwargs(recipe),
-                       **{**recipe.train.model_dump(), **overrides})
+                       **{**recipe.train.model_dump(), **overrides})  # type: ignore[attr-defined]  # a model built at import
 
 
 def build_model(recipe: Recipe, workers: int = 2, console: Console | None = None) -> dict:
@@ -247,7 +249,7 @@ def build_model(recipe: Recipe, workers: int = 2, console: Console | None = None
 
             task = bar.add_task(split, total=len(plan_clips(suites, block.episodes, block.seed)))
             summary = generate_clips(suites, root, split, spec, block.episodes, block.seed, workers,
-                                     lambda _id, _label: bar.advance(task))
+                                     lambda _id, _label: bar.advance(task))  # noqa: B023 - called within this iteration
         identities[split] = summary["identity"]["sha256"]
         console.print(f"  {summary['clips']} clips, {summary['positives']} positive")
         seconds[f"clips_{split}"] = _done(console, t0)
@@ -257,7 +259,7 @@ def build_model(recipe: Recipe, workers: int = 2, console: Console | None = None
 
     pre: dict[str, Any] = {}
     weights = crop_weights = None
-    pcfg = PretrainConfig(dataset=root, out=root / SIMCNN_WEIGHTS, split="train", **recipe.pretrain.model_dump())
+    pcfg = PretrainConfig(dataset=root, out=root / SIMCNN_WEIGHTS, split="train", **recipe.pretrain.model_dump())  # type: ignore[attr-defined]  # a model built at import
     if recipe.inputs != "sensor":
         t0 = _stage(console, "pretraining simcnn on per-frame ground truth")
         weights = pcfg.out
@@ -299,7 +301,7 @@ def build_model(recipe: Recipe, workers: int = 2, console: Console | None = None
 
         t0 = _stage(console, f"choosing the operating point closed-loop on {', '.join(recipe.select.suites)}")
         sel = recipe.select
-        grid = SelectionGrid(tuple(sel.thresholds), tuple(tuple(d) for d in sel.debounce), tuple(sel.hold_s),
+        grid = SelectionGrid(tuple(sel.thresholds), tuple((d[0], d[1]) for d in sel.debounce), tuple(sel.hold_s),
                              sel.max_false_warnings, sel.finalists)
         chosen = select_operating_point(raw, sel.suites, root / f"select-{recipe.name}", grid, workers, console)
         extra["operating_point"] = dataclasses.asdict(chosen.point)

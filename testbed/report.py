@@ -28,8 +28,8 @@ from matplotlib.lines import Line2D
 from matplotlib.ticker import MaxNLocator
 from PIL import Image
 
-from testbed.results import atomic_write, file_stem, load_results, read_episode_csv
 from testbed.pool import run_pool
+from testbed.results import atomic_write, file_stem, load_results, read_episode_csv
 from testbed.scoring import outcome_label
 
 TTC_PLOT_MAX_S = 10.0
@@ -123,7 +123,8 @@ def _ylim(*series: np.ndarray, min_span: float = 2.0) -> tuple[float, float]:
 
 PANELS = (("ego speed [m/s]", "ego_speed_ms"), ("gap to lead [m]", "gap_m"), ("TTC [s]", "ttc_s"),
           ("P(accident)", "probability"))
-_STYLES = {"baseline": dict(color="0.55", ls="--", lw=1.4), "intervention": dict(color="#1565c0", lw=1.8)}
+_STYLES: dict[str, dict[str, Any]] = {"baseline": dict(color="0.55", ls="--", lw=1.4),
+                                      "intervention": dict(color="#1565c0", lw=1.8)}
 _MARKS = (("first_warning_time_s", "#ef6c00", "warning"), ("brake_onset_time_s", "#c62828", "brake onset"))
 _HIT_COLOURS = {"baseline": "0.4", "intervention": "black"}
 
@@ -395,11 +396,13 @@ def build_report(out: Path, progress: Callable[[], None] | None = None, workers:
                                                                            html.escape(e.get("error") or "")])
         classes.append("" if ok and e["passed"] else ("error" if not ok else "fail"))
     parts.append(_table(["episode", "family", "baseline", "intervention", "warning [s]", "TTC at warning [s]", "lead [s]",
-                         "brake onset [s]", "min gap [m]", "max decel [m/s²]", "NCAP", "NeuroNCAP", "alerts", "verdict", "reasons"],
+                         "brake onset [s]", "min gap [m]", "max decel [m/s²]", "NCAP", "NeuroNCAP", "alerts", "verdict",
+                         "reasons"],
                         rows, classes))
     if episodes:
         parts.append("<h2>Episode plots</h2>")
-        parts.append(f'<p><img alt="key to the episode plots" class="key" src="data:image/png;base64,{base64.b64encode(legend_png()).decode()}">'
+        key_png = base64.b64encode(legend_png()).decode()
+        parts.append(f'<p><img alt="key to the episode plots" class="key" src="data:image/png;base64,{key_png}">'
                      f"<br><span class='muted'>TTC clipped at {TTC_PLOT_MAX_S:g} s; crosses on the time axis mark "
                      "contact.</span></p>")
     for e, png in zip(episodes, _pngs(out, episodes, workers, progress)):

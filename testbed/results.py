@@ -171,11 +171,11 @@ class RunDir:
         return path
 
 
-def upgrade_episode(entry: dict[str, Any]) -> EpisodeResult:
+def upgrade_episode(entry: Mapping[str, Any]) -> EpisodeResult:
     """An episode entry of any readable schema as the current one: a version-1 entry gets its ``outcome``
     (:func:`testbed.scoring.outcome_of`)."""
     if "outcome" not in entry:
-        entry["outcome"] = outcome_of(entry)
+        entry = {**entry, "outcome": outcome_of(entry)}
     return entry  # type: ignore[return-value]  # a JSON object with the entry's keys
 
 
@@ -247,6 +247,7 @@ def read_episode_csv(path: Path) -> list[dict[str, str]]:
 
 
 def truth_to_dict(truth: StepTruth) -> dict:
+    """A step's truth as plain JSON-able data (the baseline cache's record)."""
     return dataclasses.asdict(truth)
 
 
@@ -255,6 +256,7 @@ def _vehicle(d: Mapping[str, Any]) -> VehicleState:
 
 
 def truth_from_dict(d: Mapping[str, Any]) -> StepTruth:
+    """The inverse of :func:`truth_to_dict`."""
     collision = d["collision"]
     return StepTruth(**{
         **d,

@@ -25,11 +25,11 @@ from envs.drivers import Driver
 from envs.errors import InputError
 from envs.loop import decimation, episode_steps
 from envs.scenario import Scenario
+from envs.specs import parse_spec
 from envs.suite import Suite
 from envs.truth import EpisodeInfo
 from envs.vehicles import KMH
 from model.anticipator import Anticipator
-from envs.specs import parse_spec
 from model.registry import LEARNED_PREFIX, make_anticipator
 from policies import Policy, make_policy
 from testbed import __version__
@@ -95,7 +95,7 @@ class EpisodeJob:
 
 def plan_episodes(suites: Sequence[Suite], seed_offset: int = 0) -> list[EpisodeJob]:
     """All episodes of the suites, in suite order, scenario order, trial order."""
-    jobs = []
+    jobs: list[EpisodeJob] = []
     for suite in suites:
         source = str(getattr(suite, "path", "") or "") or None
         by_id = {scenario.id: scenario for scenario in suite.scenarios}
@@ -280,7 +280,7 @@ def run_episode(
         anticipator = _component("anticipator", config.anticipator, make_anticipator)
         driver = _job_driver(job, config)
         cache = BaselineCache(config.cache_dir) if config.cache_dir else None
-        key = cache.key(result["simulation_hash"], job.seed, _driver_key(episode_driver(job, config))) if cache else None
+        key = cache.key(result["simulation_hash"], job.seed, _driver_key(episode_driver(job, config))) if cache else ""
         base_truths = cache.get(key) if cache else None
         if base_truths is None:
             base_truths = simulate(scenario, job.seed, BrakeConfig(), driver).log.truths
@@ -289,7 +289,7 @@ def run_episode(
         baseline = StepLog.passive(base_truths)
         run = simulate(scenario, job.seed, policy.brake_config(), driver, anticipator, policy, observers, config.video)
         intervention = run.log
-        result.update(status="ok", error=None, duration_s=intervention.truths[-1].time_s)
+        result.update({"status": "ok", "error": None, "duration_s": intervention.truths[-1].time_s})
         result.update(score_episode(baseline, intervention, scenario.fps, scenario.expect, family=scenario.family,
                                     ncap_test_speed_ms=job.ncap_test_speed_ms))
         result["baseline"]["duration_s"] = base_truths[-1].time_s
@@ -297,7 +297,7 @@ def run_episode(
         if out is not None:
             write_episode_csv(Path(out) / "episodes" / f"{file_stem(job.episode_id)}.csv.gz", baseline, intervention)
             if config.video:
-                from envs.camera.video import write_video
+                from envs.camera.video import write_video  # the encoder (imageio-ffmpeg) loads only for --video
 
                 clip = Path(out) / "episodes" / f"{file_stem(job.episode_id)}.mp4"
                 write_video(clip, run.frames, fps=scenario.fps)
@@ -306,8 +306,8 @@ def run_episode(
         for observer in observers:
             observer.on_episode_end(result, run.episode, baseline.truths, intervention.truths)
     except Exception as err:  # one broken episode must not stop the suite
-        result.update(status="error", error=f"{type(err).__name__}: {err}", outcome=None, passed=False,
-                      failures=[f"error: {type(err).__name__}: {err}"])
+        result.update({"status": "error", "error": f"{type(err).__name__}: {err}", "outcome": None, "passed": False,
+                       "failures": [f"error: {type(err).__name__}: {err}"]})
         result["traceback"] = traceback.format_exc(limit=8)
     return result
 

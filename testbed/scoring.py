@@ -244,7 +244,7 @@ def ncap_band(test_speed_ms: float, impact_speed_ms: float, kpi: NcapKpi = "v_re
     return next((c, p) for edge, c, p in bands if v_kmh < edge - _EDGE_EPS_KMH)
 
 
-def ncap_kpi(family: str, expect: Mapping | Any = None) -> NcapKpi | None:
+def ncap_kpi(family: str | None, expect: Mapping | Any = None) -> NcapKpi | None:
     """The Euro NCAP KPI that scores a scenario: ``expect.ncap.kpi`` if stated, else None for a scenario that
     declares ``expect.nhtsa_fcw``, else its family's (:data:`FAMILY_NCAP_KPI`, ``v_rel_impact`` if not listed)."""
     expect = _as_dict(expect)
@@ -253,7 +253,7 @@ def ncap_kpi(family: str, expect: Mapping | Any = None) -> NcapKpi | None:
         return stated
     if expect.get("nhtsa_fcw") is not None:
         return None
-    return FAMILY_NCAP_KPI.get(family, "v_rel_impact")
+    return FAMILY_NCAP_KPI.get(family or "", "v_rel_impact")
 
 
 def classify_outcome(baseline_impact_speed_ms: float | None, impact_speed_ms: float | None) -> Outcome:
@@ -355,9 +355,9 @@ def score_episode(baseline: StepLog, intervention: StepLog, fps: float, expect: 
             "impact_speed_ms": base_hit.impact_speed_ms if base_hit else None,
         },
         "test_speed_ms": test_speed_ms,
-        "first_warning_time_s": truths[i_warn].time_s if warned else None,
-        "ttc_at_warning_s": _finite(truths[i_warn].ttc_s) if warned else None,
-        "warning_lead_s": (base_hit.time_s - truths[i_warn].time_s) if (warned and base_hit) else None,
+        "first_warning_time_s": truths[i_warn].time_s if i_warn is not None else None,
+        "ttc_at_warning_s": _finite(truths[i_warn].ttc_s) if i_warn is not None else None,
+        "warning_lead_s": (base_hit.time_s - truths[i_warn].time_s) if (i_warn is not None and base_hit) else None,
         "brake_onset_time_s": truths[i_brake].time_s if i_brake is not None else None,
         "min_ttc_s": _finite(min(t.ttc_s for t in truths)),
         "min_gap_m": _finite(min(t.gap_m for t in truths)),
@@ -400,9 +400,9 @@ def check_expect(result: Mapping[str, Any], warned: bool, expect: Mapping | Any)
     expect = _as_dict(expect)
     failures: list[str] = []
     if "baseline" in expect:
-        got = "collision" if result["baseline"]["collision"] else "safe"
-        if got != expect["baseline"]:
-            failures.append(f"baseline: expected {expect['baseline']}, got {got} (the scenario does not test what it claims)")
+        base = "collision" if result["baseline"]["collision"] else "safe"
+        if base != expect["baseline"]:
+            failures.append(f"baseline: expected {expect['baseline']}, got {base} (the scenario does not test what it claims)")
     for key, got in (("collision", result["collision"]), ("warning", warned)):
         if key in expect and bool(expect[key]) != got:
             failures.append(f"{key}: expected {str(bool(expect[key])).lower()}, got {str(got).lower()}")

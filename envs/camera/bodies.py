@@ -35,6 +35,9 @@ class Lamp:
     role: LampRole
 
 
+_INDICATORS: tuple[tuple[float, LampRole], ...] = ((-1.0, "ind_left"), (1.0, "ind_right"))
+"""The indicator lamps of a cluster: (side, role), left first."""
+
 # per face: the axis (0 = x, 1 = y, 2 = z) along its outward normal, and which box bound it lies on
 _FACE_AXIS = (0, 0, 1, 1, 2)
 _FACE_BOUND = (0, 1, 2, 3, 5)  # index into (x0, x1, y0, y1, z0, z1)
@@ -134,7 +137,7 @@ def _mix(a: tuple[int, int, int], b: tuple[int, int, int], k: float) -> tuple[fl
 def _rear_cluster(part: int, half_w: float, z0: float, z1: float, inset: float = 0.03) -> list[Lamp]:
     """Tail/brake lamps with an indicator outboard of each, on the rear face of ``part``."""
     lamps = []
-    for side, role in ((-1.0, "ind_left"), (1.0, "ind_right")):
+    for side, role in _INDICATORS:
         outer = side * (half_w - inset)
         mid = side * (half_w - inset - 0.14)
         inner = side * (half_w - inset - 0.46)
@@ -145,7 +148,7 @@ def _rear_cluster(part: int, half_w: float, z0: float, z1: float, inset: float =
 
 def _front_cluster(part: int, half_w: float, z0: float, z1: float) -> list[Lamp]:
     lamps = []
-    for side, role in ((-1.0, "ind_left"), (1.0, "ind_right")):
+    for side, role in _INDICATORS:
         outer = side * (half_w - 0.04)
         mid = side * (half_w - 0.16)
         inner = side * (half_w - 0.5)

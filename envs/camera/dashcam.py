@@ -252,9 +252,9 @@ class Dashcam:
             top = self._background[: self._lit_row]
             if len(top):
                 cv2.multiply(top, self._ground_gain[: self._lit_row], dst=top, scale=1.0 / 255.0)
-                cv2.add(top, self._ground_add[: self._lit_row], dst=top)
+                cv2.add(top, self._ground_add[: self._lit_row], dst=top)  # type: ignore[index]  # set with the gain
             self._ground_gain = self._ground_gain[self._lit_row :]
-            self._ground_add = self._ground_add[self._lit_row :]
+            self._ground_add = self._ground_add[self._lit_row :]  # type: ignore[index]  # set with the gain
         self._prev: np.ndarray | None = None
         self._prev_step = -2
 
@@ -321,14 +321,14 @@ class Dashcam:
         if self._ground_gain is not None and self._lit_row < self.height:
             lower = img[self._lit_row :]
             cv2.multiply(lower, self._ground_gain, dst=lower, scale=1.0 / 255.0)
-            cv2.add(lower, self._ground_add, dst=lower)
+            cv2.add(lower, self._ground_add, dst=lower)  # type: ignore[arg-type]  # set with the gain
         self._draw_objects(img, pose, truth)
         seeded = self.look.rain or self.look.snow or self.config.noise_std > 0.0
         rng = np.random.default_rng([self.episode.seed & 0xFFFFFFFF, truth.step & 0xFFFFFFFF]) if seeded else None
         if self.look.rain:
-            self._draw_rain(img, rng)
+            self._draw_rain(img, rng)  # type: ignore[arg-type]  # seeded: rain draws from the generator
         if self.look.snow:
-            self._draw_snow(img, rng)
+            self._draw_snow(img, rng)  # type: ignore[arg-type]  # seeded: snow draws from the generator
         img = self._sensor(img, truth.step, rng)
         return img
 
@@ -353,7 +353,7 @@ class Dashcam:
             elif clipped:
                 cv2.fillPoly(img, [clipped.get(j, pix[j]) for j in listed[k:end]], colours[i], cv2.LINE_8, SHIFT)
             else:
-                cv2.fillPoly(img, pix[order[k:end]], colours[i], cv2.LINE_8, SHIFT)
+                cv2.fillPoly(img, pix[order[k:end]], colours[i], cv2.LINE_8, SHIFT)  # type: ignore[call-overload]  # an (N, 4, 2) array is a sequence of polygons
 
     def _draw_ground(self, img: np.ndarray, pose: Pose) -> None:
         """Ground quads near enough and inside the frustum (tested on bounding circles first), in layer order."""
@@ -382,7 +382,7 @@ class Dashcam:
         ahead, right = dx * c + dy * s, dy * c - dx * s
         dist = np.sqrt(dx * dx + dy * dy + (z_m - self.config.height_m) ** 2)
         light = np.where(ahead > 0.0, look.illumination(np.maximum(ahead, 1e-3), right), look.ambient)
-        haze = look.haze(dist)
+        haze = np.asarray(look.haze(dist))
         gain = look.contrast * light * (1.0 - haze)
         add = look.contrast * haze[:, None] * self._haze_rgb(light) + (1.0 - look.contrast) * np.array(look.sky_horizon)
         return gain, add, haze
@@ -583,6 +583,7 @@ class Dashcam:
                 img = cv2.addWeighted(img, 1.0 - cfg.motion_blur, self._prev, cfg.motion_blur, 0.0)
             self._prev, self._prev_step = img, step
         if cfg.noise_std > 0.0:
+            assert rng is not None  # noise makes the frame seeded
             noise = rng.standard_normal(img.shape, dtype=np.float32)  # in place: one float frame, no temporaries
             noise *= np.float32(cfg.noise_std)
             noise += img

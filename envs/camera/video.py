@@ -10,6 +10,7 @@ from __future__ import annotations
 from collections.abc import Iterable
 from pathlib import Path
 from types import TracebackType
+from typing import Any
 
 import cv2
 import numpy as np
@@ -44,7 +45,7 @@ class VideoWriter:
         self.kind = video_kind(self.path)
         self.count = 0
         self._size: tuple[int, int] | None = None
-        self._ffmpeg = None
+        self._ffmpeg: Any = None  # imageio-ffmpeg's frame writer (a generator), started by the first frame
         self._gif: list[np.ndarray] = []
         if self.kind == "png":
             self.path.mkdir(parents=True, exist_ok=True)

@@ -27,6 +27,7 @@ def register_dataset(kind: str, factory: Factory) -> None:
 
 
 def dataset_kinds() -> list[str]:
+    """The registered dataset kinds, sorted."""
     return sorted(_REGISTRY)
 
 

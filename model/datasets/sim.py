@@ -110,8 +110,9 @@ frame features (``features/<tag>/<clip>.objects.npy``); ``sensor`` — the objec
 (:func:`model.objects.sensor_features`, read from the clip itself; the items then carry no frame features)."""
 
 
-def load_sim(path: str | Path, split: str = "train", features: str | None = "auto", objects: str | None = None,
-             **_: object) -> ClipDataset:
+def load_sim(  # noqa: C901 - a chain of independent file checks
+        path: str | Path, split: str = "train", features: str | None = "auto", objects: str | None = None,
+        **_: object) -> ClipDataset:
     """Open split ``split`` of a generated clip folder.
 
     :param features: feature-set tag, ``"auto"`` (the only one present, else frames) or None (frames)

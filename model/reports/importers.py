@@ -19,8 +19,20 @@ from pathlib import Path
 
 from envs.errors import InputError
 from model.reports.schema import (
-    CollisionType, DamageArea, Lighting, Movement, OtherFactor, PartyKind, Party, Report, RoadwayCondition,
-    RoadwaySurface, Severity, Weather, _key, parse_value,
+    CollisionType,
+    DamageArea,
+    Lighting,
+    Movement,
+    OtherFactor,
+    Party,
+    PartyKind,
+    Report,
+    RoadwayCondition,
+    RoadwaySurface,
+    Severity,
+    Weather,
+    _key,
+    parse_value,
 )
 
 # Normalised column name → report field.

@@ -14,8 +14,17 @@ from dataclasses import dataclass, field
 from typing import get_args
 
 from model.reports.schema import (
-    CollisionType, DamageArea, Lighting, Movement, OtherFactor, Report, RoadwayCondition, RoadwaySurface,
-    SEVERITIES, Weather, label,
+    SEVERITIES,
+    CollisionType,
+    DamageArea,
+    Lighting,
+    Movement,
+    OtherFactor,
+    Report,
+    RoadwayCondition,
+    RoadwaySurface,
+    Weather,
+    label,
 )
 
 # (title, vocabulary, values of a report) in the paper's row order.

@@ -8,7 +8,7 @@ from envs.errors import InputError
 from envs.truth import EpisodeInfo, StepTruth
 from testbed.alerts.backends import BackendFailure, LLMBackend, Proposal, TemplateBackend
 from testbed.alerts.compose import compose_message
-from testbed.alerts.legality import Recommendation, RoadContext, RuleBase
+from testbed.alerts.legality import LineType, Recommendation, RoadContext, RuleBase
 from testbed.alerts.risk import assess
 
 
@@ -24,8 +24,9 @@ def road_context(truth: StepTruth, episode: EpisodeInfo, rules: RuleBase, road: 
     params = {**(episode.params or {}), **(road or {})}
     lanes = params.get("lanes_count")
     lane = truth.ego.lane_id
-    inner = "solid" if params.get("solid_lane_lines") else "dashed"
-    left = "solid" if lane == 0 else inner
+    inner: LineType = "solid" if params.get("solid_lane_lines") else "dashed"
+    left: LineType = "solid" if lane == 0 else inner
+    right: LineType
     if lanes is None:
         right = "unknown"
     else:

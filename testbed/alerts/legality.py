@@ -161,7 +161,7 @@ class RuleBase:
     name: str = "rules"
 
     @classmethod
-    def load(cls, path: str | Path | None = None) -> "RuleBase":
+    def load(cls, path: str | Path | None = None) -> "RuleBase":  # noqa: C901 - a chain of independent checks
         """Read and validate a rule base YAML (default: the bundled ``rules.yaml``).
 
         :raises InputError: naming the file and the offending field

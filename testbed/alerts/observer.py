@@ -34,7 +34,7 @@ class AlertObserver(EpisodeObserver):
                  roads: Mapping[str, dict] | None = None) -> None:
         self.backend = backend
         self.rules_path = rules_path
-        self.llm = {"url": llm_url, "model": llm_model, "timeout_s": timeout_s, "api_key_env": api_key_env}
+        self.llm: dict[str, Any] = {"url": llm_url, "model": llm_model, "timeout_s": timeout_s, "api_key_env": api_key_env}
         self.roads = dict(roads or {})
         make_backend(backend, **self.llm)  # validate the options in the parent process, before any worker starts
         RuleBase.load(rules_path)

@@ -15,6 +15,8 @@ from envs.truth import StepTruth, VehicleState
 from model.reports.geometry import approach_axis, body_gaps, collision_type, to_body
 
 Urgency = Literal["low", "medium", "high", "critical"]
+Side = Literal["ahead", "behind", "left", "right"]
+"""Where another road user is, seen from the ego."""
 URGENCIES: tuple[str, ...] = ("low", "medium", "high", "critical")
 
 VIEW_RANGE_M = 80.0  # agents farther than this (centre to centre) are not "in view" [m]
@@ -44,7 +46,7 @@ class AgentView:
 
     actor_id: str
     kind: str
-    side: Literal["ahead", "behind", "left", "right"]
+    side: Side
     lane_offset: int | None
     distance_m: float
     closing_speed_ms: float
@@ -96,8 +98,9 @@ def view_agent(ego: VehicleState, other: VehicleState, *, always: bool = False) 
     (evx, evy), (ovx, ovy) = ego.velocity_ms, other.velocity_ms
     closing = -((ovx - evx) * dx + (ovy - evy) * dy) / centre if centre > 1e-9 else 0.0
     if other.lane_index[:2] == ego.lane_index[:2]:  # same road segment: lanes tell the side
-        offset: int | None = other.lane_id - ego.lane_id
-        side = ("ahead" if u >= 0 else "behind") if offset == 0 else ("left" if offset < 0 else "right")
+        lanes_apart = other.lane_id - ego.lane_id
+        offset: int | None = lanes_apart
+        side: Side = ("ahead" if u >= 0 else "behind") if lanes_apart == 0 else ("left" if lanes_apart < 0 else "right")
     else:  # another road (a crossing or merging one): the bearing tells the side
         offset = None
         bearing = math.degrees(math.atan2(v, u))

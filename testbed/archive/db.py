@@ -108,7 +108,9 @@ class Archive:
             self._migrate(upto, salt)
         except sqlite3.DatabaseError as err:
             raise InputError(f"not a usable archive: {err}", file=str(self.path)) from None
-        self.salt = self.meta("salt")
+        salt_set = self.meta("salt")
+        assert salt_set is not None  # every migrated archive holds its salt
+        self.salt: str = salt_set
 
     # -- schema -----------------------------------------------------------------------------------------
     @property

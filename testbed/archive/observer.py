@@ -73,11 +73,11 @@ class ArchiveObserver(EpisodeObserver):
                        intervention_truths: Sequence[StepTruth]) -> None:
         warnings = self._warnings if self._episode is episode else []
         self._episode, self._warnings = None, []
-        actor_ids = {a.actor_id for t in intervention_truths[:1] + list(baseline_truths[:1]) for a in t.actors}
+        actor_ids = {a.actor_id for t in [*intervention_truths[:1], *baseline_truths[:1]] for a in t.actors}
         added = self.archive.add_episode(
             suite=result["suite"], scenario_id=result["scenario_id"], seed=int(result["seed"]), policy=self.policy,
             scenario_hash=result["simulation_hash"], models=result["files_sha256"], family=result.get("family"),
-            outcome=result["outcome"],
+            outcome=result["outcome"] or "error",
             reports=episode_reports(result, episode, baseline_truths, intervention_truths, warnings),
             identifiers=[str(result.get("episode_id", "")), *sorted(actor_ids)],
         )

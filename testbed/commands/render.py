@@ -13,7 +13,6 @@ import re
 from pathlib import Path
 from typing import Optional
 
-import numpy as np
 import typer
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
@@ -56,9 +55,10 @@ def render_scenario(
 ) -> dict:
     """Play ``scenario_id`` of the suite with no intervention, write its frames to ``out``; returns a summary dict."""
     os.environ.setdefault("SDL_VIDEODRIVER", "offscreen")
+    # the simulator and the renderers load highway-env and OpenCV: only when the command runs
     from envs.camera import Dashcam, TopDown, side_by_side
     from envs.camera.video import VideoWriter, video_kind
-    from envs.scenario_env import ScenarioEnv
+    from envs.loop import episode_steps
     from envs.suite import load_suite
 
     if view not in VIEWS:
@@ -67,31 +67,26 @@ def render_scenario(
     suite = load_suite(suite_path)
     scenario = find_scenario(suite, scenario_id)
     width, height = size
-    env = ScenarioEnv(scenario)
-    _, info = env.reset(seed=seed)
-    road = env.unwrapped.road
-    dashcam = Dashcam(road, info["episode"], width, height) if view in ("dashcam", "both") else None
-    topdown = TopDown(road, width, height, scaling=width / TOPDOWN_VIEW_M) if view in ("topdown", "both") else None
-    truth = info["truth"]
     total = int(math.ceil(scenario.duration_s * scenario.fps)) + 1
     columns = (TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
-    views = [v for v in (dashcam, topdown) if v is not None]
+    views: list = []
 
     def frame_of(step_truth):  # noqa: ANN001, ANN202
         panels = [v.render(step_truth) for v in views]
         return panels[0] if len(panels) == 1 else side_by_side(panels, captions=("dashcam", "top-down"))
 
-    done = False
     with VideoWriter(out, scenario.fps) as writer, Progress(*columns, console=console, transient=True) as bar:
         task = bar.add_task(f"render {scenario.id}", total=total)
-        while True:
+        for step in episode_steps(scenario, seed):  # the baseline: no intervention
+            if not views:  # the road exists once the episode has been reset
+                road = step.frames.env.road
+                if view in ("dashcam", "both"):
+                    views.append(Dashcam(road, step.episode, width, height))
+                if view in ("topdown", "both"):
+                    views.append(TopDown(road, width, height, scaling=width / TOPDOWN_VIEW_M))
+            truth = step.truth
             writer.append(frame_of(truth))
             bar.advance(task)
-            if done:
-                break
-            _, _, terminated, truncated, info = env.step(np.array([0.0], np.float32))
-            truth, done = info["truth"], terminated or truncated
-    env.close()
     return {
         "scenario": scenario.id,
         "frames": writer.count,

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import os
 import textwrap
+from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 import typer
 from rich.console import Console
@@ -120,6 +122,7 @@ def run_command(
     archive: Path = typer.Option(None, "--archive", help="SQLite accident archive (default OUT/archive.sqlite)."),
     no_archive: bool = typer.Option(False, "--no-archive", help="Do not archive the run's episodes."),
 ) -> None:
+    """``testbed run`` (its help is :data:`RUN_HELP`)."""
     # the pipeline imports the model stack (torch): only when the command runs, not for `testbed --help`
     from envs.suite import load_suites
     from testbed.campaign import prepare_campaign
@@ -136,13 +139,13 @@ def run_command(
                                 llm_key_env=alert_llm_key_env, archive=False if no_archive else (archive or True))
     trials = {(s.suite, s.id): s.trials for suite in loaded for s in suite.scenarios if s.expect.nhtsa_fcw}
     expects = {(s.suite, s.id): s.expect for suite in loaded for s in suite.scenarios if s.expect.nhtsa_fcw}
-    fcw_done: dict[tuple[str, str], list[dict]] = {}
+    fcw_done: dict[tuple[str, str], list[Mapping[str, Any]]] = {}
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                TimeRemainingColumn(), TextColumn("[red]{task.fields[failed]} failed"))
     with Progress(*columns, console=console, transient=False) as bar:
         task = bar.add_task("episodes", total=len(plan.jobs), failed=0)
 
-        def on_result(result: dict) -> None:
+        def on_result(result: Mapping[str, Any]) -> None:
             failed = bar.tasks[task].fields["failed"] + (0 if result.get("passed") else 1)
             key = (result.get("suite"), result.get("scenario_id"))
             if key in trials:  # an NHTSA FCW verdict fails once all its trials are in: count it with the failures
@@ -191,6 +194,7 @@ def compare_command(
     allow_changed_scenarios: bool = typer.Option(False, "--allow-changed-scenarios",
                                                  help="Pass when a scenario's simulation changed between the runs."),
 ) -> None:
+    """``testbed compare`` (its help is :data:`COMPARE_HELP`)."""
     from rich.markup import escape
 
     from testbed.compare import compare_results
@@ -204,8 +208,10 @@ def compare_command(
         table = Table(title="changed episodes", title_justify="left")
         for name in ("episode", "what", "BASE", "NEW"):
             table.add_column(name)
+        def fmt(v: object) -> str:
+            return "–" if v is None else (f"{v:.2f}" if isinstance(v, float) else str(v))
+
         for c in cmp.changes:
-            fmt = (lambda v: "–" if v is None else (f"{v:.2f}" if isinstance(v, float) else str(v)))
             table.add_row(c["episode_id"], c["kind"], fmt(c["base"]), ("[red]" if c["worse"] else "[green]") + fmt(c["new"]))
         console.print(table)
     else:

@@ -8,14 +8,11 @@ import math
 
 import numpy as np
 import pytest
-from camera_support import EGO, LANE_M, MAGENTA, episode, magenta, straight_road, truth, vehicle
-from camera_support import baseline_run
+from camera_support import EGO, LANE_M, MAGENTA, baseline_run, episode, magenta, straight_road, truth, vehicle
 
 from envs.camera import Dashcam
-from envs.camera.detector import (CLASSES, FALSE_POSITIVE_ID0, MAX_OBJECTS, Detection, Detector, DetectorConfig,
-                                  det_array)
+from envs.camera.detector import CLASSES, FALSE_POSITIVE_ID0, MAX_OBJECTS, Detection, Detector, DetectorConfig, det_array
 from envs.suite import parse_suite
-
 
 CFG = DetectorConfig()
 # A 640×480 frame keeps a car at 110 m ~6 px wide, so boxes never fall under ``min_box_px``: every miss measured
@@ -85,6 +82,7 @@ def test_same_seed_gives_identical_detections_and_another_seed_other_noise():
     assert first.box_px != noise_free.project(truths[0], truths[0].actor("lead"))[0]
 
 
+@pytest.mark.slow
 def test_miss_rate_grows_with_distance_as_configured():
     rates, expected = [], []
     for ahead in (20.0, 50.0, 70.0, 90.0, 110.0):
@@ -159,8 +157,8 @@ def test_noise_free_box_frames_the_rendered_actor(kind, size):
             shadow = dataclasses.replace(actor, length_m=length + 0.3, width_m=width + 0.3, height_m=0.0)
             shadow_box, _ = det.project(truth(shadow), shadow)
             rows, cols = np.nonzero(np.abs(frame.astype(int) - empty).sum(axis=2) > 0)
-            inside = lambda b, tol: ((cols >= b[0] - tol) & (cols <= b[2] + tol)  # noqa: E731
-                                     & (rows >= b[1] - tol) & (rows <= b[3] + tol))
+            inside = lambda b, tol, rows=rows, cols=cols: ((cols >= b[0] - tol) & (cols <= b[2] + tol)  # noqa: E731
+                                                         & (rows >= b[1] - tol) & (rows <= b[3] + tol))
             assert rows.size > 20
             assert (inside(box, 1.0) | inside(shadow_box, 1.0)).all(), (kind, ahead, lateral)
             # the painted body lies in the box and spans it: the box is tight, not merely containing

@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from envs.camera import Dashcam
 from envs.scenario_env import ScenarioEnv
@@ -71,6 +72,7 @@ def test_frames_show_the_cutting_car_left_of_centre_growing():
     assert reds[-1].sum() > reds[0].sum()  # closing in: it grows
 
 
+@pytest.mark.slow
 def test_frames_are_identical_across_two_processes():
     here = frame_digest()
     env = dict(os.environ, SDL_VIDEODRIVER="offscreen")

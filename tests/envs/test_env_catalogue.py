@@ -10,6 +10,8 @@ import pytest
 from envs.loop import rollout
 from envs.suite import load_suites
 
+pytestmark = pytest.mark.slow  # every test here takes seconds (many suites, simulations or renders)
+
 CATALOGUE = Path(__file__).resolve().parents[2] / "scenarios"
 SUITES = load_suites([CATALOGUE])
 SCENARIOS = [sc for suite in SUITES for sc in suite.scenarios]

@@ -48,8 +48,9 @@ def test_same_seed_same_bytes_in_process_and_after_intersection_env():
     assert trajectory_hash(*CASES[0], 2) != first[0]  # the seed drives the background traffic
 
 
+@pytest.mark.slow
 def test_same_bytes_across_processes():
-    code = ("import sys; sys.path.insert(0, 'tests'); from test_env_determinism import CASES, trajectory_hash; "
+    code = ("import sys; sys.path[:0] = ['tests/envs', 'tests']; from test_env_determinism import CASES, trajectory_hash; "
             "print(' '.join(trajectory_hash(f, i, 1) for f, i in CASES))")
     out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True,
                          env={"SDL_VIDEODRIVER": "offscreen", "PYTHONHASHSEED": "123", "PATH": ""}).stdout.split()

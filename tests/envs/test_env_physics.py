@@ -10,8 +10,8 @@ import pytest
 from loop_support import BrakingDriver
 
 from envs.brake import BrakeActuator, BrakeConfig
-from envs.scenario import FRICTION_MU, G_MS2, Scenario
 from envs.loop import rollout
+from envs.scenario import FRICTION_MU, G_MS2, Scenario
 from envs.scenario_env import ScenarioEnv
 
 PHYSICS_HZ = 100

@@ -7,9 +7,9 @@ import math
 import pytest
 
 from envs.brake import BrakeConfig
+from envs.loop import rollout
 from envs.road import build_road
 from envs.scenario import RoadConfig, Scenario
-from envs.loop import rollout
 
 
 def highway(actors, ego_speed_kmh=72.0, duration_s=6.0, **extra) -> Scenario:

@@ -21,6 +21,8 @@ import yaml
 from envs.errors import InputError
 from envs.suite import load_suite
 
+pytestmark = pytest.mark.slow  # every test here takes seconds (many suites, simulations or renders)
+
 ROOT = Path(__file__).resolve().parents[2]
 SUITES = sorted(p for p in (ROOT / "scenarios").rglob("*.yaml"))
 MUTANTS_PER_SUITE = 40
@@ -124,7 +126,8 @@ def mutate_bytes(raw: bytes, rng: random.Random) -> bytes:
     if op == "deep":  # a value nested past the YAML composer's recursion (or just past MAX_DEPTH)
         j = raw.find(b": ", i)
         depth = rng.choice([70, 500])
-        return raw if j < 0 else raw[:j + 2] + b"[" * depth + b"1" + b"]" * depth + raw[raw.find(b"\n", j) if raw.find(b"\n", j) >= 0 else len(raw):]
+        end = raw.find(b"\n", j) if raw.find(b"\n", j) >= 0 else len(raw)
+        return raw if j < 0 else raw[:j + 2] + b"[" * depth + b"1" + b"]" * depth + raw[end:]
     if op == "truncate":
         return raw[:i]
     if op == "latin1":

@@ -64,7 +64,8 @@ def test_load_and_defaults(tmp_path):
     (sc,) = suite.scenarios
     assert (suite.suite, sc.id, sc.suite, sc.ego.lane, sc.ego.speed_kmh, sc.fps) == ("t", "a", "t", 1, 30, 20)
     assert sc.ticks_per_step == 3 and sc.camera.width == 224
-    assert sc.content_hash() == load_suite(write(tmp_path, with_entry(ego={"speed_kmh": 30}), "b.yaml")).scenarios[0].content_hash()
+    same = load_suite(write(tmp_path, with_entry(ego={"speed_kmh": 30}), "b.yaml")).scenarios[0]
+    assert sc.content_hash() == same.content_hash()
     assert sc.content_hash() != suite.scenarios[0].model_copy(update={"duration_s": 9.0}).content_hash()
 
 
@@ -129,16 +130,19 @@ BAD_CASES = [
      "scenarios[1].id: duplicate scenario id 'a' (first at scenarios[0])"),
     ("duplicate actor ids", with_entry(actors=[{"id": "x", "lane": 0, "gap_m": 20}, {"id": "x", "lane": 2, "gap_m": 20}]),
      "scenarios[0].actors[1].id: duplicate actor id 'x'"),
-    ("physics not a multiple of fps", with_entry(physics_hz=50), "scenarios[0].physics_hz: must be a multiple of fps=20 (got 50)"),
+    ("physics not a multiple of fps", with_entry(physics_hz=50),
+     "scenarios[0].physics_hz: must be a multiple of fps=20 (got 50)"),
     ("unknown ego lane", with_entry(ego={"lane": 3}), "scenarios[0].ego.lane: unknown lane 3 (the road has lanes 0..2)"),
     ("missing baseline", {**with_entry(expect={"warning": True}), "defaults": {"ego": {"lane": 1, "speed_kmh": 50}}},
      "scenarios[0].expect.baseline: required"),
-    ("unknown expect key", with_entry(expect={"baseline": "safe", "ttc_warn": {"min": 1}}), "scenarios[0].expect.ttc_warn: unknown key"),
+    ("unknown expect key", with_entry(expect={"baseline": "safe", "ttc_warn": {"min": 1}}),
+     "scenarios[0].expect.ttc_warn: unknown key"),
     ("bad literal", with_entry(conditions={"surface": "mud"}),
      "scenarios[0].conditions.surface: must be one of 'dry', 'wet', 'snow' or 'ice' (got 'mud')"),
     ("two triggers", with_entry(actors=[{"id": "x", "lane": 1, "gap_m": 20, "events": [
         {"when": {"time_s": 1, "ttc_s_below": 2}, "do": {"brake": {"decel_ms2": 3}}}]}]),
-     "scenarios[0].actors[0].events[0].when: must give exactly one of time_s, gap_m_below, ttc_s_below, ego_speed_kmh_below (got time_s, ttc_s_below)"),
+     "scenarios[0].actors[0].events[0].when: must give exactly one of time_s, gap_m_below, ttc_s_below, "
+     "ego_speed_kmh_below (got time_s, ttc_s_below)"),
     ("placement missing", with_entry(actors=[{"id": "x", "lane": 1}]),
      "scenarios[0].actors[0]: must give exactly one of gap_m, headway_s, ttc_s, offset_m (got none)"),
     ("ttc placement without closing", with_entry(actors=[{"id": "x", "lane": 1, "ttc_s": 4, "speed_kmh": 60}]),

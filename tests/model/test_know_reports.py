@@ -7,9 +7,9 @@ import math
 from dataclasses import replace
 
 import pytest
+from know_support import body, episode, follow_safely, rear_end
 
 from envs.errors import InputError
-from know_support import body, episode, follow_safely, rear_end
 from model.reports import Report, accident_report, non_accident_report, predicted_report
 from model.reports.classes import text_classes
 from model.reports.derive import ActorEvent, delta_v, movement, severity_from_delta_v

@@ -116,6 +116,7 @@ def test_threshold_gradient_self_calibrates(model):
     assert float(model.tau.grad) > 0
 
 
+@pytest.mark.slow
 def test_loss_weights_start_equal_and_do_not_collapse():
     w = LearnedLossWeights()
     assert torch.equal(w.weights(), torch.ones(3))

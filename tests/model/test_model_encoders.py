@@ -14,6 +14,7 @@ from model.textbank import DEFAULT_REPORTS, TextBank, build_text_bank
 torch.set_num_threads(1)
 
 
+@pytest.mark.slow
 def test_vgg16_loads_torchvision_layout_and_returns_fc7(tmp_path):
     from torchvision.models import vgg16
 
@@ -81,6 +82,7 @@ def tiny_clip(tmp_path_factory):
     return "tiny-test-clip"
 
 
+@pytest.mark.slow
 def test_openclip_file_matches_direct_encoding(tiny_clip, tmp_path):
     import open_clip
 
@@ -135,6 +137,7 @@ def minilm_bank(tmp_path_factory):
     return build_text_bank(DEFAULT_REPORTS, "minilm", cache_dir=cache), cache
 
 
+@pytest.mark.slow
 def test_minilm_bank_rows_and_semantics(minilm_bank):
     bank, _ = minilm_bank
     assert bank.embeddings.shape == (2, 384) and bank.class_names == ("non_accident", "accident")
@@ -160,7 +163,7 @@ def test_bank_cache_and_roundtrip(minilm_bank, tmp_path, monkeypatch):
     assert (loaded.encoder, loaded.content_hash) == ("minilm", bank.content_hash)
     # extra classes follow rows 0 and 1 whatever the dict order; a different corpus gets a different hash
     classes = {"rear_end": ["A rear-end crash."], "accident": ["A crash."], "non_accident": ["Calm driving."]}
-    from model.textbank import content_hash, _validate
+    from model.textbank import _validate, content_hash
 
     assert list(_validate(classes)) == ["non_accident", "accident", "rear_end"]
     assert content_hash(_validate(classes), "minilm") != bank.content_hash

@@ -9,13 +9,24 @@ import math
 import numpy as np
 import pytest
 import torch
+from camera_support import baseline_run
 
 from envs.camera import Dashcam
 from envs.camera.detector import CLASSES, Detector
 from envs.suite import parse_suite
-from model.objects import (CROP_PX, GEOMETRY_DIM, GEOMETRY_FIELDS, SENSOR_DIM, SPANS, BoxTracks,
-                           clip_geometry, crop_objects, object_features, pad_slots, sensor_features)
-from camera_support import baseline_run
+from model.objects import (
+    CROP_PX,
+    GEOMETRY_DIM,
+    GEOMETRY_FIELDS,
+    SENSOR_DIM,
+    SPANS,
+    BoxTracks,
+    clip_geometry,
+    crop_objects,
+    object_features,
+    pad_slots,
+    sensor_features,
+)
 
 torch.set_num_threads(1)  # per-crop tiny convolutions: threads only add contention
 COL = {name: i for i, name in enumerate(GEOMETRY_FIELDS)}

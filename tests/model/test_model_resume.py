@@ -8,7 +8,6 @@ import hashlib
 import numpy as np
 import pytest
 import torch
-
 from model_support import write_paper_split
 
 from envs.errors import InputError

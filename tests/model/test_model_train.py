@@ -6,7 +6,6 @@ import math
 import numpy as np
 import pytest
 import torch
-
 from model_support import write_paper_split
 
 from envs.errors import InputError

@@ -9,8 +9,8 @@ import pytest
 from loop_support import approach, episode
 
 from envs.errors import InputError
-from model.oracles import NoisyOracle, TTCOracle, ttc_probability
 from envs.specs import parse_spec
+from model.oracles import NoisyOracle, TTCOracle, ttc_probability
 from model.registry import make_anticipator
 from policies import make_policy
 from policies.warning import WarningLogic

@@ -9,10 +9,12 @@ from pathlib import Path
 import pytest
 import torch
 
-from model.checkpoint import read_metadata
 from model.anticipator import OperatingPoint
+from model.checkpoint import read_metadata
 from testbed.demo import DEFAULT_CHECKPOINT, OBJECTS_CHECKPOINT, demo_suite
 from testbed.recipe import load_recipe
+
+pytestmark = pytest.mark.slow  # every test here takes seconds (many suites, simulations or renders)
 
 ROOT = Path(__file__).resolve().parents[2]
 CKPT = ROOT / DEFAULT_CHECKPOINT

@@ -12,9 +12,9 @@ import time
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 
 import pytest
+from know_support import at_step, body, episode
 
 from envs.errors import InputError
-from know_support import at_step, body, episode
 from testbed.alerts import AlertBuilder, LLMBackend, Recommendation, RoadContext, RuleBase, assess
 from testbed.alerts.compose import MAX_WORDS, word_count
 from testbed.alerts.observer import AlertObserver

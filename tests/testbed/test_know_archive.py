@@ -6,9 +6,9 @@ import multiprocessing as mp
 import pickle
 
 import pytest
+from know_support import episode, follow_safely, rear_end
 
 from envs.errors import InputError
-from know_support import episode, follow_safely, rear_end
 from model.reports import accident_report, non_accident_report
 from model.reports.importers import read_corpus
 from testbed.archive import SCHEMA_VERSION, Archive, ArchivedReport
@@ -128,6 +128,7 @@ def _writer(path: str, seeds: list[int], start) -> None:
             _add(archive, seed=seed)
 
 
+@pytest.mark.slow
 def test_two_processes_writing_at_once_lose_nothing(tmp_path):
     path = str(tmp_path / "shared.sqlite")
     Archive(path).close()

@@ -6,8 +6,8 @@ import json
 
 import numpy as np
 import torch
-
 from know_support import episode, follow_safely, rear_end
+
 from model.reports import accident_report, non_accident_report
 from model.textbank import TextBank
 from testbed.archive import Archive, ArchivedReport

@@ -13,6 +13,7 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 from types import SimpleNamespace
 
+import pytest
 
 from envs.suite import load_suites
 from testbed.cli import main
@@ -94,6 +95,7 @@ def test_run_writes_all_outputs_and_exit_codes(tmp_path, capsys):
     assert err.strip() == "error: --policy: unknown policy 'aeb' (valid: none, ttc-aeb, warning-aeb, staged, driver)"
 
 
+@pytest.mark.slow
 def test_compare_gates_regressions(tmp_path, capsys):
     suite = write_suite(tmp_path)
     for name, policy in (("base", "warning-aeb"), ("new", "none"), ("late", "ttc-aeb")):
@@ -114,6 +116,7 @@ def test_compare_gates_regressions(tmp_path, capsys):
     assert main(["compare", base, str(tmp_path / "missing.json")]) == 2
 
 
+@pytest.mark.slow
 def test_resume_after_kill_equals_an_unbroken_run(tmp_path):
     suite = write_suite(tmp_path, speeds=(20, 25, 30, 35, 40, 45, 50, 55))
     unbroken = tmp_path / "unbroken"

@@ -112,6 +112,7 @@ def _comparable(doc):
     return json.dumps({k: doc[k] for k in ("episodes", "summary")}, sort_keys=True)
 
 
+@pytest.mark.slow
 def test_workers_two_equals_one_and_cache_hits_are_identical(tmp_path):
     suite = SimpleNamespace(suite="loop", scenarios=[ccrs(sid=f"ccrs-{g}", gap_m=g) for g in (30.0, 60.0)] + [safe_follow()])
     config = RunConfig(policy="driver:miss_prob=0.5", anticipator="noisy-oracle:noise_std=0.5", cache_dir=tmp_path / "c")

@@ -14,8 +14,16 @@ from loop_support import approach
 from envs.errors import InputError
 from envs.suite import load_suites
 from testbed.junit import junit_tree
-from testbed.results import (BaselineCache, RunDir, atomic_write, dumps, load_results, truth_from_dict, truth_to_dict,
-                             write_episode_csv)
+from testbed.results import (
+    BaselineCache,
+    RunDir,
+    atomic_write,
+    dumps,
+    load_results,
+    truth_from_dict,
+    truth_to_dict,
+    write_episode_csv,
+)
 from testbed.runner import RunConfig, plan_episodes, run_identity
 from testbed.scoring import StepLog, summarize
 

@@ -13,8 +13,8 @@ from loop_support import BrakingDriver, approach
 
 from envs.brake import BrakeConfig
 from envs.errors import InputError
-from envs.scenario import G_MS2, Scenario
 from envs.loop import rollout
+from envs.scenario import G_MS2, Scenario
 from envs.suite import load_suite
 from testbed.runner import plan_episodes
 from testbed.scoring import (
