@@ -27,6 +27,7 @@ test: venv lint
 # Style and types, configured in pyproject.toml ([tool.ruff], [tool.mypy]); part of `make test`, so CI runs them.
 lint: venv
 	$(BIN)/ruff check .
+	$(BIN)/mypy
 
 # The quick local selection: everything but the tests marked slow.
 test-fast: venv

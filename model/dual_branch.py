@@ -109,6 +109,8 @@ def alibi_slopes(num_heads: int) -> torch.Tensor:
 class CausalWindowAttention(nn.Module):
     """Multi-head self-attention where frame t attends to frames max(0, t-W+1)..t with an ALiBi distance bias."""
 
+    slopes: torch.Tensor  # buffer
+
     def __init__(self, dim: int, num_heads: int, window: int) -> None:
         super().__init__()
         self.num_heads = num_heads
@@ -191,6 +193,9 @@ class DualBranchModel(nn.Module):
     :param text_embeddings: C×E class embeddings of the report bank (kept as a buffer, saved with the model)
     """
 
+    text_embeddings: torch.Tensor  # buffers
+    class_source: torch.Tensor
+
     def __init__(self, config: DualBranchConfig, text_embeddings: torch.Tensor) -> None:
         super().__init__()
         if tuple(text_embeddings.shape) != (config.num_classes, config.text_dim):
@@ -224,10 +229,11 @@ class DualBranchModel(nn.Module):
             raise ValueError(f"the model takes {'frame features' if cfg.input_dim else ''}"
                              f"{' and ' if cfg.input_dim and cfg.object_dim else ''}"
                              f"{'object slots' if cfg.object_dim else ''}")
-        v = self.projection(features.float()) if self.projection is not None else None
+        v = self.projection(features.float()) if self.projection is not None else None  # type: ignore[union-attr]  # checked above
         if self.objects is not None:
-            pooled = self.objects(objects.float())
+            pooled = self.objects(objects.float())  # type: ignore[union-attr]  # checked above
             v = pooled if v is None else v + pooled
+        assert v is not None  # a config takes frame features, object slots or both
         return v
 
     def _adjust(self, logits: torch.Tensor) -> torch.Tensor:
@@ -292,6 +298,7 @@ class DualBranchModel(nn.Module):
         if self._stream is None:
             self.reset()
         state = self._stream
+        assert state is not None  # reset() starts the stream
         v = self._embed(feature, objects)
         h = self.norm_out(v + self.dropout(self.attention.step(self.norm_in(v), state.cache)))
         logits = self.head(h)

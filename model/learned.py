@@ -106,12 +106,12 @@ class LearnedAnticipator(Anticipator):
             self.detector = Detector(episode)
             self.sensor = ObjectSensor(episode) if self.objects == "sensor" else None
             # box motion per second at the rate the model steps (a decimated run steps every few decision steps)
-            self.tracks = BoxTracks(self.detector.width, self.detector.height, self.fps)
+            self.tracks = BoxTracks(self.detector.width, self.detector.height, self.fps or episode.fps)
 
     def step(self, frame: np.ndarray | None, truth: StepTruth) -> float:
         if frame is None and self.needs_frames:
             raise InputError("needs a rendered frame every step", field=self.name)
-        feature = None if self.encoder is None else torch.from_numpy(self.encoder.encode(frame)[0])
+        feature = None if self.encoder is None else torch.from_numpy(self.encoder.encode(frame)[0])  # type: ignore[arg-type]  # needs_frames
         slots = None if self.objects is None else torch.from_numpy(self._slots(frame, truth))
         prob, sims = self.model.step(feature, slots)
         self.last_similarities = sims.numpy()
@@ -127,7 +127,7 @@ class LearnedAnticipator(Anticipator):
         filled = max(1, len(dets))
         if self.sensor is not None:
             return sensor_features(pad_slots(self.sensor.measure(truth, dets), len(STATE_FIELDS)), det)[:filled]
-        appearance = pad_slots(self.crop_encoder.encode(crop_objects(frame, det[: len(dets), :4])),
+        appearance = pad_slots(self.crop_encoder.encode(crop_objects(frame, det[: len(dets), :4])),  # type: ignore[arg-type]  # needs_frames
                                self.crop_encoder.dim)
         return object_features(geometry, appearance)[:filled]
 

@@ -245,17 +245,17 @@ def tta_at_far(
     :raises InputError: as :func:`evaluate`, and ``far`` outside [0, 1]
     """
     rate = check_rate(rate)
-    scores, labels, toas, lengths = _validate(scores, labels, toas, fps, lengths)
-    return _far_point(_segments(scores, labels, toas, lengths), labels, toas, fps, rate)
+    s, y, t, n = _validate(scores, labels, toas, fps, lengths)
+    return _far_point(_segments(s, y, t, n), y, t, fps, rate)
 
 
 def evaluate(
     scores: np.ndarray,
-    labels: Sequence[int],
-    toas: Sequence[float],
+    labels: Sequence[int] | np.ndarray,
+    toas: Sequence[float] | np.ndarray,
     fps: float,
     mode: Mode = "ustring",
-    lengths: Sequence[int] | None = None,
+    lengths: Sequence[int] | np.ndarray | None = None,
     far: float = FAR_RATE,
 ) -> dict:
     """AP, mTTA [s], TTA@R80 [s] and P@R80 of per-frame accident probabilities, and the fixed-false-alarm view.
@@ -274,10 +274,9 @@ def evaluate(
     if mode not in MODES:
         raise InputError(f"must be one of {', '.join(MODES)} (got {mode!r})", field="mode")
     rate = check_rate(far)
-    scores, labels, toas, lengths = _validate(scores, labels, toas, fps, lengths)
-    segs = _segments(scores, labels, toas, lengths)
-    return {**_ranking_metrics(segs, labels, toas, fps, mode, int(lengths.max())),
-            "far": _far_point(segs, labels, toas, fps, rate)}
+    s, y, t, n = _validate(scores, labels, toas, fps, lengths)
+    segs = _segments(s, y, t, n)
+    return {**_ranking_metrics(segs, y, t, fps, mode, int(n.max())), "far": _far_point(segs, y, t, fps, rate)}
 
 
 def _ranking_metrics(segs, labels, toas, fps, mode: str, t: int) -> dict:

@@ -166,25 +166,25 @@ def load_features(dataset: ClipDataset, limit: int | None = None, progress: bool
                     raise InputError("training needs per-frame features; this dataset holds frames (extract "
                                      "features first)", file=str(dataset.root), field="dataset")
                 chunks = range(0, item.num_frames, 64)
-                feats = np.concatenate([encoder.encode(item.frames[c:c + 64]) for c in chunks])
-                item = replace(item, features=feats, frames=None)
+                frames = np.concatenate([encoder.encode(item.frames[c:c + 64]) for c in chunks])  # type: ignore[index]  # no features: frames
+                item = replace(item, features=frames, frames=None)
             items.append(item)
             bar.advance(task)
     t = max(it.num_frames for it in items)
-    d = items[0].features.shape[1]
+    d = items[0].features.shape[1]  # type: ignore[union-attr]  # every item has features now
     dtype = torch.float16 if n * t * d * 4 > 512 * 2**20 else torch.float32
     feats = torch.zeros(n, t, d, dtype=dtype)
     for i, it in enumerate(items):
         feats[i, : it.num_frames] = torch.from_numpy(it.features).to(dtype)
     objects = None
     if items[0].objects is not None:
-        k = max(1, max(int(np.flatnonzero((it.objects[..., 0] > 0.5).any(axis=0)).max(initial=-1)) + 1
+        k = max(1, max(int(np.flatnonzero((it.objects[..., 0] > 0.5).any(axis=0)).max(initial=-1)) + 1  # type: ignore[index]
                        for it in items))
         f = items[0].objects.shape[2]
         odtype = torch.float16 if n * t * k * f * 4 > 512 * 2**20 else torch.float32
         objects = torch.zeros(n, t, k, f, dtype=odtype)
         for i, it in enumerate(items):
-            objects[i, : it.num_frames] = torch.from_numpy(it.objects[:, :k]).to(odtype)
+            objects[i, : it.num_frames] = torch.from_numpy(it.objects[:, :k]).to(odtype)  # type: ignore[index]  # all have slots
     return FeatureSet(feats, torch.tensor([it.num_frames for it in items]), torch.tensor([it.label for it in items]),
                       torch.tensor([it.toa for it in items]), dataset.fps, [it.id for it in items], objects)
 
@@ -192,7 +192,8 @@ def load_features(dataset: ClipDataset, limit: int | None = None, progress: bool
 def stratified_split(labels: np.ndarray, fraction: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
     """(train, val) indices: ``fraction`` of each class (at least one when it has two or more) goes to val."""
     rng = np.random.default_rng(seed)
-    train, val = [], []
+    train: list[np.ndarray] = []
+    val: list[np.ndarray] = []
     for cls in (0, 1):
         idx = np.flatnonzero(labels == cls)
         idx = idx[rng.permutation(idx.size)]
@@ -258,7 +259,8 @@ def score(model: DualBranchModel, data: FeatureSet, idx: np.ndarray | None = Non
     scores, lengths = predict(model, data, idx)
     labels = data.labels[torch.as_tensor(idx)].numpy()
     toas = data.toas[torch.as_tensor(idx)].numpy()
-    return {m: evaluate(scores, labels, toas, data.fps, mode=m, lengths=lengths, far=far) for m in modes}
+    return {m: evaluate(scores, labels, toas, data.fps, mode=m, lengths=lengths, far=far)  # type: ignore[arg-type]  # modes are MODES
+            for m in modes}
 
 
 def _text_bank(config: TrainConfig) -> TextBank:
@@ -461,6 +463,7 @@ def train(config: TrainConfig) -> Path:
                 best = key
                 best_state = ({k: v.clone() for k, v in model.state_dict().items()},
                               {k: v.clone() for k, v in loss_weights.state_dict().items()}, epoch + 1)
+    assert best_state is not None  # at least one epoch ran
     model.load_state_dict(best_state[0])
     loss_weights.load_state_dict(best_state[1])
     val_metrics = score(model, data, val_idx, MODES)

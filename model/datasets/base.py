@@ -37,6 +37,7 @@ class ClipItem:
     @property
     def num_frames(self) -> int:
         data = self.features if self.features is not None else self.frames
+        assert data is not None  # an item holds its features or its frames
         return int(data.shape[0])
 
 
@@ -122,6 +123,7 @@ class ClipDataset(Sequence[ClipItem]):
         """Per-frame feature size (reads the first clip if nothing was read yet)."""
         if self._dim is None:
             self[0]
+        assert self._dim is not None  # reading a clip sets it
         return int(self._dim)
 
     def summary(self) -> dict:

@@ -165,7 +165,7 @@ class SimCNNEncoder(FrameEncoder):
                     if isinstance(mod, nn.Conv2d):
                         fan_in = mod.in_channels * mod.kernel_size[0] * mod.kernel_size[1]
                         mod.weight.copy_(torch.randn(mod.weight.shape, generator=gen) * (2.0 / fan_in) ** 0.5)
-                        mod.bias.zero_()
+                        mod.bias.zero_()  # type: ignore[union-attr]  # every conv here has a bias
         self._net = net.eval()
 
     def network(self) -> nn.Module:

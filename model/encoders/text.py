@@ -91,9 +91,9 @@ class ClipTextEncoder(TextEncoder):
 
         self.name = name
         self._model = model.eval()
-        self.context_length = int(model.positional_embedding.shape[0])
+        self.context_length = int(model.positional_embedding.shape[0])  # type: ignore[index]  # a CLIP tensor
         self._tok = open_clip.get_tokenizer(arch, context_length=self.context_length)
-        self.dim = int(model.text_projection.shape[1])
+        self.dim = int(model.text_projection.shape[1])  # type: ignore[index]  # a CLIP tensor
 
     def _chunks(self, text: str) -> list:
         ids = self._tok.encode(text)
@@ -105,7 +105,7 @@ class ClipTextEncoder(TextEncoder):
         for i, ids in enumerate(chunks):
             row = [self._tok.sot_token_id, *ids, self._tok.eot_token_id]
             tokens[i, :len(row)] = torch.tensor(row)
-        return self._model.encode_text(tokens)
+        return self._model.encode_text(tokens)  # type: ignore[operator]  # open_clip's CLIP method
 
 
 def longclip_to_open_clip(state: dict[str, torch.Tensor], path: str | Path) -> dict[str, torch.Tensor]:

@@ -25,7 +25,7 @@ def text_classes(reports: Iterable[Report], *, per_type: bool = False,
         text = r.narrative.strip()
         if not text or (r.predicted and not include_predicted):
             continue
-        names = [r.kind]
+        names: list[str] = [r.kind]
         if per_type and r.kind == "accident" and r.collision_type:
             names.append(f"accident:{r.collision_type}")
         for name in names:

@@ -16,6 +16,7 @@ import csv
 import json
 from collections.abc import Iterable, Sequence
 from pathlib import Path
+from typing import Any
 
 from envs.errors import InputError
 from model.reports.schema import (
@@ -170,7 +171,7 @@ def _text_of(item: object) -> str | None:
     return None
 
 
-def _load_json(path: Path) -> object:
+def _load_json(path: Path) -> Any:
     try:
         return json.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:

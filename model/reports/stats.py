@@ -9,9 +9,9 @@ than its number of reports.
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
-from typing import get_args
+from typing import Any, get_args
 
 from model.reports.schema import (
     SEVERITIES,
@@ -28,7 +28,7 @@ from model.reports.schema import (
 )
 
 # (title, vocabulary, values of a report) in the paper's row order.
-FACTORS: tuple[tuple[str, object, object], ...] = (
+FACTORS: tuple[tuple[str, Any, Callable[[Report], list[str]]], ...] = (
     ("Damage Area", DamageArea, lambda r: [r.av.damage_area] if r.av and r.av.damage_area else []),
     ("Weather", Weather, lambda r: [r.weather] if r.weather else []),
     ("Roadway", RoadwaySurface, lambda r: [r.roadway_surface] if r.roadway_surface else []),
@@ -80,6 +80,6 @@ def severity_table(reports: Iterable[Report]) -> SeverityTable:
         for r in counted:
             for value in values_of(r):
                 row = counts.setdefault(value, {s: 0 for s in SEVERITIES})
-                row[r.severity] += 1
+                row[r.severity] += 1  # type: ignore[index]  # counted reports have a severity
         table.rows[title] = {v: counts[v] for v in get_args(vocabulary) if v in counts}
     return table
