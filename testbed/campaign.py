@@ -125,7 +125,14 @@ def prepare_campaign(
 ) -> Campaign:
     """Check everything a campaign needs before any episode runs (bad input raises :class:`InputError`): the
     plan (:func:`testbed.runner.plan_run`, once), ``--resume``'s ``run.json``, the alert options; creates the
-    archive. The parameters are :func:`run_campaign`'s."""
+    archive.
+
+    :param suites: suite files or folders, loaded suites, or a plan of them
+    :param resume: continue the interrupted run in ``out`` (its ``run.json``)
+    :param alerts: ``template`` | ``llm`` | ``none`` (:func:`alert_backend`); ``alert_rules``, ``llm_*`` and
+        ``alert_timeout_s`` configure them (``testbed run --alert-*``)
+    :param archive: the accident archive's path; True = ``OUT/archive.sqlite``, False = no archive
+    """
     out = Path(out)
     plan = suites if isinstance(suites, RunPlan) else plan_run(_loaded(suites), config)
     if resume:
@@ -143,35 +150,25 @@ def run_campaign(
     out: str | Path,
     *,
     workers: int = 1,
-    resume: bool = False,
-    alerts: str | None = "template",
-    alert_rules: str | Path | None = None,
-    llm_url: str | None = None,
-    llm_model: str | None = None,
-    alert_timeout_s: float = 2.0,
-    llm_key_env: str | None = None,
-    archive: str | Path | bool = True,
     report: bool = True,
     on_result: Callable[[EpisodeResult], None] | None = None,
     on_report: Callable[[int], Callable[[], None] | None] | None = None,
+    **options: Any,
 ) -> dict[str, Any]:
     """Run suites closed-loop with every output ``testbed run`` writes; returns the results document
-    (:func:`prepare_campaign`, then :meth:`Campaign.run`).
+    (:func:`prepare_campaign` with ``options``, then :meth:`Campaign.run`).
 
     :param suites: suite files or folders, loaded suites, or a plan of them (:func:`testbed.runner.plan_run`)
     :param out: output folder (``results.json``, ``junit.xml``, ``episodes/``, ``report.html``, ``archive.sqlite``)
     :param workers: processes (results identical for any number)
-    :param resume: continue the interrupted run in ``out`` (its ``run.json``)
-    :param alerts: ``template`` | ``llm`` | ``none`` (:func:`alert_backend`); ``alert_rules``, ``llm_*`` and
-        ``alert_timeout_s`` configure them (``testbed run --alert-*``)
-    :param archive: the accident archive's path; True = ``OUT/archive.sqlite``, False = no archive
     :param report: write ``report.html``
     :param on_result: called after each finished (or resumed) episode
     :param on_report: called with the episode count before the report is drawn; returns a per-figure callback
+    :param options: :func:`prepare_campaign`'s: ``resume``, ``alerts`` (``template`` | ``llm`` | ``none``),
+        ``alert_rules``, ``llm_url``, ``llm_model``, ``alert_timeout_s``, ``llm_key_env``, ``archive`` (a path;
+        True = ``OUT/archive.sqlite``, False = none)
     """
-    campaign = prepare_campaign(suites, config, out, resume=resume, alerts=alerts, alert_rules=alert_rules,
-                                llm_url=llm_url, llm_model=llm_model, alert_timeout_s=alert_timeout_s,
-                                llm_key_env=llm_key_env, archive=archive)
+    campaign = prepare_campaign(suites, config, out, **options)
     return campaign.run(workers=workers, report=report, on_result=on_result, on_report=on_report)
 
 

@@ -39,7 +39,9 @@ from envs.camera import blink_on
 from envs.camera.detector import MAX_OBJECTS, Detector, det_array, track_array
 from envs.errors import InputError
 from envs.loop import episode_steps
+from envs.scenario import Scenario
 from envs.sensors import STATE_FIELDS, ObjectSensor, relative_state
+from envs.suite import Suite
 from envs.truth import StepTruth
 from model.datasets.sim import (
     GENERATION_FILE,
@@ -106,7 +108,7 @@ class ClipJob:
     """One clip to generate: scenario, episode seed, and the clip's index and id within its split."""
 
     index: int
-    scenario: Any
+    scenario: Scenario
     seed: int
 
     @property
@@ -114,7 +116,7 @@ class ClipJob:
         return f"{self.index:05d}_{self.scenario.suite}_{self.scenario.simulation_hash()[:8]}"
 
 
-def plan_clips(suites: Sequence[Any], episodes: int | None, seed: int = 0) -> list[ClipJob]:
+def plan_clips(suites: Sequence[Suite], episodes: int | None, seed: int = 0) -> list[ClipJob]:
     """The clips of a split: scenarios shuffled (seeded) within each (suite, family) group, then interleaved
     round-robin over the groups, so that any prefix covers every family and entry; ``episodes`` beyond the number of
     scenarios cycles through them again with new seeds.
@@ -122,13 +124,13 @@ def plan_clips(suites: Sequence[Any], episodes: int | None, seed: int = 0) -> li
     :param episodes: clips to plan (None = one per scenario)
     :param seed: offset of every episode seed (the held-out split uses another one)
     """
-    groups: dict[tuple[str, str], list[Any]] = defaultdict(list)
+    groups: dict[tuple[str, str], list[Scenario]] = defaultdict(list)
     for suite in suites:
         for scenario in suite.scenarios:
             groups[(suite.suite, scenario.family)].append(scenario)
     if not groups:
         raise InputError("the suites hold no scenarios", field="--suite")
-    order: list[Any] = []
+    order: list[Scenario] = []
     rng = np.random.default_rng(seed)
     queues = [[group[k] for k in rng.permutation(len(group))] for group in groups.values()]
     while any(queues):
@@ -294,7 +296,7 @@ def _generate_one(args: tuple[ClipJob, ClipSpec, Path]) -> tuple[str, int]:
 # ---------------------------------------------------------------------------------------------- a split
 
 
-def generation_identity(suites: Sequence[Any], spec: ClipSpec, episodes: int | None, seed: int) -> dict:
+def generation_identity(suites: Sequence[Suite], spec: ClipSpec, episodes: int | None, seed: int) -> dict:
     """Everything the clips of a split depend on; its hash names the data config in checkpoints."""
     ident = {
         "clip_format": CLIP_FORMAT, "clip_spec": asdict(spec), "episodes": episodes, "seed": seed,
@@ -305,7 +307,7 @@ def generation_identity(suites: Sequence[Any], spec: ClipSpec, episodes: int | N
 
 
 def generate_clips(
-    suites: Sequence[Any],
+    suites: Sequence[Suite],
     out: str | Path,
     split: str = "train",
     spec: ClipSpec = ClipSpec(),

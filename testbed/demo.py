@@ -17,11 +17,11 @@ import os
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 from rich.table import Table
 
 from envs.errors import InputError
+from envs.suite import Suite, load_suite
 
 DEMO_SUITE = Path("scenarios/demo.yaml")
 DEFAULT_CHECKPOINT = Path("model/checkpoints/default/model.safetensors")
@@ -51,8 +51,6 @@ def demo_runs(checkpoint: str | Path, objects: str | Path | None = OBJECTS_CHECK
 
 def demo_suite(path: str | Path = DEMO_SUITE, quick: bool = False):
     """The demo suite, or its two ``--quick`` scenarios."""
-    from envs.suite import Suite, load_suite
-
     suite = load_suite(path)
     if not quick:
         return suite
@@ -75,7 +73,7 @@ def _pick_warning_episode(doc: dict) -> dict | None:
     return max(late or warned, key=lambda e: e["warning_lead_s"]) if warned else None
 
 
-def warning_video(suite: Any, episode: dict, run: DemoRun, path: Path) -> Path:
+def warning_video(suite: Suite, episode: dict, run: DemoRun, path: Path) -> Path:
     """Re-simulate one episode of ``run`` with the dashcam on; caption each frame with P(accident) and the warning."""
     from envs.camera import caption, write_video
     from envs.loop import episode_steps

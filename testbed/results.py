@@ -25,6 +25,7 @@ from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
+import envs
 from envs.errors import InputError
 from envs.truth import Collision, StepTruth, VehicleState
 from testbed.scoring import EpisodeResult, StepLog, outcome_of
@@ -282,8 +283,6 @@ class BaselineCache:
 
     def __init__(self, root: Path) -> None:
         self.root = Path(root)
-        import envs
-
         self._sim_hash = _source_hash(Path(envs.__file__).parent)
 
     def key(self, simulation_hash: str, seed: int, driver: str | None) -> str:

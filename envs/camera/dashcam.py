@@ -34,6 +34,17 @@ SHIFT = 4
 """Sub-pixel bits of OpenCV's polygon fill."""
 _SCALE = float(1 << SHIFT)
 
+# Draw order of an actor's polygons: one sort key each, drawn in increasing order; actors far to near.
+MIRROR_SECTION, FOOTPRINT_SECTION, FACE_SECTION, STREAK_SECTION, LAMP_SECTION = range(5)
+"""Sections within an actor, drawn in this order: the mirror image of its low sides on a wet road, its ground
+footprint (shadow), its box faces, its lamps' streaks on a wet road, its lamps."""
+SECTION_KEYS = 64
+"""Keys per section (a section holds at most this many polygons)."""
+ACTOR_KEYS = 512
+"""Keys per actor (room for eight sections): actor rank * ACTOR_KEYS + section * SECTION_KEYS + place."""
+SIDES_PER_BOX = 5
+"""Faces drawn per box (four sides and the top): a face's place is box rank (far first) * 5 + side."""
+
 SHADOW_RGB = (18, 18, 20)
 POLE_RGB = (70, 70, 76)
 LIT_RGB = {
@@ -120,7 +131,7 @@ class _Template:
         self.plain_face = np.concatenate((low, [faces], np.arange(faces)))  # face that must be seen; ``faces``: always
         self.face_axis, self.face_bound, self.face_sign = body.face_axis, body.face_bound, body.face_sign
         self.face_part = body.face_part
-        self.face_k = np.arange(len(body.faces)) % 5
+        self.face_k = np.arange(len(body.faces)) % SIDES_PER_BOX
         self.centres = 0.5 * (body.boxes[:, 0::2] + body.boxes[:, 1::2])
         self.base = np.concatenate((0.7 * surface + 0.3 * body.colours[body.face_part[low]],
                                     np.array(SHADOW_RGB, dtype=np.float64)[None], body.colours[body.face_part]))
@@ -149,10 +160,14 @@ class _Template:
             polys.append(streaks)
         polys.append(body.lamp_quads)
         self.polys = np.concatenate(polys)
-        # draw order within an actor: section * 64 + place; the faces' place (box rank * 5 + side) comes per frame
+        # draw order within an actor: section * SECTION_KEYS + place; the faces' place (box rank * SIDES_PER_BOX +
+        # side) comes per frame
         lamp_keys = np.arange(len(lamps))
-        self.keys = np.concatenate((np.arange(len(low)), [64], 128 + self.face_k,
-                                    *((192 + lamp_keys,) if look.reflective else ()), 256 + lamp_keys))
+        self.keys = np.concatenate((
+            MIRROR_SECTION * SECTION_KEYS + np.arange(len(low)), [FOOTPRINT_SECTION * SECTION_KEYS],
+            FACE_SECTION * SECTION_KEYS + self.face_k,
+            *((STREAK_SECTION * SECTION_KEYS + lamp_keys,) if look.reflective else ()),
+            LAMP_SECTION * SECTION_KEYS + lamp_keys))
 
     def polygons(
         self, rows: np.ndarray, eye: np.ndarray, sun: np.ndarray, shade: tuple, signals: tuple
@@ -193,9 +208,9 @@ class _Template:
         colours.append(lamp_colour)
         kinds.append(np.where(emissive, _LAMP, _DULL_LAMP))
         r, t = np.nonzero(np.concatenate(visible, axis=1))
-        key = self.keys[t] + 512 * rows[r]
+        key = self.keys[t] + ACTOR_KEYS * rows[r]
         at_face = (t >= self.face_at.start) & (t < self.face_at.stop)
-        key[at_face] += 5 * rank[r[at_face], self.face_part[t[at_face] - self.face_at.start]]
+        key[at_face] += SIDES_PER_BOX * rank[r[at_face], self.face_part[t[at_face] - self.face_at.start]]
         return key, self.polys[t], np.concatenate(colours, axis=1)[r, t], np.concatenate(kinds, axis=1)[r, t], rows[r]
 
 

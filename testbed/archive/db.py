@@ -20,6 +20,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from envs.errors import InputError
+from model.reports.importers import write_corpus
 from model.reports.schema import Report
 from testbed.archive.anonymise import anonymise_alert, anonymise_report, archive_salt, pseudonym
 
@@ -253,8 +254,6 @@ class Archive:
 
     def export_jsonl(self, path: str | Path, origins: Sequence[str] = ORIGINS) -> int:
         """Write the archived reports as a corpus (JSON lines); returns how many."""
-        from model.reports.importers import write_corpus
-
         reports = list(self.reports(origins))
         write_corpus(reports, path)
         return len(reports)

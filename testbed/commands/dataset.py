@@ -52,7 +52,7 @@ def generate_cmd(
 
       testbed dataset generate --suite scenarios/train/ --episodes 800 --fps 20 --frames 100 --align dad --out data/sim
     """
-    from envs.suite import load_suites
+    from envs.suite import load_suites  # loaded when the command runs: `testbed --help` stays light
     from testbed.clips import ClipSpec, generate_clips, plan_clips
 
     spec = ClipSpec(fps=fps, frames=frames, align=align, size=size)
@@ -90,7 +90,7 @@ def pretrain_cmd(
 
       testbed dataset pretrain --dataset data/sim --out data/sim/simcnn.safetensors
     """
-    from model.pretrain import PretrainConfig, pretrain_simcnn
+    from model.pretrain import PretrainConfig, pretrain_simcnn  # loaded when the command runs: `testbed --help` stays light
 
     result = pretrain_simcnn(PretrainConfig(dataset=dataset, out=out, split=split, frames_per_clip=frames_per_clip,
                                             epochs=epochs, batch_size=batch_size, lr=lr, seed=seed))
@@ -99,7 +99,7 @@ def pretrain_cmd(
 
 def signal_table(result: dict) -> Table:
     """Validation accuracy / MAE of each pretraining target beside the best constant guess."""
-    from model.pretrain import BINARY
+    from model.pretrain import BINARY  # loaded when the command runs: `testbed --help` stays light
 
     table = Table(title=f"simcnn pretraining: {result['val_frames']} validation frames — {result['weights']}")
     for col in ("target", "metric", "encoder", "constant guess"):
@@ -122,7 +122,7 @@ def features_cmd(
 
       testbed dataset features --dataset data/sim --split test --weights data/sim/simcnn.safetensors
     """
-    from model.pretrain import extract_features
+    from model.pretrain import extract_features  # loaded when the command runs: `testbed --help` stays light
 
     target = extract_features(dataset, split, weights, tag)
     Console().print(f"features in {target}")
@@ -145,7 +145,7 @@ def export_cmd(
 
       testbed dataset export --dataset data/sim --split test --format dad --out out/sim-dad
     """
-    from testbed.clips import export_clips
+    from testbed.clips import export_clips  # loaded when the command runs: `testbed --help` stays light
 
     result = export_clips(dataset, split, fmt, out, features, phase)
     Console().print(f"{result['clips']} clips ({result['encoder']} features) → {result['out']} [{result['phase']}]")
@@ -162,7 +162,7 @@ def info_cmd(
 
       testbed dataset info data/sim --split test
     """
-    from model.datasets.sim import clip_files, read_clip, split_dir
+    from model.datasets.sim import clip_files, read_clip, split_dir  # loaded when the command runs: `testbed --help` stays light
 
     rows: dict[str, list[int]] = {}
     for f in clip_files(split_dir(dataset, split)):
@@ -192,7 +192,7 @@ def build_model_cmd(
 
       testbed build-model --recipe model/recipes/default.yaml      # what `make model` runs
     """
-    from testbed.recipe import build_model, load_recipe
+    from testbed.recipe import build_model, load_recipe  # loaded when the command runs: `testbed --help` stays light
 
     result = build_model(load_recipe(recipe), workers=workers, console=Console(stderr=True))
     Console().print(result["table"])

@@ -32,7 +32,7 @@ def demo_cmd(
 
       testbed demo --quick --out out/quick   # two scenarios, a few seconds
     """
-    from testbed.demo import run_demo
+    from testbed.demo import run_demo  # loaded when the command runs: `testbed --help` stays light
 
     console = Console(stderr=True)
     columns = (TextColumn("{task.description:>8}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),

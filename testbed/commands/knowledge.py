@@ -10,6 +10,8 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
+from envs.errors import InputError
+
 reports_app = typer.Typer(help="Accident / non-accident report corpora (paper Step 2).", no_args_is_help=True)
 textbank_app = typer.Typer(help="Text banks: class embeddings of a report corpus.", no_args_is_help=True)
 alerts_app = typer.Typer(help="Alerts: the legality rule base (paper Step 4).", no_args_is_help=True)
@@ -24,8 +26,7 @@ ARCHIVE_SUFFIXES = (".sqlite", ".sqlite3", ".db")
 
 def _load_reports(paths: list[Path]) -> list:
     """Reports of corpus files and folders, and of archives (``.sqlite``), in the order given."""
-    from envs.errors import InputError
-    from model.reports.importers import read_corpus
+    from model.reports.importers import read_corpus  # loaded when the command runs: `testbed --help` stays light
     from testbed.archive.db import Archive
 
     reports: list = []
@@ -54,7 +55,7 @@ def reports_stats(
 
       testbed reports stats data/dmv_records.csv out/run/archive_reports.jsonl
     """
-    from model.reports.schema import SEVERITIES
+    from model.reports.schema import SEVERITIES  # loaded when the command runs: `testbed --help` stays light
     from model.reports.stats import severity_table
 
     table = severity_table(_load_reports(corpus))
@@ -89,7 +90,7 @@ def reports_import(
 
       testbed reports import paper/accident.json paper/non_accident.json dmv.csv --out corpus.jsonl
     """
-    from model.reports.importers import write_corpus
+    from model.reports.importers import write_corpus  # loaded when the command runs: `testbed --help` stays light
 
     reports = _load_reports(sources)
     write_corpus(reports, out)
@@ -123,8 +124,7 @@ def textbank_build(
 
       testbed train --dataset sim:data/sim --text-bank banks/grown.npz --out out/grown.safetensors
     """
-    from envs.errors import InputError
-    from model.reports.classes import text_classes
+    from model.reports.classes import text_classes  # loaded when the command runs: `testbed --help` stays light
     from model.textbank import build_text_bank
 
     for db in from_archive or []:
@@ -157,7 +157,7 @@ def alerts_rules(
 
       testbed alerts rules --rules my_rules.yaml
     """
-    from testbed.alerts.legality import RuleBase
+    from testbed.alerts.legality import RuleBase  # loaded when the command runs: `testbed --help` stays light
 
     base = RuleBase.load(rules)
     table = Table(title=f"{base.name}: {len(base.rules)} rules, default limit {base.speed_limit_ms:.1f} m/s",
@@ -189,8 +189,7 @@ def archive_stats(
 
       testbed archive stats out/run/archive.sqlite
     """
-    from envs.errors import InputError
-    from testbed.archive.db import Archive
+    from testbed.archive.db import Archive  # loaded when the command runs: `testbed --help` stays light
 
     if not db.is_file():
         raise InputError("no such archive", file=str(db))
@@ -221,8 +220,7 @@ def archive_export(
 
       testbed archive export out/run/archive.sqlite --origin collision --origin baseline_collision --out acc.jsonl
     """
-    from envs.errors import InputError
-    from testbed.archive.db import ORIGINS, Archive
+    from testbed.archive.db import ORIGINS, Archive  # loaded when the command runs: `testbed --help` stays light
 
     for o in origin or []:
         if o not in ORIGINS:
@@ -245,7 +243,7 @@ def archive_merge(
 
       testbed archive merge archive.sqlite out/run1/archive.sqlite out/run2/archive.sqlite
     """
-    from testbed.archive.db import Archive
+    from testbed.archive.db import Archive  # loaded when the command runs: `testbed --help` stays light
 
     table = Table(title=f"merge into {dest}", title_justify="left")
     for col in ("source", "added", "duplicates"):

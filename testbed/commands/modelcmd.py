@@ -83,7 +83,7 @@ def train_cmd(
 
       testbed train --dataset dad:data/dad --resume out/dad.safetensors --text-bank grown.npz --out out/r1.safetensors
     """
-    from model.train import TrainConfig, train
+    from model.train import TrainConfig, train  # loaded when the command runs: `testbed --help` stays light
 
     config = TrainConfig(dataset=dataset, out=out, split=split, dataset_kwargs=_kv(dataset_opt, "--dataset-opt"),
                          text_bank=text_bank, text_encoder=text_encoder, encoder_weights=encoder_weights,
@@ -91,7 +91,7 @@ def train_cmd(
                          weight_decay=weight_decay, val_fraction=val_fraction, window=window, hidden_dim=hidden_dim,
                          num_heads=heads, seed=seed, limit=limit, resume_from=resume, text_loss=text_loss)
     path = train(config)
-    from model.checkpoint import read_metadata
+    from model.checkpoint import read_metadata  # loaded when the command runs: `testbed --help` stays light
 
     meta = read_metadata(path)
     val = meta["metrics"]["val"]
@@ -135,7 +135,7 @@ def eval_cmd(
 
       testbed eval --checkpoint out/dad.safetensors --dataset dad:data/dad --mode ustring --out out/dad-test.json
     """
-    from model.metrics import MODES, check_rate
+    from model.metrics import MODES, check_rate  # loaded when the command runs: `testbed --help` stays light
     from model.train import evaluate_checkpoint
 
     if mode != "all" and mode not in MODES:
@@ -172,7 +172,7 @@ def model_info_cmd(
 
       testbed model-info --config model.yaml      # e.g. "input_dim: 1024\\nwindow: 30"
     """
-    from model.checkpoint import load_checkpoint
+    from model.checkpoint import load_checkpoint  # loaded when the command runs: `testbed --help` stays light
     from model.dual_branch import DualBranchConfig
     from model.info import default_model, model_info
 

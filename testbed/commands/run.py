@@ -197,7 +197,7 @@ def compare_command(
     """``testbed compare`` (its help is :data:`COMPARE_HELP`)."""
     from rich.markup import escape
 
-    from testbed.compare import compare_results
+    from testbed.compare import compare_results  # loaded when the command runs: `testbed --help` stays light
     from testbed.results import load_results
 
     cmp = compare_results(load_results(base), load_results(new), max_avoidance_drop, max_false_warning_rise,
