@@ -1,0 +1,43 @@
+"""The one pool helper: the same results for any executor, in completion order, and errors that stop the pool."""
+
+from __future__ import annotations
+
+import pytest
+
+from envs.errors import InputError
+from testbed.pool import InlineExecutor, ProcessExecutor, check_workers, local_executor, run_pool
+
+
+def _square(x: int) -> int:
+    return x * x
+
+
+def _fail_on_three(x: int) -> int:
+    if x == 3:
+        raise ValueError("three")
+    return x
+
+
+def test_every_executor_gives_the_same_results():
+    jobs = list(range(6))
+    inline: list[int] = []
+    run_pool(_square, jobs, 1, inline.append)
+    pooled: list[int] = []
+    run_pool(_square, jobs, 2, pooled.append)
+    explicit: list[int] = []
+    run_pool(_square, jobs, 99, explicit.append, executor=InlineExecutor())  # an executor overrides workers
+    assert inline == explicit == [x * x for x in jobs] and sorted(pooled) == inline
+
+
+def test_local_executor_runs_inline_for_one_worker_or_one_job():
+    assert isinstance(local_executor(1, 10), InlineExecutor) and isinstance(local_executor(4, 1), InlineExecutor)
+    assert isinstance(local_executor(2, 10), ProcessExecutor)
+
+
+def test_a_failing_job_propagates_and_bad_worker_counts_are_input_errors():
+    with pytest.raises(ValueError, match="three"):
+        run_pool(_fail_on_three, [1, 2, 3, 4], 1, lambda _: None)
+    with pytest.raises(ValueError, match="three"):
+        run_pool(_fail_on_three, [1, 2, 3, 4], 2, lambda _: None)
+    with pytest.raises(InputError, match="--workers: must be >= 1"):
+        check_workers(0)
