@@ -23,11 +23,11 @@ import numpy as np
 from envs.brake import BrakeConfig
 from envs.drivers import Driver
 from envs.errors import InputError
+from envs.scenario_env import ScenarioEnv
 from envs.truth import EpisodeInfo, StepTruth
 
 if TYPE_CHECKING:
     from envs.scenario import Scenario
-    from envs.scenario_env import ScenarioEnv
 
 
 class Anticipating(Protocol):
@@ -178,8 +178,6 @@ def episode_steps(
     :param policy: turns truth and probability into a :class:`BrakeDecision`; without an anticipator it sees
         ``None`` probabilities
     """
-    from envs.scenario_env import ScenarioEnv  # the module registers the gym env: import at first use
-
     step_every = decimation(scenario, anticipator) if anticipator is not None else 1
     needs_frames = anticipator is not None and anticipator.needs_frames
     env = ScenarioEnv(scenario, driver=driver)

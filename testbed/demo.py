@@ -75,6 +75,7 @@ def _pick_warning_episode(doc: dict) -> dict | None:
 
 def warning_video(suite: Suite, episode: dict, run: DemoRun, path: Path) -> Path:
     """Re-simulate one episode of ``run`` with the dashcam on; caption each frame with P(accident) and the warning."""
+    # the renderer and the model stack load here, after run_demo has set OMP_NUM_THREADS for torch
     from envs.camera import caption, write_video
     from envs.loop import episode_steps
     from model.registry import make_anticipator  # the model loads torch: only for the demo's video
