@@ -5,13 +5,14 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from typing import Any
 
+from envs.suite import Suite
 from envs.truth import EpisodeInfo, StepTruth
 from testbed.alerts.builder import AlertBuilder, make_backend
 from testbed.alerts.legality import RuleBase
 from testbed.observers import EpisodeObserver
 
 
-def roads_of(suites: Sequence[Any]) -> dict[str, dict]:
+def roads_of(suites: Sequence[Suite]) -> dict[str, dict]:
     """Per expanded scenario id, what the legality rules need of its road: lane count and limit [m/s]."""
     return {sc.id: {"lanes_count": sc.road.lanes, "speed_limit_ms": sc.road.speed_limit_kmh / 3.6}
             for suite in suites for sc in suite.scenarios}
