@@ -11,16 +11,17 @@ scenario, captioned with P(accident) and the warning state. Baselines are simula
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 from rich.table import Table
 
 from envs.errors import InputError
+from envs.suite import Suite, load_suite
 
 DEMO_SUITE = Path("scenarios/demo.yaml")
 DEFAULT_CHECKPOINT = Path("model/checkpoints/default/model.safetensors")
@@ -50,8 +51,6 @@ def demo_runs(checkpoint: str | Path, objects: str | Path | None = OBJECTS_CHECK
 
 def demo_suite(path: str | Path = DEMO_SUITE, quick: bool = False):
     """The demo suite, or its two ``--quick`` scenarios."""
-    from envs.suite import Suite, load_suite
-
     suite = load_suite(path)
     if not quick:
         return suite
@@ -74,23 +73,23 @@ def _pick_warning_episode(doc: dict) -> dict | None:
     return max(late or warned, key=lambda e: e["warning_lead_s"]) if warned else None
 
 
-def warning_video(suite: Any, episode: dict, run: DemoRun, path: Path) -> Path:
+def warning_video(suite: Suite, episode: dict, run: DemoRun, path: Path) -> Path:
     """Re-simulate one episode of ``run`` with the dashcam on; caption each frame with P(accident) and the warning."""
-    from envs.brake import BrakeConfig
+    # the renderer and the model stack load here, after run_demo has set OMP_NUM_THREADS for torch
     from envs.camera import caption, write_video
-    from model.registry import make_anticipator
+    from envs.loop import episode_steps
+    from model.registry import make_anticipator  # the model loads torch: only for the demo's video
     from policies import make_policy
-    from testbed.runner import simulate
 
     scenario = suite.get(episode["scenario_id"])
     policy = make_policy(run.policy)
     anticipator = make_anticipator(run.anticipator)
-    brake = BrakeConfig(latency_s=policy.latency_s, jerk_ms3=policy.jerk_ms3)
-    out = simulate(scenario, episode["seed"], brake, None, anticipator, policy, video=True)
     frames = []
-    for frame, truth, p, warn in zip(out.frames, out.log.truths, out.log.probability, out.log.warning):
-        text = f"{scenario.id}  t={truth.time_s:4.2f}s  P={p:.2f}" + ("  WARNING" if warn else "")
-        frames.append(caption(frame, text))
+    for step in episode_steps(scenario, episode["seed"], brake=policy.brake_config(), anticipator=anticipator,
+                              policy=policy):
+        text = (f"{scenario.id}  t={step.truth.time_s:4.2f}s  P={step.probability:.2f}"
+                + ("  WARNING" if step.warning else ""))
+        frames.append(caption(step.frame(), text))
     return write_video(path, frames, fps=scenario.fps)
 
 
@@ -150,10 +149,8 @@ def run_demo(out: str | Path = Path("out/demo"), *, quick: bool = False, suite_p
     :param on_run: called with (run name, episode count) before each run (e.g. to start a progress bar)
     :param on_result: called with (run name, episode result) after each episode
     """
-    from testbed.junit import write_junit
-    from testbed.observers import standard_observers
-    from testbed.report import build_report
-    from testbed.runner import RunConfig, run_suites
+    from testbed.campaign import run_campaign  # the pipeline imports torch: only when the demo runs
+    from testbed.runner import RunConfig
 
     # One torch thread per process: the streaming model does tiny per-frame ops, and on a loaded 2-core machine two
     # threads made an episode 20x slower (0.75 s → 14.7 s). Spawned workers inherit the variable.
@@ -172,14 +169,9 @@ def run_demo(out: str | Path = Path("out/demo"), *, quick: bool = False, suite_p
         config = RunConfig(policy=run.policy, anticipator=run.anticipator, cache_dir=out / "baselines")
         if on_run:
             on_run(run.name, sum(s.trials for s in suite.scenarios))
-        observers = standard_observers([suite], f"{run.policy}@{run.anticipator}", alerts="template",
-                                       archive=out / run.name / "archive.sqlite")
-        docs[run.name] = run_suites([suite], config, out / run.name, workers=workers, observers=observers,
-                                    identity={"alerts": "template"},
-                                    on_result=(lambda r, n=run.name: on_result(n, r)) if on_result else None)
-        write_junit(docs[run.name], out / run.name / "junit.xml")
-        if report:
-            build_report(out / run.name)
+        docs[run.name] = run_campaign([suite], config, out / run.name, workers=workers, alerts="template",
+                                      archive=out / run.name / "archive.sqlite", report=report,
+                                      on_result=functools.partial(on_result, run.name) if on_result else None)
     table_data = comparison(docs, suite.suite)
     (out / "comparison.json").write_text(json.dumps(table_data, indent=1, sort_keys=True) + "\n")
     clip = None

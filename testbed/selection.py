@@ -159,7 +159,8 @@ def select_operating_point(checkpoint: str | Path, suite_paths: Sequence[str], o
         res = run_suites(suites, RunConfig(policy=policy_spec(point), anticipator=spec, cache_dir=cache),
                          Path(out) / f"final{i}", workers=workers)
         s = res["summary"]["overall"]
-        finalists.append({"readout": row["readout"], **asdict(point), "avoided": s["avoided"], "baseline_collisions": s["baseline_collisions"],
+        finalists.append({"readout": row["readout"], **asdict(point), "avoided": s["avoided"],
+                          "baseline_collisions": s["baseline_collisions"],
                           "false_warnings": s["false_warnings"], "baseline_safe": s["baseline_safe"],
                           "warning_lead_mean_s": (s.get("warning_lead_s") or {}).get("mean"),
                           "stream_mean_lead_s": row["mean_lead_s"]})

@@ -39,7 +39,7 @@ class Distribution:
         return names
 
 
-def read_distribution(node: Node, base: Path) -> Distribution:
+def read_distribution(node: Node, base: Path) -> Distribution:  # noqa: C901 - one branch per distribution element
     """Expand a ``ParameterValueDistribution`` element (``base``: the folder of its file)."""
     p = "OpenSCENARIO/ParameterValueDistribution"
 

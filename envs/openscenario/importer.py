@@ -268,7 +268,7 @@ class _Builder:
 
     def _bodies(self, entities: Node) -> dict[str, Body]:
         bodies: dict[str, Body] = {}
-        for k, obj in enumerate(entities.children):
+        for obj in entities.children:
             p = f"OpenSCENARIO/Entities/{obj.label}"
             if obj.tag == "EntitySelection":
                 raise fail(obj, p, "entity selections are not supported")
@@ -556,7 +556,7 @@ class _Builder:
 
     # ------------------------------------------------------------------------------------- positions
 
-    def _position(self, teleport: Node, name: str, p: str) -> Place | None:
+    def _position(self, teleport: Node, name: str, p: str) -> Place | None:  # noqa: C901 - one branch per position kind
         """The start place of a TeleportAction (None: it refers to an entity not placed yet)."""
         pos = teleport.child("Position")
         if pos is None or not pos.children:
@@ -952,7 +952,7 @@ class _Builder:
             return Cond("time", self.end_time(el))
         raise fail(v, p, f"state {state!r} does not map (startTransition, runningState, endTransition, completeState)")
 
-    def _by_entity(self, b: Node, p: str, el: Element, allow_end: bool) -> Cond:
+    def _by_entity(self, b: Node, p: str, el: Element, allow_end: bool) -> Cond:  # noqa: C901 - one branch per condition kind
         te = b.child("TriggeringEntities")
         named = te.all("EntityRef") if te is not None else []
         refs = [self._actor(str(e.attrs.get("entityRef", "")), e, p) for e in named]

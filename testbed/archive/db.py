@@ -20,6 +20,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from envs.errors import InputError
+from model.reports.importers import write_corpus
 from model.reports.schema import Report
 from testbed.archive.anonymise import anonymise_alert, anonymise_report, archive_salt, pseudonym
 
@@ -108,7 +109,9 @@ class Archive:
             self._migrate(upto, salt)
         except sqlite3.DatabaseError as err:
             raise InputError(f"not a usable archive: {err}", file=str(self.path)) from None
-        self.salt = self.meta("salt")
+        salt_set = self.meta("salt")
+        assert salt_set is not None  # every migrated archive holds its salt
+        self.salt: str = salt_set
 
     # -- schema -----------------------------------------------------------------------------------------
     @property
@@ -251,8 +254,6 @@ class Archive:
 
     def export_jsonl(self, path: str | Path, origins: Sequence[str] = ORIGINS) -> int:
         """Write the archived reports as a corpus (JSON lines); returns how many."""
-        from model.reports.importers import write_corpus
-
         reports = list(self.reports(origins))
         write_corpus(reports, path)
         return len(reports)

@@ -3,12 +3,17 @@
 from __future__ import annotations
 
 import os
+import textwrap
+from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 import typer
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 from rich.table import Table
+
+from policies.params import spec_help
 
 DEFAULT_CACHE = Path(os.environ.get("TESTBED_CACHE", Path.home() / ".cache" / "anticipation-testbed")) / "baselines"
 
@@ -22,9 +27,7 @@ without --resume it first deletes those of a previous run in OUT.
 
 Specs are NAME[:key=value,...]:
 
-  policies     none | ttc-aeb[:ttc_s=1.5] | warning-aeb | staged[:decel1_ms2=4,t1_s=0.6,t2_s=1.2] |
-               driver[:reaction_s=1.2,ramp_ms3=25,miss_prob=0,seed=0]; all take threshold,k,n,hold_s and the
-               braking ones decel_ms2 (8), latency_s (0.1), jerk_ms3 (40, inf = step)
+  policies     POLICIES
 
   anticipators ttc-oracle[:ttc0_s=2.5,scale_s=0.3] | noisy-oracle[:shift_s=0.5,noise_std=1,dropout=0.1,
                false_alarm_rate=0.01,seed=0] | model:<checkpoint>[,key=value]
@@ -42,6 +45,9 @@ archived (anonymised accident / near-miss reports) in OUT/archive.sqlite unless 
 
 Exit codes: 0 all passed, 1 failures or errors, 2 usage or input errors.
 """
+
+RUN_HELP = RUN_HELP.replace("POLICIES\n", textwrap.indent(spec_help(), " " * 15).lstrip() + "\n")
+"""The policies' lines are generated from their parameter dataclasses (:func:`policies.params.spec_help`)."""
 
 COMPARE_HELP = """Compare two runs episode by episode; exit 1 on a regression beyond the limits (a CI gate).
 
@@ -121,41 +127,30 @@ def run_command(
     archive: Path = typer.Option(None, "--archive", help="SQLite accident archive (default OUT/archive.sqlite)."),
     no_archive: bool = typer.Option(False, "--no-archive", help="Do not archive the run's episodes."),
 ) -> None:
+    """``testbed run`` (its help is :data:`RUN_HELP`)."""
+    # the pipeline imports the model stack (torch): only when the command runs, not for `testbed --help`
     from envs.suite import load_suites
-    from testbed.junit import write_junit
-    from testbed.report import build_report
-    from testbed.observers import standard_observers
-    from testbed.results import RunDir
-    from testbed.runner import RunConfig, plan_episodes, run_suites, validate
-
-    from envs.errors import InputError
+    from testbed.campaign import prepare_campaign
+    from testbed.runner import RunConfig, plan_run
     from testbed.scoring import nhtsa_fcw
 
     console = Console(stderr=True)
     loaded = load_suites([str(p) for p in suites], ego)
     config = RunConfig(policy=policy, anticipator=anticipator, driver=driver, seed=seed, video=video,
                        cache_dir=None if no_cache else cache)
-    jobs = plan_episodes(loaded, seed)
-    validate(jobs, config)  # bad specs or frame rates: exit 2 before anything starts
-    if resume:
-        RunDir.require_resumable(out)  # before the archive is created there
-    backend = None if alerts.strip().lower() in ("none", "off", "") else alerts.strip().lower()
-    if backend not in (None, "template", "llm"):
-        raise InputError(f"unknown alert backend {alerts!r}; expected template, llm or none", file="--alerts")
-    observers = standard_observers(loaded, f"{policy}@{anticipator}", alerts=backend, rules=alert_rules,
-                                   llm_url=alert_llm_url, llm_model=alert_llm_model, timeout_s=alert_timeout,
-                                   key_env=alert_llm_key_env,
-                                   archive=None if no_archive else (archive or out / "archive.sqlite"))
-    total = len(jobs)
+    plan = plan_run(loaded, config)  # bad specs or frame rates: exit 2 before anything starts
+    campaign = prepare_campaign(plan, config, out, resume=resume, alerts=alerts, alert_rules=alert_rules,
+                                llm_url=alert_llm_url, llm_model=alert_llm_model, alert_timeout_s=alert_timeout,
+                                llm_key_env=alert_llm_key_env, archive=False if no_archive else (archive or True))
     trials = {(s.suite, s.id): s.trials for suite in loaded for s in suite.scenarios if s.expect.nhtsa_fcw}
     expects = {(s.suite, s.id): s.expect for suite in loaded for s in suite.scenarios if s.expect.nhtsa_fcw}
-    fcw_done: dict[tuple[str, str], list[dict]] = {}
+    fcw_done: dict[tuple[str, str], list[Mapping[str, Any]]] = {}
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                TimeRemainingColumn(), TextColumn("[red]{task.fields[failed]} failed"))
     with Progress(*columns, console=console, transient=False) as bar:
-        task = bar.add_task("episodes", total=total, failed=0)
+        task = bar.add_task("episodes", total=len(plan.jobs), failed=0)
 
-        def on_result(result: dict) -> None:
+        def on_result(result: Mapping[str, Any]) -> None:
             failed = bar.tasks[task].fields["failed"] + (0 if result.get("passed") else 1)
             key = (result.get("suite"), result.get("scenario_id"))
             if key in trials:  # an NHTSA FCW verdict fails once all its trials are in: count it with the failures
@@ -167,13 +162,21 @@ def run_command(
             if result.get("status") == "error":
                 bar.console.print(f"[yellow]error[/] {result['episode_id']}: {result['error']}")
 
-        doc = run_suites(loaded, config, out, workers=workers, resume=resume, observers=observers,
-                         on_result=on_result, identity={"alerts": backend})
-    write_junit(doc, out / "junit.xml")
-    if report:
-        with Progress(*columns[:5], console=console, transient=True) as bar:
-            task = bar.add_task("report", total=len(doc["episodes"]))
-            build_report(out, progress=lambda: bar.update(task, advance=1), workers=workers)
+        reporting: list[Progress] = []  # the report's own (transient) bar, once the episodes are done
+
+        def on_report(total: int):
+            bar.stop()
+            report_bar = Progress(*columns[:5], console=console, transient=True)
+            report_bar.start()
+            report_task = report_bar.add_task("report", total=total)
+            reporting.append(report_bar)
+            return lambda: report_bar.update(report_task, advance=1)
+
+        try:
+            doc = campaign.run(workers=workers, report=report, on_result=on_result, on_report=on_report)
+        finally:
+            for report_bar in reporting:
+                report_bar.stop()
     Console(width=max(Console().width, 132)).print(_summary_table(doc))
     overall = doc["summary"]["overall"]
     for v in doc["summary"]["nhtsa_fcw"]:
@@ -196,9 +199,10 @@ def compare_command(
     allow_changed_scenarios: bool = typer.Option(False, "--allow-changed-scenarios",
                                                  help="Pass when a scenario's simulation changed between the runs."),
 ) -> None:
+    """``testbed compare`` (its help is :data:`COMPARE_HELP`)."""
     from rich.markup import escape
 
-    from testbed.compare import compare_results
+    from testbed.compare import compare_results  # loaded when the command runs: `testbed --help` stays light
     from testbed.results import load_results
 
     cmp = compare_results(load_results(base), load_results(new), max_avoidance_drop, max_false_warning_rise,
@@ -209,8 +213,10 @@ def compare_command(
         table = Table(title="changed episodes", title_justify="left")
         for name in ("episode", "what", "BASE", "NEW"):
             table.add_column(name)
+        def fmt(v: object) -> str:
+            return "–" if v is None else (f"{v:.2f}" if isinstance(v, float) else str(v))
+
         for c in cmp.changes:
-            fmt = (lambda v: "–" if v is None else (f"{v:.2f}" if isinstance(v, float) else str(v)))
             table.add_row(c["episode_id"], c["kind"], fmt(c["base"]), ("[red]" if c["worse"] else "[green]") + fmt(c["new"]))
         console.print(table)
     else:

@@ -14,8 +14,6 @@ from rich.console import Console
 from rich.table import Table
 
 from envs.errors import InputError
-from envs.openscenario import is_openscenario, openscenario_yaml
-from envs.suite import load_suite, load_suites, parse_suite, suite_json_schema
 
 scenarios_app = typer.Typer(
     name="scenarios",
@@ -45,6 +43,8 @@ def list_(
 
     Example: testbed scenarios list scenarios/ --family cut-in
     """
+    from envs.suite import load_suites  # highway-env loads with the suite checks: not for `testbed --help`
+
     suites = load_suites(paths, ego)
     rows = [(s, sc) for s in suites for sc in s.scenarios if family is None or sc.family == family]
     if ids_only:
@@ -77,6 +77,8 @@ def validate(paths: list[Path] = typer.Argument(..., help=PATHS_HELP),
         files.extend(sorted([*p.glob("*.yaml"), *p.glob("*.yml")]) if p.is_dir() else [p])
     if not files:
         raise InputError("no *.yaml suite files found", file=" ".join(map(str, paths)))
+    from envs.suite import load_suite  # highway-env loads with the suite checks: not for `testbed --help`
+
     failed = 0
     for f in files:
         try:
@@ -103,6 +105,8 @@ def show(
 
     Example: testbed scenarios show scenarios/ccr.yaml ccrs-50kmh-lat0m
     """
+    from envs.suite import load_suite  # highway-env loads with the suite checks: not for `testbed --help`
+
     scenario = load_suite(path, ego).get(scenario_id)
     data = {"content_hash": scenario.content_hash(), **scenario.model_dump(mode="json")}
     if as_json:
@@ -122,6 +126,9 @@ def import_(
 
     Example: testbed scenarios import NCAP_AEB_C2C_CCRb_Variation_2023.xosc --out ccrb.yaml
     """
+    from envs.openscenario import is_openscenario, openscenario_yaml  # the importer and highway-env: not for --help
+    from envs.suite import load_suite, parse_suite
+
     if not is_openscenario(path):
         raise InputError("expected an OpenSCENARIO file (*.xosc)", file=str(path))
     text = openscenario_yaml(path, ego)
@@ -152,6 +159,8 @@ def schema(out: Path | None = typer.Option(None, "--out", "-o", help="Write here
 
 def schema_text() -> str:
     """The published schema file's exact text."""
+    from envs.suite import suite_json_schema  # highway-env loads with the suite module: not for `testbed --help`
+
     return json.dumps(suite_json_schema(), indent=2, ensure_ascii=False) + "\n"
 
 
