@@ -53,8 +53,9 @@ def read_distribution(node: Node, base: Path) -> Distribution:  # noqa: C901 - o
         raise no(sf, f"{p}/ScenarioFile", "the scenario file of a distribution cannot be a parameter")
     scenario = Path(sf.attrs["filepath"])
     scenario = scenario if scenario.is_absolute() else base / scenario
-    if node.child("Stochastic") is not None:
-        raise no(node.child("Stochastic"), f"{p}/Stochastic",
+    stochastic = node.child("Stochastic")
+    if stochastic is not None:
+        raise no(stochastic, f"{p}/Stochastic",
                  "stochastic distributions are not supported (their draws are not reproducible); use Deterministic")
     det = node.child("Deterministic")
     if det is None:
@@ -110,10 +111,12 @@ def _single(d: Node, where: str, no) -> list[str]:
         return values
     if dr is not None:
         rng = dr.child("Range")
+        if rng is None:
+            raise no(dr, f"{where}/DistributionRange", "needs stepWidth and a Range with lowerLimit, upperLimit")
         try:
             step = float(dr.attrs.get("stepWidth", "nan"))
             lo, hi = float(rng.attrs.get("lowerLimit", "nan")), float(rng.attrs.get("upperLimit", "nan"))
-        except (AttributeError, ValueError):
+        except ValueError:
             raise no(dr, f"{where}/DistributionRange",
                      "needs stepWidth and a Range with lowerLimit, upperLimit") from None
         if not (math.isfinite(step) and math.isfinite(lo) and math.isfinite(hi)) or step <= 0 or lo > hi:

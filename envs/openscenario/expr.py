@@ -123,8 +123,8 @@ class _Parser:
             m = _TOKEN.match(source, i)
             if not m:
                 raise ExpressionError(f"unexpected character {source[i]!r} at position {i + 1}")
-            kind = ("number", "param", "name", "op")[next(k for k in range(4) if m.group(k + 1) is not None)]
-            tokens.append((kind, m.group(m.lastindex)))
+            group = next(k for k in range(4) if m.group(k + 1) is not None)  # the alternatives are exclusive
+            tokens.append((("number", "param", "name", "op")[group], m.group(group + 1)))
             i = m.end()
         return tokens
 

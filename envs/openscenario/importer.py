@@ -74,8 +74,9 @@ def import_suite_data(path: Path, ego: str | None = None) -> dict:
     """The suite data (as a YAML suite file holds it) of an OpenSCENARIO scenario or distribution file."""
     root = _read(path)
     suite_id = _safe_id(path.stem)[:100] or "openscenario"
-    if is_distribution(root):
-        dist = read_distribution(root.child("ParameterValueDistribution"), path.parent)
+    dist_node = root.child("ParameterValueDistribution")
+    if dist_node is not None:  # is_distribution(root)
+        dist = read_distribution(dist_node, path.parent)
         scenario_root = _read(dist.scenario_file)
         if is_distribution(scenario_root):
             raise InputError("the ScenarioFile of a distribution is itself a distribution",
@@ -164,6 +165,12 @@ class Element:
     parent: Element | None = None
     actors: tuple[str, ...] = ()
     children: list[Element] = field(default_factory=list)
+
+    @property
+    def owner(self) -> Element:
+        """The parent of an element below a story (``_Builder._index_storyboard`` gives each one its parent)."""
+        assert self.parent is not None  # only stories and the storyboard stand-in have none
+        return self.parent
 
 
 # ------------------------------------------------------------------------------------------------ scenario
@@ -264,6 +271,18 @@ class _Builder:
         self._index_storyboard()
         self.setters = self._setters()
 
+    @property
+    def straight(self) -> StraightRoad:
+        """The road on the paths of a straight road (``not self.crossing``)."""
+        assert isinstance(self.road, StraightRoad)  # the callers run only when self.crossing is false
+        return self.road
+
+    @property
+    def crossroad(self) -> XIntersection:
+        """The road on the paths of an intersection (``self.crossing``)."""
+        assert isinstance(self.road, XIntersection)  # the callers run only when self.crossing is true
+        return self.road
+
     # ---------------------------------------------------------------------------------------- entities
 
     def _bodies(self, entities: Node) -> dict[str, Body]:
@@ -294,9 +313,10 @@ class _Builder:
         else:
             raise fail(obj, p, f"{obj.tag} entities are not supported (Vehicle, MiscObject)")
         box = obj.child("BoundingBox")
-        if box is None or box.child("Dimensions") is None:
+        dims = box.child("Dimensions") if box is not None else None
+        if box is None or dims is None:
             raise fail(obj, f"{p}/BoundingBox", "needs a BoundingBox with Dimensions")
-        dims, center = box.child("Dimensions"), box.child("Center")
+        center = box.child("Center")
         num = self._num
         return Body(name, kind, num(dims, "length", p), num(dims, "width", p),
                     num(center, "x", p) if center is not None else 0.0,
@@ -370,9 +390,9 @@ class _Builder:
         return self._entry(actor_events, duration)
 
     def _entry(self, actor_events: dict[str, list[dict]], duration: float) -> dict:
-        if self.crossing:
-            return self._crossing_entry(actor_events, duration)
         road = self.road
+        if isinstance(road, XIntersection):  # self.crossing
+            return self._crossing_entry(road, actor_events, duration)
         roadcfg = {"kind": "highway", "lanes": len(road.right_lanes), "lane_width_m": _r(road.our_lane_width_m),
                    "length_m": _r(road.length_m)}
         if road.speed_limit_kmh is not None:
@@ -402,9 +422,8 @@ class _Builder:
             entry["actors"].append(self._actor_entry(name, body, eb, ego_x, actor_events.get(name, [])))
         return entry
 
-    def _crossing_entry(self, actor_events: dict[str, list[dict]], duration: float) -> dict:
-        """The entry on our intersection road: approaches, turns and distances to the centre."""
-        road: XIntersection = self.road
+    def _crossing_entry(self, road: XIntersection, actor_events: dict[str, list[dict]], duration: float) -> dict:
+        """The entry on our intersection road (``road``): approaches, turns and distances to the centre."""
         roadcfg: dict[str, Any] = {"kind": "intersection", "lane_width_m": _r(road.lane_width_m),
                                    "length_m": _r(road.approach_length_m)}
         if road.speed_limit_kmh is not None:
@@ -439,18 +458,18 @@ class _Builder:
     def _to_centre(self, name: str) -> float:
         """Front bumper to intersection centre along the approach [m] (the file's bounding box)."""
         body, place = self.bodies[name], self.places[name]
-        return _r(self.road.arm(place.road_id).to_centre_m(place.s_m) - body.center_x_m - body.length_m / 2)
+        return _r(self.crossroad.arm(place.road_id).to_centre_m(place.s_m) - body.center_x_m - body.length_m / 2)
 
     def _actor_entry(self, name: str, body: Body, eb: Body, ego_x: float, events: list[dict]) -> dict:
-        place = self.places[name]
-        lane = self.road.our_lane(place.lane_id)
+        place, road = self.places[name], self.straight
+        lane = road.our_lane(place.lane_id)
         centre_s = place.s_m + body.center_x_m
         centre_t = place.t_m + body.center_y_m
-        lateral = -(centre_t - self.road.lane_center_t(place.lane_id))
+        lateral = -(centre_t - road.lane_center_t(place.lane_id))
         d = centre_s - ego_x
         half = (eb.length_m + body.length_m) / 2
         a: dict[str, Any] = {"id": self.ids[name], "type": body.type, "lane": lane}
-        if lane == self.road.our_lane(self.places[self.ego].lane_id) or abs(d) >= half:
+        if lane == road.our_lane(self.places[self.ego].lane_id) or abs(d) >= half:
             a["gap_m"] = _r(d - half if d >= 0 else d + half)
         else:
             a["offset_m"] = _r(d)
@@ -487,7 +506,9 @@ class _Builder:
         for _ in range(len(todo) + 1):  # relative positions may name an entity placed later in the file
             left = []
             for name, pa, p in todo:
-                pos = self._position(pa.child("TeleportAction"), name, f"{p}/TeleportAction")
+                teleport = pa.child("TeleportAction")
+                assert teleport is not None  # todo holds only the teleports
+                pos = self._position(teleport, name, f"{p}/TeleportAction")
                 if pos is None:
                     left.append((name, pa, p))
                 else:
@@ -517,8 +538,8 @@ class _Builder:
         if not pa.children:
             raise fail(pa, p, "an empty PrivateAction")
         act = pa.children[0]
-        if act.tag == "LongitudinalAction" and act.child("SpeedAction") is not None:
-            sa = act.child("SpeedAction")
+        sa = act.child("SpeedAction") if act.tag == "LongitudinalAction" else None
+        if sa is not None:
             dyn = sa.child("SpeedActionDynamics")
             if dyn is not None and dyn.attrs.get("dynamicsShape") != "step":
                 raise fail(sa, f"{p}/LongitudinalAction/SpeedAction",
@@ -564,7 +585,7 @@ class _Builder:
         node = pos.children[0]
         pp = f"{p}/Position/{node.tag}"
         road = self.road
-        if self.crossing:
+        if isinstance(road, XIntersection):  # self.crossing
             return self._crossing_position(node, pp)
         orient = node.child("Orientation")
         if orient is not None:
@@ -621,7 +642,7 @@ class _Builder:
         rid = str(node.attrs.get("roadId", ""))
         lane, s = int(self._num(node, "laneId", pp)), self._num(node, "s", pp)
         try:
-            arm = self.road.arm(rid)
+            arm = self.crossroad.arm(rid)
         except ValueError as err:
             raise fail(node, pp, str(err)) from None
         if lane != arm.approach_lane:
@@ -648,23 +669,25 @@ class _Builder:
         if last is None or "roadId" not in last.attrs:
             raise fail(points[-1], p, "the last Waypoint needs a LanePosition or RoadPosition naming a road")
         try:
-            self.turns[name] = self.road.turn(self.places[name].road_id, str(last.attrs["roadId"]))
+            self.turns[name] = self.crossroad.turn(self.places[name].road_id, str(last.attrs["roadId"]))
         except ValueError as err:
             raise fail(last, p, str(err)) from None
 
     def _road_id(self, node: Node, pp: str) -> None:
-        rid = str(node.attrs.get("roadId", self.road.road_id))
-        if rid != self.road.road_id:
-            raise fail(node, pp, f"unknown road {rid!r} (the OpenDRIVE file has road {self.road.road_id!r})")
+        road_id = self.straight.road_id
+        rid = str(node.attrs.get("roadId", road_id))
+        if rid != road_id:
+            raise fail(node, pp, f"unknown road {rid!r} (the OpenDRIVE file has road {road_id!r})")
 
     def _place(self, lane: int, s: float, t: float, node: Node, pp: str) -> Place:
-        self.road.our_lane(lane)
-        if not 0.0 <= s <= self.road.length_m:
-            raise fail(node, pp, f"s = {s:g} m is off the road (0..{self.road.length_m:g} m)")
+        road = self.straight
+        road.our_lane(lane)
+        if not 0.0 <= s <= road.length_m:
+            raise fail(node, pp, f"s = {s:g} m is off the road (0..{road.length_m:g} m)")
         return Place(lane, s, t)
 
     def _place_t(self, s: float, t: float, node: Node, pp: str) -> Place:
-        lane, _ = self.road.locate_t(t)
+        lane, _ = self.straight.locate_t(t)
         return self._place(lane, s, t, node, pp)
 
     # ----------------------------------------------------------------------------------- environment
@@ -760,9 +783,9 @@ class _Builder:
         if el.type == "story":
             cond = Cond("time", 0.0)
         elif el.type in ("maneuverGroup", "maneuver", "action"):
-            cond = self.start(el.parent, allow_end)
+            cond = self.start(el.owner, allow_end)
         else:  # act, event: the parent's start, then its own trigger
-            parent = self.start(el.parent, allow_end)
+            parent = self.start(el.owner, allow_end)
             trig = el.node.child("StartTrigger")
             own = self.trigger(trig, el, allow_end) if trig is not None else ALWAYS
             cond = self._after(parent, own, el)
@@ -819,11 +842,13 @@ class _Builder:
         if private is None:
             return 0.0
         lon, lat = private.child("LongitudinalAction"), private.child("LateralAction")
-        if lon is not None and lon.child("SpeedAction") is not None and el.actors:
-            spec = self._speed_change(lon.child("SpeedAction"), el.actors[0], t, el.path)
+        speed = lon.child("SpeedAction") if lon is not None else None
+        change = lat.child("LaneChangeAction") if lat is not None else None
+        if speed is not None and el.actors:
+            spec = self._speed_change(speed, el.actors[0], t, el.path)
             return 0.0 if spec is None else abs(spec[1] - spec[2]) / spec[0]
-        if lat is not None and lat.child("LaneChangeAction") is not None and el.actors:
-            return self._lane_change_duration(lat.child("LaneChangeAction"), el.actors[0], t, el.path)
+        if change is not None and el.actors:
+            return self._lane_change_duration(change, el.actors[0], t, el.path)
         return 0.0
 
     # ------------------------------------------------------------------------------------ conditions
@@ -1033,7 +1058,7 @@ class _Builder:
                 continue
             if start.kind == "end":
                 raise fail(ev.node, ev.path, "an event that waits for the end of the test does not map")
-            for el in (ev, ev.parent.parent):  # the event and its maneuver group
+            for el in (ev, ev.owner.owner):  # the event and its maneuver group
                 if self._num(el.node, "maximumExecutionCount", el.path, 1.0) > 1:
                     raise fail(el.node, el.path, "maximumExecutionCount > 1 does not map (our events happen once)")
             for action in actions:
@@ -1181,8 +1206,9 @@ class _Builder:
             for action in ev.node.all("Action"):
                 pa = action.child("PrivateAction")
                 lon = pa.child("LongitudinalAction") if pa is not None else None
-                if lon is not None and lon.child("SpeedAction") is not None:
-                    changes.append((s.value, lon.child("SpeedAction")))
+                sa = lon.child("SpeedAction") if lon is not None else None
+                if sa is not None:
+                    changes.append((s.value, sa))
         for _time, sa in sorted(changes, key=lambda c: c[0]):
             v = self._speed_target(sa, who, "", v)
         return v
@@ -1211,7 +1237,7 @@ class _Builder:
         else:
             centre = rp.s_m + sign * abs(dist) + ab.center_x_m
         s = centre - ab.center_x_m
-        if not 0 <= s <= self.road.length_m:
+        if not 0 <= s <= self.straight.length_m:
             raise fail(lda, p, f"puts {who!r} off the road (s = {s:g} m)")
         ap.s_m = s
 
@@ -1231,12 +1257,12 @@ class _Builder:
             raise fail(lca, p, "needs a LaneChangeTarget")
         try:
             if tgt.tag == "AbsoluteTargetLane":
-                lane = self.road.our_lane(int(self._num(tgt, "value", p)))
+                lane = self.straight.our_lane(int(self._num(tgt, "value", p)))
             elif tgt.tag == "RelativeTargetLane":
                 ref = self._actor(str(tgt.attrs.get("entityRef", "")), tgt, p)
                 lane = self._lane_of(ref, events if ref == who else []) - int(self._num(tgt, "value", p))
-                if not 0 <= lane < len(self.road.right_lanes):
-                    raise ValueError(f"the target lane leaves the driving lanes of road {self.road.road_id}")
+                if not 0 <= lane < len(self.straight.right_lanes):
+                    raise ValueError(f"the target lane leaves the driving lanes of road {self.straight.road_id}")
             else:
                 raise ValueError(f"unknown lane change target {tgt.tag}")
         except ValueError as err:
@@ -1246,7 +1272,7 @@ class _Builder:
                        "do": {"change_lane": {"to_lane": lane, "duration_s": _r(duration)}}})
 
     def _lane_of(self, who: str, events: list[dict]) -> int:
-        lane = self.road.our_lane(self.places[who].lane_id)
+        lane = self.straight.our_lane(self.places[who].lane_id)
         for e in events:
             if "change_lane" in e["do"]:
                 lane = e["do"]["change_lane"]["to_lane"]
@@ -1287,9 +1313,10 @@ class _Builder:
             signals[who] = (event, t)
             return
         if mode == "off":
-            if who not in signals or signals[who][1] is None or t is None:
+            t_on = signals[who][1] if who in signals else None
+            if t_on is None or t is None:
                 raise fail(light, p, "switching an indicator off maps only after a timed switch-on")
-            event, t_on = signals.pop(who)
+            event = signals.pop(who)[0]
             event["do"]["signal"]["duration_s"] = _r(t - t_on)
             return
         raise fail(state, p, f"light mode {mode!r} does not map")

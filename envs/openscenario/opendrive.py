@@ -202,7 +202,8 @@ def _x_intersection(root: Node, junction: Node, no) -> XIntersection:
                 if e.attrs.get("elementType") == "junction" and e.attrs.get("elementId") == jid]
         if len(ends) != 1:
             raise no(road, rp, f"every road outside the junction must be an approach of junction {jid}")
-        geometries = road.child("planView").all("geometry") if road.child("planView") is not None else []
+        plan_view = road.child("planView")
+        geometries = plan_view.all("geometry") if plan_view is not None else []
         if len(geometries) != 1 or [c.tag for c in geometries[0].children] != ["line"]:
             raise no(road, f"{rp}/planView", "an approach must be one straight line")
         g = geometries[0]
@@ -211,7 +212,7 @@ def _x_intersection(root: Node, junction: Node, no) -> XIntersection:
         at_end = ends[0].tag == "successor"
         lanes = road.child("lanes")
         section = lanes.child("laneSection") if lanes is not None else None
-        if section is None or len(lanes.all("laneSection")) != 1:
+        if lanes is None or section is None or len(lanes.all("laneSection")) != 1:
             raise no(road, f"{rp}/lanes", "an approach needs exactly one laneSection")
         right, _, wr = _side(section.child("right"), -1, f"{rp}/lanes/laneSection/right", no)
         left, _, wl = _side(section.child("left"), 1, f"{rp}/lanes/laneSection/left", no)
@@ -282,7 +283,8 @@ def _load(root: Node, fname: str, no) -> StraightRoad | XIntersection:
     length = _num(road, "length", "nan")
     if length <= 0:
         raise no(road, rp, f"needs a positive length (got {road.attrs.get('length')!r})")
-    geometries = road.child("planView").all("geometry") if road.child("planView") is not None else []
+    plan_view = road.child("planView")
+    geometries = plan_view.all("geometry") if plan_view is not None else []
     if not geometries:
         raise no(road, f"{rp}/planView", "needs a planView geometry")
     headings = set()
@@ -302,6 +304,7 @@ def _load(root: Node, fname: str, no) -> StraightRoad | XIntersection:
         if any(abs(_num(off, k)) > 1e-9 for k in "abcd"):
             raise no(off, f"{rp}/lanes/laneOffset", "a lane offset does not map to our highway")
     section = lanes.child("laneSection")
+    assert section is not None  # checked above: exactly one laneSection
     right, inner_offset, width = _side(section.child("right"), -1, f"{rp}/lanes/laneSection/right", no)
     left, _, left_width = _side(section.child("left"), 1, f"{rp}/lanes/laneSection/left", no)
     if not right:

@@ -258,7 +258,9 @@ class Resolver:
             if child.tag in ("ParameterDeclarations", "ParameterAssignments"):
                 continue
             children.append(self.tree(child, scope, f"{path}/{child.label}", depth))
-        return replace(node, attrs=attrs, children=tuple(children))
+        # A resolved tree holds evaluated values (float | bool | str) where the parsed one held text; its readers
+        # convert them (str(), float(), isinstance). Node.attrs keeps the parser's type for the raw trees.
+        return replace(node, attrs=attrs, children=tuple(children))  # type: ignore[arg-type]  # see above
 
     def reference(self, node: Node, scope: Scope, path: str, depth: int) -> Node:
         """A ``CatalogReference`` replaced by its resolved entry."""
