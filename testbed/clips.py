@@ -28,23 +28,34 @@ import os
 import zipfile
 from collections import defaultdict
 from collections.abc import Callable, Sequence
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import asdict, dataclass
-from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
 import cv2
 import numpy as np
 
-from envs.camera import Dashcam, blink_on
+from envs.camera import blink_on
 from envs.camera.detector import MAX_OBJECTS, Detector, det_array, track_array
 from envs.errors import InputError
+from envs.loop import episode_steps
+from envs.scenario import Scenario
 from envs.sensors import STATE_FIELDS, ObjectSensor, relative_state
+from envs.suite import Suite
 from envs.truth import StepTruth
-from model.datasets.sim import (GENERATION_FILE, LEAD_RANGE_M, NEAR_RANGE_M, OBJECT_KEYS, SIGNALS, clip_files,
-                                split_dir)
+from model.datasets.sim import (
+    GENERATION_FILE,
+    LEAD_RANGE_M,
+    NEAR_RANGE_M,
+    OBJECT_KEYS,
+    SIGNALS,
+    clip_files,
+    load_sim,
+    read_clip,
+    split_dir,
+)
 from model.objects import CROP_PX, crop_objects, pad_slots
+from testbed.pool import check_workers, run_pool
 
 ALIGNS = ("dad", "ccd")
 CLIP_FORMAT = 3
@@ -104,7 +115,7 @@ class ClipJob:
     """One clip to generate: scenario, episode seed, and the clip's index and id within its split."""
 
     index: int
-    scenario: Any
+    scenario: Scenario
     seed: int
 
     @property
@@ -112,20 +123,21 @@ class ClipJob:
         return f"{self.index:05d}_{self.scenario.suite}_{self.scenario.simulation_hash()[:8]}"
 
 
-def plan_clips(suites: Sequence[Any], episodes: int | None, seed: int = 0) -> list[ClipJob]:
+def plan_clips(suites: Sequence[Suite], episodes: int | None, seed: int = 0) -> list[ClipJob]:
     """The clips of a split: scenarios shuffled (seeded) within each (suite, family) group, then interleaved
-    round-robin over the groups, so that any prefix covers every family and entry; ``episodes`` beyond the number of scenarios cycles through them again with new seeds.
+    round-robin over the groups, so that any prefix covers every family and entry; ``episodes`` beyond the number of
+    scenarios cycles through them again with new seeds.
 
     :param episodes: clips to plan (None = one per scenario)
     :param seed: offset of every episode seed (the held-out split uses another one)
     """
-    groups: dict[tuple[str, str], list[Any]] = defaultdict(list)
+    groups: dict[tuple[str, str], list[Scenario]] = defaultdict(list)
     for suite in suites:
         for scenario in suite.scenarios:
             groups[(suite.suite, scenario.family)].append(scenario)
     if not groups:
         raise InputError("the suites hold no scenarios", field="--suite")
-    order: list[Any] = []
+    order: list[Scenario] = []
     rng = np.random.default_rng(seed)
     queues = [[group[k] for k in rng.permutation(len(group))] for group in groups.values()]
     while any(queues):
@@ -199,25 +211,7 @@ def pad_crops(crops: np.ndarray) -> np.ndarray:
     return out
 
 
-# ------------------------------------------------------------------------------------------------- rollout
-
-
-def rollout(scenario: Any, seed: int) -> tuple[Any, list[StepTruth], Any]:
-    """Baseline rollout (no intervention): (env, truths of every decision step from reset on, episode info).
-
-    Like :func:`envs.scenario_env.rollout`, but keeps the environment, whose road the dashcam draws."""
-    from envs.scenario_env import ScenarioEnv
-
-    env = ScenarioEnv(scenario)
-    _, info = env.reset(seed=seed)
-    truths = [info["truth"]]
-    done = False
-    zero = np.zeros(1, dtype=np.float32)
-    while not done:
-        _, _, terminated, truncated, info = env.step(zero)
-        truths.append(info["truth"])
-        done = terminated or truncated
-    return env, truths, info["episode"]
+# ------------------------------------------------------------------------------------------------- window
 
 
 def critical_step(truths: Sequence[StepTruth]) -> int:
@@ -255,24 +249,22 @@ def make_clip(job: ClipJob, spec: ClipSpec) -> dict:
     sc = job.scenario
     if sc.fps != spec.fps:
         raise InputError(f"runs at {sc.fps} fps but clips are {spec.fps} fps", file=sc.suite, field=f"{sc.id}.fps")
-    env, truths, episode = rollout(sc, job.seed)
-    try:
-        rng = np.random.default_rng([job.seed, job.index, 0x5C1])
-        steps, toa, facts = clip_window(truths, spec, rng)
-        camera = Dashcam(env.unwrapped.road, episode, width=sc.camera.width, height=sc.camera.height)
-        detector, sensor = Detector(episode, camera.width, camera.height), ObjectSensor(episode)
-        rendered: dict[int, np.ndarray] = {}
-        objects: dict[int, dict[str, np.ndarray]] = {}
-        for step in range(steps[-1] + 1):  # detector from step 0 and frames in order, as in the closed loop
-            dets = detector.detect(truths[step])
-            states = sensor.measure(truths[step], dets)
-            if step < steps[0]:
-                continue
-            frame = camera.render(truths[step])
-            rendered[step] = cv2.resize(frame, (spec.size, spec.size), interpolation=cv2.INTER_AREA)
-            objects[step] = object_slots(frame, truths[step], dets, states)
-    finally:
-        env.close()
+    run = list(episode_steps(sc, job.seed))  # the baseline: no intervention
+    truths = [step.truth for step in run]
+    rng = np.random.default_rng([job.seed, job.index, 0x5C1])
+    steps, toa, facts = clip_window(truths, spec, rng)
+    camera = run[0].frames.camera
+    detector, sensor = Detector(run[0].episode, camera.width, camera.height), ObjectSensor(run[0].episode)
+    rendered: dict[int, np.ndarray] = {}
+    objects: dict[int, dict[str, np.ndarray]] = {}
+    for step in range(steps[-1] + 1):  # detector from step 0 and frames in order, as in the closed loop
+        dets = detector.detect(truths[step])
+        states = sensor.measure(truths[step], dets)
+        if step < steps[0]:
+            continue
+        frame = run[step].frame()
+        rendered[step] = cv2.resize(frame, (spec.size, spec.size), interpolation=cv2.INTER_AREA)
+        objects[step] = object_slots(frame, truths[step], dets, states)
     contact = truths[-1].collision
     meta = {
         "clip_id": job.clip_id, "scenario_id": sc.id, "suite": sc.suite, "family": sc.family, "seed": job.seed,
@@ -317,7 +309,7 @@ def _generate_one(args: tuple[ClipJob, ClipSpec, Path]) -> tuple[str, int]:
 # ---------------------------------------------------------------------------------------------- a split
 
 
-def generation_identity(suites: Sequence[Any], spec: ClipSpec, episodes: int | None, seed: int) -> dict:
+def generation_identity(suites: Sequence[Suite], spec: ClipSpec, episodes: int | None, seed: int) -> dict:
     """Everything the clips of a split depend on; its hash names the data config in checkpoints."""
     ident = {
         "clip_format": CLIP_FORMAT, "clip_spec": asdict(spec), "episodes": episodes, "seed": seed,
@@ -328,7 +320,7 @@ def generation_identity(suites: Sequence[Any], spec: ClipSpec, episodes: int | N
 
 
 def generate_clips(
-    suites: Sequence[Any],
+    suites: Sequence[Suite],
     out: str | Path,
     split: str = "train",
     spec: ClipSpec = ClipSpec(),
@@ -344,8 +336,7 @@ def generate_clips(
     :param workers: processes (the clips are identical for any number)
     :param on_clip: called with (clip id, label) after each clip, resumed ones included (e.g. a progress bar)
     """
-    if workers < 1:
-        raise InputError(f"must be >= 1 (got {workers})", field="--workers")
+    check_workers(workers)
     folder = split_dir(out, split)
     folder.mkdir(parents=True, exist_ok=True)
     jobs = plan_clips(suites, episodes, seed)
@@ -362,8 +353,6 @@ def generate_clips(
     stray = [p.name for p in clip_files(folder) if p.stem not in planned]
     if stray:
         raise InputError(f"holds clips this plan does not make (e.g. {stray[0]})", file=str(folder), field="--out")
-    from model.datasets.sim import read_clip
-
     labels: dict[str, int] = {}
     todo = []
     for job in jobs:
@@ -380,20 +369,7 @@ def generate_clips(
         if on_clip:
             on_clip(clip_id, label)
 
-    if workers == 1 or len(todo) <= 1:
-        for job in todo:
-            finish(*_generate_one((job, spec, folder)))
-    else:
-        with ProcessPoolExecutor(max_workers=min(workers, len(todo)), mp_context=get_context("spawn")) as pool:
-            pending = {pool.submit(_generate_one, (job, spec, folder)) for job in todo}
-            try:
-                while pending:
-                    done, pending = wait(pending, return_when=FIRST_COMPLETED)
-                    for future in done:
-                        finish(*future.result())
-            except BaseException:
-                pool.shutdown(wait=False, cancel_futures=True)
-                raise
+    run_pool(_generate_one, [(job, spec, folder) for job in todo], workers, lambda done: finish(*done))
     return {"split": split, "folder": str(folder), "clips": len(labels), "positives": sum(labels.values()),
             "generated": len(todo),
             "identity": identity}
@@ -417,10 +393,9 @@ def export_clips(dataset: str | Path, split: str, fmt: str, out: str | Path, fea
     * ``paper`` — the Dual-Branch paper's ``OUT/<phase>/{positive,negative}/<clip>.npz`` with ``ffeat`` T×D,
       ``label``, ``id`` and ``toa``.
 
-    :param phase: folder name ``training`` / ``testing``; default from the split (``train`` → ``training``, ``test`` → ``testing``)
+    :param phase: folder name ``training`` / ``testing``; default from the split (``train`` → ``training``,
+        ``test`` → ``testing``)
     """
-    from model.datasets.sim import load_sim
-
     if fmt not in EXPORT_FORMATS:
         raise InputError(f"must be one of {', '.join(EXPORT_FORMATS)} (got {fmt!r})", field="--format")
     phase = phase or {"train": "training", "test": "testing"}.get(split)
@@ -435,6 +410,7 @@ def export_clips(dataset: str | Path, split: str, fmt: str, out: str | Path, fea
     for index, rec in enumerate(ds.records):
         item = ds[index]
         feats = item.features
+        assert feats is not None  # the dataset has an encoder: every item carries its features
         if fmt == "dad":
             if item.num_frames != 100 or (item.label == 1 and item.toa != DAD_TOA):
                 raise InputError(f"DAD needs 100-frame clips with contact at frame {DAD_TOA} "
@@ -444,7 +420,7 @@ def export_clips(dataset: str | Path, split: str, fmt: str, out: str | Path, fea
             data = np.zeros((item.num_frames, DAD_SLOTS, feats.shape[1]), dtype=np.float32)
             data[:, 0] = feats
             path = out / "vgg16_features" / phase / f"{vid}.npz"
-            arrays = {"data": data, "det": np.zeros((item.num_frames, DAD_SLOTS - 1, 6), dtype=np.float32),
+            arrays: dict[str, Any] = {"data": data, "det": np.zeros((item.num_frames, DAD_SLOTS - 1, 6), dtype=np.float32),
                       "labels": np.array([1 - item.label, item.label], dtype=np.float32), "ID": np.array(vid)}
         else:
             path = out / phase / ("positive" if item.label else "negative") / f"{item.id}.npz"

@@ -17,9 +17,7 @@ import base64
 import html
 import io
 import math
-from collections.abc import Callable, Iterator, Mapping
-from concurrent.futures import ProcessPoolExecutor
-from multiprocessing import get_context
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -30,7 +28,9 @@ from matplotlib.lines import Line2D
 from matplotlib.ticker import MaxNLocator
 from PIL import Image
 
+from testbed.pool import run_pool
 from testbed.results import atomic_write, file_stem, load_results, read_episode_csv
+from testbed.scoring import outcome_label
 
 TTC_PLOT_MAX_S = 10.0
 MAX_EMBEDDED_VIDEO_BYTES = 8 * 2**20
@@ -123,7 +123,8 @@ def _ylim(*series: np.ndarray, min_span: float = 2.0) -> tuple[float, float]:
 
 PANELS = (("ego speed [m/s]", "ego_speed_ms"), ("gap to lead [m]", "gap_m"), ("TTC [s]", "ttc_s"),
           ("P(accident)", "probability"))
-_STYLES = {"baseline": dict(color="0.55", ls="--", lw=1.4), "intervention": dict(color="#1565c0", lw=1.8)}
+_STYLES: dict[str, dict[str, Any]] = {"baseline": dict(color="0.55", ls="--", lw=1.4),
+                                      "intervention": dict(color="#1565c0", lw=1.8)}
 _MARKS = (("first_warning_time_s", "#ef6c00", "warning"), ("brake_onset_time_s", "#c62828", "brake onset"))
 _HIT_COLOURS = {"baseline": "0.4", "intervention": "black"}
 
@@ -260,11 +261,8 @@ def episode_png(out: Path, episode: Mapping[str, Any]) -> bytes | None:
 
 
 def _outcome(e: Mapping[str, Any]) -> str:
-    if e.get("status") != "ok":
-        return '<span class="fail">error</span>'
-    if e["collision"]:
-        return f'collision {e["impact_speed_ms"]:.1f} m/s'
-    return "avoided" if e["baseline"]["collision"] else "safe"
+    label = outcome_label(e)
+    return f'<span class="fail">{label}</span>' if label == "error" else label
 
 
 def _alerts_cell(alerts: list[Mapping[str, Any]] | None) -> str:
@@ -327,18 +325,23 @@ def _alerts_table(alerts: list[Mapping[str, Any]]) -> str:
     return f"<table class='alerts'><tr>{head}</tr>{body}</table>"
 
 
-def _pngs(out: Path, episodes: list[dict], workers: int, progress: Callable[[], None] | None) -> Iterator[bytes | None]:
-    if workers <= 1 or len(episodes) < POOL_MIN_EPISODES:
-        for e in episodes:
-            yield episode_png(out, e)
-            if progress:
-                progress()
-        return
-    with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
-        for png in pool.map(episode_png, [out] * len(episodes), episodes, chunksize=4):
-            yield png
-            if progress:
-                progress()
+def _indexed_png(job: tuple[Path, int, dict]) -> tuple[int, bytes | None]:
+    out, index, episode = job
+    return index, episode_png(out, episode)
+
+
+def _pngs(out: Path, episodes: list[dict], workers: int, progress: Callable[[], None] | None) -> list[bytes | None]:
+    """Every episode's figure, in episode order (drawn by :func:`testbed.pool.run_pool`)."""
+    pngs: list[bytes | None] = [None] * len(episodes)
+
+    def done(item: tuple[int, bytes | None]) -> None:
+        pngs[item[0]] = item[1]
+        if progress:
+            progress()
+
+    workers = workers if workers > 1 and len(episodes) >= POOL_MIN_EPISODES else 1
+    run_pool(_indexed_png, [(out, i, e) for i, e in enumerate(episodes)], workers, done)
+    return pngs
 
 
 def build_report(out: Path, progress: Callable[[], None] | None = None, workers: int = 1) -> Path:
@@ -393,11 +396,13 @@ def build_report(out: Path, progress: Callable[[], None] | None = None, workers:
                                                                            html.escape(e.get("error") or "")])
         classes.append("" if ok and e["passed"] else ("error" if not ok else "fail"))
     parts.append(_table(["episode", "family", "baseline", "intervention", "warning [s]", "TTC at warning [s]", "lead [s]",
-                         "brake onset [s]", "min gap [m]", "max decel [m/s²]", "NCAP", "NeuroNCAP", "alerts", "verdict", "reasons"],
+                         "brake onset [s]", "min gap [m]", "max decel [m/s²]", "NCAP", "NeuroNCAP", "alerts", "verdict",
+                         "reasons"],
                         rows, classes))
     if episodes:
         parts.append("<h2>Episode plots</h2>")
-        parts.append(f'<p><img alt="key to the episode plots" class="key" src="data:image/png;base64,{base64.b64encode(legend_png()).decode()}">'
+        key_png = base64.b64encode(legend_png()).decode()
+        parts.append(f'<p><img alt="key to the episode plots" class="key" src="data:image/png;base64,{key_png}">'
                      f"<br><span class='muted'>TTC clipped at {TTC_PLOT_MAX_S:g} s; crosses on the time axis mark "
                      "contact.</span></p>")
     for e, png in zip(episodes, _pngs(out, episodes, workers, progress)):

@@ -10,30 +10,33 @@ worker; results are ordered by the suite's episode order, not by completion.
 
 from __future__ import annotations
 
-import math
 import os
 import traceback
 from collections.abc import Callable, Sequence
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
-from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from envs.brake import BrakeConfig
+from envs.drivers import Driver
 from envs.errors import InputError
-from envs.truth import StepTruth
+from envs.loop import decimation, episode_steps
+from envs.scenario import Scenario
+from envs.specs import parse_spec
+from envs.suite import Suite
+from envs.truth import EpisodeInfo
 from envs.vehicles import KMH
 from model.anticipator import Anticipator
-from model.registry import LEARNED_PREFIX, make_anticipator, parse_spec
-from policies import Decision, Policy, make_policy
+from model.registry import LEARNED_PREFIX, make_anticipator
+from policies import Policy, make_policy
 from testbed import __version__
 from testbed.observers import EpisodeObserver
-from testbed.results import SCHEMA_VERSION, BaselineCache, RunDir, file_stem, write_episode_csv
-from testbed.scoring import StepLog, score_episode, summarize
+from testbed.pool import check_workers, run_pool
+from testbed.results import SCHEMA_VERSION, BaselineCache, RunDir, file_stem, upgrade_episode, write_episode_csv
+from testbed.scoring import EpisodeResult, StepLog, score_episode, summarize
 
 
 @dataclass(frozen=True)
@@ -76,7 +79,7 @@ class EpisodeJob:
         point (None: the episode's own test speed)
     """
 
-    scenario: Any
+    scenario: Scenario
     trial: int
     seed: int
     driver: str | None = None
@@ -90,9 +93,9 @@ class EpisodeJob:
         return f"{s.suite}/{s.id}" + (f"@t{self.trial}" if s.trials > 1 else "")
 
 
-def plan_episodes(suites: Sequence[Any], seed_offset: int = 0) -> list[EpisodeJob]:
+def plan_episodes(suites: Sequence[Suite], seed_offset: int = 0) -> list[EpisodeJob]:
     """All episodes of the suites, in suite order, scenario order, trial order."""
-    jobs = []
+    jobs: list[EpisodeJob] = []
     for suite in suites:
         source = str(getattr(suite, "path", "") or "") or None
         by_id = {scenario.id: scenario for scenario in suite.scenarios}
@@ -105,7 +108,7 @@ def plan_episodes(suites: Sequence[Any], seed_offset: int = 0) -> list[EpisodeJo
     return jobs
 
 
-def scenario_driver(scenario: Any, suite_file: str | None) -> str | None:
+def scenario_driver(scenario: Scenario, suite_file: str | None) -> str | None:
     """A scenario's ``ego.driver: sb3:<path>[,key=value...]`` with the path made absolute against the suite
     file's folder; None for the drivers the environment builds itself (``cruise``, ``idm``)."""
     spec = scenario.ego.driver
@@ -116,19 +119,6 @@ def scenario_driver(scenario: Any, suite_file: str | None) -> str | None:
     if not model.is_absolute():
         model = (Path(suite_file).parent if suite_file else Path.cwd()) / model
     return f"sb3:{os.path.abspath(model)}{sep}{options}"
-
-
-def decimation(scenario: Any, anticipator: Anticipator, source: str = "--anticipator") -> int:
-    """Decision steps per anticipator frame; the anticipator's rate must divide the scenario's exactly."""
-    if anticipator.fps is None or anticipator.fps == scenario.fps:
-        return 1
-    if anticipator.fps > scenario.fps or scenario.fps % anticipator.fps:
-        raise InputError(
-            f"anticipator runs at {anticipator.fps} Hz, scenario {scenario.id!r} at {scenario.fps} Hz: the rates must "
-            "divide exactly (frames are decimated, never resampled)",
-            file=source, field="fps",
-        )
-    return int(scenario.fps // anticipator.fps)
 
 
 # -------------------------------------------------------------------------------------------- components
@@ -144,8 +134,8 @@ def _component(kind: str, spec: str, factory: Callable[[str], Any]) -> Any:
     return _COMPONENTS[key]
 
 
-def make_driver(spec: str | None):
-    """The nominal-driver override for a spec (``sb3:<path.zip>[,algo=PPO]``), or None for the scenario's own."""
+def load_driver(spec: str | None) -> Driver | None:
+    """The injected nominal driver for a spec (``sb3:<path.zip>[,algo=PPO]``), or None for the scenario's own."""
     if spec is None:
         return None
     from policies.sb3_driver import make_sb3_driver  # SB3 imports torch: only when asked for
@@ -165,7 +155,7 @@ def _job_driver(job: EpisodeJob, config: RunConfig):
     if spec is None:
         return None
     try:
-        return _component("driver", spec, make_driver)
+        return _component("driver", spec, load_driver)
     except InputError as err:
         if config.driver:  # --driver: already addressed to the option
             raise
@@ -231,78 +221,48 @@ class RunOutput:
 
     log: StepLog
     frames: list[np.ndarray] = field(default_factory=list)
+    episode: EpisodeInfo | None = None
 
 
 def simulate(
-    scenario: Any,
+    scenario: Scenario,
     seed: int,
     brake: BrakeConfig,
-    driver: Any = None,
+    driver: Driver | None = None,
     anticipator: Anticipator | None = None,
     policy: Policy | None = None,
     observers: Sequence[EpisodeObserver] = (),
     video: bool = False,
 ) -> RunOutput:
-    """Run one episode of ``scenario`` closed-loop; without anticipator and policy it is the baseline.
+    """Run one episode of ``scenario`` closed-loop (:func:`envs.loop.episode_steps`) and log it; without
+    anticipator and policy it is the baseline. Observers hear every warning onset.
 
     :param brake: brake actuator parameters handed to the environment at reset
     :param driver: nominal-driver override (an :class:`envs.drivers.Driver`), None = the scenario's own
     """
-    from envs.scenario_env import ScenarioEnv
-
-    step_every = decimation(scenario, anticipator) if anticipator is not None else 1
-    env = ScenarioEnv(scenario, driver=driver)
-    try:
-        obs, info = env.reset(seed=seed, options={"brake": brake})
-        truth: StepTruth = info["truth"]
-        episode = info["episode"]
-        if anticipator is not None and policy is not None:
-            anticipator.reset(episode)
-            policy.reset(episode, anticipator.operating_point)
-        needs_frames = anticipator is not None and anticipator.needs_frames
-        camera = None
-        if needs_frames or video:
-            from envs.camera.dashcam import Dashcam
-
-            camera = Dashcam(env.unwrapped.road, episode)  # size from the scenario's camera block
-        out = RunOutput(StepLog())
-        probability = math.nan if anticipator is None else 0.0
-        was_warning, done, i = False, False, 0
-        max_steps = math.ceil(scenario.duration_s * scenario.fps) + 1
-        while True:
-            fresh = anticipator is not None and i % step_every == 0
-            frame = camera.render(truth) if camera is not None and (video or (needs_frames and fresh)) else None
-            new_p = None
-            if fresh:
-                probability = new_p = float(anticipator.step(frame if needs_frames else None, truth))
-            decision = policy.step(truth, new_p) if policy is not None else Decision(False)
-            out.log.append(truth, probability, decision.warning, decision.brake_demand_ms2)
-            if decision.warning and not was_warning:
-                for observer in observers:
-                    alert = observer.on_warning(episode, truth, probability)
-                    if alert is not None:
-                        out.log.alerts.append({"step": truth.step, "time_s": truth.time_s, "alert": alert})
-            was_warning = decision.warning
-            if video:
-                out.frames.append(frame)
-            if done:
-                return out
-            obs, _, terminated, truncated, info = env.step(np.array([decision.brake_demand_ms2], np.float32))
-            truth = info["truth"]
-            done = bool(terminated or truncated)
-            i += 1
-            if i > max_steps:
-                raise RuntimeError(f"the environment ran {i} steps without ending ({scenario.duration_s} s at {scenario.fps} Hz)")
-    finally:
-        env.close()
+    out = RunOutput(StepLog())
+    was_warning = False
+    for step in episode_steps(scenario, seed, brake=brake, driver=driver, anticipator=anticipator, policy=policy):
+        truth = step.truth
+        out.log.append(truth, step.probability, step.warning, step.brake_demand_ms2)
+        if step.warning and not was_warning:
+            for observer in observers:
+                alert = observer.on_warning(step.episode, truth, step.probability)
+                if alert is not None:
+                    out.log.alerts.append({"step": truth.step, "time_s": truth.time_s, "alert": alert})
+        was_warning = step.warning
+        if video:
+            out.frames.append(step.frame())
+        out.episode = step.episode
+    return out
 
 
 def run_episode(
     job: EpisodeJob, config: RunConfig, out: Path | None = None, observers: Sequence[EpisodeObserver] = ()
-) -> dict:
+) -> EpisodeResult:
     """Run and score one episode; write its step log (and clip) under ``out``. Exceptions become ``error`` results."""
     scenario = job.scenario
-    result: dict[str, Any] = {
+    result: EpisodeResult = {
         "episode_id": job.episode_id,
         "suite": scenario.suite,
         "scenario_id": scenario.id,
@@ -320,17 +280,16 @@ def run_episode(
         anticipator = _component("anticipator", config.anticipator, make_anticipator)
         driver = _job_driver(job, config)
         cache = BaselineCache(config.cache_dir) if config.cache_dir else None
-        key = cache.key(result["simulation_hash"], job.seed, _driver_key(episode_driver(job, config))) if cache else None
+        key = cache.key(result["simulation_hash"], job.seed, _driver_key(episode_driver(job, config))) if cache else ""
         base_truths = cache.get(key) if cache else None
         if base_truths is None:
             base_truths = simulate(scenario, job.seed, BrakeConfig(), driver).log.truths
             if cache:
                 cache.put(key, base_truths)
         baseline = StepLog.passive(base_truths)
-        brake = BrakeConfig(latency_s=policy.latency_s, jerk_ms3=policy.jerk_ms3)
-        run = simulate(scenario, job.seed, brake, driver, anticipator, policy, observers, config.video)
+        run = simulate(scenario, job.seed, policy.brake_config(), driver, anticipator, policy, observers, config.video)
         intervention = run.log
-        result.update(status="ok", error=None, duration_s=intervention.truths[-1].time_s)
+        result.update({"status": "ok", "error": None, "duration_s": intervention.truths[-1].time_s})
         result.update(score_episode(baseline, intervention, scenario.fps, scenario.expect, family=scenario.family,
                                     ncap_test_speed_ms=job.ncap_test_speed_ms))
         result["baseline"]["duration_s"] = base_truths[-1].time_s
@@ -338,21 +297,22 @@ def run_episode(
         if out is not None:
             write_episode_csv(Path(out) / "episodes" / f"{file_stem(job.episode_id)}.csv.gz", baseline, intervention)
             if config.video:
-                from envs.camera.video import write_video
+                from envs.camera.video import write_video  # the encoder (imageio-ffmpeg) loads only for --video
 
                 clip = Path(out) / "episodes" / f"{file_stem(job.episode_id)}.mp4"
                 write_video(clip, run.frames, fps=scenario.fps)
                 result["video"] = f"episodes/{clip.name}"
+        assert run.episode is not None  # every run yields at least its reset step
         for observer in observers:
-            observer.on_episode_end(result, baseline.truths, intervention.truths)
+            observer.on_episode_end(result, run.episode, baseline.truths, intervention.truths)
     except Exception as err:  # one broken episode must not stop the suite
-        result.update(status="error", error=f"{type(err).__name__}: {err}", passed=False,
-                      failures=[f"error: {type(err).__name__}: {err}"])
+        result.update({"status": "error", "error": f"{type(err).__name__}: {err}", "outcome": None, "passed": False,
+                       "failures": [f"error: {type(err).__name__}: {err}"]})
         result["traceback"] = traceback.format_exc(limit=8)
     return result
 
 
-def _run_job(args: tuple[EpisodeJob, RunConfig, Path | None, Sequence[EpisodeObserver]]) -> dict:
+def _run_job(args: tuple[EpisodeJob, RunConfig, Path | None, Sequence[EpisodeObserver]]) -> EpisodeResult:
     return run_episode(*args)
 
 
@@ -364,13 +324,13 @@ def validate(jobs: Sequence[EpisodeJob], config: RunConfig) -> None:
     _component("policy", config.policy, make_policy)
     anticipator = _component("anticipator", config.anticipator, make_anticipator)  # reused by in-process episodes
     if config.driver:
-        _component("driver", config.driver, make_driver)
+        _component("driver", config.driver, load_driver)
     for job in jobs:
         decimation(job.scenario, anticipator)
         _job_driver(job, config)  # a scenario's missing or unloadable SB3 model: exit 2 before anything starts
 
 
-def run_identity(suites: Sequence[Any], jobs: Sequence[EpisodeJob], config: RunConfig,
+def run_identity(suites: Sequence[Suite], jobs: Sequence[EpisodeJob], config: RunConfig,
                  extra: dict[str, Any] | None = None) -> dict[str, Any]:
     """What defines a run's results (``run.json``; ``--resume`` requires it unchanged): the config, ``extra``
     (e.g. the alert backend), each suite's scenario hashes, and ``files_sha256``, the sha256 of every file the
@@ -382,18 +342,45 @@ def run_identity(suites: Sequence[Any], jobs: Sequence[EpisodeJob], config: RunC
     ], "files_sha256": {spec: digest for spec in specs if (digest := spec_digest(spec)) is not None}}
 
 
-def run_suites(
-    suites: Sequence[Any],
-    config: RunConfig,
+@dataclass(frozen=True)
+class RunPlan:
+    """A run's episodes, validated (:func:`plan_run`): what :func:`run_plan` executes.
+
+    :param suites: the loaded suites
+    :param config: the run's configuration
+    :param jobs: every episode, in suite / scenario / trial order
+    """
+
+    suites: Sequence[Suite]
+    config: RunConfig
+    jobs: list[EpisodeJob]
+
+
+def plan_run(suites: Sequence[Suite], config: RunConfig) -> RunPlan:
+    """Plan the run's episodes and :func:`validate` them: bad specs, frame rates or drivers raise
+    :class:`InputError` here, before anything is written."""
+    jobs = plan_episodes(suites, config.seed)
+    validate(jobs, config)
+    return RunPlan(suites, config, jobs)
+
+
+def run_suites(suites: Sequence[Suite], config: RunConfig, out: Path, **options: Any) -> dict:
+    """Plan, validate and run every episode of ``suites`` (:func:`plan_run`, then :func:`run_plan` with
+    ``options``); returns the results document."""
+    return run_plan(plan_run(suites, config), out, **options)
+
+
+def run_plan(
+    plan: RunPlan,
     out: Path,
     *,
     workers: int = 1,
     resume: bool = False,
     observers: Sequence[EpisodeObserver] = (),
-    on_result: Callable[[dict], None] | None = None,
+    on_result: Callable[[EpisodeResult], None] | None = None,
     identity: dict[str, Any] | None = None,
 ) -> dict:
-    """Run every episode of ``suites`` and write ``out/results.json``; returns the results document.
+    """Run every episode of a validated plan and write ``out/results.json``; returns the results document.
 
     :param workers: processes; results are identical for any number
     :param resume: skip episodes already finished without an error in ``out`` (same config, suites and model
@@ -402,14 +389,13 @@ def run_suites(
     :param on_result: called in this process after each finished (or resumed) episode, e.g. a progress bar
     :param identity: further fields that define the results, e.g. the alert backend (``--resume`` checks them)
     """
-    if workers < 1:
-        raise InputError(f"must be >= 1 (got {workers})", file="--workers")
-    jobs = plan_episodes(suites, config.seed)
-    validate(jobs, config)
+    check_workers(workers)
+    suites, config, jobs = plan.suites, plan.config, plan.jobs
     run_dir = RunDir(out, run_identity(suites, jobs, config, identity), resume)
     # errored episodes run again on resume (the new record supersedes the old one)
-    done = {k: r for k, r in run_dir.finished().items() if r.get("status") == "ok"} if resume else {}
-    results: dict[str, dict] = {}
+    # records of an older schema (an interrupted run of an older version) are brought up to date
+    done = {k: upgrade_episode(r) for k, r in run_dir.finished().items() if r.get("status") == "ok"} if resume else {}
+    results: dict[str, EpisodeResult] = {}
     for job in jobs:
         if job.episode_id in done:
             results[job.episode_id] = done[job.episode_id]
@@ -417,26 +403,13 @@ def run_suites(
                 on_result(done[job.episode_id])
     todo = [job for job in jobs if job.episode_id not in results]
 
-    def finish(result: dict) -> None:
+    def finish(result: EpisodeResult) -> None:
         run_dir.append(result)
         results[result["episode_id"]] = result
         if on_result:
             on_result(result)
 
-    if workers == 1 or len(todo) <= 1:
-        for job in todo:
-            finish(run_episode(job, config, run_dir.out, observers))
-    else:
-        with ProcessPoolExecutor(max_workers=min(workers, len(todo)), mp_context=get_context("spawn")) as pool:
-            pending = {pool.submit(_run_job, (job, config, run_dir.out, tuple(observers))) for job in todo}
-            try:
-                while pending:
-                    finished, pending = wait(pending, return_when=FIRST_COMPLETED)
-                    for future in finished:
-                        finish(future.result())
-            except BaseException:
-                pool.shutdown(wait=False, cancel_futures=True)
-                raise
+    run_pool(_run_job, [(job, config, run_dir.out, tuple(observers)) for job in todo], workers, finish)
 
     episodes = [results[job.episode_id] for job in jobs]
     expects = {(s.suite, s.id): s.expect for suite in suites for s in suite.scenarios}

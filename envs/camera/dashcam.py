@@ -34,6 +34,17 @@ SHIFT = 4
 """Sub-pixel bits of OpenCV's polygon fill."""
 _SCALE = float(1 << SHIFT)
 
+# Draw order of an actor's polygons: one sort key each, drawn in increasing order; actors far to near.
+MIRROR_SECTION, FOOTPRINT_SECTION, FACE_SECTION, STREAK_SECTION, LAMP_SECTION = range(5)
+"""Sections within an actor, drawn in this order: the mirror image of its low sides on a wet road, its ground
+footprint (shadow), its box faces, its lamps' streaks on a wet road, its lamps."""
+SECTION_KEYS = 64
+"""Keys per section (a section holds at most this many polygons)."""
+ACTOR_KEYS = 512
+"""Keys per actor (room for eight sections): actor rank * ACTOR_KEYS + section * SECTION_KEYS + place."""
+SIDES_PER_BOX = 5
+"""Faces drawn per box (four sides and the top): a face's place is box rank (far first) * 5 + side."""
+
 SHADOW_RGB = (18, 18, 20)
 POLE_RGB = (70, 70, 76)
 LIT_RGB = {
@@ -120,7 +131,7 @@ class _Template:
         self.plain_face = np.concatenate((low, [faces], np.arange(faces)))  # face that must be seen; ``faces``: always
         self.face_axis, self.face_bound, self.face_sign = body.face_axis, body.face_bound, body.face_sign
         self.face_part = body.face_part
-        self.face_k = np.arange(len(body.faces)) % 5
+        self.face_k = np.arange(len(body.faces)) % SIDES_PER_BOX
         self.centres = 0.5 * (body.boxes[:, 0::2] + body.boxes[:, 1::2])
         self.base = np.concatenate((0.7 * surface + 0.3 * body.colours[body.face_part[low]],
                                     np.array(SHADOW_RGB, dtype=np.float64)[None], body.colours[body.face_part]))
@@ -149,10 +160,14 @@ class _Template:
             polys.append(streaks)
         polys.append(body.lamp_quads)
         self.polys = np.concatenate(polys)
-        # draw order within an actor: section * 64 + place; the faces' place (box rank * 5 + side) comes per frame
+        # draw order within an actor: section * SECTION_KEYS + place; the faces' place (box rank * SIDES_PER_BOX +
+        # side) comes per frame
         lamp_keys = np.arange(len(lamps))
-        self.keys = np.concatenate((np.arange(len(low)), [64], 128 + self.face_k,
-                                    *((192 + lamp_keys,) if look.reflective else ()), 256 + lamp_keys))
+        self.keys = np.concatenate((
+            MIRROR_SECTION * SECTION_KEYS + np.arange(len(low)), [FOOTPRINT_SECTION * SECTION_KEYS],
+            FACE_SECTION * SECTION_KEYS + self.face_k,
+            *((STREAK_SECTION * SECTION_KEYS + lamp_keys,) if look.reflective else ()),
+            LAMP_SECTION * SECTION_KEYS + lamp_keys))
 
     def polygons(
         self, rows: np.ndarray, eye: np.ndarray, sun: np.ndarray, shade: tuple, signals: tuple
@@ -193,9 +208,9 @@ class _Template:
         colours.append(lamp_colour)
         kinds.append(np.where(emissive, _LAMP, _DULL_LAMP))
         r, t = np.nonzero(np.concatenate(visible, axis=1))
-        key = self.keys[t] + 512 * rows[r]
+        key = self.keys[t] + ACTOR_KEYS * rows[r]
         at_face = (t >= self.face_at.start) & (t < self.face_at.stop)
-        key[at_face] += 5 * rank[r[at_face], self.face_part[t[at_face] - self.face_at.start]]
+        key[at_face] += SIDES_PER_BOX * rank[r[at_face], self.face_part[t[at_face] - self.face_at.start]]
         return key, self.polys[t], np.concatenate(colours, axis=1)[r, t], np.concatenate(kinds, axis=1)[r, t], rows[r]
 
 
@@ -252,9 +267,9 @@ class Dashcam:
             top = self._background[: self._lit_row]
             if len(top):
                 cv2.multiply(top, self._ground_gain[: self._lit_row], dst=top, scale=1.0 / 255.0)
-                cv2.add(top, self._ground_add[: self._lit_row], dst=top)
+                cv2.add(top, self._ground_add[: self._lit_row], dst=top)  # type: ignore[index]  # set with the gain
             self._ground_gain = self._ground_gain[self._lit_row :]
-            self._ground_add = self._ground_add[self._lit_row :]
+            self._ground_add = self._ground_add[self._lit_row :]  # type: ignore[index]  # set with the gain
         self._prev: np.ndarray | None = None
         self._prev_step = -2
 
@@ -321,14 +336,14 @@ class Dashcam:
         if self._ground_gain is not None and self._lit_row < self.height:
             lower = img[self._lit_row :]
             cv2.multiply(lower, self._ground_gain, dst=lower, scale=1.0 / 255.0)
-            cv2.add(lower, self._ground_add, dst=lower)
+            cv2.add(lower, self._ground_add, dst=lower)  # type: ignore[arg-type]  # set with the gain
         self._draw_objects(img, pose, truth)
         seeded = self.look.rain or self.look.snow or self.config.noise_std > 0.0
         rng = np.random.default_rng([self.episode.seed & 0xFFFFFFFF, truth.step & 0xFFFFFFFF]) if seeded else None
         if self.look.rain:
-            self._draw_rain(img, rng)
+            self._draw_rain(img, rng)  # type: ignore[arg-type]  # seeded: rain draws from the generator
         if self.look.snow:
-            self._draw_snow(img, rng)
+            self._draw_snow(img, rng)  # type: ignore[arg-type]  # seeded: snow draws from the generator
         img = self._sensor(img, truth.step, rng)
         return img
 
@@ -353,7 +368,7 @@ class Dashcam:
             elif clipped:
                 cv2.fillPoly(img, [clipped.get(j, pix[j]) for j in listed[k:end]], colours[i], cv2.LINE_8, SHIFT)
             else:
-                cv2.fillPoly(img, pix[order[k:end]], colours[i], cv2.LINE_8, SHIFT)
+                cv2.fillPoly(img, pix[order[k:end]], colours[i], cv2.LINE_8, SHIFT)  # type: ignore[call-overload]  # an (N, 4, 2) array is a sequence of polygons
 
     def _draw_ground(self, img: np.ndarray, pose: Pose) -> None:
         """Ground quads near enough and inside the frustum (tested on bounding circles first), in layer order."""
@@ -382,7 +397,7 @@ class Dashcam:
         ahead, right = dx * c + dy * s, dy * c - dx * s
         dist = np.sqrt(dx * dx + dy * dy + (z_m - self.config.height_m) ** 2)
         light = np.where(ahead > 0.0, look.illumination(np.maximum(ahead, 1e-3), right), look.ambient)
-        haze = look.haze(dist)
+        haze = np.asarray(look.haze(dist))
         gain = look.contrast * light * (1.0 - haze)
         add = look.contrast * haze[:, None] * self._haze_rgb(light) + (1.0 - look.contrast) * np.array(look.sky_horizon)
         return gain, add, haze
@@ -583,6 +598,7 @@ class Dashcam:
                 img = cv2.addWeighted(img, 1.0 - cfg.motion_blur, self._prev, cfg.motion_blur, 0.0)
             self._prev, self._prev_step = img, step
         if cfg.noise_std > 0.0:
+            assert rng is not None  # noise makes the frame seeded
             noise = rng.standard_normal(img.shape, dtype=np.float32)  # in place: one float frame, no temporaries
             noise *= np.float32(cfg.noise_std)
             noise += img

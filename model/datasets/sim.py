@@ -25,7 +25,6 @@ from pathlib import Path
 import numpy as np
 
 from envs.errors import InputError
-from model.datasets import register_dataset
 from model.datasets.base import ClipDataset, ClipRecord, npz_array
 
 SIGNALS: tuple[str, ...] = (
@@ -111,8 +110,9 @@ frame features (``features/<tag>/<clip>.objects.npy``); ``sensor`` — the objec
 (:func:`model.objects.sensor_features`, read from the clip itself; the items then carry no frame features)."""
 
 
-def load_sim(path: str | Path, split: str = "train", features: str | None = "auto", objects: str | None = None,
-             ego: bool = False, **_: object) -> ClipDataset:
+def load_sim(  # noqa: C901 - a chain of independent file checks
+        path: str | Path, split: str = "train", features: str | None = "auto", objects: str | None = None,
+        ego: bool = False, **_: object) -> ClipDataset:
     """Open split ``split`` of a generated clip folder.
 
     :param features: feature-set tag, ``"auto"`` (the only one present, else frames) or None (frames)
@@ -197,5 +197,3 @@ def _npy(path: Path, what: str) -> np.ndarray:
     except Exception as err:
         raise InputError(f"cannot read {what}: {err}", file=str(path)) from None
 
-
-register_dataset("sim", load_sim)

@@ -1,0 +1,465 @@
+"""OpenSCENARIO test files written by the tests themselves: a Euro NCAP-style car-to-car rear base scenario
+(parameters, derived ``${}`` parameters, catalogs, a straight OpenDRIVE road, a braking story switched by a
+``ParameterCondition``, stop triggers on variables a catalog maneuver sets) and distributions over it."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+XODR = """<?xml version="1.0" encoding="utf-8"?>
+<OpenDRIVE>
+  <header revMajor="1" revMinor="6" name="straight"/>
+  <road id="0" junction="-1" length="{length}">
+    <type s="0" type="motorway"><speed max="130" unit="km/h"/></type>
+    <planView><geometry s="0" x="0" y="0" hdg="0" length="{length}"><line/></geometry></planView>
+    <lanes>
+      <laneSection s="0">
+        <left>
+          <lane id="1" type="driving"><width sOffset="0" a="{width}" b="0" c="0" d="0"/></lane>
+        </left>
+        <center><lane id="0" type="none"/></center>
+        <right>
+          <lane id="-1" type="driving"><width sOffset="0" a="{width}" b="0" c="0" d="0"/></lane>
+          <lane id="-2" type="driving"><width sOffset="0" a="{width}" b="0" c="0" d="0"/></lane>
+          <lane id="-3" type="border"><width sOffset="0" a="0.5" b="0" c="0" d="0"/></lane>
+        </right>
+      </laneSection>
+    </lanes>
+  </road>
+</OpenDRIVE>
+"""
+
+VEHICLES = """<?xml version="1.0" encoding="utf-8"?>
+<OpenSCENARIO>
+  <FileHeader revMajor="1" revMinor="3" date="2026-01-01T00:00:00" author="tests" description="vehicles"/>
+  <Catalog name="Vehicles">
+    <Vehicle name="TestCar" vehicleCategory="car">
+      <ParameterDeclarations>
+        <ParameterDeclaration name="Length" parameterType="double" value="4.5"/>
+      </ParameterDeclarations>
+      <BoundingBox><Center x="1.3" y="0" z="0.75"/><Dimensions length="$Length" width="1.8" height="1.5"/></BoundingBox>
+      <Performance maxSpeed="70" maxAcceleration="5" maxDeceleration="10"/>
+      <Axles>
+        <FrontAxle maxSteering="0.5" wheelDiameter="0.6" trackWidth="1.5" positionX="2.7" positionZ="0.3"/>
+        <RearAxle maxSteering="0" wheelDiameter="0.6" trackWidth="1.5" positionX="0" positionZ="0.3"/>
+      </Axles>
+      <Properties/>
+    </Vehicle>
+  </Catalog>
+</OpenSCENARIO>
+"""
+
+MANEUVERS = """<?xml version="1.0" encoding="utf-8"?>
+<OpenSCENARIO>
+  <FileHeader revMajor="1" revMinor="3" date="2026-01-01T00:00:00" author="tests" description="maneuvers"/>
+  <Catalog name="ManeuverCatalog">
+    <Maneuver name="FlagCollision">
+      <ParameterDeclarations>
+        <ParameterDeclaration name="other" parameterType="string" value="Target"/>
+      </ParameterDeclarations>
+      <Event name="AtCollision" priority="parallel" maximumExecutionCount="1">
+        <Action name="SetFlag">
+          <GlobalAction><VariableAction variableRef="collided"><SetAction value="true"/></VariableAction></GlobalAction>
+        </Action>
+        <StartTrigger><ConditionGroup><Condition name="hit" delay="0" conditionEdge="none">
+          <ByEntityCondition>
+            <TriggeringEntities triggeringEntitiesRule="any"><EntityRef entityRef="Ego"/></TriggeringEntities>
+            <EntityCondition><CollisionCondition><EntityRef entityRef="$other"/></CollisionCondition></EntityCondition>
+          </ByEntityCondition>
+        </Condition></ConditionGroup></StartTrigger>
+      </Event>
+    </Maneuver>
+  </Catalog>
+</OpenSCENARIO>
+"""
+
+ENVIRONMENTS = """<?xml version="1.0" encoding="utf-8"?>
+<OpenSCENARIO>
+  <FileHeader revMajor="1" revMinor="3" date="2026-01-01T00:00:00" author="tests" description="environments"/>
+  <Catalog name="Environments">
+    <Environment name="Day">
+      <TimeOfDay animation="false" dateTime="2026-06-21T12:00:00"/>
+      <Weather fractionalCloudCover="zeroOktas"><Sun elevation="${65*pi/180}" azimuth="0" illuminance="100000"/></Weather>
+      <RoadCondition frictionScaleFactor="1.0"/>
+    </Environment>
+    <Environment name="WetNight">
+      <Weather><Sun elevation="0" azimuth="0" illuminance="0.1"/><Precipitation precipitationType="rain" precipitationIntensity="5"/></Weather>
+      <RoadCondition frictionScaleFactor="0.6"/>
+    </Environment>
+  </Catalog>
+</OpenSCENARIO>
+"""
+
+CCR = """<?xml version="1.0" encoding="utf-8"?>
+<OpenSCENARIO>
+  <FileHeader revMajor="1" revMinor="3" date="2026-01-01T00:00:00" author="tests" description="CCR base scenario (test)"/>
+  <ParameterDeclarations>
+    <ParameterDeclaration name="Ego_speed_kph" parameterType="double" value="50"/>
+    <ParameterDeclaration name="Target_speed_kph" parameterType="double" value="0"/>
+    <ParameterDeclaration name="Headway_s" parameterType="double" value="4">
+      <ConstraintGroup><ValueConstraint rule="greaterOrEqual" value="2"/></ConstraintGroup>
+    </ParameterDeclaration>
+    <ParameterDeclaration name="Offset_m" parameterType="double" value="0"/>
+    <ParameterDeclaration name="isBraking" parameterType="boolean" value="false"/>
+    <ParameterDeclaration name="Gap_m" parameterType="double" value="12"/>
+    <ParameterDeclaration name="Decel" parameterType="double" value="6"/>
+    <ParameterDeclaration name="Brake_delay_s" parameterType="double" value="1"/>
+    <ParameterDeclaration name="Scenario_ID" parameterType="string" value="CCRs"/>
+    <ParameterDeclaration name="Environment" parameterType="string" value="Day"/>
+    <ParameterDeclaration name="_ego_ms" parameterType="double" value="${$Ego_speed_kph/3.6}"/>
+    <ParameterDeclaration name="_target_ms" parameterType="double" value="${$Target_speed_kph / 3.6}"/>
+  </ParameterDeclarations>
+  <VariableDeclarations>
+    <VariableDeclaration name="collided" variableType="boolean" value="false"/>
+  </VariableDeclarations>
+  <CatalogLocations>
+    <VehicleCatalog><Directory path="catalogs/vehicles"/></VehicleCatalog>
+    <ManeuverCatalog><Directory path="catalogs/maneuvers"/></ManeuverCatalog>
+    <EnvironmentCatalog><Directory path="catalogs/environments"/></EnvironmentCatalog>
+  </CatalogLocations>
+  <RoadNetwork><LogicFile filepath="roads/straight.xodr"/></RoadNetwork>
+  <Entities>
+    <ScenarioObject name="Ego"><CatalogReference catalogName="Vehicles" entryName="TestCar"/></ScenarioObject>
+    <ScenarioObject name="Target">
+      <CatalogReference catalogName="Vehicles" entryName="TestCar">
+        <ParameterAssignments><ParameterAssignment parameterRef="Length" value="4.5"/></ParameterAssignments>
+      </CatalogReference>
+    </ScenarioObject>
+  </Entities>
+  <Storyboard>
+    <Init>
+      <Actions>
+        <GlobalAction><EnvironmentAction><CatalogReference catalogName="Environments" entryName="$Environment"/></EnvironmentAction></GlobalAction>
+        <Private entityRef="Ego">
+          <PrivateAction><TeleportAction><Position><LanePosition roadId="0" laneId="-1" s="{ego_s}"/></Position></TeleportAction></PrivateAction>
+          <PrivateAction><LongitudinalAction><SpeedAction>
+            <SpeedActionDynamics dynamicsShape="step" value="0" dynamicsDimension="time"/>
+            <SpeedActionTarget><AbsoluteTargetSpeed value="$_ego_ms"/></SpeedActionTarget>
+          </SpeedAction></LongitudinalAction></PrivateAction>
+        </Private>
+        <Private entityRef="Target">
+          <PrivateAction><TeleportAction><Position>
+            <RelativeLanePosition entityRef="Ego" dLane="0" ds="${{$Headway_s * ($_ego_ms - $_target_ms) + 4.5}}" offset="$Offset_m"/>
+          </Position></TeleportAction></PrivateAction>
+          <PrivateAction><LongitudinalAction><SpeedAction>
+            <SpeedActionDynamics dynamicsShape="step" value="0" dynamicsDimension="time"/>
+            <SpeedActionTarget><AbsoluteTargetSpeed value="$_target_ms"/></SpeedActionTarget>
+          </SpeedAction></LongitudinalAction></PrivateAction>
+        </Private>
+      </Actions>
+    </Init>
+    <Story name="Flags">
+      <Act name="Flags">
+        <ManeuverGroup name="Flags" maximumExecutionCount="1">
+          <Actors selectTriggeringEntities="false"/>
+          <CatalogReference catalogName="ManeuverCatalog" entryName="FlagCollision">
+            <ParameterAssignments><ParameterAssignment parameterRef="other" value="Target"/></ParameterAssignments>
+          </CatalogReference>
+        </ManeuverGroup>
+        <StartTrigger><ConditionGroup><Condition name="go" delay="0" conditionEdge="none">
+          <ByValueCondition><SimulationTimeCondition value="0" rule="greaterThan"/></ByValueCondition>
+        </Condition></ConditionGroup></StartTrigger>
+      </Act>
+    </Story>
+    <Story name="Braking">
+      <Act name="PlaceAndBrake">
+        <ManeuverGroup name="TargetGroup" maximumExecutionCount="1">
+          <Actors selectTriggeringEntities="false"><EntityRef entityRef="Target"/></Actors>
+          <Maneuver name="Place">
+            <Event name="PlaceEvent" priority="override">
+              <Action name="PlaceAction"><PrivateAction><LongitudinalAction>
+                <LongitudinalDistanceAction entityRef="Ego" distance="$Gap_m" freespace="true" continuous="false"
+                  displacement="leadingReferencedEntity" coordinateSystem="entity"/>
+              </LongitudinalAction></PrivateAction></Action>
+            </Event>
+          </Maneuver>
+          <Maneuver name="Brake">
+            <Event name="BrakeEvent" priority="override">
+              <Action name="BrakeAction"><PrivateAction><LongitudinalAction><SpeedAction>
+                <SpeedActionDynamics dynamicsShape="linear" value="$Decel" dynamicsDimension="rate"/>
+                <SpeedActionTarget><AbsoluteTargetSpeed value="0"/></SpeedActionTarget>
+              </SpeedAction></LongitudinalAction></PrivateAction></Action>
+              <StartTrigger><ConditionGroup><Condition name="after" delay="$Brake_delay_s" conditionEdge="none">
+                <ByValueCondition><StoryboardElementStateCondition storyboardElementType="maneuver"
+                  storyboardElementRef="Place" state="completeState"/></ByValueCondition>
+              </Condition></ConditionGroup></StartTrigger>
+            </Event>
+          </Maneuver>
+        </ManeuverGroup>
+        <StartTrigger><ConditionGroup><Condition name="isCCRb" delay="0" conditionEdge="none">
+          <ByValueCondition><ParameterCondition parameterRef="isBraking" rule="equalTo" value="true"/></ByValueCondition>
+        </Condition></ConditionGroup></StartTrigger>
+      </Act>
+    </Story>
+    <StopTrigger>
+      <ConditionGroup><Condition name="hit" delay="1" conditionEdge="none">
+        <ByValueCondition><VariableCondition variableRef="collided" rule="equalTo" value="true"/></ByValueCondition>
+      </Condition></ConditionGroup>
+      <ConditionGroup><Condition name="stopped" delay="1" conditionEdge="none">
+        <ByEntityCondition>
+          <TriggeringEntities triggeringEntitiesRule="any"><EntityRef entityRef="Ego"/></TriggeringEntities>
+          <EntityCondition><StandStillCondition duration="0.1"/></EntityCondition>
+        </ByEntityCondition>
+      </Condition></ConditionGroup>
+      <ConditionGroup><Condition name="time" delay="0" conditionEdge="none">
+        <ByValueCondition><SimulationTimeCondition value="{stop_s}" rule="greaterThan"/></ByValueCondition>
+      </Condition></ConditionGroup>
+    </StopTrigger>
+  </Storyboard>
+</OpenSCENARIO>
+"""
+
+
+def distribution(scenario_file: str, factors: dict[str, list[str]], multi: list[dict[str, str]] | None = None) -> str:
+    """A deterministic ParameterValueDistribution over ``scenario_file`` (one set per factor, plus value sets)."""
+    parts = []
+    for name, values in factors.items():
+        elements = "".join(f'<Element value="{v}"/>' for v in values)
+        parts.append(f'<DeterministicSingleParameterDistribution parameterName="{name}">'
+                     f"<DistributionSet>{elements}</DistributionSet></DeterministicSingleParameterDistribution>")
+    if multi:
+        sets = "".join("<ParameterValueSet>" + "".join(f'<ParameterAssignment parameterRef="{k}" value="{v}"/>'
+                                                        for k, v in s.items()) + "</ParameterValueSet>" for s in multi)
+        parts.append("<DeterministicMultiParameterDistribution><ValueSetDistribution>" + sets +
+                     "</ValueSetDistribution></DeterministicMultiParameterDistribution>")
+    return ('<?xml version="1.0" encoding="utf-8"?>\n<OpenSCENARIO>\n'
+            '  <FileHeader revMajor="1" revMinor="3" date="2026-01-01T00:00:00" author="tests" description="variations"/>\n'
+            f'  <ParameterValueDistribution><ScenarioFile filepath="{scenario_file}"/>'
+            f"<Deterministic>{''.join(parts)}</Deterministic></ParameterValueDistribution>\n</OpenSCENARIO>\n")
+
+
+def write_tree(root: Path, *, ego_s: float = 100.0, stop_s: float = 10.0, lane_width_m: float = 3.5,
+               length_m: float = 1500.0, ccr: str | None = None) -> Path:
+    """Write the base scenario, its catalogs and its road under ``root``; returns the scenario file."""
+    (root / "catalogs" / "vehicles").mkdir(parents=True, exist_ok=True)
+    (root / "catalogs" / "maneuvers").mkdir(parents=True, exist_ok=True)
+    (root / "catalogs" / "environments").mkdir(parents=True, exist_ok=True)
+    (root / "roads").mkdir(exist_ok=True)
+    (root / "catalogs" / "vehicles" / "Vehicles.xosc").write_text(VEHICLES)
+    (root / "catalogs" / "maneuvers" / "Maneuvers.xosc").write_text(MANEUVERS)
+    (root / "catalogs" / "environments" / "Environments.xosc").write_text(ENVIRONMENTS)
+    (root / "roads" / "straight.xodr").write_text(XODR.format(length=length_m, width=lane_width_m))
+    path = root / "ccr.xosc"
+    path.write_text((ccr or CCR).replace("{ego_s}", str(ego_s)).replace("{stop_s}", str(stop_s))
+                    .replace("${{", "${").replace("}}\"", "}\""))
+    return path
+
+
+CUT_IN = """<?xml version="1.0" encoding="utf-8"?>
+<OpenSCENARIO>
+  <FileHeader revMajor="1" revMinor="3" date="2026-01-01T00:00:00" author="tests" description="cut-in (test)"/>
+  <ParameterDeclarations>
+    <ParameterDeclaration name="Ego_speed" parameterType="double" value="25"/>
+    <ParameterDeclaration name="LaneChange_s" parameterType="double" value="2"/>
+  </ParameterDeclarations>
+  <CatalogLocations><VehicleCatalog><Directory path="catalogs/vehicles"/></VehicleCatalog></CatalogLocations>
+  <RoadNetwork><LogicFile filepath="roads/straight.xodr"/></RoadNetwork>
+  <Entities>
+    <ScenarioObject name="ego"><CatalogReference catalogName="Vehicles" entryName="TestCar"/></ScenarioObject>
+    <ScenarioObject name="Cutter"><CatalogReference catalogName="Vehicles" entryName="TestCar"/></ScenarioObject>
+    <ScenarioObject name="Lead"><CatalogReference catalogName="Vehicles" entryName="TestCar"/></ScenarioObject>
+  </Entities>
+  <Storyboard>
+    <Init>
+      <Actions>
+        <Private entityRef="ego">
+          <PrivateAction><TeleportAction><Position><RoadPosition roadId="0" s="200" t="-1.75"/></Position></TeleportAction></PrivateAction>
+          <PrivateAction><LongitudinalAction><SpeedAction>
+            <SpeedActionDynamics dynamicsShape="step" value="0" dynamicsDimension="time"/>
+            <SpeedActionTarget><AbsoluteTargetSpeed value="$Ego_speed"/></SpeedActionTarget>
+          </SpeedAction></LongitudinalAction></PrivateAction>
+        </Private>
+        <Private entityRef="Cutter">
+          <PrivateAction><TeleportAction><Position><RelativeObjectPosition entityRef="ego" dx="30" dy="-3.5"/></Position></TeleportAction></PrivateAction>
+          <PrivateAction><LongitudinalAction><SpeedAction>
+            <SpeedActionDynamics dynamicsShape="step" value="0" dynamicsDimension="time"/>
+            <SpeedActionTarget><RelativeTargetSpeed entityRef="ego" value="-5" speedTargetValueType="delta" continuous="false"/></SpeedActionTarget>
+          </SpeedAction></LongitudinalAction></PrivateAction>
+        </Private>
+        <Private entityRef="Lead">
+          <PrivateAction><TeleportAction><Position><LanePosition roadId="0" laneId="-1" s="300" offset="0.5"/></Position></TeleportAction></PrivateAction>
+          <PrivateAction><LongitudinalAction><SpeedAction>
+            <SpeedActionDynamics dynamicsShape="step" value="0" dynamicsDimension="time"/>
+            <SpeedActionTarget><AbsoluteTargetSpeed value="20"/></SpeedActionTarget>
+          </SpeedAction></LongitudinalAction></PrivateAction>
+        </Private>
+      </Actions>
+    </Init>
+    <Story name="S">
+      <Act name="A">
+        <ManeuverGroup name="CutterGroup" maximumExecutionCount="1">
+          <Actors selectTriggeringEntities="false"><EntityRef entityRef="Cutter"/></Actors>
+          <Maneuver name="CutIn">
+            <Event name="Blink" priority="parallel">
+              <Action name="BlinkOn"><PrivateAction><AppearanceAction><LightStateAction transitionTime="0">
+                <LightType><VehicleLight vehicleLightType="indicatorLeft"/></LightType><LightState mode="flashing"/>
+              </LightStateAction></AppearanceAction></PrivateAction></Action>
+              <StartTrigger><ConditionGroup><Condition name="t1" delay="0" conditionEdge="rising">
+                <ByValueCondition><SimulationTimeCondition value="1" rule="greaterThan"/></ByValueCondition>
+              </Condition></ConditionGroup></StartTrigger>
+            </Event>
+            <Event name="Change" priority="parallel">
+              <Action name="ChangeAction"><PrivateAction><LateralAction><LaneChangeAction>
+                <LaneChangeActionDynamics dynamicsShape="sinusoidal" value="$LaneChange_s" dynamicsDimension="time"/>
+                <LaneChangeTarget><RelativeTargetLane entityRef="Cutter" value="1"/></LaneChangeTarget>
+              </LaneChangeAction></LateralAction></PrivateAction></Action>
+              <StartTrigger><ConditionGroup><Condition name="after" delay="0.5" conditionEdge="none">
+                <ByValueCondition><StoryboardElementStateCondition storyboardElementType="event" storyboardElementRef="Blink" state="endTransition"/></ByValueCondition>
+              </Condition></ConditionGroup></StartTrigger>
+            </Event>
+            <Event name="BlinkOff" priority="parallel">
+              <Action name="BlinkOffAction"><PrivateAction><AppearanceAction><LightStateAction>
+                <LightType><VehicleLight vehicleLightType="indicatorLeft"/></LightType><LightState mode="off"/>
+              </LightStateAction></AppearanceAction></PrivateAction></Action>
+              <StartTrigger><ConditionGroup><Condition name="done" delay="0" conditionEdge="none">
+                <ByValueCondition><StoryboardElementStateCondition storyboardElementType="action" storyboardElementRef="ChangeAction" state="completeState"/></ByValueCondition>
+              </Condition></ConditionGroup></StartTrigger>
+            </Event>
+            <Event name="Go" priority="parallel">
+              <Action name="GoAction"><PrivateAction><LongitudinalAction><SpeedAction>
+                <SpeedActionDynamics dynamicsShape="linear" value="50" dynamicsDimension="distance"/>
+                <SpeedActionTarget><AbsoluteTargetSpeed value="10"/></SpeedActionTarget>
+              </SpeedAction></LongitudinalAction></PrivateAction></Action>
+              <StartTrigger><ConditionGroup><Condition name="ttc" delay="0" conditionEdge="none">
+                <ByEntityCondition>
+                  <TriggeringEntities triggeringEntitiesRule="any"><EntityRef entityRef="Cutter"/></TriggeringEntities>
+                  <EntityCondition><TimeToCollisionCondition value="1.5" rule="lessThan" freespace="true" coordinateSystem="entity"
+                    relativeDistanceType="longitudinal"><TimeToCollisionConditionTarget><EntityRef entityRef="ego"/></TimeToCollisionConditionTarget>
+                  </TimeToCollisionCondition></EntityCondition>
+                </ByEntityCondition>
+              </Condition></ConditionGroup></StartTrigger>
+            </Event>
+          </Maneuver>
+        </ManeuverGroup>
+        <ManeuverGroup name="LeadGroup" maximumExecutionCount="1">
+          <Actors selectTriggeringEntities="false"><EntityRef entityRef="Lead"/></Actors>
+          <Maneuver name="LeadBrakes">
+            <Event name="Brake" priority="parallel">
+              <Action name="BrakeAction"><PrivateAction><LongitudinalAction><SpeedAction>
+                <SpeedActionDynamics dynamicsShape="linear" value="4" dynamicsDimension="time"/>
+                <SpeedActionTarget><AbsoluteTargetSpeed value="0"/></SpeedActionTarget>
+              </SpeedAction></LongitudinalAction></PrivateAction></Action>
+              <StartTrigger><ConditionGroup><Condition name="close" delay="0" conditionEdge="none">
+                <ByEntityCondition>
+                  <TriggeringEntities triggeringEntitiesRule="any"><EntityRef entityRef="ego"/></TriggeringEntities>
+                  <EntityCondition><RelativeDistanceCondition entityRef="Lead" relativeDistanceType="longitudinal"
+                    freespace="true" rule="lessThan" value="40" coordinateSystem="entity"/></EntityCondition>
+                </ByEntityCondition>
+              </Condition></ConditionGroup></StartTrigger>
+            </Event>
+          </Maneuver>
+        </ManeuverGroup>
+        <StartTrigger><ConditionGroup><Condition name="go" delay="0" conditionEdge="none">
+          <ByValueCondition><SimulationTimeCondition value="0" rule="greaterOrEqual"/></ByValueCondition>
+        </Condition></ConditionGroup></StartTrigger>
+      </Act>
+    </Story>
+    <StopTrigger><ConditionGroup><Condition name="end" delay="0" conditionEdge="none">
+      <ByValueCondition><SimulationTimeCondition value="12" rule="greaterThan"/></ByValueCondition>
+    </Condition></ConditionGroup></StopTrigger>
+  </Storyboard>
+</OpenSCENARIO>
+"""
+
+
+def _arm(rid: str, x: float, y: float, hdg: float, link: str) -> str:
+    lanes = ('<lanes><laneSection s="0"><left><lane id="1" type="driving"><width sOffset="0" a="3.5" b="0" c="0" '
+             'd="0"/></lane></left><center><lane id="0" type="none"/></center><right><lane id="-1" type="driving">'
+             '<width sOffset="0" a="3.5" b="0" c="0" d="0"/></lane></right></laneSection></lanes>')
+    return (f'<road id="{rid}" junction="-1" length="150"><link><{link} elementType="junction" elementId="100"/></link>'
+            f'<type s="0" type="town"><speed max="60" unit="km/h"/></type><planView><geometry s="0" x="{x}" y="{y}" '
+            f'hdg="{hdg}" length="150"><line/></geometry></planView>{lanes}</road>')
+
+
+XING_XODR = ('<?xml version="1.0" encoding="utf-8"?>\n<OpenDRIVE><header revMajor="1" revMinor="6" name="x"/>'
+             + _arm("1", 0, -160, 1.5707963267948966, "successor")    # south: the ego's approach
+             + _arm("2", -160, 0, 0, "successor")                    # west: left of the ego
+             + _arm("3", 0, 160, -1.5707963267948966, "successor")   # north: oncoming
+             + _arm("4", 10, 0, 0, "predecessor")                    # east: right, drawn away from the junction
+             + '<road id="10" junction="100" length="20"><planView><geometry s="0" x="1.75" y="-10" hdg="1.57" '
+               'length="20"><line/></geometry></planView><lanes><laneSection s="0"><center><lane id="0" '
+               'type="none"/></center><right><lane id="-1" type="driving"><width sOffset="0" a="3.5" b="0" c="0" '
+               'd="0"/></lane></right></laneSection></lanes></road>'
+             + '<junction id="100" name="x"><connection id="0" incomingRoad="1" connectingRoad="10" '
+               'contactPoint="start"/></junction></OpenDRIVE>\n')
+
+CROSSING = """<?xml version="1.0" encoding="utf-8"?>
+<OpenSCENARIO>
+  <FileHeader revMajor="1" revMinor="3" date="2026-01-01T00:00:00" author="tests" description="CCCscp-like crossing"/>
+  <ParameterDeclarations>
+    <ParameterDeclaration name="Ego_kph" parameterType="double" value="50"/>
+    <ParameterDeclaration name="Ego_distance" parameterType="double" value="60"/>
+    <ParameterDeclaration name="Target_kph" parameterType="double" value="30"/>
+    <ParameterDeclaration name="Target_distance" parameterType="double" value="36"/>
+    <ParameterDeclaration name="Target_road" parameterType="string" value="2"/>
+    <ParameterDeclaration name="Target_lane" parameterType="int" value="-1"/>
+    <ParameterDeclaration name="Target_s" parameterType="double" value="${160 - 3.55 - $Target_distance}"/>
+    <ParameterDeclaration name="Ego_exit" parameterType="string" value="3"/>
+    <ParameterDeclaration name="Start_time" parameterType="double" value="-1"/>
+    <ParameterDeclaration name="Start_kph" parameterType="double" value="30"/>
+  </ParameterDeclarations>
+  <CatalogLocations><VehicleCatalog><Directory path="catalogs/vehicles"/></VehicleCatalog></CatalogLocations>
+  <RoadNetwork><LogicFile filepath="roads/x.xodr"/></RoadNetwork>
+  <Entities>
+    <ScenarioObject name="Ego"><CatalogReference catalogName="Vehicles" entryName="TestCar"/></ScenarioObject>
+    <ScenarioObject name="Target"><CatalogReference catalogName="Vehicles" entryName="TestCar"/></ScenarioObject>
+  </Entities>
+  <Storyboard>
+    <Init>
+      <Actions>
+        <Private entityRef="Ego">
+          <PrivateAction><TeleportAction><Position><LanePosition roadId="1" laneId="-1" s="${160 - 3.55 - $Ego_distance}"/></Position></TeleportAction></PrivateAction>
+          <PrivateAction><LongitudinalAction><SpeedAction>
+            <SpeedActionDynamics dynamicsShape="step" value="0" dynamicsDimension="time"/>
+            <SpeedActionTarget><AbsoluteTargetSpeed value="${$Ego_kph / 3.6}"/></SpeedActionTarget>
+          </SpeedAction></LongitudinalAction></PrivateAction>
+          <PrivateAction><RoutingAction><AssignRouteAction><Route name="r" closed="false">
+            <Waypoint routeStrategy="shortest"><Position><LanePosition roadId="1" laneId="-1" s="0"/></Position></Waypoint>
+            <Waypoint routeStrategy="shortest"><Position><RoadPosition roadId="$Ego_exit" s="50" t="0"/></Position></Waypoint>
+          </Route></AssignRouteAction></RoutingAction></PrivateAction>
+        </Private>
+        <Private entityRef="Target">
+          <PrivateAction><TeleportAction><Position><LanePosition roadId="$Target_road" laneId="$Target_lane" s="$Target_s"/></Position></TeleportAction></PrivateAction>
+          <PrivateAction><LongitudinalAction><SpeedAction>
+            <SpeedActionDynamics dynamicsShape="step" value="0" dynamicsDimension="time"/>
+            <SpeedActionTarget><AbsoluteTargetSpeed value="${$Target_kph / 3.6}"/></SpeedActionTarget>
+          </SpeedAction></LongitudinalAction></PrivateAction>
+        </Private>
+      </Actions>
+    </Init>
+    <Story name="S">
+      <Act name="A">
+        <ManeuverGroup name="G" maximumExecutionCount="1">
+          <Actors selectTriggeringEntities="false"><EntityRef entityRef="Target"/></Actors>
+          <Maneuver name="M">
+            <Event name="SetOff" priority="override">
+              <Action name="Go"><PrivateAction><LongitudinalAction><SpeedAction>
+                <SpeedActionDynamics dynamicsShape="linear" value="3" dynamicsDimension="rate"/>
+                <SpeedActionTarget><AbsoluteTargetSpeed value="${$Start_kph / 3.6}"/></SpeedActionTarget>
+              </SpeedAction></LongitudinalAction></PrivateAction></Action>
+              <StartTrigger><ConditionGroup><Condition name="t" delay="0" conditionEdge="none">
+                <ByValueCondition><SimulationTimeCondition value="$Start_time" rule="greaterThan"/></ByValueCondition>
+              </Condition></ConditionGroup></StartTrigger>
+            </Event>
+          </Maneuver>
+        </ManeuverGroup>
+        <StartTrigger><ConditionGroup><Condition name="s" delay="0" conditionEdge="none">
+          <ByValueCondition><ParameterCondition parameterRef="Start_time" rule="greaterOrEqual" value="0"/></ByValueCondition>
+        </Condition></ConditionGroup></StartTrigger>
+      </Act>
+    </Story>
+    <StopTrigger><ConditionGroup><Condition name="end" delay="0" conditionEdge="none">
+      <ByValueCondition><SimulationTimeCondition value="8" rule="greaterThan"/></ByValueCondition>
+    </Condition></ConditionGroup></StopTrigger>
+  </Storyboard>
+</OpenSCENARIO>
+"""
+
+
+def write_crossing(root: Path) -> Path:
+    """Write the crossing scenario, its X-intersection and the vehicle catalog under ``root``."""
+    write_tree(root)
+    (root / "roads" / "x.xodr").write_text(XING_XODR)
+    path = root / "crossing.xosc"
+    path.write_text(CROSSING)
+    return path
