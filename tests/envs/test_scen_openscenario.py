@@ -16,7 +16,7 @@ from envs.errors import InputError
 from envs.openscenario import load_openscenario, openscenario_yaml
 from envs.openscenario.expr import ExpressionError, evaluate
 from envs.openscenario.ncap import NCAP_TESTS
-from envs.scenario_env import rollout
+from envs.loop import rollout
 from envs.suite import load_suite, parse_suite
 from testbed.cli import main
 from testbed.scoring import FAMILY_NCAP_KPI
