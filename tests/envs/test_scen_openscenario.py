@@ -13,10 +13,10 @@ import yaml
 from osc_support import CCR, CROSSING, CUT_IN, distribution, write_crossing, write_tree
 
 from envs.errors import InputError
+from envs.loop import rollout
 from envs.openscenario import load_openscenario, openscenario_yaml
 from envs.openscenario.expr import ExpressionError, evaluate
 from envs.openscenario.ncap import NCAP_TESTS
-from envs.loop import rollout
 from envs.suite import load_suite, parse_suite
 from testbed.cli import main
 from testbed.scoring import FAMILY_NCAP_KPI

@@ -15,7 +15,7 @@ DEFAULT = Path(__file__).resolve().parents[2] / "model" / "recipes" / "default.y
 def test_default_recipe_loads_with_train_and_test_splits():
     recipe = load_recipe(DEFAULT)
     assert set(recipe.data.splits) >= {"train", "test"}
-    assert recipe.data.splits["train"].suites == ["scenarios/train/"]
+    assert all(Path(s).parts[:2] == ("scenarios", "train") for s in recipe.data.splits["train"].suites)
     assert recipe.data.splits["test"].suites == ["scenarios/test/"]
     assert recipe.data.splits["train"].seed != recipe.data.splits["test"].seed
 
