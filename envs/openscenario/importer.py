@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import math
 import re
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -413,14 +414,19 @@ class _Builder:
                     "type": eb.type},
             "actors": [],
         }
+        for name, body in self._placed_actors():
+            entry["actors"].append(self._actor_entry(name, body, eb, ego_x, actor_events.get(name, [])))
+        return entry
+
+    def _placed_actors(self) -> Iterator[tuple[str, Body]]:
+        """(name, body) of every entity but the ego; one that Init never places is an error."""
         for name, body in self.bodies.items():
             if name == self.ego:
                 continue
             if name not in self.places:
                 raise InputError(f"entity {name!r} is never placed (it needs a TeleportAction in Init)",
                                  file=self.fname, field="Storyboard/Init")
-            entry["actors"].append(self._actor_entry(name, body, eb, ego_x, actor_events.get(name, [])))
-        return entry
+            yield name, body
 
     def _crossing_entry(self, road: XIntersection, actor_events: dict[str, list[dict]], duration: float) -> dict:
         """The entry on our intersection road (``road``): approaches, turns and distances to the centre."""
@@ -436,12 +442,7 @@ class _Builder:
                     "type": self.bodies[self.ego].type},
             "actors": [],
         }
-        for name, body in self.bodies.items():
-            if name == self.ego:
-                continue
-            if name not in self.places:
-                raise InputError(f"entity {name!r} is never placed (it needs a TeleportAction in Init)",
-                                 file=self.fname, field="Storyboard/Init")
+        for name, body in self._placed_actors():
             place = self.places[name]
             side = road.relation(ep.road_id, place.road_id)
             if side == "same":
