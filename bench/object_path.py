@@ -1,13 +1,17 @@
 """Cost of one closed-loop frame of the shipped anticipators, part by part, on one thread.
 
-For each path it runs a real closed-loop episode's decision steps (a cut-in scenario of the catalogue, at the
-scenario camera's 224×224) and times every part separately, median ms per frame:
+For each path it runs a real closed-loop episode (a cut-in scenario of the catalogue, at the scenario camera's
+224×224) through the one episode loop (:func:`envs.loop.episode_steps`, as ``testbed run`` does) and times every
+part separately, median ms per frame:
 
 * ``pixel`` (``model/checkpoints/default``): sim step, dashcam render, simcnn encode (112² resize included),
   detector, crops, crop encoder, box geometry, model step, policy;
 * ``objects`` (``model/checkpoints/objects``): sim step, detector, object-list sensor, model step, policy (no frame);
 * ``frame-only``: the paper's variant on the same frames — sim step, render, simcnn, a frame-only model step of the
   same width — the baseline of the ratio printed last.
+
+The parts are timed by wrapping the callables the loop and the anticipator already call (:class:`Timer.wrap`), so
+what is measured is the shipped code path, not a copy of it.
 
 Run: ``.venv/bin/python bench/object_path.py``.
 """
@@ -18,13 +22,13 @@ import os
 import statistics
 import sys
 import time
+from contextlib import contextmanager
 from pathlib import Path
 
 os.environ.setdefault("SDL_VIDEODRIVER", "offscreen")
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
 SCENARIO = ("scenarios/cut-in.yaml", "cut-in-signalled-30m")
@@ -38,78 +42,89 @@ class Timer:
     def __init__(self) -> None:
         self.parts: dict[str, list[float]] = {}
 
-    def __call__(self, part: str, fn, *args):
-        t0 = time.perf_counter()
-        out = fn(*args)
-        self.parts.setdefault(part, []).append((time.perf_counter() - t0) * 1e3)
-        return out
+    def wrap(self, part: str, fn):
+        """``fn`` timed under ``part`` on every call."""
+        def timed(*args, **kwargs):
+            t0 = time.perf_counter()
+            out = fn(*args, **kwargs)
+            self.parts.setdefault(part, []).append((time.perf_counter() - t0) * 1e3)
+            return out
+        return timed
 
     def medians(self) -> dict[str, float]:
         return {k: statistics.median(v) for k, v in self.parts.items()}
 
 
+@contextmanager
+def timed_class_methods(timer: Timer, methods: dict[str, tuple[type, str]]):
+    """Time ``cls.name`` for every ``part: (cls, name)`` while the block runs (the env's step and the dashcam's
+    render are built inside the loop, so their classes are wrapped, and restored after)."""
+    saved = {part: (cls, name, getattr(cls, name)) for part, (cls, name) in methods.items()}
+    try:
+        for part, (cls, name, fn) in saved.items():
+            setattr(cls, name, timer.wrap(part, fn))
+        yield
+    finally:
+        for cls, name, fn in saved.values():
+            setattr(cls, name, fn)
+
+
+def _instrument(ant, path: str, timer: Timer) -> None:
+    """Wrap the anticipator's encoders, model step and (at each reset) its per-episode detector, sensor and
+    tracks."""
+    import model.learned as learned
+
+    if ant.encoder is not None:
+        ant.encoder.encode = timer.wrap("simcnn", ant.encoder.encode)
+    if ant.crop_encoder is not None:
+        ant.crop_encoder.encode = timer.wrap("crop encoder", ant.crop_encoder.encode)
+    ant.model.step = timer.wrap("model step", ant.model.step)
+    reset = ant.reset
+
+    def reset_and_wrap(episode):
+        reset(episode)
+        if ant.objects is not None:
+            ant.detector.detect = timer.wrap("detector", ant.detector.detect)
+            ant.tracks.update = timer.wrap("box geometry", ant.tracks.update)
+            if ant.sensor is not None:
+                ant.sensor.measure = timer.wrap("sensor", ant.sensor.measure)
+    ant.reset = reset_and_wrap
+    if path == "pixel":
+        learned.crop_objects = timer.wrap("crops", learned.crop_objects)
+
+
 def run(path: str, repeats: int = 3) -> dict[str, float]:
     """Median ms per frame of each part of ``path`` over ``repeats`` episodes."""
+    import model.learned as learned
     from envs.camera.dashcam import Dashcam
-    from envs.camera.detector import Detector, det_array, track_array
+    from envs.loop import episode_steps
     from envs.scenario_env import ScenarioEnv
-    from envs.sensors import ObjectSensor
     from envs.suite import load_suite
     from model.checkpoint import load_checkpoint
     from model.dual_branch import DualBranchConfig, DualBranchModel
     from model.learned import LearnedAnticipator
-    from model.objects import BoxTracks, crop_objects, object_features, pad_slots, sensor_features
     from policies import make_policy
 
-    suite = load_suite(ROOT / SCENARIO[0])
-    scenario = next(s for s in suite.scenarios if s.id == SCENARIO[1])
+    scenario = load_suite(ROOT / SCENARIO[0]).get(SCENARIO[1])
     timer = Timer()
+    ant = LearnedAnticipator.from_checkpoint(CHECKPOINTS["objects" if path == "objects" else "pixel"])
     if path == "frame-only":
         pixel = load_checkpoint(CHECKPOINTS["pixel"]).model
         cfg = DualBranchConfig(input_dim=1024, hidden_dim=pixel.config.hidden_dim, num_heads=pixel.config.num_heads,
                                window=pixel.config.window, text_dim=pixel.config.text_dim)
-        model = DualBranchModel(cfg, pixel.text_embeddings).eval()
-        ant = LearnedAnticipator.from_checkpoint(CHECKPOINTS["pixel"])
-        encoder = ant.encoder
-    else:
-        ant = LearnedAnticipator.from_checkpoint(CHECKPOINTS["pixel" if path == "pixel" else "objects"])
+        ant = LearnedAnticipator(DualBranchModel(cfg, pixel.text_embeddings), ant.encoder, ant.fps, "frame-only")
+    crop_objects = learned.crop_objects
+    _instrument(ant, path, timer)
     torch.set_num_threads(1)
-    for rep in range(repeats):
-        env = ScenarioEnv(scenario)
-        _, info = env.reset(seed=rep)
-        truth, episode = info["truth"], info["episode"]
-        policy = make_policy("warning-aeb")
-        policy.reset(episode, ant.operating_point)
-        cam = Dashcam(env.unwrapped.road, episode)
-        det, sensor = Detector(episode), ObjectSensor(episode)
-        tracks = BoxTracks(det.width, det.height, episode.fps)
-        (model if path == "frame-only" else ant.model).reset()
-        done = False
-        while not done:
-            if path != "objects":
-                frame = timer("render", cam.render, truth)
-                feat = torch.from_numpy(timer("simcnn", (encoder if path == "frame-only" else ant.encoder).encode,
-                                              frame)[0])
-            if path == "frame-only":
-                prob, _ = timer("model step", model.step, feat)
-            else:
-                dets = timer("detector", det.detect, truth)
-                boxes = det_array(dets)
-                ids = track_array(dets)
-                if path == "pixel":
-                    crops = timer("crops", crop_objects, frame, boxes[: len(dets), :4])
-                    app = timer("crop encoder", ant.crop_encoder.encode, crops)
-                    geo = timer("box geometry", tracks.update, boxes, ids)
-                    slots = object_features(geo, pad_slots(app, ant.crop_encoder.dim))[: max(1, len(dets))]
-                    prob, _ = timer("model step", ant.model.step, feat, torch.from_numpy(slots))
-                else:
-                    states = timer("sensor", sensor.measure, truth, dets)
-                    slots = sensor_features(pad_slots(states, 7), boxes)[: max(1, len(dets))]
-                    prob, _ = timer("model step", ant.model.step, None, torch.from_numpy(slots))
-            decision = timer("policy", policy.step, truth, prob)
-            _, _, term, trunc, info = timer("sim step", env.step, np.array([decision.brake_demand_ms2], np.float32))
-            truth, done = info["truth"], term or trunc
-        env.close()
+    policy = make_policy("warning-aeb")
+    policy.step = timer.wrap("policy", policy.step)  # type: ignore[method-assign]
+    try:
+        with timed_class_methods(timer, {"sim step": (ScenarioEnv, "step"), "render": (Dashcam, "render")}):
+            for rep in range(repeats):
+                for _ in episode_steps(scenario, seed=rep, anticipator=ant, policy=policy):
+                    pass
+    finally:
+        learned.crop_objects = crop_objects
     return timer.medians()
 
 

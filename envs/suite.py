@@ -114,7 +114,7 @@ def load_suite(path: str | Path, ego: str | None = None) -> Suite:
     path = Path(path)
     fname = str(path)
     if path.suffix.lower() == ".xosc":
-        from envs.openscenario import load_openscenario
+        from envs.openscenario import load_openscenario  # the XML/OpenDRIVE importer loads for .xosc files only
 
         return load_openscenario(path, ego)
     try:

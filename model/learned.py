@@ -29,6 +29,7 @@ from envs.truth import EpisodeInfo, StepTruth
 from model.anticipator import Anticipator, OperatingPoint
 from model.checkpoint import Checkpoint, load_checkpoint
 from model.dual_branch import READOUTS
+from model.encoders.crop import CropEncoder
 from model.encoders.frame import FrameEncoder, SimCNNEncoder, get_frame_encoder
 from model.objects import BoxTracks, crop_objects, object_features, pad_slots, sensor_features, with_ego
 
@@ -85,8 +86,6 @@ class LearnedAnticipator(Anticipator):
         encoder = _frame_encoder(ckpt, path, vgg16_weights) if ckpt.model.config.input_dim else None
         crop_encoder = None
         if objects == "pixel":
-            from model.encoders.crop import CropEncoder
-
             state = {k[len("crop."):]: v for k, v in ckpt.encoder_state.items() if k.startswith("crop.")}
             if not state:
                 raise InputError("pixel object checkpoint without its crop encoder (encoder.crop.* tensors)",

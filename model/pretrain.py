@@ -23,10 +23,13 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from envs.camera.detector import FALSE_POSITIVE_ID0
 from envs.errors import InputError
 from model.checkpoint import file_sha256
 from model.datasets.sim import ENCODER_FILE, FEATURES_DIR, SIGNALS, clip_files, read_clip, split_dir
+from model.encoders.crop import CropEncoder
 from model.encoders.frame import SimCNNEncoder
+from model.objects import SLOTS_FORMAT, clip_geometry, object_features
 
 TARGETS: tuple[str, ...] = ("lead_present", "lead_inv_gap", "lead_brake_light", "near_present", "near_lateral",
                             "near_inv_gap", "near_indicator_in", "crossing_present")
@@ -274,14 +277,10 @@ def extract_features(dataset: str | Path, split: str, weights: str | Path | None
     encoder = SimCNNEncoder(weights)
     crop_encoder = None
     if crop_weights is not None:
-        from model.encoders.crop import CropEncoder
-
         crop_encoder = CropEncoder(crop_weights)
     digest = file_sha256(weights) if weights else "seed0"
     slots_digest = None
     if crop_weights is not None:
-        from model.objects import SLOTS_FORMAT
-
         slots_digest = f"{file_sha256(crop_weights)}+{SLOTS_FORMAT}"
     target = folder / FEATURES_DIR / tag
     target.mkdir(parents=True, exist_ok=True)
@@ -327,8 +326,6 @@ def draw_crops(files: list[Path], per_clip: int, seed: int,
                progress: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(crops N×32×32×3, targets N×len(CROP_TARGETS), clip index N): up to ``per_clip`` filled slots per clip,
     drawn at random (seeded) over its distinct frames."""
-    from envs.camera.detector import FALSE_POSITIVE_ID0
-
     rng = np.random.default_rng(seed)
     crops, targets, owner = [], [], []
     with _progress(progress) as bar:
@@ -358,8 +355,6 @@ def pretrain_crops(config: PretrainConfig, out: str | Path) -> dict:
     (positive-weighted BCE); write its weights to ``out``; return the validation balanced accuracies beside
     chance (0.5) as ``{"val": {...}, "crops": N, "val_crops": M, "weights", "weights_sha256"}``."""
     from safetensors.torch import save_file
-
-    from model.encoders.crop import CropEncoder
 
     files = _pretrain_files(config)
     torch.manual_seed(config.seed)
@@ -410,8 +405,6 @@ def pretrain_crops(config: PretrainConfig, out: str | Path) -> dict:
 def clip_object_slots(clip: dict, crop_encoder) -> np.ndarray:
     """T×19×(GEOMETRY_DIM + CROP_DIM) pixel object slots of one clip (keys det, tracks, crops, frame_size, fps):
     box geometry over time from the boxes and tracker ids, crop features of the filled slots."""
-    from model.objects import clip_geometry, object_features
-
     width, height = (int(v) for v in clip["frame_size"])
     geometry = clip_geometry(clip["det"], clip["tracks"], width, height, float(clip["fps"]))
     filled = clip["det"][..., 5] > 0

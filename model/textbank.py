@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from envs.errors import InputError
+from model.encoders.text import get_text_encoder
 
 REQUIRED = ("non_accident", "accident")
 
@@ -125,8 +126,6 @@ def build_text_bank(classes: dict[str, list[str]], encoder: str = "minilm",
     cached = Path(cache_dir) / f"{key}.npz" if cache_dir is not None else None
     if cached is not None and cached.is_file():
         return TextBank.load(cached)
-    from model.encoders.text import get_text_encoder
-
     enc = get_text_encoder(encoder)
     rows = [enc.encode(reports).max(axis=0) for reports in classes.values()]
     bank = TextBank(np.stack(rows).astype(np.float32), tuple(classes), encoder, key)

@@ -28,7 +28,9 @@ from envs.errors import InputError
 from model.checkpoint import Checkpoint, file_sha256, load_checkpoint, save_checkpoint
 from model.datasets import ClipDataset, get_dataset, parse_dataset_spec
 from model.dual_branch import AUX_HORIZONS_S, DualBranchConfig, DualBranchModel
-from model.encoders.frame import FrameEncoder
+from model.encoders.crop import CropEncoder
+from model.encoders.frame import FrameEncoder, SimCNNEncoder
+from model.learned import LearnedAnticipator
 from model.losses import LearnedLossWeights, frame_time_loss, mil_loss, video_ce_loss
 from model.metrics import FAR_RATE, MODES, evaluate
 from model.textbank import DEFAULT_REPORTS, TextBank, build_text_bank
@@ -274,12 +276,8 @@ def _encoder_state(encoder: str | None, weights: Path | None,
     torchvision's file) and the crop encoder's under ``crop.`` (pixel object slots)."""
     state: dict[str, torch.Tensor] = {}
     if encoder == "simcnn":
-        from model.encoders.frame import SimCNNEncoder
-
         state.update(SimCNNEncoder(weights).state_dict())
     if crop_weights is not None:
-        from model.encoders.crop import CropEncoder
-
         state.update({f"crop.{k}": v for k, v in CropEncoder(crop_weights).state_dict().items()})
     return state
 
@@ -502,8 +500,6 @@ def evaluate_checkpoint(checkpoint: str | Path, dataset: str, split: str = "test
                          file=str(path), field="dataset")
     encoder = None
     if ds[0].features is None:
-        from model.learned import LearnedAnticipator
-
         encoder = LearnedAnticipator.from_checkpoint(checkpoint, vgg16_weights=vgg16_weights).encoder
     data = load_features(ds, progress=progress, encoder=encoder)
     dim = int(data.features.shape[2])

@@ -17,16 +17,22 @@ import time
 from pathlib import Path
 from typing import Any, Literal, get_type_hints
 
+import torch
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, create_model
 from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table
+from safetensors.torch import load_file, save_file
 
 from envs.errors import InputError
-from model.checkpoint import file_sha256
+from envs.suite import load_suites
+from model.checkpoint import file_sha256, read_metadata
 from model.dual_branch import READOUTS
-from model.pretrain import PretrainConfig
-from model.train import TrainConfig
+from model.pretrain import PretrainConfig, extract_features, pretrain_crops, pretrain_simcnn
+from model.train import TrainConfig, evaluate_checkpoint, train
+from testbed.clips import ClipSpec, generate_clips, plan_clips
+from testbed.selection import SelectionGrid, policy_spec, select_operating_point
 
 RECIPE_FORMAT = "testbed-recipe/1"
 
@@ -174,10 +180,6 @@ def _metrics_table(title: str, modes: dict[str, dict]) -> Table:
 
 def stamp_checkpoint(src: Path, dest: Path, extra: dict[str, Any]) -> dict:
     """Copy a checkpoint to ``dest`` with ``extra`` merged into its metadata; also write ``dest`` as ``.json``."""
-    from safetensors.torch import load_file, save_file
-
-    from model.checkpoint import read_metadata
-
     meta = {**read_metadata(src), **extra}
     dest.parent.mkdir(parents=True, exist_ok=True)
     save_file(load_file(str(src)), str(dest), metadata={"testbed": json.dumps(meta, sort_keys=True)})
@@ -233,13 +235,6 @@ def train_config(recipe: Recipe, out: Path, **overrides: Any) -> TrainConfig:
 def build_model(recipe: Recipe, workers: int = 2, console: Console | None = None) -> dict:
     """Run the recipe end to end; returns ``{"checkpoint", "recipe_sha256", "data_sha256", "test", "table",
     "seconds"}`` (seconds per stage)."""
-    import torch
-
-    from envs.suite import load_suites
-    from model.pretrain import extract_features, pretrain_crops, pretrain_simcnn
-    from model.train import evaluate_checkpoint, train
-    from testbed.clips import ClipSpec, generate_clips
-
     console = console or Console(stderr=True)
     torch.set_num_threads(recipe.threads)
     root = Path(recipe.data.root)
@@ -250,12 +245,8 @@ def build_model(recipe: Recipe, workers: int = 2, console: Console | None = None
     for split, block in recipe.data.splits.items():
         t0 = _stage(console, f"clips: {split} ({block.episodes or 'all'} from {', '.join(block.suites)})")
         suites = load_suites(block.suites)
-        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
-
         with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
                       console=console) as bar:
-            from testbed.clips import plan_clips
-
             task = bar.add_task(split, total=len(plan_clips(suites, block.episodes, block.seed)))
             summary = generate_clips(suites, root, split, spec, block.episodes, block.seed, workers,
                                      lambda _id, _label: bar.advance(task))  # noqa: B023 - called within this iteration
@@ -306,8 +297,6 @@ def build_model(recipe: Recipe, workers: int = 2, console: Console | None = None
 
     extra: dict[str, Any] = {}
     if recipe.select is not None:
-        from testbed.selection import SelectionGrid, policy_spec, select_operating_point
-
         t0 = _stage(console, f"choosing the operating point closed-loop on {', '.join(recipe.select.suites)}")
         sel = recipe.select
         grid = SelectionGrid(tuple(sel.thresholds), tuple((d[0], d[1]) for d in sel.debounce), tuple(sel.hold_s),

@@ -25,9 +25,11 @@ from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
+from envs.suite import load_suites
 from model.anticipator import OperatingPoint
 from policies.warning import WarningLogic
 from testbed.results import file_stem, read_episode_csv
+from testbed.runner import RunConfig, run_suites
 
 
 @dataclass(frozen=True)
@@ -134,9 +136,6 @@ class Selection:
 def select_operating_point(checkpoint: str | Path, suite_paths: Sequence[str], out: Path,
                            grid: SelectionGrid = SelectionGrid(), workers: int = 1, console=None) -> Selection:
     """Run the two stages (module docstring) for ``checkpoint`` on the suites; work files go under ``out``."""
-    from envs.suite import load_suites
-    from testbed.runner import RunConfig, run_suites
-
     suites = load_suites(list(suite_paths))
     cache = Path(out) / "baselines"  # every run of the campaign shares its baselines
     rows = []

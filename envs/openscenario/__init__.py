@@ -37,7 +37,7 @@ def load_openscenario(path: str | Path, ego: str | None = None):
 
     :param ego: name of the ego entity (default: the entity named ``Ego``, any case)
     """
-    from envs.suite import parse_suite
+    from envs.suite import parse_suite  # envs.suite imports this package for .xosc files: circular at the top
 
     path = Path(path)
     return parse_suite(import_suite_data(path, ego), str(path), path)
@@ -47,7 +47,7 @@ def openscenario_yaml(path: str | Path, ego: str | None = None) -> str:
     """The YAML suite file equivalent to an OpenSCENARIO file (validated: it raises what loading it raises)."""
     path = Path(path)
     data = import_suite_data(path, ego)
-    from envs.suite import parse_suite
+    from envs.suite import parse_suite  # envs.suite imports this package for .xosc files: circular at the top
 
     parse_suite(data, str(path), path)
     header = (f"# Imported from {path.name} by `testbed scenarios import`: the scenarios of the OpenSCENARIO file\n"

@@ -21,6 +21,7 @@ import numpy as np
 
 from envs.errors import InputError
 from model.datasets.base import ClipDataset, ClipRecord, npz_array, onehot_label, phase_dir
+from model.objects import GEOMETRY_DIM, object_features
 
 FPS = 20.0
 TOA = 90
@@ -38,8 +39,6 @@ def _find(root: Path, names: tuple[str, ...]) -> Path | None:
 
 def object_slots(data: np.ndarray, det: np.ndarray, path: Path) -> np.ndarray:
     """T×19×(GEOMETRY_DIM + D) object slots from ``data`` T×20×D and ``det`` T×19×6 (see the module docstring)."""
-    from model.objects import GEOMETRY_DIM, object_features
-
     if det.ndim != 3 or det.shape[2] != 6 or det.shape[:2] != (data.shape[0], data.shape[1] - 1):
         raise InputError(f"'det' must be T×{data.shape[1] - 1}×6 for 'data' of shape {data.shape} "
                          f"(got {det.shape})", file=str(path))

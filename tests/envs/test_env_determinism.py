@@ -67,3 +67,16 @@ def test_gymnasium_make_and_check_env():
         check_env(env.unwrapped, skip_render_check=True)
     with pytest.raises(TypeError):
         gymnasium.make(envs.SCENARIO_ENV_ID, scenario={"id": "not validated"})
+
+
+@pytest.mark.parametrize("first", ["envs", "gymnasium"])
+def test_registration_whichever_is_imported_first(first):
+    """``import envs`` registers the env without importing gymnasium itself; gymnasium imported before or after it
+    knows ``testbed/Scenario-v0`` (the import hook of envs/__init__.py)."""
+    code = ("import sys\n"
+            f"import {first}\n"
+            "assert ('gymnasium' in sys.modules) == (sys.argv[1] == 'gymnasium'), 'envs imported gymnasium'\n"
+            "import envs, gymnasium\n"
+            "print(gymnasium.spec(envs.SCENARIO_ENV_ID).entry_point)\n")
+    out = subprocess.run([sys.executable, "-c", code, first], cwd=ROOT, capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "envs.scenario_env:ScenarioEnv"

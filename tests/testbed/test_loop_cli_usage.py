@@ -101,3 +101,12 @@ def test_the_real_executable_reports_usage_errors_in_one_line(argv, expected, pa
     assert proc.returncode == 2, proc.stderr
     assert len(lines) == 1 and fill([expected], paths)[0] in lines[0], proc.stderr
     assert "Traceback" not in proc.stderr + proc.stdout
+
+
+def test_start_up_imports_no_heavy_dependency():
+    """``testbed --help`` stays fast by importing no numerical stack: the commands import torch, numpy, gymnasium,
+    highway-env, OpenCV and pandas only when they run (wall-clock itself is bench territory, not a test's)."""
+    heavy = ["torch", "numpy", "gymnasium", "highway_env", "cv2", "pandas", "matplotlib", "stable_baselines3", "ray"]
+    code = "import sys, testbed.cli\nprint(' '.join(m for m in sys.argv[1:] if m in sys.modules))"
+    out = subprocess.run([sys.executable, "-c", code, *heavy], cwd=ROOT, capture_output=True, text=True, check=True)
+    assert out.stdout.split() == []
