@@ -46,7 +46,18 @@ from envs.openscenario.distribution import Distribution, read_distribution
 from envs.openscenario.expr import Value
 from envs.openscenario.ncap import classify, find_test
 from envs.openscenario.opendrive import StraightRoad, XIntersection, load_road
-from envs.openscenario.params import Catalogs, Resolver, Scope, attr_value, coerce_like, compare, declare, fail, typed
+from envs.openscenario.params import (
+    Catalogs,
+    Resolver,
+    Scope,
+    attr_value,
+    coerce_like,
+    compare,
+    declare,
+    fail,
+    number_value,
+    typed,
+)
 from envs.openscenario.xmlsafe import Node, parse_xml
 
 KMH_PER_MS = 3.6
@@ -360,16 +371,7 @@ class _Builder:
             if default is not None:
                 return default
             raise fail(node, p, f"needs {attr}")
-        v = node.attrs[attr]
-        if isinstance(v, bool):
-            raise fail(node, p, f"{attr} needs a number (got a boolean)")
-        try:
-            x = float(v)
-        except (TypeError, ValueError):
-            raise fail(node, p, f"{attr} needs a number (got {str(v)[:60]!r})") from None
-        if not math.isfinite(x):
-            raise fail(node, p, f"{attr} needs a finite number (got {v!r})")
-        return x + 0.0
+        return number_value(node.attrs[attr], node, p, attr)
 
     def _flag(self, node: Node, attr: str, default: bool) -> bool:
         v = node.attrs.get(attr, default)

@@ -57,7 +57,7 @@ class Scope:
 def typed(raw: Value | str, kind: str, node: Node, path: str) -> Value:
     """A declared value converted to its ``parameterType``."""
     if kind in NUMBER_TYPES:
-        number = raw if isinstance(raw, float) else _number_text(raw, node, path)
+        number = raw if isinstance(raw, float) else number_value(raw, node, path)
         if kind != "double" and abs(number - round(number)) > 1e-9:
             raise fail(node, path, f"{kind} parameter needs a whole number (got {number:g})")
         if kind in ("unsignedInt", "unsignedShort") and number < 0:
@@ -76,15 +76,18 @@ def typed(raw: Value | str, kind: str, node: Node, path: str) -> Value:
     return raw
 
 
-def _number_text(raw: Value | str, node: Node, path: str) -> float:
+def number_value(raw: Value | str, node: Node, path: str, what: str = "") -> float:
+    """``raw`` (a resolved attribute or parameter value) as a finite float, else the one-line error at ``path``
+    ("``what`` needs a number ...": ``what`` names the attribute, if any). The one numeric check of the importer."""
+    needs = f"{what} needs" if what else "needs"
     if isinstance(raw, bool):
-        raise fail(node, path, f"needs a number (got {'true' if raw else 'false'})")
+        raise fail(node, path, f"{needs} a number (got {'true' if raw else 'false'})")
     try:
         number = float(raw)
     except (TypeError, ValueError):
-        raise fail(node, path, f"needs a number (got {str(raw)[:60]!r})") from None
+        raise fail(node, path, f"{needs} a number (got {str(raw)[:60]!r})") from None
     if not math.isfinite(number):
-        raise fail(node, path, f"needs a finite number (got {raw!r})")
+        raise fail(node, path, f"{needs} a finite number (got {raw!r})")
     return number + 0.0
 
 
