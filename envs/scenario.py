@@ -24,7 +24,10 @@ G_MS2 = 9.81
 FRICTION_MU: dict[str, float] = {"dry": 0.9, "wet": 0.6, "snow": 0.3, "ice": 0.15}
 """Tyre-road friction coefficient by surface."""
 
-ActorType = Literal["car", "truck", "motorcycle", "obstacle"]
+ActorType = Literal["car", "truck", "motorcycle", "obstacle", "pedestrian", "cyclist"]
+VRU_TYPES = ("pedestrian", "cyclist")
+"""Vulnerable road users: they move along straight paths (no lane keeping) and take no lane change or signal."""
+PedestrianSize = Literal["adult", "child"]
 Turn = Literal["straight", "left", "right"]
 Approach = Literal["left", "right", "oncoming"]
 
@@ -167,10 +170,21 @@ class SignalAction(_Model):
 
 
 class CrossAction(_Model):
-    """Intersection actor starts along its crossing path: accelerate at ``accel_ms2`` to ``speed_kmh``."""
+    """Start along the crossing path: accelerate at ``accel_ms2`` to ``speed_kmh`` (an intersection actor, or a
+    road user on a straight ``path`` who waits at the kerb until this event)."""
 
     speed_kmh: float = Field(gt=0.0, le=120.0)
     accel_ms2: float = Field(2.5, gt=0.0, le=8.0)
+
+
+class StopAction(_Model):
+    """Come to a standstill at ``decel_ms2`` [m/s²] and stay there (a pedestrian stopping at the kerb)."""
+
+    decel_ms2: float = Field(gt=0.0, le=12.0)
+
+
+ACTION_KINDS = ("brake", "accelerate", "change_lane", "signal", "cross", "stop")
+"""The actions an event may take, one each."""
 
 
 class EventAction(_Model):
@@ -181,20 +195,18 @@ class EventAction(_Model):
     change_lane: ChangeLaneAction | None = None
     signal: SignalAction | None = None
     cross: CrossAction | None = None
+    stop: StopAction | None = None
 
     @model_validator(mode="after")
     def _exactly_one(self) -> EventAction:
-        set_ = [k for k in ("brake", "accelerate", "change_lane", "signal", "cross") if getattr(self, k) is not None]
+        set_ = [k for k in ACTION_KINDS if getattr(self, k) is not None]
         if len(set_) != 1:
-            raise ValueError(
-                "must give exactly one of brake, accelerate, change_lane, signal, cross "
-                f"(got {', '.join(set_) or 'none'})"
-            )
+            raise ValueError(f"must give exactly one of {', '.join(ACTION_KINDS)} (got {', '.join(set_) or 'none'})")
         return self
 
     @property
     def kind(self) -> str:
-        return next(k for k in ("brake", "accelerate", "change_lane", "signal", "cross") if getattr(self, k) is not None)
+        return next(k for k in ACTION_KINDS if getattr(self, k) is not None)
 
 
 class Event(_Model):
@@ -245,6 +257,58 @@ class EgoConfig(_Model):
         return value
 
 
+class CrossingPath(_Model):
+    """A straight path across the ego's road, synchronised with the ego (:mod:`envs.sync`): the actor is placed so
+    that, with the ego holding its initial speed, its centre reaches the conflict point on the ego's front at
+    ``impact_pct`` of the ego's width exactly when the ego's front reaches it (``lead_s`` earlier when given), as
+    Euro NCAP's VRU and crossing tests place their targets.
+
+    :param side: ``near`` starts right of the ego's path (the passenger side) and walks left, ``far`` the opposite
+    :param impact_pct: the impact location [% of the ego's width], from the edge on the actor's side (0 = that edge,
+        50 = the centre, 100 = the other edge)
+    :param angle_deg: angle between the path and the ego's heading [deg]; 90 = straight across, below 90 the
+        path also runs the ego's way
+    :param start_m: distance along the path from the actor's start to the conflict point [m]
+    :param accel_ms2: start from a standstill with this acceleration [m/s²] (after ``delay_s``); None = already
+        moving at ``speed_kmh`` when the episode starts
+    :param delay_s: time it stands before it sets off [s] (needs ``accel_ms2``); ignored while a ``cross`` event
+        starts it (then the event's trigger decides, and the synchronisation assumes ``delay_s``)
+    :param lead_s: the actor reaches the conflict point this long before the ego does [s]: 0 is the test, > 0 a
+        road user who has already crossed, < 0 one who arrives after the ego has passed
+    """
+
+    side: Literal["near", "far"] = "near"
+    impact_pct: float = Field(50.0, ge=0.0, le=100.0)
+    angle_deg: float = Field(90.0, ge=30.0, le=150.0)
+    start_m: float = Field(4.0, gt=0.0, le=100.0)
+    accel_ms2: float | None = Field(None, gt=0.0, le=8.0)
+    delay_s: float = Field(0.0, ge=0.0, le=60.0)
+    lead_s: float = Field(0.0, ge=-30.0, le=30.0)
+
+    @model_validator(mode="after")
+    def _delay_needs_start(self) -> CrossingPath:
+        if self.delay_s and self.accel_ms2 is None:
+            raise ValueError("delay_s: needs accel_ms2 (a road user already moving cannot wait)")
+        return self
+
+
+class ObstructionConfig(_Model):
+    """A parked vehicle that hides a crossing road user until it steps out (Euro NCAP CPNCO, CBNAO).
+
+    It stands parallel to the road on the actor's side, its front ``gap_m`` short of the actor's path, its side
+    ``lateral_m`` beyond the ego's edge, so from the ego it covers the actor's start.
+
+    :param type: the parked vehicle's class (its dimensions)
+    :param gap_m: from its front bumper to the near edge of the actor's body on its path [m]
+    :param lateral_m: from the ego's side to the parked vehicle's near side, across the road [m]
+    """
+
+    type: Literal["car", "truck"] = "car"
+    gap_m: float = Field(1.0, ge=0.0, le=20.0)
+    lateral_m: float = Field(1.0, ge=0.2, le=10.0)
+    color_rgb: tuple[Annotated[int, Field(ge=0, le=255)], ...] | None = Field(None, min_length=3, max_length=3)
+
+
 class ActorConfig(_Model):
     """Another road user or an obstacle.
 
@@ -254,6 +318,16 @@ class ActorConfig(_Model):
     the lane centre (positive = right, Euro NCAP overlap). At an intersection: ``approach`` (relative to the
     ego), ``turn`` and ``distance_m`` (front bumper to the intersection centre).
 
+    On a straight road an actor may instead take a ``path`` across the road (:class:`CrossingPath`): it is placed
+    by the synchronisation helper and walks, rides or drives straight along it.
+
+    :param type: ``pedestrian`` and ``cyclist`` (bicycle and rider) are vulnerable road users: they move along
+        straight paths (a ``path`` across, or along their lane at ``lateral_m``) and never steer to a lane
+    :param size: pedestrians only: ``adult`` (1.8 m) or ``child`` (1.15 m), Euro NCAP's EPTa and EPTc targets
+    :param impact_pct: along-the-road placement by impact location instead of ``lateral_m``: the actor's centre on
+        the ego's front at this % of its width from the ego's right edge (50 = centred)
+    :param path: a straight path across the road, synchronised with the ego (highway and merge roads)
+    :param obstruction: with ``path``: a parked vehicle that hides the actor until it steps out
     :param behavior: between events: ``constant`` keeps the speed exactly, ``idm`` follows its own lead
     :param parked: a stationary vehicle with brakes released (no brake lights); default: stopped in traffic
     :param color_rgb: body colour for the camera (default: from a palette)
@@ -261,6 +335,10 @@ class ActorConfig(_Model):
 
     id: str = Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.\-]+$")
     type: ActorType = "car"
+    size: PedestrianSize | None = None
+    path: CrossingPath | None = None
+    obstruction: ObstructionConfig | None = None
+    impact_pct: float | None = Field(None, ge=0.0, le=100.0)
     lane: int | None = Field(None, ge=0)
     gap_m: float | None = None
     headway_s: float | None = Field(None, gt=0.0)
@@ -277,8 +355,26 @@ class ActorConfig(_Model):
     events: list[Event] = Field(default_factory=list)
 
     @model_validator(mode="after")
-    def _placement(self) -> ActorConfig:
+    def _placement(self) -> ActorConfig:  # noqa: C901 - one flat list of independent checks
         given = [k for k in ("gap_m", "headway_s", "ttc_s", "offset_m") if getattr(self, k) is not None]
+        if self.size is not None and self.type != "pedestrian":
+            raise ValueError(f"size: only for a pedestrian (got type {self.type})")
+        if self.obstruction is not None and self.path is None:
+            raise ValueError("obstruction: needs a path (it hides a road user crossing the road)")
+        if self.impact_pct is not None and (self.lateral_m or self.path is not None):
+            raise ValueError("impact_pct: give impact_pct or lateral_m, not both (a path has its own impact_pct)")
+        if self.path is not None:
+            if given or self.lane is not None or self.approach is not None:
+                raise ValueError("an actor on a path is placed by it (path.impact_pct, start_m), not lane/gap_m")
+            if self.type == "obstacle":
+                raise ValueError("path: an obstacle is static")
+            if self.parked:
+                raise ValueError("parked: an actor on a path moves along it")
+            if self.path.accel_ms2 is None and self.speed_kmh <= 0.0:
+                raise ValueError("speed_kmh: an actor on a path needs a speed > 0")
+            return self
+        if self.type in VRU_TYPES and self.approach is not None:
+            raise ValueError(f"approach: a {self.type} takes a path on a straight road, not an intersection approach")
         if self.approach is not None:
             if given or self.lane is not None:
                 raise ValueError("an intersection actor is placed by approach/turn/distance_m, not lane/gap_m")
@@ -294,8 +390,21 @@ class ActorConfig(_Model):
         return self
 
     @property
+    def body(self) -> str:
+        """Key of its dimensions in :data:`envs.vehicles.DIMENSIONS`: the type, ``pedestrian-child`` for a child."""
+        return "pedestrian-child" if self.type == "pedestrian" and self.size == "child" else self.type
+
+    @property
+    def moves_straight(self) -> bool:
+        """Whether it moves along a straight path at its heading instead of keeping a lane (VRUs, path actors)."""
+        return self.type in VRU_TYPES or self.path is not None
+
+    @property
     def placement(self) -> str:
-        """Name of the placement field given (``gap_m``, ``headway_s``, ``ttc_s``, ``offset_m``, ``distance_m``)."""
+        """Name of the placement field given (``gap_m``, ``headway_s``, ``ttc_s``, ``offset_m``, ``distance_m``,
+        ``path``)."""
+        if self.path is not None:
+            return "path"
         if self.approach is not None:
             return "distance_m"
         return next(k for k in ("gap_m", "headway_s", "ttc_s", "offset_m") if getattr(self, k) is not None)

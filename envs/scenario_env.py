@@ -29,9 +29,19 @@ from envs.brake import BrakeActuator, BrakeConfig
 from envs.drivers import Driver, make_driver
 from envs.errors import InputError
 from envs.road import APPROACH_CORNER, RoadLayout, build_road
-from envs.scenario import G_MS2, ActorConfig, Scenario
+from envs.scenario import G_MS2, VRU_TYPES, ActorConfig, Scenario
+from envs.sync import impact_lateral_m, obstruction_pose, path_start
 from envs.truth import Collision, Conditions, EpisodeInfo, StepTruth, VehicleState
-from envs.vehicles import DIMENSIONS, KMH, ActorVehicle, EgoVehicle, ObstacleBody, restore_highway_env_globals, start_offset_m
+from envs.vehicles import (
+    DIMENSIONS,
+    KMH,
+    ActorVehicle,
+    EgoVehicle,
+    ObstacleBody,
+    PathActor,
+    restore_highway_env_globals,
+    start_offset_m,
+)
 
 if TYPE_CHECKING:
     from highway_env.road.road import Road
@@ -62,6 +72,9 @@ STOPPED_MS = 0.01
 CLOSING_RANGE_M = 100.0
 """Bodies farther than this do not keep a stopped ego's episode alive [m]."""
 
+VRU_RGB = ((60, 70, 140), (150, 40, 40), (40, 110, 70), (200, 160, 60))
+"""Default clothing colours of pedestrians and cyclists, by index."""
+
 PALETTE = ((200, 60, 50), (230, 180, 40), (90, 160, 90), (150, 150, 160), (120, 80, 160), (30, 30, 30),
            (220, 220, 220), (170, 110, 60))
 """Default body colours of actors, by index."""
@@ -71,6 +84,27 @@ def _extent(length: float, width: float, rel_heading: float) -> tuple[float, flo
     """Half-extents of a box along and across a reference direction, given its heading relative to it."""
     c, s = abs(math.cos(rel_heading)), abs(math.sin(rel_heading))
     return c * length / 2 + s * width / 2, s * length / 2 + c * width / 2
+
+
+def contact_point(ego, body) -> tuple[float, float, float]:
+    """Where two touching boxes meet: the middle of the overlap of the body's extent with the ego's, along and
+    across the ego's heading (an extent that does not overlap yet, as one tick before contact, gives the ego's
+    nearest edge). Returns (x [m], y [m]) in the world and the offset across the ego's centreline [m, + right]."""
+    d = np.array([math.cos(ego.heading), math.sin(ego.heading)])
+    n = np.array([-d[1], d[0]])
+    rel = body.position - ego.position
+    s, lat = float(rel @ d), float(rel @ n)
+    ext_long, ext_lat = _extent(body.LENGTH, body.WIDTH, body.heading - ego.heading)
+
+    def middle(centre: float, half: float, ego_half: float) -> float:
+        lo, hi = max(centre - half, -ego_half), min(centre + half, ego_half)
+        if lo <= hi:
+            return 0.5 * (lo + hi)
+        return ego_half if centre > 0 else -ego_half
+
+    along, across = middle(s, ext_long, ego.LENGTH / 2), middle(lat, ext_lat, ego.WIDTH / 2)
+    x, y = ego.position + along * d + across * n
+    return float(x), float(y), across
 
 
 def time_to_overlap(ego, body) -> float:
@@ -231,8 +265,10 @@ class ScenarioEnv(gym.Env):
             other = ego.contact
             assert other is not None  # a crashed ego has recorded what it hit
             rel = ego.velocity - other.velocity
+            x, y, lateral = contact_point(ego, other)
             self._collision = Collision(time_s=self._contact_time(rel), actor_id=other.actor_id,
-                                        impact_speed_ms=float(np.hypot(*rel)), ego_speed_ms=float(ego.speed))
+                                        impact_speed_ms=float(np.hypot(*rel)), ego_speed_ms=float(ego.speed),
+                                        contact_x_m=x, contact_y_m=y, contact_lateral_m=lateral)
 
     def _contact_time(self, rel_velocity: np.ndarray) -> float:
         """Time of first contact within the tick that just ended: its end, less the predicted overlap depth over
@@ -279,6 +315,8 @@ class ScenarioEnv(gym.Env):
             actor.command_speed_change("accelerate", do.accelerate.accel_ms2, do.accelerate.to_speed_kmh * KMH)
         elif kind == "cross":
             actor.command_speed_change("cross", do.cross.accel_ms2, do.cross.speed_kmh * KMH)
+        elif kind == "stop":
+            actor.command_speed_change("brake", do.stop.decel_ms2, 0.0)
         elif kind == "change_lane":
             actor.command_lane_change(do.change_lane.to_lane, do.change_lane.duration_s)
         else:
@@ -330,15 +368,19 @@ class ScenarioEnv(gym.Env):
             else:
                 road.vehicles.append(body)
                 self._scripted_vehicles.append(body)
+        obstructions = [self._make_obstruction(i, cfg, v_ego) for i, cfg in enumerate(sc.actors) if cfg.obstruction]
+        road.vehicles.extend(obstructions)
         traffic = self._make_traffic()
-        self.bodies = [self.ego, *self._scripted, *traffic]
+        self.bodies = [self.ego, *self._scripted, *obstructions, *traffic]
         self._by_id = {b.actor_id: b for b in self.bodies}
 
     def _make_actor(self, i: int, cfg: ActorConfig, v_ego: float, ego_len: float):
         layout, road, sc = self.layout, self.road, self.scenario
-        length = DIMENSIONS[cfg.type].length_m
-        color = cfg.color_rgb or PALETTE[i % len(PALETTE)]
+        length = DIMENSIONS[cfg.body].length_m
+        color = cfg.color_rgb or (VRU_RGB[i % len(VRU_RGB)] if cfg.type in VRU_TYPES else PALETTE[i % len(PALETTE)])
         speed = cfg.speed_kmh * KMH
+        if cfg.moves_straight:
+            return self._make_path_actor(cfg, color, v_ego, ego_len)
         if cfg.approach is not None:
             assert cfg.distance_m is not None  # the scenario model requires it with an approach
             corner = APPROACH_CORNER[cfg.approach]
@@ -355,6 +397,46 @@ class ScenarioEnv(gym.Env):
         if cfg.approach is not None:
             actor.plan_route_to(layout.exit_node(APPROACH_CORNER[cfg.approach], cfg.turn))
         return actor
+
+    def _ego_geometry(self) -> dict[str, float]:
+        """The ego's initial pose, speed and size, as :func:`envs.sync.path_start` takes them."""
+        ego = self.ego
+        return {"ego_x_m": float(ego.position[0]), "ego_y_m": float(ego.position[1]),
+                "ego_heading_rad": float(ego.heading), "ego_speed_ms": float(ego.speed),
+                "ego_length_m": float(ego.LENGTH), "ego_width_m": float(ego.WIDTH)}
+
+    def _make_path_actor(self, cfg: ActorConfig, color, v_ego: float, ego_len: float) -> PathActor:
+        """A road user moving straight: on a synchronised ``path`` across the road, or along its lane."""
+        dims, speed, sc = DIMENSIONS[cfg.body], cfg.speed_kmh * KMH, self.scenario
+        common = {"actor_id": cfg.id, "kind": cfg.type, "color_rgb": color, "physics_hz": sc.physics_hz,
+                  "body": cfg.body}
+        if cfg.path is not None:
+            start = path_start(cfg.path, speed, dims.length_m, dims.width_m, **self._ego_geometry())
+            waits = cfg.path.accel_ms2 is not None
+            by_event = any(e.do.kind == "cross" for e in cfg.events)
+            return PathActor(self.road, np.array([start.x_m, start.y_m]), start.heading_rad, 0.0 if waits else speed,
+                             start_s=cfg.path.delay_s if waits and not by_event else None,
+                             start_accel_ms2=cfg.path.accel_ms2 or 1.0, cruise_ms=speed, **common)
+        assert cfg.lane is not None  # the actor model requires a lane without a path or an approach
+        lateral = cfg.lateral_m
+        if cfg.impact_pct is not None:  # the ego's centreline plus the impact location, off the actor's lane centre
+            ego_lat = self.layout.network.get_lane(self.ego.lane_index).local_coordinates(self.ego.position)[1]
+            lateral = ego_lat + impact_lateral_m(cfg.impact_pct, self.ego.WIDTH, "near") + (
+                (sc.ego.lane - cfg.lane) * self.layout.lane_width_m)
+        x = self.ego.position[0] + start_offset_m(cfg, v_ego, ego_len)
+        pos, heading, index = self.layout.pose_on_lane(cfg.lane, x, lateral)
+        return PathActor(self.road, pos, heading, speed, target_lane_index=index, **common)
+
+    def _make_obstruction(self, i: int, cfg: ActorConfig, v_ego: float) -> ActorVehicle:
+        """The parked vehicle that hides a path actor's start (:class:`envs.scenario.ObstructionConfig`)."""
+        ob, path, dims = cfg.obstruction, cfg.path, DIMENSIONS[cfg.body]
+        assert ob is not None and path is not None  # the actor model requires a path with an obstruction
+        start = path_start(path, cfg.speed_kmh * KMH, dims.length_m, dims.width_m, **self._ego_geometry())
+        x, y, heading = obstruction_pose(start, path, ob, dims.length_m, dims.width_m, **self._ego_geometry())
+        return ActorVehicle(self.road, np.array([x, y]), heading, 0.0, actor_id=f"{cfg.id}-obstruction", kind=ob.type,
+                            color_rgb=ob.color_rgb or PALETTE[(i + 5) % len(PALETTE)],
+                            physics_hz=self.scenario.physics_hz, parked=True,
+                            target_lane_index=self.road.network.get_closest_lane_index(np.array([x, y]), heading))
 
     def _make_traffic(self) -> list[ActorVehicle]:
         cfg, sc, layout = self.scenario.traffic, self.scenario, self.layout
@@ -405,7 +487,7 @@ class ScenarioEnv(gym.Env):
             heading_rad=float(body.heading), speed_ms=float(body.speed), accel_ms2=float(accel),
             length_m=float(body.LENGTH), width_m=float(body.WIDTH), height_m=float(body.height_m),
             lane_id=int(index[2]), lane_index=(str(index[0]), str(index[1]), int(index[2])),
-            brake_light=bool(accel < -BRAKE_LIGHT_DECEL_MS2 or held),
+            brake_light=bool(accel < -BRAKE_LIGHT_DECEL_MS2 or held) and body.kind not in VRU_TYPES,
             indicator=getattr(body, "indicator", "off"), color_rgb=body.color_rgb)
 
     def _lead(self) -> tuple[Body | None, float, float]:

@@ -42,7 +42,8 @@ from pydantic import ValidationError
 
 from envs.errors import InputError
 from envs.road import APPROACH_CORNER, build_road
-from envs.scenario import Scenario, SuiteFile
+from envs.scenario import VRU_TYPES, ActorConfig, Scenario, SuiteFile
+from envs.sync import obstruction_pose, path_start
 from envs.vehicles import DIMENSIONS, KMH, start_offset_m
 
 SWEEP_KEYS = ("matrix", "sample", "perturb")
@@ -502,9 +503,20 @@ def check_scenario(sc: Scenario) -> tuple[str, str] | None:  # noqa: C901 - one 
     v_ego = sc.ego.speed_kmh * KMH
     ego_dims = DIMENSIONS[sc.ego.type]
     ego_poly = _polygon(ego_pose[0], ego_pose[1], ego_dims.length_m, ego_dims.width_m)
+    ego_geometry = {"ego_x_m": float(ego_pose[0][0]), "ego_y_m": float(ego_pose[0][1]),
+                    "ego_heading_rad": float(ego_pose[1]), "ego_speed_ms": v_ego,
+                    "ego_length_m": ego_dims.length_m, "ego_width_m": ego_dims.width_m}
     for j, a in enumerate(sc.actors):
         f = f"actors[{j}]"
-        if road.kind == "intersection":
+        if a.obstruction is not None and f"{a.id}-obstruction" in ids:
+            return f"{f}.obstruction", f"its parked vehicle's id {a.id}-obstruction is another actor's"
+        if a.path is not None:
+            problem = _check_path_actor(a, f, road.kind, ego_geometry, ego_poly)
+            if problem is not None:
+                return problem
+        elif a.moves_straight and road.kind == "intersection":
+            return f"{f}.type", f"a {a.type} needs a highway or merge road (got intersection)"
+        elif road.kind == "intersection":
             if a.approach is None:
                 return f"{f}.approach", "required on an intersection road (left | right | oncoming), with turn and distance_m"
             assert a.distance_m is not None  # the actor model requires it with an approach
@@ -524,12 +536,13 @@ def check_scenario(sc: Scenario) -> tuple[str, str] | None:  # noqa: C901 - one 
             if layout.lane_at(a.lane, x) is None:
                 return f"{f}.{a.placement}", f"lane {a.lane} has no road at x={x:.1f} m"
             pose = layout.pose_on_lane(a.lane, x, a.lateral_m)
-        dims = DIMENSIONS[a.type]
-        if hw_utils.are_polygons_intersecting(ego_poly, _polygon(pose[0], pose[1], dims.length_m, dims.width_m),
-                                              np.zeros(2), np.zeros(2))[0]:
-            centres_m = np.hypot(*(pose[0] - ego_pose[0]))
-            return f"{f}.{a.placement}", (f"the actor overlaps the ego at start (centres {centres_m:.2f} m "
-                                          "apart); move it along or across")
+        if a.path is None:
+            dims = DIMENSIONS[a.body]
+            if hw_utils.are_polygons_intersecting(ego_poly, _polygon(pose[0], pose[1], dims.length_m, dims.width_m),
+                                                  np.zeros(2), np.zeros(2))[0]:
+                centres_m = np.hypot(*(pose[0] - ego_pose[0]))
+                return f"{f}.{a.placement}", (f"the actor overlaps the ego at start (centres {centres_m:.2f} m "
+                                              "apart); move it along or across")
         for k, event in enumerate(a.events):
             ef = f"{f}.events[{k}]"
             ref = event.when.ref
@@ -543,8 +556,34 @@ def check_scenario(sc: Scenario) -> tuple[str, str] | None:  # noqa: C901 - one 
                 to_lane = event.do.change_lane.to_lane if event.do.change_lane is not None else None
                 if to_lane not in lane_ids:
                     return f"{ef}.do.change_lane.to_lane", f"unknown lane {to_lane} (the road has {lane_text})"
-            if kind == "cross" and road.kind != "intersection":
-                return f"{ef}.do.cross", f"cross needs an intersection road (got {road.kind})"
+            if kind == "cross" and road.kind != "intersection" and a.path is None:
+                return f"{ef}.do.cross", f"cross needs an intersection road or a path (got {road.kind}, no path)"
+            if a.type in VRU_TYPES and kind in ("change_lane", "signal"):
+                return f"{ef}.do.{kind}", f"a {a.type} walks or rides straight: no {kind}"
+    return None
+
+
+def _check_path_actor(a: ActorConfig, f: str, road_kind: str, ego_geometry: dict[str, float],
+                      ego_poly: np.ndarray) -> tuple[str, str] | None:
+    """A path actor and its obstruction: a straight road, neither on the ego at the start."""
+    if road_kind == "intersection":
+        return f"{f}.path", "a path across the road needs a highway or merge road (got intersection)"
+    assert a.path is not None  # called for path actors
+    dims = DIMENSIONS[a.body]
+    start = path_start(a.path, a.speed_kmh * KMH, dims.length_m, dims.width_m, **ego_geometry)
+    if start.ego_time_s < 0.0:
+        return f"{f}.path.lead_s", (f"the ego would have passed the conflict point {-start.ego_time_s:.2f} s before the "
+                                    "episode starts; make lead_s larger")
+    shapes = [("path", np.array([start.x_m, start.y_m]), start.heading_rad, dims)]
+    if a.obstruction is not None:
+        x, y, heading = obstruction_pose(start, a.path, a.obstruction, dims.length_m, dims.width_m, **ego_geometry)
+        shapes.append(("obstruction", np.array([x, y]), heading, DIMENSIONS[a.obstruction.type]))
+    ego_xy = np.array([ego_geometry["ego_x_m"], ego_geometry["ego_y_m"]])
+    for name, xy, heading, d in shapes:
+        if hw_utils.are_polygons_intersecting(ego_poly, _polygon(xy, heading, d.length_m, d.width_m),
+                                              np.zeros(2), np.zeros(2))[0]:
+            return f"{f}.{name}", (f"starts on the ego (centres {np.hypot(*(xy - ego_xy)):.2f} m apart); "
+                                   "make the conflict later (path.start_m, path.delay_s)")
     return None
 
 

@@ -13,7 +13,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Literal
 
-ActorKind = Literal["ego", "car", "truck", "motorcycle", "obstacle"]
+ActorKind = Literal["ego", "car", "truck", "motorcycle", "obstacle", "pedestrian", "cyclist"]
 Indicator = Literal["off", "left", "right", "hazard"]
 
 
@@ -66,14 +66,21 @@ class Collision:
 
     :param time_s: simulation time of first contact [s], resolved to one physics tick
     :param actor_id: id of the body hit
-    :param impact_speed_ms: norm of the velocity difference at first contact [m/s]
+    :param impact_speed_ms: norm of the velocity difference at first contact [m/s] (the relative impact speed)
     :param ego_speed_ms: ego speed at first contact [m/s]
+    :param contact_x_m: the contact point along x [m]: the middle of where the two boxes overlap on the ego
+    :param contact_y_m: the contact point along y [m]
+    :param contact_lateral_m: the contact point's offset from the ego's centreline [m], positive to the right
+        (the impact location; :func:`envs.sync.impact_pct_of` makes it a % of the ego's width)
     """
 
     time_s: float
     actor_id: str
     impact_speed_ms: float
     ego_speed_ms: float
+    contact_x_m: float | None = None
+    contact_y_m: float | None = None
+    contact_lateral_m: float | None = None
 
 
 @dataclass(frozen=True)

@@ -44,7 +44,12 @@ DIMENSIONS: dict[str, Dimensions] = {
     "truck": Dimensions(12.0, 2.55, 3.8),  # rigid truck at the EU width limit
     "motorcycle": Dimensions(2.2, 0.8, 1.4),
     "obstacle": Dimensions(2.0, 2.0, 1.0),  # highway-env's obstacle footprint
+    # Euro NCAP's VRU targets (AEB VRU test protocol, target specifications): length along the way it faces
+    "pedestrian": Dimensions(0.32, 0.5, 1.8),  # EPTa adult: 1.8 m tall, shoulders 0.5 m
+    "pedestrian-child": Dimensions(0.24, 0.34, 1.15),  # EPTc child (about 6 years): 1.15 m
+    "cyclist": Dimensions(1.9, 0.6, 1.8),  # EBTa: bicycle 1.9 m with handlebar 0.6 m, adult rider
 }
+"""Body size per body key (the actor type; ``pedestrian-child`` for a child, :attr:`ActorConfig.body`)."""
 
 def restore_highway_env_globals() -> None:
     """Put highway-env's :class:`IDMVehicle` class constants back to their defaults (undoes ``intersection-v*``)."""
@@ -194,8 +199,8 @@ class ActorVehicle(_Body, IDMVehicle):
     def __init__(self, road: Road, position, heading: float, speed: float, *, actor_id: str, kind: ActorKind,
                  color_rgb, physics_hz: int, behavior: str = "constant", lateral_m: float = 0.0,
                  parked: bool = False, target_lane_index: LaneIndex | None = None, route=None,
-                 lane_changes: bool = False) -> None:
-        self._init_body(actor_id, kind, color_rgb, kind)
+                 lane_changes: bool = False, body: str | None = None) -> None:
+        self._init_body(actor_id, kind, color_rgb, body or kind)
         super().__init__(road, position, heading, speed, target_lane_index=target_lane_index,
                          target_speed=speed, route=route, enable_lane_change=lane_changes)
         self.target_speed = float(speed)  # highway-env treats 0 as "unset"; a stationary actor wants 0
@@ -295,6 +300,41 @@ class ActorVehicle(_Body, IDMVehicle):
         self.speed = max(self.speed, 0.0)
 
 
+class PathActor(ActorVehicle):
+    """A road user that moves along a straight line at its heading and never steers: pedestrians, cyclists, and
+    any actor on a ``path`` across the road (:mod:`envs.sync` places it).
+
+    Its speed follows the same scripted commands as any actor (``brake``, ``accelerate``, ``stop``, ``cross``);
+    a path that starts from a standstill sets off by itself after ``start_s`` at ``start_accel_ms2`` up to
+    ``cruise_ms`` unless a ``cross`` event is to start it.
+
+    :param start_s: when it sets off [s] (None: it is moving from the start, or an event starts it)
+    :param start_accel_ms2: its acceleration when it sets off [m/s²]
+    :param cruise_ms: the speed it walks or rides at [m/s]
+    """
+
+    def __init__(self, road: Road, position, heading: float, speed: float, *, start_s: float | None = None,
+                 start_accel_ms2: float = 1.0, cruise_ms: float = 0.0, **kwargs: Any) -> None:
+        super().__init__(road, position, heading, speed, **kwargs)
+        self.start_s, self.start_accel_ms2, self.cruise_ms = start_s, start_accel_ms2, cruise_ms
+        self.brakes_held = False
+
+    def command_speed_change(self, kind: str, accel_ms2: float, to_speed_ms: float) -> None:
+        """As :meth:`ActorVehicle.command_speed_change`; any command cancels a pending start."""
+        self.start_s = None
+        super().command_speed_change(kind, accel_ms2, to_speed_ms)
+        self.brakes_held = False
+
+    def act(self, action=None) -> None:
+        if self.crashed:
+            return
+        if self.start_s is not None and self.now_s + 1e-9 >= self.start_s:
+            self.command_speed_change("cross", self.start_accel_ms2, self.cruise_ms)
+        accel = max(self._longitudinal(), -self.speed / self.dt)
+        self.brakes_held = False
+        self.action = {"steering": 0.0, "acceleration": accel}
+
+
 IDM_DEFAULTS: dict[str, float] = {
     name: getattr(ActorVehicle, name)
     for name in ("ACC_MAX", "COMFORT_ACC_MAX", "COMFORT_ACC_MIN", "DISTANCE_WANTED", "TIME_WANTED", "DELTA",
@@ -315,7 +355,7 @@ class ObstacleBody(_Body, Obstacle):
 
 def start_offset_m(cfg: ActorConfig, v_ego_ms: float, ego_length_m: float) -> float:
     """Centre-to-centre distance of a highway/merge actor ahead of the ego's centre [m], from its placement."""
-    length = DIMENSIONS[cfg.type].length_m
+    length = DIMENSIONS[cfg.body].length_m
     if cfg.offset_m is not None:
         return cfg.offset_m
     if cfg.gap_m is not None:

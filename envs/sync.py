@@ -1,0 +1,131 @@
+"""The synchronisation helper: place a crossing road user so that it meets the ego where and when a test says.
+
+Euro NCAP's VRU and crossing tests give an *impact location* (the point of the vehicle's front the target would
+hit, as a percentage of its width) and synchronise the target so that it arrives there exactly when the vehicle
+does, had the vehicle not reacted. A scenario writes that location (``path.impact_pct``) instead of distances;
+:func:`path_start` computes where the actor starts. The ego is assumed to hold its initial speed (``cruise``, or
+``idm`` with nothing ahead), as it does in a baseline run.
+
+Conventions (world frame of :mod:`envs.truth`: x along the road, y to the right of travel):
+
+* impact location: % of the ego's width from the edge on the actor's side: ``near`` (the right, passenger side)
+  counts from the right edge, ``far`` from the left; 50 % is the centreline (:func:`impact_lateral_m`);
+* conflict: the actor's centre is on the conflict point P (at the impact location) at the time the ego's front
+  bumper reaches P less the actor's half-extent along the road, so for a path straight across, first contact is
+  at that instant and centred at the impact location (exact for 90°; for other angles a corner may touch first);
+* the actor reaches P after ``delay_s`` standing plus its travel time over ``start_m`` (:func:`travel_time_s`),
+  and ``lead_s`` before the ego.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from envs.scenario import CrossingPath, ObstructionConfig
+from envs.vehicles import DIMENSIONS
+
+
+def travel_time_s(distance_m: float, speed_ms: float, accel_ms2: float | None = None) -> float:
+    """Time to cover ``distance_m`` [m] from a standstill accelerating at ``accel_ms2`` [m/s²] up to ``speed_ms``
+    [m/s] and holding it, or at ``speed_ms`` from the start when ``accel_ms2`` is None [s]."""
+    if distance_m <= 0.0:
+        return 0.0
+    if accel_ms2 is None:
+        return distance_m / speed_ms
+    ramp_m = speed_ms * speed_ms / (2.0 * accel_ms2)
+    if distance_m <= ramp_m:
+        return math.sqrt(2.0 * distance_m / accel_ms2)
+    return distance_m / speed_ms + speed_ms / (2.0 * accel_ms2)
+
+
+def impact_lateral_m(impact_pct: float, ego_width_m: float, side: str) -> float:
+    """Offset of the impact location from the ego's centreline [m], positive to the right: ``impact_pct`` of the
+    width from the right edge (``near``) or the left edge (``far``)."""
+    from_right = ego_width_m / 2.0 - impact_pct / 100.0 * ego_width_m
+    return from_right if side == "near" else -from_right
+
+
+def impact_pct_of(lateral_m: float, ego_width_m: float, side: str) -> float:
+    """The inverse of :func:`impact_lateral_m`: the impact location [%] of an offset from the centreline [m]."""
+    from_right = lateral_m if side == "near" else -lateral_m
+    return (ego_width_m / 2.0 - from_right) / ego_width_m * 100.0
+
+
+def half_extent_m(length_m: float, width_m: float, rel_heading_rad: float) -> tuple[float, float]:
+    """Half-extents of a box along and across a reference direction, given its heading relative to it [m]."""
+    c, s = abs(math.cos(rel_heading_rad)), abs(math.sin(rel_heading_rad))
+    return c * length_m / 2 + s * width_m / 2, s * length_m / 2 + c * width_m / 2
+
+
+@dataclass(frozen=True)
+class PathStart:
+    """Where a path actor starts and where it meets the ego.
+
+    :param x_m: start position of its centre along the road [m]
+    :param y_m: start position of its centre across the road [m]
+    :param heading_rad: its heading, constant along the path [rad]
+    :param conflict_x_m: the conflict point along the road [m]
+    :param conflict_y_m: the conflict point across the road (the impact location) [m]
+    :param conflict_time_s: when its centre reaches the conflict point [s]
+    :param ego_time_s: when the cruising ego's front reaches it (``conflict_time_s + lead_s``) [s]
+    """
+
+    x_m: float
+    y_m: float
+    heading_rad: float
+    conflict_x_m: float
+    conflict_y_m: float
+    conflict_time_s: float
+    ego_time_s: float
+
+
+def path_start(path: CrossingPath, speed_ms: float, length_m: float, width_m: float, *, ego_x_m: float,
+               ego_y_m: float, ego_heading_rad: float, ego_speed_ms: float, ego_length_m: float,
+               ego_width_m: float) -> PathStart:
+    """The start of an actor of this size [m] on ``path`` at ``speed_ms`` [m/s], given the ego's initial pose
+    (centre [m], heading [rad]), speed [m/s] and size [m]; see the module docstring for the conventions."""
+    turn = math.radians(path.angle_deg)
+    heading = ego_heading_rad + (-turn if path.side == "near" else turn)
+    conflict_s = path.delay_s + travel_time_s(path.start_m, speed_ms, path.accel_ms2)
+    ego_s = conflict_s + path.lead_s
+    along = ego_length_m / 2.0 + ego_speed_ms * ego_s + half_extent_m(length_m, width_m, heading - ego_heading_rad)[0]
+    across = impact_lateral_m(path.impact_pct, ego_width_m, path.side)
+    c, s = math.cos(ego_heading_rad), math.sin(ego_heading_rad)
+    px, py = ego_x_m + along * c - across * s, ego_y_m + along * s + across * c
+    return PathStart(x_m=px - path.start_m * math.cos(heading), y_m=py - path.start_m * math.sin(heading),
+                     heading_rad=heading, conflict_x_m=px, conflict_y_m=py, conflict_time_s=conflict_s, ego_time_s=ego_s)
+
+
+def sync_distance_m(ego_distance_m: float, ego_speed_ms: float, speed_ms: float, accel_ms2: float | None = None,
+                    lead_s: float = 0.0) -> float:
+    """How far from a conflict point another road user must start [m] so that it reaches it ``lead_s`` before
+    the ego, which is ``ego_distance_m`` [m] from it at ``ego_speed_ms`` [m/s]; it moves at ``speed_ms`` [m/s]
+    from the start, or accelerates from a standstill at ``accel_ms2`` [m/s²] (the inverse of
+    :func:`travel_time_s`). An intersection's crossing car takes ``distance_m`` from it."""
+    t = ego_distance_m / ego_speed_ms - lead_s
+    if t <= 0.0:
+        return 0.0
+    if accel_ms2 is None:
+        return speed_ms * t
+    ramp_s = speed_ms / accel_ms2
+    if t <= ramp_s:
+        return 0.5 * accel_ms2 * t * t
+    return speed_ms * (t - ramp_s / 2.0)
+
+
+def obstruction_pose(start: PathStart, path: CrossingPath, obstruction: ObstructionConfig, length_m: float,
+                     width_m: float, *, ego_x_m: float, ego_y_m: float, ego_heading_rad: float, ego_speed_ms: float,
+                     ego_length_m: float, ego_width_m: float) -> tuple[float, float, float]:
+    """Centre (x, y) [m] and heading [rad] of the parked vehicle that hides a path actor of this size [m]: parallel
+    to the ego's heading on the actor's side, its front ``gap_m`` short of the actor's body on its path, its near
+    side ``lateral_m`` beyond the ego's edge (:class:`envs.scenario.ObstructionConfig`)."""
+    dims = DIMENSIONS[obstruction.type]
+    c, s = math.cos(ego_heading_rad), math.sin(ego_heading_rad)
+    rel_x, rel_y = start.conflict_x_m - ego_x_m, start.conflict_y_m - ego_y_m
+    conflict_along = rel_x * c + rel_y * s
+    actor_half = half_extent_m(length_m, width_m, start.heading_rad - ego_heading_rad)[0]
+    along = conflict_along - actor_half - obstruction.gap_m - dims.length_m / 2.0
+    sign = 1.0 if path.side == "near" else -1.0
+    across = sign * (ego_width_m / 2.0 + obstruction.lateral_m + dims.width_m / 2.0)
+    return ego_x_m + along * c - across * s, ego_y_m + along * s + across * c, ego_heading_rad
