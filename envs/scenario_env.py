@@ -30,7 +30,7 @@ from envs.drivers import Driver, make_driver
 from envs.errors import InputError
 from envs.road import APPROACH_CORNER, RoadLayout, build_road
 from envs.scenario import G_MS2, VRU_TYPES, ActorConfig, Scenario
-from envs.sync import impact_lateral_m, obstruction_pose, path_start
+from envs.sync import lane_lateral_m, obstruction_pose, path_start
 from envs.truth import Collision, Conditions, EpisodeInfo, StepTruth, VehicleState
 from envs.vehicles import (
     DIMENSIONS,
@@ -381,6 +381,7 @@ class ScenarioEnv(gym.Env):
         speed = cfg.speed_kmh * KMH
         if cfg.moves_straight:
             return self._make_path_actor(cfg, color, v_ego, ego_len)
+        lateral = cfg.lateral_m
         if cfg.approach is not None:
             assert cfg.distance_m is not None  # the scenario model requires it with an approach
             corner = APPROACH_CORNER[cfg.approach]
@@ -388,11 +389,12 @@ class ScenarioEnv(gym.Env):
         else:
             assert cfg.lane is not None  # the scenario model requires a lane without an approach
             x = self.ego.position[0] + start_offset_m(cfg, v_ego, ego_len)
-            pos, heading, index = layout.pose_on_lane(cfg.lane, x, cfg.lateral_m)
+            lateral = lane_lateral_m(cfg, sc.ego.lane, layout.lane_width_m, self.ego.WIDTH)
+            pos, heading, index = layout.pose_on_lane(cfg.lane, x, lateral)
         if cfg.type == "obstacle":
             return ObstacleBody(road, pos, heading, actor_id=cfg.id, color_rgb=color)
         actor = ActorVehicle(road, pos, heading, speed, actor_id=cfg.id, kind=cfg.type, color_rgb=color,
-                             physics_hz=sc.physics_hz, behavior=cfg.behavior, lateral_m=cfg.lateral_m,
+                             physics_hz=sc.physics_hz, behavior=cfg.behavior, lateral_m=lateral,
                              parked=cfg.parked, target_lane_index=index)
         if cfg.approach is not None:
             actor.plan_route_to(layout.exit_node(APPROACH_CORNER[cfg.approach], cfg.turn))
@@ -418,11 +420,7 @@ class ScenarioEnv(gym.Env):
                              start_s=cfg.path.delay_s if waits and not by_event else None,
                              start_accel_ms2=cfg.path.accel_ms2 or 1.0, cruise_ms=speed, **common)
         assert cfg.lane is not None  # the actor model requires a lane without a path or an approach
-        lateral = cfg.lateral_m
-        if cfg.impact_pct is not None:  # the ego's centreline plus the impact location, off the actor's lane centre
-            ego_lat = self.layout.network.get_lane(self.ego.lane_index).local_coordinates(self.ego.position)[1]
-            lateral = ego_lat + impact_lateral_m(cfg.impact_pct, self.ego.WIDTH, "near") + (
-                (sc.ego.lane - cfg.lane) * self.layout.lane_width_m)
+        lateral = lane_lateral_m(cfg, sc.ego.lane, self.layout.lane_width_m, self.ego.WIDTH)
         x = self.ego.position[0] + start_offset_m(cfg, v_ego, ego_len)
         pos, heading, index = self.layout.pose_on_lane(cfg.lane, x, lateral)
         return PathActor(self.road, pos, heading, speed, target_lane_index=index, **common)

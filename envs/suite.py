@@ -43,7 +43,7 @@ from pydantic import ValidationError
 from envs.errors import InputError
 from envs.road import APPROACH_CORNER, build_road
 from envs.scenario import VRU_TYPES, ActorConfig, Scenario, SuiteFile
-from envs.sync import obstruction_pose, path_start
+from envs.sync import lane_lateral_m, obstruction_pose, path_start
 from envs.vehicles import DIMENSIONS, KMH, start_offset_m
 
 SWEEP_KEYS = ("matrix", "sample", "perturb")
@@ -535,7 +535,7 @@ def check_scenario(sc: Scenario) -> tuple[str, str] | None:  # noqa: C901 - one 
             x = ego_pose[0][0] + start_offset_m(a, v_ego, ego_dims.length_m)
             if layout.lane_at(a.lane, x) is None:
                 return f"{f}.{a.placement}", f"lane {a.lane} has no road at x={x:.1f} m"
-            pose = layout.pose_on_lane(a.lane, x, a.lateral_m)
+            pose = layout.pose_on_lane(a.lane, x, lane_lateral_m(a, sc.ego.lane, road.lane_width_m, ego_dims.width_m))
         if a.path is None:
             dims = DIMENSIONS[a.body]
             if hw_utils.are_polygons_intersecting(ego_poly, _polygon(pose[0], pose[1], dims.length_m, dims.width_m),

@@ -22,7 +22,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from envs.scenario import CrossingPath, ObstructionConfig
+from envs.scenario import ActorConfig, CrossingPath, ObstructionConfig
 from envs.vehicles import DIMENSIONS
 
 
@@ -50,6 +50,14 @@ def impact_pct_of(lateral_m: float, ego_width_m: float, side: str) -> float:
     """The inverse of :func:`impact_lateral_m`: the impact location [%] of an offset from the centreline [m]."""
     from_right = lateral_m if side == "near" else -lateral_m
     return (ego_width_m / 2.0 - from_right) / ego_width_m * 100.0
+
+
+def lane_lateral_m(actor: ActorConfig, ego_lane: int, lane_width_m: float, ego_width_m: float) -> float:
+    """Offset of an actor placed along the road from its lane's centre [m, + right]: ``lateral_m``, or its
+    ``impact_pct`` on the front of an ego at the centre of lane ``ego_lane`` (% of the width from the right edge)."""
+    if actor.impact_pct is None or actor.lane is None:
+        return actor.lateral_m
+    return impact_lateral_m(actor.impact_pct, ego_width_m, "near") + (ego_lane - actor.lane) * lane_width_m
 
 
 def half_extent_m(length_m: float, width_m: float, rel_heading_rad: float) -> tuple[float, float]:

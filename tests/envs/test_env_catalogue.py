@@ -17,7 +17,7 @@ SUITES = load_suites([CATALOGUE])
 SCENARIOS = [sc for suite in SUITES for sc in suite.scenarios]
 
 REQUIRED_FAMILIES = {"ccrs", "ccrm", "ccrb", "ccrb2026", "nhtsa-fcw", "cut-in", "cut-out", "crossing", "merge",
-                     "false-alarm"}
+                     "false-alarm", "cpna", "cpfa", "cpnco", "cpla", "cbna", "cbnao", "cbfa", "cbla", "cmrs", "cmrb"}
 
 
 def test_catalogue_covers_the_families():
