@@ -75,6 +75,9 @@ CLOSING_RANGE_M = 100.0
 VRU_RGB = ((60, 70, 140), (150, 40, 40), (40, 110, 70), (200, 160, 60))
 """Default clothing colours of pedestrians and cyclists, by index."""
 
+OBSTRUCTION_RGB = (150, 150, 160)
+"""Default colour of a parked obstruction vehicle."""
+
 PALETTE = ((200, 60, 50), (230, 180, 40), (90, 160, 90), (150, 150, 160), (120, 80, 160), (30, 30, 30),
            (220, 220, 220), (170, 110, 60))
 """Default body colours of actors, by index."""
@@ -432,7 +435,7 @@ class ScenarioEnv(gym.Env):
         start = path_start(path, cfg.speed_kmh * KMH, dims.length_m, dims.width_m, **self._ego_geometry())
         x, y, heading = obstruction_pose(start, path, ob, dims.length_m, dims.width_m, **self._ego_geometry())
         return ActorVehicle(self.road, np.array([x, y]), heading, 0.0, actor_id=f"{cfg.id}-obstruction", kind=ob.type,
-                            color_rgb=ob.color_rgb or PALETTE[(i + 5) % len(PALETTE)],
+                            color_rgb=ob.color_rgb or OBSTRUCTION_RGB,
                             physics_hz=self.scenario.physics_hz, parked=True,
                             target_lane_index=self.road.network.get_closest_lane_index(np.array([x, y]), heading))
 

@@ -20,7 +20,7 @@ import numpy as np
 from highway_env.road.road import Road
 from pydantic import ValidationError
 
-from envs.camera.bodies import Body, body_for
+from envs.camera.bodies import Body, body_for, gait_phase
 from envs.camera.config import CameraConfig
 from envs.camera.look import Look, look_for
 from envs.camera.projection import Pinhole, Pose
@@ -447,7 +447,8 @@ class Dashcam:
         groups: dict[int, list[int]] = {}
         bodies: dict[int, Body] = {}
         for n, actor in enumerate(drawn):
-            body = body_for(actor.kind, actor.length_m, actor.width_m, actor.height_m, tuple(actor.color_rgb))
+            phase = gait_phase(actor.kind, actor.x_m, actor.y_m, actor.heading_rad, actor.speed_ms)
+            body = body_for(actor.kind, actor.length_m, actor.width_m, actor.height_m, tuple(actor.color_rgb), phase)
             groups.setdefault(id(body), []).append(n)
             bodies[id(body)] = body
         parts = []

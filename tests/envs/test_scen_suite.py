@@ -149,7 +149,7 @@ BAD_CASES = [
      "scenarios[0].actors[0].ttc_s: needs the ego faster than the actor"),
     ("cross on a highway", with_entry(actors=[{"id": "x", "lane": 0, "gap_m": 20, "events": [
         {"when": {"time_s": 1}, "do": {"cross": {"speed_kmh": 30}}}]}]),
-     "scenarios[0].actors[0].events[0].do.cross: cross needs an intersection road (got highway)"),
+     "scenarios[0].actors[0].events[0].do.cross: cross needs an intersection road or a path (got highway, no path)"),
     ("unknown placeholder", with_entry(id="a-{speed}", matrix={"ego.speed_kmh": [10]}),
      "scenarios[0].id: unknown placeholder {speed} (sweep parameters: ego.speed_kmh)"),
     ("bad matrix path", with_entry(matrix={"actors.nobody.gap_m": [10]}),
