@@ -34,6 +34,10 @@ FAMILY_NCAP_KPI: dict[str, NcapKpi | None] = {
     "cut-in": "v_rel_impact", "cut-out": "v_rel_impact", "merge": "v_rel_impact", "false-alarm": "v_rel_impact",
     "crossing": "v_impact",
     "nhtsa-fcw": None,
+    # Euro NCAP's VRU and motorcycle classes (scenarios/vru.yaml): mitigation or avoidance
+    "cpna": "v_rel_impact", "cpfa": "v_rel_impact", "cpnco": "v_rel_impact", "cpla": "v_rel_impact",
+    "cbna": "v_rel_impact", "cbnao": "v_rel_impact", "cbfa": "v_rel_impact", "cbla": "v_rel_impact",
+    "cmrs": "v_rel_impact", "cmrb": "v_rel_impact",
 }
 """Euro NCAP 2026 KPI per scenario family (the official code's KPI per test class; ``expect.ncap.kpi`` overrides):
 
@@ -42,8 +46,12 @@ FAMILY_NCAP_KPI: dict[str, NcapKpi | None] = {
   false-alarm look-alike whose baseline collides is scored like a rear-end test);
 * ``v_impact`` (avoidance only: CCFtap, CCCscp, CPTA...: green only at 0, else red) for ``crossing``, which holds
   the straight-crossing and turn-across scenarios;
-* ``v_reduction`` (mitigation only: CCFhos/hol) and ``fcw_ttc`` (warning: CPLA/CBLA FCW) have no family of ours;
-  a scenario opts in with ``expect.ncap: {kpi: ...}``;
+* ``v_rel_impact`` too for the VRU classes crossing or along the road and the motorcycle rear classes
+  (CPNA, CPFA, CPNCO, CPLA, CBNA, CBNAO, CBFA, CBLA, CMRs, CMRb: ``scenarios/vru.yaml``); the relative impact
+  speed is the norm of the velocity difference, so a pedestrian's walking speed counts;
+* ``fcw_ttc`` (warning: the CPLA/CBLA FCW rows, 50-80 km/h) is stated by those scenarios,
+  ``expect.ncap: {kpi: fcw_ttc}``, their family staying ``cpla``/``cbla``; ``v_reduction`` (mitigation only:
+  CCFhos/hol) has no family of ours; a scenario opts in with ``expect.ncap: {kpi: ...}``;
 * None: NHTSA FCW scenarios keep their own criterion (:func:`nhtsa_fcw`) and earn no Euro NCAP points, as does
   any scenario that declares ``expect.nhtsa_fcw`` without ``expect.ncap``.
 """

@@ -194,7 +194,7 @@ def _pedestrian(L: float, W: float, H: float, rgb: tuple[int, int, int], phase: 
         (-0.35 * L, 0.35 * L, -0.2 * W, 0.2 * W, 0.87 * H, H),  # head
         (-0.5 * L, 0.5 * L, -0.4 * W, 0.4 * W, hip, 0.86 * H),  # torso
     ]
-    colours = [SKIN_RGB, rgb]
+    colours: list[tuple[float, ...]] = [SKIN_RGB, rgb]
     for side, sign in ((-1.0, 1.0), (1.0, -1.0)):  # left leg forward when the right is back; arms opposite
         y0 = side * 0.2 * W - leg_w / 2
         x = sign * stride / 2
@@ -221,7 +221,7 @@ def _cyclist(L: float, W: float, H: float, rgb: tuple[int, int, int], phase: int
         (-0.3, 0.1, -0.2, 0.2, 1.0, 0.84 * H),  # rider's torso
         (-0.15, 0.1, -0.1, 0.1, 0.84 * H, H),  # rider's head
     ]
-    colours = [RUNNING_GEAR_RGB, RUNNING_GEAR_RGB, _mix(rgb, (200, 200, 200), 0.3), RUNNING_GEAR_RGB,
+    colours: list[tuple[float, ...]] = [RUNNING_GEAR_RGB, RUNNING_GEAR_RGB, _mix(rgb, (200, 200, 200), 0.3), RUNNING_GEAR_RGB,
                RUNNING_GEAR_RGB, rgb, SKIN_RGB]
     for side, sign in ((-1.0, 1.0), (1.0, -1.0)):
         z0 = 0.35 + 0.12 * (1.0 + sign * crank)  # the foot on its pedal, up and down with the crank

@@ -8,7 +8,8 @@ What maps (everything else is one ``FILE: element/path (line N): reason`` error,
 scenario):
 
 * Entities: the ego is the entity named ``Ego`` (any case) or the one ``ego=`` names; vehicles of category car
-  and van are our ``car``, truck, bus and trailers ``truck``, motorbike ``motorcycle``, a ``MiscObject`` an
+  and van are our ``car``, truck, bus and trailers ``truck``, motorbike ``motorcycle``, bicycle ``cyclist``, a
+  ``Pedestrian`` our ``pedestrian`` (a child below 1.4 m), a ``MiscObject`` an
   ``obstacle``. Our bodies keep our dimensions for their type; the file's bounding boxes (reference point,
   length) set the bumper-to-bumper gaps, so gaps and conflict timing are the file's.
 * Init: ``TeleportAction`` to a ``LanePosition``, ``RelativeLanePosition``, ``RoadPosition``,
@@ -58,8 +59,10 @@ MIN_DURATION_S = 5.0
 MAX_DURATION_S = 600.0
 """Longest episode of our format [s]."""
 VEHICLE_TYPES = {"car": "car", "van": "car", "truck": "truck", "bus": "truck", "trailer": "truck",
-                 "semitrailer": "truck", "motorbike": "motorcycle"}
-"""OpenSCENARIO vehicle categories → our actor types (bicycles and pedestrians wait for VRU actors)."""
+                 "semitrailer": "truck", "motorbike": "motorcycle", "bicycle": "cyclist"}
+"""OpenSCENARIO vehicle categories → our actor types (a ``Pedestrian`` entity is our ``pedestrian``)."""
+CHILD_HEIGHT_M = 1.4
+"""A ``Pedestrian`` whose bounding box is lower than this [m] is our child target (Euro NCAP's EPTc: 1.15 m)."""
 _ID_CHARS = re.compile(r"[^A-Za-z0-9_.\-]")
 
 
@@ -127,6 +130,7 @@ class Body:
     width_m: float
     center_x_m: float
     center_y_m: float
+    size: str | None = None
 
 
 @dataclass
@@ -304,24 +308,27 @@ class _Builder:
         if obj.tag == "Vehicle":
             category = str(obj.attrs.get("vehicleCategory", "car"))
             if category not in VEHICLE_TYPES:
-                raise fail(obj, p, f"vehicleCategory {category!r} needs the VRU actors (pedestrians, cyclists), "
-                                   "which the testbed does not have yet")
+                raise fail(obj, p, f"vehicleCategory {category!r} does not map (car, van, truck, bus, trailer, "
+                                   "semitrailer, motorbike, bicycle)")
             kind = VEHICLE_TYPES[category]
         elif obj.tag == "MiscObject":
             kind = "obstacle"
         elif obj.tag == "Pedestrian":
-            raise fail(obj, p, "pedestrians need the VRU actors, which the testbed does not have yet")
+            kind = "pedestrian"
         else:
-            raise fail(obj, p, f"{obj.tag} entities are not supported (Vehicle, MiscObject)")
+            raise fail(obj, p, f"{obj.tag} entities are not supported (Vehicle, Pedestrian, MiscObject)")
         box = obj.child("BoundingBox")
         dims = box.child("Dimensions") if box is not None else None
         if box is None or dims is None:
             raise fail(obj, f"{p}/BoundingBox", "needs a BoundingBox with Dimensions")
         center = box.child("Center")
         num = self._num
+        size = None
+        if kind == "pedestrian" and dims.attrs.get("height") is not None:
+            size = "child" if num(dims, "height", p) < CHILD_HEIGHT_M else "adult"
         return Body(name, kind, num(dims, "length", p), num(dims, "width", p),
                     num(center, "x", p) if center is not None else 0.0,
-                    num(center, "y", p) if center is not None else 0.0)
+                    num(center, "y", p) if center is not None else 0.0, size)
 
     def _ego_name(self, entities: Node, ego: str | None) -> str:
         names = list(self.bodies)
@@ -469,7 +476,8 @@ class _Builder:
         lateral = -(centre_t - road.lane_center_t(place.lane_id))
         d = centre_s - ego_x
         half = (eb.length_m + body.length_m) / 2
-        a: dict[str, Any] = {"id": self.ids[name], "type": body.type, "lane": lane}
+        a: dict[str, Any] = {"id": self.ids[name], "type": body.type, **({"size": body.size} if body.size else {}),
+                             "lane": lane}
         if lane == road.our_lane(self.places[self.ego].lane_id) or abs(d) >= half:
             a["gap_m"] = _r(d - half if d >= 0 else d + half)
         else:

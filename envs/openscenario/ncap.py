@@ -16,9 +16,20 @@ NCAP_TESTS: dict[str, tuple[str, str, str]] = {
     "cccscp": ("CCCscp", "crossing", "v_impact"),
     "ccfhos": ("CCFhos", "ccfhos", "v_reduction"),
     "ccfhol": ("CCFhol", "ccfhol", "v_reduction"),
+    "cpna": ("CPNA", "cpna", "v_rel_impact"),
+    "cpfa": ("CPFA", "cpfa", "v_rel_impact"),
+    "cpnco": ("CPNCO", "cpnco", "v_rel_impact"),
+    "cpla": ("CPLA", "cpla", "v_rel_impact"),
+    "cbna": ("CBNA", "cbna", "v_rel_impact"),
+    "cbnao": ("CBNAO", "cbnao", "v_rel_impact"),
+    "cbfa": ("CBFA", "cbfa", "v_rel_impact"),
+    "cbla": ("CBLA", "cbla", "v_rel_impact"),
+    "cmrs": ("CMRs", "cmrs", "v_rel_impact"),
+    "cmrb": ("CMRb", "cmrb", "v_rel_impact"),
 }
 """Lower-case Euro NCAP test name → (its spelling, our family, Euro NCAP 2026 KPI)."""
-_NAME = re.compile(r"(?<![A-Za-z])(CCRs|CCRm|CCRb|CCFtap|CCCscp|CCFhos|CCFhol)(?![a-z])", re.IGNORECASE)
+_NAME = re.compile(r"(?<![A-Za-z])(CCRs|CCRm|CCRb|CCFtap|CCCscp|CCFhos|CCFhol|CPNCO|CPNA|CPFA|CPLA|CBNAO|CBNA|CBFA|"
+                   r"CBLA|CMRs|CMRb)(?![a-z])", re.IGNORECASE)
 
 
 def find_test(texts: list[str]) -> str | None:

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from pathlib import Path
 
 import pytest
@@ -261,10 +262,6 @@ def test_a_python_payload_in_an_expression_is_not_run(tmp_path, capsys):
      "violates its ValueConstraint (greaterOrEqual 2)"),
     (('entryName="TestCar"/></ScenarioObject>', 'entryName="NoSuchCar"/></ScenarioObject>'),
      "catalog 'Vehicles' has no entry 'NoSuchCar'"),
-    (('<ScenarioObject name="Target">', '<ScenarioObject name="Walker"><Pedestrian name="p" mass="70" '
-      'pedestrianCategory="pedestrian"><BoundingBox><Center x="0" y="0" z="0"/><Dimensions width="0.5" length="0.5" '
-      'height="1.8"/></BoundingBox></Pedestrian></ScenarioObject><ScenarioObject name="Target">'),
-     "pedestrians need the VRU actors"),
     (('dynamicsShape="linear" value="$Decel"', 'dynamicsShape="cubic" value="$Decel"'),
      "a cubic speed change does not map"),
     (('parameterRef="isBraking" rule="equalTo" value="true"', 'parameterRef="isBrakin" rule="equalTo" value="true"'),
@@ -449,3 +446,24 @@ def test_mutated_files_load_or_fail_with_one_input_error(tmp_path, template):
         except InputError as err:
             assert str(err).startswith(str(tmp_path)) and "\n" not in str(err), (k, m.group(0), str(err))
     target.write_text(original)
+
+
+@pytest.mark.parametrize("height_m, size", [(1.8, "adult"), (1.15, "child")])
+def test_pedestrian_and_bicycle_entities_map_to_vru_actors(tmp_path, height_m, size):
+    """A ``Pedestrian`` becomes our pedestrian (a child below 1.4 m), a bicycle our cyclist, placed as the file
+    places them."""
+    walker = (f'<Pedestrian name="p" mass="70" pedestrianCategory="pedestrian"><BoundingBox><Center x="0" y="0" '
+              f'z="0.9"/><Dimensions width="0.5" length="0.3" height="{height_m}"/></BoundingBox></Pedestrian>')
+    text = re.sub(r'<CatalogReference catalogName="Vehicles" entryName="TestCar">.*?</CatalogReference>\s*'
+                  r'(</ScenarioObject>\s*</Entities>)', walker + r"\1", CCR, flags=re.S)
+    assert text != CCR
+    sc = load_suite(write_tree(tmp_path, ccr=text)).scenarios[0]
+    target = sc.actors[0]
+    assert (target.type, target.size, target.lane) == ("pedestrian", size, 0)
+    bike = text.replace(walker, '<Vehicle name="b" vehicleCategory="bicycle"><BoundingBox><Center x="0" y="0" z="0.9"/>'
+                                '<Dimensions width="0.6" length="1.9" height="1.8"/></BoundingBox>'
+                                '<Performance maxSpeed="10" maxAcceleration="3" maxDeceleration="6"/><Axles>'
+                                '<FrontAxle maxSteering="0.5" wheelDiameter="0.7" trackWidth="0.1" positionX="0.6" '
+                                'positionZ="0.35"/><RearAxle maxSteering="0" wheelDiameter="0.7" trackWidth="0.1" '
+                                'positionX="-0.6" positionZ="0.35"/></Axles><Properties/></Vehicle>')
+    assert load_suite(write_tree(tmp_path / "bike", ccr=bike)).scenarios[0].actors[0].type == "cyclist"
