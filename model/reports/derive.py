@@ -17,7 +17,8 @@ from model.reports.narrative import narrate
 from model.reports.schema import Party, Report
 
 # Curb masses [kg] by kind, for the momentum split of the impact. Obstacles do not move: they take no Δv.
-MASS_KG: dict[str, float] = {"ego": 1500.0, "car": 1500.0, "truck": 12000.0, "motorcycle": 250.0, "obstacle": math.inf}
+MASS_KG: dict[str, float] = {"ego": 1500.0, "car": 1500.0, "truck": 12000.0, "motorcycle": 250.0, "obstacle": math.inf,
+                             "pedestrian": 75.0, "cyclist": 95.0}
 
 # Upper Δv bounds [m/s] of the severity bands (3, 15 and 30 km/h): below 3 km/h a touch leaves no damage;
 # injury risk rises steeply past 30 km/h (the NASS-CDS Δv bands used in crash-severity studies).
@@ -84,8 +85,23 @@ def delta_v(impact_speed_ms: float, kind_self: str, kind_other: str) -> float:
     return impact_speed_ms * m_other / (m_self + m_other)
 
 
+CROSSING_RAD = math.radians(30.0)
+"""A pedestrian or cyclist heading at least this far off the road's direction is crossing it."""
+
+
 def _party_kind(kind: str) -> str:
-    return {"ego": "car", "obstacle": "object"}.get(kind, kind)
+    """OL 316 party type of one of our actor kinds (a cyclist is a bicyclist party: ``bicycle``)."""
+    return {"ego": "car", "obstacle": "object", "cyclist": "bicycle"}.get(kind, kind)
+
+
+def _vru_movement(track: Sequence[VehicleState]) -> str:
+    """Movement of a pedestrian or cyclist: stopped, crossing (heading >= 30° off the road's x direction), else
+    walking along (a pedestrian) or riding (a cyclist)."""
+    if all(s.speed_ms < STOPPED_MS for s in track):
+        return "stopped"
+    if abs(math.sin(track[-1].heading_rad)) >= math.sin(CROSSING_RAD):
+        return "crossing"
+    return "walking_along" if track[-1].kind == "pedestrian" else "riding"
 
 
 def movement(track: Sequence[VehicleState], times_s: Sequence[float], events: Sequence[ActorEvent] = ()) -> str:
@@ -103,6 +119,8 @@ def movement(track: Sequence[VehicleState], times_s: Sequence[float], events: Se
             return EVENT_MOVEMENTS[event.action]
     if track[0].kind == "obstacle":
         return "parked"
+    if track[0].kind in ("pedestrian", "cyclist"):
+        return _vru_movement(track)
     if all(s.speed_ms < STOPPED_MS for s in track):
         return "stopped"
     turn = wrap_angle(track[-1].heading_rad - track[0].heading_rad)

@@ -14,7 +14,7 @@ import random
 
 from model.reports.schema import Report, label
 
-_KIND_NOUN = {"car": "car", "truck": "truck", "motorcycle": "motorcycle", "bicycle": "bicycle",
+_KIND_NOUN = {"car": "car", "truck": "truck", "motorcycle": "motorcycle", "bicycle": "bicyclist",
               "pedestrian": "pedestrian", "object": "obstacle", "unknown": "other vehicle"}
 
 _MOVEMENT_PHRASE = {
@@ -29,6 +29,9 @@ _MOVEMENT_PHRASE = {
     "making_right_turn": "making a right turn",
     "backing": "backing up",
     "passing_other_vehicle": "passing another vehicle",
+    "crossing": "crossing the road",
+    "walking_along": "walking along the lane",
+    "riding": "riding along the lane",
 }
 
 _COLLISION_PHRASE = {
@@ -37,6 +40,8 @@ _COLLISION_PHRASE = {
     "broadside": ["a broadside collision", "a side-impact (broadside) collision", "a T-bone impact"],
     "head_on": ["a head-on collision", "a frontal head-on impact"],
     "hit_object": ["a collision with an object in the roadway", "an impact with a stationary object"],
+    "vehicle_pedestrian": ["a collision with a pedestrian", "an impact with a pedestrian",
+                           "a vehicle-pedestrian collision"],
 }
 
 _WEATHER_ADJ = {"clear": "clear", "cloudy": "cloudy", "raining": "rainy", "snowing": "snowy",

@@ -29,6 +29,8 @@ Movement = Literal[
     "backing", "slowing_stopping", "passing_other_vehicle", "changing_lanes", "parking_maneuver",
     "entering_traffic", "other_unsafe_turning", "driving_into_opposing_lane", "parked", "merging",
     "traveling_wrong_way", "other",
+    # road users on foot or on a bicycle (the OL 316 party types pedestrian and bicyclist)
+    "crossing", "walking_along", "riding",
 ]
 CollisionType = Literal[
     "head_on", "side_swipe", "rear_end", "broadside", "hit_object", "overturned", "vehicle_pedestrian", "other"

@@ -27,7 +27,7 @@ TTC_BOUNDS_S: tuple[tuple[float, str], ...] = ((1.5, "critical"), (3.0, "high"),
 HIGH_PROBABILITY = 0.9  # P(accident) at or above this: at least high
 CROWD_RADIUS_M = 15.0  # three or more agents this close leave little room to evade: one level up [m]
 CROWD_COUNT = 3
-VULNERABLE_OR_HEAVY = ("motorcycle", "truck")  # a primary agent of these kinds within 20 m: one level up
+VULNERABLE_OR_HEAVY = ("motorcycle", "truck", "pedestrian", "cyclist")  # a primary one within 20 m: one level up
 VULNERABLE_RADIUS_M = 20.0
 
 

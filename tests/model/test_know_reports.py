@@ -208,3 +208,26 @@ def test_other_factors_from_conditions_and_traffic():
     braking[0] = replace(braking[0], actors=(replace(braking[0].actors[0], speed_ms=8.0),))  # it was moving
     foggy = accident_report(braking, episode(weather="fog", family="merge"))
     assert foggy.other_factors == ("vision_obscurement", "entering_leaving_ramp", "stop_and_go_traffic")
+
+
+@pytest.mark.parametrize("scenario_id, party, move, collision", [
+    ("cpna-25pct-40kmh", "pedestrian", "crossing", "vehicle_pedestrian"),
+    ("cpla-50pct-40kmh", "pedestrian", "walking_along", "vehicle_pedestrian"),
+    ("cbna-50pct-40kmh", "bicycle", "crossing", "broadside"),
+    ("cbla-50pct-40kmh", "bicycle", "riding", "rear_end"),
+    ("cmrs-40kmh", "motorcycle", "stopped", "rear_end")])
+def test_vru_accident_reports_name_party_types_and_movements(scenario_id, party, move, collision):
+    """Rollouts of the VRU catalogue become OL 316 reports with the pedestrian, bicyclist or motorcyclist party,
+    its movement and the collision type; the narrative names the road user."""
+    from pathlib import Path
+
+    from envs.loop import episode_steps
+    from envs.suite import load_suite
+
+    sc = load_suite(Path(__file__).resolve().parents[2] / "scenarios" / "vru.yaml").get(scenario_id)
+    steps = list(episode_steps(sc, 0))
+    report = accident_report([s.truth for s in steps], steps[0].episode)
+    other = report.parties[1]
+    assert (other.kind, other.movement, report.collision_type) == (party, move, collision)
+    noun = {"pedestrian": "pedestrian", "bicycle": "bicyclist", "motorcycle": "motorcycle"}[party]
+    assert noun in report.narrative

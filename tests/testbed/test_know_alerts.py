@@ -238,3 +238,14 @@ def test_alert_observer_pickles_and_alerts():
     assert alert["urgency"] == "critical" and alert["message"] == "BRAKE NOW! Car ahead."
     with pytest.raises(InputError, match="--alert-llm-url"):
         AlertObserver("llm")
+
+
+@pytest.mark.parametrize("kind", ["pedestrian", "cyclist"])
+def test_alert_names_the_vulnerable_road_user(kind):
+    """A pedestrian or cyclist stepping into the ego's path is named in the alert, and counts as vulnerable."""
+    ego = body("ego", 0.0, speed_ms=11.0)
+    vru = body("vru-1", 14.0, y_m=1.5, heading_rad=-1.5708, speed_ms=1.4, kind=kind, length_m=0.3, width_m=0.5)
+    truth = at_step(ego, vru, gap_m=11.5, ttc_s=1.1, lead_id="vru-1")
+    alert = AlertBuilder(RULES).build(truth, episode(family="cpna"), 0.9)
+    assert kind in alert["message"].lower()
+    assert assess(at_step(ego, vru, gap_m=11.5, ttc_s=9.0, lead_id="vru-1"), 0.6).urgency != "low"
