@@ -167,9 +167,9 @@ def damage_area(a: VehicleState, point: tuple[float, float], axis: str) -> str:
 def collision_type(a: VehicleState, b: VehicleState, axis: str) -> str:
     """OL 316 type of collision between ``a`` and ``b`` (``axis`` from :func:`approach_axis` on ``a``).
 
-    Objects → hit object, a pedestrian → vehicle/pedestrian. Otherwise (cyclists too) by relative heading: within 30° (same direction) end contact is a rear end
-    and side contact a side swipe; beyond 150° (opposite directions) end contact is head-on and side contact a
-    side swipe; in between the bodies cross: broadside.
+    Objects → hit object, a pedestrian → vehicle/pedestrian. Otherwise (cyclists too) by relative heading:
+    within 30° (same direction) end contact is a rear end and side contact a side swipe; beyond 150° (opposite
+    directions) end contact is head-on and side contact a side swipe; in between the bodies cross: broadside.
     """
     if b.kind == "obstacle" or a.kind == "obstacle":
         return "hit_object"
