@@ -1,8 +1,9 @@
 """Dashcam benchmark: median render time per frame at 224×224 and 640×360, against highway-env's own top-down
 ``render()`` at the same size in the same run.
 
-Scenes: a testbed scenario (``scenarios/cut-in.yaml``, one actor, through ``ScenarioEnv``) and highway-v0 with 5 and
-20 vehicles (its road and vehicles converted to a ground truth). Run: ``.venv/bin/python bench/camera.py [--repeat N]``.
+Scenes: testbed scenarios through ``ScenarioEnv`` (``scenarios/cut-in.yaml``, one actor; the VRU catalogue's CPNCO, a
+child behind a parked car, and CBNA, a crossing cyclist) and highway-v0 with 5 and 20 vehicles (its road and
+vehicles converted to a ground truth). Run: ``.venv/bin/python bench/camera.py [--repeat N]``.
 Each scene is drawn on a clear day and at night in rain on a wet road (street lights, headlight cone, haze, rain
 streaks, wet reflections), all timed interleaved in one run. Prints a rich table: the contract column checks the
 issue's limits (2 ms at 224×224, 4 ms at 640×360); the ratio column is dashcam / highway-env ``render()`` (< 1: the
@@ -69,9 +70,16 @@ def highway_scene(vehicles: int, size: tuple[int, int]):  # noqa: ANN201
     return env, road, truth
 
 
-def scenario_frames(size: tuple[int, int], steps: int = 40):  # noqa: ANN201
-    """The first ``steps`` decision steps of a cut-in baseline (the one episode loop): (road, episode, truths)."""
-    scenario = load_suite("scenarios/cut-in.yaml").get("cut-in-20m-60kmh-lane0")
+SCENARIO_SCENES = (("cut-in scenario, 1 actor", "scenarios/cut-in.yaml", "cut-in-20m-60kmh-lane0"),
+                   ("CPNCO: child + parked car", "scenarios/vru.yaml", "cpnco-50pct-40kmh"),
+                   ("CBNA: cyclist crossing", "scenarios/vru.yaml", "cbna-50pct-40kmh"))
+"""Testbed scenarios timed: (row label, suite file, scenario id); the VRU ones draw pedestrians and cyclists."""
+
+
+def scenario_frames(size: tuple[int, int], steps: int = 40, suite: str = "scenarios/cut-in.yaml",  # noqa: ANN201
+                    scenario_id: str = "cut-in-20m-60kmh-lane0"):
+    """The first ``steps`` decision steps of a scenario's baseline (the one episode loop): (road, episode, truths)."""
+    scenario = load_suite(suite).get(scenario_id)
     run = list(itertools.islice(episode_steps(scenario, 0), steps + 1))
     return run[0].frames.env.unwrapped.road, run[0].episode, [step.truth for step in run]
 
@@ -109,16 +117,17 @@ def main() -> None:
             fns |= {"top": lambda view=view, truth=truth: view.render(truth), "theirs": env.render}
             add_rows(f"highway-v0, {len(truth.actors)} NPC", label, limit, _medians_ms(fns, args.repeat))
             env.close()
-        road, ep, truths = scenario_frames(size)
-        fns = {}
-        for name, conditions in CONDITIONS.items():
-            cam = Dashcam(road, dataclasses.replace(ep, conditions=conditions), *size)
-            frames = itertools.cycle(truths)
-            fns[name] = lambda cam=cam, frames=frames: cam.render(next(frames))
-        env, _, _ = highway_scene(5, size)
-        fns["theirs"] = env.render
-        add_rows("cut-in scenario, 1 actor", label, limit, _medians_ms(fns, args.repeat))
-        env.close()
+        for scene, suite, scenario_id in SCENARIO_SCENES:
+            road, ep, truths = scenario_frames(size, suite=suite, scenario_id=scenario_id)
+            fns = {}
+            for name, conditions in CONDITIONS.items():
+                cam = Dashcam(road, dataclasses.replace(ep, conditions=conditions), *size)
+                frames = itertools.cycle(truths)
+                fns[name] = lambda cam=cam, frames=frames: cam.render(next(frames))
+            env, _, _ = highway_scene(5, size)
+            fns["theirs"] = env.render
+            add_rows(scene, label, limit, _medians_ms(fns, args.repeat))
+            env.close()
     Console(width=150).print(table)
 
 

@@ -333,3 +333,15 @@ def test_summary_rates_and_nhtsa_fcw_five_of_seven():
     assert [(v["scenario_id"], v["met"], v["passed"]) for v in s["nhtsa_fcw"]] == [("f", 5, True), ("g", 4, False)]
     assert s["suites"]["s"]["families"]["fcw"]["nhtsa_fcw"] == {"scenarios": 2, "passed": 1}
     assert not o["all_passed"]
+
+
+def test_vru_classes_take_their_euro_ncap_kpi():
+    """Every VRU and motorcycle class of scenarios/vru.yaml is scored by v_rel_impact, except its CPLA/CBLA FCW
+    rows, which state fcw_ttc."""
+    from pathlib import Path
+
+    suite = load_suite(Path(__file__).resolve().parents[2] / "scenarios" / "vru.yaml")
+    kpis = {sc.id: ncap_kpi(sc.family, sc.expect) for sc in suite.scenarios if sc.family != "false-alarm"}
+    assert {k for sid, k in kpis.items() if "-fcw-" in sid} == {"fcw_ttc"}
+    assert {k for sid, k in kpis.items() if "-fcw-" not in sid} == {"v_rel_impact"}
+    assert sum("-fcw-" in sid for sid in kpis) == 8
