@@ -172,3 +172,17 @@ def test_bad_vru_input_is_one_line(actor, road, field, reason):
         parse_suite(data, "f.yaml")
     assert f"scenarios[0].{field}" in str(err.value) and reason in str(err.value), str(err.value)
     assert "\n" not in str(err.value)
+
+
+@pytest.mark.parametrize("kind, speed_kmh, angle_deg", [("pedestrian", 5, 60), ("pedestrian", 5, 120),
+                                                        ("cyclist", 15, 60), ("cyclist", 15, 120)])
+def test_sync_helper_on_an_angled_path(kind, speed_kmh, angle_deg):
+    """A path at an angle to the ego's heading still brings the actor's centre to the impact location (within
+    0.1 m) when the ego arrives, its heading the ego's minus the angle (near side)."""
+    actor = crossing("near", 50, speed_kmh, start_m=6.0, accel=1.5)
+    actor["type"], actor["path"]["angle_deg"] = kind, angle_deg
+    truths = rollout(scenario([actor], ego_kmh=40.0))
+    assert truths[0].actors[0].heading_rad == pytest.approx(-math.radians(angle_deg))
+    last = truths[-1]
+    assert last.collision is not None
+    assert abs(last.actor("ped").y_m - last.ego.y_m - impact_lateral_m(50, EGO.width_m, "near")) <= 0.1
