@@ -26,6 +26,7 @@ from testbed.alerts.observer import AlertObserver, roads_of
 from testbed.archive.observer import ArchiveObserver
 from testbed.junit import write_junit
 from testbed.observers import EpisodeObserver
+from testbed.pool import Executor
 from testbed.report import build_report
 from testbed.results import RunDir
 from testbed.runner import RunConfig, RunPlan, plan_run, run_plan
@@ -93,15 +94,18 @@ class Campaign:
     resume: bool = False
 
     def run(self, *, workers: int = 1, report: bool = True, on_result: Callable[[EpisodeResult], None] | None = None,
-            on_report: Callable[[int], Callable[[], None] | None] | None = None) -> dict[str, Any]:
+            on_report: Callable[[int], Callable[[], None] | None] | None = None,
+            executor: Executor | None = None) -> dict[str, Any]:
         """Run the episodes (``results.json``, episode logs), then write ``junit.xml`` and ``report.html``.
 
+        :param workers: local processes (episodes, and the report's figures)
+        :param executor: where the episodes run (:func:`testbed.pool.make_executor`); default the local pool
         :param report: write ``report.html``
         :param on_result: called after each finished (or resumed) episode
         :param on_report: called with the episode count before the report is drawn; returns a per-figure callback
         """
         doc = run_plan(self.plan, self.out, workers=workers, resume=self.resume, observers=self.observers,
-                       on_result=on_result, identity={"alerts": self.alerts})
+                       on_result=on_result, identity={"alerts": self.alerts}, executor=executor)
         write_junit(doc, self.out / "junit.xml")
         if report:
             progress = on_report(len(doc["episodes"])) if on_report else None
@@ -153,6 +157,7 @@ def run_campaign(
     report: bool = True,
     on_result: Callable[[EpisodeResult], None] | None = None,
     on_report: Callable[[int], Callable[[], None] | None] | None = None,
+    executor: Executor | None = None,
     **options: Any,
 ) -> dict[str, Any]:
     """Run suites closed-loop with every output ``testbed run`` writes; returns the results document
@@ -164,12 +169,14 @@ def run_campaign(
     :param report: write ``report.html``
     :param on_result: called after each finished (or resumed) episode
     :param on_report: called with the episode count before the report is drawn; returns a per-figure callback
+    :param executor: where the episodes run (:func:`testbed.pool.make_executor`: ``local`` or ``ray``); default
+        the local pool of ``workers``
     :param options: :func:`prepare_campaign`'s: ``resume``, ``alerts`` (``template`` | ``llm`` | ``none``),
         ``alert_rules``, ``llm_url``, ``llm_model``, ``alert_timeout_s``, ``llm_key_env``, ``archive`` (a path;
         True = ``OUT/archive.sqlite``, False = none)
     """
     campaign = prepare_campaign(suites, config, out, **options)
-    return campaign.run(workers=workers, report=report, on_result=on_result, on_report=on_report)
+    return campaign.run(workers=workers, report=report, on_result=on_result, on_report=on_report, executor=executor)
 
 
 def archive_path(out: Path, archive: str | Path | bool) -> Path | None:

@@ -6,10 +6,12 @@ fully seeded, so the results do not depend on the executor or the number of work
 
 * :class:`InlineExecutor` — in this process, one after another (``workers == 1``, or a single job);
 * :class:`ProcessExecutor` — a pool of spawned processes on this machine;
-* a cluster executor (the scale-out issue's Ray one) implements the same :meth:`Executor.run` and is passed as
-  ``executor=``.
+* :class:`testbed.ray_executor.RayExecutor` — one Ray actor per worker, on this machine or a cluster (the optional
+  ``[ray]`` extra), passed as ``executor=``; :func:`make_executor` builds either from the command line's options.
 
-``fn`` and every job must be picklable for any executor but the inline one.
+``fn`` and every job must be picklable for any executor but the inline one. An executor whose workers can die
+(a lost node, a killed actor) retries their jobs and, past its retries, hands ``on_done`` what ``on_lost(job,
+reason)`` makes of them, so the run completes.
 """
 
 from __future__ import annotations
@@ -33,19 +35,30 @@ def check_workers(workers: int, source: str = "--workers") -> int:
     return workers
 
 
+EXECUTORS = ("local", "ray")
+"""What ``--executor`` accepts: ``local`` (this machine's process pool) or ``ray`` (Ray actors)."""
+
+LostHandler = Callable[[J, str], R]
+"""``on_lost(job, reason)``: the result to record for a job whose worker died more often than it is retried."""
+
+
 class Executor(ABC):
     """Runs ``fn`` over jobs and hands each result to ``on_done`` in the calling process."""
 
     @abstractmethod
-    def run(self, fn: Callable[[J], R], jobs: Sequence[J], on_done: Callable[[R], None]) -> None:
+    def run(self, fn: Callable[[J], R], jobs: Sequence[J], on_done: Callable[[R], None],
+            on_lost: LostHandler | None = None) -> None:
         """Run every job; ``on_done(result)`` once per job, in completion order. An exception in a job or in
-        ``on_done`` stops the jobs not yet started and propagates."""
+        ``on_done`` stops the jobs not yet started and propagates. A job whose worker died (and stayed lost
+        after the executor's retries) is handed to ``on_done`` as ``on_lost(job, reason)``; without ``on_lost``
+        the loss propagates."""
 
 
 class InlineExecutor(Executor):
     """Runs the jobs in this process, in order."""
 
-    def run(self, fn: Callable[[J], R], jobs: Sequence[J], on_done: Callable[[R], None]) -> None:
+    def run(self, fn: Callable[[J], R], jobs: Sequence[J], on_done: Callable[[R], None],
+            on_lost: LostHandler | None = None) -> None:
         for job in jobs:
             on_done(fn(job))
 
@@ -59,7 +72,8 @@ class ProcessExecutor(Executor):
     def __init__(self, workers: int) -> None:
         self.workers = check_workers(workers)
 
-    def run(self, fn: Callable[[J], R], jobs: Sequence[J], on_done: Callable[[R], None]) -> None:
+    def run(self, fn: Callable[[J], R], jobs: Sequence[J], on_done: Callable[[R], None],
+            on_lost: LostHandler | None = None) -> None:
         if not jobs:
             return
         with ProcessPoolExecutor(max_workers=min(self.workers, len(jobs)), mp_context=get_context("spawn")) as pool:
@@ -79,11 +93,28 @@ def local_executor(workers: int, jobs: int) -> Executor:
     return InlineExecutor() if check_workers(workers) == 1 or jobs <= 1 else ProcessExecutor(workers)
 
 
+def make_executor(kind: str, workers: int, jobs: int, *, ray_address: str | None = None, ray_num_cpus: float = 1.0,
+                  ray_num_gpus: float = 0.0) -> Executor:
+    """The executor ``--executor KIND`` names: ``local`` (:func:`local_executor`) or ``ray``
+    (:class:`testbed.ray_executor.RayExecutor`, ``workers`` actors of ``ray_num_cpus`` / ``ray_num_gpus`` each, on
+    the cluster at ``ray_address`` or ``$RAY_ADDRESS``, else a local Ray instance sized to them). An unknown kind,
+    or ``ray`` without Ray installed, is an :class:`InputError`."""
+    check_workers(workers)
+    if kind == "local":
+        return local_executor(workers, jobs)
+    if kind != "ray":
+        raise InputError(f"unknown executor {kind!r}; expected {' or '.join(EXECUTORS)}", file="--executor")
+    from testbed.ray_executor import RayExecutor  # Ray is an optional extra: imported only when asked for
+
+    return RayExecutor(workers, address=ray_address, num_cpus=ray_num_cpus, num_gpus=ray_num_gpus)
+
+
 def run_pool(fn: Callable[[J], R], jobs: Sequence[J], workers: int, on_done: Callable[[R], None], *,
-             executor: Executor | None = None) -> None:
+             executor: Executor | None = None, on_lost: LostHandler | None = None) -> None:
     """Run ``fn(job)`` for every job and call ``on_done(result)`` in this process as each finishes.
 
     :param workers: local processes (1 = in this process); ignored when ``executor`` is given
     :param executor: where to run them (default :func:`local_executor`)
+    :param on_lost: what to record for a job whose worker died past the executor's retries (default: raise)
     """
-    (executor or local_executor(workers, len(jobs))).run(fn, jobs, on_done)
+    (executor or local_executor(workers, len(jobs))).run(fn, jobs, on_done, on_lost)

@@ -222,11 +222,9 @@ def _csv_rows(run: str, log: StepLog) -> Iterable[list]:
         ]
 
 
-def write_episode_csv(path: Path, baseline: StepLog, intervention: StepLog) -> None:
-    """``episodes/<id>.csv.gz``: one row per decision step of both runs (``run`` = baseline | intervention).
-
-    Byte-identical for identical logs (gzip header time fixed at 0).
-    """
+def episode_csv_bytes(baseline: StepLog, intervention: StepLog) -> bytes:
+    """The gzipped ``episodes/<id>.csv.gz``: one row per decision step of both runs (``run`` = baseline |
+    intervention). Byte-identical for identical logs (gzip header time fixed at 0)."""
     text = io.StringIO()
     writer = csv.writer(text, lineterminator="\n")
     writer.writerow(CSV_COLUMNS)
@@ -235,7 +233,12 @@ def write_episode_csv(path: Path, baseline: StepLog, intervention: StepLog) -> N
     buf = io.BytesIO()
     with gzip.GzipFile(fileobj=buf, mode="wb", mtime=0, filename="") as gz:
         gz.write(text.getvalue().encode())
-    atomic_write(path, buf.getvalue())
+    return buf.getvalue()
+
+
+def write_episode_csv(path: Path, baseline: StepLog, intervention: StepLog) -> None:
+    """Write :func:`episode_csv_bytes` to ``path`` atomically."""
+    atomic_write(path, episode_csv_bytes(baseline, intervention))
 
 
 def read_episode_csv(path: Path) -> list[dict[str, str]]:

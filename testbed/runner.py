@@ -34,8 +34,16 @@ from model.registry import LEARNED_PREFIX, make_anticipator
 from policies import Policy, make_policy
 from testbed import __version__
 from testbed.observers import EpisodeObserver
-from testbed.pool import check_workers, run_pool
-from testbed.results import SCHEMA_VERSION, BaselineCache, RunDir, file_stem, upgrade_episode, write_episode_csv
+from testbed.pool import Executor, check_workers, run_pool
+from testbed.results import (
+    SCHEMA_VERSION,
+    BaselineCache,
+    RunDir,
+    atomic_write,
+    episode_csv_bytes,
+    file_stem,
+    upgrade_episode,
+)
 from testbed.scoring import EpisodeResult, StepLog, score_episode, summarize
 
 
@@ -257,12 +265,26 @@ def simulate(
     return out
 
 
-def run_episode(
-    job: EpisodeJob, config: RunConfig, out: Path | None = None, observers: Sequence[EpisodeObserver] = ()
-) -> EpisodeResult:
-    """Run and score one episode; write its step log (and clip) under ``out``. Exceptions become ``error`` results."""
+@dataclass(frozen=True)
+class EpisodeOutput:
+    """Everything one episode produces, returned by the worker that ran it (a local process or a Ray actor) so
+    that the driver process writes it all (:func:`deliver_episode`): no shared filesystem is needed.
+
+    :param result: the episode's ``results.json`` entry
+    :param files: files to write under the run's folder, by relative path (``episodes/<id>.csv.gz``, the clip)
+    :param records: per observer (in order), what its :meth:`~testbed.observers.EpisodeObserver.on_episode_end`
+        returned for :meth:`~testbed.observers.EpisodeObserver.commit` (None: nothing to commit)
+    """
+
+    result: EpisodeResult
+    files: dict[str, bytes] = field(default_factory=dict)
+    records: tuple[Any, ...] = ()
+
+
+def episode_header(job: EpisodeJob, config: RunConfig) -> EpisodeResult:
+    """The identifying fields of an episode's entry (what it is before anything ran)."""
     scenario = job.scenario
-    result: EpisodeResult = {
+    return {
         "episode_id": job.episode_id,
         "suite": scenario.suite,
         "scenario_id": scenario.id,
@@ -275,6 +297,36 @@ def run_episode(
         "expectations_hash": scenario.expectations_hash(),
         "files_sha256": episode_files(job, config),
     }
+
+
+def mark_error(result: EpisodeResult, reason: str, trace: str | None = None) -> EpisodeResult:
+    """``result`` turned into an ``error`` entry (no outcome, failed) with ``reason`` (and its traceback)."""
+    result.update({"status": "error", "error": reason, "outcome": None, "passed": False,
+                   "failures": [f"error: {reason}"]})
+    if trace is not None:
+        result["traceback"] = trace
+    return result
+
+
+def _clip_bytes(frames: Sequence[np.ndarray], fps: float) -> bytes:
+    """The dashcam clip of an episode as MP4 bytes (encoded through a temporary file: ffmpeg writes files)."""
+    import tempfile
+
+    from envs.camera.video import write_video  # the encoder (imageio-ffmpeg) loads only for --video
+
+    with tempfile.TemporaryDirectory(prefix="testbed-clip-") as tmp:
+        path = Path(tmp) / "clip.mp4"
+        write_video(path, frames, fps=fps)
+        return path.read_bytes()
+
+
+def produce_episode(job: EpisodeJob, config: RunConfig, observers: Sequence[EpisodeObserver] = ()) -> EpisodeOutput:
+    """Run and score one episode and return everything it produced (nothing is written: see
+    :func:`deliver_episode`). Exceptions become ``error`` results."""
+    scenario = job.scenario
+    result = episode_header(job, config)
+    files: dict[str, bytes] = {}
+    records: list[Any] = []
     try:
         policy = _component("policy", config.policy, make_policy)
         anticipator = _component("anticipator", config.anticipator, make_anticipator)
@@ -294,26 +346,57 @@ def run_episode(
                                     ncap_test_speed_ms=job.ncap_test_speed_ms))
         result["baseline"]["duration_s"] = base_truths[-1].time_s
         result["alerts"] = intervention.alerts
-        if out is not None:
-            write_episode_csv(Path(out) / "episodes" / f"{file_stem(job.episode_id)}.csv.gz", baseline, intervention)
-            if config.video:
-                from envs.camera.video import write_video  # the encoder (imageio-ffmpeg) loads only for --video
-
-                clip = Path(out) / "episodes" / f"{file_stem(job.episode_id)}.mp4"
-                write_video(clip, run.frames, fps=scenario.fps)
-                result["video"] = f"episodes/{clip.name}"
+        stem = file_stem(job.episode_id)
+        files[f"episodes/{stem}.csv.gz"] = episode_csv_bytes(baseline, intervention)
+        if config.video:
+            files[f"episodes/{stem}.mp4"] = _clip_bytes(run.frames, scenario.fps)
+            result["video"] = f"episodes/{stem}.mp4"
         assert run.episode is not None  # every run yields at least its reset step
         for observer in observers:
-            observer.on_episode_end(result, run.episode, baseline.truths, intervention.truths)
+            records.append(observer.on_episode_end(result, run.episode, baseline.truths, intervention.truths))
     except Exception as err:  # one broken episode must not stop the suite
-        result.update({"status": "error", "error": f"{type(err).__name__}: {err}", "outcome": None, "passed": False,
-                       "failures": [f"error: {type(err).__name__}: {err}"]})
-        result["traceback"] = traceback.format_exc(limit=8)
+        mark_error(result, f"{type(err).__name__}: {err}", traceback.format_exc(limit=8))
+        files, records = {}, []
+    return EpisodeOutput(result, files, tuple(records))
+
+
+def deliver_episode(output: EpisodeOutput, out: Path | None, observers: Sequence[EpisodeObserver] = ()) -> EpisodeResult:
+    """In the driver process: write an episode's files under ``out`` (atomically; none when ``out`` is None), then
+    hand each observer its record (:meth:`~testbed.observers.EpisodeObserver.commit`, e.g. the archive's rows).
+    A failing commit turns the episode into an ``error`` entry (``--resume`` runs it again)."""
+    result = output.result
+    if out is not None:
+        for rel, data in output.files.items():
+            atomic_write(Path(out) / rel, data)
+    try:
+        for observer, record in zip(observers, output.records):
+            if record is not None:
+                observer.commit(result, record)
+    except Exception as err:
+        mark_error(result, f"{type(err).__name__}: {err}", traceback.format_exc(limit=8))
     return result
 
 
-def _run_job(args: tuple[EpisodeJob, RunConfig, Path | None, Sequence[EpisodeObserver]]) -> EpisodeResult:
-    return run_episode(*args)
+def run_episode(
+    job: EpisodeJob, config: RunConfig, out: Path | None = None, observers: Sequence[EpisodeObserver] = ()
+) -> EpisodeResult:
+    """Run and score one episode in this process and write its step log (and clip) under ``out``
+    (:func:`produce_episode`, then :func:`deliver_episode`). Exceptions become ``error`` results."""
+    return deliver_episode(produce_episode(job, config, observers), out, observers)
+
+
+EpisodeTask = tuple[EpisodeJob, RunConfig, Sequence[EpisodeObserver]]
+"""What a worker receives per episode (picklable): the job, the config, the observers."""
+
+
+def _run_job(task: EpisodeTask) -> EpisodeOutput:
+    return produce_episode(*task)
+
+
+def _lost_job(task: EpisodeTask, reason: str) -> EpisodeOutput:
+    """The entry of an episode whose worker died more often than the executor retries it."""
+    job, config, _ = task
+    return EpisodeOutput(mark_error(episode_header(job, config), f"WorkerLost: {reason}"))
 
 
 # ---------------------------------------------------------------------------------------------- a suite
@@ -379,8 +462,13 @@ def run_plan(
     observers: Sequence[EpisodeObserver] = (),
     on_result: Callable[[EpisodeResult], None] | None = None,
     identity: dict[str, Any] | None = None,
+    executor: Executor | None = None,
 ) -> dict:
     """Run every episode of a validated plan and write ``out/results.json``; returns the results document.
+
+    Workers return each episode's outputs (:class:`EpisodeOutput`); this process writes them as they arrive —
+    step log and clip, then the observers' records (the archive), then the progress line — so ``--resume``
+    never finds an episode whose files are missing.
 
     :param workers: processes; results are identical for any number
     :param resume: skip episodes already finished without an error in ``out`` (same config, suites and model
@@ -388,6 +476,8 @@ def run_plan(
     :param observers: picklable :class:`EpisodeObserver` instances (copied into each worker)
     :param on_result: called in this process after each finished (or resumed) episode, e.g. a progress bar
     :param identity: further fields that define the results, e.g. the alert backend (``--resume`` checks them)
+    :param executor: where the episodes run (:mod:`testbed.pool`; e.g. a :class:`testbed.ray_executor.RayExecutor`);
+        default the local pool of ``workers``
     """
     check_workers(workers)
     suites, config, jobs = plan.suites, plan.config, plan.jobs
@@ -403,13 +493,15 @@ def run_plan(
                 on_result(done[job.episode_id])
     todo = [job for job in jobs if job.episode_id not in results]
 
-    def finish(result: EpisodeResult) -> None:
+    def finish(output: EpisodeOutput) -> None:
+        result = deliver_episode(output, run_dir.out, observers)
         run_dir.append(result)
         results[result["episode_id"]] = result
         if on_result:
             on_result(result)
 
-    run_pool(_run_job, [(job, config, run_dir.out, tuple(observers)) for job in todo], workers, finish)
+    tasks: list[EpisodeTask] = [(job, config, tuple(observers)) for job in todo]
+    run_pool(_run_job, tasks, workers, finish, executor=executor, on_lost=_lost_job)
 
     episodes = [results[job.episode_id] for job in jobs]
     expects = {(s.suite, s.id): s.expect for suite in suites for s in suite.scenarios}

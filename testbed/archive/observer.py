@@ -39,7 +39,9 @@ def episode_reports(result: EpisodeResult, episode: EpisodeInfo, baseline_truths
 
 
 class ArchiveObserver(EpisodeObserver):
-    """Archives each scored episode; picklable (the SQLite file is opened lazily, once per process).
+    """Archives each scored episode; picklable (the SQLite file is opened lazily, once per process). The reports
+    are derived in the worker (:meth:`on_episode_end` returns them) and written by the driver process
+    (:meth:`commit`), so workers on other machines need no access to the file.
 
     :param path: archive file (``OUT/archive.sqlite`` by default in ``testbed run``)
     :param policy: the run's policy spec (with the anticipator), part of the dedup key
@@ -70,18 +72,20 @@ class ArchiveObserver(EpisodeObserver):
         return None
 
     def on_episode_end(self, result: EpisodeResult, episode: EpisodeInfo, baseline_truths: Sequence[StepTruth],
-                       intervention_truths: Sequence[StepTruth]) -> None:
+                       intervention_truths: Sequence[StepTruth]) -> dict:
         warnings = self._warnings if self._episode is episode else []
         self._episode, self._warnings = None, []
         actor_ids = {a.actor_id for t in [*intervention_truths[:1], *baseline_truths[:1]] for a in t.actors}
-        added = self.archive.add_episode(
+        return dict(
             suite=result["suite"], scenario_id=result["scenario_id"], seed=int(result["seed"]), policy=self.policy,
             scenario_hash=result["simulation_hash"], models=result["files_sha256"], family=result.get("family"),
             outcome=result["outcome"] or "error",
             reports=episode_reports(result, episode, baseline_truths, intervention_truths, warnings),
             identifiers=[str(result.get("episode_id", "")), *sorted(actor_ids)],
         )
-        if not added:  # the same episode (same scenario, seed, policy and model files) ran before, e.g. on resume
+
+    def commit(self, result: EpisodeResult, record: dict) -> None:
+        if not self.archive.add_episode(**record):
+            # the same episode (same scenario, seed, policy and model files) ran before, e.g. on resume
             log.warning("archive %s: %s is archived already (same suite, scenario, seed, policy, simulation and "
                         "model files): kept the earlier record", self.path, result.get("episode_id"))
-

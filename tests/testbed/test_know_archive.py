@@ -183,10 +183,11 @@ def test_archive_observer_archives_an_avoided_collision(tmp_path, caplog):
     result = {"episode_id": f"{SUITE}/{SCENARIO}", "suite": SUITE, "scenario_id": SCENARIO, "seed": 7,
               "family": "ccrs", "simulation_hash": SIM_HASH, "files_sha256": MODELS, "outcome": "avoided",
               "alerts": [{"step": 3, "time_s": 0.3, "alert": {"message": "Brake", "agents": []}}]}
-    observer.on_episode_end(result, ep, baseline, intervention)
+    observer.commit(result, observer.on_episode_end(result, ep, baseline, intervention))
     assert not caplog.records
     with caplog.at_level("WARNING", logger="testbed.archive.observer"):
-        observer.on_episode_end(result, ep, baseline, intervention)  # the same episode again: deduplicated, and said so
+        # the same episode again: deduplicated, and said so
+        observer.commit(result, observer.on_episode_end(result, ep, baseline, intervention))
     assert [r.getMessage() for r in caplog.records] == [
         f"archive {path}: {SUITE}/{SCENARIO} is archived already (same suite, scenario, seed, policy, simulation and "
         "model files): kept the earlier record"]
@@ -197,6 +198,7 @@ def test_archive_observer_archives_an_avoided_collision(tmp_path, caplog):
     assert rows == [("warning", "accident", 1), ("safe", "non_accident", 0), ("baseline_collision", "accident", 0)]
     assert observer._archive is not None
     assert pickle.loads(pickle.dumps(observer))._archive is None  # each process opens its own connection
-    observer.on_episode_end({**result, "files_sha256": {"anticipator": "e" * 64}}, ep, baseline, intervention)
+    changed = {**result, "files_sha256": {"anticipator": "e" * 64}}
+    observer.commit(changed, observer.on_episode_end(changed, ep, baseline, intervention))
     with Archive(path) as archive:  # a retrained model (same spec, other file) is a new episode
         assert archive.stats()["episodes"] == 2 and archive.stats()["duplicates_skipped"] == 1
