@@ -22,6 +22,7 @@ from rich.table import Table
 
 from envs.errors import InputError
 from envs.suite import Suite, load_suite
+from testbed.pool import Executor
 
 DEMO_SUITE = Path("scenarios/demo.yaml")
 DEFAULT_CHECKPOINT = Path("model/checkpoints/default/model.safetensors")
@@ -143,8 +144,11 @@ def comparison_table(table_data: dict, runs: list[str]) -> Table:
 
 def run_demo(out: str | Path = Path("out/demo"), *, quick: bool = False, suite_path: str | Path = DEMO_SUITE,
              checkpoint: str | Path = DEFAULT_CHECKPOINT, workers: int = 2, report: bool = True, video: bool = True,
-             on_result: Callable[[str, dict], None] | None = None, on_run: Callable[[str, int], None] | None = None) -> dict:
+             on_result: Callable[[str, dict], None] | None = None, on_run: Callable[[str, int], None] | None = None,
+             executor: Executor | None = None) -> dict:
     """Run the demo; returns ``{"runs": {name: results doc}, "comparison": ..., "video": path | None}``.
+
+    :param executor: where the episodes run (:func:`testbed.pool.make_executor`); default the local pool
 
     :param on_run: called with (run name, episode count) before each run (e.g. to start a progress bar)
     :param on_result: called with (run name, episode result) after each episode
@@ -170,7 +174,7 @@ def run_demo(out: str | Path = Path("out/demo"), *, quick: bool = False, suite_p
         if on_run:
             on_run(run.name, sum(s.trials for s in suite.scenarios))
         docs[run.name] = run_campaign([suite], config, out / run.name, workers=workers, alerts="template",
-                                      archive=out / run.name / "archive.sqlite", report=report,
+                                      archive=out / run.name / "archive.sqlite", report=report, executor=executor,
                                       on_result=functools.partial(on_result, run.name) if on_result else None)
     table_data = comparison(docs, suite.suite)
     (out / "comparison.json").write_text(json.dumps(table_data, indent=1, sort_keys=True) + "\n")

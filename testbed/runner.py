@@ -45,6 +45,7 @@ from testbed.results import (
     upgrade_episode,
 )
 from testbed.scoring import EpisodeResult, StepLog, score_episode, summarize
+from testbed.shards import Shard, shard_section
 
 
 @dataclass(frozen=True)
@@ -431,20 +432,37 @@ class RunPlan:
 
     :param suites: the loaded suites
     :param config: the run's configuration
-    :param jobs: every episode, in suite / scenario / trial order
+    :param jobs: the episodes to run, in suite / scenario / trial order (a shard's only, with ``--shard``)
+    :param shard: with ``--shard``, the ``shard`` section of ``results.json`` (:func:`testbed.shards.shard_section`)
+    :param planned: with ``--shard``, every episode of the plan (the run's identity is the whole plan's)
     """
 
     suites: Sequence[Suite]
     config: RunConfig
     jobs: list[EpisodeJob]
+    shard: dict[str, Any] | None = None
+    planned: list[EpisodeJob] | None = None
+
+    @property
+    def all_jobs(self) -> list[EpisodeJob]:
+        """Every episode of the plan, whether or not this run is a shard of it."""
+        return self.jobs if self.planned is None else self.planned
 
 
-def plan_run(suites: Sequence[Suite], config: RunConfig) -> RunPlan:
+def plan_run(suites: Sequence[Suite], config: RunConfig, shard: Shard | None = None) -> RunPlan:
     """Plan the run's episodes and :func:`validate` them: bad specs, frame rates or drivers raise
-    :class:`InputError` here, before anything is written."""
+    :class:`InputError` here, before anything is written.
+
+    :param shard: run only this shard of the plan (:mod:`testbed.shards`: cost-balanced, deterministic)
+    """
     jobs = plan_episodes(suites, config.seed)
     validate(jobs, config)
-    return RunPlan(suites, config, jobs)
+    if shard is None:
+        return RunPlan(suites, config, jobs)
+    fcw = [[s.suite, s.id, s.expect.nhtsa_fcw.model_dump()] for suite in suites for s in suite.scenarios
+           if s.expect.nhtsa_fcw]
+    section = shard_section(jobs, config.anticipator, shard, fcw)
+    return RunPlan(suites, config, [jobs[i] for i in section["positions"]], section, jobs)
 
 
 def run_suites(suites: Sequence[Suite], config: RunConfig, out: Path, **options: Any) -> dict:
@@ -481,7 +499,10 @@ def run_plan(
     """
     check_workers(workers)
     suites, config, jobs = plan.suites, plan.config, plan.jobs
-    run_dir = RunDir(out, run_identity(suites, jobs, config, identity), resume)
+    run_id = run_identity(suites, plan.all_jobs, config, identity)
+    if plan.shard is not None:
+        run_id["shard"] = f"{plan.shard['index']}/{plan.shard['count']}"
+    run_dir = RunDir(out, run_id, resume)
     # errored episodes run again on resume (the new record supersedes the old one)
     # records of an older schema (an interrupted run of an older version) are brought up to date
     done = {k: upgrade_episode(r) for k, r in run_dir.finished().items() if r.get("status") == "ok"} if resume else {}
@@ -521,6 +542,8 @@ def run_plan(
         "episodes": episodes,
         "summary": summarize(episodes, expects),
     }
+    if plan.shard is not None:
+        doc["shard"] = plan.shard
     run_dir.write_results(doc)
     return doc
 

@@ -16,6 +16,11 @@ def demo_cmd(
     checkpoint: Path = typer.Option(Path("model/checkpoints/default/model.safetensors"), "--checkpoint",
                                     help="Model checkpoint (default: the shipped one)."),
     workers: int = typer.Option(2, "--workers", "-j", help="Worker processes per run (results identical to 1)."),
+    executor: str = typer.Option("local", "--executor", help="Where episodes run: local (process pool) | ray."),
+    ray_address: str = typer.Option(None, "--ray-address", envvar="RAY_ADDRESS",
+                                    help="Ray cluster to join (default: a local Ray instance of --workers actors)."),
+    ray_num_cpus: float = typer.Option(1.0, "--ray-num-cpus", help="CPUs each Ray actor reserves."),
+    ray_num_gpus: float = typer.Option(0.0, "--ray-num-gpus", help="GPUs each Ray actor reserves (0.5 shares one)."),
     report: bool = typer.Option(True, "--report/--no-report", help="Write report.html for each run."),
     strict: bool = typer.Option(False, "--strict", help="Exit 1 when an episode of the model run fails its expectations."),
 ) -> None:
@@ -33,6 +38,10 @@ def demo_cmd(
       testbed demo --quick --out out/quick   # two scenarios, a few seconds
     """
     from testbed.demo import run_demo  # loaded when the command runs: `testbed --help` stays light
+    from testbed.pool import make_executor  # light (Ray itself loads only for --executor ray)
+
+    pool = make_executor(executor, workers, 2, ray_address=ray_address, ray_num_cpus=ray_num_cpus,
+                         ray_num_gpus=ray_num_gpus)
 
     console = Console(stderr=True)
     columns = (TextColumn("{task.description:>8}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
@@ -48,7 +57,7 @@ def demo_cmd(
             bar.update(task, advance=1, failed=bar.tasks[task].fields["failed"] + (0 if result.get("passed") else 1))
 
         result = run_demo(out, quick=quick, suite_path=suite, checkpoint=checkpoint, workers=workers, report=report,
-                          on_result=on_result, on_run=on_run)
+                          on_result=on_result, on_run=on_run, executor=pool)
     Console(width=max(Console().width, 120)).print(result["table"])  # readable in CI logs (80 columns) too
     model = result["runs"]["model"]["summary"]["overall"]
     Console().print(f"model run: {model['passed']}/{model['episodes']} passed — outputs in {out}"

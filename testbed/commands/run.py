@@ -43,6 +43,22 @@ OpenAI-compatible endpoint and falls back to template; none switches alerts off)
 legality check of its recommendations, stored in results.json, the step log and the report. Every episode is
 archived (anonymised accident / near-miss reports) in OUT/archive.sqlite unless --no-archive.
 
+Beyond one machine:
+
+  --executor ray runs the episodes on Ray actors (pip install 'anticipation-testbed\\[ray]'): a local Ray
+  instance of --workers actors, or the cluster at --ray-address / $RAY_ADDRESS (every node needs the testbed
+  installed); each actor reserves --ray-num-cpus and --ray-num-gpus. The actors return everything and this
+  process writes it, so no shared filesystem is needed; results.json is the same as with --executor local.
+
+    RAY_ADDRESS=ray://head:10001 testbed run scenarios/ --executor ray --workers 32 --out out/full
+
+  --shard I/N runs a deterministic, cost-balanced 1/N of the planned episodes (one CI matrix job each);
+  testbed merge joins the shard folders into one run:
+
+    testbed run scenarios/ --shard 2/4 --out out/shard-2
+
+    testbed merge out/shard-1 out/shard-2 out/shard-3 out/shard-4 --out out/full
+
 Exit codes: 0 all passed, 1 failures or errors, 2 usage or input errors.
 """
 
@@ -109,7 +125,14 @@ def run_command(
     anticipator: str = typer.Option("ttc-oracle", "--anticipator", "-a", help="Anticipator spec."),
     driver: str = typer.Option(None, "--driver", help="Override the ego's nominal driver: sb3:<model.zip>."),
     ego: str = typer.Option(None, "--ego", help="OpenSCENARIO suites: the entity that is the ego (default: Ego)."),
-    workers: int = typer.Option(1, "--workers", "-j", help="Worker processes (results identical to 1)."),
+    workers: int = typer.Option(1, "--workers", "-j", help="Worker processes or Ray actors (results identical to 1)."),
+    executor: str = typer.Option("local", "--executor", help="Where episodes run: local (process pool) | ray."),
+    ray_address: str = typer.Option(None, "--ray-address", envvar="RAY_ADDRESS",
+                                    help="Ray cluster to join (default: a local Ray instance of --workers actors)."),
+    ray_num_cpus: float = typer.Option(1.0, "--ray-num-cpus", help="CPUs each Ray actor reserves."),
+    ray_num_gpus: float = typer.Option(0.0, "--ray-num-gpus", help="GPUs each Ray actor reserves (0.5 shares one)."),
+    shard: str = typer.Option(None, "--shard", help="Run shard I/N of the planned episodes (CI matrix; then "
+                              "testbed merge)."),
     seed: int = typer.Option(0, "--seed", help="Offset added to every scenario's trial seeds."),
     resume: bool = typer.Option(False, "--resume", help="Continue the interrupted run in OUT (its run.json): keep "
                                 "its finished episodes, run the errored and missing ones."),
@@ -131,14 +154,22 @@ def run_command(
     # the pipeline imports the model stack (torch): only when the command runs, not for `testbed --help`
     from envs.suite import load_suites
     from testbed.campaign import prepare_campaign
+    from testbed.pool import make_executor
     from testbed.runner import RunConfig, plan_run
     from testbed.scoring import nhtsa_fcw
+    from testbed.shards import Shard
 
     console = Console(stderr=True)
+    part = Shard.parse(shard) if shard is not None else None
     loaded = load_suites([str(p) for p in suites], ego)
     config = RunConfig(policy=policy, anticipator=anticipator, driver=driver, seed=seed, video=video,
                        cache_dir=None if no_cache else cache)
-    plan = plan_run(loaded, config)  # bad specs or frame rates: exit 2 before anything starts
+    plan = plan_run(loaded, config, part)  # bad specs or frame rates: exit 2 before anything starts
+    pool = make_executor(executor, workers, len(plan.jobs), ray_address=ray_address, ray_num_cpus=ray_num_cpus,
+                         ray_num_gpus=ray_num_gpus)
+    if plan.shard is not None:
+        console.print(f"shard {part}: {len(plan.jobs)} of {plan.shard['planned']} episodes, expected cost "
+                      f"{plan.shard['cost'] / max(plan.shard['plan_cost'], 1e-9):.1%} of the plan")
     campaign = prepare_campaign(plan, config, out, resume=resume, alerts=alerts, alert_rules=alert_rules,
                                 llm_url=alert_llm_url, llm_model=alert_llm_model, alert_timeout_s=alert_timeout,
                                 llm_key_env=alert_llm_key_env, archive=False if no_archive else (archive or True))
@@ -173,7 +204,8 @@ def run_command(
             return lambda: report_bar.update(report_task, advance=1)
 
         try:
-            doc = campaign.run(workers=workers, report=report, on_result=on_result, on_report=on_report)
+            doc = campaign.run(workers=workers, report=report, on_result=on_result, on_report=on_report,
+                               executor=pool)
         finally:
             for report_bar in reporting:
                 report_bar.stop()
@@ -236,7 +268,47 @@ def compare_command(
     raise typer.Exit(1 if cmp.regressions else 0)
 
 
+MERGE_HELP = """Join the output folders of one plan's shards (testbed run --shard I/N) into one run in OUT.
+
+OUT gets what the unsharded run would have written: results.json (episodes in plan order, the summary and the
+NHTSA FCW verdicts over all shards), junit.xml, report.html, the step logs and clips, and archive.sqlite (the
+shards' archives, deduplicated).
+
+Refused with exit 2, naming the folder and field: shards of different plans (suites, specs, seed, alert backend,
+checkpoint digests, shard count, archive salt), an archive in some shards only, overlapping shards, missing
+shards.
+
+Example (the merge job of a CI matrix; see the README):
+
+  testbed merge shards/shard-1 shards/shard-2 shards/shard-3 shards/shard-4 --out out/full
+
+Exit codes: 0 all passed, 1 failures or errors, 2 usage or input errors.
+"""
+
+
+def merge_command(
+    folders: list[Path] = typer.Argument(..., help="Shard output folders (each a testbed run --shard I/N).",
+                                         show_default=False),
+    out: Path = typer.Option(..., "--out", "-o", help="Output folder of the merged run.", show_default=False),
+    report: bool = typer.Option(True, "--report/--no-report", help="Write report.html."),
+    workers: int = typer.Option(1, "--workers", "-j", help="Processes drawing the report's figures."),
+) -> None:
+    """``testbed merge`` (its help is :data:`MERGE_HELP`)."""
+    from testbed.merge import merge_runs  # loaded when the command runs: `testbed --help` stays light
+
+    console = Console(stderr=True)
+    with Progress(*(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn()),
+                  console=console, transient=True) as bar:
+        task = bar.add_task("report", total=None)
+        doc = merge_runs(folders, out, report=report, workers=workers, progress=lambda: bar.advance(task))
+    Console(width=max(Console().width, 132)).print(_summary_table(doc))
+    console.print(f"merged {len(folders)} shards, {len(doc['episodes'])} episodes: wrote {out / 'results.json'}, "
+                  f"{out / 'junit.xml'}" + (f", {out / 'report.html'}" if report else ""))
+    raise typer.Exit(0 if doc["summary"]["overall"]["all_passed"] else 1)
+
+
 def register(app: typer.Typer) -> None:
     """Add this module's commands to the ``testbed`` app."""
     app.command("run", help=RUN_HELP)(run_command)
     app.command("compare", help=COMPARE_HELP)(compare_command)
+    app.command("merge", help=MERGE_HELP)(merge_command)
