@@ -28,3 +28,16 @@ def write_yaml(tmp_path: Path) -> Callable[[str, str], Path]:
         return path
 
     return write
+
+
+@pytest.fixture(scope="session")
+def ray_session():
+    """One local Ray instance of 2 CPUs for every test that asks for it (Ray's local mode no longer exists);
+    its workers import the testbed from this checkout and the tests' helpers (``tests/*_support.py``). Skipped
+    where Ray is not installed."""
+    ray = pytest.importorskip("ray")
+    pythonpath = os.pathsep.join(p for p in (str(ROOT), str(ROOT / "tests"), os.environ.get("PYTHONPATH", "")) if p)
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False,
+             runtime_env={"env_vars": {"PYTHONPATH": pythonpath, "SDL_VIDEODRIVER": "offscreen", "PYTHONHASHSEED": "0"}})
+    yield ray
+    ray.shutdown()

@@ -4,6 +4,7 @@ NHTSA FCW scenario whose three trials a shard split spreads over several shards.
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 SUITE = """\
@@ -43,3 +44,20 @@ def comparable(doc: dict) -> str:
     """A results document without what may differ between identical runs (``created``, the shard section)."""
     return json.dumps({k: doc[k] for k in ("episodes", "summary", "suites", "policy", "anticipator", "seed")},
                       sort_keys=True)
+
+
+# jobs for the executors' tests (importable by Ray's workers: the fixture puts tests/ on their path)
+def negate(x: int) -> int:
+    return -x
+
+
+def dies_on_two(x: int) -> int:
+    if x == 2:
+        os._exit(3)  # the worker's process dies, as on a lost node
+    return -x
+
+
+def raises_on_two(x: int) -> int:
+    if x == 2:
+        raise ValueError("two")
+    return -x
