@@ -5,7 +5,7 @@ fully seeded, so the results do not depend on the executor or the number of work
 ``on_done`` hears them does (completion order). An :class:`Executor` decides where the jobs run:
 
 * :class:`InlineExecutor` — in this process, one after another (``workers == 1``, or a single job);
-* :class:`ProcessExecutor` — a pool of spawned processes on this machine;
+* :class:`ProcessExecutor` — a pool of spawned processes on this machine, this process taking jobs too;
 * :class:`testbed.ray_executor.RayExecutor` — one Ray actor per worker, on this machine or a cluster (the optional
   ``[ray]`` extra), passed as ``executor=``; :func:`make_executor` builds either from the command line's options.
 
@@ -64,25 +64,48 @@ class InlineExecutor(Executor):
 
 
 class ProcessExecutor(Executor):
-    """Runs the jobs in a pool of ``workers`` spawned processes (spawn: no forked torch or SDL state).
+    """Runs the jobs on ``workers`` processes: spawned ones (spawn: no forked torch or SDL state) and, by default,
+    this one.
 
-    :param workers: processes at most (never more than there are jobs)
+    A spawned worker first imports the simulator, torch and the model stack and builds its components — seconds
+    (``bench/scale.py --profile``: ~12 s on a loaded 2-core machine, against ~0.6 s per ``ttc-oracle`` episode).
+    That start-up is what kept 2 workers at 1.22× one: the second core's first seconds went to imports while
+    this process, warm already, only waited. So this process is one of the ``workers``: it runs jobs itself
+    between collecting the spawned workers' results (``participate``), and ``workers - 1`` are spawned; all take
+    jobs from one queue, so the faster side simply does more of them. At most :attr:`depth` jobs per spawned
+    worker are in flight, so the queue never empties into a worker that has not started yet.
+
+    :param workers: processes at most, this one included (never more than there are jobs)
+    :param participate: run jobs in this process too (False: ``workers`` spawned processes, this one only collects)
+    :param depth: jobs in flight per spawned worker
     """
 
-    def __init__(self, workers: int) -> None:
+    def __init__(self, workers: int, *, participate: bool = True, depth: int = 2) -> None:
         self.workers = check_workers(workers)
+        self.participate = participate
+        self.depth = max(1, depth)
 
     def run(self, fn: Callable[[J], R], jobs: Sequence[J], on_done: Callable[[R], None],
             on_lost: LostHandler | None = None) -> None:
         if not jobs:
             return
-        with ProcessPoolExecutor(max_workers=min(self.workers, len(jobs)), mp_context=get_context("spawn")) as pool:
-            pending = {pool.submit(fn, job) for job in jobs}
+        spawned = min(self.workers, len(jobs)) - (1 if self.participate else 0)
+        if spawned < 1:
+            InlineExecutor().run(fn, jobs, on_done)
+            return
+        queue = list(reversed(jobs))  # pop() takes them in order
+        with ProcessPoolExecutor(max_workers=spawned, mp_context=get_context("spawn")) as pool:
+            pending: set = set()
             try:
-                while pending:
-                    finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+                while queue or pending:
+                    while queue and len(pending) < spawned * self.depth:
+                        pending.add(pool.submit(fn, queue.pop()))
+                    finished, pending = wait(pending, timeout=0 if self.participate and queue else None,
+                                             return_when=FIRST_COMPLETED)
                     for future in finished:
                         on_done(future.result())
+                    if self.participate and queue and not finished:
+                        on_done(fn(queue.pop()))  # nothing came back: this process takes the next job itself
             except BaseException:
                 pool.shutdown(wait=False, cancel_futures=True)
                 raise

@@ -70,7 +70,9 @@ class RayExecutor(Executor):
     :param address: Ray cluster to join (``ray://...`` or ``HOST:PORT``); None = ``$RAY_ADDRESS``, else a local Ray
         instance sized to the actors (stopped again after the run)
     :param num_cpus: CPUs each actor reserves (``--ray-num-cpus``)
-    :param num_gpus: GPUs each actor reserves (``--ray-num-gpus``; fractions share a GPU)
+    :param num_gpus: GPUs each actor reserves (``--ray-num-gpus``; fractions share a GPU). A reservation for
+        scheduling: Ray places the actor on a node with a free GPU and sets ``CUDA_VISIBLE_DEVICES``; today's
+        anticipators run on the CPU
     :param retries: how often a job of a dead actor is retried on a replacement (default :data:`RETRIES`)
     :param depth: jobs in flight per actor (default :data:`DEPTH`)
 
@@ -101,14 +103,22 @@ class RayExecutor(Executor):
         if self.address is None:  # a local instance: its actors import the testbed from this checkout
             root = str(Path(__file__).resolve().parent.parent)
             env["PYTHONPATH"] = os.pathsep.join(p for p in (root, os.environ.get("PYTHONPATH", "")) if p)
-            ray.init(num_cpus=max(1.0, self.workers * self.num_cpus), num_gpus=self.workers * self.num_gpus or None,
-                     include_dashboard=False, log_to_driver=False, runtime_env={"env_vars": env})
+            ray.init(num_cpus=max(1.0, self.workers * self.num_cpus), include_dashboard=False, log_to_driver=False,
+                     runtime_env={"env_vars": env})  # GPUs: what Ray detects on this machine
         else:
             try:
                 ray.init(address=self.address, log_to_driver=False, runtime_env={"env_vars": env})
             except (ConnectionError, RuntimeError, ValueError) as err:
                 raise InputError(f"cannot connect to the Ray cluster: {err}", file="--ray-address") from None
         return True
+
+    def _check_resources(self) -> None:
+        """An actor must fit the cluster, or it would wait for resources forever: :class:`InputError` otherwise."""
+        total = self.ray.cluster_resources()
+        for name, need, option in (("CPU", self.num_cpus, "--ray-num-cpus"), ("GPU", self.num_gpus, "--ray-num-gpus")):
+            have = float(total.get(name, 0.0))
+            if need > have:
+                raise InputError(f"an actor needs {need:g} {name}s but the Ray cluster has {have:g}", file=option)
 
     def _actor(self, fn: Callable[[Any], Any]) -> Any:
         """A new actor holding ``fn`` (Ray restarts none itself: a dead one is replaced here, its jobs retried)."""
@@ -124,6 +134,7 @@ class RayExecutor(Executor):
         started = time.perf_counter()
         owned = self._init()
         try:
+            self._check_resources()
             self.actors = [self._actor(fn) for _ in range(min(self.workers, len(jobs)))]
             ray.get([actor.ready.remote() for actor in self.actors])
             self.timings = {"startup_s": time.perf_counter() - started, "replaced": 0}

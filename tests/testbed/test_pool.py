@@ -41,3 +41,23 @@ def test_a_failing_job_propagates_and_bad_worker_counts_are_input_errors():
         run_pool(_fail_on_three, [1, 2, 3, 4], 2, lambda _: None)
     with pytest.raises(InputError, match="--workers: must be >= 1"):
         check_workers(0)
+
+
+def _pid_of(x: int) -> tuple[int, int]:
+    import os
+
+    return x, os.getpid()
+
+
+def test_the_calling_process_takes_jobs_while_its_workers_start():
+    import os
+
+    done: list[tuple[int, int]] = []
+    ProcessExecutor(2).run(_pid_of, list(range(12)), done.append)
+    pids = {pid for _, pid in done}
+    assert sorted(x for x, _ in done) == list(range(12))
+    # the first two jobs went to the spawned worker's queue at once; this process ran the others meanwhile
+    assert os.getpid() in pids and len(pids) == 2
+    alone: list[tuple[int, int]] = []
+    ProcessExecutor(2, participate=False).run(_pid_of, list(range(6)), alone.append)
+    assert os.getpid() not in {pid for _, pid in alone} and sorted(x for x, _ in alone) == list(range(6))
