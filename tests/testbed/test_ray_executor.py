@@ -42,6 +42,8 @@ def test_jobs_lost_with_their_actor_are_retried_then_recorded(ray_session):
     ok: list = []
     run_pool(negate, list(range(7)), 2, ok.append, executor=RayExecutor(2, depth=3))
     assert sorted(ok) == sorted(-x for x in range(7))
+    with pytest.raises(InputError, match="--ray-num-gpus: an actor needs 1000 GPUs but the Ray cluster has"):
+        run_pool(negate, [1], 1, ok.append, executor=RayExecutor(1, num_gpus=1000))  # would wait forever
 
 
 @pytest.mark.slow
