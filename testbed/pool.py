@@ -16,9 +16,10 @@ reason)`` makes of them, so the run completes.
 
 from __future__ import annotations
 
+import os
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from multiprocessing import get_context
 from typing import TypeVar
 
@@ -63,21 +64,30 @@ class InlineExecutor(Executor):
             on_done(fn(job))
 
 
+def _warm(fn: Callable) -> int:
+    """A spawned worker's first task: unpickling ``fn`` imported its module (the simulator, torch, ...), so this
+    returns, with the worker's process id, only once the worker can start on jobs at once."""
+    return os.getpid()
+
+
 class ProcessExecutor(Executor):
     """Runs the jobs on ``workers`` processes: spawned ones (spawn: no forked torch or SDL state) and, by default,
     this one.
 
-    A spawned worker first imports the simulator, torch and the model stack and builds its components — seconds
-    (``bench/scale.py --profile``: ~12 s on a loaded 2-core machine, against ~0.6 s per ``ttc-oracle`` episode).
-    That start-up is what kept 2 workers at 1.22× one: the second core's first seconds went to imports while
-    this process, warm already, only waited. So this process is one of the ``workers``: it runs jobs itself
-    between collecting the spawned workers' results (``participate``), and ``workers - 1`` are spawned; all take
-    jobs from one queue, so the faster side simply does more of them. At most :attr:`depth` jobs per spawned
-    worker are in flight, so the queue never empties into a worker that has not started yet.
+    A spawned worker first imports the simulator, torch and the model stack — seconds (``bench/scale.py
+    --profile``: ~12-20 s on a loaded 2-core machine, against ~0.6 s per ``ttc-oracle`` episode). That start-up is
+    what kept 2 workers at 1.22x one: the second core's first seconds went to imports while this process, warm
+    already, only waited, and the jobs queued for the cold worker waited with it. So:
+
+    * this process is one of the ``workers`` (``participate``): it runs jobs itself whenever no result is waiting,
+      and ``workers - 1`` processes are spawned;
+    * a spawned worker gets jobs only once it is warm (its :func:`_warm` probe came back), then at most
+      :attr:`depth` at a time, so no job waits behind a worker's imports: all take jobs from one queue and the
+      faster side simply does more of them.
 
     :param workers: processes at most, this one included (never more than there are jobs)
     :param participate: run jobs in this process too (False: ``workers`` spawned processes, this one only collects)
-    :param depth: jobs in flight per spawned worker
+    :param depth: jobs in flight per warm spawned worker
     """
 
     def __init__(self, workers: int, *, participate: bool = True, depth: int = 2) -> None:
@@ -94,21 +104,29 @@ class ProcessExecutor(Executor):
             InlineExecutor().run(fn, jobs, on_done)
             return
         queue = list(reversed(jobs))  # pop() takes them in order
-        with ProcessPoolExecutor(max_workers=spawned, mp_context=get_context("spawn")) as pool:
-            pending: set = set()
-            try:
-                while queue or pending:
-                    while queue and len(pending) < spawned * self.depth:
-                        pending.add(pool.submit(fn, queue.pop()))
-                    finished, pending = wait(pending, timeout=0 if self.participate and queue else None,
-                                             return_when=FIRST_COMPLETED)
-                    for future in finished:
+        pool = ProcessPoolExecutor(max_workers=spawned, mp_context=get_context("spawn"))
+        probes: set[Future] = {pool.submit(_warm, fn) for _ in range(spawned)}
+        pending: set[Future] = set()
+        warm = 0
+        try:
+            while queue or pending:
+                while queue and len(pending) < warm * self.depth:
+                    pending.add(pool.submit(fn, queue.pop()))
+                busy = self.participate and bool(queue)  # this process has a job to take instead of waiting
+                finished, _ = wait(pending | probes, timeout=0 if busy else None, return_when=FIRST_COMPLETED)
+                for future in finished:
+                    if future in probes:
+                        probes.discard(future)
+                        future.result()  # a worker that cannot import fn's module: its error propagates
+                        warm += 1
+                    else:
+                        pending.discard(future)
                         on_done(future.result())
-                    if self.participate and queue and not finished:
-                        on_done(fn(queue.pop()))  # nothing came back: this process takes the next job itself
-            except BaseException:
-                pool.shutdown(wait=False, cancel_futures=True)
-                raise
+                if busy and not finished:
+                    on_done(fn(queue.pop()))  # nothing came back: this process takes the next job itself
+        finally:
+            # workers still importing (their probe not back) are not waited for: they exit once they are up
+            pool.shutdown(wait=not probes, cancel_futures=True)
 
 
 def local_executor(workers: int, jobs: int) -> Executor:

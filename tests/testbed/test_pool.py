@@ -54,10 +54,9 @@ def test_the_calling_process_takes_jobs_while_its_workers_start():
 
     done: list[tuple[int, int]] = []
     ProcessExecutor(2).run(_pid_of, list(range(12)), done.append)
-    pids = {pid for _, pid in done}
-    assert sorted(x for x, _ in done) == list(range(12))
-    # the first two jobs went to the spawned worker's queue at once; this process ran the others meanwhile
-    assert os.getpid() in pids and len(pids) == 2
+    # nothing is warm at first: this process takes the first job itself (the spawned one gets jobs once it is up)
+    assert sorted(x for x, _ in done) == list(range(12)) and (0, os.getpid()) in done
+    assert len({pid for _, pid in done}) <= 2
     alone: list[tuple[int, int]] = []
     ProcessExecutor(2, participate=False).run(_pid_of, list(range(6)), alone.append)
     assert os.getpid() not in {pid for _, pid in alone} and sorted(x for x, _ in alone) == list(range(6))
