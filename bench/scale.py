@@ -117,7 +117,7 @@ def bench_anticipator(suites, anticipator: str, args, ray_ok: bool) -> dict:
     if args.limit:
         plan = type(plan)(plan.suites, plan.config, plan.jobs[: args.limit])
     kinds = ["local"] + (["ray"] if ray_ok else [])
-    cells = [(k, w) for k in kinds for w in (1, 2)]
+    cells = [(k, w) for k in kinds for w in args.workers]
     runs: dict[str, list[dict]] = {f"{k}/{w}": [] for k, w in cells}
     for repeat in range(args.repeats):
         order = cells if repeat % 2 == 0 else list(reversed(cells))  # interleaved, alternating direction
@@ -132,7 +132,7 @@ def bench_anticipator(suites, anticipator: str, args, ray_ok: bool) -> dict:
     per_episode_s = statistics.median(r["compute_s"] for r in single) / n
     out = {"anticipator": anticipator, "episodes": n, "median_wall_s": med,
            "episodes_per_hour": {c: 3600 * n / w for c, w in med.items()},
-           "ratio_2_over_1": {k: med[f"{k}/1"] / med[f"{k}/2"] for k in kinds},
+           "ratio_2_over_1": {k: med[f"{k}/1"] / med[f"{k}/2"] for k in kinds if f"{k}/2" in med},
            "compute_s_per_episode": per_episode_s, "episodes_per_hour_per_core": 3600 / per_episode_s,
            "runs": runs}
     if ray_ok:
@@ -182,6 +182,21 @@ def print_profile(p: dict) -> None:
               f"parent writing {r['parent_deliver_s']:.2f} s")
 
 
+def campaign_table(report: dict, nodes: list[int], cores: int, episodes: int = 100_000) -> None:
+    """What a campaign costs on N nodes of ``cores`` cores, from the measured episodes/h/core: one actor per core,
+    each episode paying the measured Ray overhead, plus one actor start-up per node (they start in parallel)."""
+    print(f"\n{episodes:,}-episode campaign, {cores} cores per node, one Ray actor per core (hours; core-hours):")
+    print("| anticipator | core-hours | " + " | ".join(f"{n} node{'s' if n > 1 else ''}" for n in nodes) + " |")
+    print("|---" * (2 + len(nodes)) + "|")
+    for a in report["anticipators"]:
+        per_episode_s = a["compute_s_per_episode"] * (1 + a.get("ray", {}).get("overhead_fraction", 0.0))
+        startup_s = a.get("ray", {}).get("startup_s", 0.0) + report.get("ray_init_s", 0.0)
+        core_h = episodes * per_episode_s / 3600
+        cells = [f"{core_h / (n * cores) + startup_s / 3600:.2f} h" for n in nodes]
+        a["campaign_hours"] = dict(zip(map(str, nodes), cells))
+        print(f"| {a['anticipator']} | {core_h:.0f} | " + " | ".join(cells) + " |")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--suite", default="scenarios/ccr.yaml")
@@ -191,6 +206,10 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="8 episodes, 1 repeat")
     parser.add_argument("--profile", action="store_true", help="the local pool's time breakdown")
     parser.add_argument("--no-ray", action="store_true", help="the local executor only")
+    parser.add_argument("--workers", type=lambda t: [int(w) for w in t.split(",")], default=[1, 2],
+                        help="worker counts to measure (default 1,2; 1 alone measures episodes/h/core only)")
+    parser.add_argument("--nodes", default="1,4,16,64", help="node counts of the 100,000-episode campaign table")
+    parser.add_argument("--cores-per-node", type=int, default=16)
     parser.add_argument("--json", type=Path, default=None)
     args = parser.parse_args()
     if args.quick:
@@ -225,7 +244,8 @@ def main() -> None:
         a["frame_cost_steps"] = cost
         ratios = a["ratio_2_over_1"]
         print(f"| {a['anticipator']} | {a['episodes']} | " + " | ".join(f"{w:.1f}" for w in a["median_wall_s"].values())
-              + f" | {ratios['local']:.2f}x | " + (f"{ratios['ray']:.2f}x" if "ray" in ratios else "–")
+              + (f" | {ratios['local']:.2f}x | " if "local" in ratios else " | – | ")
+              + (f"{ratios['ray']:.2f}x" if "ray" in ratios else "–")
               + f" | {a['episodes_per_hour_per_core']:.0f} | {cost:.2f} |")
     for a in report["anticipators"]:
         if "ray" in a:
@@ -233,6 +253,7 @@ def main() -> None:
             print(f"ray {a['anticipator']}: actors ready in {r['startup_s']:.1f} s; overhead "
                   f"{r['overhead_s_per_episode'] * 1e3:.0f} ms per episode = {100 * r['overhead_fraction']:.1f} % "
                   "of an episode")
+    campaign_table(report, [int(n) for n in args.nodes.split(",")], args.cores_per_node)
     if ray_ok:
         import ray
 

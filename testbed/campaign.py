@@ -15,6 +15,7 @@ This module is the assembly: it imports the observers (:mod:`testbed.alerts.obse
 
 from __future__ import annotations
 
+import contextlib
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -26,7 +27,7 @@ from testbed.alerts.observer import AlertObserver, roads_of
 from testbed.archive.observer import ArchiveObserver
 from testbed.junit import write_junit
 from testbed.observers import EpisodeObserver
-from testbed.pool import Executor
+from testbed.pool import Executor, ProcessExecutor
 from testbed.report import build_report
 from testbed.results import RunDir
 from testbed.runner import RunConfig, RunPlan, plan_run, run_plan
@@ -104,12 +105,15 @@ class Campaign:
         :param on_result: called after each finished (or resumed) episode
         :param on_report: called with the episode count before the report is drawn; returns a per-figure callback
         """
-        doc = run_plan(self.plan, self.out, workers=workers, resume=self.resume, observers=self.observers,
-                       on_result=on_result, identity={"alerts": self.alerts}, executor=executor)
-        write_junit(doc, self.out / "junit.xml")
-        if report:
-            progress = on_report(len(doc["episodes"])) if on_report else None
-            build_report(self.out, progress=progress, workers=workers)
+        # without an executor, one local pool serves the episodes and then the report's figures: its spawned
+        # workers start once, and are warm for the report (bench/scale.py --profile: start-up is seconds)
+        with ProcessExecutor(workers) if executor is None and workers > 1 else contextlib.nullcontext() as pool:
+            doc = run_plan(self.plan, self.out, workers=workers, resume=self.resume, observers=self.observers,
+                           on_result=on_result, identity={"alerts": self.alerts}, executor=executor or pool)
+            write_junit(doc, self.out / "junit.xml")
+            if report:
+                progress = on_report(len(doc["episodes"])) if on_report else None
+                build_report(self.out, progress=progress, workers=workers, executor=pool)
         return doc
 
 

@@ -85,6 +85,10 @@ class ProcessExecutor(Executor):
       :attr:`depth` at a time, so no job waits behind a worker's imports: all take jobs from one queue and the
       faster side simply does more of them.
 
+    Used as a context manager (``with ProcessExecutor(2) as ex:``), the spawned workers stay up between
+    :meth:`run` calls, so a campaign's later stages (the report's figures after the episodes) find them warm;
+    otherwise each :meth:`run` starts and stops its own.
+
     :param workers: processes at most, this one included (never more than there are jobs)
     :param participate: run jobs in this process too (False: ``workers`` spawned processes, this one only collects)
     :param depth: jobs in flight per warm spawned worker
@@ -94,6 +98,31 @@ class ProcessExecutor(Executor):
         self.workers = check_workers(workers)
         self.participate = participate
         self.depth = max(1, depth)
+        self._kept: ProcessPoolExecutor | None = None
+        self._keep = False
+        self._warm = 0
+        self._probes: set[Future] = set()
+
+    def __enter__(self) -> ProcessExecutor:
+        self._keep = True
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._keep = False
+        self._close()
+
+    def _close(self) -> None:
+        """Stop the spawned workers (workers still importing are not waited for: they exit once they are up)."""
+        if self._kept is not None:
+            self._kept.shutdown(wait=not self._probes, cancel_futures=True)
+        self._kept, self._warm, self._probes = None, 0, set()
+
+    def _pool(self, spawned: int, fn: Callable) -> ProcessPoolExecutor:
+        """The spawned workers: the kept ones, or a new pool with one warm-up probe per worker."""
+        if self._kept is None:
+            self._kept = ProcessPoolExecutor(max_workers=spawned, mp_context=get_context("spawn"))
+            self._probes = {self._kept.submit(_warm, fn) for _ in range(spawned)}
+        return self._kept
 
     def run(self, fn: Callable[[J], R], jobs: Sequence[J], on_done: Callable[[R], None],
             on_lost: LostHandler | None = None) -> None:
@@ -104,29 +133,31 @@ class ProcessExecutor(Executor):
             InlineExecutor().run(fn, jobs, on_done)
             return
         queue = list(reversed(jobs))  # pop() takes them in order
-        pool = ProcessPoolExecutor(max_workers=spawned, mp_context=get_context("spawn"))
-        probes: set[Future] = {pool.submit(_warm, fn) for _ in range(spawned)}
+        pool = self._pool(self.workers - (1 if self.participate else 0) if self._keep else spawned, fn)
         pending: set[Future] = set()
-        warm = 0
         try:
             while queue or pending:
-                while queue and len(pending) < warm * self.depth:
+                while queue and len(pending) < self._warm * self.depth:
                     pending.add(pool.submit(fn, queue.pop()))
                 busy = self.participate and bool(queue)  # this process has a job to take instead of waiting
-                finished, _ = wait(pending | probes, timeout=0 if busy else None, return_when=FIRST_COMPLETED)
+                finished, _ = wait(pending | self._probes, timeout=0 if busy else None, return_when=FIRST_COMPLETED)
                 for future in finished:
-                    if future in probes:
-                        probes.discard(future)
+                    if future in self._probes:
+                        self._probes.discard(future)
                         future.result()  # a worker that cannot import fn's module: its error propagates
-                        warm += 1
+                        self._warm += 1
                     else:
                         pending.discard(future)
                         on_done(future.result())
                 if busy and not finished:
                     on_done(fn(queue.pop()))  # nothing came back: this process takes the next job itself
-        finally:
-            # workers still importing (their probe not back) are not waited for: they exit once they are up
-            pool.shutdown(wait=not probes, cancel_futures=True)
+        except BaseException:
+            for future in pending:
+                future.cancel()
+            self._close()
+            raise
+        if not self._keep:
+            self._close()
 
 
 def local_executor(workers: int, jobs: int) -> Executor:

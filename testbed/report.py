@@ -28,7 +28,7 @@ from matplotlib.lines import Line2D
 from matplotlib.ticker import MaxNLocator
 from PIL import Image
 
-from testbed.pool import run_pool
+from testbed.pool import Executor, run_pool
 from testbed.results import atomic_write, file_stem, load_results, read_episode_csv
 from testbed.scoring import outcome_label
 
@@ -330,8 +330,10 @@ def _indexed_png(job: tuple[Path, int, dict]) -> tuple[int, bytes | None]:
     return index, episode_png(out, episode)
 
 
-def _pngs(out: Path, episodes: list[dict], workers: int, progress: Callable[[], None] | None) -> list[bytes | None]:
-    """Every episode's figure, in episode order (drawn by :func:`testbed.pool.run_pool`)."""
+def _pngs(out: Path, episodes: list[dict], workers: int, progress: Callable[[], None] | None,
+          executor: Executor | None = None) -> list[bytes | None]:
+    """Every episode's figure, in episode order (drawn by :func:`testbed.pool.run_pool`; on ``executor`` when
+    given: the campaign's warm local pool)."""
     pngs: list[bytes | None] = [None] * len(episodes)
 
     def done(item: tuple[int, bytes | None]) -> None:
@@ -340,15 +342,18 @@ def _pngs(out: Path, episodes: list[dict], workers: int, progress: Callable[[], 
             progress()
 
     workers = workers if workers > 1 and len(episodes) >= POOL_MIN_EPISODES else 1
-    run_pool(_indexed_png, [(out, i, e) for i, e in enumerate(episodes)], workers, done)
+    run_pool(_indexed_png, [(out, i, e) for i, e in enumerate(episodes)], workers, done,
+             executor=executor if workers > 1 else None)
     return pngs
 
 
-def build_report(out: Path, progress: Callable[[], None] | None = None, workers: int = 1) -> Path:
+def build_report(out: Path, progress: Callable[[], None] | None = None, workers: int = 1,
+                 executor: Executor | None = None) -> Path:
     """Write ``out/report.html`` from ``out/results.json`` and the episode CSVs; returns its path.
 
     :param progress: called once per episode figure
     :param workers: processes drawing the figures (matplotlib is the slow part: ~0.1 s per episode)
+    :param executor: a local executor to draw them on (a campaign passes its warm pool), else one of ``workers``
     """
     out = Path(out)
     doc = load_results(out / "results.json")
@@ -405,7 +410,7 @@ def build_report(out: Path, progress: Callable[[], None] | None = None, workers:
         parts.append(f'<p><img alt="key to the episode plots" class="key" src="data:image/png;base64,{key_png}">'
                      f"<br><span class='muted'>TTC clipped at {TTC_PLOT_MAX_S:g} s; crosses on the time axis mark "
                      "contact.</span></p>")
-    for e, png in zip(episodes, _pngs(out, episodes, workers, progress)):
+    for e, png in zip(episodes, _pngs(out, episodes, workers, progress, executor)):
         stem = file_stem(e["episode_id"])
         parts.append(f'<section class="ep" id="{stem}"><h3>{html.escape(e["episode_id"])} — {_outcome(e)}</h3>')
         params = ", ".join(f"{html.escape(str(k))}={html.escape(str(v))}" for k, v in e.get("params", {}).items())

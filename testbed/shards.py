@@ -23,7 +23,7 @@ from typing import Any
 from envs.errors import InputError
 from envs.specs import parse_spec
 
-FRAME_COST: dict[str, float] = {"ttc-oracle": 0.0, "noisy-oracle": 0.0, "objects": 0.6, "model": 6.0}
+FRAME_COST: dict[str, float] = {"ttc-oracle": 0.0, "noisy-oracle": 0.0, "objects": 3.6, "model": 8.2}
 """Anticipator cost per decision step beyond the simulation, in simulated decision steps (measured per
 anticipator by ``bench/scale.py``; see ``docs/scaling.md``). Oracles read the ground truth: nothing; the objects
 reference runs the detector, the sensor model and a small network; ``model:`` renders the dashcam and runs the

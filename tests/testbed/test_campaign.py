@@ -31,3 +31,17 @@ def test_run_campaign_validates_before_writing(tmp_path, write_yaml):
     with pytest.raises(InputError, match="--policy"):
         testbed.run_campaign([suite], testbed.RunConfig(policy="warning-aeb:decel_ms2=0"), tmp_path / "out")
     assert not (tmp_path / "out").exists()
+
+
+def test_a_campaign_on_two_workers_writes_what_one_writes(tmp_path, monkeypatch):
+    from shard_support import comparable, write_scale_suite
+
+    import testbed.report as report
+
+    monkeypatch.setattr(report, "POOL_MIN_EPISODES", 2)  # the figures too are drawn on the campaign's warm pool
+    suite = write_scale_suite(tmp_path)
+    one = testbed.run_campaign([suite], testbed.RunConfig(policy="ttc-aeb"), tmp_path / "one", workers=1)
+    two = testbed.run_campaign([suite], testbed.RunConfig(policy="ttc-aeb"), tmp_path / "two", workers=2)
+    assert comparable(one) == comparable(two)
+    page = (tmp_path / "two" / "report.html").read_text()
+    assert page.count("data:image/png") == (tmp_path / "one" / "report.html").read_text().count("data:image/png") > 6

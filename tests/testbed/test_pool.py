@@ -60,3 +60,27 @@ def test_the_calling_process_takes_jobs_while_its_workers_start():
     alone: list[tuple[int, int]] = []
     ProcessExecutor(2, participate=False).run(_pid_of, list(range(6)), alone.append)
     assert os.getpid() not in {pid for _, pid in alone} and sorted(x for x, _ in alone) == list(range(6))
+
+
+def _slow_pid(x: int) -> tuple[int, int]:
+    import os
+    import time
+
+    time.sleep(0.05)
+    return x, os.getpid()
+
+
+def test_a_kept_pool_serves_later_runs_with_the_same_warm_workers():
+    import os
+
+    first: list[tuple[int, int]] = []
+    second: list[tuple[int, int]] = []
+    with ProcessExecutor(2, participate=False) as executor:
+        executor.run(_slow_pid, list(range(4)), first.append)
+        pool = executor._kept
+        spawned = set(pool._processes)
+        executor.run(_slow_pid, list(range(4)), second.append)
+        assert executor._kept is pool and set(pool._processes) == spawned  # the same two processes, still up
+    assert executor._kept is None  # stopped on leaving the block
+    assert sorted(x for x, _ in first) == sorted(x for x, _ in second) == list(range(4))
+    assert {p for _, p in first + second} <= spawned and os.getpid() not in spawned
