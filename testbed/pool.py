@@ -5,18 +5,21 @@ fully seeded, so the results do not depend on the executor or the number of work
 ``on_done`` hears them does (completion order). An :class:`Executor` decides where the jobs run:
 
 * :class:`InlineExecutor` — in this process, one after another (``workers == 1``, or a single job);
-* :class:`ProcessExecutor` — a pool of spawned processes on this machine;
-* a cluster executor (the scale-out issue's Ray one) implements the same :meth:`Executor.run` and is passed as
-  ``executor=``.
+* :class:`ProcessExecutor` — a pool of spawned processes on this machine, this process taking jobs too;
+* :class:`testbed.ray_executor.RayExecutor` — one Ray actor per worker, on this machine or a cluster (the optional
+  ``[ray]`` extra), passed as ``executor=``; :func:`make_executor` builds either from the command line's options.
 
-``fn`` and every job must be picklable for any executor but the inline one.
+``fn`` and every job must be picklable for any executor but the inline one. An executor whose workers can die
+(a lost node, a killed actor) retries their jobs and, past its retries, hands ``on_done`` what ``on_lost(job,
+reason)`` makes of them, so the run completes.
 """
 
 from __future__ import annotations
 
+import os
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from multiprocessing import get_context
 from typing import TypeVar
 
@@ -33,45 +36,128 @@ def check_workers(workers: int, source: str = "--workers") -> int:
     return workers
 
 
+EXECUTORS = ("local", "ray")
+"""What ``--executor`` accepts: ``local`` (this machine's process pool) or ``ray`` (Ray actors)."""
+
+LostHandler = Callable[[J, str], R]
+"""``on_lost(job, reason)``: the result to record for a job whose worker died more often than it is retried."""
+
+
 class Executor(ABC):
     """Runs ``fn`` over jobs and hands each result to ``on_done`` in the calling process."""
 
     @abstractmethod
-    def run(self, fn: Callable[[J], R], jobs: Sequence[J], on_done: Callable[[R], None]) -> None:
+    def run(self, fn: Callable[[J], R], jobs: Sequence[J], on_done: Callable[[R], None],
+            on_lost: LostHandler | None = None) -> None:
         """Run every job; ``on_done(result)`` once per job, in completion order. An exception in a job or in
-        ``on_done`` stops the jobs not yet started and propagates."""
+        ``on_done`` stops the jobs not yet started and propagates. A job whose worker died (and stayed lost
+        after the executor's retries) is handed to ``on_done`` as ``on_lost(job, reason)``; without ``on_lost``
+        the loss propagates."""
 
 
 class InlineExecutor(Executor):
     """Runs the jobs in this process, in order."""
 
-    def run(self, fn: Callable[[J], R], jobs: Sequence[J], on_done: Callable[[R], None]) -> None:
+    def run(self, fn: Callable[[J], R], jobs: Sequence[J], on_done: Callable[[R], None],
+            on_lost: LostHandler | None = None) -> None:
         for job in jobs:
             on_done(fn(job))
 
 
-class ProcessExecutor(Executor):
-    """Runs the jobs in a pool of ``workers`` spawned processes (spawn: no forked torch or SDL state).
+def _warm(fn: Callable) -> int:
+    """A spawned worker's first task: unpickling ``fn`` imported its module (the simulator, torch, ...), so this
+    returns, with the worker's process id, only once the worker can start on jobs at once."""
+    return os.getpid()
 
-    :param workers: processes at most (never more than there are jobs)
+
+class ProcessExecutor(Executor):
+    """Runs the jobs on ``workers`` processes: spawned ones (spawn: no forked torch or SDL state) and, by default,
+    this one.
+
+    A spawned worker first imports the simulator, torch and the model stack — seconds (``bench/scale.py
+    --profile``: ~12-20 s on a loaded 2-core machine, against ~0.6 s per ``ttc-oracle`` episode). That start-up is
+    what kept 2 workers at 1.22x one: the second core's first seconds went to imports while this process, warm
+    already, only waited, and the jobs queued for the cold worker waited with it. So:
+
+    * this process is one of the ``workers`` (``participate``): it runs jobs itself whenever no result is waiting,
+      and ``workers - 1`` processes are spawned;
+    * a spawned worker gets jobs only once it is warm (its :func:`_warm` probe came back), then at most
+      :attr:`depth` at a time, so no job waits behind a worker's imports: all take jobs from one queue and the
+      faster side simply does more of them.
+
+    Used as a context manager (``with ProcessExecutor(2) as ex:``), the spawned workers stay up between
+    :meth:`run` calls, so a campaign's later stages (the report's figures after the episodes) find them warm;
+    otherwise each :meth:`run` starts and stops its own.
+
+    :param workers: processes at most, this one included (never more than there are jobs)
+    :param participate: run jobs in this process too (False: ``workers`` spawned processes, this one only collects)
+    :param depth: jobs in flight per warm spawned worker
     """
 
-    def __init__(self, workers: int) -> None:
+    def __init__(self, workers: int, *, participate: bool = True, depth: int = 2) -> None:
         self.workers = check_workers(workers)
+        self.participate = participate
+        self.depth = max(1, depth)
+        self._kept: ProcessPoolExecutor | None = None
+        self._keep = False
+        self._warm = 0
+        self._probes: set[Future] = set()
 
-    def run(self, fn: Callable[[J], R], jobs: Sequence[J], on_done: Callable[[R], None]) -> None:
+    def __enter__(self) -> ProcessExecutor:
+        self._keep = True
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._keep = False
+        self._close()
+
+    def _close(self) -> None:
+        """Stop the spawned workers (workers still importing are not waited for: they exit once they are up)."""
+        if self._kept is not None:
+            self._kept.shutdown(wait=not self._probes, cancel_futures=True)
+        self._kept, self._warm, self._probes = None, 0, set()
+
+    def _pool(self, spawned: int, fn: Callable) -> ProcessPoolExecutor:
+        """The spawned workers: the kept ones, or a new pool with one warm-up probe per worker."""
+        if self._kept is None:
+            self._kept = ProcessPoolExecutor(max_workers=spawned, mp_context=get_context("spawn"))
+            self._probes = {self._kept.submit(_warm, fn) for _ in range(spawned)}
+        return self._kept
+
+    def run(self, fn: Callable[[J], R], jobs: Sequence[J], on_done: Callable[[R], None],
+            on_lost: LostHandler | None = None) -> None:
         if not jobs:
             return
-        with ProcessPoolExecutor(max_workers=min(self.workers, len(jobs)), mp_context=get_context("spawn")) as pool:
-            pending = {pool.submit(fn, job) for job in jobs}
-            try:
-                while pending:
-                    finished, pending = wait(pending, return_when=FIRST_COMPLETED)
-                    for future in finished:
+        spawned = min(self.workers, len(jobs)) - (1 if self.participate else 0)
+        if spawned < 1:
+            InlineExecutor().run(fn, jobs, on_done)
+            return
+        queue = list(reversed(jobs))  # pop() takes them in order
+        pool = self._pool(self.workers - (1 if self.participate else 0) if self._keep else spawned, fn)
+        pending: set[Future] = set()
+        try:
+            while queue or pending:
+                while queue and len(pending) < self._warm * self.depth:
+                    pending.add(pool.submit(fn, queue.pop()))
+                busy = self.participate and bool(queue)  # this process has a job to take instead of waiting
+                finished, _ = wait(pending | self._probes, timeout=0 if busy else None, return_when=FIRST_COMPLETED)
+                for future in finished:
+                    if future in self._probes:
+                        self._probes.discard(future)
+                        future.result()  # a worker that cannot import fn's module: its error propagates
+                        self._warm += 1
+                    else:
+                        pending.discard(future)
                         on_done(future.result())
-            except BaseException:
-                pool.shutdown(wait=False, cancel_futures=True)
-                raise
+                if busy and not finished:
+                    on_done(fn(queue.pop()))  # nothing came back: this process takes the next job itself
+        except BaseException:
+            for future in pending:
+                future.cancel()
+            self._close()
+            raise
+        if not self._keep:
+            self._close()
 
 
 def local_executor(workers: int, jobs: int) -> Executor:
@@ -79,11 +165,28 @@ def local_executor(workers: int, jobs: int) -> Executor:
     return InlineExecutor() if check_workers(workers) == 1 or jobs <= 1 else ProcessExecutor(workers)
 
 
+def make_executor(kind: str, workers: int, jobs: int, *, ray_address: str | None = None, ray_num_cpus: float = 1.0,
+                  ray_num_gpus: float = 0.0) -> Executor:
+    """The executor ``--executor KIND`` names: ``local`` (:func:`local_executor`) or ``ray``
+    (:class:`testbed.ray_executor.RayExecutor`, ``workers`` actors of ``ray_num_cpus`` / ``ray_num_gpus`` each, on
+    the cluster at ``ray_address`` or ``$RAY_ADDRESS``, else a local Ray instance sized to them). An unknown kind,
+    or ``ray`` without Ray installed, is an :class:`InputError`."""
+    check_workers(workers)
+    if kind == "local":
+        return local_executor(workers, jobs)
+    if kind != "ray":
+        raise InputError(f"unknown executor {kind!r}; expected {' or '.join(EXECUTORS)}", file="--executor")
+    from testbed.ray_executor import RayExecutor  # Ray is an optional extra: imported only when asked for
+
+    return RayExecutor(workers, address=ray_address, num_cpus=ray_num_cpus, num_gpus=ray_num_gpus)
+
+
 def run_pool(fn: Callable[[J], R], jobs: Sequence[J], workers: int, on_done: Callable[[R], None], *,
-             executor: Executor | None = None) -> None:
+             executor: Executor | None = None, on_lost: LostHandler | None = None) -> None:
     """Run ``fn(job)`` for every job and call ``on_done(result)`` in this process as each finishes.
 
     :param workers: local processes (1 = in this process); ignored when ``executor`` is given
     :param executor: where to run them (default :func:`local_executor`)
+    :param on_lost: what to record for a job whose worker died past the executor's retries (default: raise)
     """
-    (executor or local_executor(workers, len(jobs))).run(fn, jobs, on_done)
+    (executor or local_executor(workers, len(jobs))).run(fn, jobs, on_done, on_lost)

@@ -41,3 +41,46 @@ def test_a_failing_job_propagates_and_bad_worker_counts_are_input_errors():
         run_pool(_fail_on_three, [1, 2, 3, 4], 2, lambda _: None)
     with pytest.raises(InputError, match="--workers: must be >= 1"):
         check_workers(0)
+
+
+def _pid_of(x: int) -> tuple[int, int]:
+    import os
+
+    return x, os.getpid()
+
+
+def test_the_calling_process_takes_jobs_while_its_workers_start():
+    import os
+
+    done: list[tuple[int, int]] = []
+    ProcessExecutor(2).run(_pid_of, list(range(12)), done.append)
+    # nothing is warm at first: this process takes the first job itself (the spawned one gets jobs once it is up)
+    assert sorted(x for x, _ in done) == list(range(12)) and (0, os.getpid()) in done
+    assert len({pid for _, pid in done}) <= 2
+    alone: list[tuple[int, int]] = []
+    ProcessExecutor(2, participate=False).run(_pid_of, list(range(6)), alone.append)
+    assert os.getpid() not in {pid for _, pid in alone} and sorted(x for x, _ in alone) == list(range(6))
+
+
+def _slow_pid(x: int) -> tuple[int, int]:
+    import os
+    import time
+
+    time.sleep(0.05)
+    return x, os.getpid()
+
+
+def test_a_kept_pool_serves_later_runs_with_the_same_warm_workers():
+    import os
+
+    first: list[tuple[int, int]] = []
+    second: list[tuple[int, int]] = []
+    with ProcessExecutor(2, participate=False) as executor:
+        executor.run(_slow_pid, list(range(4)), first.append)
+        pool = executor._kept
+        spawned = set(pool._processes)
+        executor.run(_slow_pid, list(range(4)), second.append)
+        assert executor._kept is pool and set(pool._processes) == spawned  # the same two processes, still up
+    assert executor._kept is None  # stopped on leaving the block
+    assert sorted(x for x, _ in first) == sorted(x for x, _ in second) == list(range(4))
+    assert {p for _, p in first + second} <= spawned and os.getpid() not in spawned
