@@ -77,7 +77,7 @@ def run(path: str, repeats: int = 3) -> dict[str, float]:
     for rep in range(repeats):
         env = ScenarioEnv(scenario)
         _, info = env.reset(seed=rep)
-        truth, episode = info["truth"], info["episode"]
+        truth, episode = info["truth"], info["testbed_episode"]
         policy = make_policy("warning-aeb")
         policy.reset(episode, ant.operating_point)
         cam = Dashcam(env.unwrapped.road, episode)

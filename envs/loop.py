@@ -184,7 +184,7 @@ def episode_steps(
     try:
         _, info = env.reset(seed=scenario.seed if seed is None else seed, options={"brake": brake or BrakeConfig()})
         truth: StepTruth = info["truth"]
-        episode: EpisodeInfo = info["episode"]
+        episode: EpisodeInfo = info["testbed_episode"]
         if anticipator is not None:
             anticipator.reset(episode)
         if policy is not None:

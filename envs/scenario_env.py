@@ -4,7 +4,10 @@ The action is the intervention's brake demand [m/s², >= 0]; with 0 the ego foll
 brake actuator (:mod:`envs.brake`) delivers deceleration the ego takes the harder of the two, acceleration =
 min(driver's, −delivered): the brake adds to a braking driver, never replaces it (lane keeping stays).
 One ``step`` is one decision step of ``physics_hz / fps`` physics ticks. The observation is a small float32
-kinematic vector (:data:`OBS_FIELDS`); the full ground truth is ``info["truth"]`` (:class:`envs.truth.StepTruth`).
+kinematic vector (:data:`OBS_FIELDS`); the full ground truth is ``info["truth"]`` (:class:`envs.truth.StepTruth`),
+the episode's :class:`envs.truth.EpisodeInfo` is ``info["testbed_episode"]`` (not ``info["episode"]``: that key
+belongs to Gymnasium's ``RecordEpisodeStatistics`` and SB3's ``Monitor``, which write their episode statistics
+there and whose loggers read it back).
 
 The in-path lead is the nearest body ahead (bumper gap along the ego's heading) that overlaps the ego's
 straight-ahead path, or that is on a collision course within :data:`CONFLICT_HORIZON_S` (a crossing or cutting-in
@@ -184,7 +187,7 @@ class ScenarioEnv(gym.Env):
         obs = self._observe()
         self._obs = obs
         self._ready = True
-        return obs, {"truth": self.truth, "episode": self.episode}
+        return obs, {"truth": self.truth, "testbed_episode": self.episode}
 
     def step(self, action):
         if not self._ready:
@@ -207,7 +210,8 @@ class ScenarioEnv(gym.Env):
         terminated = self._collision is not None or self._stopped_and_clear()
         truncated = not terminated and self._tick >= self._end_tick
         reward = -self._collision.impact_speed_ms if self._collision is not None else 0.0
-        return obs, float(reward), bool(terminated), bool(truncated), {"truth": self.truth, "episode": self.episode}
+        info = {"truth": self.truth, "testbed_episode": self.episode}
+        return obs, float(reward), bool(terminated), bool(truncated), info
 
     # -------------------------------------------------------------------------------------- simulation
 

@@ -1,7 +1,7 @@
 """Dashcam camera: first-person frames drawn with OpenCV from the ground truth, plus top-down views, composites and
 a video writer.
 
->>> cam = Dashcam(env.unwrapped.road, info["episode"], width=224, height=224)   # doctest: +SKIP
+>>> cam = Dashcam(env.unwrapped.road, info["testbed_episode"], width=224, height=224)   # doctest: +SKIP
 >>> frame = cam.render(info["truth"])                                            # uint8 H×W×3 RGB
 """
 

@@ -36,7 +36,7 @@ def _episode(render: bool, steps: int = STEPS, size=(96, 64)):  # noqa: ANN001, 
     scenario = load_suite(SUITE).get(SCENARIO)
     env = ScenarioEnv(scenario)
     _, info = env.reset(seed=3)
-    cam = Dashcam(env.unwrapped.road, info["episode"], *size) if render else None
+    cam = Dashcam(env.unwrapped.road, info["testbed_episode"], *size) if render else None
     truths, frames = [info["truth"]], []
     for _ in range(steps):
         if cam is not None:

@@ -156,7 +156,7 @@ def test_step_api_contract():
     obs, info = env.reset(seed=5, options={"brake": {"latency_s": 0.1, "jerk_ms3": 40.0}})
     assert env.brake.config == BrakeConfig(latency_s=0.1, jerk_ms3=40.0)
     assert obs.dtype == np.float32 and env.observation_space.contains(obs)
-    assert info["episode"].seed == 5 and info["episode"].physics_hz == PHYSICS_HZ
+    assert info["testbed_episode"].seed == 5 and info["testbed_episode"].physics_hz == PHYSICS_HZ
     assert info["truth"].lead_id == "lead" and info["truth"].ttc_s == pytest.approx(3.0)
     obs, reward, terminated, truncated, info = env.step(np.array([0.0], np.float32))
     assert info["truth"].step == 1 and info["truth"].time_s == pytest.approx(0.05)
