@@ -9,12 +9,17 @@ Per decision step, the terminal one included, the loop yields a :class:`Decision
 probability in force, the decision, and the dashcam frame on demand (:meth:`DecisionStep.frame`; the camera is
 built at the first request and each step is rendered at most once). The terminal step's decision is taken and
 yielded but never sent: the episode has ended.
+
+A caller that decides itself, after seeing each step (the learning agent of
+:class:`policies.decision_env.BrakingDecisionEnv`), drives the generator with ``send(demand_ms2)``: the demand
+sent replaces the step's own ``brake_demand_ms2`` (that of the policy, 0 without one) and ``send`` returns the
+next step. A plain ``for`` loop sends nothing, so the policy's demand goes to the environment.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Generator
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Protocol
 
@@ -167,7 +172,7 @@ def episode_steps(
     driver: Driver | None = None,
     anticipator: Anticipating | None = None,
     policy: Deciding | None = None,
-) -> Iterator[DecisionStep]:
+) -> Generator[DecisionStep, float | None, None]:
     """Step one episode of ``scenario`` closed-loop and yield every decision step; without anticipator and policy
     it is the baseline (no warning, brake demand 0).
 
@@ -177,6 +182,8 @@ def episode_steps(
     :param anticipator: consulted every :func:`decimation` steps, with a frame when it ``needs_frames``
     :param policy: turns truth and probability into a :class:`BrakeDecision`; without an anticipator it sees
         ``None`` probabilities
+    :returns: a generator of :class:`DecisionStep`; ``send(demand_ms2)`` overrides the brake demand [m/s²] of the
+        step just yielded (see the module docstring)
     """
     step_every = decimation(scenario, anticipator) if anticipator is not None else 1
     needs_frames = anticipator is not None and anticipator.needs_frames
@@ -201,11 +208,11 @@ def episode_steps(
                 assert anticipator is not None
                 probability = new_p = float(anticipator.step(frames.render(truth) if needs_frames else None, truth))
             decision = policy.step(truth, new_p) if policy is not None else _NO_DECISION
-            yield DecisionStep(truth, episode, probability, fresh, bool(decision.warning),
-                               float(decision.brake_demand_ms2), done, frames)
+            sent = yield DecisionStep(truth, episode, probability, fresh, bool(decision.warning),
+                                      float(decision.brake_demand_ms2), done, frames)
             if done:
                 return
-            action[0] = decision.brake_demand_ms2
+            action[0] = decision.brake_demand_ms2 if sent is None else float(sent)
             _, _, terminated, truncated, info = env.step(action)
             truth = info["truth"]
             done = bool(terminated or truncated)

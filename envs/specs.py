@@ -6,8 +6,8 @@
     model:ckpt/best.pt,threshold=0.4        a learned checkpoint (path first, then keywords)
 
 Values are coerced to the type of the factory's default (``float``, ``int``, ``bool``, ``str``; ``inf`` is a
-float; a ``None`` default means an optional float, an ``int | None`` annotation an optional int). Unknown keys
-raise :class:`envs.errors.InputError` listing the valid ones.
+float; a ``None`` default means an optional float, an ``int | None`` (``str | None``, ``bool | None``) annotation
+an optional int (string, boolean)). Unknown keys raise :class:`envs.errors.InputError` listing the valid ones.
 
 It lives in :mod:`envs`, the bottom of the import order, so that every package (``model``, ``policies``,
 ``testbed``) reads specs the same way without importing another's registry.
@@ -56,9 +56,9 @@ def parse_spec(spec: str, source: str) -> tuple[str, list[str], dict[str, str]]:
 
 def _coerce(raw: str, default: Any, source: str, key: str, annotation: Any = None) -> Any:
     # optional values default to None ("not set"): an ``int | None`` annotation makes them ints, ``str | None``
-    # strings, else floats
+    # strings, ``bool | None`` booleans, else floats
     optional = annotation.replace(" ", "").split("|")[0] if isinstance(annotation, str) else ""
-    kind = {"int": int, "str": str}.get(optional, float) if default is None else type(default)
+    kind = {"int": int, "str": str, "bool": bool}.get(optional, float) if default is None else type(default)
     try:
         if kind is bool:
             lowered = raw.lower()

@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
+from typing import Any
 
 from envs.brake import BrakeConfig
 from envs.truth import EpisodeInfo, StepTruth
@@ -78,6 +79,15 @@ class Policy(ABC):
     def brake_config(self) -> BrakeConfig:
         """The brake actuator this policy's runs use (its ``latency_s`` and ``jerk_ms3``)."""
         return BrakeConfig(latency_s=self.latency_s, jerk_ms3=self.jerk_ms3)
+
+    def check_anticipator(self, spec: str) -> None:
+        """Refuse (:class:`InputError`) an anticipator spec this policy cannot run with; any, by default (a
+        learned policy accepts only the one it was trained with)."""
+        return None
+
+    def record(self) -> dict[str, Any] | None:
+        """What a run's results record of the policy beyond its spec (a learned policy's card), or None."""
+        return None
 
     def reset(self, episode: EpisodeInfo, anticipator: OperatingPoint | float) -> None:
         """Start an episode; each warning key is the policy's override or else the anticipator's operating point

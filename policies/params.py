@@ -147,12 +147,18 @@ def _shared(quote: str = "") -> str:
     return f"all take {quote}{','.join(warning)}{quote}; braking ones {', '.join(braking)}"
 
 
+LEARNED_SPEC = "sb3:<policy.zip>"
+"""A learned policy (:mod:`policies.learned`, trained by ``testbed train-policy``): its card fixes its keys."""
+
+
 def spec_help(width: int = 100) -> str:
     """The policies' part of ``testbed run --help``: every spec with its own keys, then the shared keys."""
-    return textwrap.fill(" | ".join(spec_of(name) for name in POLICY_PARAMS) + "; " + _shared(), width,
-                         break_on_hyphens=False)
+    names = " | ".join(spec_of(name) for name in POLICY_PARAMS)
+    return textwrap.fill(f"{names}; {_shared()}", width, break_on_hyphens=False) + (
+        f"\n{LEARNED_SPEC}: a policy trained by testbed train-policy")
 
 
 def spec_markdown() -> str:
     """The ``--policy`` row of the README's spec table."""
-    return f"| `--policy` | {', '.join(f'`{spec_of(name)}`' for name in POLICY_PARAMS)}; {_shared('`')} |"
+    names = [f"`{spec_of(name)}`" for name in POLICY_PARAMS] + [f"`{LEARNED_SPEC}` (`testbed train-policy`)"]
+    return f"| `--policy` | {', '.join(names)}; {_shared('`')} |"

@@ -2,6 +2,7 @@
 
 The names and their keys, defaults and checks are declared once, in :mod:`policies.params`
 (:func:`policies.params.spec_help` prints them), e.g. ``ttc-aeb:ttc_s=1.2,latency_s=0`` or ``warning-aeb:k=2,n=3``.
+A learned policy is ``sb3:<policy.zip>`` (:mod:`policies.learned`; its keys are in :class:`policies.learned.LearnedParams`).
 """
 
 from __future__ import annotations
@@ -12,6 +13,9 @@ from policies.base import Policy
 from policies.braking import TTCAEB, NonePolicy, Staged, WarningAEB
 from policies.driver import HumanDriver
 
+LEARNED_POLICY_PREFIX = "sb3"
+"""``sb3:<policy.zip>``: a braking policy trained by ``testbed train-policy`` (:mod:`policies.learned`)."""
+
 POLICIES: dict[str, type[Policy]] = {
     cls.name: cls for cls in (NonePolicy, TTCAEB, WarningAEB, Staged, HumanDriver)
 }
@@ -20,8 +24,13 @@ POLICIES: dict[str, type[Policy]] = {
 def make_policy(spec: str, source: str = "--policy") -> Policy:
     """Build a policy from its spec string; unknown names or keys raise :class:`InputError` listing valid ones."""
     name, positional, keywords = parse_spec(spec, source)
+    if name == LEARNED_POLICY_PREFIX:  # a learned policy: sb3:<policy.zip>[,key=value,...]
+        from policies.learned import make_learned_policy  # SB3 and torch: only when a spec names one
+
+        return make_learned_policy(positional, keywords, source)
     if name not in POLICIES:
-        raise InputError(f"unknown policy {name!r} (valid: {', '.join(POLICIES)})", file=source)
+        valid = ", ".join([*POLICIES, f"{LEARNED_POLICY_PREFIX}:<policy.zip>"])
+        raise InputError(f"unknown policy {name!r} (valid: {valid})", file=source)
     if positional:
         raise InputError(f"unexpected item {positional[0]!r}: use key=value", file=source)
     cls = POLICIES[name]
