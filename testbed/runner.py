@@ -199,9 +199,10 @@ _DIGESTS: dict[tuple[str, int, int, int], str] = {}
 
 
 def episode_files(job: EpisodeJob, config: RunConfig) -> dict[str, str]:
-    """sha256 of the files an episode's specs name: ``anticipator`` (``model:<checkpoint>``) and ``driver`` (the
-    episode's ``sb3:`` driver); only those that name one."""
-    digests = {"anticipator": spec_digest(config.anticipator), "driver": spec_digest(episode_driver(job, config))}
+    """sha256 of the files an episode's specs name: ``anticipator`` (``model:<checkpoint>``), ``driver`` (the
+    episode's ``sb3:`` driver) and ``policy`` (a learned ``sb3:<policy.zip>``); only those that name one."""
+    digests = {"anticipator": spec_digest(config.anticipator), "driver": spec_digest(episode_driver(job, config)),
+               "policy": spec_digest(config.policy)}
     return {role: digest for role, digest in digests.items() if digest is not None}
 
 
@@ -320,8 +321,10 @@ def _run_job(args: tuple[EpisodeJob, RunConfig, Path | None, Sequence[EpisodeObs
 
 
 def validate(jobs: Sequence[EpisodeJob], config: RunConfig) -> None:
-    """Fail fast, before any episode runs: the specs parse and every scenario's frame rate fits the anticipator."""
-    _component("policy", config.policy, make_policy)
+    """Fail fast, before any episode runs: the specs parse, the policy accepts the anticipator (a learned policy
+    only the one it was trained with) and every scenario's frame rate fits the anticipator."""
+    policy = _component("policy", config.policy, make_policy)
+    policy.check_anticipator(config.anticipator)
     anticipator = _component("anticipator", config.anticipator, make_anticipator)  # reused by in-process episodes
     if config.driver:
         _component("driver", config.driver, load_driver)
@@ -334,9 +337,10 @@ def run_identity(suites: Sequence[Suite], jobs: Sequence[EpisodeJob], config: Ru
                  extra: dict[str, Any] | None = None) -> dict[str, Any]:
     """What defines a run's results (``run.json``; ``--resume`` requires it unchanged): the config, ``extra``
     (e.g. the alert backend), each suite's scenario hashes, and ``files_sha256``, the sha256 of every file the
-    specs name (``model:<checkpoint>``, ``--driver`` and the scenarios' ``sb3:`` drivers), so that a model retrained
-    at the same path does not resume into a mixed run."""
-    specs = dict.fromkeys([config.anticipator, config.driver, *(episode_driver(job, config) for job in jobs)])
+    specs name (``model:<checkpoint>``, a learned ``sb3:`` policy, ``--driver`` and the scenarios' ``sb3:``
+    drivers), so that a model retrained at the same path does not resume into a mixed run."""
+    specs = dict.fromkeys([config.anticipator, config.policy, config.driver,
+                           *(episode_driver(job, config) for job in jobs)])
     return {**config.identity(), **(extra or {}), "suites": [
         {"suite": s.suite, "scenarios": [sc.content_hash() for sc in s.scenarios]} for s in suites
     ], "files_sha256": {spec: digest for spec in specs if (digest := spec_digest(spec)) is not None}}
@@ -423,6 +427,7 @@ def run_plan(
             for s in suites
         ],
         "policy": config.policy,
+        **({"policy_info": info} if (info := _component("policy", config.policy, make_policy).record()) else {}),
         "anticipator": config.anticipator,
         "driver": config.driver,
         "seed": config.seed,

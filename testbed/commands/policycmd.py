@@ -1,0 +1,108 @@
+"""CLI command ``train-policy``: a learned braking policy (stable-baselines3) on the anticipator's warnings."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Optional
+
+import typer
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+from testbed.commands.run import DEFAULT_CACHE
+
+TRAIN_POLICY_HELP = """Train a braking policy with stable-baselines3 on the braking decision (testbed/BrakingDecision-v0).
+
+Each step the policy observes what a vehicle would have: the anticipator's probability over the last --history
+decision steps, the ego's speed and acceleration and the brake level (plus --sensor objects: the object-list
+sensor's nearest reading ahead). Ground-truth gap and TTC only with --ground-truth, which is recorded in the
+policy's card and in every run's results. Its action is a brake demand in [0, 10] m/s². The reward is
+counterfactual against each episode's baseline (policies/decision_env.py): a collision costs by its impact speed,
+braking in a baseline-safe episode by its deceleration (0.25 g scale), jerk and stopping far short a little.
+
+Episodes are drawn from --suites with the anticipator running online, through the same episode loop as testbed
+run. --envs environments run in subprocesses (SB3 SubprocVecEnv) when --workers > 1: the same weights for any
+--workers. Every --eval-every steps, and at the end, a snapshot runs closed-loop on --eval-suites (OUT.evals/).
+
+Writes OUT (the SB3 zip) and beside it OUT.json, the card: observation spec, anticipator spec and checkpoint
+digest, ground-truth flag, seed, reward, evaluations, the zip's sha256. Run it like any other policy:
+
+  testbed train-policy --algo ppo --suites scenarios/train/ --anticipator objects --steps 200000 --out out/ppo.zip
+
+  testbed run scenarios/demo.yaml --policy sb3:out/ppo.zip --anticipator objects --out out/ppo-demo
+
+A run refuses, with one line, an anticipator other than the training's. TensorBoard logs go to OUT.tb/ when
+tensorboard is installed.
+"""
+
+
+def _cores() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
+def train_policy_cmd(
+    suites: list[Path] = typer.Option(..., "--suites", help="Training suites (files or folders; repeat the option).",
+                                      show_default=False),
+    out: Path = typer.Option(..., "--out", "-o", help="The policy zip to write (its card: OUT with .json).",
+                             show_default=False),
+    algo: str = typer.Option("ppo", "--algo", help="ppo or sac."),
+    anticipator: str = typer.Option("objects", "--anticipator", "-a", help="Anticipator spec, run online."),
+    steps: int = typer.Option(100_000, "--steps", help="Environment steps in total."),
+    seed: int = typer.Option(0, "--seed", help="Seeds the algorithm, the networks and the episode draws."),
+    envs: int = typer.Option(_cores(), "--envs", help="Parallel environments (part of the recipe: changes the "
+                             "rollouts; default: the available cores)."),
+    workers: int = typer.Option(_cores(), "--workers", "-j",
+                                help="> 1: the environments in subprocesses; also the evaluation's workers."),
+    history: int = typer.Option(10, "--history", help="Decision steps of probability history observed."),
+    sensor: Optional[str] = typer.Option(None, "--sensor", help="A named sensor added to the observation: objects."),
+    ground_truth: bool = typer.Option(False, "--ground-truth",
+                                      help="Observe the simulator's gap and TTC (recorded with the policy)."),
+    n_steps: int = typer.Option(256, "--n-steps", help="PPO: rollout steps per environment between updates."),
+    eval_suites: list[Path] = typer.Option([Path("scenarios/val")], "--eval-suites",
+                                           help="Closed-loop evaluation suites (repeat the option)."),
+    eval_every: int = typer.Option(0, "--eval-every", help="Evaluate a snapshot every N steps (0: at the end only)."),
+    no_eval: bool = typer.Option(False, "--no-eval", help="No closed-loop evaluation."),
+    cache: Path = typer.Option(DEFAULT_CACHE, "--cache", help="Baseline cache folder of the evaluations."),
+) -> None:
+    """``testbed train-policy`` (its help is :data:`TRAIN_POLICY_HELP`)."""
+    # SB3 and torch load only when the command runs
+    from policies.decision_env import RewardConfig
+    from policies.observation import ObservationSpec
+    from policies.training import TrainPolicyConfig, train_policy
+    from testbed.policy_eval import evaluate_policy
+    from testbed.pool import check_workers
+
+    check_workers(workers)
+    config = TrainPolicyConfig(suites=tuple(str(s) for s in suites), anticipator=anticipator, algo=algo, steps=steps,
+                               seed=seed, envs=envs, observation=ObservationSpec(history, sensor, ground_truth),
+                               reward=RewardConfig(), n_steps=n_steps, eval_every_steps=eval_every)
+    console = Console(stderr=True)
+    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+               TimeRemainingColumn(), TextColumn("{task.fields[note]}"))
+    with Progress(*columns, console=console) as bar:
+        task = bar.add_task(f"{algo} steps", total=steps, note="")
+
+        def evaluate(snapshot: Path, step: int) -> dict:
+            bar.update(task, note=f"evaluating step {step}")
+            metrics = evaluate_policy([str(s) for s in eval_suites], f"sb3:{snapshot}", anticipator,
+                                      snapshot.with_suffix(""), workers=workers, cache_dir=cache)
+            bar.console.print(f"step {step}: avoided {metrics['avoided']}/{metrics['baseline_collisions']}, NCAP "
+                              f"{metrics['ncap_points']:g}/{metrics['ncap_max']:g}, false activations "
+                              f"{metrics['false_activations']}/{metrics['baseline_safe']}")
+            bar.update(task, note="")
+            return metrics
+
+        card = train_policy(config, out, workers=workers, on_step=lambda n: bar.update(task, completed=min(n, steps)),
+                            evaluate=None if no_eval else evaluate, tensorboard_dir=out.with_name(out.stem + ".tb"))
+    console.print(f"wrote {out} and {out.with_suffix('.json')} (sha256 {card['policy_sha256'][:12]}…, "
+                  f"{card['trained_steps']} steps, ground truth {'on' if card['ground_truth'] else 'off'}"
+                  + ("" if card["tensorboard"] else "; no TensorBoard logs: tensorboard is not installed") + ")")
+
+
+def register(app: typer.Typer) -> None:
+    """Add this module's commands to the ``testbed`` app."""
+    app.command("train-policy", help=TRAIN_POLICY_HELP)(train_policy_cmd)
