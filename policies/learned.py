@@ -44,14 +44,14 @@ def card_path(policy_zip: str | Path) -> Path:
 
 def anticipator_identity(spec: str, source: str = "--anticipator") -> dict[str, Any]:
     """What makes an anticipator the same one: its name, its keywords and the sha256 of the checkpoint it loads
-    (``model:<ckpt>``, ``objects``), never the path it was given by."""
+    (``model:<ckpt>``, ``objects``, which is ``model:`` on the shipped reference), never the path it was given by."""
     from model.checkpoint import file_sha256
     from model.registry import LEARNED_PREFIX, OBJECTS_CHECKPOINT, OBJECTS_NAME
 
     name, positional, keywords = parse_spec(spec, source)
     checkpoint: str | None = None
-    if name == OBJECTS_NAME:
-        checkpoint = keywords.pop("checkpoint", str(OBJECTS_CHECKPOINT))
+    if name == OBJECTS_NAME:  # objects[:checkpoint=..] is model:<its checkpoint>: the same anticipator
+        checkpoint, name = keywords.pop("checkpoint", str(OBJECTS_CHECKPOINT)), LEARNED_PREFIX
     elif name == LEARNED_PREFIX and positional:
         checkpoint = positional[0]
     digest = None
