@@ -1,0 +1,268 @@
+"""Learned braking policies: the decision env, its observation and reward, training, and ``--policy sb3:<zip>``."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import shutil
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+from gymnasium.utils.env_checker import check_env
+from loop_support import approach, episode
+
+import policies
+from envs.errors import InputError
+from envs.loop import rollout
+from envs.scenario import G_MS2
+from model.registry import make_anticipator
+from policies import make_policy
+from policies.decision_env import TRAINING_BRAKE, BrakingDecisionEnv, RewardConfig
+from policies.observation import ObservationBuilder, ObservationSpec
+from testbed.cli import main
+
+TINY = """\
+suite: tiny
+defaults: {duration_s: 3.0, fps: 20, physics_hz: 60}
+scenarios:
+  - id: ccrs-50
+    family: ccrs
+    ego: {speed_kmh: 50}
+    actors: [{id: gvt, type: car, lane: 0, gap_m: 25.0, speed_kmh: 0}]
+    expect: {baseline: collision}
+  - id: follow
+    family: false-alarm
+    ego: {speed_kmh: 72}
+    actors: [{id: lead, type: car, lane: 0, gap_m: 40.0, speed_kmh: 72}]
+    expect: {baseline: safe, warning: false}
+"""
+"""A crash (index 0 of the env's pool) and a safe look-alike (index 1)."""
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory):
+    path = tmp_path_factory.mktemp("suite") / "tiny.yaml"
+    path.write_text(TINY)
+    return path
+
+
+def train(tiny, out, seed=0, workers=1, steps=256):
+    rc = main(["train-policy", "--suites", str(tiny), "--anticipator", "ttc-oracle", "--steps", str(steps),
+               "--envs", "2", "--workers", str(workers), "--n-steps", "64", "--seed", str(seed),
+               "--eval-suites", str(tiny), "--no-eval" if workers == 2 else "--eval-every=0", "--out", str(out),
+               "--cache", str(out.parent / "cache")])
+    assert rc == 0
+    return json.loads(out.with_suffix(".json").read_text())
+
+
+@pytest.fixture(scope="module")
+def trained(tiny, tmp_path_factory):
+    torch.set_num_threads(1)
+    out = tmp_path_factory.mktemp("policy") / "ppo.zip"
+    return out, train(tiny, out)
+
+
+def weights(path):
+    from stable_baselines3 import PPO
+
+    return PPO.load(path, device="cpu").policy.state_dict()
+
+
+# ------------------------------------------------------------------------------------------- the env
+
+
+@pytest.mark.slow
+def test_decision_env_passes_the_gymnasium_checker(tiny):
+    env = gym.make(policies.DECISION_ENV_ID, suites=[str(tiny)], anticipator="ttc-oracle")
+    check_env(env.unwrapped, skip_render_check=True)
+    obs, info = env.reset(seed=0)
+    assert env.observation_space.contains(obs) and env.action_space.shape == (1,)
+    assert env.action_space.low[0] == 0.0 and env.action_space.high[0] == 10.0
+
+
+def test_observation_has_no_ground_truth_without_the_flag():
+    assert not any(f.startswith("gt_") for f in ObservationSpec().fields())
+    # two states that differ only in what the simulator knows: the gap and TTC to the lead
+    near, far = approach(gap0_m=20.0)[3], approach(gap0_m=60.0)[3]
+    assert near.gap_m != far.gap_m and near.ttc_s != far.ttc_s and near.ego == far.ego
+
+    def vector(truth, spec):
+        builder = ObservationBuilder(spec)
+        builder.reset(episode())
+        return builder.observe(truth, 0.3)
+
+    plain = ObservationSpec()
+    assert np.array_equal(vector(near, plain), vector(far, plain))  # nothing in it depends on gap or TTC
+    expected = [0.0] * 9 + [0.3, near.ego.speed_ms / 40.0, near.ego.accel_ms2 / 10.0, near.brake_decel_ms2 / 10.0]
+    np.testing.assert_allclose(vector(near, plain), np.array(expected, np.float32))
+    opted = ObservationSpec(ground_truth=True)
+    a, b = vector(near, opted), vector(far, opted)
+    assert opted.fields()[-2:] == ("gt_gap", "gt_ttc") and not np.array_equal(a, b)
+    np.testing.assert_allclose(a[-2:], [near.gap_m / 100.0, min(near.ttc_s / 10.0, 1.0)], rtol=1e-6)
+
+
+@pytest.mark.slow
+def test_env_observation_is_the_vehicles_view_of_the_loop(tiny):
+    env = BrakingDecisionEnv(suites=[str(tiny)], anticipator="ttc-oracle")
+    scenario, seed = env.pool[0]
+    truths = rollout(scenario, seed)  # zero demand: the baseline
+    oracle = make_anticipator("ttc-oracle")
+    oracle.reset(episode(seed))
+    probabilities = [oracle.step(None, t) for t in truths]
+    obs, _ = env.reset(seed=0, options={"episode": 0})
+    seen = [obs]
+    while True:
+        obs, _, terminated, truncated, _ = env.step(np.zeros(1, np.float32))
+        seen.append(obs)
+        if terminated or truncated:
+            break
+    assert len(seen) == len(truths) and all(o.shape == (13,) for o in seen)
+    for i, (o, t) in enumerate(zip(seen, truths)):
+        history = ([0.0] * 10 + probabilities[: i + 1])[-10:]
+        expected = np.clip(np.array(history + [t.ego.speed_ms / 40, t.ego.accel_ms2 / 10, t.brake_decel_ms2 / 10],
+                                    np.float32), *ObservationSpec().bounds())
+        np.testing.assert_allclose(o, expected, atol=1e-6)
+
+
+@pytest.mark.slow
+def test_counterfactual_reward_in_closed_form(tiny):
+    cfg = RewardConfig()
+    env = BrakingDecisionEnv(suites=[str(tiny)], anticipator="ttc-oracle", reward=cfg)
+    # the crash, no braking: one collision cost at contact, by the relative impact speed
+    scenario, seed = env.pool[0]
+    crash = rollout(scenario, seed)
+    env.reset(seed=0, options={"episode": 0})
+    rewards = []
+    while True:
+        _, r, terminated, truncated, info = env.step(np.zeros(1, np.float32))
+        rewards.append(r)
+        if terminated or truncated:
+            break
+    assert terminated and info["collided"] and crash[-1].collision is not None
+    assert sum(rewards) == pytest.approx(-(cfg.collision_cost + cfg.impact_cost_per_ms * crash[-1].collision.impact_speed_ms))
+    assert all(r == 0.0 for r in rewards[:-1])
+    # the look-alike braked at 3 m/s²: its deceleration on the 0.25 g scale, plus one jerk cost for the step to 3
+    scenario, seed = env.pool[1]
+    braked = rollout(scenario, seed, demand=lambda truth: 3.0, brake=TRAINING_BRAKE)
+    env.reset(seed=0, options={"episode": 1})
+    rewards = []
+    while True:
+        _, r, terminated, truncated, _ = env.step(np.array([3.0], np.float32))
+        rewards.append(r)
+        if terminated or truncated:
+            break
+    dt = 1.0 / scenario.fps
+    expected = [-cfg.false_brake_cost * t.brake_decel_ms2 / (0.25 * G_MS2) * dt for t in braked[1:]]
+    expected[0] -= cfg.jerk_cost * 3.0 / 10.0
+    last = braked[-1]
+    if last.ego.speed_ms < 0.1 and last.lead_id is not None and last.gap_m > cfg.short_margin_m:
+        expected[-1] -= cfg.short_cost * min((last.gap_m - cfg.short_margin_m) / 20.0, 1.0)
+    assert max(t.brake_decel_ms2 for t in braked) == pytest.approx(3.0)
+    np.testing.assert_allclose(rewards, expected, rtol=1e-9, atol=1e-12)
+
+
+# ------------------------------------------------------------------------------------- train and run
+
+
+@pytest.mark.slow
+def test_trained_policy_runs_in_testbed_run_as_it_acted_in_training(trained, tiny, tmp_path):
+    out, card = trained
+    assert card["ground_truth"] is False and card["anticipator"]["name"] == "ttc-oracle" and card["seed"] == 0
+    assert card["trained_steps"] >= 256 and card["observation"] == {"history": 10, "sensor": None, "ground_truth": False}
+    assert [e["step"] for e in card["evaluations"]] == [card["trained_steps"]]
+    rc = main(["run", str(tiny), "--policy", f"sb3:{out}", "--anticipator", "ttc-oracle", "--out", str(tmp_path / "run"),
+               "--no-cache", "--no-report", "--no-archive"])
+    assert rc in (0, 1)
+    doc = json.loads((tmp_path / "run" / "results.json").read_text())
+    assert [e["status"] for e in doc["episodes"]] == ["ok", "ok"]
+    assert doc["policy_info"]["ground_truth"] is False and doc["policy_info"]["policy_sha256"] == card["policy_sha256"]
+    assert all(e["files_sha256"]["policy"] == card["policy_sha256"] for e in doc["episodes"])
+    # the deployed policy brakes exactly as the agent did in the training env, step by step
+    from testbed.runner import simulate
+
+    env = BrakingDecisionEnv(suites=[str(tiny)], anticipator="ttc-oracle")
+    policy = make_policy(f"sb3:{out}")
+    for index, (scenario, seed) in enumerate(env.pool):
+        obs, _ = env.reset(seed=0, options={"episode": index})
+        demands = []
+        while True:
+            action, _ = policy.model.predict(obs, deterministic=True)
+            demands.append(float(np.clip(action[0], 0.0, 10.0)))
+            obs, _, terminated, truncated, _ = env.step(action)
+            if terminated or truncated:
+                break
+        run = simulate(scenario, seed, policy.brake_config(), anticipator=make_anticipator("ttc-oracle"), policy=policy)
+        assert run.log.brake_demand_ms2[: len(demands)] == pytest.approx(demands, abs=1e-6)
+
+
+@pytest.mark.slow
+def test_runs_refuse_another_anticipator_or_observation(trained, tiny, tmp_path, capsys):
+    out, _ = trained
+    args = [str(tiny), "--out", str(tmp_path / "r"), "--no-cache"]
+    assert main(["run", *args, "--policy", f"sb3:{out}", "--anticipator", "noisy-oracle"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "trained with anticipator 'ttc-oracle'" in err and "noisy-oracle" in err
+    assert main(["run", *args, "--policy", f"sb3:{out},history=4", "--anticipator", "ttc-oracle"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "trained with history=10" in err
+    assert main(["run", *args, "--policy", f"sb3:{out},ground_truth=true", "--anticipator", "ttc-oracle"]) == 2
+    assert "trained with ground_truth=False" in capsys.readouterr().err
+    # the card must describe this very zip
+    other = tmp_path / "other.zip"
+    shutil.copy(out, other)
+    card = json.loads(out.with_suffix(".json").read_text())
+    other.with_suffix(".json").write_text(json.dumps({**card, "policy_sha256": "0" * 64}))
+    with pytest.raises(InputError, match="the card describes another zip"):
+        make_policy(f"sb3:{other}")
+    other.with_suffix(".json").unlink()
+    with pytest.raises(InputError, match="no card other.json"):
+        make_policy(f"sb3:{other}")
+    assert not (tmp_path / "r" / "results.json").exists()
+
+
+@pytest.mark.slow
+def test_same_seed_same_weights_and_evaluations_for_any_workers(trained, tiny, tmp_path):
+    out, card = trained
+    again = train(tiny, tmp_path / "again.zip")
+    subproc = train(tiny, tmp_path / "subproc.zip", workers=2)  # SubprocVecEnv: the same rollouts
+    other = train(tiny, tmp_path / "seed1.zip", seed=1)
+    first, second, third = weights(out), weights(tmp_path / "again.zip"), weights(tmp_path / "subproc.zip")
+    assert all(torch.equal(first[k], second[k]) and torch.equal(first[k], third[k]) for k in first)
+    assert any(not torch.equal(first[k], v) for k, v in weights(tmp_path / "seed1.zip").items())
+    assert again["evaluations"] == card["evaluations"] and other["seed"] == 1 and subproc["evaluations"] == []
+    strip = lambda c: {k: v for k, v in c.items() if k not in ("policy_sha256", "evaluations")}  # noqa: E731
+    assert strip(again) == strip(card)
+
+
+def test_observation_spec_checks_its_keys():
+    with pytest.raises(InputError, match="history: must be an integer >= 1"):
+        ObservationSpec(history=0)
+    with pytest.raises(InputError, match="unknown sensor 'lidar'"):
+        ObservationSpec(sensor="lidar")
+    spec = ObservationSpec(history=3, sensor="objects", ground_truth=True)
+    assert spec.dim == 3 + 3 + 3 + 2 and ObservationSpec.from_dict(spec.to_dict()) == spec
+    assert dataclasses.asdict(spec) == {"history": 3, "sensor": "objects", "ground_truth": True}
+    low, high = spec.bounds()
+    assert low.shape == high.shape == (spec.dim,) and bool(np.all(low < high))
+    assert not math.isnan(float(high.sum()))
+
+
+def test_unknown_policy_lists_the_learned_one():
+    with pytest.raises(InputError, match=r"sb3:<policy.zip>"):
+        make_policy("ppo")
+    with pytest.raises(InputError, match="policy file not found"):
+        make_policy("sb3:/nonexistent/policy.zip")
+
+
+def test_train_policy_refuses_bad_input(tiny, tmp_path, capsys):
+    base = ["train-policy", "--suites", str(tiny), "--anticipator", "ttc-oracle", "--steps", "10", "--no-eval"]
+    assert main([*base, "--algo", "dqn", "--out", str(tmp_path / "p.zip")]) == 2
+    assert "unknown algorithm 'dqn'" in capsys.readouterr().err
+    assert main([*base, "--out", str(tmp_path / "p.bin")]) == 2
+    assert "must end in .zip" in capsys.readouterr().err
+    assert main([*base, "--sensor", "lidar", "--out", str(tmp_path / "p.zip")]) == 2
+    assert "unknown sensor" in capsys.readouterr().err
+    assert not (tmp_path / "p.zip").exists()
