@@ -3,6 +3,7 @@
     .venv/bin/python bench/learned_braking.py [--steps 200000] [--algo ppo] [--anticipator objects] [--workers N]
         [--policy out/bench-learned/policy.zip]   # skip training: evaluate this policy
         [--no-tune]                                # warning-aeb at the checkpoint's stored (val-chosen) point
+        [--sets demo test]                         # which evaluation sets
 
 1. Trains (``policies.training.train_policy``, as ``testbed train-policy``) on ``scenarios/train/`` with the shipped
    anticipator, no ground truth, timing the training against the issue's 30-minute budget.
@@ -74,6 +75,8 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=len(os.sched_getaffinity(0)))
     parser.add_argument("--policy", type=Path, default=None, help="evaluate this trained policy instead of training")
     parser.add_argument("--no-tune", action="store_true", help="warning-aeb at the checkpoint's stored point")
+    parser.add_argument("--sets", nargs="+", default=list(EVAL_SETS), choices=list(EVAL_SETS),
+                        help="evaluation sets (default: demo and test)")
     parser.add_argument("--out", type=Path, default=Path("out/bench-learned"))
     args = parser.parse_args()
     out: Path = args.out
@@ -100,7 +103,8 @@ def main() -> None:
     contenders = {"learned": (f"sb3:{policy_zip}", args.anticipator), "warning-aeb (val-tuned)": (aeb, aeb_anticipator),
                   "staged": (staged, aeb_anticipator)}
     doc["results"] = {}
-    for set_name, suites in EVAL_SETS.items():
+    for set_name in args.sets:
+        suites = EVAL_SETS[set_name]
         for label, (policy, anticipator) in contenders.items():
             run_out = out / set_name / label.split()[0]
             doc["results"].setdefault(set_name, {})[label] = {

@@ -2,7 +2,8 @@
 
 Each benchmark prints its own table with ratios against a baseline measured in the same process, so the numbers
 stay comparable on a noisy machine. ``bench/anticipation.py`` (offline + closed-loop model results that feed
-``bench/RESULTS.md``) is left out: it is long and run on its own.
+``bench/RESULTS.md``) and ``bench/learned_braking.py`` (a training run and three campaigns) are left out: they are
+long and run on their own.
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ import sys
 from pathlib import Path
 
 BENCH_DIR = Path(__file__).resolve().parent
-SKIP = {"run_all.py", "anticipation.py"}
+SKIP = {"run_all.py", "anticipation.py", "learned_braking.py"}
 
 
 def main() -> int:

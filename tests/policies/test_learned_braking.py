@@ -266,3 +266,25 @@ def test_train_policy_refuses_bad_input(tiny, tmp_path, capsys):
     assert main([*base, "--sensor", "lidar", "--out", str(tmp_path / "p.zip")]) == 2
     assert "unknown sensor" in capsys.readouterr().err
     assert not (tmp_path / "p.zip").exists()
+
+
+@pytest.mark.slow
+def test_objects_sensor_reads_the_lead_with_noise_not_truth(tiny):
+    spec = ObservationSpec(history=2, sensor="objects")
+    env = BrakingDecisionEnv(suites=[str(tiny)], anticipator="ttc-oracle", observation=spec)
+    scenario, seed = env.pool[0]  # the parked car ahead in the ego's lane
+    truths = rollout(scenario, seed)
+    obs, _ = env.reset(seed=0, options={"episode": 0})
+    seen = [obs]
+    for _ in range(10):
+        obs, *_ = env.step(np.zeros(1, np.float32))
+        seen.append(obs)
+    assert spec.fields()[-3:] == ("obj_present", "obj_range", "obj_range_rate") and seen[0].shape == (spec.dim,)
+    detected = [(o, t) for o, t in zip(seen, truths) if o[-3] == 1.0]
+    assert len(detected) >= 8  # the detector misses now and then (seeded), never most of the time at 30 m
+    assert all(list(o[-3:]) == [0.0, 2.5, 0.0] for o, _ in zip(seen, truths) if o[-3] != 1.0)  # a miss reads "nothing"
+    for o, t in detected:
+        range_m, rate_ms = o[-2] * 100.0, o[-1] * 30.0
+        assert range_m == pytest.approx(t.gap_m, rel=0.1, abs=0.6)  # range noise: 2 % + 0.15 m (1 sigma)
+        assert rate_ms == pytest.approx(-t.ego.speed_ms, abs=1.6)  # the car is parked: it closes at the ego's speed
+    assert any(abs(o[-2] * 100.0 - t.gap_m) > 1e-3 for o, t in detected)  # measured, not copied
