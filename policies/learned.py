@@ -63,9 +63,15 @@ def anticipator_identity(spec: str, source: str = "--anticipator") -> dict[str, 
 
 
 def same_anticipator(trained: dict[str, Any], given: dict[str, Any]) -> bool:
-    """Whether two :func:`anticipator_identity` records name the same anticipator (the spec strings may differ)."""
-    fields = ("name", "keywords", "checkpoint_sha256")
-    return all(trained.get(f) == given.get(f) for f in fields)
+    """Whether two :func:`anticipator_identity` records name the same anticipator (the spec strings may differ;
+    a record that names ``objects`` is ``model:`` on that checkpoint)."""
+    from model.registry import LEARNED_PREFIX, OBJECTS_NAME
+
+    def canonical(record: dict[str, Any]) -> tuple[Any, ...]:
+        name = LEARNED_PREFIX if record.get("name") == OBJECTS_NAME else record.get("name")
+        return name, record.get("keywords"), record.get("checkpoint_sha256")
+
+    return canonical(trained) == canonical(given)
 
 
 def read_card(policy_zip: str | Path, source: str = "--policy") -> dict[str, Any]:

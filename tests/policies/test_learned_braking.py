@@ -288,3 +288,20 @@ def test_objects_sensor_reads_the_lead_with_noise_not_truth(tiny):
         assert range_m == pytest.approx(t.gap_m, rel=0.1, abs=0.6)  # range noise: 2 % + 0.15 m (1 sigma)
         assert rate_ms == pytest.approx(-t.ego.speed_ms, abs=1.6)  # the car is parked: it closes at the ego's speed
     assert any(abs(o[-2] * 100.0 - t.gap_m) > 1e-3 for o, t in detected)  # measured, not copied
+
+
+def test_anticipator_identity_is_the_checkpoint_not_the_path(tmp_path):
+    from model.registry import OBJECTS_CHECKPOINT
+    from policies.learned import anticipator_identity, same_anticipator
+
+    copy = tmp_path / "copy.safetensors"
+    shutil.copy(OBJECTS_CHECKPOINT, copy)
+    shipped = anticipator_identity("objects")
+    assert same_anticipator(shipped, anticipator_identity(f"model:{copy}"))
+    assert same_anticipator({**shipped, "name": "objects"}, anticipator_identity(f"objects:checkpoint={copy}"))
+    assert not same_anticipator(shipped, anticipator_identity(f"model:{copy},threshold=0.5"))
+    copy.write_bytes(copy.read_bytes() + b" ")
+    assert not same_anticipator(shipped, anticipator_identity(f"model:{copy}"))
+    assert not same_anticipator(anticipator_identity("ttc-oracle"), anticipator_identity("noisy-oracle"))
+    assert same_anticipator(anticipator_identity("noisy-oracle:seed=1,dropout=0"),
+                            anticipator_identity("noisy-oracle:dropout=0,seed=1"))
