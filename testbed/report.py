@@ -344,6 +344,14 @@ def _pngs(out: Path, episodes: list[dict], workers: int, progress: Callable[[], 
     return pngs
 
 
+def _learned_policy_note(info: Mapping[str, Any] | None) -> str:
+    """`` · learned ppo policy, ground truth in its observation: no`` for a learned policy's results, else ''."""
+    if not info:
+        return ""
+    gt = "<b>yes</b>" if info.get("ground_truth") else "no"
+    return f" · learned {html.escape(str(info.get('algo')))} policy, ground truth in its observation: {gt}"
+
+
 def build_report(out: Path, progress: Callable[[], None] | None = None, workers: int = 1) -> Path:
     """Write ``out/report.html`` from ``out/results.json`` and the episode CSVs; returns its path.
 
@@ -362,6 +370,7 @@ def build_report(out: Path, progress: Callable[[], None] | None = None, workers:
         "<p>",
         f"policy <code>{html.escape(doc['policy'])}</code> · anticipator <code>{html.escape(doc['anticipator'])}</code>"
         + (f" · driver <code>{html.escape(doc['driver'])}</code>" if doc.get("driver") else "")
+        + _learned_policy_note(doc.get("policy_info"))
         + f" · seed offset {doc['seed']} · {len(episodes)} episodes · created {html.escape(doc['created'])}</p>",
         "<p class='muted'>Every episode is run twice with the same seed: the <i>baseline</i> without intervention "
         "and the <i>intervention</i> run. Avoidance is over baseline collisions, false warnings over baseline-safe "

@@ -305,3 +305,11 @@ def test_anticipator_identity_is_the_checkpoint_not_the_path(tmp_path):
     assert not same_anticipator(anticipator_identity("ttc-oracle"), anticipator_identity("noisy-oracle"))
     assert same_anticipator(anticipator_identity("noisy-oracle:seed=1,dropout=0"),
                             anticipator_identity("noisy-oracle:dropout=0,seed=1"))
+
+
+def test_report_names_the_ground_truth_flag_of_a_learned_policy():
+    from testbed.report import _learned_policy_note
+
+    assert _learned_policy_note(None) == ""
+    assert "ppo policy, ground truth in its observation: no" in _learned_policy_note({"algo": "ppo", "ground_truth": False})
+    assert "<b>yes</b>" in _learned_policy_note({"algo": "sac", "ground_truth": True})
