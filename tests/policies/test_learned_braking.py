@@ -313,3 +313,9 @@ def test_report_names_the_ground_truth_flag_of_a_learned_policy():
     assert _learned_policy_note(None) == ""
     assert "ppo policy, ground truth in its observation: no" in _learned_policy_note({"algo": "ppo", "ground_truth": False})
     assert "<b>yes</b>" in _learned_policy_note({"algo": "sac", "ground_truth": True})
+
+
+def test_decision_env_is_registered_under_its_id(tiny):
+    env = gym.make(f"policies.decision_env:{policies.DECISION_ENV_ID}", suites=[str(tiny)], anticipator="ttc-oracle")
+    assert isinstance(env.unwrapped, BrakingDecisionEnv) and len(env.unwrapped.pool) == 2
+    assert gym.make(policies.DECISION_ENV_ID, suites=[str(tiny)]).unwrapped.anticipator_spec == "ttc-oracle"
