@@ -40,10 +40,8 @@ from envs.brake import BrakeConfig
 from envs.errors import InputError
 from envs.loop import DecisionStep, episode_steps, rollout
 from envs.scenario import G_MS2, Scenario
-from policies import DECISION_ENV_ID, register
+from policies import DECISION_ENV_ID
 from policies.observation import ObservationBuilder, ObservationSpec
-
-register(gym)
 
 __all__ = ["DECISION_ENV_ID", "BrakingDecisionEnv", "RewardConfig", "baseline_outcome"]
 MAX_BRAKE_MS2 = 10.0
