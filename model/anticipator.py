@@ -54,6 +54,11 @@ class Anticipator(ABC):
         checkpoint stores the one chosen for it in the closed loop."""
         return OperatingPoint(self.threshold)
 
+    def compute_info(self) -> dict[str, object]:
+        """Where and in which precision the anticipator's frame encoder runs (``results.json``'s per-episode
+        ``compute``): ``{encoder, device, precision, channels_last}``; empty for anticipators without one."""
+        return {}
+
     @abstractmethod
     def reset(self, episode: EpisodeInfo) -> None:
         """Forget all state; a new episode starts."""

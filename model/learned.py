@@ -40,8 +40,8 @@ class LearnedAnticipator(Anticipator):
 
     ``threshold`` is the stored closed-loop operating point's, else the learned τ in probability space, σ(τ): the
     model's P(accident) reaches it exactly when the threshold-adjusted accident logit beats the non-accident one.
-    ``fps`` is the clip rate it was trained at. With ``vgg16`` each frame costs about 0.4 s on this CPU; ``simcnn``
-    about 2 ms.
+    ``fps`` is the clip rate it was trained at. ``vgg16`` costs 30-40 ms a frame on a CPU with native bf16 (see
+    :mod:`model.encoders.compute`), several times that in fp32 on an AVX2 CPU; ``simcnn`` about 1 ms.
     """
 
     def __init__(self, model, encoder: FrameEncoder | None, fps: float, name: str, objects: str | None = None,
@@ -92,7 +92,9 @@ class LearnedAnticipator(Anticipator):
                 raise InputError("pixel object checkpoint without its crop encoder (encoder.crop.* tensors)",
                                  file=str(path), field="checkpoint")
             crop_encoder = CropEncoder(state_dict=state)
-        torch.set_num_threads(1)  # per-frame tiny ops: intra-op threads only add synchronisation
+        if ckpt.encoder != "vgg16" or not ckpt.model.config.input_dim:
+            torch.set_num_threads(1)  # per-frame tiny ops: intra-op threads only add synchronisation
+        # VGG-16's convolutions (15 GFLOPs a frame) are worth every core torch is given
         stored = ckpt.meta.get("operating_point")
         point = None
         if stored is not None:
@@ -111,6 +113,9 @@ class LearnedAnticipator(Anticipator):
         if threshold is not None:
             anticipator.threshold = threshold
         return anticipator
+
+    def compute_info(self) -> dict[str, object]:
+        return {} if self.encoder is None else self.encoder.info()
 
     def reset(self, episode: EpisodeInfo) -> None:
         self.model.reset()

@@ -278,6 +278,7 @@ def run_episode(
     try:
         policy = _component("policy", config.policy, make_policy)
         anticipator = _component("anticipator", config.anticipator, make_anticipator)
+        result["compute"] = anticipator.compute_info()  # what this worker's machine runs the encoder in
         driver = _job_driver(job, config)
         cache = BaselineCache(config.cache_dir) if config.cache_dir else None
         key = cache.key(result["simulation_hash"], job.seed, _driver_key(episode_driver(job, config))) if cache else ""

@@ -156,6 +156,7 @@ class EpisodeResult(EpisodeScores, total=False):
     simulation_hash: str
     expectations_hash: str
     files_sha256: dict[str, str]
+    compute: dict[str, Any]
     status: Literal["ok", "error"]
     error: str | None
     traceback: str

@@ -2,8 +2,10 @@
 
 * ``vgg16`` — torchvision VGG-16, output of fc7 (before its ReLU, as in the released DAD/CCD/A3D features) in eval mode
   (the paper's extractor leaves dropout on), Resize(256) → CenterCrop(224) → ImageNet normalisation. 4096-d. Weights:
-  a given file, else torchvision's cache (``$TORCH_HOME/hub/checkpoints/vgg16-397923af.pth``). About 0.4 s a frame on
-  this CPU: correct, but slow for the closed loop.
+  a given file, else torchvision's cache (``$TORCH_HOME/hub/checkpoints/vgg16-397923af.pth``). It runs where
+  :func:`model.encoders.compute.choose_compute` says: on a GPU when one is visible, in bf16 autocast with channels-last
+  on a CPU with native bf16 (about 33 ms per 224² frame on 2 threads of an AMX CPU), channels-last fp32 elsewhere;
+  ``bench/vgg16.py`` measures it against eager fp32.
 * ``simcnn`` — a small frozen CNN for simulator frames at 112×112: five strided 3×3 convolutions with ReLU and a 4×4
   spatial average pool, 1024-d, weights from a fixed seed (random convolutional features keep where things are in the
   image — which is what a rendered lead vehicle's growth looks like) or from a file.
@@ -21,6 +23,7 @@ import torch
 from torch import nn
 
 from envs.errors import InputError
+from model.encoders.compute import Compute, choose_compute
 
 IMAGENET_MEAN = np.array([0.485, 0.456, 0.406], dtype=np.float32)
 IMAGENET_STD = np.array([0.229, 0.224, 0.225], dtype=np.float32)
@@ -70,6 +73,7 @@ class FrameEncoder(ABC):
 
     name: str
     dim: int
+    compute: Compute = Compute("cpu", "fp32", channels_last=False)  # plain eager fp32 unless an encoder chooses
 
     @abstractmethod
     def preprocess(self, frames: np.ndarray) -> torch.Tensor:
@@ -87,16 +91,27 @@ class FrameEncoder(ABC):
             frames = frames[None]
         if frames.ndim != 4 or frames.shape[-1] != 3 or frames.dtype != np.uint8:
             raise InputError(f"frames must be uint8 N×H×W×3 RGB (got {frames.dtype} {frames.shape})", field="frames")
-        return self.network()(self.preprocess(frames)).float().numpy()
+        x = self.compute.input(self.preprocess(frames))
+        with self.compute.autocast():
+            out = self.network()(x)
+        return out.float().cpu().numpy()
+
+    def info(self) -> dict[str, object]:
+        """What ``results.json`` records of the encoder: ``{encoder, device, precision, channels_last}``."""
+        return {"encoder": self.name, **self.compute.as_dict()}
 
 
 class Vgg16Fc7(FrameEncoder):
-    """VGG-16 fc7 features (4096-d)."""
+    """VGG-16 fc7 features (4096-d).
+
+    :param weights: torchvision's ``vgg16-397923af.pth`` or a safetensors copy (None: torchvision's cache)
+    :param compute: device, precision and layout (None: :func:`~model.encoders.compute.choose_compute`)
+    """
 
     name = "vgg16"
     dim = 4096
 
-    def __init__(self, weights: str | Path | None = None) -> None:
+    def __init__(self, weights: str | Path | None = None, compute: Compute | None = None) -> None:
         from torchvision.models import vgg16
 
         path = Path(weights) if weights else Path(torch.hub.get_dir()) / "checkpoints" / VGG16_FILE
@@ -109,7 +124,8 @@ class Vgg16Fc7(FrameEncoder):
         load_into(net, {k: v.float() for k, v in load_state_dict_file(path).items()}, path, assign=True)
         # features → avgpool → flatten → fc6, ReLU, Dropout, fc7 (pre-ReLU)
         net.classifier = net.classifier[:4]
-        self._net = net.eval()
+        self.compute = compute or choose_compute()
+        self._net = self.compute.prepare(net.eval())
         self.weights_path = path
 
     def network(self) -> nn.Module:

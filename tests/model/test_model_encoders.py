@@ -177,3 +177,73 @@ def test_bank_validation(tmp_path):
     (tmp_path / "x.npz").write_bytes(b"junk")
     with pytest.raises(InputError, match="cannot read text bank"):
         TextBank.load(tmp_path / "x.npz")
+
+
+@pytest.fixture(scope="module")
+def vgg16_synthetic(tmp_path_factory):
+    """torchvision's seeded VGG-16 initialisation in its real key layout, and two frames to encode."""
+    from torchvision.models import vgg16
+
+    torch.manual_seed(0)
+    path = tmp_path_factory.mktemp("vgg") / "vgg16-397923af.pth"
+    torch.save(vgg16(weights=None).state_dict(), path)
+    rng = np.random.default_rng(0)
+    frames = np.stack([np.clip(rng.normal(m, 40.0, (180, 240, 3)), 0, 255).astype(np.uint8) for m in (70.0, 160.0)])
+    return path, frames
+
+
+def _eager_fc7(path, frames):
+    """The reference, built independently of the encoder: torchvision VGG-16, fp32, NCHW, up to fc7 (pre-ReLU)."""
+    from torchvision.models import vgg16
+
+    net = vgg16(weights=None)
+    net.load_state_dict(torch.load(path, weights_only=True))
+    net.classifier = net.classifier[:4]
+    x = Vgg16Fc7.__new__(Vgg16Fc7).preprocess(frames)
+    with torch.no_grad():
+        return net.eval()(x).numpy()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("precision", ["fp32", "bf16"])
+def test_vgg16_optimised_matches_eager_fp32(vgg16_synthetic, precision):
+    from model.encoders.compute import Compute
+
+    path, frames = vgg16_synthetic
+    ref = _eager_fc7(path, frames)
+    enc = Vgg16Fc7(path, Compute("cpu", precision, channels_last=True))  # bf16 runs (emulated) on any CPU
+    out = enc.encode(frames)
+    assert out.dtype == np.float32 and out.shape == (2, 4096)
+    cos = (out * ref).sum(1) / (np.linalg.norm(out, axis=1) * np.linalg.norm(ref, axis=1))
+    assert cos.min() >= 0.999, cos
+    assert not np.allclose(ref[0], ref[1])  # the frames differ: a constant output could not pass by accident
+    assert enc.info() == {"encoder": "vgg16", "device": "cpu", "precision": precision, "channels_last": True}
+
+
+def test_choose_compute_follows_the_hardware_and_the_environment(monkeypatch):
+    from model.encoders import compute
+
+    monkeypatch.delenv(compute.PRECISION_ENV, raising=False)
+    monkeypatch.delenv(compute.DEVICE_ENV, raising=False)
+    monkeypatch.setattr(torch.cuda, "is_available", lambda: False)
+    monkeypatch.setattr(compute, "cpu_has_native_bf16", lambda: False)
+    assert compute.choose_compute() == compute.Compute("cpu", "fp32", True)
+    monkeypatch.setattr(compute, "cpu_has_native_bf16", lambda: True)
+    assert compute.choose_compute() == compute.Compute("cpu", "bf16", True)
+    monkeypatch.setenv(compute.PRECISION_ENV, "fp32")
+    assert compute.choose_compute().precision == "fp32"
+    monkeypatch.setenv(compute.PRECISION_ENV, "int4")
+    with pytest.raises(InputError, match="unknown precision"):
+        compute.choose_compute()
+    monkeypatch.delenv(compute.PRECISION_ENV)
+    with pytest.raises(InputError, match="no GPU"):
+        compute.choose_compute(device="cuda")
+    monkeypatch.setattr(torch.cuda, "is_available", lambda: True)
+    monkeypatch.setattr(torch.cuda, "is_bf16_supported", lambda: False)
+    assert compute.choose_compute() == compute.Compute("cuda", "fp16", True)
+    assert compute.choose_compute(precision="fp32", device="cpu") == compute.Compute("cpu", "fp32", True)
+
+
+def test_simcnn_stays_plain_fp32():
+    """The shipped simcnn model's numbers must not move with the machine: it keeps eager fp32."""
+    assert SimCNNEncoder().info() == {"encoder": "simcnn", "device": "cpu", "precision": "fp32", "channels_last": False}

@@ -75,6 +75,9 @@ def test_shipped_checkpoint_warns_a_second_ahead_in_a_crash_scenario_outside_the
     result = run_episode(EpisodeJob(scenario, 0, scenario.seed),
                          RunConfig(policy="warning-aeb", anticipator=f"model:{SHIPPED[name][0]}"))
     assert result["status"] == "ok", result.get("error")
+    # the encoder's device and precision reach results.json (simcnn: plain fp32; the objects reference has none)
+    assert result["compute"] == ({"encoder": "simcnn", "device": "cpu", "precision": "fp32", "channels_last": False}
+                                 if name == "default" else {})
     assert result["baseline"]["collision"] and result["warning_lead_s"] is not None
     assert result["warning_lead_s"] >= 1.0
     assert math.isfinite(result["min_gap_m"])
