@@ -1,13 +1,18 @@
 """Streaming cost of the Dual-Branch model: KV-cached step vs. recomputing the batch forward over the prefix.
 
-Prints ms per frame of both and their ratio, measured in this process on the same model and frames (paper setup:
-VGG-16 fc7 4096-d → D 512, W 50), plus simcnn's encoding time per 112×112 frame. Run:
-``.venv/bin/python bench/model_stream.py``.
+Prints ms per frame (median over frames, after the window has filled) of the full step (P(accident) and the text
+branch's similarities), of the probability-only step the closed loop runs (``step_probability``) and of the prefix
+recompute, with their ratios, measured in this process on the same model and frames (paper setup: VGG-16 fc7
+4096-d → D 512, W 50, 8 heads, one thread), plus simcnn's encoding time per 112×112 frame. Target: the step
+<= 0.5 ms. Run: ``.venv/bin/python bench/model_stream.py [--frames 150]``.
 """
 
 from __future__ import annotations
 
+import argparse
+import statistics
 import time
+from collections.abc import Callable
 
 import numpy as np
 import torch
@@ -17,30 +22,47 @@ from model.encoders.frame import SimCNNEncoder
 from model.info import default_model
 
 
-def main(frames: int = 150) -> None:
+def per_frame_ms(fn: Callable[[int], object], frames: range) -> float:
+    """Median wall time of ``fn(t)`` over ``frames`` [ms]."""
+    times = []
+    for t in frames:
+        start = time.perf_counter()
+        fn(t)
+        times.append((time.perf_counter() - start) * 1e3)
+    return statistics.median(times)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--frames", type=int, default=150, help="frames streamed after the window has filled")
+    args = parser.parse_args()
     torch.set_num_threads(1)
     model = default_model(DualBranchConfig()).eval()
-    x = torch.randn(frames, model.config.input_dim, generator=torch.Generator().manual_seed(0))
-    model.reset()
-    start = time.perf_counter()
-    for t in range(frames):
-        model.step(x[t])
-    stream_ms = (time.perf_counter() - start) / frames * 1e3
-    start = time.perf_counter()
-    with torch.no_grad():
-        for t in range(frames):  # what a model without a cache must do: the whole prefix again every frame
-            model(x[None, : t + 1])
-    recompute_ms = (time.perf_counter() - start) / frames * 1e3
+    w = model.config.window
+    x = torch.randn(w + args.frames, model.config.input_dim, generator=torch.Generator().manual_seed(0))
+    timed = range(w, w + args.frames)
+
+    def streamed(step: Callable[[torch.Tensor], object]) -> float:
+        model.reset()
+        for t in range(w):
+            step(x[t])
+        return per_frame_ms(lambda t: step(x[t]), timed)
+
+    step_ms = streamed(model.step)
+    prob_ms = streamed(model.step_probability)
+    with torch.inference_mode():  # what a model without a cache must do: the whole prefix again every frame
+        recompute_ms = per_frame_ms(lambda t: model(x[None, max(0, t - 2 * w): t + 1]), timed[:30])
     enc = SimCNNEncoder()
     imgs = np.random.default_rng(0).integers(0, 256, (50, 112, 112, 3), dtype=np.uint8)
-    start = time.perf_counter()
-    for img in imgs:
-        enc.encode(img)
-    simcnn_ms = (time.perf_counter() - start) / len(imgs) * 1e3
-    print(f"stream step          {stream_ms:8.3f} ms/frame")
-    print(f"prefix recompute     {recompute_ms:8.3f} ms/frame   ratio recompute/stream {recompute_ms / stream_ms:6.1f}x"
-          f"  ({frames} frames)")
-    print(f"simcnn encode 112²   {simcnn_ms:8.3f} ms/frame")
+    simcnn_ms = per_frame_ms(lambda i: enc.encode(imgs[i]), range(len(imgs)))
+    print(f"paper configuration {model.config.input_dim} → {model.config.hidden_dim}, W {w}, "
+          f"{model.config.num_heads} heads, 1 thread; median ms per frame")
+    print(f"stream step (P + similarities) {step_ms:8.3f} ms/frame")
+    print(f"stream step_probability        {prob_ms:8.3f} ms/frame   ratio to step {prob_ms / step_ms:5.2f}")
+    print(f"recompute over 2W frames       {recompute_ms:8.3f} ms/frame   ratio recompute/step "
+          f"{recompute_ms / step_ms:6.1f}x")
+    print(f"simcnn encode 112²             {simcnn_ms:8.3f} ms/frame")
+    print("target: step <= 0.5 ms (timings are noisy on a loaded machine; ratios are what compare)")
 
 
 if __name__ == "__main__":

@@ -148,37 +148,40 @@ class CausalWindowAttention(nn.Module):
         return self.out(out.transpose(1, 2).reshape(b, t, d))
 
     def step(self, x: torch.Tensor, cache: "KVCache") -> torch.Tensor:
-        """One frame x: (D,) → (D,), appending its key/value to ``cache``."""
-        q, k, v = self._split(x)  # H×d
-        cache.append(k, v)
-        keys, values, dist = cache.view()  # H×n×d, H×n×d, n
-        scores = (keys @ q[:, :, None])[..., 0] / math.sqrt(self.head_dim) - self.slopes[:, None] * dist[None, :]
-        out = (torch.softmax(scores, dim=-1)[:, None, :] @ values)[:, 0, :]  # H×d
-        return self.out(out.reshape(-1))
+        """One frame x: (D,) → (D,), appending its key/value to ``cache``.
+
+        Only the new frame is projected (its q, k, v in one matrix-vector product); the window's keys and values
+        come from the ring buffer, and every slot of it takes part (empty slots have an infinitely distant frame,
+        so a zero weight), so the step is a fixed sequence of a dozen kernels whatever the fill."""
+        q, k, v = F.linear(x, self.qkv.weight, self.qkv.bias).view(3, self.num_heads, self.head_dim)
+        bias = cache.append(k, v, self.slopes)  # H×W
+        scores = torch.baddbmm(bias[:, None, :], q[:, None, :], cache.keys.transpose(1, 2),
+                               alpha=1.0 / math.sqrt(self.head_dim))  # H×1×W
+        out = torch.bmm(torch.softmax(scores, dim=-1), cache.values)  # H×1×d
+        return F.linear(out.view(-1), self.out.weight, self.out.bias)
 
 
 class KVCache:
-    """Ring buffer of the last ``window`` keys and values (H×W×d each) with their frame positions."""
+    """Ring buffer of the last ``window`` keys and values (H×W×d each) and each slot's distance to the newest
+    frame (+inf for a slot not yet written)."""
 
     def __init__(self, num_heads: int, head_dim: int, window: int, dtype: torch.dtype = torch.float32) -> None:
         self.window = window
         self.keys = torch.zeros(num_heads, window, head_dim, dtype=dtype)
         self.values = torch.zeros(num_heads, window, head_dim, dtype=dtype)
-        self.positions = torch.full((window,), -1, dtype=torch.long)
+        self.distance = torch.full((window,), math.inf, dtype=dtype)  # frames back from the newest; exact integers
         self.count = 0
 
-    def append(self, k: torch.Tensor, v: torch.Tensor) -> None:
+    def append(self, k: torch.Tensor, v: torch.Tensor, slopes: torch.Tensor) -> torch.Tensor:
+        """Store the newest frame's key and value (H×d each); returns the H×W ALiBi bias ``-slope·distance`` of
+        every slot (−inf for empty ones)."""
         slot = self.count % self.window
         self.keys[:, slot] = k
         self.values[:, slot] = v
-        self.positions[slot] = self.count
+        self.distance += 1.0
+        self.distance[slot] = 0.0
         self.count += 1
-
-    def view(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        """Filled slots: keys, values and their distance (in frames) to the newest frame."""
-        n = min(self.count, self.window)
-        dist = (self.count - 1 - self.positions[:n]).float()
-        return self.keys[:, :n], self.values[:, :n], dist
+        return slopes[:, None] * -self.distance[None, :]
 
 
 class _StreamState:
@@ -190,6 +193,8 @@ class _StreamState:
         self.cache = KVCache(cfg.num_heads, attn.head_dim, cfg.window)
         self.prompt_sum = torch.zeros(cfg.num_classes, cfg.hidden_dim)
         self.aux: torch.Tensor | None = None
+        self.v: torch.Tensor | None = None  # the last frame's V, for its similarities on demand
+        self.text: tuple[tuple[int, ...], torch.Tensor] | None = None  # (weights' versions, projected text bank)
 
 
 class DualBranchModel(nn.Module):
@@ -246,10 +251,11 @@ class DualBranchModel(nn.Module):
         """z₁ ← z₁ − τ."""
         return torch.stack([logits[..., 0], logits[..., 1] - self.tau], dim=-1)
 
-    def _similarities(self, v: torch.Tensor, prompt_sum: torch.Tensor) -> torch.Tensor:
-        """v: …×D frame features, prompt_sum: …×C×D running sums → …×C similarities."""
+    def _similarities(self, v: torch.Tensor, prompt_sum: torch.Tensor, x: torch.Tensor | None = None) -> torch.Tensor:
+        """v: …×D frame features, prompt_sum: …×C×D running sums → …×C similarities (``x``: the projected text
+        bank, C×D, when the caller has it)."""
         v_attn = F.normalize(prompt_sum, dim=-1)
-        x = self.text_projection(self.text_embeddings)  # C×D
+        x = self.text_projection(self.text_embeddings) if x is None else x  # C×D
         inst = self.ffn(v_attn + x) + x
         inst = F.normalize(inst + self.mlp(inst), dim=-1)
         return (F.normalize(v, dim=-1)[..., None, :] * inst).sum(-1) / self.config.temperature
@@ -301,6 +307,13 @@ class DualBranchModel(nn.Module):
     def step(self, feature: torch.Tensor | None, objects: torch.Tensor | None = None) -> tuple[float, torch.Tensor]:
         """Consume one frame feature (D_in,) and/or its object slots (K×F) → (P(accident), C similarities); needs
         eval mode for exactness."""
+        prob = self.step_probability(feature, objects)
+        return prob, self.last_similarities()
+
+    @torch.inference_mode()
+    def step_probability(self, feature: torch.Tensor | None, objects: torch.Tensor | None = None) -> float:
+        """:meth:`step` without the text branch's similarities (nothing in P(accident) depends on them): what the
+        closed loop needs each frame. :meth:`last_similarities` gives them afterwards, equal to :meth:`step`'s."""
         if self._stream is None:
             self.reset()
         state = self._stream
@@ -308,11 +321,25 @@ class DualBranchModel(nn.Module):
         v = self._embed(feature, objects)
         h = self.norm_out(v + self.dropout(self.attention.step(self.norm_in(v), state.cache)))
         logits = self.head(h)
-        state.prompt_sum += torch.softmax(logits, dim=-1)[self.class_source][:, None] * v[None, :]
-        sims = self._similarities(v, state.prompt_sum)
+        state.prompt_sum.addcmul_(torch.softmax(logits, dim=-1)[self.class_source][:, None], v[None, :])
+        state.v = v
         if self.aux_head is not None:
             state.aux = torch.sigmoid(self.aux_head(h))
-        return float(torch.sigmoid(logits[1] - logits[0])), sims
+        return float(torch.sigmoid(logits[1] - logits[0]))
+
+    @torch.inference_mode()
+    def last_similarities(self) -> torch.Tensor:
+        """The C similarities S of the last streamed frame (:meth:`step`'s second value)."""
+        if self._stream is None or self._stream.v is None:
+            raise ValueError("no frame streamed since reset()")
+        state = self._stream
+        # the projected bank is the same every frame: kept while the projection and the bank are unchanged
+        versions = tuple(t._version for t in (self.text_projection.weight, self.text_projection.bias,
+                                               self.text_embeddings))
+        if state.text is None or state.text[0] != versions:
+            state.text = (versions, self.text_projection(self.text_embeddings))
+        assert state.v is not None  # checked above
+        return self._similarities(state.v, state.prompt_sum, state.text[1])
 
     def readout_probability(self, readout: str) -> float:
         """The last :meth:`step`'s probability of read-out ``readout`` (:data:`READOUTS`): ``accident`` is the

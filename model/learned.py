@@ -58,7 +58,6 @@ class LearnedAnticipator(Anticipator):
         self.needs_frames = model.config.input_dim > 0 or objects == "pixel"
         self.ego = ego
         self.readout = readout
-        self.last_similarities: np.ndarray | None = None
 
     @property
     def operating_point(self) -> OperatingPoint:
@@ -117,9 +116,16 @@ class LearnedAnticipator(Anticipator):
     def compute_info(self) -> dict[str, object]:
         return {} if self.encoder is None else self.encoder.info()
 
+    @property
+    def last_similarities(self) -> np.ndarray | None:
+        """The text branch's C similarities of the last frame (computed when asked: warnings do not read them)."""
+        try:
+            return self.model.last_similarities().numpy()
+        except ValueError:  # nothing streamed since reset
+            return None
+
     def reset(self, episode: EpisodeInfo) -> None:
         self.model.reset()
-        self.last_similarities = None
         if self.objects is not None:
             self.detector = Detector(episode)
             self.sensor = ObjectSensor(episode) if self.objects == "sensor" else None
@@ -131,8 +137,7 @@ class LearnedAnticipator(Anticipator):
             raise InputError("needs a rendered frame every step", field=self.name)
         feature = None if self.encoder is None else torch.from_numpy(self.encoder.encode(frame)[0])  # type: ignore[arg-type]  # needs_frames
         slots = None if self.objects is None else torch.from_numpy(self._slots(frame, truth))
-        prob, sims = self.model.step(feature, slots)
-        self.last_similarities = sims.numpy()
+        prob = self.model.step_probability(feature, slots)
         return prob if self.readout == READOUTS[0] else self.model.readout_probability(self.readout)
 
     def _slots(self, frame: np.ndarray | None, truth: StepTruth) -> np.ndarray:

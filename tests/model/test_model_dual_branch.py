@@ -245,3 +245,30 @@ def test_frames_without_objects_give_finite_gradients():
     (out.probs.sum() + out.similarities.sum()).backward()
     grads = [p.grad for p in model.parameters() if p.grad is not None]
     assert grads and all(torch.isfinite(g).all() for g in grads)
+
+
+def test_streaming_equals_batch_in_the_paper_configuration():
+    """4096 → 512, W = 50, 8 heads, 70 frames (the ring wraps): every step within 1e-5 of the batch forward,
+    with the probability-only step, the similarities asked for afterwards and the auxiliary heads agreeing too."""
+    cfg = DualBranchConfig(aux_dim=3)
+    torch.manual_seed(1)
+    model = DualBranchModel(cfg, torch.randn(cfg.num_classes, cfg.text_dim)).eval()
+    x = torch.randn(1, 70, cfg.input_dim)
+    with torch.no_grad():
+        batch = model(x)
+    model.reset()
+    for t in range(x.shape[1]):
+        if t % 2:
+            prob, sims = model.step(x[0, t])
+        else:
+            prob, sims = model.step_probability(x[0, t]), model.last_similarities()
+        assert abs(prob - float(batch.probs[0, t])) < 1e-5, t
+        assert torch.allclose(sims, batch.similarities[0, t], atol=1e-5, rtol=0), t
+        np.testing.assert_allclose(model._stream.aux.numpy(), torch.sigmoid(batch.aux[0, t]).numpy(), atol=1e-5)
+    assert not torch.allclose(batch.probs[0, :10], batch.probs[0, -10:])  # the frames matter
+
+
+def test_similarities_need_a_streamed_frame(model):
+    model.reset()
+    with pytest.raises(ValueError, match="no frame"):
+        model.last_similarities()

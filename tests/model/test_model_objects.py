@@ -196,14 +196,15 @@ def ccrs_suite():
 
 
 class _Recorder:
-    """Stands in for the model's ``step``: keeps the object slots the anticipator hands it."""
+    """Stands in for the model's ``step_probability`` (what the anticipator calls each frame): keeps the object
+    slots the anticipator hands it."""
 
     def __init__(self, model) -> None:  # noqa: ANN001
         self.model, self.slots = model, []
 
     def __call__(self, feature, objects):  # noqa: ANN001, ANN204
         self.slots.append(objects.numpy().copy())
-        return self.model.__class__.step(self.model, feature, objects)
+        return self.model.__class__.step_probability(self.model, feature, objects)
 
 
 def _pixel_anticipator(fps: float):
@@ -217,7 +218,7 @@ def _pixel_anticipator(fps: float):
     model = DualBranchModel(cfg, torch.randn(2, 8))
     ant = LearnedAnticipator(model, None, fps, "model:test", "pixel", CropEncoder(seed=3))
     recorder = _Recorder(ant.model)
-    ant.model.step = recorder
+    ant.model.step_probability = recorder
     return ant, recorder
 
 
@@ -300,7 +301,7 @@ def test_sensor_checkpoint_with_ego_and_a_look_ahead_readout_runs_as_trained(tmp
     ant = LearnedAnticipator.from_checkpoint(path)
     assert (ant.ego, ant.readout, ant.needs_frames) == (True, "within_2s", False)
     rec = _Recorder(ant.model)
-    ant.model.step = rec
+    ant.model.step_probability = rec
     env, truths, ep = baseline_run(ccrs_suite().scenarios[0], 4)
     env.close()
     ant.reset(ep)
