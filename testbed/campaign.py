@@ -26,7 +26,7 @@ from testbed.alerts.observer import AlertObserver, roads_of
 from testbed.archive.observer import ArchiveObserver
 from testbed.junit import write_junit
 from testbed.observers import EpisodeObserver
-from testbed.report import build_report
+from testbed.report import build_report, check_plots, wants_plot
 from testbed.results import RunDir
 from testbed.runner import RunConfig, RunPlan, plan_run, run_plan
 from testbed.scoring import EpisodeResult
@@ -93,19 +93,24 @@ class Campaign:
     resume: bool = False
 
     def run(self, *, workers: int = 1, report: bool = True, on_result: Callable[[EpisodeResult], None] | None = None,
-            on_report: Callable[[int], Callable[[], None] | None] | None = None) -> dict[str, Any]:
+            on_report: Callable[[int], Callable[[], None] | None] | None = None,
+            plots: str = "failing") -> dict[str, Any]:
         """Run the episodes (``results.json``, episode logs), then write ``junit.xml`` and ``report.html``.
 
         :param report: write ``report.html``
         :param on_result: called after each finished (or resumed) episode
-        :param on_report: called with the episode count before the report is drawn; returns a per-figure callback
+        :param on_report: called with the number of figures before the report draws them; returns a per-figure
+            callback
+        :param plots: the report's figures: ``failing`` episodes only, or ``all`` (:data:`testbed.report.PLOTS`)
         """
+        check_plots(plots)  # before any episode runs
         doc = run_plan(self.plan, self.out, workers=workers, resume=self.resume, observers=self.observers,
                        on_result=on_result, identity={"alerts": self.alerts})
         write_junit(doc, self.out / "junit.xml")
         if report:
-            progress = on_report(len(doc["episodes"])) if on_report else None
-            build_report(self.out, progress=progress, workers=workers)
+            figures = sum(1 for e in doc["episodes"] if wants_plot(e, plots))
+            progress = on_report(figures) if on_report else None
+            build_report(self.out, progress=progress, workers=workers, plots=plots)
         return doc
 
 
@@ -153,6 +158,7 @@ def run_campaign(
     report: bool = True,
     on_result: Callable[[EpisodeResult], None] | None = None,
     on_report: Callable[[int], Callable[[], None] | None] | None = None,
+    plots: str = "failing",
     **options: Any,
 ) -> dict[str, Any]:
     """Run suites closed-loop with every output ``testbed run`` writes; returns the results document
@@ -163,13 +169,14 @@ def run_campaign(
     :param workers: processes (results identical for any number)
     :param report: write ``report.html``
     :param on_result: called after each finished (or resumed) episode
-    :param on_report: called with the episode count before the report is drawn; returns a per-figure callback
+    :param on_report: called with the number of figures before the report draws them; returns a per-figure callback
+    :param plots: the report's figures: ``failing`` episodes only (the default), or ``all``
     :param options: :func:`prepare_campaign`'s: ``resume``, ``alerts`` (``template`` | ``llm`` | ``none``),
         ``alert_rules``, ``llm_url``, ``llm_model``, ``alert_timeout_s``, ``llm_key_env``, ``archive`` (a path;
         True = ``OUT/archive.sqlite``, False = none)
     """
     campaign = prepare_campaign(suites, config, out, **options)
-    return campaign.run(workers=workers, report=report, on_result=on_result, on_report=on_report)
+    return campaign.run(workers=workers, report=report, on_result=on_result, on_report=on_report, plots=plots)
 
 
 def archive_path(out: Path, archive: str | Path | bool) -> Path | None:

@@ -23,7 +23,9 @@ Suites are YAML suite files (or folders of them) and OpenSCENARIO files (*.xosc,
 distribution; --ego names its ego entity).
 
 Writes OUT/results.json (schema: docs/results.md), OUT/junit.xml, OUT/episodes/<id>.csv.gz and OUT/report.html;
-without --resume it first deletes those of a previous run in OUT.
+without --resume it first deletes those of a previous run in OUT. The report plots the episodes that failed (an
+unmet expectation or an error) and summarises the passing ones; --plots all plots every episode (slower on big
+runs: tens of ms per figure).
 
 Specs are NAME[:key=value,...]:
 
@@ -117,6 +119,8 @@ def run_command(
     cache: Path = typer.Option(DEFAULT_CACHE, "--cache", help="Baseline cache folder."),
     no_cache: bool = typer.Option(False, "--no-cache", help="Always re-simulate baselines."),
     report: bool = typer.Option(True, "--report/--no-report", help="Write report.html."),
+    plots: str = typer.Option("failing", "--plots", help="Figures in report.html: failing (the episodes that failed "
+                              "or errored) | all."),
     alerts: str = typer.Option("template", "--alerts", help="Alert every warning: template | llm | none."),
     alert_rules: Path = typer.Option(None, "--alert-rules", help="Legality rule base YAML (default: the bundled one)."),
     alert_llm_url: str = typer.Option(None, "--alert-llm-url",
@@ -131,9 +135,11 @@ def run_command(
     # the pipeline imports the model stack (torch): only when the command runs, not for `testbed --help`
     from envs.suite import load_suites
     from testbed.campaign import prepare_campaign
+    from testbed.report import check_plots
     from testbed.runner import RunConfig, plan_run
     from testbed.scoring import nhtsa_fcw
 
+    check_plots(plots)
     console = Console(stderr=True)
     loaded = load_suites([str(p) for p in suites], ego)
     config = RunConfig(policy=policy, anticipator=anticipator, driver=driver, seed=seed, video=video,
@@ -173,7 +179,7 @@ def run_command(
             return lambda: report_bar.update(report_task, advance=1)
 
         try:
-            doc = campaign.run(workers=workers, report=report, on_result=on_result, on_report=on_report)
+            doc = campaign.run(workers=workers, report=report, on_result=on_result, on_report=on_report, plots=plots)
         finally:
             for report_bar in reporting:
                 report_bar.stop()

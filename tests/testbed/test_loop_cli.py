@@ -84,8 +84,10 @@ def test_run_writes_all_outputs_and_exit_codes(tmp_path, capsys):
         header = fh.readline().strip().split(",")
     assert {"time_s", "ego_speed_ms", "gap_m", "ttc_s", "probability", "warning", "brake_demand_ms2"} <= set(header)
     html = (out / "report.html").read_text()
-    assert html.count('plots" src="data:image/png;base64,') == 6 and "mini/ccrs-50" in html and "FAILURES" in html
-    assert html.count("data:image/png;base64,") == 7  # and the plots' key, drawn once
+    # figures of the failing episodes (ccrs-30, ccrs-50), the passing ones summarised; the key drawn once
+    assert html.count('<svg class="fig"') == 2 == sum(not e["passed"] for e in doc["episodes"])
+    assert "<title>mini/ccrs-50 plots</title>" in html and "FAILURES" in html
+    assert html.count('<svg class="key"') == 1
 
     assert main(["run", str(suite), "--policy", "ttc-aeb:ttc_s=3", "--out", str(tmp_path / "ok"), "--no-cache",
                  "--no-report"]) == 0
@@ -93,6 +95,8 @@ def test_run_writes_all_outputs_and_exit_codes(tmp_path, capsys):
     assert main(["run", str(suite), "--policy", "aeb", "--out", str(tmp_path / "bad")]) == 2
     err = capsys.readouterr().err
     assert err.strip() == "error: --policy: unknown policy 'aeb' (valid: none, ttc-aeb, warning-aeb, staged, driver)"
+    assert main(["run", str(suite), "--plots", "some", "--out", str(tmp_path / "bad")]) == 2
+    assert capsys.readouterr().err.strip() == "error: --plots: unknown choice 'some' (use failing or all)"
 
 
 @pytest.mark.slow
