@@ -4,7 +4,7 @@
 
 Each episode is simulated twice (baseline + intervention; the baseline cache is off). Prints, per worker count,
 episodes per minute and simulated seconds per wall second (both runs counted), and the 2-worker / 1-worker ratio.
-The report is not built (it is measured separately; matplotlib dominates it).
+The report is not built (bench/report.py measures it).
 """
 
 from __future__ import annotations

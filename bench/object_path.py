@@ -7,7 +7,10 @@ scenario camera's 224×224) and times every part separately, median ms per frame
   detector, crops, crop encoder, box geometry, model step, policy;
 * ``objects`` (``model/checkpoints/objects``): sim step, detector, object-list sensor, model step, policy (no frame);
 * ``frame-only``: the paper's variant on the same frames — sim step, render, simcnn, a frame-only model step of the
-  same width — the baseline of the ratio printed last.
+  same width — the baseline of the ratio printed last (target: <= 2 ms per frame).
+
+The model step is ``step_probability``, what :class:`model.learned.LearnedAnticipator` runs each frame (the text
+branch's similarities are computed only when asked for).
 
 Run: ``.venv/bin/python bench/object_path.py``.
 """
@@ -58,7 +61,7 @@ def run(path: str, repeats: int = 3) -> dict[str, float]:
     from model.checkpoint import load_checkpoint
     from model.dual_branch import DualBranchConfig, DualBranchModel
     from model.learned import LearnedAnticipator
-    from model.objects import BoxTracks, crop_objects, object_features, pad_slots, sensor_features
+    from model.objects import BoxTracks, crop_objects, object_features, pad_slots, sensor_features, with_ego
     from policies import make_policy
 
     suite = load_suite(ROOT / SCENARIO[0])
@@ -91,7 +94,7 @@ def run(path: str, repeats: int = 3) -> dict[str, float]:
                 feat = torch.from_numpy(timer("simcnn", (encoder if path == "frame-only" else ant.encoder).encode,
                                               frame)[0])
             if path == "frame-only":
-                prob, _ = timer("model step", model.step, feat)
+                prob = timer("model step", model.step_probability, feat)
             else:
                 dets = timer("detector", det.detect, truth)
                 boxes = det_array(dets)
@@ -101,11 +104,13 @@ def run(path: str, repeats: int = 3) -> dict[str, float]:
                     app = timer("crop encoder", ant.crop_encoder.encode, crops)
                     geo = timer("box geometry", tracks.update, boxes, ids)
                     slots = object_features(geo, pad_slots(app, ant.crop_encoder.dim))[: max(1, len(dets))]
-                    prob, _ = timer("model step", ant.model.step, feat, torch.from_numpy(slots))
+                    prob = timer("model step", ant.model.step_probability, feat, torch.from_numpy(slots))
                 else:
                     states = timer("sensor", sensor.measure, truth, dets)
                     slots = sensor_features(pad_slots(states, 7), boxes)[: max(1, len(dets))]
-                    prob, _ = timer("model step", ant.model.step, None, torch.from_numpy(slots))
+                    if ant.ego:  # the second design's slots end with the ego's speed and acceleration
+                        slots = with_ego(slots, np.array((truth.ego.speed_ms, truth.ego.accel_ms2)))
+                    prob = timer("model step", ant.model.step_probability, None, torch.from_numpy(slots))
             decision = timer("policy", policy.step, truth, prob)
             _, _, term, trunc, info = timer("sim step", env.step, np.array([decision.brake_demand_ms2], np.float32))
             truth, done = info["truth"], term or trunc
