@@ -29,10 +29,9 @@ window.addEventListener("load", () => {
     return {table_right_px: t.getBoundingClientRect().right, box_right_px: box.getBoundingClientRect().right,
             table_width_px: t.scrollWidth, box_width_px: box.clientWidth, scrolls: scrolls};
   });
-  const images = [...document.querySelectorAll("img.fig")].map((i) => i.complete ? i.naturalWidth : -1);
   document.body.setAttribute("data-probe", JSON.stringify({
     load_ms: performance.now(), viewport_px: vw, page_width_px: document.documentElement.scrollWidth,
-    tables: tables, images: images}));
+    tables: tables}));
 });
 </script>"""
 
@@ -52,8 +51,6 @@ class PageProbe:
     :param page_width_px: the page's scroll width (> ``viewport_px``: the page itself runs off its right edge)
     :param tables: per table (first ``tables``): its right edge, its box's right edge, both widths, whether its box
         scrolls sideways
-    :param images: per figure image (``img.fig``) its decoded width [px] at the load event (0: broken, -1: not
-        loaded yet, as lazy images below the window are)
     """
 
     wall_s: float
@@ -61,7 +58,6 @@ class PageProbe:
     viewport_px: int
     page_width_px: int
     tables: tuple[dict, ...]
-    images: tuple[int, ...] = ()
 
 
 def probe_page(page: Path, width_px: int = 1300, height_px: int = 900, tables: int = 3,
@@ -90,4 +86,4 @@ def probe_page(page: Path, width_px: int = 1300, height_px: int = 900, tables: i
         raise RuntimeError(f"chromium printed no measurement (exit {done.returncode}): {done.stderr.strip()[-300:]}")
     data = json.loads(html.unescape(found.group(1)))
     return PageProbe(wall, float(data["load_ms"]), int(data["viewport_px"]), int(data["page_width_px"]),
-                     tuple(data["tables"]), tuple(int(w) for w in data["images"]))
+                     tuple(data["tables"]))

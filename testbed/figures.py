@@ -4,8 +4,7 @@ Panels (2×2, a shared time axis): ego speed, gap to the in-path lead, TTC (clip
 the anticipator's probability with the brake demand on a right-hand axis; baseline grey dashed, intervention blue;
 first warning (orange) and brake onset (red) dotted; contact of each run a thin vertical line with a cross on the
 time axis. The browser draws it: no raster, no font rendering here (matplotlib took ~0.1 s per figure, most of it
-in tick labels), and the key is drawn once per report (:func:`key_svg`). The figure is a standalone SVG document
-(the report embeds it as an image).
+in tick labels), and the key is drawn once per report (:func:`key_svg`).
 """
 
 from __future__ import annotations

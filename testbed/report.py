@@ -1,4 +1,4 @@
-"""``report.html``: one self-contained page (plots as embedded SVG images, clips as base64 MP4) per run.
+"""``report.html``: one self-contained page (plots as inline SVG, clips as base64 MP4) per run.
 
 Built only from the run folder (``results.json`` and ``episodes/<id>.csv.gz``), so it can be rebuilt later.
 Contents: the verdict, summary tables per suite and family, the NHTSA FCW verdicts, an episode table, and per
@@ -11,10 +11,8 @@ are summarised in the episode table and a collapsed section each (alerts include
 (``testbed run --plots all``) draws them too. Wide tables scroll sideways inside their own box instead of running
 off the page's right edge.
 
-Speed: the figures are SVG (:mod:`testbed.figures`, about a millisecond each) embedded as lazily loaded images, so
-the browser parses one attribute per figure and draws only those scrolled to; the key is drawn once per report;
-sections off screen are not laid out (``content-visibility``) and a passing episode's collapsed one only when
-opened.
+Speed: the figures are inline SVG (:mod:`testbed.figures`, about a millisecond each; the browser draws them), the
+key is drawn once per report, and a passing episode's collapsed section is laid out only when opened.
 """
 
 from __future__ import annotations
@@ -26,7 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from envs.errors import InputError
-from testbed.figures import HEIGHT_PX, TTC_PLOT_MAX_S, WIDTH_PX, episode_svg, key_svg
+from testbed.figures import TTC_PLOT_MAX_S, episode_svg, key_svg
 from testbed.pool import run_pool
 from testbed.results import atomic_write, file_stem, load_results, read_episode_csv
 from testbed.scoring import outcome_label
@@ -46,7 +44,7 @@ th{background:#f3f3f3}td.l,th.l{text-align:left}tr.fail td{background:#fdecea}tr
 .band{display:inline-block;width:.9em;height:.9em;border-radius:2px;vertical-align:middle;margin-right:.3em}
 section.ep,details.ep{border-top:1px solid #eee;padding-top:.6em}img{max-width:100%;height:auto}
 table.alerts td{vertical-align:top;max-width:32em}
-div.wide{overflow-x:auto;max-width:100%}svg.key{max-width:100%}
+div.wide{overflow-x:auto;max-width:100%}div.plot svg.fig{max-width:100%;height:auto}svg.key{max-width:100%}
 details.ep summary{cursor:pointer;font-weight:600;margin:.3em 0}
 section.ep{content-visibility:auto;contain-intrinsic-size:auto 560px}
 """
@@ -297,10 +295,8 @@ def build_report(out: Path, progress: Callable[[], None] | None = None, workers:
             parts.append("<ul>" + "".join(f"<li class='fail'>{html.escape(f)}</li>" for f in e["failures"]) + "</ul>")
         if e.get("alerts"):
             parts.append(_alerts_table(e["alerts"]))
-        if figure is not None:  # an image, not inline SVG: the page parses one attribute, the browser draws it lazily
-            parts.append(f'<img class="fig" alt="{html.escape(e["episode_id"])} plots" loading="lazy" '
-                         f'width="{WIDTH_PX}" height="{HEIGHT_PX}" '
-                         f'src="data:image/svg+xml;base64,{base64.b64encode(figure.encode()).decode()}">')
+        if figure is not None:
+            parts.append(f'<div class="plot">{figure}</div>')
         video = out / e["video"] if e.get("video") else None
         if video is not None and video.exists():
             if video.stat().st_size <= MAX_EMBEDDED_VIDEO_BYTES:

@@ -85,8 +85,8 @@ def test_run_writes_all_outputs_and_exit_codes(tmp_path, capsys):
     assert {"time_s", "ego_speed_ms", "gap_m", "ttc_s", "probability", "warning", "brake_demand_ms2"} <= set(header)
     html = (out / "report.html").read_text()
     # figures of the failing episodes (ccrs-30, ccrs-50), the passing ones summarised; the key drawn once
-    assert html.count('<img class="fig"') == 2 == sum(not e["passed"] for e in doc["episodes"])
-    assert 'alt="mini/ccrs-50 plots"' in html and "FAILURES" in html
+    assert html.count('<svg class="fig"') == 2 == sum(not e["passed"] for e in doc["episodes"])
+    assert "<title>mini/ccrs-50 plots</title>" in html and "FAILURES" in html
     assert html.count('<svg class="key"') == 1
 
     assert main(["run", str(suite), "--policy", "ttc-aeb:ttc_s=3", "--out", str(tmp_path / "ok"), "--no-cache",

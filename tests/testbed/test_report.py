@@ -1,7 +1,6 @@
 """``report.html``: figures of the failing episodes (all on request), SVG figures placed where their data says,
 and a summary table that scrolls instead of running off a 1300 px window (measured in headless Chromium)."""
 
-import base64
 import re
 
 import numpy as np
@@ -50,14 +49,13 @@ def test_only_failing_episodes_are_plotted_unless_all_are_asked_for(tmp_path):
     out, entries = _run(tmp_path)
     assert [e["passed"] for e in entries] == [True, False] * 3
     page = build_report(out).read_text()
-    assert page.count('<img class="fig"') == 3 and page.count('<details class="ep"') == 3
+    assert page.count('<svg class="fig"') == 3 and page.count('<details class="ep"') == 3
     assert "3 passing episodes are summarised" in page
     for i in (1, 3, 5):  # each failing episode's own figure, in its own section
         section = page.split(f'id="{file_stem(f"hand/ep-{i}")}"')[1].split("</section>")[0]
-        [data] = re.findall(r'src="data:image/svg\+xml;base64,([^"]+)"', section)
-        assert f"<title>hand/ep-{i} plots</title>" in base64.b64decode(data).decode()
+        assert f"<title>hand/ep-{i} plots</title>" in section
     page = build_report(out, plots="all").read_text()
-    assert page.count('<img class="fig"') == 6 and "passing episodes are summarised" not in page
+    assert page.count('<svg class="fig"') == 6 and "passing episodes are summarised" not in page
     with pytest.raises(InputError, match="unknown choice 'some'"):
         build_report(out, plots="some")
 
@@ -98,8 +96,7 @@ def test_figure_puts_the_data_where_the_axes_say(tmp_path):
 def test_summary_table_scrolls_instead_of_being_cut_at_1300px(tmp_path):
     out, _ = _run(tmp_path, episodes=4)
     page = build_report(out)
-    probe = probe_page(page, width_px=1300, height_px=4000)  # tall: the lazy figures are all in the window
-    assert probe.images == (880, 880)  # both failing episodes' figures decode as SVG images
+    probe = probe_page(page, width_px=1300)
     summary = probe.tables[0]
     assert probe.page_width_px <= probe.viewport_px  # the page itself does not run off the window
     assert summary["box_right_px"] <= probe.viewport_px
