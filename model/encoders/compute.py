@@ -2,8 +2,9 @@
 
 * CUDA when a GPU is visible (bf16 autocast where the GPU supports it, fp16 otherwise); on the CPU bf16 autocast
   only where the CPU computes bf16 natively (AVX-512 BF16 or AMX, detected at run time): elsewhere bf16 is emulated
-  and several times slower than fp32, so fp32 is kept. Convolutions run channels-last in every case (oneDNN's and
-  cuDNN's fast layout).
+  and several times slower than fp32, so fp32 is kept. Convolutions run channels-last (oneDNN's and cuDNN's fast
+  layout for bf16/fp16) except in CPU fp32, where it measured no faster than plain NCHW on an AVX2 CPU (0.83x, 1.47x
+  and 1.56x eager in three noisy runs of ``bench/vgg16.py``), so the fallback is eager fp32 itself.
 * ``TESTBED_ENCODER_PRECISION`` (``auto`` | ``fp32`` | ``bf16`` | ``fp16``) and ``TESTBED_ENCODER_DEVICE``
   (``auto`` | ``cpu`` | ``cuda``) override the choice, e.g. ``fp32`` to get bytes that are the same on every machine.
 """
@@ -88,4 +89,4 @@ def choose_compute(precision: str | None = None, device: str | None = None) -> C
             precision = "bf16" if torch.cuda.is_bf16_supported() else "fp16"
         else:
             precision = "bf16" if cpu_has_native_bf16() else "fp32"
-    return Compute(device, precision, channels_last=True)
+    return Compute(device, precision, channels_last=device == "cuda" or precision != "fp32")

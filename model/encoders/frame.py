@@ -4,7 +4,7 @@
   (the paper's extractor leaves dropout on), Resize(256) → CenterCrop(224) → ImageNet normalisation. 4096-d. Weights:
   a given file, else torchvision's cache (``$TORCH_HOME/hub/checkpoints/vgg16-397923af.pth``). It runs where
   :func:`model.encoders.compute.choose_compute` says: on a GPU when one is visible, in bf16 autocast with channels-last
-  on a CPU with native bf16 (about 33 ms per 224² frame on 2 threads of an AMX CPU), channels-last fp32 elsewhere;
+  on a CPU with native bf16 (about 33 ms per 224² frame on 2 threads of an AMX CPU), eager fp32 elsewhere;
   ``bench/vgg16.py`` measures it against eager fp32.
 * ``simcnn`` — a small frozen CNN for simulator frames at 112×112: five strided 3×3 convolutions with ReLU and a 4×4
   spatial average pool, 1024-d, weights from a fixed seed (random convolutional features keep where things are in the

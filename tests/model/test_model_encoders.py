@@ -227,7 +227,7 @@ def test_choose_compute_follows_the_hardware_and_the_environment(monkeypatch):
     monkeypatch.delenv(compute.DEVICE_ENV, raising=False)
     monkeypatch.setattr(torch.cuda, "is_available", lambda: False)
     monkeypatch.setattr(compute, "cpu_has_native_bf16", lambda: False)
-    assert compute.choose_compute() == compute.Compute("cpu", "fp32", True)
+    assert compute.choose_compute() == compute.Compute("cpu", "fp32", False)  # the eager reference itself
     monkeypatch.setattr(compute, "cpu_has_native_bf16", lambda: True)
     assert compute.choose_compute() == compute.Compute("cpu", "bf16", True)
     monkeypatch.setenv(compute.PRECISION_ENV, "fp32")
@@ -241,7 +241,8 @@ def test_choose_compute_follows_the_hardware_and_the_environment(monkeypatch):
     monkeypatch.setattr(torch.cuda, "is_available", lambda: True)
     monkeypatch.setattr(torch.cuda, "is_bf16_supported", lambda: False)
     assert compute.choose_compute() == compute.Compute("cuda", "fp16", True)
-    assert compute.choose_compute(precision="fp32", device="cpu") == compute.Compute("cpu", "fp32", True)
+    assert compute.choose_compute(precision="fp32", device="cpu") == compute.Compute("cpu", "fp32", False)
+    assert compute.choose_compute(precision="fp32", device="cuda") == compute.Compute("cuda", "fp32", True)
 
 
 def test_simcnn_stays_plain_fp32():
