@@ -8,7 +8,10 @@ part separately, median ms per frame:
   detector, crops, crop encoder, box geometry, model step, policy;
 * ``objects`` (``model/checkpoints/objects``): sim step, detector, object-list sensor, model step, policy (no frame);
 * ``frame-only``: the paper's variant on the same frames — sim step, render, simcnn, a frame-only model step of the
-  same width — the baseline of the ratio printed last.
+  same width — the baseline of the ratio printed last (target: <= 2 ms per frame).
+
+The model step is ``step_probability``, what :class:`model.learned.LearnedAnticipator` runs each frame (the text
+branch's similarities are computed only when asked for).
 
 The parts are timed by wrapping the callables the loop and the anticipator already call (:class:`Timer.wrap`), so
 what is measured is the shipped code path, not a copy of it.
@@ -78,7 +81,7 @@ def _instrument(ant, path: str, timer: Timer) -> None:
         ant.encoder.encode = timer.wrap("simcnn", ant.encoder.encode)
     if ant.crop_encoder is not None:
         ant.crop_encoder.encode = timer.wrap("crop encoder", ant.crop_encoder.encode)
-    ant.model.step = timer.wrap("model step", ant.model.step)
+    ant.model.step_probability = timer.wrap("model step", ant.model.step_probability)
     reset = ant.reset
 
     def reset_and_wrap(episode):

@@ -41,8 +41,8 @@ class LearnedAnticipator(Anticipator):
 
     ``threshold`` is the stored closed-loop operating point's, else the learned τ in probability space, σ(τ): the
     model's P(accident) reaches it exactly when the threshold-adjusted accident logit beats the non-accident one.
-    ``fps`` is the clip rate it was trained at. With ``vgg16`` each frame costs about 0.4 s on this CPU; ``simcnn``
-    about 2 ms.
+    ``fps`` is the clip rate it was trained at. ``vgg16`` costs 30-40 ms a frame on a CPU with native bf16 (see
+    :mod:`model.encoders.compute`), several times that in fp32 on an AVX2 CPU; ``simcnn`` about 1 ms.
     """
 
     def __init__(self, model, encoder: FrameEncoder | None, fps: float, name: str, objects: str | None = None,
@@ -59,7 +59,6 @@ class LearnedAnticipator(Anticipator):
         self.needs_frames = model.config.input_dim > 0 or objects == "pixel"
         self.ego = ego
         self.readout = readout
-        self.last_similarities: np.ndarray | None = None
 
     @property
     def operating_point(self) -> OperatingPoint:
@@ -91,7 +90,9 @@ class LearnedAnticipator(Anticipator):
                 raise InputError("pixel object checkpoint without its crop encoder (encoder.crop.* tensors)",
                                  file=str(path), field="checkpoint")
             crop_encoder = CropEncoder(state_dict=state)
-        torch.set_num_threads(1)  # per-frame tiny ops: intra-op threads only add synchronisation
+        if ckpt.encoder != "vgg16" or not ckpt.model.config.input_dim:
+            torch.set_num_threads(1)  # per-frame tiny ops: intra-op threads only add synchronisation
+        # VGG-16's convolutions (15 GFLOPs a frame) are worth every core torch is given
         stored = ckpt.meta.get("operating_point")
         point = None
         if stored is not None:
@@ -111,9 +112,19 @@ class LearnedAnticipator(Anticipator):
             anticipator.threshold = threshold
         return anticipator
 
+    def compute_info(self) -> dict[str, object]:
+        return {} if self.encoder is None else self.encoder.info()
+
+    @property
+    def last_similarities(self) -> np.ndarray | None:
+        """The text branch's C similarities of the last frame (computed when asked: warnings do not read them)."""
+        try:
+            return self.model.last_similarities().numpy()
+        except ValueError:  # nothing streamed since reset
+            return None
+
     def reset(self, episode: EpisodeInfo) -> None:
         self.model.reset()
-        self.last_similarities = None
         if self.objects is not None:
             self.detector = Detector(episode)
             self.sensor = ObjectSensor(episode) if self.objects == "sensor" else None
@@ -125,8 +136,7 @@ class LearnedAnticipator(Anticipator):
             raise InputError("needs a rendered frame every step", field=self.name)
         feature = None if self.encoder is None else torch.from_numpy(self.encoder.encode(frame)[0])  # type: ignore[arg-type]  # needs_frames
         slots = None if self.objects is None else torch.from_numpy(self._slots(frame, truth))
-        prob, sims = self.model.step(feature, slots)
-        self.last_similarities = sims.numpy()
+        prob = self.model.step_probability(feature, slots)
         return prob if self.readout == READOUTS[0] else self.model.readout_probability(self.readout)
 
     def _slots(self, frame: np.ndarray | None, truth: StepTruth) -> np.ndarray:

@@ -28,7 +28,7 @@ from testbed.archive.observer import ArchiveObserver
 from testbed.junit import write_junit
 from testbed.observers import EpisodeObserver
 from testbed.pool import Executor, ProcessExecutor
-from testbed.report import build_report
+from testbed.report import build_report, check_plots, wants_plot
 from testbed.results import RunDir
 from testbed.runner import RunConfig, RunPlan, plan_run, run_plan
 from testbed.scoring import EpisodeResult
@@ -96,15 +96,18 @@ class Campaign:
 
     def run(self, *, workers: int = 1, report: bool = True, on_result: Callable[[EpisodeResult], None] | None = None,
             on_report: Callable[[int], Callable[[], None] | None] | None = None,
-            executor: Executor | None = None) -> dict[str, Any]:
+            executor: Executor | None = None, plots: str = "failing") -> dict[str, Any]:
         """Run the episodes (``results.json``, episode logs), then write ``junit.xml`` and ``report.html``.
 
         :param workers: local processes (episodes, and the report's figures)
         :param executor: where the episodes run (:func:`testbed.pool.make_executor`); default the local pool
         :param report: write ``report.html``
         :param on_result: called after each finished (or resumed) episode
-        :param on_report: called with the episode count before the report is drawn; returns a per-figure callback
+        :param on_report: called with the number of figures before the report draws them; returns a per-figure
+            callback
+        :param plots: the report's figures: ``failing`` episodes only, or ``all`` (:data:`testbed.report.PLOTS`)
         """
+        check_plots(plots)  # before any episode runs
         # without an executor, one local pool serves the episodes and then the report's figures: its spawned
         # workers start once, and are warm for the report (bench/scale.py --profile: start-up is seconds)
         with ProcessExecutor(workers) if executor is None and workers > 1 else contextlib.nullcontext() as pool:
@@ -112,8 +115,9 @@ class Campaign:
                            on_result=on_result, identity={"alerts": self.alerts}, executor=executor or pool)
             write_junit(doc, self.out / "junit.xml")
             if report:
-                progress = on_report(len(doc["episodes"])) if on_report else None
-                build_report(self.out, progress=progress, workers=workers, executor=pool)
+                figures = sum(1 for e in doc["episodes"] if wants_plot(e, plots))
+                progress = on_report(figures) if on_report else None
+                build_report(self.out, progress=progress, workers=workers, plots=plots, executor=pool)
         return doc
 
 
@@ -162,6 +166,7 @@ def run_campaign(
     on_result: Callable[[EpisodeResult], None] | None = None,
     on_report: Callable[[int], Callable[[], None] | None] | None = None,
     executor: Executor | None = None,
+    plots: str = "failing",
     **options: Any,
 ) -> dict[str, Any]:
     """Run suites closed-loop with every output ``testbed run`` writes; returns the results document
@@ -172,15 +177,17 @@ def run_campaign(
     :param workers: processes (results identical for any number)
     :param report: write ``report.html``
     :param on_result: called after each finished (or resumed) episode
-    :param on_report: called with the episode count before the report is drawn; returns a per-figure callback
+    :param on_report: called with the number of figures before the report draws them; returns a per-figure callback
     :param executor: where the episodes run (:func:`testbed.pool.make_executor`: ``local`` or ``ray``); default
         the local pool of ``workers``
+    :param plots: the report's figures: ``failing`` episodes only (the default), or ``all``
     :param options: :func:`prepare_campaign`'s: ``resume``, ``alerts`` (``template`` | ``llm`` | ``none``),
         ``alert_rules``, ``llm_url``, ``llm_model``, ``alert_timeout_s``, ``llm_key_env``, ``archive`` (a path;
         True = ``OUT/archive.sqlite``, False = none)
     """
     campaign = prepare_campaign(suites, config, out, **options)
-    return campaign.run(workers=workers, report=report, on_result=on_result, on_report=on_report, executor=executor)
+    return campaign.run(workers=workers, report=report, on_result=on_result, on_report=on_report, executor=executor,
+                        plots=plots)
 
 
 def archive_path(out: Path, archive: str | Path | bool) -> Path | None:
