@@ -117,6 +117,15 @@ def load_suite(path: str | Path, ego: str | None = None) -> Suite:
         from envs.openscenario import load_openscenario
 
         return load_openscenario(path, ego)
+    data = read_yaml(path)
+    return parse_suite(data, fname, path)
+
+
+def read_yaml(path: str | Path) -> Any:
+    """The data of a YAML file, read with ``yaml.safe_load``; an unreadable file or malformed YAML is one
+    :class:`InputError` naming the file (and the line)."""
+    path = Path(path)
+    fname = str(path)
     try:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
@@ -124,7 +133,7 @@ def load_suite(path: str | Path, ego: str | None = None) -> Suite:
     except (OSError, UnicodeDecodeError) as err:
         raise InputError(f"cannot read ({err.__class__.__name__}: {err})", file=fname) from None
     try:
-        data = yaml.safe_load(text)
+        return yaml.safe_load(text)
     except yaml.YAMLError as err:
         mark = getattr(err, "problem_mark", None)
         where = f"line {mark.line + 1}: " if mark is not None else ""
@@ -134,7 +143,6 @@ def load_suite(path: str | Path, ego: str | None = None) -> Suite:
         raise InputError(f"invalid YAML: nested too deeply (at most {MAX_DEPTH} levels)", file=fname) from None
     except (ValueError, OverflowError) as err:  # a scalar the YAML constructors refuse (a 5,000-digit int, 2024-13-45)
         raise InputError(f"invalid YAML: {_show(str(err).splitlines()[0] if str(err) else err)}", file=fname) from None
-    return parse_suite(data, fname, path)
 
 
 def parse_suite(data: Any, fname: str, path: Path | None = None) -> Suite:
@@ -260,6 +268,59 @@ def _matrix(spec: Any, fname: str, where: str, limit: int = MAX_VARIANTS) -> lis
     return [dict(zip(keys, combo)) for combo in itertools.product(*(spec[k] for k in keys))]
 
 
+@dataclass(frozen=True)
+class Range:
+    """One axis of a ``sample`` block (and of a ``testbed search`` space): a dotted PATH (``|`` links several)
+    with its values.
+
+    :param path: the ``ranges`` key, e.g. ``ego.speed_kmh`` or ``ego.speed_kmh|actors.target.speed_kmh``
+    :param kind: ``int`` (both bounds integers: integers drawn), ``float`` (drawn, rounded to 3 decimals) or
+        ``choice`` (one of ``values``)
+    :param values: ``(lo, hi)`` for ``int`` / ``float``, the choices for ``choice``
+    """
+
+    path: str
+    kind: str
+    values: tuple[Any, ...]
+
+    @property
+    def name(self) -> str:
+        """The last name of the (first) path: ``actors.target.gap_m`` → ``gap_m``."""
+        return _short(self.path)
+
+    def draw(self, rng: np.random.Generator) -> Any:
+        """One seeded draw (the ``sample`` sweep's rule)."""
+        if self.kind == "choice":
+            return self.values[int(rng.integers(len(self.values)))]
+        if self.kind == "int":
+            return int(rng.integers(self.values[0], self.values[1] + 1))
+        return round(float(rng.uniform(self.values[0], self.values[1])), 3)
+
+
+def parse_ranges(ranges: Any, fname: str, where: str) -> list[Range]:
+    """Validate a ``ranges`` mapping ``{PATH: [lo, hi] | {choice: [...]}}`` (a ``sample`` block's, or a search
+    space's) into its axes, in the file's order; every problem is an :class:`InputError` at ``where.PATH``."""
+    if not isinstance(ranges, dict) or not ranges:
+        raise InputError(f"must be a non-empty mapping of PATH: [lo, hi] | {{choice: [...]}} (got {_kind(ranges)})",
+                         file=fname, field=where)
+    _check_paths(ranges, fname, where)
+    axes: list[Range] = []
+    for p, r in ranges.items():
+        f = f"{where}.{p}"
+        if isinstance(r, dict) and set(r) == {"choice"} and isinstance(r["choice"], list) and r["choice"]:
+            axes.append(Range(p, "choice", tuple(r["choice"])))
+        elif (isinstance(r, list) and len(r) == 2 and all(_is_number(x) for x in r)):
+            if not all(abs(x) <= SAMPLE_BOUND for x in r):  # (False for NaN)
+                raise InputError(f"bounds must be finite numbers within ±{SAMPLE_BOUND:g} (got {_show(r)})",
+                                 file=fname, field=f)
+            if r[0] > r[1]:
+                raise InputError(f"low must be <= high (got {_fmt(r[0])} > {_fmt(r[1])})", file=fname, field=f)
+            axes.append(Range(p, "int" if all(isinstance(x, int) for x in r) else "float", tuple(r)))
+        else:
+            raise InputError(f"must be [lo, hi] or {{choice: [...]}} (got {_show(r)})", file=fname, field=f)
+    return axes
+
+
 def _sample(spec: Any, fname: str, where: str) -> list[dict]:
     if not isinstance(spec, dict):
         raise InputError(f"must be a mapping with n, seed, ranges (got {_kind(spec)})", file=fname, field=where)
@@ -271,37 +332,22 @@ def _sample(spec: Any, fname: str, where: str) -> list[dict]:
         raise InputError(f"must be an integer in 1..{MAX_VARIANTS} (got {_show(n)})", file=fname, field=f"{where}.n")
     if not isinstance(seed, int) or isinstance(seed, bool) or not 0 <= seed < 2**128:
         raise InputError(f"must be an integer in 0..2**128-1 (got {_show(seed)})", file=fname, field=f"{where}.seed")
-    if not isinstance(ranges, dict) or not ranges:
-        raise InputError(f"must be a non-empty mapping of PATH: [lo, hi] | {{choice: [...]}} (got {_kind(ranges)})",
-                         file=fname, field=f"{where}.ranges")
-    _check_paths(ranges, fname, f"{where}.ranges")
-    draws: list[tuple[str, Any]] = []
-    for p, r in ranges.items():
-        f = f"{where}.ranges.{p}"
-        if isinstance(r, dict) and set(r) == {"choice"} and isinstance(r["choice"], list) and r["choice"]:
-            draws.append((p, ("choice", r["choice"])))
-        elif (isinstance(r, list) and len(r) == 2 and all(_is_number(x) for x in r)):
-            if not all(abs(x) <= SAMPLE_BOUND for x in r):  # (False for NaN)
-                raise InputError(f"bounds must be finite numbers within ±{SAMPLE_BOUND:g} (got {_show(r)})",
-                                 file=fname, field=f)
-            if r[0] > r[1]:
-                raise InputError(f"low must be <= high (got {_fmt(r[0])} > {_fmt(r[1])})", file=fname, field=f)
-            draws.append((p, ("int" if all(isinstance(x, int) for x in r) else "float", r)))
-        else:
-            raise InputError(f"must be [lo, hi] or {{choice: [...]}} (got {_show(r)})", file=fname, field=f)
+    axes = parse_ranges(ranges, fname, f"{where}.ranges")
     rng = np.random.default_rng(seed)
-    variants = []
-    for _ in range(n):
-        params = {}
-        for p, (kind, r) in draws:
-            if kind == "choice":
-                params[p] = r[int(rng.integers(len(r)))]
-            elif kind == "int":
-                params[p] = int(rng.integers(r[0], r[1] + 1))
-            else:
-                params[p] = round(float(rng.uniform(r[0], r[1])), 3)
-        variants.append(params)
-    return variants
+    return [{axis.path: axis.draw(rng) for axis in axes} for _ in range(n)]
+
+
+def with_params(scenario: Scenario, params: dict[str, Any], scenario_id: str, fname: str, where: str) -> Scenario:
+    """``scenario`` with the values ``params`` gives by dotted PATH (``|`` links several, as in a sweep) set, under
+    a new id, validated as a suite entry is (every problem an :class:`InputError` at ``where``); ``params`` are
+    added to the scenario's own."""
+    data = scenario.model_dump(mode="json", exclude_unset=True)  # as written: no defaults a check would see as given
+    for key, value in params.items():
+        for p in key.split("|"):
+            _set_path(data, p, value, fname, f"{where}.{key}")
+    data["id"] = scenario_id
+    data["params"] = {**scenario.params, **{p: _plain(v) for key, v in params.items() for p in key.split("|")}}
+    return _validate(data, fname, where, scenario_id)
 
 
 def _perturb_count(spec: Any, fname: str, where: str) -> int:
@@ -372,6 +418,13 @@ def _format_id(template: str, params: dict, sweep: str | None, index: int, fname
         return _fmt(params[matches[0]])
 
     return _PLACEHOLDER.sub(lambda m: value_of(m.group(1)), template)
+
+
+def param_label(params: dict[str, Any]) -> str:
+    """An id fragment that states sweep values: ``NAMEVALUE`` per path (its last name), joined by ``-``
+    (``speed_kmh62.5-surfaceice``); characters an id may not hold become ``_``."""
+    text = "-".join(f"{_short(p)}{_fmt(_plain(v))}" for p, v in params.items())
+    return re.sub(r"[^A-Za-z0-9_.+\-~]", "_", text)
 
 
 # ------------------------------------------------------------------------------------------------ paths

@@ -19,7 +19,7 @@ except ImportError:  # pragma: no cover - an older typer on the real click
     from click.exceptions import ClickException, NoArgsIsHelpError  # type: ignore[assignment]  # the same classes
 
 from envs.errors import InputError
-from testbed.commands import dataset, demo, knowledge, modelcmd, render, run, scenarios
+from testbed.commands import dataset, demo, knowledge, modelcmd, render, run, scenarios, search
 
 USAGE_EXIT = 2
 """Exit code of usage and input errors."""
@@ -48,7 +48,7 @@ app = typer.Typer(
     context_settings={"help_option_names": ["-h", "--help"]},
 )
 
-for module in (scenarios, render, run, modelcmd, dataset, demo, knowledge):
+for module in (scenarios, render, run, search, modelcmd, dataset, demo, knowledge):
     module.register(app)
 
 
