@@ -256,9 +256,24 @@ def open_study(out: Path, identity: dict[str, Any]) -> Any:
     return study
 
 
+def start_search(config: SearchConfig, out: str | Path) -> tuple[SearchState, Any]:
+    """Check a search before any episode runs (:func:`prepare_search`) and open its study under ``out`` (another
+    search there is refused); the state holds the trials already finished there."""
+    from optuna.trial import TrialState
+
+    out = Path(out)
+    state = prepare_search(config)
+    study = open_study(out, state.identity)
+    known = _load_records(out)
+    finished = study.get_trials(deepcopy=False, states=(TrialState.COMPLETE, TrialState.FAIL))
+    state.trials = [known[t.number] for t in finished if t.number in known]
+    return state, study
+
+
 def run_search(config: SearchConfig, budget: int, out: str | Path, *, workers: int = 1,
                on_result: Callable[[EpisodeResult], None] | None = None,
-               on_batch: Callable[[list[dict[str, Any]]], None] | None = None) -> SearchState:
+               on_batch: Callable[[list[dict[str, Any]]], None] | None = None,
+               started: tuple[SearchState, Any] | None = None) -> SearchState:
     """Search until the study holds ``budget`` finished trials (a resumed search continues its study); write
     ``search.json``, ``trials.csv``, ``found.yaml`` after every batch and ``search.html`` at the end.
 
@@ -266,6 +281,7 @@ def run_search(config: SearchConfig, budget: int, out: str | Path, *, workers: i
     :param workers: processes the runner uses (results identical for any number)
     :param on_result: called after each finished episode (a progress bar)
     :param on_batch: called with the trial records of each finished batch
+    :param started: what :func:`start_search` returned for this config and ``out`` (else it is called here)
     """
     import optuna
     from optuna.trial import TrialState
@@ -273,11 +289,7 @@ def run_search(config: SearchConfig, budget: int, out: str | Path, *, workers: i
     if budget < 1:
         raise InputError(f"must be >= 1 (got {budget})", file="--budget")
     out = Path(out)
-    state = prepare_search(config)
-    study = open_study(out, state.identity)
-    known = _load_records(out)
-    state.trials = [known[t.number] for t in study.get_trials(deepcopy=False, states=(TrialState.COMPLETE, TrialState.FAIL))
-                    if t.number in known]
+    state, study = started or start_search(config, out)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
         # asked but never told (an interrupted batch): evaluated first, with the parameters they were given

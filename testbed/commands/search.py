@@ -82,7 +82,7 @@ def search_command(
     """``testbed search`` (its help is :data:`SEARCH_HELP`)."""
     # the pipeline imports the model stack (torch) and optuna: only when the command runs, not for `testbed --help`
     from testbed.runner import RunConfig
-    from testbed.search import SearchConfig, compare_searches, run_search, write_report
+    from testbed.search import SearchConfig, compare_searches, run_search, start_search, write_report
 
     console = Console(stderr=True)
     pairs = _pairs(maps)
@@ -107,14 +107,16 @@ def search_command(
                           RunConfig(policy=policy, anticipator=anticipator, driver=driver,
                                     cache_dir=None if no_cache else cache),
                           sampler=sampler, seed=seed, batch=batch)
+    started = start_search(config, out)  # bad input: exit 2 before the bar is drawn
+    done = started[0].trials
     with Progress(*columns, console=console) as bar:
-        task = bar.add_task("trials", total=budget, failed=0)
+        task = bar.add_task("trials", total=budget, completed=len(done), failed=sum(1 for r in done if r.get("failure")))
 
         def on_batch(records: list[dict]) -> None:
             failed = bar.tasks[task].fields["failed"] + sum(1 for r in records if r.get("failure"))
             bar.update(task, advance=len(records), failed=failed)
 
-        state = run_search(config, budget, out, workers=workers, on_batch=on_batch)
+        state = run_search(config, budget, out, workers=workers, on_batch=on_batch, started=started)
         bar.update(task, completed=len(state.trials), failed=sum(1 for r in state.trials if r.get("failure")))
     if pairs:
         write_report(out, state, pairs)
