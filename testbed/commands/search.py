@@ -37,13 +37,16 @@ pair of parameters or the --map pairs, with the grid-sweep cost it replaced), ru
 
 Examples:
 
-  testbed search scenarios/ccr.yaml --scenario ccrb2026-50kmh-lat0m --space ccrb-space.yaml --policy ttc-aeb
-      --budget 60 --out out/search-ttc
+  testbed search scenarios/ccr.yaml -s ccrb2026-50kmh-lat0m --space bench/spaces/ccrb.yaml -p ttc-aeb -n 48 -o out/s1
 
-  testbed search --compare out/search-ttc out/search-model --out out/search-vs   # where only one of them fails
+  testbed search scenarios/ccr.yaml -s ccrb2026-50kmh-lat0m --space bench/spaces/ccrb.yaml -p ttc-aeb:ttc_s=2 -n 48 -o out/s2
+
+  testbed search --compare out/s1 out/s2 --out out/s1-vs-s2   (where only one of them fails)
 
 Exit codes: 0 no failure found, 1 failures found, 2 usage or input errors.
 """
+SEARCH_HELP = SEARCH_HELP.replace("[", "\\[")
+"""(Brackets escaped: the help is rendered as rich markup, where [lo, hi] would read as a tag.)"""
 
 
 def _pairs(maps: list[str] | None) -> list[tuple[str, str]] | None:
