@@ -293,8 +293,11 @@ def run_search(config: SearchConfig, budget: int, out: str | Path, *, workers: i
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
         # asked but never told (an interrupted batch): evaluated first, with the parameters they were given
-        stale = [(t.number, t.user_attrs["params"]) for t in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,))
-                 if "params" in t.user_attrs]
+        running = study.get_trials(deepcopy=False, states=(TrialState.RUNNING,))
+        stale = [(t.number, t.user_attrs["params"]) for t in running if "params" in t.user_attrs]
+        for t in running:
+            if "params" not in t.user_attrs:  # interrupted between ask and its parameters: nothing to evaluate
+                study.tell(t.number, state=TrialState.FAIL, skip_if_finished=True)
         while True:
             batch = stale
             stale = []
@@ -311,15 +314,14 @@ def run_search(config: SearchConfig, budget: int, out: str | Path, *, workers: i
                     batch.append((trial.number, params))
             records = evaluate_points(state, [p for _, p in batch], config.run, out / "runs" / f"b{batch[0][0]:05d}",
                                       workers=workers, on_result=on_result, cache=known_points(state.trials))
-            for (number, _), record in zip(batch, records):
-                record = {"number": number, **record}
+            numbered = [{"number": number, **record} for (number, _), record in zip(batch, records)]
+            state.trials = sorted([*state.trials, *numbered], key=lambda r: r["number"])
+            write_search(out, state, config.run)  # before telling: a trial told is always on disk
+            for record in numbered:
                 if record["status"] == "ok":
-                    study.tell(number, record["robustness"], skip_if_finished=True)
+                    study.tell(record["number"], record["robustness"], skip_if_finished=True)
                 else:
-                    study.tell(number, state=TrialState.FAIL, skip_if_finished=True)
-                state.trials.append(record)
-            state.trials.sort(key=lambda r: r["number"])
-            write_search(out, state, config.run)
+                    study.tell(record["number"], state=TrialState.FAIL, skip_if_finished=True)
             if on_batch:
                 on_batch(records)
     write_report(out, state)
@@ -589,7 +591,7 @@ def write_report(out: Path, state: SearchState, maps: Sequence[tuple[str, str]] 
             png = map_png(m, f"{ident['policy']} @ {ident['anticipator']}", len(done))
             name = f"map-{m.x.name}-{m.y.name}.png"
             atomic_write(out / name, png)
-            figures.append((name, png))
+            figures.append((name, png, m.grid_cost))
     failing = sorted((r for r in state.trials if r.get("failure")), key=lambda r: r["robustness"])
     rows = "".join(
         f"<tr><td>{r['number']}</td><td>{html.escape(r['scenario_id'])}</td><td>{r['failure']}</td>"
@@ -600,7 +602,9 @@ def write_report(out: Path, state: SearchState, maps: Sequence[tuple[str, str]] 
             f"({100.0 * len(failing) / max(1, len(state.trials)):.1f} per 100). Maps: {k}-nearest-neighbour "
             f"classification of the evaluated points on a {resolution}-per-axis grid.</p>"]
     body += [f'<figure><img src="data:image/png;base64,{base64.b64encode(png).decode()}" alt="{name}">'
-             f"<figcaption>{name}</figcaption></figure>" for name, png in figures]
+             f"<figcaption>{name}: {len(done)} episodes searched; a grid sweep at this resolution costs "
+             f"{cost[0]:,} episodes over these two parameters, {cost[1]:,} over all of them</figcaption></figure>"
+             for name, png, cost in figures]
     body.append("<h2>failures (worst first; ready entries in found.yaml)</h2><table><tr><th>trial</th><th>scenario</th>"
                 f"<th>failure</th><th>robustness</th></tr>{rows}</table>")
     page = ("<!doctype html><html><head><meta charset='utf-8'><title>testbed search</title><style>"

@@ -203,6 +203,13 @@ def test_a_resumed_search_continues_its_study(ice, tmp_path):
     out = tmp_path / "s"
     first = run_search(config(ice, batch=4, sampler="tpe", seed=3), 8, out)
     assert len(first.trials) == 8
+
+    def interrupt(_result):
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):  # the next batch is asked, then stopped in its first episode
+        run_search(config(ice, batch=4, sampler="tpe", seed=3), 12, out, on_result=interrupt)
+    assert len(optuna.load_study(study_name="search", storage=f"sqlite:///{out / 'study.sqlite3'}").trials) == 12
     grown = run_search(config(ice, batch=4, sampler="tpe", seed=3), 12, out)
     assert len(grown.trials) == 12 and grown.trials[:8] == first.trials
     study = optuna.load_study(study_name="search", storage=f"sqlite:///{out / 'study.sqlite3'}")
