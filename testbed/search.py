@@ -273,7 +273,8 @@ def start_search(config: SearchConfig, out: str | Path) -> tuple[SearchState, An
 def run_search(config: SearchConfig, budget: int, out: str | Path, *, workers: int = 1,
                on_result: Callable[[EpisodeResult], None] | None = None,
                on_batch: Callable[[list[dict[str, Any]]], None] | None = None,
-               started: tuple[SearchState, Any] | None = None) -> SearchState:
+               started: tuple[SearchState, Any] | None = None,
+               maps: Sequence[tuple[str, str]] | None = None) -> SearchState:
     """Search until the study holds ``budget`` finished trials (a resumed search continues its study); write
     ``search.json``, ``trials.csv``, ``found.yaml`` after every batch and ``search.html`` at the end.
 
@@ -282,6 +283,7 @@ def run_search(config: SearchConfig, budget: int, out: str | Path, *, workers: i
     :param on_result: called after each finished episode (a progress bar)
     :param on_batch: called with the trial records of each finished batch
     :param started: what :func:`start_search` returned for this config and ``out`` (else it is called here)
+    :param maps: the parameter pairs of the report's safety maps (default: every pair)
     """
     import optuna
     from optuna.trial import TrialState
@@ -324,7 +326,7 @@ def run_search(config: SearchConfig, budget: int, out: str | Path, *, workers: i
                     study.tell(record["number"], state=TrialState.FAIL, skip_if_finished=True)
             if on_batch:
                 on_batch(records)
-    write_report(out, state)
+    write_report(out, state, maps)
     return state
 
 

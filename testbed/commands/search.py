@@ -85,7 +85,7 @@ def search_command(
     """``testbed search`` (its help is :data:`SEARCH_HELP`)."""
     # the pipeline imports the model stack (torch) and optuna: only when the command runs, not for `testbed --help`
     from testbed.runner import RunConfig
-    from testbed.search import SearchConfig, compare_searches, run_search, start_search, write_report
+    from testbed.search import SearchConfig, compare_searches, run_search, start_search
 
     console = Console(stderr=True)
     pairs = _pairs(maps)
@@ -111,6 +111,8 @@ def search_command(
                                     cache_dir=None if no_cache else cache),
                           sampler=sampler, seed=seed, batch=batch)
     started = start_search(config, out)  # bad input: exit 2 before the bar is drawn
+    for pair in pairs or []:
+        started[0].space.axis(pair[0]), started[0].space.axis(pair[1])
     done = started[0].trials
     with Progress(*columns, console=console) as bar:
         task = bar.add_task("trials", total=budget, completed=len(done), failed=sum(1 for r in done if r.get("failure")))
@@ -119,10 +121,8 @@ def search_command(
             failed = bar.tasks[task].fields["failed"] + sum(1 for r in records if r.get("failure"))
             bar.update(task, advance=len(records), failed=failed)
 
-        state = run_search(config, budget, out, workers=workers, on_batch=on_batch, started=started)
+        state = run_search(config, budget, out, workers=workers, on_batch=on_batch, started=started, maps=pairs)
         bar.update(task, completed=len(state.trials), failed=sum(1 for r in state.trials if r.get("failure")))
-    if pairs:
-        write_report(out, state, pairs)
     failures = [r for r in state.trials if r.get("failure")]
     console.print(f"{len(state.trials)} trials, {len(failures)} failures "
                   f"({100.0 * len(failures) / max(1, len(state.trials)):.1f} per 100); wrote {out / 'found.yaml'}, "

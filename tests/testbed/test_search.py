@@ -21,7 +21,6 @@ from testbed.search import (
     GAP_CAP_M,
     SearchConfig,
     Space,
-    compare_searches,
     failure,
     knn_classify,
     load_space,
@@ -233,7 +232,8 @@ def test_compare_shows_where_only_one_policy_fails(ice, tmp_path):
     run_search(config(ice, batch=6, sampler="random", seed=1), 6, tmp_path / "a")
     run_search(config(ice, policy="ttc-aeb:ttc_s=3.0,latency_s=0,jerk_ms3=inf", batch=6, sampler="random", seed=2),
                6, tmp_path / "b")
-    doc = compare_searches(tmp_path / "a", tmp_path / "b", tmp_path / "cmp")
+    assert main(["search", "--compare", str(tmp_path / "a"), str(tmp_path / "b"), "--out", str(tmp_path / "cmp")]) == 0
+    doc = json.loads((tmp_path / "cmp" / "compare.json").read_text())
     assert doc["points"] == 12 and doc["counts"]["only B fails"] == 0
     lo_a, _ = threshold_kmh(TTC_S)
     _, hi_b = threshold_kmh(3.0)
@@ -258,3 +258,8 @@ def test_bad_search_input_is_one_line_and_exit_2(ice, tmp_path, capsys):
     rc = main(["search", str(suite), "--scenario", "ice-stationary", "--space", str(space), "--sampler", "grid",
                "--out", str(tmp_path / "x")])
     assert rc == 2 and "--sampler" in capsys.readouterr().err
+    rc = main(["search", str(suite), "--scenario", "ice-stationary", "--space", str(space), "--map", "speed_kmh,gap_m",
+               "--out", str(tmp_path / "x")])
+    assert rc == 2 and "--map: unknown parameter 'gap_m'" in capsys.readouterr().err
+    rc = main(["search", "--out", str(tmp_path / "x")])
+    assert rc == 2 and "required without --compare: SUITE, --scenario, --space" in capsys.readouterr().err
