@@ -1,6 +1,11 @@
 """Falsification search against uniform random sampling and a dense grid sweep (issue 18).
 
-    .venv/bin/python bench/search.py [--policy ttc-aeb] [--budget 48] [--grid 10] [--only ccrb|cut-in]
+    .venv/bin/python bench/search.py [--policy ttc-aeb] [--anticipator ttc-oracle] [--budget 48] [--grid 10]
+        [--only ccrb|cut-in] [--no-grid]
+
+    # the shipped model drives warning-aeb:
+    .venv/bin/python bench/search.py --policy warning-aeb --anticipator model:model/checkpoints/default/model.safetensors \
+        --budget 32 --no-grid
 
 Per case (CCRb: speed, headway, lead deceleration, surface; cut-in: gap, speed, lane-change duration, signal):
 
@@ -61,13 +66,19 @@ def _rate(records: list[dict]) -> float:
     return 100.0 * sum(1 for r in records if r.get("failure")) / len(records)
 
 
-def case(name: str, policy: str, budget: int, grid: int) -> dict:
+def case(name: str, policy: str, anticipator: str, budget: int, grid: int) -> dict:
     suite, sid, space4, space2 = CASES[name]
-    run = RunConfig(policy=policy, anticipator="ttc-oracle", cache_dir=OUT / "baselines")
-    tag = policy.replace(":", "_").replace(",", "_")
+    run = RunConfig(policy=policy, anticipator=anticipator, cache_dir=OUT / "baselines")
+    tag = policy if anticipator == "ttc-oracle" else f"{policy}-{Path(anticipator).parent.name}"
+    tag = tag.replace(":", "_").replace(",", "_").replace("/", "_")
     t0 = time.perf_counter()
     tpe = _search(suite, sid, space4, run, "tpe", budget, OUT / f"{name}-{tag}-tpe")
     rnd = _search(suite, sid, space4, run, "random", budget, OUT / f"{name}-{tag}-random")
+    row = {"case": name, "policy": policy, "anticipator": anticipator, "budget": budget,
+           "failures_per_100": {"tpe": _rate(tpe), "random": _rate(rnd)},
+           "ratio": _rate(tpe) / _rate(rnd) if _rate(rnd) else None}
+    if not grid:
+        return {**row, "grid_points": 0, "wall_s": time.perf_counter() - t0}
     # the 2-parameter slice: grid sweep (reference), search and random with the same budget
     state = prepare_search(SearchConfig(Path(suite), sid, Path(space2), run))
     levels = [np.linspace(float(a.values[0]), float(a.values[1]), grid) for a in state.space.axes]
@@ -83,10 +94,7 @@ def case(name: str, policy: str, budget: int, grid: int) -> dict:
         est = knn_classify(_unit(state, recs), labels, _unit(state, sweep), 5, 2)
         agreement[sampler] = float((est == truth).mean())
         slice_rates[sampler] = _rate(recs)
-    return {"case": name, "policy": policy, "budget": budget, "grid_points": len(points),
-            "failures_per_100": {"tpe": _rate(tpe), "random": _rate(rnd)},
-            "ratio": _rate(tpe) / _rate(rnd) if _rate(rnd) else None,
-            "grid_failure_share": float(truth.mean()), "boundary_agreement": agreement,
+    return {**row, "grid_points": len(points), "grid_failure_share": float(truth.mean()), "boundary_agreement": agreement,
             "slice_failures_per_100": slice_rates, "wall_s": time.perf_counter() - t0}
 
 
@@ -95,23 +103,30 @@ def main() -> None:
     parser.add_argument("--policy", default="ttc-aeb")
     parser.add_argument("--budget", type=int, default=48)
     parser.add_argument("--grid", type=int, default=10)
+    parser.add_argument("--anticipator", default="ttc-oracle")
     parser.add_argument("--only", choices=sorted(CASES))
+    parser.add_argument("--no-grid", action="store_true", help="failure rates only (no grid sweep, no slice)")
     args = parser.parse_args()
-    rows = [case(name, args.policy, args.budget, args.grid) for name in CASES if args.only in (None, name)]
+    grid = 0 if args.no_grid else args.grid
+    rows = [case(name, args.policy, args.anticipator, args.budget, grid) for name in CASES if args.only in (None, name)]
     OUT.mkdir(parents=True, exist_ok=True)
     path = Path("bench/out/search.json")
     old = json.loads(path.read_text()) if path.exists() else []
-    keep = [r for r in old if (r["case"], r["policy"]) not in {(x["case"], x["policy"]) for x in rows}]
+    def key(r: dict) -> tuple:
+        return r["case"], r["policy"], r.get("anticipator", "ttc-oracle")
+
+    keep = [r for r in old if key(r) not in {key(x) for x in rows}]
     path.write_text(json.dumps(keep + rows, indent=2) + "\n")
-    print("| case | policy | budget | failures/100 search (TPE) | failures/100 random | ratio | grid | "
+    print("| case | policy @ anticipator | budget | failures/100 search (TPE) | failures/100 random | ratio | grid | "
           "boundary agreement search / random |")
     print("|---|---|---|---|---|---|---|---|")
     for r in rows:
         ratio = "–" if r["ratio"] is None else f"{r['ratio']:.2f}x"
-        print(f"| {r['case']} | {r['policy']} | {r['budget']} | {r['failures_per_100']['tpe']:.1f} | "
-              f"{r['failures_per_100']['random']:.1f} | {ratio} | {r['grid_points']} pts, "
-              f"{100 * r['grid_failure_share']:.0f}% fail | {100 * r['boundary_agreement']['tpe']:.0f}% / "
-              f"{100 * r['boundary_agreement']['random']:.0f}% |  ({r['wall_s']:.0f} s)")
+        grid_cells = ("– | –" if not r["grid_points"] else
+                      f"{r['grid_points']} pts, {100 * r['grid_failure_share']:.0f}% fail | "
+                      f"{100 * r['boundary_agreement']['tpe']:.0f}% / {100 * r['boundary_agreement']['random']:.0f}%")
+        print(f"| {r['case']} | {r['policy']} @ {r['anticipator']} | {r['budget']} | {r['failures_per_100']['tpe']:.1f} | "
+              f"{r['failures_per_100']['random']:.1f} | {ratio} | {grid_cells} |  ({r['wall_s']:.0f} s)")
 
 
 if __name__ == "__main__":
