@@ -263,3 +263,11 @@ def test_bad_search_input_is_one_line_and_exit_2(ice, tmp_path, capsys):
     assert rc == 2 and "--map: unknown parameter 'gap_m'" in capsys.readouterr().err
     rc = main(["search", "--out", str(tmp_path / "x")])
     assert rc == 2 and "required without --compare: SUITE, --scenario, --space" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_the_trials_do_not_depend_on_the_worker_count(ice, tmp_path):
+    one = run_search(config(ice, batch=4, sampler="tpe", seed=5), 4, tmp_path / "one", workers=1)
+    two = run_search(config(ice, batch=4, sampler="tpe", seed=5), 4, tmp_path / "two", workers=2)
+    assert one.trials == two.trials
+    assert (tmp_path / "one" / "found.yaml").read_bytes() == (tmp_path / "two" / "found.yaml").read_bytes()
