@@ -219,12 +219,14 @@ def _sampler(name: str, seed: int) -> Any:
     import optuna  # the search's own dependency (extra 'search'): loaded when a search runs
 
     seed %= 2**32
-    if name == "tpe":
-        return optuna.samplers.TPESampler(seed=seed, multivariate=True, constant_liar=True)
-    if name == "cmaes":
-        return optuna.samplers.CmaEsSampler(seed=seed, with_margin=True, warn_independent_sampling=False,
-                                            independent_sampler=optuna.samplers.RandomSampler(seed=seed))
-    return optuna.samplers.RandomSampler(seed=seed)
+    with warnings.catch_warnings():  # multivariate TPE and CMA-ES with_margin are flagged experimental
+        warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+        if name == "tpe":
+            return optuna.samplers.TPESampler(seed=seed, multivariate=True, constant_liar=True)
+        if name == "cmaes":
+            return optuna.samplers.CmaEsSampler(seed=seed, with_margin=True, warn_independent_sampling=False,
+                                                independent_sampler=optuna.samplers.RandomSampler(seed=seed))
+        return optuna.samplers.RandomSampler(seed=seed)
 
 
 def _suggest(trial: Any, axis: Range) -> Any:

@@ -53,10 +53,10 @@ DT_S = 1.0 / 20  # decision period: the TTC test first holds at some TTC in (ttc
 TOL_KMH = 0.3  # physics ticks (60 Hz) and contact by polygon overlap
 
 
-def threshold_kmh(ttc_s: float) -> tuple[float, float]:
+def threshold_kmh(ttc_s: float, a_ms2: float = A_ICE) -> tuple[float, float]:
     """Speeds [km/h] between which the crash stops being avoided: braking at a_max from gap v·T' stops in
     v²/(2 a_max), so it is avoided iff v < 2 a_max T', with T' in (ttc_s - dt, ttc_s]."""
-    return 2 * A_ICE * (ttc_s - DT_S) * 3.6, 2 * A_ICE * ttc_s * 3.6
+    return 2 * a_ms2 * (ttc_s - DT_S) * 3.6, 2 * a_ms2 * ttc_s * 3.6
 
 
 def log_of(truths, brake_ms2: float = 0.0) -> StepLog:
@@ -271,3 +271,20 @@ def test_the_trials_do_not_depend_on_the_worker_count(ice, tmp_path):
     two = run_search(config(ice, batch=4, sampler="tpe", seed=5), 4, tmp_path / "two", workers=2)
     assert one.trials == two.trials
     assert (tmp_path / "one" / "found.yaml").read_bytes() == (tmp_path / "two" / "found.yaml").read_bytes()
+
+
+@pytest.mark.slow
+def test_cmaes_over_numbers_and_choices_fails_only_above_each_surfaces_threshold(ice, tmp_path):
+    suite, _ = ice
+    space = tmp_path / "space3.yaml"
+    space.write_text("ranges:\n  ego.speed_kmh: [5.0, 40.0]\n  actors.target.ttc_s: [2.0, 4.0]\n"
+                     "  conditions.surface: {choice: [ice, snow]}\n")
+    state = run_search(SearchConfig(suite, "ice-stationary", space, RunConfig(policy=POLICY, anticipator="ttc-oracle"),
+                                    sampler="cmaes", seed=0, batch=4), 12, tmp_path / "c")
+    assert len(state.trials) == 12
+    for r in state.trials:  # the start TTC (2-4 s, before the 1.5 s trigger) does not move the threshold
+        lo, hi = threshold_kmh(TTC_S, FRICTION_MU[r["params"]["conditions.surface"]] * G_MS2)
+        v = r["params"]["ego.speed_kmh"]
+        assert (v > lo - TOL_KMH) if r["failure"] else (v < hi + TOL_KMH), (v, r["failure"], lo, hi)
+    assert any(r["failure"] for r in state.trials)
+    assert len(list((tmp_path / "c").glob("map-*.png"))) == 3  # every pair of the three parameters
