@@ -261,7 +261,11 @@ def open_study(out: Path, identity: dict[str, Any]) -> Any:
 def start_search(config: SearchConfig, out: str | Path) -> tuple[SearchState, Any]:
     """Check a search before any episode runs (:func:`prepare_search`) and open its study under ``out`` (another
     search there is refused); the state holds the trials already finished there."""
-    from optuna.trial import TrialState
+    try:
+        from optuna.trial import TrialState
+    except ImportError:  # the extra is not installed: say how to get it, not a traceback
+        raise InputError("needs optuna: pip install -c constraints.txt -e '.[search]' (make venv does)",
+                         file="testbed search") from None
 
     out = Path(out)
     state = prepare_search(config)
