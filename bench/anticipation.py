@@ -63,6 +63,9 @@ RECIPES = {"model": ROOT / "model" / "recipes" / "default.yaml", "objects": ROOT
 LABELS = {"model": "model (pixel)", "objects": "objects (reference)"}
 STAGES = ("offline", "closed", "threshold", "window", "text", "report")
 CAMPAIGNS = ("demo", "catalogue", "test")
+NOT_CAR_CATALOGUE = ("demo.yaml", "vru.yaml")
+"""Top-level suites outside issue 11's "car catalogue as it stands when this issue starts": the demo, and the
+pedestrian/cyclist suite that came after it (neither shipped model has seen a vulnerable road user in training)."""
 FAR_TARGET_S, MTTA_TARGET_S, AP_TARGET = 1.5, 2.0, 0.95
 SHIPPED_TARGET_BYTES, BUILD_TARGET_S = 20e6, 45 * 60
 LEAD_FAMILIES, LEAD_MARGIN_S = ("cut-in", "ccrb"), 0.5
@@ -84,7 +87,7 @@ def campaign_files(which: str) -> list[Path]:
     if which == "demo":
         return [scen / "demo.yaml"]
     if which == "catalogue":  # the top-level files only: train/, val/ and test/ are clip and selection suites
-        return sorted(p for p in scen.glob("*.yaml") if p.name != "demo.yaml")
+        return sorted(p for p in scen.glob("*.yaml") if p.name not in NOT_CAR_CATALOGUE)
     if which == "test":
         return sorted((scen / "test").glob("*.yaml"))
     raise ValueError(f"unknown campaign {which!r}")
