@@ -23,7 +23,11 @@ from envs.suite import load_suite
 pytestmark = pytest.mark.slow  # every test here takes seconds (many suites, simulations or renders)
 
 ROOT = Path(__file__).resolve().parents[2]
-SUITES = sorted(p for p in (ROOT / "scenarios").rglob("*.yaml"))
+# every catalogue file, and one suite of each clip/selection folder (train/, val/, test/): those share the catalogue's
+# grammar and loader and differ only in their parameters, so each folder's other files add time, not coverage
+SUITES = sorted([*(ROOT / "scenarios").glob("*.yaml"),
+                 *(sorted(d.glob("*.yaml"))[0] for d in sorted((ROOT / "scenarios").iterdir())
+                   if d.is_dir() and any(d.glob("*.yaml")))])
 MUTANTS_PER_SUITE = 40
 SEED = 20260510
 

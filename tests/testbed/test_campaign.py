@@ -40,8 +40,9 @@ def test_a_campaign_on_two_workers_writes_what_one_writes(tmp_path, monkeypatch)
 
     monkeypatch.setattr(report, "POOL_MIN_EPISODES", 2)  # the figures too are drawn on the campaign's warm pool
     suite = write_scale_suite(tmp_path)
-    one = testbed.run_campaign([suite], testbed.RunConfig(policy="ttc-aeb"), tmp_path / "one", workers=1)
-    two = testbed.run_campaign([suite], testbed.RunConfig(policy="ttc-aeb"), tmp_path / "two", workers=2)
+    one = testbed.run_campaign([suite], testbed.RunConfig(policy="ttc-aeb"), tmp_path / "one", workers=1, plots="all")
+    two = testbed.run_campaign([suite], testbed.RunConfig(policy="ttc-aeb"), tmp_path / "two", workers=2, plots="all")
     assert comparable(one) == comparable(two)
     page = (tmp_path / "two" / "report.html").read_text()
-    assert page.count("data:image/png") == (tmp_path / "one" / "report.html").read_text().count("data:image/png") > 6
+    figures = page.count('<svg class="fig"')
+    assert figures == (tmp_path / "one" / "report.html").read_text().count('<svg class="fig"') == len(two["episodes"])

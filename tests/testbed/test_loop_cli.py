@@ -94,7 +94,8 @@ def test_run_writes_all_outputs_and_exit_codes(tmp_path, capsys):
     capsys.readouterr()
     assert main(["run", str(suite), "--policy", "aeb", "--out", str(tmp_path / "bad")]) == 2
     err = capsys.readouterr().err
-    assert err.strip() == "error: --policy: unknown policy 'aeb' (valid: none, ttc-aeb, warning-aeb, staged, driver)"
+    assert err.strip() == ("error: --policy: unknown policy 'aeb' "
+                           "(valid: none, ttc-aeb, warning-aeb, staged, driver, sb3:<policy.zip>)")
     assert main(["run", str(suite), "--plots", "some", "--out", str(tmp_path / "bad")]) == 2
     assert capsys.readouterr().err.strip() == "error: --plots: unknown choice 'some' (use failing or all)"
 

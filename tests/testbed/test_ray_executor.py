@@ -52,7 +52,7 @@ def test_ray_run_equals_local_and_survives_a_killed_actor(ray_session, tmp_path)
 
     suites = load_suites([str(write_scale_suite(tmp_path))])
     config = RunConfig(policy="ttc-aeb")
-    local = run_suites(suites, config, tmp_path / "local", workers=2)
+    local = run_suites(suites, config, tmp_path / "local", workers=1)  # in-process: same bytes, no start-up
 
     executor = RayExecutor(2)
     killed: list[str] = []
@@ -75,10 +75,10 @@ def test_ray_run_equals_local_and_survives_a_killed_actor(ray_session, tmp_path)
 @pytest.mark.slow
 def test_testbed_run_executor_ray_writes_what_local_does(ray_session, tmp_path):
     suite = write_scale_suite(tmp_path)
-    common = ["--policy", "ttc-aeb", "--no-cache", "--no-report", "--workers", "2"]
-    assert main(["run", str(suite), "--out", str(tmp_path / "l"), *common]) in (0, 1)
+    common = ["--policy", "ttc-aeb", "--no-cache", "--no-report"]
+    assert main(["run", str(suite), "--out", str(tmp_path / "l"), *common, "--workers", "1"]) in (0, 1)
     assert main(["run", str(suite), "--out", str(tmp_path / "r"), "--executor", "ray", "--ray-num-cpus", "1",
-                 *common]) in (0, 1)
+                 *common, "--workers", "2"]) in (0, 1)
     docs = [json.loads((tmp_path / o / "results.json").read_text()) for o in ("l", "r")]
     assert comparable(docs[0]) == comparable(docs[1])
     with_alerts = [e for e in docs[1]["episodes"] if e["alerts"]]
