@@ -8,6 +8,8 @@ import typer
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TaskID, TextColumn, TimeElapsedColumn
 
+from testbed.commands import options
+
 
 def demo_cmd(
     out: Path = typer.Option(Path("out/demo"), "--out", "-o", help="Output folder."),
@@ -16,11 +18,10 @@ def demo_cmd(
     checkpoint: Path = typer.Option(Path("model/checkpoints/default/model.safetensors"), "--checkpoint",
                                     help="Model checkpoint (default: the shipped one)."),
     workers: int = typer.Option(2, "--workers", "-j", help="Worker processes per run (results identical to 1)."),
-    executor: str = typer.Option("local", "--executor", help="Where episodes run: local (process pool) | ray."),
-    ray_address: str = typer.Option(None, "--ray-address", envvar="RAY_ADDRESS",
-                                    help="Ray cluster to join (default: a local Ray instance of --workers actors)."),
-    ray_num_cpus: float = typer.Option(1.0, "--ray-num-cpus", help="CPUs each Ray actor reserves."),
-    ray_num_gpus: float = typer.Option(0.0, "--ray-num-gpus", help="GPUs each Ray actor reserves (0.5 shares one)."),
+    executor: str = options.EXECUTOR,
+    ray_address: str = options.RAY_ADDRESS,
+    ray_num_cpus: float = options.RAY_NUM_CPUS,
+    ray_num_gpus: float = options.RAY_NUM_GPUS,
     report: bool = typer.Option(True, "--report/--no-report", help="Write report.html for each run."),
     strict: bool = typer.Option(False, "--strict", help="Exit 1 when an episode of the model run fails its expectations."),
 ) -> None:

@@ -14,6 +14,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from rich.table import Table
 
 from policies.params import spec_help
+from testbed.commands import options
 
 DEFAULT_CACHE = Path(os.environ.get("TESTBED_CACHE", Path.home() / ".cache" / "anticipation-testbed")) / "baselines"
 
@@ -128,11 +129,10 @@ def run_command(
     driver: str = typer.Option(None, "--driver", help="Override the ego's nominal driver: sb3:<model.zip>."),
     ego: str = typer.Option(None, "--ego", help="OpenSCENARIO suites: the entity that is the ego (default: Ego)."),
     workers: int = typer.Option(1, "--workers", "-j", help="Worker processes or Ray actors (results identical to 1)."),
-    executor: str = typer.Option("local", "--executor", help="Where episodes run: local (process pool) | ray."),
-    ray_address: str = typer.Option(None, "--ray-address", envvar="RAY_ADDRESS",
-                                    help="Ray cluster to join (default: a local Ray instance of --workers actors)."),
-    ray_num_cpus: float = typer.Option(1.0, "--ray-num-cpus", help="CPUs each Ray actor reserves."),
-    ray_num_gpus: float = typer.Option(0.0, "--ray-num-gpus", help="GPUs each Ray actor reserves (0.5 shares one)."),
+    executor: str = options.EXECUTOR,
+    ray_address: str = options.RAY_ADDRESS,
+    ray_num_cpus: float = options.RAY_NUM_CPUS,
+    ray_num_gpus: float = options.RAY_NUM_GPUS,
     shard: str = typer.Option(None, "--shard", help="Run shard I/N of the planned episodes (CI matrix; then "
                               "testbed merge)."),
     seed: int = typer.Option(0, "--seed", help="Offset added to every scenario's trial seeds."),
