@@ -43,6 +43,7 @@ import yaml
 from envs.errors import InputError
 from envs.scenario import G_MS2, Scenario
 from envs.suite import Range, Suite, load_suite, param_label, parse_ranges, read_yaml, with_params
+from testbed.pool import Executor
 from testbed.results import atomic_write, dumps
 from testbed.runner import RunConfig, plan_run, run_identity, run_plan
 from testbed.scoring import FMVSS127_FALSE_ACTIVATION_G, EpisodeResult
@@ -277,7 +278,7 @@ def start_search(config: SearchConfig, out: str | Path) -> tuple[SearchState, An
 
 
 def run_search(config: SearchConfig, budget: int, out: str | Path, *, workers: int = 1,
-               on_result: Callable[[EpisodeResult], None] | None = None,
+               executor: Executor | None = None, on_result: Callable[[EpisodeResult], None] | None = None,
                on_batch: Callable[[list[dict[str, Any]]], None] | None = None,
                started: tuple[SearchState, Any] | None = None,
                maps: Sequence[tuple[str, str]] | None = None) -> SearchState:
@@ -286,6 +287,7 @@ def run_search(config: SearchConfig, budget: int, out: str | Path, *, workers: i
 
     :param budget: total trials (episodes per trial: the scenario's ``trials``)
     :param workers: processes the runner uses (results identical for any number)
+    :param executor: where the episodes run (:func:`testbed.pool.make_executor`, e.g. Ray); default the local pool
     :param on_result: called after each finished episode (a progress bar)
     :param on_batch: called with the trial records of each finished batch
     :param started: what :func:`start_search` returned for this config and ``out`` (else it is called here)
@@ -321,7 +323,8 @@ def run_search(config: SearchConfig, budget: int, out: str | Path, *, workers: i
                     trial.set_user_attr("params", params)
                     batch.append((trial.number, params))
             records = evaluate_points(state, [p for _, p in batch], config.run, out / "runs" / f"b{batch[0][0]:05d}",
-                                      workers=workers, on_result=on_result, cache=known_points(state.trials))
+                                      workers=workers, executor=executor, on_result=on_result,
+                                      cache=known_points(state.trials))
             numbered = [{"number": number, **record} for (number, _), record in zip(batch, records)]
             state.trials = sorted([*state.trials, *numbered], key=lambda r: r["number"])
             write_search(out, state, config.run)  # before telling: a trial told is always on disk
@@ -342,7 +345,8 @@ def known_points(records: Sequence[Mapping[str, Any]]) -> dict[str, dict[str, An
 
 
 def evaluate_points(state: SearchState, points: Sequence[Mapping[str, Any]], run: RunConfig, out: Path, *,
-                    workers: int = 1, on_result: Callable[[EpisodeResult], None] | None = None,
+                    workers: int = 1, executor: Executor | None = None,
+                    on_result: Callable[[EpisodeResult], None] | None = None,
                     cache: Mapping[str, Mapping[str, Any]] | None = None) -> list[dict[str, Any]]:
     """Run the scenarios at ``points`` (each once, however often it repeats) as one in-memory suite through the
     runner (``out``: its run folder) and score them: one record per point, in order. A point of ``cache`` (by
@@ -352,7 +356,7 @@ def evaluate_points(state: SearchState, points: Sequence[Mapping[str, Any]], run
     found: dict[str, dict[str, Any]] = {k: dict(v) for k, v in (cache or {}).items()}
     if todo:
         suite = Suite(state.suite.suite, state.suite.description, state.suite.path, todo)
-        doc = run_plan(plan_run([suite], run), out, workers=workers, on_result=on_result)
+        doc = run_plan(plan_run([suite], run), out, workers=workers, on_result=on_result, executor=executor)
         by_id: dict[str, list[EpisodeResult]] = {}
         for entry in doc["episodes"]:
             by_id.setdefault(entry["scenario_id"], []).append(entry)
@@ -646,7 +650,7 @@ COMPARE_CLASSES = ("neither", "only A fails", "only B fails", "both fail")
 
 
 def compare_searches(a: str | Path, b: str | Path, out: str | Path, *, workers: int = 1,
-                     on_result: Callable[[EpisodeResult], None] | None = None,
+                     executor: Executor | None = None, on_result: Callable[[EpisodeResult], None] | None = None,
                      maps: Sequence[tuple[str, str]] | None = None, resolution: int = 40, k: int = 5) -> dict[str, Any]:
     """Two searches over the same scenario and space (two policies or anticipators): every point either evaluated
     is evaluated under both (the missing ones run now, under ``out/runs-a`` and ``out/runs-b``); writes
@@ -664,8 +668,8 @@ def compare_searches(a: str | Path, b: str | Path, out: str | Path, *, workers: 
     for tag, state in (("a", sa), ("b", sb)):
         run = RunConfig(policy=state.identity["policy"], anticipator=state.identity["anticipator"],
                         driver=state.identity["driver"], cache_dir=out / "baselines")
-        both.append(evaluate_points(state, params, run, out / f"runs-{tag}", workers=workers, on_result=on_result,
-                                    cache=known_points(state.trials)))
+        both.append(evaluate_points(state, params, run, out / f"runs-{tag}", workers=workers, executor=executor,
+                                    on_result=on_result, cache=known_points(state.trials)))
     rows = []
     for sid, ra, rb in zip(ids, *both):
         fa, fb = bool(ra.get("failure")), bool(rb.get("failure"))

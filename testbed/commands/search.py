@@ -9,6 +9,7 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
 from envs.errors import InputError
+from testbed.commands import options
 from testbed.commands.run import DEFAULT_CACHE
 
 SEARCH_HELP = """Search a scenario's parameter space for the points where the policy fails (falsification).
@@ -27,7 +28,8 @@ An optuna sampler (--sampler tpe, the default, cmaes or random; seeded by --seed
 closed-loop episode: negative on a failure (minus the relative impact speed of a contact [m/s]; braking of 0.25 g
 or more for nothing in a baseline-safe look-alike), else the margin (the smallest gap to the lead [m], capped at
 50; the deceleration left below 0.25 g in a look-alike). Episodes run as in `testbed run`, --batch at a time on
---workers processes (the trials depend on --seed and --batch, never on --workers).
+--workers processes, or on Ray actors with --executor ray (the options of `testbed run`; the trials depend on --seed
+and --batch, never on --workers or the executor).
 
 Writes into OUT: study.sqlite3 (the optuna study: running the same search on OUT again continues it up to
 --budget trials; a different search there is refused), search.json and trials.csv (every trial), found.yaml (the
@@ -75,7 +77,11 @@ def search_command(
     sampler: str = typer.Option("tpe", "--sampler", help="tpe | cmaes | random."),
     seed: int = typer.Option(0, "--seed", help="Sampler seed."),
     batch: int = typer.Option(8, "--batch", help="Trials asked at once and run together on the workers."),
-    workers: int = typer.Option(1, "--workers", "-j", help="Worker processes (results identical to 1)."),
+    workers: int = typer.Option(1, "--workers", "-j", help="Worker processes or Ray actors (results identical to 1)."),
+    executor: str = options.EXECUTOR,
+    ray_address: str = options.RAY_ADDRESS,
+    ray_num_cpus: float = options.RAY_NUM_CPUS,
+    ray_num_gpus: float = options.RAY_NUM_GPUS,
     maps: list[str] = typer.Option(None, "--map", help="Draw the safety map of X,Y (repeatable; default all pairs)."),
     compare: tuple[Path, Path] | None = typer.Option(None, "--compare", help="Compare two search folders A B.",
                                               show_default=False),
@@ -84,11 +90,14 @@ def search_command(
 ) -> None:
     """``testbed search`` (its help is :data:`SEARCH_HELP`)."""
     # the pipeline imports the model stack (torch) and optuna: only when the command runs, not for `testbed --help`
+    from testbed.pool import make_executor
     from testbed.runner import RunConfig
     from testbed.search import SearchConfig, compare_searches, run_search, start_search
 
     console = Console(stderr=True)
     pairs = _pairs(maps)
+    pool = None if executor == "local" else make_executor(executor, workers, batch, ray_address=ray_address,
+                                                          ray_num_cpus=ray_num_cpus, ray_num_gpus=ray_num_gpus)
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                TimeRemainingColumn(), TextColumn("[red]{task.fields[failed]} failures"))
     if compare is not None:
@@ -96,7 +105,7 @@ def search_command(
             raise InputError("give SUITE or --compare A B, not both", file="--compare")
         with Progress(*columns[:5], console=console) as bar:
             task = bar.add_task("episodes", total=None)
-            doc = compare_searches(compare[0], compare[1], out, workers=workers, maps=pairs,
+            doc = compare_searches(compare[0], compare[1], out, workers=workers, executor=pool, maps=pairs,
                                    on_result=lambda _r: bar.update(task, advance=1))
         for verdict, count in doc["counts"].items():
             console.print(f"{verdict}: {count}")
@@ -121,7 +130,7 @@ def search_command(
             failed = bar.tasks[task].fields["failed"] + sum(1 for r in records if r.get("failure"))
             bar.update(task, advance=len(records), failed=failed)
 
-        state = run_search(config, budget, out, workers=workers, on_batch=on_batch, started=started, maps=pairs)
+        state = run_search(config, budget, out, workers=workers, executor=pool, on_batch=on_batch, started=started, maps=pairs)
         bar.update(task, completed=len(state.trials), failed=sum(1 for r in state.trials if r.get("failure")))
     failures = [r for r in state.trials if r.get("failure")]
     console.print(f"{len(state.trials)} trials, {len(failures)} failures "

@@ -274,6 +274,16 @@ def test_the_trials_do_not_depend_on_the_worker_count(ice, tmp_path):
 
 
 @pytest.mark.slow
+def test_a_search_on_ray_finds_what_the_local_pool_finds(ice, tmp_path, ray_session):
+    from testbed.ray_executor import RayExecutor
+
+    local = run_search(config(ice, batch=4, sampler="tpe", seed=5), 4, tmp_path / "local")
+    ray = run_search(config(ice, batch=4, sampler="tpe", seed=5), 4, tmp_path / "ray", executor=RayExecutor(2))
+    assert ray.trials == local.trials
+    assert (tmp_path / "ray" / "found.yaml").read_bytes() == (tmp_path / "local" / "found.yaml").read_bytes()
+
+
+@pytest.mark.slow
 def test_cmaes_over_numbers_and_choices_fails_only_above_each_surfaces_threshold(ice, tmp_path):
     suite, _ = ice
     space = tmp_path / "space3.yaml"
