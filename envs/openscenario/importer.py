@@ -59,7 +59,10 @@ from envs.openscenario.params import (
     number_value,
     typed,
 )
+from envs.openscenario.vru import MAX_ANGLE_DEG, MIN_ANGLE_DEG, ON_PATH_TOL_M, Line, polyline, sync_accel_ms2, timed_speed_ms
 from envs.openscenario.xmlsafe import Node, parse_xml
+from envs.sync import half_extent_m, impact_pct_of, travel_time_s
+from envs.vehicles import DIMENSIONS
 
 KMH_PER_MS = 3.6
 DURATION_MARGIN_S = 5.0
@@ -153,6 +156,18 @@ class Place:
     t_m: float
     speed_ms: float = 0.0
     road_id: str = ""
+
+
+@dataclass(frozen=True)
+class PathGeom:
+    """Where a road user's straight path meets the ego's (file frame): the conflict point of its centre (s, t)
+    [m], its side, its half-extent along the road [m] and when the ego's front reaches it [s]."""
+
+    conflict_s_m: float
+    conflict_t_m: float
+    side: str
+    half_along_m: float
+    ego_s: float
 
 
 @dataclass(frozen=True)
@@ -286,6 +301,9 @@ class _Builder:
         self.conditions: dict[str, str] = {}
         self._index_storyboard()
         self.setters = self._setters()
+        self.path_actors = self._path_actor_names()
+        self.vru: dict[str, dict[str, Any]] = {name: {"speeds": []} for name in self.path_actors}
+        self.free = set(self.bodies) - {self.ego} if self.path_actors else set()
 
     @property
     def straight(self) -> StraightRoad:
@@ -423,8 +441,18 @@ class _Builder:
                     "type": eb.type},
             "actors": [],
         }
+        paths = {name: self._path_entry(name, body, eb, actor_events.get(name, []))
+                 for name, body in self._placed_actors() if name in self.path_actors}
+        hidden = self._obstructions(paths)
         for name, body in self._placed_actors():
-            entry["actors"].append(self._actor_entry(name, body, eb, ego_x, actor_events.get(name, [])))
+            if name in paths:
+                entry["actors"].append(paths[name][0])
+            elif name not in hidden:
+                if self.places[name].lane_id == 0:
+                    raise InputError(f"entity {name!r} stands off the driving lanes and beside no crossing path "
+                                     "(only a parked vehicle hiding a crossing road user maps there)",
+                                     file=self.fname, field="Storyboard/Init")
+                entry["actors"].append(self._actor_entry(name, body, eb, ego_x, actor_events.get(name, [])))
         return entry
 
     def _placed_actors(self) -> Iterator[tuple[str, Body]]:
@@ -599,7 +627,8 @@ class _Builder:
         if isinstance(road, XIntersection):  # self.crossing
             return self._crossing_position(node, pp)
         orient = node.child("Orientation")
-        if orient is not None:
+        free = name in self.free
+        if orient is not None and name not in self.path_actors:
             h = self._num(orient, "h", pp, 0.0)
             along = road.heading_rad if orient.attrs.get("type") == "absolute" else 0.0
             if abs((h - along + math.pi) % (2 * math.pi) - math.pi) > 1e-6:
@@ -612,14 +641,15 @@ class _Builder:
                 return self._place(lane, s, road.lane_center_t(lane) + self._num(node, "offset", pp, 0.0), node, pp)
             if node.tag == "RoadPosition":
                 self._road_id(node, pp)
-                return self._place_t(self._num(node, "s", pp), self._num(node, "t", pp), node, pp)
+                return self._place_t(self._num(node, "s", pp), self._num(node, "t", pp), node, pp, free)
             if node.tag == "WorldPosition":
                 dx, dy = self._num(node, "x", pp) - road.x0_m, self._num(node, "y", pp) - road.y0_m
                 c, s_ = math.cos(road.heading_rad), math.sin(road.heading_rad)
                 h = self._num(node, "h", pp, road.heading_rad)
-                if abs((h - road.heading_rad + math.pi) % (2 * math.pi) - math.pi) > 1e-6:
+                if abs((h - road.heading_rad + math.pi) % (2 * math.pi) - math.pi) > 1e-6 \
+                        and name not in self.path_actors:
                     raise fail(node, pp, "a heading off the road does not map (our vehicles drive along their lane)")
-                return self._place_t(dx * c + dy * s_, -dx * s_ + dy * c, node, pp)
+                return self._place_t(dx * c + dy * s_, -dx * s_ + dy * c, node, pp, free)
             if node.tag in ("RelativeLanePosition", "RelativeRoadPosition", "RelativeObjectPosition"):
                 ref = self._actor(str(node.attrs.get("entityRef", "")), node, pp)
                 if ref not in self.places:
@@ -638,9 +668,9 @@ class _Builder:
                     return self._place(lane, base.s_m + ds, t, node, pp)
                 if node.tag == "RelativeRoadPosition":
                     ds, dt = self._num(node, "ds", pp), self._num(node, "dt", pp)
-                    return self._place_t(base.s_m + ds, base.t_m + dt, node, pp)
+                    return self._place_t(base.s_m + ds, base.t_m + dt, node, pp, free)
                 dx, dy = self._num(node, "dx", pp), self._num(node, "dy", pp)
-                return self._place_t(base.s_m + dx, base.t_m + dy, node, pp)
+                return self._place_t(base.s_m + dx, base.t_m + dy, node, pp, free)
         except ValueError as err:
             raise fail(node, pp, str(err)) from None
         raise fail(node, pp, f"{node.tag} does not map (LanePosition, RelativeLanePosition, RoadPosition, "
@@ -697,8 +727,20 @@ class _Builder:
             raise fail(node, pp, f"s = {s:g} m is off the road (0..{road.length_m:g} m)")
         return Place(lane, s, t)
 
-    def _place_t(self, s: float, t: float, node: Node, pp: str) -> Place:
-        lane, _ = self.straight.locate_t(t)
+    def _place_t(self, s: float, t: float, node: Node, pp: str, free: bool = False) -> Place:
+        """A place at (s, t); ``free``: it may lie off the driving lanes (lane id 0: a road user at the kerb, a
+        parked car), which the entry then maps or refuses."""
+        try:
+            lane, _ = self.straight.locate_t(t)
+        except ValueError:
+            if not free:
+                raise
+            lane = 0
+        if lane == 0:
+            road = self.straight
+            if not 0.0 <= s <= road.length_m:
+                raise fail(node, pp, f"s = {s:g} m is off the road (0..{road.length_m:g} m)")
+            return Place(0, s, t)
         return self._place(lane, s, t, node, pp)
 
     # ----------------------------------------------------------------------------------- environment
@@ -852,6 +894,9 @@ class _Builder:
         private = node.child("PrivateAction")
         if private is None:
             return 0.0
+        sync = private.child("SynchronizeAction")
+        if sync is not None and el.actors:
+            return max(self._sync_arrival_s(sync, el.path) - t, 0.0)
         lon, lat = private.child("LongitudinalAction"), private.child("LateralAction")
         speed = lon.child("SpeedAction") if lon is not None else None
         change = lat.child("LaneChangeAction") if lat is not None else None
@@ -1124,7 +1169,9 @@ class _Builder:
                                      "a scripted ego action does not map")
             events = out.setdefault(who, [])
             t = start.value if start.kind == "time" else None
-            if kind.tag == "LongitudinalAction":
+            if who in self.path_actors:
+                self._path_action(kind, who, start, wp)
+            elif kind.tag == "LongitudinalAction":
                 self._longitudinal(kind, who, start, t, wp, events)
             elif kind.tag == "LateralAction":
                 self._lateral(kind, who, start, t, wp, events)
@@ -1332,6 +1379,268 @@ class _Builder:
             return
         raise fail(state, p, f"light mode {mode!r} does not map")
 
+    # ------------------------------------------------------------------------------- road users on a path
+
+    def _path_actor_names(self) -> set[str]:
+        """Entities moved by a ``FollowTrajectoryAction`` or a ``SynchronizeAction``: our path actors."""
+        names: set[str] = set()
+        for ev in self.events:
+            for action in ev.node.all("Action"):
+                pa = action.child("PrivateAction")
+                routing = pa.child("RoutingAction") if pa is not None else None
+                if pa is not None and (pa.child("SynchronizeAction") is not None or
+                                       (routing is not None and routing.child("FollowTrajectoryAction") is not None)):
+                    names.update(a for a in ev.actors if a != self.ego)
+        return names
+
+    def _path_action(self, kind: Node, who: str, start: Cond, p: str) -> None:
+        """Record a story action of a road user on a path (its path and timing are mapped with its entry)."""
+        rec = self.vru[who]
+        if start.kind != "time":
+            raise fail(kind, p, "an action of a road user on a path must start at a known time (our path starts "
+                                "with the episode, or after a delay)")
+        if kind.tag == "SynchronizeAction":
+            if "sync" in rec:
+                raise fail(kind, p, f"a second SynchronizeAction of {who!r} does not map")
+            rec["sync"] = (kind, p, start.value)
+            return
+        fta = kind.child("FollowTrajectoryAction") if kind.tag == "RoutingAction" else None
+        if fta is not None:
+            if "traj" in rec:
+                raise fail(fta, p, f"a second FollowTrajectoryAction of {who!r} does not map (one straight path)")
+            rec["traj"] = (fta, f"{p}/FollowTrajectoryAction", start.value)
+            return
+        sa = kind.child("SpeedAction") if kind.tag == "LongitudinalAction" else None
+        if sa is not None:
+            rec["speeds"].append((sa, f"{p}/SpeedAction", start.value))
+            return
+        raise fail(kind, p, f"{kind.tag} does not map for a road user on a straight path (FollowTrajectoryAction, "
+                            "SynchronizeAction, SpeedAction)")
+
+    def _target_place(self, node: Node | None, name: str, p: str) -> Place:
+        """The place of a ``TargetPosition`` / ``TargetPositionMaster`` (a position's container)."""
+        if node is None or not node.children:
+            raise fail(node or Node("SynchronizeAction"), p, "needs TargetPositionMaster and TargetPosition")
+        wrapper = Node("Target", children=(Node("Position", children=node.children, line=node.line, file=node.file),),
+                       line=node.line, file=node.file)
+        place = self._position(wrapper, name, f"{p}/{node.tag}")
+        if place is None:
+            raise fail(node, f"{p}/{node.tag}", "refers to an entity not placed yet")
+        return place
+
+    def _sync_arrival_s(self, sync: Node, p: str) -> float:
+        """When a synchronised entity reaches its target [s]: when the cruising ego's reference point reaches
+        ``TargetPositionMaster``."""
+        master = self._actor(str(sync.attrs.get("masterEntityRef", "")), sync, p)
+        if master != self.ego:
+            raise fail(sync, p, f"the master {master!r} is not the ego; only a synchronisation to the ego maps")
+        target = self._target_place(sync.child("TargetPositionMaster"), self.ego, p)
+        ep = self.places[self.ego]
+        if ep.speed_ms <= 0 or target.s_m <= ep.s_m:
+            raise fail(sync, p, "the ego must drive towards TargetPositionMaster (ahead of it, at a speed > 0)")
+        return (target.s_m - ep.s_m) / ep.speed_ms
+
+    def _trajectory(self, fta: Node, who: str, p: str) -> tuple[Line, float | None]:
+        """The straight line of a FollowTrajectoryAction's polyline (reference points) and its speed from vertex
+        times (None without a ``Timing``)."""
+        ref = fta.child("TrajectoryRef")
+        traj = fta.child("Trajectory") or (ref.child("Trajectory") if ref is not None else None)
+        if traj is None:
+            raise fail(fta, p, "needs a Trajectory (or a TrajectoryRef / CatalogReference to one)")
+        if self._flag(traj, "closed", False):
+            raise fail(traj, f"{p}/Trajectory", "a closed trajectory does not map (our road users cross once)")
+        if abs(self._num(fta, "initialDistanceOffset", p, 0.0)) > 1e-9:
+            raise fail(fta, p, "initialDistanceOffset does not map (the trajectory starts where the entity stands)")
+        shape = traj.child("Shape")
+        inner = shape.children[0] if shape is not None and shape.children else None
+        sp = f"{p}/Trajectory/Shape"
+        if inner is None or inner.tag != "Polyline":
+            what = inner.tag if inner is not None else "an empty Shape"
+            raise fail(inner or traj, sp, f"a {what} trajectory does not map (a straight Polyline)")
+        points, times = [], []
+        for k, vertex in enumerate(inner.all("Vertex")):
+            vp = f"{sp}/Polyline/Vertex[{k}]"
+            place = self._position(vertex, who, vp)
+            if place is None:
+                raise fail(vertex, vp, "refers to an entity not placed yet")
+            points.append((place.s_m, place.t_m))
+            times.append(self._num(vertex, "time", vp, math.nan))
+        try:
+            line = polyline(points)
+            timing = fta.child("TimeReference")
+            clock = timing.child("Timing") if timing is not None else None
+            speed = None
+            if clock is not None:
+                if any(math.isnan(x) for x in times):
+                    raise ValueError("a Timing needs a time on every vertex")
+                scale, offset = self._num(clock, "scale", p, 1.0), self._num(clock, "offset", p, 0.0)
+                sim = [offset + scale * x for x in times]
+                if abs(sim[0]) > 1e-6:
+                    raise ValueError(f"it passes its first vertex at {sim[0]:g} s; our path actors move from the start")
+                speed = timed_speed_ms(points, sim)
+        except ValueError as err:
+            raise fail(inner, sp, str(err)) from None
+        start = self.places[who]
+        if math.hypot(points[0][0] - start.s_m, points[0][1] - start.t_m) > 0.01:
+            raise fail(inner, sp, "the trajectory must start where the entity stands (its Init position)")
+        return line, speed
+
+    def _path_entry(self, name: str, body: Body, eb: Body, events: list[dict]) -> tuple[dict, PathGeom]:  # noqa: C901 - one check per mapping rule
+        """Our entry of a road user on a straight path: angle, side and impact location from its line, speed and
+        timing from its SynchronizeAction, vertex times or SpeedAction (see the module docs)."""
+        rec, place, ep = self.vru[name], self.places[name], self.places[self.ego]
+        sync, traj = rec.get("sync"), rec.get("traj")
+        first = traj if traj is not None else sync
+        assert first is not None  # a path actor has a trajectory or a synchronisation (_path_actor_names)
+        node, p = first[0], first[1]
+        v_e = ep.speed_ms
+        if v_e <= 0:
+            raise fail(node, p, "a crossing path needs a moving ego (it is synchronised with the ego's speed)")
+        tspeed = None
+        if traj is not None:
+            line, tspeed = self._trajectory(traj[0], name, traj[1])
+            if traj[2] > 1e-9:
+                raise fail(node, p, "the trajectory must be followed from the start (our path actors start with the "
+                                    "episode; a later start is a SpeedAction from a standstill)")
+        target = self._target_place(sync[0].child("TargetPosition"), name, sync[1]) if sync is not None else None
+        if traj is None:
+            assert target is not None  # a path actor has a trajectory or a synchronisation
+            try:
+                line = polyline([(place.s_m, place.t_m), (target.s_m, target.t_m)])
+            except ValueError as err:
+                raise fail(node, p, f"TargetPosition: {err}") from None
+        h = math.atan2(line.dt, line.ds)
+        dcs = body.center_x_m * math.cos(h) - body.center_y_m * math.sin(h)
+        dct = body.center_x_m * math.sin(h) + body.center_y_m * math.cos(h)
+        line = Line(place.s_m + dcs, place.t_m + dct, line.ds, line.dt)  # the line of its centre, from its start
+        if not MIN_ANGLE_DEG <= line.angle_deg <= MAX_ANGLE_DEG:
+            raise fail(node, p, f"the path runs at {line.angle_deg:.4g} deg to the road; a crossing path takes "
+                                f"{MIN_ANGLE_DEG:g}..{MAX_ANGLE_DEG:g} deg (a road user along the lane is placed on it)")
+        ego_t = ep.t_m + eb.center_y_m
+        if target is not None and sync is not None:
+            c = (target.s_m + dcs, target.t_m + dct)
+            if line.off_m(*c) > ON_PATH_TOL_M:
+                raise fail(sync[0], sync[1], f"TargetPosition lies {line.off_m(*c):.3g} m off the entity's path")
+            u = line.along_m(*c)
+        else:
+            u = (ego_t - line.t_m) / line.dt
+            c = line.at(u)
+        if not 0.0 < u <= 100.0:
+            raise fail(node, p, f"the conflict point lies {u:.4g} m along the path from the start; our paths start "
+                                "0..100 m before it")
+        ego_w = DIMENSIONS[eb.type].width_m
+        lateral = -(c[1] - ego_t)
+        pct = impact_pct_of(lateral, ego_w, line.side)
+        if not -1e-9 <= pct <= 100.0 + 1e-9:
+            raise fail(node, p, f"the path meets the ego's path {lateral:+.3g} m from its centreline, outside its "
+                                f"{ego_w:g} m width (an impact location is 0..100 %)")
+        half = half_extent_m(body.length_m, body.width_m, h)[0]
+        ego_s = (c[0] - half - (ep.s_m + eb.center_x_m + eb.length_m / 2)) / v_e
+        if ego_s <= 0:
+            raise fail(node, p, "the ego's front is past the conflict point at the start")
+        accel: float | None = None
+        delay = 0.0
+        if sync is not None:
+            final = sync[0].child("FinalSpeed")
+            absolute = final.child("AbsoluteSpeed") if final is not None else None
+            if absolute is None:
+                raise fail(sync[0], sync[1], "needs FinalSpeed/AbsoluteSpeed, the speed it crosses at "
+                                             "(RelativeSpeedToMaster does not map)")
+            v = self._num(absolute, "value", sync[1])
+            if sync[2] > 1e-9 or tspeed is not None or v <= 0:
+                raise fail(sync[0], sync[1], "maps from the start of the episode, at a final speed > 0, on a "
+                                             "trajectory without vertex times")
+            for sa, sp, _t in rec["speeds"]:
+                if abs(self._speed_target(sa, name, sp, v) - v) > 1e-6:
+                    raise fail(sa, sp, "a SpeedAction to another speed than the synchronisation's final speed "
+                                       "does not map")
+            conflict_s = self._sync_arrival_s(sync[0], sync[1])
+            v0 = place.speed_ms
+            if abs(v0 - v) < 1e-6 and abs(u / v - conflict_s) <= 1e-3:
+                conflict_s = u / v
+            elif v0 <= 1e-9:
+                try:
+                    accel = sync_accel_ms2(u, v, conflict_s)
+                except ValueError as err:
+                    raise fail(sync[0], sync[1], str(err)) from None
+                self.notes.append(f"{self.ids[name]} reaches its synchronisation target from a standstill at a "
+                                  f"constant {accel:.3g} m/s2 (the file leaves the profile to the simulator).")
+            else:
+                raise fail(sync[0], sync[1], f"it starts at {v0:g} m/s and must arrive at {v:g} m/s after "
+                                             f"{conflict_s:.4g} s: a moving start that is not already in sync "
+                                             "does not map")
+        elif tspeed is not None:
+            if rec["speeds"]:
+                sa, sp, _t = rec["speeds"][0]
+                raise fail(sa, sp, "a SpeedAction beside a timed trajectory does not map")
+            v, conflict_s = tspeed, u / tspeed
+        else:
+            speeds, v0 = rec["speeds"], place.speed_ms
+            if not speeds and v0 > 0:
+                v, conflict_s = v0, u / v0
+            elif len(speeds) == 1 and v0 <= 1e-9:
+                sa, sp, t0 = speeds[0]
+                spec = self._speed_change(sa, name, t0, sp)
+                if spec is None:
+                    raise fail(sa, sp, "it never moves")
+                accel, v, delay = spec[0], spec[2], t0
+                conflict_s = delay + travel_time_s(u, v, accel)
+            else:
+                raise fail(node, p, "its speed does not map: a straight path is crossed at one speed, from the start "
+                                    "or after one SpeedAction from a standstill")
+        lead = ego_s - conflict_s
+        if abs(lead) > 30.0:
+            raise fail(node, p, f"it reaches the conflict point {lead:.4g} s before the ego; our paths take -30..30 s")
+        path: dict[str, Any] = {"side": line.side, "impact_pct": _r(min(max(pct, 0.0), 100.0)),
+                                "angle_deg": _r(line.angle_deg), "start_m": _r(u)}
+        if accel is not None:
+            path["accel_ms2"] = _r(accel)
+        if delay:
+            path["delay_s"] = _r(delay)
+        if abs(lead) > 1e-9:
+            path["lead_s"] = _r(lead)
+        entry = {"id": self.ids[name], "type": body.type, **({"size": body.size} if body.size else {}),
+                 "speed_kmh": _r(v * KMH_PER_MS), "path": path, "events": events}
+        return entry, PathGeom(c[0], c[1], line.side, half, ego_s)
+
+    def _obstructions(self, paths: dict[str, tuple[dict, PathGeom]]) -> set[str]:
+        """Map each parked vehicle beside a crossing path onto that actor's ``obstruction``; their names."""
+        hidden: set[str] = set()
+        if not paths:
+            return hidden
+        eb, ep = self.bodies[self.ego], self.places[self.ego]
+        ego_t, ego_w = ep.t_m + eb.center_y_m, DIMENSIONS[eb.type].width_m
+        moving = {a for ev in self.events for a in ev.actors}
+        for name, body in self._placed_actors():
+            place = self.places[name]
+            if name in paths or body.type not in ("car", "truck") or place.speed_ms > 0 or name in moving:
+                continue
+            s_c, t_c = place.s_m + body.center_x_m, place.t_m + body.center_y_m
+            lateral = abs(t_c - ego_t) - body.width_m / 2 - ego_w / 2
+            owners = []
+            for pname, (entry, geom) in paths.items():
+                on_side = (t_c < ego_t) == (geom.side == "near")
+                gap = geom.conflict_s_m - geom.half_along_m - (s_c + body.length_m / 2)
+                if on_side and lateral > 0 and gap >= 0:
+                    owners.append((pname, entry, gap))
+            if not owners:
+                continue
+            where = "Storyboard/Init"
+            if len(owners) > 1:
+                raise InputError(f"parked {name!r} stands beside several crossing paths; our obstruction hides one "
+                                 "road user", file=self.fname, field=where)
+            pname, entry, gap = owners[0]
+            if "obstruction" in entry:
+                raise InputError(f"parked {name!r} is a second vehicle beside {pname!r}'s path; our obstruction is "
+                                 "one parked vehicle", file=self.fname, field=where)
+            if not (gap <= 20.0 and 0.2 <= lateral <= 10.0):
+                raise InputError(f"parked {name!r} beside {pname!r}'s path stands {gap:.3g} m short of it and "
+                                 f"{lateral:.3g} m beside the ego's side; an obstruction takes 0..20 m and 0.2..10 m",
+                                 file=self.fname, field=where)
+            entry["obstruction"] = {"type": body.type, "gap_m": _r(gap), "lateral_m": _r(lateral)}
+            hidden.add(name)
+        return hidden
+
     # ----------------------------------------------------------------------------------------- duration
 
     def _duration(self, actor_events: dict[str, list[dict]]) -> float:
@@ -1366,6 +1675,9 @@ class _Builder:
             events = actor_events.get(name, [])
             last = max([last, *(e["when"].get("time_s", 0.0) for e in events)])
             place = self.places[name]
+            if name in self.path_actors:
+                best = min(best, self._path_entry(name, body, eb, events)[1].ego_s)
+                continue
             if place.lane_id != ep.lane_id:
                 continue
             gap = place.s_m + body.center_x_m - ego_x - (eb.length_m + body.length_m) / 2
