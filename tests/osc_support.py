@@ -4,6 +4,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 XODR = """<?xml version="1.0" encoding="utf-8"?>
@@ -462,4 +463,132 @@ def write_crossing(root: Path) -> Path:
     (root / "roads" / "x.xodr").write_text(XING_XODR)
     path = root / "crossing.xosc"
     path.write_text(CROSSING)
+    return path
+
+
+# ------------------------------------------------------------------------------------------ VRU crossings
+
+CPNA = """<?xml version="1.0" encoding="utf-8"?>
+<OpenSCENARIO>
+  <FileHeader revMajor="1" revMinor="3" date="2026-01-01T00:00:00" author="tests" description="CPNA base scenario (test)"/>
+  <ParameterDeclarations>
+    <ParameterDeclaration name="Ego_speed_kph" parameterType="double" value="40"/>
+    <ParameterDeclaration name="VRU_speed_kph" parameterType="double" value="5"/>
+    <ParameterDeclaration name="Impact_t" parameterType="double" value="-1.75"/>
+    <ParameterDeclaration name="Cross_s" parameterType="double" value="160"/>
+    <ParameterDeclaration name="VRU_start_t" parameterType="double" value="-5.75"/>
+    <ParameterDeclaration name="VRU_end_t" parameterType="double" value="6"/>
+    <ParameterDeclaration name="VRU_heading" parameterType="double" value="1.5707963267948966"/>
+    <ParameterDeclaration name="Sync_time_s" parameterType="double" value="4"/>
+    <ParameterDeclaration name="Scenario_ID" parameterType="string" value="CPNA"/>
+    <ParameterDeclaration name="_ego_ms" parameterType="double" value="${$Ego_speed_kph / 3.6}"/>
+    <ParameterDeclaration name="_ego_s" parameterType="double" value="100"/>
+    <ParameterDeclaration name="_master_s" parameterType="double" value="${$_ego_s + $Sync_time_s * $_ego_ms}"/>
+    <ParameterDeclaration name="_cross_s" parameterType="double" value="${$_master_s + 1.3 + 2.25 + 0.25}"/>
+  </ParameterDeclarations>
+  <CatalogLocations>
+    <VehicleCatalog><Directory path="catalogs/vehicles"/></VehicleCatalog>
+  </CatalogLocations>
+  <RoadNetwork><LogicFile filepath="roads/straight.xodr"/></RoadNetwork>
+  <Entities>
+    <ScenarioObject name="Ego"><CatalogReference catalogName="Vehicles" entryName="TestCar"/></ScenarioObject>
+    <ScenarioObject name="VRU">
+      <Pedestrian name="EPTa" mass="75" pedestrianCategory="pedestrian">
+        <BoundingBox><Center x="0" y="0" z="0.9"/><Dimensions width="0.5" length="0.32" height="1.8"/></BoundingBox>
+        <Properties/>
+      </Pedestrian>
+    </ScenarioObject>
+    <!--OBSTRUCTION_ENTITY-->
+  </Entities>
+  <Storyboard>
+    <Init>
+      <Actions>
+        <Private entityRef="Ego">
+          <PrivateAction><TeleportAction><Position><LanePosition roadId="0" laneId="-1" s="$_ego_s" offset="0"/></Position></TeleportAction></PrivateAction>
+          <PrivateAction><LongitudinalAction><SpeedAction>
+            <SpeedActionDynamics dynamicsShape="step" value="0" dynamicsDimension="time"/>
+            <SpeedActionTarget><AbsoluteTargetSpeed value="$_ego_ms"/></SpeedActionTarget>
+          </SpeedAction></LongitudinalAction></PrivateAction>
+        </Private>
+        <Private entityRef="VRU">
+          <PrivateAction><TeleportAction><Position>
+            <WorldPosition x="$_cross_s" y="$VRU_start_t" z="0" h="$VRU_heading"/>
+          </Position></TeleportAction></PrivateAction>
+        </Private>
+        <!--OBSTRUCTION_INIT-->
+      </Actions>
+    </Init>
+    <Story name="VRUStory">
+      <Act name="VRUAct">
+        <ManeuverGroup name="VRUGroup" maximumExecutionCount="1">
+          <Actors selectTriggeringEntities="false"><EntityRef entityRef="VRU"/></Actors>
+          <Maneuver name="VRUManeuver">
+            <Event name="VRUMove" priority="override">
+              <Action name="VRUTrajectory"><PrivateAction><RoutingAction><FollowTrajectoryAction>
+                <Trajectory name="VRUPath" closed="false">
+                  <Shape><!--SHAPE--><Polyline>
+                    <Vertex><Position><WorldPosition x="$_cross_s" y="$VRU_start_t" z="0" h="$VRU_heading"/></Position></Vertex>
+                    <!--VERTEX-->
+                    <Vertex><Position><WorldPosition x="$_cross_s" y="$VRU_end_t" z="0" h="$VRU_heading"/></Position></Vertex>
+                  </Polyline></Shape>
+                </Trajectory>
+                <TimeReference><None/></TimeReference>
+                <TrajectoryFollowingMode followingMode="position"/>
+              </FollowTrajectoryAction></RoutingAction></PrivateAction></Action>
+              <Action name="VRUSync"><PrivateAction>
+                <SynchronizeAction masterEntityRef="Ego">
+                  <TargetPositionMaster><LanePosition roadId="0" laneId="-1" s="$_master_s" offset="0"/></TargetPositionMaster>
+                  <TargetPosition><WorldPosition x="$_cross_s" y="$Impact_t" z="0" h="$VRU_heading"/></TargetPosition>
+                  <FinalSpeed><AbsoluteSpeed value="${$VRU_speed_kph / 3.6}"/></FinalSpeed>
+                </SynchronizeAction>
+              </PrivateAction></Action>
+            </Event>
+          </Maneuver>
+        </ManeuverGroup>
+        <StartTrigger><ConditionGroup><Condition name="go" delay="0" conditionEdge="none">
+          <ByValueCondition><SimulationTimeCondition value="0" rule="greaterOrEqual"/></ByValueCondition>
+        </Condition></ConditionGroup></StartTrigger>
+      </Act>
+    </Story>
+    <StopTrigger>
+      <ConditionGroup><Condition name="hit" delay="0" conditionEdge="rising">
+        <ByEntityCondition>
+          <TriggeringEntities triggeringEntitiesRule="any"><EntityRef entityRef="Ego"/></TriggeringEntities>
+          <EntityCondition><CollisionCondition><EntityRef entityRef="VRU"/></CollisionCondition></EntityCondition>
+        </ByEntityCondition>
+      </Condition></ConditionGroup>
+      <ConditionGroup><Condition name="time" delay="0" conditionEdge="none">
+        <ByValueCondition><SimulationTimeCondition value="8" rule="greaterThan"/></ByValueCondition>
+      </Condition></ConditionGroup>
+    </StopTrigger>
+  </Storyboard>
+</OpenSCENARIO>
+"""
+"""A Euro NCAP CPNA-style file: an adult pedestrian standing on the nearside walks straight across (a two-vertex
+polyline, heading +90° in the road frame) and is synchronised to the ego: it reaches ``TargetPosition`` (its
+impact location) when the ego's reference point (the rear axle, 1.3 m behind the box centre of the 4.5 m car)
+reaches ``TargetPositionMaster``, which is set so that the ego's front then touches the walker's near face
+(0.25 m = half its 0.5 m shoulder width, which lies along the road while it crosses at 90°). The ego drives lane -1 (centre t = -1.75 m)."""
+
+PARKED_ENTITY = """<ScenarioObject name="{name}"><CatalogReference catalogName="Vehicles" entryName="TestCar"/></ScenarioObject>"""
+PARKED_INIT = """<Private entityRef="{name}"><PrivateAction><TeleportAction><Position>
+            <WorldPosition x="{x}" y="{y}" z="0" h="0"/></Position></TeleportAction></PrivateAction></Private>"""
+
+
+def write_cpna(root: Path, *, params: dict[str, float] | None = None, parked: tuple[tuple[float, float], ...] = (),
+               shape: str = "", vertex: str = "", text: str | None = None) -> Path:
+    """Write a CPNA-style file (:data:`CPNA`) with its catalog and road under ``root``; ``params`` override the
+    parameter defaults, ``parked`` adds parked cars (reference point x, y), ``shape`` / ``vertex`` insert a shape
+    element before the polyline or a vertex inside it. Returns the scenario file."""
+    write_tree(root)
+    body = text or CPNA
+    for name, value in (params or {}).items():
+        body, n = re.subn(rf'(name="{name}" parameterType="double" value=")[^"]*"', rf'\g<1>{value}"', body)
+        assert n == 1, name
+    entities = "".join(PARKED_ENTITY.format(name=f"Parked{k}") for k in range(len(parked)))
+    inits = "".join(PARKED_INIT.format(name=f"Parked{k}", x=x, y=y) for k, (x, y) in enumerate(parked))
+    body = (body.replace("<!--OBSTRUCTION_ENTITY-->", entities).replace("<!--OBSTRUCTION_INIT-->", inits)
+            .replace("<!--SHAPE-->", shape).replace("<!--VERTEX-->", vertex))
+    path = root / "cpna.xosc"
+    path.write_text(body)
     return path

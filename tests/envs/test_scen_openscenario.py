@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-from osc_support import CCR, CROSSING, CUT_IN, distribution, write_crossing, write_tree
+from osc_support import CCR, CPNA, CROSSING, CUT_IN, distribution, write_cpna, write_crossing, write_tree
 
 from envs.errors import InputError
 from envs.loop import rollout
@@ -422,7 +422,7 @@ def test_crossing_positions_that_do_not_map_fail(tmp_path, capsys):
 MUTANT_VALUES = ["", "-1", "0", "1e400", "nan", "$nope", "${1/0}", "${", "abc", "true", "99999999", "-0.5", "2"]
 
 
-@pytest.mark.parametrize("template", ["ccr", "cut-in", "crossing", "road"])
+@pytest.mark.parametrize("template", ["ccr", "cut-in", "crossing", "road", "cpna"])
 def test_mutated_files_load_or_fail_with_one_input_error(tmp_path, template):
     """Seeded mutations of every attribute kind: a file loads, or fails with an InputError naming the file
     (never another exception, never a traceback)."""
@@ -431,6 +431,8 @@ def test_mutated_files_load_or_fail_with_one_input_error(tmp_path, template):
 
     rng = random.Random(template)
     base = write_crossing(tmp_path) if template == "crossing" else write_tree(tmp_path)
+    if template == "cpna":
+        base = write_cpna(tmp_path, parked=((140.0, -4.55),))
     if template == "cut-in":
         base = tmp_path / "cut.xosc"
         base.write_text(CUT_IN)
@@ -467,3 +469,99 @@ def test_pedestrian_and_bicycle_entities_map_to_vru_actors(tmp_path, height_m, s
                                 'positionZ="0.35"/><RearAxle maxSteering="0" wheelDiameter="0.7" trackWidth="0.1" '
                                 'positionX="-0.6" positionZ="0.35"/></Axles><Properties/></Vehicle>')
     assert load_suite(write_tree(tmp_path / "bike", ccr=bike)).scenarios[0].actors[0].type == "cyclist"
+
+
+# ------------------------------------------------------------------------------------------ VRU crossings
+
+EGO_MS = 40 / 3.6
+EGO_S, SYNC_S = 100.0, 4.0
+CROSS_S = EGO_S + SYNC_S * EGO_MS + 1.3 + 2.25 + 0.25   # the CPNA template's _cross_s (tests/osc_support.py)
+EGO_T, EGO_W = -1.75, 1.8                                # the ego's lane centre (lane -1) and our car's width
+
+
+@pytest.mark.parametrize("heading, start_t, end_t, impact_t, side, pct", [
+    (math.pi / 2, -5.75, 6.0, -1.75, "near", 50.0),      # CPNA-50: from the right, struck at the centre
+    (math.pi / 2, -6.2, 6.0, -2.2, "near", 25.0),        # CPNA-25: 0.45 m right of the centreline
+    (-math.pi / 2, 2.25, -9.0, -1.75, "far", 50.0),      # CPFA-50: from the left (the oncoming lane)
+])
+def test_a_synchronised_crossing_collides_at_its_impact_location(tmp_path, heading, start_t, end_t, impact_t, side,
+                                                                  pct):
+    """A CPNA-like file (a pedestrian standing at the kerb, a straight polyline across, a SynchronizeAction to the
+    ego) imports to a path whose baseline makes first contact when the file synchronises it (the ego's front at
+    the walker's near face after Sync_time_s) and where: the contact's lateral position is the target's offset
+    from the ego's centreline."""
+    path = write_cpna(tmp_path, params={"VRU_heading": heading, "VRU_start_t": start_t, "VRU_end_t": end_t,
+                                        "Impact_t": impact_t})
+    sc = load_suite(path).scenarios[0]
+    ped = sc.actors[0]
+    assert (sc.family, ped.type, ped.size, ped.path.side) == ("cpna", "pedestrian", "adult", side)
+    assert ped.path.impact_pct == pytest.approx(pct, abs=1e-6)
+    assert ped.path.angle_deg == pytest.approx(90.0) and ped.path.start_m == pytest.approx(abs(impact_t - start_t))
+    assert ped.path.lead_s == pytest.approx(0.0, abs=1e-6) and ped.speed_kmh == pytest.approx(5.0)
+    # a standstill start that arrives on time at its final speed: 4 m in 4 s ending at 5 km/h
+    v = 5 / 3.6
+    assert ped.path.accel_ms2 == pytest.approx(v / (2 * (SYNC_S - ped.path.start_m / v)), rel=1e-5)
+    hit = rollout(sc)[-1].collision
+    assert hit is not None and hit.actor_id == "VRU"
+    assert abs(hit.time_s - SYNC_S) <= 1.0 / sc.physics_hz + 1e-9
+    assert hit.contact_lateral_m == pytest.approx(EGO_T - impact_t, abs=0.1)   # + right of the centreline
+
+
+def test_a_timed_trajectory_without_synchronisation_keeps_its_own_timing(tmp_path):
+    """Vertex times give the speed; without a SynchronizeAction the conflict point is where the path crosses the
+    ego's centreline and ``lead_s`` is the file's own timing against the ego (closed form)."""
+    text = re.sub(r'<Action name="VRUSync">.*?</Action>', "", CPNA, flags=re.S)
+    v = 5 / 3.6
+    text = text.replace('<TimeReference><None/></TimeReference>',
+                        '<TimeReference><Timing domainAbsoluteRelative="absolute" scale="1" offset="0"/></TimeReference>')
+    text = text.replace('y="$VRU_start_t" z="0" h="$VRU_heading"/></Position></Vertex>',
+                        'y="$VRU_start_t" z="0" h="$VRU_heading"/></Position></Vertex>'.replace("<Vertex>", "")
+                        ).replace("<Vertex><Position><WorldPosition x=\"$_cross_s\" y=\"$VRU_start_t\"",
+                                  "<Vertex time=\"0\"><Position><WorldPosition x=\"$_cross_s\" y=\"$VRU_start_t\"")
+    text = text.replace('<Vertex><Position><WorldPosition x="$_cross_s" y="$VRU_end_t"',
+                        f'<Vertex time="{11.75 / v!r}"><Position><WorldPosition x="$_cross_s" y="$VRU_end_t"')
+    sc = load_suite(write_cpna(tmp_path, text=text)).scenarios[0]
+    ped = sc.actors[0]
+    assert ped.speed_kmh == pytest.approx(5.0) and ped.path.accel_ms2 is None
+    assert (ped.path.impact_pct, ped.path.start_m) == (pytest.approx(50.0), pytest.approx(4.0))
+    assert ped.path.lead_s == pytest.approx(SYNC_S - 4.0 / v, abs=1e-6)   # it arrives 2.88 s in, the ego at 4 s
+
+
+def test_a_parked_car_beside_the_path_is_its_obstruction(tmp_path, capsys):
+    """A stationary car at the kerb, its front 1 m short of the walker's path and its side 1 m beyond the ego's,
+    is the CPNCO obstruction (gap and lateral in closed form); a second one does not map."""
+    front_gap, side_gap = 1.0, 1.0
+    x = CROSS_S - 0.25 - front_gap - (1.3 + 2.25)          # its reference point (rear axle)
+    y = EGO_T - (EGO_W / 2 + side_gap + 1.8 / 2)           # its centre (the catalog car is 1.8 m wide)
+    path = write_cpna(tmp_path, parked=((x, y),))
+    sc = load_suite(path).scenarios[0]
+    assert len(sc.actors) == 1
+    ob = sc.actors[0].obstruction
+    assert (ob.type, ob.gap_m, ob.lateral_m) == ("car", pytest.approx(front_gap), pytest.approx(side_gap))
+    assert rollout(sc)[-1].collision.actor_id == "VRU"
+    twice = write_cpna(tmp_path / "two", parked=((x, y), (x - 6.0, y)))
+    line = one_line_error(capsys, ["scenarios", "validate", str(twice)])
+    assert "our obstruction is one parked vehicle" in line
+
+
+@pytest.mark.parametrize("change, where, message", [
+    ({"vertex": '<Vertex><Position><WorldPosition x="${$_cross_s + 0.5}" y="0" z="0" h="0"/></Position></Vertex>'},
+     "FollowTrajectoryAction/Trajectory/Shape", "is not straight"),
+    ({"shape": '<Clothoid curvature="0.01" curvatureDot="0" length="10"/>'},
+     "Shape", "a Clothoid trajectory does not map"),
+    ({"params": {"Impact_t": -3.5, "VRU_start_t": -7.5}}, "FollowTrajectoryAction", "outside its 1.8 m width"),
+    ({"params": {"Sync_time_s": 2.0}}, "SynchronizeAction", "faster than its final speed"),
+    ({"text": CPNA.replace('<TargetPosition><WorldPosition x="$_cross_s"',
+                           '<TargetPosition><WorldPosition x="${$_cross_s + 0.5}"')},
+     "SynchronizeAction", "TargetPosition lies 0.5 m off the entity's path"),
+    ({"text": CPNA.replace('<AbsoluteSpeed value="${$VRU_speed_kph / 3.6}"/>',
+                           '<RelativeSpeedToMaster value="0.1" speedTargetValueType="factor"/>')},
+     "SynchronizeAction", "RelativeSpeedToMaster does not map"),
+    ({"params": {"VRU_end_t": -20.0}}, "FollowTrajectoryAction", "the conflict point lies"),
+])
+def test_vru_paths_that_do_not_map_fail_with_one_line(tmp_path, capsys, change, where, message):
+    """A trajectory that is not one straight line, a curve, an impact off the ego's front, a synchronisation
+    the target cannot keep or that names a point off its path: one line naming the element, exit 2."""
+    path = write_cpna(tmp_path, **change)
+    line = one_line_error(capsys, ["scenarios", "validate", str(path)])
+    assert str(path) in line and where in line and message in line, line
