@@ -449,8 +449,9 @@ class _Builder:
                 entry["actors"].append(paths[name][0])
             elif name not in hidden:
                 if self.places[name].lane_id == 0:
-                    raise InputError(f"entity {name!r} stands off the driving lanes and beside no crossing path "
-                                     "(only a parked vehicle hiding a crossing road user maps there)",
+                    raise InputError(f"entity {name!r} stands off the driving lanes and hides no crossing road user "
+                                     "(a parked car or truck maps there as an obstruction: on the path's side, its "
+                                     "front 0..20 m short of the path, its side 0.2..10 m beside the ego's)",
                                      file=self.fname, field="Storyboard/Init")
                 entry["actors"].append(self._actor_entry(name, body, eb, ego_x, actor_events.get(name, [])))
         return entry
@@ -1085,6 +1086,8 @@ class _Builder:
             if speed <= 0 or any(self._changes_speed(ev, who) for ev in self.events):
                 raise fail(c, p, "the traveled distance of an actor maps to a time only while it keeps its start speed")
             return Cond("time", self._num(c, "value", p) / speed)
+        if c.tag == "TraveledDistanceCondition" and allow_end and self.path_actors:  # true from `value` on
+            return self._past_the_paths(c, p)
         if c.tag == "TraveledDistanceCondition":
             raise fail(c, p, "the ego's traveled distance depends on the intervention; it does not map")
         raise fail(c, p, f"{c.tag} of {who!r} does not map here")
@@ -1563,8 +1566,10 @@ class _Builder:
                     accel = sync_accel_ms2(u, v, conflict_s)
                 except ValueError as err:
                     raise fail(sync[0], sync[1], str(err)) from None
-                self.notes.append(f"{self.ids[name]} reaches its synchronisation target from a standstill at a "
-                                  f"constant {accel:.3g} m/s2 (the file leaves the profile to the simulator).")
+                note = (f"{self.ids[name]} reaches its synchronisation target from a standstill at a constant "
+                        f"{accel:.3g} m/s2 (the file leaves the profile to the simulator).")
+                if note not in self.notes:  # the duration and the stop trigger map the path too
+                    self.notes.append(note)
             else:
                 raise fail(sync[0], sync[1], f"it starts at {v0:g} m/s and must arrive at {v:g} m/s after "
                                              f"{conflict_s:.4g} s: a moving start that is not already in sync "
@@ -1603,6 +1608,18 @@ class _Builder:
                  "speed_kmh": _r(v * KMH_PER_MS), "path": path, "events": events}
         return entry, PathGeom(c[0], c[1], line.side, half, ego_s)
 
+    def _past_the_paths(self, c: Node, p: str) -> Cond:
+        """A stop on the ego's traveled distance in a file with crossing paths (Euro NCAP's "stop after crossing
+        the VRU trajectory"): the end of the test when the ego's rear has then passed every path, else an error."""
+        eb, ep = self.bodies[self.ego], self.places[self.ego]
+        rear0 = ep.s_m + eb.center_x_m - eb.length_m / 2
+        for name in self.path_actors:
+            geom = self._path_entry(name, self.bodies[name], eb, [])[1]
+            if rear0 + self._num(c, "value", p) < geom.conflict_s_m + geom.half_along_m:
+                raise fail(c, p, f"stops the test before the ego has passed {name!r}'s path; a stop on the ego's "
+                                 "traveled distance maps only once the crossing is over")
+        return Cond("end")
+
     def _obstructions(self, paths: dict[str, tuple[dict, PathGeom]]) -> set[str]:
         """Map each parked vehicle beside a crossing path onto that actor's ``obstruction``; their names."""
         hidden: set[str] = set()
@@ -1621,7 +1638,7 @@ class _Builder:
             for pname, (entry, geom) in paths.items():
                 on_side = (t_c < ego_t) == (geom.side == "near")
                 gap = geom.conflict_s_m - geom.half_along_m - (s_c + body.length_m / 2)
-                if on_side and lateral > 0 and gap >= 0:
+                if on_side and 0.2 <= lateral <= 10.0 and 0.0 <= gap <= 20.0:
                     owners.append((pname, entry, gap))
             if not owners:
                 continue
@@ -1633,10 +1650,6 @@ class _Builder:
             if "obstruction" in entry:
                 raise InputError(f"parked {name!r} is a second vehicle beside {pname!r}'s path; our obstruction is "
                                  "one parked vehicle", file=self.fname, field=where)
-            if not (gap <= 20.0 and 0.2 <= lateral <= 10.0):
-                raise InputError(f"parked {name!r} beside {pname!r}'s path stands {gap:.3g} m short of it and "
-                                 f"{lateral:.3g} m beside the ego's side; an obstruction takes 0..20 m and 0.2..10 m",
-                                 file=self.fname, field=where)
             entry["obstruction"] = {"type": body.type, "gap_m": _r(gap), "lateral_m": _r(lateral)}
             hidden.add(name)
         return hidden

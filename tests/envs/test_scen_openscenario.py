@@ -565,3 +565,36 @@ def test_vru_paths_that_do_not_map_fail_with_one_line(tmp_path, capsys, change, 
     path = write_cpna(tmp_path, **change)
     line = one_line_error(capsys, ["scenarios", "validate", str(path)])
     assert str(path) in line and where in line and message in line, line
+
+
+def test_a_bicycle_crossing_and_a_stop_after_the_ego_has_crossed_its_path(tmp_path, capsys):
+    """A CBNA-like bicycle (reference point at its rear axle, 0.6 m behind its centre) maps to our cyclist: its
+    centre, not its reference point, meets the ego, and its 0.6 m handlebar lies along the road; Euro NCAP's
+    stop on the ego's traveled distance ends the test once the ego is past the path and fails before."""
+    bike = ('<Vehicle name="EBTa" vehicleCategory="bicycle"><BoundingBox><Center x="0.6" y="0" z="0.9"/>'
+            '<Dimensions width="0.6" length="1.9" height="1.8"/></BoundingBox>'
+            '<Performance maxSpeed="10" maxAcceleration="3" maxDeceleration="6"/><Axles>'
+            '<FrontAxle maxSteering="0.5" wheelDiameter="0.7" trackWidth="0.1" positionX="1.2" positionZ="0.35"/>'
+            '<RearAxle maxSteering="0" wheelDiameter="0.7" trackWidth="0.1" positionX="0" positionZ="0.35"/>'
+            '</Axles><Properties/></Vehicle>')
+    text = re.sub(r"<Pedestrian .*?</Pedestrian>", bike, CPNA, flags=re.S)
+    stop = ('<ConditionGroup><Condition name="past" delay="0" conditionEdge="none"><ByEntityCondition>'
+            '<TriggeringEntities triggeringEntitiesRule="any"><EntityRef entityRef="Ego"/></TriggeringEntities>'
+            '<EntityCondition><TraveledDistanceCondition value="{d}"/></EntityCondition></ByEntityCondition>'
+            '</Condition></ConditionGroup>')
+    timed = re.search(r'<ConditionGroup><Condition name="time".*?</ConditionGroup>', text, flags=re.S).group(0)
+    params = {"VRU_start_t": -17.35, "VRU_speed_kph": 15, "Impact_t": -2.35}
+    path = write_cpna(tmp_path, params=params, text=text.replace(timed, stop.format(d=60)))
+    sc = load_suite(path).scenarios[0]
+    bike_cfg = sc.actors[0]
+    assert (bike_cfg.type, bike_cfg.path.side, bike_cfg.speed_kmh) == ("cyclist", "near", pytest.approx(15.0))
+    assert bike_cfg.path.impact_pct == pytest.approx(50.0)          # centre at -2.35 + 0.6 = the ego's centreline
+    hit = rollout(sc)[-1].collision
+    closed_form = (CROSS_S - 0.3 - (EGO_S + 1.3 + 2.25)) / EGO_MS   # ego front at the handlebar's near edge
+    # the distance stop is an end of the test: the predicted contact plus the margin, in half seconds
+    assert sc.duration_s == math.ceil((closed_form + 5.0) * 2) / 2
+    assert abs(hit.time_s - closed_form) <= 1.0 / sc.physics_hz + 1e-9
+    assert hit.contact_lateral_m == pytest.approx(0.0, abs=0.1)
+    early = write_cpna(tmp_path / "early", params=params, text=text.replace(timed, stop.format(d=20)))
+    line = one_line_error(capsys, ["scenarios", "validate", str(early)])
+    assert "TraveledDistanceCondition" in line and "before the ego has passed" in line
