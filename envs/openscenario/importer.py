@@ -26,6 +26,12 @@ scenario):
   element whose time is known, ``ParameterCondition``, ``VariableCondition``, ``TraveledDistanceCondition`` of
   an actor, ``RelativeDistanceCondition`` (freespace, longitudinal) and ``TimeToCollisionCondition`` between the
   ego and the actor, the ego's ``SpeedCondition`` — at most one condition that depends on the run per event.
+* Road users crossing (:mod:`envs.openscenario.vru`): an entity moved by a ``FollowTrajectoryAction`` (a
+  straight ``Polyline``) and/or a ``SynchronizeAction`` to the ego becomes a ``path`` actor: side, angle and
+  impact location (at our ego's width, the file's metres) from its line and the synchronisation's
+  ``TargetPosition``; timing from the synchronisation (``TargetPositionMaster``, ``FinalSpeed``), vertex times or
+  a ``SpeedAction``; a parked vehicle beside the path becomes its ``obstruction``; an ego traveled distance in
+  the stop trigger that has passed every path ends the test.
 * Stop trigger: a ``SimulationTimeCondition`` gives ``duration_s``; the end-of-test conditions of Euro NCAP files
   (collision, ego standstill, ego slower than a speed or than the target, ego past the target) end our episodes
   too (contact, standstill) or come after everything scored. Without a time, ``duration_s`` is the time the ego

@@ -598,3 +598,16 @@ def test_a_bicycle_crossing_and_a_stop_after_the_ego_has_crossed_its_path(tmp_pa
     early = write_cpna(tmp_path / "early", params=params, text=text.replace(timed, stop.format(d=20)))
     line = one_line_error(capsys, ["scenarios", "validate", str(early)])
     assert "TraveledDistanceCondition" in line and "before the ego has passed" in line
+
+
+def test_the_shipped_cpna_example_collides_at_25_and_75_percent():
+    """scenarios/openscenario/cpna-variations.xosc: each baseline makes first contact 0.45 m right (25 %) or left
+    (75 %) of the ego's centreline, when the file synchronises the walker (4 s)."""
+    suite = load_openscenario(ROOT / "scenarios" / "openscenario" / "cpna-variations.xosc")
+    assert len(suite.scenarios) == 4
+    for sc in suite.scenarios:
+        pct = sc.actors[0].path.impact_pct
+        assert pct == pytest.approx(25.0) or pct == pytest.approx(75.0), sc.id
+        hit = rollout(sc)[-1].collision
+        assert abs(hit.time_s - SYNC_S) <= 1.0 / sc.physics_hz + 1e-9, sc.id
+        assert hit.contact_lateral_m == pytest.approx(0.45 if pct < 50 else -0.45, abs=0.1), sc.id
