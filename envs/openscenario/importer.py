@@ -1405,6 +1405,9 @@ class _Builder:
     def _path_action(self, kind: Node, who: str, start: Cond, p: str) -> None:
         """Record a story action of a road user on a path (its path and timing are mapped with its entry)."""
         rec = self.vru[who]
+        if self.crossing:
+            raise fail(kind, p, "a trajectory or synchronisation at an intersection does not map (our intersection "
+                                "actors follow their approach and turn); VRU paths need a straight road")
         if start.kind != "time":
             raise fail(kind, p, "an action of a road user on a path must start at a known time (our path starts "
                                 "with the episode, or after a delay)")

@@ -611,3 +611,19 @@ def test_the_shipped_cpna_example_collides_at_25_and_75_percent():
         hit = rollout(sc)[-1].collision
         assert abs(hit.time_s - SYNC_S) <= 1.0 / sc.physics_hz + 1e-9, sc.id
         assert hit.contact_lateral_m == pytest.approx(0.45 if pct < 50 else -0.45, abs=0.1), sc.id
+
+
+def test_a_synchronised_vehicle_at_an_intersection_fails_with_one_line(tmp_path, capsys):
+    """Euro NCAP's car-to-car crossings synchronise a vehicle through the junction: not mapped, one line."""
+    base = write_crossing(tmp_path)
+    sync = ('<Action name="Sync"><PrivateAction><SynchronizeAction masterEntityRef="Ego">'
+            '<TargetPositionMaster><LanePosition roadId="1" laneId="-1" s="150"/></TargetPositionMaster>'
+            '<TargetPosition><LanePosition roadId="2" laneId="-1" s="150"/></TargetPosition>'
+            '<FinalSpeed><AbsoluteSpeed value="8"/></FinalSpeed></SynchronizeAction></PrivateAction></Action>')
+    text = base.read_text()
+    assert text.count('<Action name="Go">') == 1
+    base.write_text(text.replace('<Action name="Go">', sync + '<Action name="Go">'))
+    (tmp_path / "x.xosc").write_text(distribution("crossing.xosc", {}, multi=[   # the set whose target sets off
+        {"Target_road": "4", "Target_lane": "1", "Target_s": "5.55", "Target_kph": "0", "Start_time": "2.5"}]))
+    line = one_line_error(capsys, ["scenarios", "validate", str(tmp_path / "x.xosc")])
+    assert "SynchronizeAction" in line and "at an intersection does not map" in line
