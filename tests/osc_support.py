@@ -1,6 +1,7 @@
 """OpenSCENARIO test files written by the tests themselves: a Euro NCAP-style car-to-car rear base scenario
 (parameters, derived ``${}`` parameters, catalogs, a straight OpenDRIVE road, a braking story switched by a
-``ParameterCondition``, stop triggers on variables a catalog maneuver sets) and distributions over it."""
+``ParameterCondition``, stop triggers on variables a catalog maneuver sets), distributions over it, an
+X-intersection crossing, and a Euro NCAP CPNA-style VRU crossing (a straight polyline synchronised to the ego)."""
 
 from __future__ import annotations
 
