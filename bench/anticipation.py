@@ -185,7 +185,7 @@ EPISODE_KEYS = ("episode_id", "suite", "scenario_id", "family", "status", "colli
                 "false_warning", "first_warning_time_s", "ttc_at_warning_s", "ncap_points")
 
 
-def run_campaign(files: list[Path], policy: str, anticipator: str, out: Path, cache: Path, workers: int) -> dict:
+def closed_loop_run(files: list[Path], policy: str, anticipator: str, out: Path, cache: Path, workers: int) -> dict:
     """One closed-loop run of a campaign's suite files; its summary, wall time and per-episode rows."""
     from envs.suite import load_suites
     from testbed.runner import RunConfig, run_suites
@@ -211,7 +211,7 @@ def stage_closed(out: Path, workers: int, ckpts: dict[str, Path] | None = None,
     for which in campaigns:  # `none` on the demo only: its open-loop warnings are the `model` run's up to braking
         base = out / "runs" / which
         result[which] = _campaign_doc(which, {
-            name: run_campaign(campaign_files(which), pol, ant, base / name, base / "baselines", workers)
+            name: closed_loop_run(campaign_files(which), pol, ant, base / name, base / "baselines", workers)
             for name, (pol, ant) in specs.items() if which == "demo" or name != "none"})
     return result
 
@@ -226,7 +226,7 @@ def stage_threshold(out: Path, workers: int, ckpts: dict[str, Path] | None = Non
     for name, ckpt in ckpts.items():
         learned = float(read_metadata(ckpt)["threshold"]["probability"])
         policy = f"warning-aeb:threshold={learned:.4f},k=1,n=1,hold_s=0"
-        runs[f"{name}, σ(τ)"] = run_campaign(campaign_files("demo"), policy, f"model:{_rel(ckpt)}",
+        runs[f"{name}, σ(τ)"] = closed_loop_run(campaign_files("demo"), policy, f"model:{_rel(ckpt)}",
                                              base / f"{name}-sigma-tau", base / "baselines", workers)
     return {"format": FORMAT, "demo": _campaign_doc("demo", runs)}
 

@@ -44,7 +44,17 @@ LostHandler = Callable[[J, str], R]
 
 
 class Executor(ABC):
-    """Runs ``fn`` over jobs and hands each result to ``on_done`` in the calling process."""
+    """Runs ``fn`` over jobs and hands each result to ``on_done`` in the calling process.
+
+    Every executor is a context manager: ``with make_executor(...) as ex:`` keeps what it starts (the process
+    pool's spawned workers) up between :meth:`run` calls where it can, so a caller with many small batches (a
+    search) pays the start-up once; outside a ``with`` each run starts and stops its own."""
+
+    def __enter__(self) -> Executor:
+        return self
+
+    def __exit__(self, *exc: object) -> None:  # noqa: B027 - a default on purpose: nothing kept, nothing to stop
+        """Nothing kept by default."""
 
     @abstractmethod
     def run(self, fn: Callable[[J], R], jobs: Sequence[J], on_done: Callable[[R], None],

@@ -96,14 +96,15 @@ def search_command(
 
     console = Console(stderr=True)
     pairs = _pairs(maps)
-    pool = None if executor == "local" else make_executor(executor, workers, batch, ray_address=ray_address,
-                                                          ray_num_cpus=ray_num_cpus, ray_num_gpus=ray_num_gpus)
+    # one executor for every batch (entered: the local pool's workers stay warm from one batch to the next)
+    pool = make_executor(executor, workers, batch, ray_address=ray_address, ray_num_cpus=ray_num_cpus,
+                         ray_num_gpus=ray_num_gpus)
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                TimeRemainingColumn(), TextColumn("[red]{task.fields[failed]} failures"))
     if compare is not None:
         if suite is not None:
             raise InputError("give SUITE or --compare A B, not both", file="--compare")
-        with Progress(*columns[:5], console=console) as bar:
+        with pool, Progress(*columns[:5], console=console) as bar:
             task = bar.add_task("episodes", total=None)
             doc = compare_searches(compare[0], compare[1], out, workers=workers, executor=pool, maps=pairs,
                                    on_result=lambda _r: bar.update(task, advance=1))
@@ -123,7 +124,7 @@ def search_command(
     for pair in pairs or []:
         started[0].space.axis(pair[0]), started[0].space.axis(pair[1])
     done = started[0].trials
-    with Progress(*columns, console=console) as bar:
+    with pool, Progress(*columns, console=console) as bar:
         task = bar.add_task("trials", total=budget, completed=len(done), failed=sum(1 for r in done if r.get("failure")))
 
         def on_batch(records: list[dict]) -> None:
