@@ -10,6 +10,11 @@ probability in force, the decision, and the dashcam frame on demand (:meth:`Deci
 built at the first request and each step is rendered at most once). The terminal step's decision is taken and
 yielded but never sent: the episode has ended.
 
+Lockstep batching (:func:`lockstep_steps`) advances several episodes together: whenever anticipators are due,
+every episode is stepped to its own next anticipator frame and one ``batch_step`` call answers them all (a frame
+encoder then encodes B frames as one batch). Both drivers run the same core (``_core``), so an episode sees the same
+steps either way; only who answers its anticipator differs.
+
 A caller that decides itself, after seeing each step (the learning agent of
 :class:`policies.decision_env.BrakingDecisionEnv`), drives the generator with ``send(demand_ms2)``: the demand
 sent replaces the step's own ``brake_demand_ms2`` (that of the policy, 0 without one) and ``send`` returns the
@@ -19,7 +24,7 @@ next step. A plain ``for`` loop sends nothing, so the policy's demand goes to th
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Generator
+from collections.abc import Callable, Generator, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Protocol
 
@@ -164,6 +169,70 @@ def decimation(scenario: Scenario, anticipator: Anticipating, source: str = "--a
     return int(scenario.fps // anticipator.fps)
 
 
+@dataclass(frozen=True)
+class _Anticipate:
+    """What the loop's core asks of its driver when the anticipator is due: P(accident) after this step's frame
+    (``frames.render(truth)`` when ``needs_frame``)."""
+
+    truth: StepTruth
+    frames: Frames
+    needs_frame: bool
+
+    def frame(self) -> np.ndarray | None:
+        return self.frames.render(self.truth) if self.needs_frame else None
+
+
+def _core(
+    scenario: Scenario,
+    seed: int | None,
+    brake: BrakeConfig | None,
+    driver: Driver | None,
+    anticipator: Anticipating | None,
+    policy: Deciding | None,
+) -> Generator[DecisionStep | _Anticipate, float | None, None]:
+    """The loop itself. It yields a :class:`_Anticipate` when the anticipator is due and takes the probability by
+    ``send``; every other yield is a :class:`DecisionStep`, answered by ``send(demand_ms2 or None)``. Its two
+    drivers, :func:`episode_steps` (one episode, the anticipator asked at once) and :func:`lockstep_steps` (several
+    episodes, their anticipators asked together), differ in nothing else."""
+    step_every = decimation(scenario, anticipator) if anticipator is not None else 1
+    needs_frames = anticipator is not None and anticipator.needs_frames
+    env = ScenarioEnv(scenario, driver=driver)
+    try:
+        _, info = env.reset(seed=scenario.seed if seed is None else seed, options={"brake": brake or BrakeConfig()})
+        truth: StepTruth = info["truth"]
+        episode: EpisodeInfo = info["testbed_episode"]
+        if anticipator is not None:
+            anticipator.reset(episode)
+        if policy is not None:
+            policy.reset(episode, anticipator.operating_point if anticipator is not None else 0.5)
+        frames = Frames(env, episode)
+        probability = math.nan if anticipator is None else 0.0
+        max_steps = math.ceil(scenario.duration_s * scenario.fps) + 1
+        action = np.zeros(1, dtype=np.float32)
+        done, i = False, 0
+        while True:
+            fresh = anticipator is not None and i % step_every == 0
+            new_p = None
+            if fresh:
+                answer = yield _Anticipate(truth, frames, needs_frames)
+                probability = new_p = float(answer)  # type: ignore[arg-type]  # the drivers answer with a float
+            decision = policy.step(truth, new_p) if policy is not None else _NO_DECISION
+            sent = yield DecisionStep(truth, episode, probability, fresh, bool(decision.warning),
+                                      float(decision.brake_demand_ms2), done, frames)
+            if done:
+                return
+            action[0] = decision.brake_demand_ms2 if sent is None else float(sent)
+            _, _, terminated, truncated, info = env.step(action)
+            truth = info["truth"]
+            done = bool(terminated or truncated)
+            i += 1
+            if i > max_steps:
+                raise RuntimeError(f"the environment ran {i} steps without ending ({scenario.duration_s} s at "
+                                   f"{scenario.fps} Hz)")
+    finally:
+        env.close()
+
+
 def episode_steps(
     scenario: Scenario,
     seed: int | None = None,
@@ -185,43 +254,85 @@ def episode_steps(
     :returns: a generator of :class:`DecisionStep`; ``send(demand_ms2)`` overrides the brake demand [m/s²] of the
         step just yielded (see the module docstring)
     """
-    step_every = decimation(scenario, anticipator) if anticipator is not None else 1
-    needs_frames = anticipator is not None and anticipator.needs_frames
-    env = ScenarioEnv(scenario, driver=driver)
+    core = _core(scenario, seed, brake, driver, anticipator, policy)
     try:
-        _, info = env.reset(seed=scenario.seed if seed is None else seed, options={"brake": brake or BrakeConfig()})
-        truth: StepTruth = info["truth"]
-        episode: EpisodeInfo = info["testbed_episode"]
-        if anticipator is not None:
-            anticipator.reset(episode)
-        if policy is not None:
-            policy.reset(episode, anticipator.operating_point if anticipator is not None else 0.5)
-        frames = Frames(env, episode)
-        probability = math.nan if anticipator is None else 0.0
-        max_steps = math.ceil(scenario.duration_s * scenario.fps) + 1
-        action = np.zeros(1, dtype=np.float32)
-        done, i = False, 0
+        message = next(core)
         while True:
-            fresh = anticipator is not None and i % step_every == 0
-            new_p = None
-            if fresh:
-                assert anticipator is not None
-                probability = new_p = float(anticipator.step(frames.render(truth) if needs_frames else None, truth))
-            decision = policy.step(truth, new_p) if policy is not None else _NO_DECISION
-            sent = yield DecisionStep(truth, episode, probability, fresh, bool(decision.warning),
-                                      float(decision.brake_demand_ms2), done, frames)
-            if done:
-                return
-            action[0] = decision.brake_demand_ms2 if sent is None else float(sent)
-            _, _, terminated, truncated, info = env.step(action)
-            truth = info["truth"]
-            done = bool(terminated or truncated)
-            i += 1
-            if i > max_steps:
-                raise RuntimeError(f"the environment ran {i} steps without ending ({scenario.duration_s} s at "
-                                   f"{scenario.fps} Hz)")
+            if isinstance(message, _Anticipate):
+                assert anticipator is not None  # the core asks only when it has one
+                message = core.send(anticipator.step(message.frame(), message.truth))
+            else:
+                message = core.send((yield message))
+    except StopIteration:
+        return
     finally:
-        env.close()
+        core.close()
+
+
+@dataclass(frozen=True)
+class LockstepEpisode:
+    """One episode of a :func:`lockstep_steps` batch: :func:`episode_steps`'s arguments."""
+
+    scenario: Scenario
+    seed: int | None = None
+    brake: BrakeConfig | None = None
+    driver: Driver | None = None
+    anticipator: Anticipating | None = None
+    policy: Deciding | None = None
+
+
+BatchStep = Callable[[Sequence[Anticipating], Sequence["np.ndarray | None"], Sequence[StepTruth]], Sequence[float]]
+"""Steps several anticipators (one per episode, each with its own state) on one frame each, in one call:
+``batch_step(anticipators, frames, truths) -> probabilities``; e.g. ``model.anticipator.Anticipator.step_batch``."""
+
+
+def lockstep_steps(episodes: Sequence[LockstepEpisode],
+                   batch_step: BatchStep | None = None) -> Generator[tuple[int, DecisionStep], None, None]:
+    """Step several episodes together and yield ``(index, step)`` for every decision step of each — per episode in
+    order, the episodes interleaved. Whenever anticipators are due, every episode advances to its own next
+    anticipator frame, and ``batch_step`` answers them all at once (a frame encoder then encodes the frames as one
+    batch); an episode that ends drops out. Each episode sees exactly what :func:`episode_steps` would give it:
+    nothing but the anticipator calls is shared.
+
+    :param episodes: the episodes; each needs its own anticipator and policy instance (they hold per-episode state)
+    :param batch_step: answers the due anticipators; None steps them one by one
+    """
+    cores = [_core(e.scenario, e.seed, e.brake, e.driver, e.anticipator, e.policy) for e in episodes]
+    try:
+        messages: dict[int, DecisionStep | _Anticipate] = {}
+        for i, core in enumerate(cores):
+            messages[i] = next(core)
+        while messages:
+            due: list[int] = []
+            for i in sorted(messages):  # each to its next anticipator frame, or to its end
+                message = messages[i]
+                while not isinstance(message, _Anticipate):
+                    yield i, message
+                    try:
+                        message = cores[i].send(None)
+                    except StopIteration:
+                        del messages[i]
+                        break
+                else:
+                    messages[i] = message
+                    due.append(i)
+            if not due:
+                continue
+            asks = [messages[i] for i in due]
+            antis = [episodes[i].anticipator for i in due]
+            frames = [a.frame() for a in asks if isinstance(a, _Anticipate)]  # every due message asks
+            truths = [a.truth for a in asks]
+            if batch_step is not None:
+                probs = batch_step(antis, frames, truths)  # type: ignore[arg-type]  # due: each has an anticipator
+            else:
+                probs = [a.step(f, t) for a, f, t in zip(antis, frames, truths)]  # type: ignore[union-attr]
+            if len(probs) != len(due):
+                raise RuntimeError(f"batch_step answered {len(probs)} of {len(due)} anticipators")
+            for i, p in zip(due, probs):
+                messages[i] = cores[i].send(float(p))  # a DecisionStep: the core never ends on an answer
+    finally:
+        for core in cores:
+            core.close()
 
 
 def rollout(scenario: Scenario, seed: int | None = None, demand: Callable[[StepTruth], float] | None = None,

@@ -8,7 +8,9 @@ Oracles read the ground truth; learned models read only the frame.
 
 from __future__ import annotations
 
+import copy
 from abc import ABC, abstractmethod
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -66,3 +68,15 @@ class Anticipator(ABC):
     @abstractmethod
     def step(self, frame: np.ndarray | None, truth: StepTruth) -> float:
         """Consume one frame (uint8 H×W×3 RGB, or None when ``needs_frames`` is False) and return P(accident) in [0, 1]."""
+
+    def fork(self) -> Anticipator:
+        """An independent copy for another episode run at the same time (lockstep batching): its own per-episode
+        state, whatever is read-only (weights, encoders) shared where a subclass says so. Default: a deep copy."""
+        return copy.deepcopy(self)
+
+    def step_batch(self, forks: Sequence[Anticipator], frames: Sequence[np.ndarray | None],
+                   truths: Sequence[StepTruth]) -> list[float]:
+        """:meth:`step` of each of ``forks`` (this anticipator's :meth:`fork` copies, one per episode) on its own
+        frame and truth, in one call: where a subclass can, one batched pass (a frame encoder encodes the frames
+        together); the probabilities equal the forks' own steps. Default: one step after another."""
+        return [a.step(f, t) for a, f, t in zip(forks, frames, truths)]

@@ -17,6 +17,7 @@ keys say otherwise, and reads the probability its ``readout`` names (the paper's
 
 from __future__ import annotations
 
+import copy
 from pathlib import Path
 
 import numpy as np
@@ -134,9 +135,31 @@ class LearnedAnticipator(Anticipator):
     def step(self, frame: np.ndarray | None, truth: StepTruth) -> float:
         if frame is None and self.needs_frames:
             raise InputError("needs a rendered frame every step", field=self.name)
-        feature = None if self.encoder is None else torch.from_numpy(self.encoder.encode(frame)[0])  # type: ignore[arg-type]  # needs_frames
+        feature = None if self.encoder is None else self.encoder.encode(frame)[0]  # type: ignore[arg-type]  # needs_frames
+        return self._step_encoded(feature, frame, truth)
+
+    def fork(self) -> "LearnedAnticipator":
+        """A copy for another episode in the same batch: its own temporal model (the stream state lives in the
+        model; the weights are small) and detector state, the frame and crop encoders shared (stateless)."""
+        twin = copy.copy(self)
+        twin.model = copy.deepcopy(self.model)
+        return twin
+
+    def step_batch(self, forks, frames, truths) -> list[float]:
+        """The forks' frames through the frame encoder in one batch, then each fork's object slots and temporal
+        model step (the step's state is per episode)."""
+        if self.needs_frames and any(f is None for f in frames):
+            raise InputError("needs a rendered frame every step", field=self.name)
+        if self.encoder is None:
+            features: list[np.ndarray | None] = [None] * len(forks)
+        else:
+            features = list(self.encoder.encode(np.stack(frames)))
+        return [a._step_encoded(x, f, t) for a, x, f, t in zip(forks, features, frames, truths)]
+
+    def _step_encoded(self, feature: np.ndarray | None, frame: np.ndarray | None, truth: StepTruth) -> float:
+        """One step from this frame's encoded feature (None without frame features)."""
         slots = None if self.objects is None else torch.from_numpy(self._slots(frame, truth))
-        prob = self.model.step_probability(feature, slots)
+        prob = self.model.step_probability(None if feature is None else torch.from_numpy(feature), slots)
         return prob if self.readout == READOUTS[0] else self.model.readout_probability(self.readout)
 
     def _slots(self, frame: np.ndarray | None, truth: StepTruth) -> np.ndarray:

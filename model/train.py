@@ -33,6 +33,7 @@ from model.encoders.frame import FrameEncoder, SimCNNEncoder
 from model.learned import LearnedAnticipator
 from model.losses import LearnedLossWeights, frame_time_loss, mil_loss, video_ce_loss
 from model.metrics import FAR_RATE, MODES, evaluate
+from model.objects import EGO_DIM, GEOMETRY_DIM
 from model.textbank import DEFAULT_REPORTS, TextBank, build_text_bank
 
 LOSS_NAMES = ("ce", "time", "mil")
@@ -64,6 +65,11 @@ class TrainConfig:
         :data:`AUX_HORIZONS_S`, from the clip's toa; 0 = off, the paper's three losses alone)
     :param frame_features: feed the frame encoder's features to the model; False with object slots trains on the
         slots alone (the frame features of the dataset are not read into the model)
+    :param modality_dropout: probability, drawn per training clip and per input, that the clip's frame features
+        are zeroed and, independently, that its object slots' crop-appearance columns are zeroed (box geometry, class
+        and the ego's state stay): the model cannot lean on one modality alone, so box motion (looming, drift) keeps a
+        say when the frame or crop features of a scene it never saw mislead it. 0 = off. Inference always sees every
+        input.
     :param select_by: validation metric that picks the kept epoch: ``ap`` (the paper's), or ``tta_at_far`` (mean
         time-to-accident of positives at a 5 % false-alarm rate on the validation clips, AP breaking ties)
     """
@@ -95,6 +101,7 @@ class TrainConfig:
     aux_weight: float = 0.0
     select_by: str = "ap"
     frame_features: bool = True
+    modality_dropout: float = 0.0
     limit: int | None = None
     resume_from: Path | None = None
     progress: bool = True
@@ -103,7 +110,8 @@ class TrainConfig:
         checks = {"epochs": self.epochs >= 1, "batch_size": self.batch_size >= 1, "lr": self.lr > 0,
                   "threshold_lr": self.threshold_lr >= 0, "weight_decay": self.weight_decay >= 0,
                   "val_fraction": 0 < self.val_fraction < 1, "window": self.window >= 1, "mil_k": self.mil_k >= 1,
-                  "aux_weight": self.aux_weight >= 0, "select_by": self.select_by in SELECT_BY}
+                  "aux_weight": self.aux_weight >= 0,
+                  "modality_dropout": 0 <= self.modality_dropout < 1, "select_by": self.select_by in SELECT_BY}
         for name, ok in checks.items():
             if not ok:
                 raise InputError(f"out of range (got {getattr(self, name)!r})", field=name)
@@ -211,6 +219,22 @@ def aux_targets(labels: torch.Tensor, toas: torch.Tensor, t: int, fps: float) ->
     horizons = torch.tensor(AUX_HORIZONS_S)
     within = (ahead[..., None] >= 0) & (ahead[..., None] <= horizons)
     return (within & labels.bool()[:, None, None]).float()
+
+
+def drop_modalities(feats: torch.Tensor, objects: torch.Tensor | None, p: float, rng: np.random.Generator,
+                    appearance: slice | None) -> tuple[torch.Tensor, torch.Tensor | None]:
+    """Modality dropout of one training batch (B×T×D frame features, B×T×K×F slots): each clip's frame features are
+    zeroed with probability ``p``, and independently its slots' ``appearance`` columns (None: no such columns).
+    The inputs are not modified; the draws come from ``rng`` (the run's seeded generator), two per clip."""
+    if p <= 0:
+        return feats, objects
+    draws = torch.from_numpy(rng.random((feats.shape[0], 2)) < p)
+    feats = feats * (~draws[:, 0]).to(feats.dtype)[:, None, None]
+    if objects is not None and appearance is not None:
+        objects = objects.clone()
+        cols = objects[..., appearance]
+        objects[..., appearance] = cols * (~draws[:, 1]).to(cols.dtype)[:, None, None, None]
+    return feats, objects
 
 
 def compute_losses(model: DualBranchModel, weights: LearnedLossWeights, feats, lengths, labels, toas, fps: float,
@@ -419,6 +443,7 @@ def train(config: TrainConfig) -> Path:
     sched = torch.optim.lr_scheduler.ReduceLROnPlateau(optim, mode="max", factor=config.plateau_factor,
                                                        patience=config.plateau_patience)
     rng = np.random.default_rng(config.seed)
+    appearance = _appearance_columns(dataset, mcfg)
     best: tuple[float, float] | None = None
     best_state = None
     history = []
@@ -432,8 +457,9 @@ def train(config: TrainConfig) -> Path:
             for b in range(n_batches):
                 sel = order[b * config.batch_size:(b + 1) * config.batch_size]
                 feats, lengths, labels, toas = data.batch(sel)
+                feats, objects = drop_modalities(feats, data.objects_for(sel), config.modality_dropout, rng, appearance)
                 loss, parts = compute_losses(model, loss_weights, feats, lengths, labels, toas, data.fps, config.mil_k,
-                                             config.text_loss, data.objects_for(sel), config.aux_weight)
+                                             config.text_loss, objects, config.aux_weight)
                 optim.zero_grad()
                 loss.backward()
                 optim.step()
@@ -483,6 +509,13 @@ def train(config: TrainConfig) -> Path:
     if resumed is not None and resumed.parent.encoder_state and config.encoder_weights is None:
         encoder_state = resumed.parent.encoder_state  # the frame encoder the parent's features came from
     return save_checkpoint(config.out, model, meta, loss_weights.state_dict(), encoder_state)
+
+
+def _appearance_columns(dataset: ClipDataset, config: DualBranchConfig) -> slice | None:
+    """Where the crop encoder's features sit in a ``pixel`` slot (``[geometry | appearance | ego]``), else None."""
+    if dataset.objects != "pixel" or not config.object_dim:
+        return None
+    return slice(GEOMETRY_DIM, config.object_dim - (EGO_DIM if dataset.ego else 0))
 
 
 def evaluate_checkpoint(checkpoint: str | Path, dataset: str, split: str = "test", modes: tuple[str, ...] = MODES,

@@ -96,7 +96,7 @@ class Campaign:
 
     def run(self, *, workers: int = 1, report: bool = True, on_result: Callable[[EpisodeResult], None] | None = None,
             on_report: Callable[[int], Callable[[], None] | None] | None = None,
-            executor: Executor | None = None, plots: str = "failing") -> dict[str, Any]:
+            executor: Executor | None = None, plots: str = "failing", batch_episodes: int = 1) -> dict[str, Any]:
         """Run the episodes (``results.json``, episode logs), then write ``junit.xml`` and ``report.html``.
 
         :param workers: local processes (episodes, and the report's figures)
@@ -106,13 +106,16 @@ class Campaign:
         :param on_report: called with the number of figures before the report draws them; returns a per-figure
             callback
         :param plots: the report's figures: ``failing`` episodes only, or ``all`` (:data:`testbed.report.PLOTS`)
+        :param batch_episodes: episodes each worker advances in lockstep, their frames encoded as one batch
+            (:func:`testbed.runner.produce_episodes`; results identical to 1)
         """
         check_plots(plots)  # before any episode runs
         # without an executor, one local pool serves the episodes and then the report's figures: its spawned
         # workers start once, and are warm for the report (bench/scale.py --profile: start-up is seconds)
         with ProcessExecutor(workers) if executor is None and workers > 1 else contextlib.nullcontext() as pool:
             doc = run_plan(self.plan, self.out, workers=workers, resume=self.resume, observers=self.observers,
-                           on_result=on_result, identity={"alerts": self.alerts}, executor=executor or pool)
+                           on_result=on_result, identity={"alerts": self.alerts}, executor=executor or pool,
+                           batch_episodes=batch_episodes)
             write_junit(doc, self.out / "junit.xml")
             if report:
                 figures = sum(1 for e in doc["episodes"] if wants_plot(e, plots))
@@ -167,6 +170,7 @@ def run_campaign(
     on_report: Callable[[int], Callable[[], None] | None] | None = None,
     executor: Executor | None = None,
     plots: str = "failing",
+    batch_episodes: int = 1,
     **options: Any,
 ) -> dict[str, Any]:
     """Run suites closed-loop with every output ``testbed run`` writes; returns the results document
@@ -181,13 +185,14 @@ def run_campaign(
     :param executor: where the episodes run (:func:`testbed.pool.make_executor`: ``local`` or ``ray``); default
         the local pool of ``workers``
     :param plots: the report's figures: ``failing`` episodes only (the default), or ``all``
+    :param batch_episodes: episodes each worker advances in lockstep (results identical to 1)
     :param options: :func:`prepare_campaign`'s: ``resume``, ``alerts`` (``template`` | ``llm`` | ``none``),
         ``alert_rules``, ``llm_url``, ``llm_model``, ``alert_timeout_s``, ``llm_key_env``, ``archive`` (a path;
         True = ``OUT/archive.sqlite``, False = none)
     """
     campaign = prepare_campaign(suites, config, out, **options)
     return campaign.run(workers=workers, report=report, on_result=on_result, on_report=on_report, executor=executor,
-                        plots=plots)
+                        plots=plots, batch_episodes=batch_episodes)
 
 
 def archive_path(out: Path, archive: str | Path | bool) -> Path | None:

@@ -84,7 +84,8 @@ PretrainBlock = _config_block(
 TrainBlock = _config_block(
     "TrainBlock", TrainConfig,
     ("text_encoder", "epochs", "batch_size", "lr", "threshold_lr", "weight_decay", "val_fraction", "seed",
-     "hidden_dim", "num_heads", "window", "dropout", "mil_k", "aux_weight", "select_by", "frame_features"),
+     "hidden_dim", "num_heads", "window", "dropout", "mil_k", "aux_weight", "select_by", "frame_features",
+     "modality_dropout"),
     "Fields of :class:`model.train.TrainConfig` (dataset, paths and the encoder come from the recipe).")
 
 
@@ -99,6 +100,10 @@ class SelectBlock(_Model):
     max_false_warnings: int = Field(1, ge=0)
     finalists: int = Field(3, ge=1)
     readouts: list[Literal[READOUTS]] = Field(default=["accident"], min_length=1)  # type: ignore[valid-type]
+
+
+NEUTRAL_DEFAULTS: dict[tuple[str, str], Any] = {("train", "modality_dropout"): 0.0}
+"""(block, field) → the value at which a later-added field changes nothing: left out of :meth:`Recipe.sha256`."""
 
 
 class Recipe(_Model):
@@ -132,8 +137,13 @@ class Recipe(_Model):
     path: str = ""
 
     def sha256(self) -> str:
-        """Hash of everything that defines the model (the file's location excluded)."""
+        """Hash of everything that defines the model (the file's location excluded). A field added after recipes
+        were built (:data:`NEUTRAL_DEFAULTS`) counts only away from the default that trains as before, so a
+        checkpoint built before the field existed still matches its recipe."""
         body = self.model_dump(mode="json", exclude={"path", "description"})
+        for (block, name), neutral in NEUTRAL_DEFAULTS.items():
+            if body.get(block, {}).get(name) == neutral:
+                del body[block][name]
         return hashlib.sha256(json.dumps(body, sort_keys=True, separators=(",", ":")).encode()).hexdigest()
 
 

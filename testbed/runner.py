@@ -10,6 +10,7 @@ worker; results are ordered by the suite's episode order, not by completion.
 
 from __future__ import annotations
 
+import copy
 import os
 import traceback
 from collections.abc import Callable, Sequence
@@ -23,7 +24,7 @@ import numpy as np
 from envs.brake import BrakeConfig
 from envs.drivers import Driver
 from envs.errors import InputError
-from envs.loop import decimation, episode_steps
+from envs.loop import DecisionStep, LockstepEpisode, decimation, episode_steps, lockstep_steps
 from envs.scenario import Scenario
 from envs.specs import parse_spec
 from envs.suite import Suite
@@ -234,6 +235,30 @@ class RunOutput:
     episode: EpisodeInfo | None = None
 
 
+class _Recorder:
+    """Turns one episode's decision steps into its :class:`RunOutput`: the step log, the observers' alerts at
+    every warning onset, the frames with ``video``."""
+
+    def __init__(self, observers: Sequence[EpisodeObserver] = (), video: bool = False) -> None:
+        self.out = RunOutput(StepLog())
+        self.observers = observers
+        self.video = video
+        self._was_warning = False
+
+    def add(self, step: DecisionStep) -> None:
+        truth = step.truth
+        self.out.log.append(truth, step.probability, step.warning, step.brake_demand_ms2)
+        if step.warning and not self._was_warning:
+            for observer in self.observers:
+                alert = observer.on_warning(step.episode, truth, step.probability)
+                if alert is not None:
+                    self.out.log.alerts.append({"step": truth.step, "time_s": truth.time_s, "alert": alert})
+        self._was_warning = step.warning
+        if self.video:
+            self.out.frames.append(step.frame())
+        self.out.episode = step.episode
+
+
 def simulate(
     scenario: Scenario,
     seed: int,
@@ -250,21 +275,24 @@ def simulate(
     :param brake: brake actuator parameters handed to the environment at reset
     :param driver: nominal-driver override (an :class:`envs.drivers.Driver`), None = the scenario's own
     """
-    out = RunOutput(StepLog())
-    was_warning = False
+    recorder = _Recorder(observers, video)
     for step in episode_steps(scenario, seed, brake=brake, driver=driver, anticipator=anticipator, policy=policy):
-        truth = step.truth
-        out.log.append(truth, step.probability, step.warning, step.brake_demand_ms2)
-        if step.warning and not was_warning:
-            for observer in observers:
-                alert = observer.on_warning(step.episode, truth, step.probability)
-                if alert is not None:
-                    out.log.alerts.append({"step": truth.step, "time_s": truth.time_s, "alert": alert})
-        was_warning = step.warning
-        if video:
-            out.frames.append(step.frame())
-        out.episode = step.episode
-    return out
+        recorder.add(step)
+    return recorder.out
+
+
+def simulate_lockstep(episodes: Sequence[LockstepEpisode], observers: Sequence[EpisodeObserver] = (),
+                      video: bool = False) -> list[RunOutput]:
+    """:func:`simulate` of several episodes advanced together (:func:`envs.loop.lockstep_steps`): their
+    anticipators — forks of one (:meth:`model.anticipator.Anticipator.fork`) — are stepped in one
+    :meth:`~model.anticipator.Anticipator.step_batch` call whenever they are due. Each output equals the
+    episode's own :func:`simulate`."""
+    recorders = [_Recorder(observers, video) for _ in episodes]
+    antis = [e.anticipator for e in episodes if e.anticipator is not None]
+    batch = antis[0].step_batch if antis else None  # type: ignore[attr-defined]  # forks of one Anticipator
+    for i, step in lockstep_steps(episodes, batch):
+        recorders[i].add(step)
+    return [r.out for r in recorders]
 
 
 @dataclass(frozen=True)
@@ -322,45 +350,101 @@ def _clip_bytes(frames: Sequence[np.ndarray], fps: float) -> bytes:
         return path.read_bytes()
 
 
+@dataclass
+class _Prepared:
+    """An episode ready for its intervention run: its entry so far, its components and its baseline."""
+
+    job: EpisodeJob
+    result: EpisodeResult
+    policy: Policy
+    anticipator: Anticipator
+    driver: Driver | None
+    base_truths: list
+
+
+def _prepare(job: EpisodeJob, config: RunConfig) -> _Prepared:
+    """The components of an episode (loaded once per process) and its baseline (cached where a cache is set)."""
+    result = episode_header(job, config)
+    policy = _component("policy", config.policy, make_policy)
+    anticipator = _component("anticipator", config.anticipator, make_anticipator)
+    result["compute"] = anticipator.compute_info()  # what this worker's machine runs the encoder in
+    driver = _job_driver(job, config)
+    cache = BaselineCache(config.cache_dir) if config.cache_dir else None
+    key = cache.key(result["simulation_hash"], job.seed, _driver_key(episode_driver(job, config))) if cache else ""
+    base_truths = cache.get(key) if cache else None
+    if base_truths is None:
+        base_truths = simulate(job.scenario, job.seed, BrakeConfig(), driver).log.truths
+        if cache:
+            cache.put(key, base_truths)
+    return _Prepared(job, result, policy, anticipator, driver, base_truths)
+
+
+def _finish(prep: _Prepared, run: RunOutput, config: RunConfig,
+            observers: Sequence[EpisodeObserver]) -> EpisodeOutput:
+    """Score the baseline against the intervention run and collect the episode's files and observer records."""
+    job, result, scenario = prep.job, prep.result, prep.job.scenario
+    baseline = StepLog.passive(prep.base_truths)
+    intervention = run.log
+    result.update({"status": "ok", "error": None, "duration_s": intervention.truths[-1].time_s})
+    result.update(score_episode(baseline, intervention, scenario.fps, scenario.expect, family=scenario.family,
+                                ncap_test_speed_ms=job.ncap_test_speed_ms))
+    result["baseline"]["duration_s"] = prep.base_truths[-1].time_s
+    result["alerts"] = intervention.alerts
+    stem = file_stem(job.episode_id)
+    files = {f"episodes/{stem}.csv.gz": episode_csv_bytes(baseline, intervention)}
+    if config.video:
+        files[f"episodes/{stem}.mp4"] = _clip_bytes(run.frames, scenario.fps)
+        result["video"] = f"episodes/{stem}.mp4"
+    assert run.episode is not None  # every run yields at least its reset step
+    records = [observer.on_episode_end(result, run.episode, baseline.truths, intervention.truths)
+               for observer in observers]
+    return EpisodeOutput(result, files, tuple(records))
+
+
+def _failed(job: EpisodeJob, config: RunConfig, err: Exception) -> EpisodeOutput:
+    """The ``error`` entry of an episode that raised ``err`` (one broken episode must not stop the suite)."""
+    return EpisodeOutput(mark_error(episode_header(job, config), f"{type(err).__name__}: {err}",
+                                    traceback.format_exc(limit=8)))
+
+
 def produce_episode(job: EpisodeJob, config: RunConfig, observers: Sequence[EpisodeObserver] = ()) -> EpisodeOutput:
     """Run and score one episode and return everything it produced (nothing is written: see
     :func:`deliver_episode`). Exceptions become ``error`` results."""
-    scenario = job.scenario
-    result = episode_header(job, config)
-    files: dict[str, bytes] = {}
-    records: list[Any] = []
     try:
-        policy = _component("policy", config.policy, make_policy)
-        anticipator = _component("anticipator", config.anticipator, make_anticipator)
-        result["compute"] = anticipator.compute_info()  # what this worker's machine runs the encoder in
-        driver = _job_driver(job, config)
-        cache = BaselineCache(config.cache_dir) if config.cache_dir else None
-        key = cache.key(result["simulation_hash"], job.seed, _driver_key(episode_driver(job, config))) if cache else ""
-        base_truths = cache.get(key) if cache else None
-        if base_truths is None:
-            base_truths = simulate(scenario, job.seed, BrakeConfig(), driver).log.truths
-            if cache:
-                cache.put(key, base_truths)
-        baseline = StepLog.passive(base_truths)
-        run = simulate(scenario, job.seed, policy.brake_config(), driver, anticipator, policy, observers, config.video)
-        intervention = run.log
-        result.update({"status": "ok", "error": None, "duration_s": intervention.truths[-1].time_s})
-        result.update(score_episode(baseline, intervention, scenario.fps, scenario.expect, family=scenario.family,
-                                    ncap_test_speed_ms=job.ncap_test_speed_ms))
-        result["baseline"]["duration_s"] = base_truths[-1].time_s
-        result["alerts"] = intervention.alerts
-        stem = file_stem(job.episode_id)
-        files[f"episodes/{stem}.csv.gz"] = episode_csv_bytes(baseline, intervention)
-        if config.video:
-            files[f"episodes/{stem}.mp4"] = _clip_bytes(run.frames, scenario.fps)
-            result["video"] = f"episodes/{stem}.mp4"
-        assert run.episode is not None  # every run yields at least its reset step
-        for observer in observers:
-            records.append(observer.on_episode_end(result, run.episode, baseline.truths, intervention.truths))
-    except Exception as err:  # one broken episode must not stop the suite
-        mark_error(result, f"{type(err).__name__}: {err}", traceback.format_exc(limit=8))
-        files, records = {}, []
-    return EpisodeOutput(result, files, tuple(records))
+        prep = _prepare(job, config)
+        run = simulate(job.scenario, job.seed, prep.policy.brake_config(), prep.driver, prep.anticipator,
+                       prep.policy, observers, config.video)
+        return _finish(prep, run, config, observers)
+    except Exception as err:
+        return _failed(job, config, err)
+
+
+def produce_episodes(jobs: Sequence[EpisodeJob], config: RunConfig,
+                     observers: Sequence[EpisodeObserver] = ()) -> list[EpisodeOutput]:
+    """:func:`produce_episode` of each job, their intervention runs advanced in lockstep (lockstep batching): one
+    fork of the anticipator and a copy of the policy per episode, the due frames encoded as one batch
+    (:func:`simulate_lockstep`). The outputs equal those of one episode at a time. Should the batch raise, its
+    episodes run again one by one, so only a broken episode becomes an ``error`` entry."""
+    if len(jobs) == 1:
+        return [produce_episode(jobs[0], config, observers)]
+    outputs: dict[int, EpisodeOutput] = {}
+    ready: list[tuple[int, _Prepared]] = []
+    for i, job in enumerate(jobs):
+        try:
+            ready.append((i, _prepare(job, config)))
+        except Exception as err:
+            outputs[i] = _failed(job, config, err)
+    try:
+        # per-episode state lives in the anticipator, the policy and an injected driver: one of each per episode
+        episodes = [LockstepEpisode(p.job.scenario, p.job.seed, p.policy.brake_config(), copy.deepcopy(p.driver),
+                                    p.anticipator.fork(), copy.deepcopy(p.policy)) for _, p in ready]
+        runs = simulate_lockstep(episodes, observers, config.video)
+        for (i, prep), run in zip(ready, runs):
+            outputs[i] = _finish(prep, run, config, observers)
+    except Exception:
+        for i, prep in ready:
+            outputs[i] = produce_episode(prep.job, config, observers)
+    return [outputs[i] for i in range(len(jobs))]
 
 
 def deliver_episode(output: EpisodeOutput, out: Path | None, observers: Sequence[EpisodeObserver] = ()) -> EpisodeResult:
@@ -388,18 +472,25 @@ def run_episode(
     return deliver_episode(produce_episode(job, config, observers), out, observers)
 
 
-EpisodeTask = tuple[EpisodeJob, RunConfig, Sequence[EpisodeObserver]]
-"""What a worker receives per episode (picklable): the job, the config, the observers."""
+EpisodeTask = tuple[tuple[EpisodeJob, ...], RunConfig, Sequence[EpisodeObserver]]
+"""What a worker receives (picklable): a batch of jobs run in lockstep (one job without batching), the config,
+the observers."""
 
 
-def _run_job(task: EpisodeTask) -> EpisodeOutput:
-    return produce_episode(*task)
+def _run_jobs(task: EpisodeTask) -> list[EpisodeOutput]:
+    return produce_episodes(*task)
 
 
-def _lost_job(task: EpisodeTask, reason: str) -> EpisodeOutput:
-    """The entry of an episode whose worker died more often than the executor retries it."""
-    job, config, _ = task
-    return EpisodeOutput(mark_error(episode_header(job, config), f"WorkerLost: {reason}"))
+def _lost_jobs(task: EpisodeTask, reason: str) -> list[EpisodeOutput]:
+    """The entries of a batch whose worker died more often than the executor retries it."""
+    jobs, config, _ = task
+    return [EpisodeOutput(mark_error(episode_header(job, config), f"WorkerLost: {reason}")) for job in jobs]
+
+
+def batch_jobs(jobs: Sequence[EpisodeJob], batch_episodes: int) -> list[tuple[EpisodeJob, ...]]:
+    """Consecutive groups of ``batch_episodes`` jobs (the last one shorter), each run in lockstep by one worker."""
+    check_workers(batch_episodes, "--batch-episodes")
+    return [tuple(jobs[i:i + batch_episodes]) for i in range(0, len(jobs), batch_episodes)]
 
 
 # ---------------------------------------------------------------------------------------------- a suite
@@ -486,6 +577,7 @@ def run_plan(
     on_result: Callable[[EpisodeResult], None] | None = None,
     identity: dict[str, Any] | None = None,
     executor: Executor | None = None,
+    batch_episodes: int = 1,
 ) -> dict:
     """Run every episode of a validated plan and write ``out/results.json``; returns the results document.
 
@@ -501,6 +593,8 @@ def run_plan(
     :param identity: further fields that define the results, e.g. the alert backend (``--resume`` checks them)
     :param executor: where the episodes run (:mod:`testbed.pool`; e.g. a :class:`testbed.ray_executor.RayExecutor`);
         default the local pool of ``workers``
+    :param batch_episodes: episodes a worker advances together (lockstep batching, :func:`produce_episodes`): their
+        frames are encoded as one batch; the results are those of 1
     """
     check_workers(workers)
     suites, config, jobs = plan.suites, plan.config, plan.jobs
@@ -519,15 +613,16 @@ def run_plan(
                 on_result(done[job.episode_id])
     todo = [job for job in jobs if job.episode_id not in results]
 
-    def finish(output: EpisodeOutput) -> None:
-        result = deliver_episode(output, run_dir.out, observers)
-        run_dir.append(result)
-        results[result["episode_id"]] = result
-        if on_result:
-            on_result(result)
+    def finish(outputs: list[EpisodeOutput]) -> None:
+        for output in outputs:
+            result = deliver_episode(output, run_dir.out, observers)
+            run_dir.append(result)
+            results[result["episode_id"]] = result
+            if on_result:
+                on_result(result)
 
-    tasks: list[EpisodeTask] = [(job, config, tuple(observers)) for job in todo]
-    run_pool(_run_job, tasks, workers, finish, executor=executor, on_lost=_lost_job)
+    tasks: list[EpisodeTask] = [(batch, config, tuple(observers)) for batch in batch_jobs(todo, batch_episodes)]
+    run_pool(_run_jobs, tasks, workers, finish, executor=executor, on_lost=_lost_jobs)
 
     episodes = [results[job.episode_id] for job in jobs]
     expects = {(s.suite, s.id): s.expect for suite in suites for s in suite.scenarios}

@@ -133,6 +133,7 @@ def run_command(
     ray_address: str = options.RAY_ADDRESS,
     ray_num_cpus: float = options.RAY_NUM_CPUS,
     ray_num_gpus: float = options.RAY_NUM_GPUS,
+    batch_episodes: int = options.BATCH_EPISODES,
     shard: str = typer.Option(None, "--shard", help="Run shard I/N of the planned episodes (CI matrix; then "
                               "testbed merge)."),
     seed: int = typer.Option(0, "--seed", help="Offset added to every scenario's trial seeds."),
@@ -158,13 +159,14 @@ def run_command(
     # the pipeline imports the model stack (torch): only when the command runs, not for `testbed --help`
     from envs.suite import load_suites
     from testbed.campaign import prepare_campaign
-    from testbed.pool import make_executor
+    from testbed.pool import check_workers, make_executor
     from testbed.report import check_plots
     from testbed.runner import RunConfig, plan_run
     from testbed.scoring import nhtsa_fcw
     from testbed.shards import Shard
 
     check_plots(plots)
+    check_workers(batch_episodes, "--batch-episodes")
     console = Console(stderr=True)
     part = Shard.parse(shard) if shard is not None else None
     loaded = load_suites([str(p) for p in suites], ego)
@@ -211,7 +213,7 @@ def run_command(
 
         try:
             doc = campaign.run(workers=workers, report=report, on_result=on_result, on_report=on_report,
-                               executor=pool, plots=plots)
+                               executor=pool, plots=plots, batch_episodes=batch_episodes)
         finally:
             for report_bar in reporting:
                 report_bar.stop()

@@ -191,3 +191,28 @@ def test_text_loss_off_holds_the_mil_loss_at_zero():
     _, without = compute_losses(model, weights, feats, lengths, labels, toas, 10.0, 5, text_loss=False)
     assert with_text[2] > 0 and without[2] == 0
     assert torch.equal(with_text[:2], without[:2])
+
+
+def test_modality_dropout_zeroes_whole_clips_of_one_input_and_is_seeded():
+    """Per clip and per input: the frame features of a dropped clip are zero at every frame, its slots lose only
+    the appearance columns (geometry and the rest kept), the inputs are not modified, and the draws follow the
+    generator (same seed, same pattern); p = 0 returns the very tensors."""
+    from model.train import drop_modalities
+
+    feats = torch.ones(64, 5, 3)
+    objects = torch.ones(64, 5, 2, 8)
+    cols = slice(2, 6)
+    f1, o1 = drop_modalities(feats, objects, 0.5, np.random.default_rng(7), cols)
+    f2, o2 = drop_modalities(feats, objects, 0.5, np.random.default_rng(7), cols)
+    assert torch.equal(f1, f2) and torch.equal(o1, o2)
+    assert feats.eq(1).all() and objects.eq(1).all()  # inputs untouched
+    frame_dropped = f1.eq(0).all(dim=(1, 2))
+    assert (frame_dropped | f1.eq(1).all(dim=(1, 2))).all()  # whole clips, never single frames
+    app_dropped = o1[..., cols].eq(0).all(dim=(1, 2, 3))
+    assert (app_dropped | o1[..., cols].eq(1).all(dim=(1, 2, 3))).all()
+    assert o1[..., :2].eq(1).all() and o1[..., 6:].eq(1).all()  # geometry and what follows the appearance kept
+    assert 16 < int(frame_dropped.sum()) < 48 and 16 < int(app_dropped.sum()) < 48  # about half, independently
+    assert not torch.equal(frame_dropped, app_dropped)
+    assert drop_modalities(feats, objects, 0.0, np.random.default_rng(7), cols) == (feats, objects)
+    with pytest.raises(InputError, match="modality_dropout"):
+        TrainConfig(dataset="sim:x", out="x.safetensors", modality_dropout=1.0)

@@ -78,7 +78,7 @@ def test_testbed_run_executor_ray_writes_what_local_does(ray_session, tmp_path):
     common = ["--policy", "ttc-aeb", "--no-cache", "--no-report"]
     assert main(["run", str(suite), "--out", str(tmp_path / "l"), *common, "--workers", "1"]) in (0, 1)
     assert main(["run", str(suite), "--out", str(tmp_path / "r"), "--executor", "ray", "--ray-num-cpus", "1",
-                 *common, "--workers", "2"]) in (0, 1)
+                 *common, "--workers", "2", "--batch-episodes", "2"]) in (0, 1)  # lockstep batches on the actors
     docs = [json.loads((tmp_path / o / "results.json").read_text()) for o in ("l", "r")]
     assert comparable(docs[0]) == comparable(docs[1])
     with_alerts = [e for e in docs[1]["episodes"] if e["alerts"]]

@@ -29,6 +29,12 @@ def test_hash_ignores_comments_and_location_but_not_settings(tmp_path):
     base = load_recipe(DEFAULT).sha256()
     assert load_recipe(same).sha256() == base
     assert load_recipe(changed).sha256() != base
+    # a field added later counts only away from its neutral default (old checkpoints stay current)
+    neutral, dropped = tmp_path / "neutral.yaml", tmp_path / "dropped.yaml"
+    neutral.write_text(text.replace("  window: 50", "  window: 50\n  modality_dropout: 0.0"))
+    dropped.write_text(text.replace("  window: 50", "  window: 50\n  modality_dropout: 0.5"))
+    assert load_recipe(neutral).sha256() == base
+    assert load_recipe(dropped).sha256() != base and load_recipe(dropped).train.modality_dropout == 0.5
 
 
 def test_bad_recipe_names_file_and_field(tmp_path):
