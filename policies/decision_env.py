@@ -15,7 +15,11 @@ demand (``send`` into the loop), which the brake actuator (latency, jerk limit, 
   - a collision costs ``collision_cost + impact_cost_per_ms * v`` once, ``v`` the relative impact speed [m/s]
     (an avoided crash is the best an episode can score: 0 for it);
   - braking in an episode whose baseline is safe costs ``false_brake_cost * (a / 0.25 g) * dt`` for the
-    delivered deceleration ``a`` (FMVSS 127's 0.25 g is the scale of a false activation);
+    delivered deceleration ``a`` (FMVSS 127's 0.25 g is the scale of a false activation), and the first step whose
+    delivered deceleration reaches 0.25 g there costs ``false_activation_cost`` once: the false activation itself,
+    the event the scoring counts. Without it, braking hard from the first step is a stable point: it avoids every
+    crash, and in a look-alike the stop ends the episode, so the per-second cost stops with it (a 50,000-step SAC
+    run found exactly that policy, ``bench/RESULTS-learned-braking.md``);
   - jerk costs ``jerk_cost * |Δdemand| / 10 m/s²`` per step (small: smooth demands);
   - ending stopped with the in-path lead more than ``short_margin_m`` ahead costs
     ``short_cost * min((gap - short_margin_m) / 20 m, 1)`` once (small: stopping far short of an obstacle).
@@ -65,6 +69,8 @@ class RewardConfig:
     :param collision_cost: cost of any contact
     :param impact_cost_per_ms: further cost per m/s of relative impact speed
     :param false_brake_cost: cost of braking at 0.25 g for one second in a baseline-safe episode
+    :param false_activation_cost: cost, once per episode, of reaching 0.25 g in a baseline-safe episode (a false
+        activation)
     :param jerk_cost: cost of a 10 m/s² change of the demand between two steps
     :param short_cost: largest cost of ending stopped far short of the lead
     :param short_margin_m: a stop this close to the lead costs nothing [m]
@@ -73,6 +79,7 @@ class RewardConfig:
     collision_cost: float = 2.0
     impact_cost_per_ms: float = 0.5
     false_brake_cost: float = 1.0
+    false_activation_cost: float = 5.0
     jerk_cost: float = 0.02
     short_cost: float = 0.2
     short_margin_m: float = 8.0
@@ -161,6 +168,7 @@ class BrakingDecisionEnv(gym.Env):
         self.builder.reset(step.episode)
         self._demand = 0.0
         self._collided = False
+        self._activated = False  # a false activation (0.25 g in a baseline-safe episode) charged already
         self._done = False
         self.dt = 1.0 / self.scenario.fps
         return self.builder.observe(step.truth, step.probability), self._info(step)
@@ -199,6 +207,9 @@ class BrakingDecisionEnv(gym.Env):
         cost = cfg.jerk_cost * abs(demand - self._demand) / 10.0
         if not self.baseline.collided:
             cost += cfg.false_brake_cost * truth.brake_decel_ms2 / FALSE_ACTIVATION_MS2 * self.dt
+            if truth.brake_decel_ms2 >= FALSE_ACTIVATION_MS2 and not self._activated:
+                self._activated = True
+                cost += cfg.false_activation_cost
         if truth.collision is not None and not self._collided:
             self._collided = True
             cost += cfg.collision_cost + cfg.impact_cost_per_ms * truth.collision.impact_speed_ms

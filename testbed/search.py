@@ -216,14 +216,17 @@ def prepare_search(config: SearchConfig) -> SearchState:
     return SearchState(base, suite, space, identity, [])
 
 
-def _sampler(name: str, seed: int) -> Any:
+def _sampler(name: str, seed: int, batch: int) -> Any:
+    """The seeded sampler. TPE samples at random until it has ``n_startup_trials`` results; with trials asked a
+    batch at a time, optuna's default of 10 makes the first two batches of 8 random, so it starts on one batch."""
     import optuna  # the search's own dependency (extra 'search'): loaded when a search runs
 
     seed %= 2**32
     with warnings.catch_warnings():  # multivariate TPE and CMA-ES with_margin are flagged experimental
         warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
         if name == "tpe":
-            return optuna.samplers.TPESampler(seed=seed, multivariate=True, constant_liar=True)
+            return optuna.samplers.TPESampler(seed=seed, multivariate=True, constant_liar=True,
+                                              n_startup_trials=max(int(batch), 1))
         if name == "cmaes":
             return optuna.samplers.CmaEsSampler(seed=seed, with_margin=True, warn_independent_sampling=False,
                                                 independent_sampler=optuna.samplers.RandomSampler(seed=seed))
@@ -248,7 +251,7 @@ def open_study(out: Path, identity: dict[str, Any]) -> Any:
     storage = f"sqlite:///{path}"
     existed = path.exists()
     study = optuna.create_study(storage=storage, study_name="search", direction="minimize", load_if_exists=True,
-                                sampler=_sampler(identity["sampler"], identity["seed"]))
+                                sampler=_sampler(identity["sampler"], identity["seed"], identity["batch"]))
     held = study.user_attrs.get("identity")
     if existed and held is not None and held != json.loads(dumps(identity)):
         differ = sorted(k for k in set(held) | set(identity) if held.get(k) != json.loads(dumps(identity)).get(k))
@@ -316,7 +319,7 @@ def run_search(config: SearchConfig, budget: int, out: str | Path, *, workers: i
                 if left <= 0:
                     break
                 first = len(study.trials)
-                study.sampler = _sampler(config.sampler, config.seed * 1_000_003 + first)
+                study.sampler = _sampler(config.sampler, config.seed * 1_000_003 + first, config.batch)
                 for _ in range(min(config.batch, left)):
                     trial = study.ask()
                     params = {axis.path: _suggest(trial, axis) for axis in state.space.axes}

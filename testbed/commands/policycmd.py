@@ -19,7 +19,8 @@ decision steps, the ego's speed and acceleration and the brake level (plus --sen
 sensor's nearest reading ahead). Ground-truth gap and TTC only with --ground-truth, which is recorded in the
 policy's card and in every run's results. Its action is a brake demand in [0, 10] m/s². The reward is
 counterfactual against each episode's baseline (policies/decision_env.py): a collision costs by its impact speed,
-braking in a baseline-safe episode by its deceleration (0.25 g scale), jerk and stopping far short a little.
+braking in a baseline-safe episode by its deceleration (0.25 g scale) plus once for reaching 0.25 g (a false
+activation), jerk and stopping far short a little.
 
 Episodes are drawn from --suites with the anticipator running online, through the same episode loop as testbed
 run. --envs environments run in subprocesses (SB3 SubprocVecEnv) when --workers > 1: the same weights for any

@@ -144,24 +144,31 @@ def test_counterfactual_reward_in_closed_form(tiny):
     assert terminated and info["collided"] and crash[-1].collision is not None
     assert sum(rewards) == pytest.approx(-(cfg.collision_cost + cfg.impact_cost_per_ms * crash[-1].collision.impact_speed_ms))
     assert all(r == 0.0 for r in rewards[:-1])
-    # the look-alike braked at 3 m/s²: its deceleration on the 0.25 g scale, plus one jerk cost for the step to 3
+    # the look-alike braked at a constant demand: its deceleration on the 0.25 g scale, one jerk cost for the step
+    # to the demand, and, where the delivered deceleration reaches 0.25 g (2.45 m/s²), the false activation once
     scenario, seed = env.pool[1]
-    braked = rollout(scenario, seed, demand=lambda truth: 3.0, brake=TRAINING_BRAKE)
-    env.reset(seed=0, options={"episode": 1})
-    rewards = []
-    while True:
-        _, r, terminated, truncated, _ = env.step(np.array([3.0], np.float32))
-        rewards.append(r)
-        if terminated or truncated:
-            break
     dt = 1.0 / scenario.fps
-    expected = [-cfg.false_brake_cost * t.brake_decel_ms2 / (0.25 * G_MS2) * dt for t in braked[1:]]
-    expected[0] -= cfg.jerk_cost * 3.0 / 10.0
-    last = braked[-1]
-    if last.ego.speed_ms < 0.1 and last.lead_id is not None and last.gap_m > cfg.short_margin_m:
-        expected[-1] -= cfg.short_cost * min((last.gap_m - cfg.short_margin_m) / 20.0, 1.0)
-    assert max(t.brake_decel_ms2 for t in braked) == pytest.approx(3.0)
-    np.testing.assert_allclose(rewards, expected, rtol=1e-9, atol=1e-12)
+    for demand, activates in ((3.0, True), (2.0, False)):
+        braked = rollout(scenario, seed, demand=lambda truth: demand, brake=TRAINING_BRAKE)  # noqa: B023 - used at once
+        env.reset(seed=0, options={"episode": 1})
+        rewards = []
+        while True:
+            _, r, terminated, truncated, _ = env.step(np.array([demand], np.float32))
+            rewards.append(r)
+            if terminated or truncated:
+                break
+        expected = [-cfg.false_brake_cost * t.brake_decel_ms2 / (0.25 * G_MS2) * dt for t in braked[1:]]
+        expected[0] -= cfg.jerk_cost * demand / 10.0
+        reached = [i for i, t in enumerate(braked[1:]) if t.brake_decel_ms2 >= 0.25 * G_MS2]
+        assert bool(reached) == activates
+        if reached:  # the actuator's latency and jerk limit put it a few steps in
+            assert 0 < reached[0] < len(expected) - 1
+            expected[reached[0]] -= cfg.false_activation_cost
+        last = braked[-1]
+        if last.ego.speed_ms < 0.1 and last.lead_id is not None and last.gap_m > cfg.short_margin_m:
+            expected[-1] -= cfg.short_cost * min((last.gap_m - cfg.short_margin_m) / 20.0, 1.0)
+        assert max(t.brake_decel_ms2 for t in braked) == pytest.approx(demand)
+        np.testing.assert_allclose(rewards, expected, rtol=1e-9, atol=1e-12)
 
 
 # ------------------------------------------------------------------------------------- train and run
