@@ -303,7 +303,7 @@ def lockstep_steps(episodes: Sequence[LockstepEpisode],
         for i, core in enumerate(cores):
             messages[i] = next(core)
         while messages:
-            due: list[int] = []
+            asks: dict[int, _Anticipate] = {}  # the episodes whose anticipator is due, and what each asks
             for i in sorted(messages):  # each to its next anticipator frame, or to its end
                 message = messages[i]
                 while not isinstance(message, _Anticipate):
@@ -314,21 +314,19 @@ def lockstep_steps(episodes: Sequence[LockstepEpisode],
                         del messages[i]
                         break
                 else:
-                    messages[i] = message
-                    due.append(i)
-            if not due:
+                    messages[i] = asks[i] = message
+            if not asks:
                 continue
-            asks = [messages[i] for i in due]
-            antis = [episodes[i].anticipator for i in due]
-            frames = [a.frame() for a in asks if isinstance(a, _Anticipate)]  # every due message asks
-            truths = [a.truth for a in asks]
+            antis = [episodes[i].anticipator for i in asks]
+            frames = [a.frame() for a in asks.values()]
+            truths = [a.truth for a in asks.values()]
             if batch_step is not None:
                 probs = batch_step(antis, frames, truths)  # type: ignore[arg-type]  # due: each has an anticipator
             else:
                 probs = [a.step(f, t) for a, f, t in zip(antis, frames, truths)]  # type: ignore[union-attr]
-            if len(probs) != len(due):
-                raise RuntimeError(f"batch_step answered {len(probs)} of {len(due)} anticipators")
-            for i, p in zip(due, probs):
+            if len(probs) != len(asks):
+                raise RuntimeError(f"batch_step answered {len(probs)} of {len(asks)} anticipators")
+            for i, p in zip(asks, probs):
                 messages[i] = cores[i].send(float(p))  # a DecisionStep: the core never ends on an answer
     finally:
         for core in cores:
