@@ -1,7 +1,8 @@
 """Measured results of the two shipped anticipation models → ``bench/RESULTS.md``.
 
-The shipped models (issue 11): ``model`` — the object-level pixel model (frame features + detector boxes + crop
-features, ``model/recipes/default.yaml``, ``model/checkpoints/default/``) and ``objects`` — the perception-free
+The shipped models (issue 11): ``model`` — the object-level pixel model (per detected object, the state estimator's
+reading of its box geometry and crop, ``model/recipes/default.yaml``, ``model/checkpoints/default/``) and
+``objects`` — the perception-free
 reference on the object-list sensor's readings (``model/recipes/objects.yaml``, ``model/checkpoints/objects/``).
 Both warn, closed-loop, by the operating point stored in their checkpoint (chosen on ``scenarios/val/``).
 
@@ -385,10 +386,12 @@ def _offline_section(name: str, p: dict) -> list[str]:
                          f"{_f(f.get('warning_lead_mean_s'), 2)} |")
     if p["pretrain"]:
         lines += ["", "Encoder pretraining, validation metrics recorded by `make model` (balanced accuracy for flags, "
-                  "MAE for values):", "", "| encoder | target | value |", "|---|---|---|"]
+                  "MAE for values; the state estimator: out-of-fold RMSE per range band in SI units, lamp accuracy):",
+                  "", "| encoder | target | value |", "|---|---|---|"]
         for enc, block in p["pretrain"].items():
             for k, v in (block.get("val") or {}).items():
-                lines.append(f"| {enc} | {k} | {_f(v)} |")
+                for name, value in (v.items() if isinstance(v, dict) else [("", v)]):
+                    lines.append(f"| {enc} | {k}{' ' if name else ''}{name} | {_f(value)} |")
     else:
         lines += ["", "No pretrained encoder (the object-list sensor's readings feed the temporal model directly)."]
     return [*lines, ""]

@@ -4,11 +4,12 @@
 
 Two measurements, each against B = 1 in the same process (the machine's load cancels in the ratio):
 
-* **simcnn, end to end** — the shipped pixel checkpoint (simcnn frame features + detector crops) with
+* **pixel, end to end** — the shipped pixel checkpoint with
   ``warning-aeb`` on the first ``--episodes`` episodes of ``scenarios/ccr.yaml``, through ``run_suites`` on one
   worker; baselines are cached by a first pass, so the times are the intervention runs (simulation, dashcam,
   encoders, model, policy). Prints episodes per minute per B, the ratio to B = 1, and checks that every B wrote the
-  same results.
+  same results. (Measured 1.27× at B = 6 with the first design, whose simcnn frame features were batched; the third
+  design reads no frame feature and encodes its crops per episode, so little of its frame work is batched.)
 * **vgg16, the anticipator step** — a frame-only Dual-Branch model (4096 → 128) on the VGG-16 fc7 encoder with
   torchvision's seeded weights in the real layout (the released ones are not needed to time), on random 224²
   frames: B forks stepped one by one against one :meth:`~model.anticipator.Anticipator.step_batch` call. A whole
@@ -41,7 +42,7 @@ from testbed.runner import RunConfig, plan_run, run_plan  # noqa: E402
 PIXEL = "model:model/checkpoints/default/model.safetensors"
 
 
-def simcnn_end_to_end(batches: list[int], episodes: int) -> None:
+def pixel_end_to_end(batches: list[int], episodes: int) -> None:
     suites = load_suites(["scenarios/ccr.yaml"])
     with tempfile.TemporaryDirectory(prefix="bench-lockstep-") as tmp:
         config = RunConfig(policy="warning-aeb", anticipator=PIXEL, cache_dir=Path(tmp) / "baselines")
@@ -55,10 +56,10 @@ def simcnn_end_to_end(batches: list[int], episodes: int) -> None:
             wall = time.perf_counter() - start
             rates[b] = len(plan.jobs) / wall * 60.0
             docs[b] = json.dumps(doc["episodes"], sort_keys=True)
-            print(f"simcnn  B={b:<2d} {len(plan.jobs)} episodes in {wall:6.1f} s: {rates[b]:6.1f} episodes/min   "
+            print(f"pixel   B={b:<2d} {len(plan.jobs)} episodes in {wall:6.1f} s: {rates[b]:6.1f} episodes/min   "
                   f"ratio to B=1 {rates[b] / rates[batches[0]]:.2f}")
         same = all(d == docs[batches[0]] for d in docs.values())
-        print(f"simcnn  results identical for every B: {same}")
+        print(f"pixel   results identical for every B: {same}")
 
 
 def vgg16_step(batches: list[int], frames_per_b: int) -> None:
@@ -98,13 +99,13 @@ def main() -> None:
     parser.add_argument("--frames", type=int, default=4, help="vgg16: timed steps per B")
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--skip-vgg16", action="store_true")
-    parser.add_argument("--skip-simcnn", action="store_true")
+    parser.add_argument("--skip-pixel", action="store_true")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     batches = sorted(set(args.batches) | {1})
     print(f"torch {torch.__version__}, {args.threads} thread(s)")
-    if not args.skip_simcnn:
-        simcnn_end_to_end(batches, args.episodes)
+    if not args.skip_pixel:
+        pixel_end_to_end(batches, args.episodes)
     if not args.skip_vgg16:
         vgg16_step(batches, args.frames)
 

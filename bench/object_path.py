@@ -4,11 +4,12 @@ For each path it runs a real closed-loop episode (a cut-in scenario of the catal
 224×224) through the one episode loop (:func:`envs.loop.episode_steps`, as ``testbed run`` does) and times every
 part separately, median ms per frame:
 
-* ``pixel`` (``model/checkpoints/default``): sim step, dashcam render, simcnn encode (112² resize included),
-  detector, crops, crop encoder, box geometry, model step, policy;
+* ``pixel`` (``model/checkpoints/default``): sim step, dashcam render, detector, crops, crop encoder, box geometry,
+  state estimator, model step, policy (its third design reads no frame feature);
 * ``objects`` (``model/checkpoints/objects``): sim step, detector, object-list sensor, model step, policy (no frame);
-* ``frame-only``: the paper's variant on the same frames — sim step, render, simcnn, a frame-only model step of the
-  same width — the baseline of the ratio printed last (target: <= 2 ms per frame).
+* ``frame-only``: the paper's variant on the same frames — sim step, render, simcnn (112² resize included; seeded
+  weights, which cost what trained ones do), a frame-only model step of the same width — the baseline of the ratio
+  printed last (target: <= 2 ms per frame).
 
 The model step is ``step_probability``, what :class:`model.learned.LearnedAnticipator` runs each frame (the text
 branch's similarities are computed only when asked for).
@@ -81,6 +82,8 @@ def _instrument(ant, path: str, timer: Timer) -> None:
         ant.encoder.encode = timer.wrap("simcnn", ant.encoder.encode)
     if ant.crop_encoder is not None:
         ant.crop_encoder.encode = timer.wrap("crop encoder", ant.crop_encoder.encode)
+    if ant.state_estimator is not None:
+        ant.state_estimator.slots = timer.wrap("state estimator", ant.state_estimator.slots)
     ant.model.step_probability = timer.wrap("model step", ant.model.step_probability)
     reset = ant.reset
 
@@ -105,6 +108,7 @@ def run(path: str, repeats: int = 3) -> dict[str, float]:
     from envs.suite import load_suite
     from model.checkpoint import load_checkpoint
     from model.dual_branch import DualBranchConfig, DualBranchModel
+    from model.encoders.frame import SimCNNEncoder
     from model.learned import LearnedAnticipator
     from policies import make_policy
 
@@ -115,7 +119,8 @@ def run(path: str, repeats: int = 3) -> dict[str, float]:
         pixel = load_checkpoint(CHECKPOINTS["pixel"]).model
         cfg = DualBranchConfig(input_dim=1024, hidden_dim=pixel.config.hidden_dim, num_heads=pixel.config.num_heads,
                                window=pixel.config.window, text_dim=pixel.config.text_dim)
-        ant = LearnedAnticipator(DualBranchModel(cfg, pixel.text_embeddings), ant.encoder, ant.fps, "frame-only")
+        ant = LearnedAnticipator(DualBranchModel(cfg, pixel.text_embeddings), SimCNNEncoder(seed=0), ant.fps,
+                                 "frame-only")
     crop_objects = learned.crop_objects
     _instrument(ant, path, timer)
     torch.set_num_threads(1)

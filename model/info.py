@@ -24,12 +24,29 @@ def flops_per_frame(model: DualBranchModel, frames: int | None = None) -> float:
     The flop counter counts matrix products (2 FLOPs per multiply-add), not elementwise work.
     """
     t = frames or model.config.window
-    x = torch.zeros(1, t, model.config.input_dim)
+    x = torch.zeros(1, t, model.config.input_dim) if model.config.input_dim else None
     counter = FlopCounterMode(display=False)
     model.eval()
     with torch.no_grad(), counter:
-        model(x)
+        model(x, _slots(model, (1, t)))
     return counter.get_total_flops() / t
+
+
+SLOTS_TIMED = 3
+"""Filled object slots per frame when an object model is counted or timed (a typical scene: a lead and two
+neighbours)."""
+
+
+def _slots(model: DualBranchModel, lead: tuple[int, ...], generator: torch.Generator | None = None) -> torch.Tensor | None:
+    """``lead``×:data:`SLOTS_TIMED`×object_dim slots, every one filled (channel 0 = 1), or None for a frame-only
+    model."""
+    dim = model.config.object_dim
+    if not dim:
+        return None
+    slots = torch.randn(*lead, SLOTS_TIMED, dim, generator=generator) if generator is not None else \
+        torch.zeros(*lead, SLOTS_TIMED, dim)
+    slots[..., 0] = 1.0
+    return slots
 
 
 def streaming_ms_per_step(model: DualBranchModel, steps: int = 200, seed: int = 0, threads: int = 1) -> float:
@@ -48,14 +65,17 @@ def streaming_ms_per_step(model: DualBranchModel, steps: int = 200, seed: int = 
 
 def _time_steps(model: DualBranchModel, steps: int, seed: int) -> float:
     gen = torch.Generator().manual_seed(seed)
-    feats = torch.randn(model.config.window + steps, model.config.input_dim, generator=gen)
+    n = model.config.window + steps
+    feats = torch.randn(n, model.config.input_dim, generator=gen) if model.config.input_dim else [None] * n
+    slots = _slots(model, (n,), gen)
+    objects = [None] * n if slots is None else list(slots)
     model.eval()
     model.reset()
-    for f in feats[: model.config.window]:
-        model.step(f)
+    for f, o in zip(feats[: model.config.window], objects[: model.config.window]):
+        model.step(f, o)
     start = time.perf_counter()
-    for f in feats[model.config.window:]:
-        model.step(f)
+    for f, o in zip(feats[model.config.window:], objects[model.config.window:]):
+        model.step(f, o)
     return (time.perf_counter() - start) / steps * 1e3
 
 

@@ -1,10 +1,12 @@
 """``model:<checkpoint>`` as a closed-loop anticipator: frame → encoders → streaming step → P(accident).
 
-Three kinds of checkpoint run here, told apart by their metadata:
+Four kinds of checkpoint run here, told apart by their metadata:
 
 * frame-only (the paper's variant): the frame encoder's feature of each frame;
 * ``pixel`` objects: that feature plus, per object the detector sensor model reports (:mod:`envs.camera.detector`),
   its box geometry over time and the crop encoder's feature of its crop of the frame (:mod:`model.objects`);
+* ``estimated`` objects: the pixel slots through the state estimator (:mod:`model.encoders.state`), which reads off
+  each box and crop what the object-list sensor would report, in the ``sensor`` layout;
 * ``sensor`` objects (the perception-free ``objects`` reference): per detected object the object-list sensor's noisy
   range, range rate, lateral offset, lateral speed and lamp flags (:mod:`envs.sensors`); no frame is rendered.
 
@@ -32,9 +34,12 @@ from model.checkpoint import Checkpoint, load_checkpoint
 from model.dual_branch import READOUTS
 from model.encoders.crop import CropEncoder
 from model.encoders.frame import FrameEncoder, SimCNNEncoder, get_frame_encoder
+from model.encoders.state import StateEstimator
 from model.objects import BoxTracks, crop_objects, object_features, pad_slots, sensor_features, with_ego
 
-OBJECT_KINDS = ("pixel", "sensor")
+OBJECT_KINDS = ("pixel", "estimated", "sensor")
+PIXEL_KINDS = ("pixel", "estimated")
+"""Object kinds read off the rendered frame (boxes and crops)."""
 
 
 class LearnedAnticipator(Anticipator):
@@ -48,7 +53,7 @@ class LearnedAnticipator(Anticipator):
 
     def __init__(self, model, encoder: FrameEncoder | None, fps: float, name: str, objects: str | None = None,
                  crop_encoder=None, point: OperatingPoint | None = None, ego: bool = False,
-                 readout: str = READOUTS[0]) -> None:
+                 readout: str = READOUTS[0], state_estimator: StateEstimator | None = None) -> None:
         self.model = model.eval()
         self.encoder = encoder
         self.fps = int(round(fps)) if float(fps).is_integer() else fps  # type: ignore[assignment]
@@ -57,7 +62,8 @@ class LearnedAnticipator(Anticipator):
         self.threshold = model.threshold_probability if point is None else point.threshold
         self._point = point
         self.name = name
-        self.needs_frames = model.config.input_dim > 0 or objects == "pixel"
+        self.needs_frames = model.config.input_dim > 0 or objects in PIXEL_KINDS
+        self.state_estimator = state_estimator
         self.ego = ego
         self.readout = readout
 
@@ -84,13 +90,11 @@ class LearnedAnticipator(Anticipator):
             raise InputError(f"object slots of kind {objects!r} cannot run in the closed loop (only "
                              f"{', '.join(OBJECT_KINDS)})", file=str(path), field="objects")
         encoder = _frame_encoder(ckpt, path, vgg16_weights) if ckpt.model.config.input_dim else None
-        crop_encoder = None
-        if objects == "pixel":
-            state = {k[len("crop."):]: v for k, v in ckpt.encoder_state.items() if k.startswith("crop.")}
-            if not state:
-                raise InputError("pixel object checkpoint without its crop encoder (encoder.crop.* tensors)",
-                                 file=str(path), field="checkpoint")
-            crop_encoder = CropEncoder(state_dict=state)
+        crop_encoder = state_estimator = None
+        if objects in PIXEL_KINDS:
+            crop_encoder = CropEncoder(state_dict=_encoder_part(ckpt, path, "crop", "crop encoder"))
+        if objects == "estimated":
+            state_estimator = StateEstimator(state_dict=_encoder_part(ckpt, path, "state", "state estimator"))
         if ckpt.encoder != "vgg16" or not ckpt.model.config.input_dim:
             torch.set_num_threads(1)  # per-frame tiny ops: intra-op threads only add synchronisation
         # VGG-16's convolutions (15 GFLOPs a frame) are worth every core torch is given
@@ -108,7 +112,8 @@ class LearnedAnticipator(Anticipator):
             raise InputError(f"unknown read-out {readout!r} (this checkpoint has: {', '.join(have)})",
                              file=f"model:{path}", field="readout")
         ego = bool((ckpt.meta.get("objects") or {}).get("ego"))
-        anticipator = cls(ckpt.model, encoder, ckpt.fps, f"model:{path}", objects, crop_encoder, point, ego, readout)
+        anticipator = cls(ckpt.model, encoder, ckpt.fps, f"model:{path}", objects, crop_encoder, point, ego, readout,
+                          state_estimator)
         if threshold is not None:
             anticipator.threshold = threshold
         return anticipator
@@ -176,7 +181,18 @@ class LearnedAnticipator(Anticipator):
             appearance = pad_slots(self.crop_encoder.encode(crop_objects(frame, det[: len(dets), :4])),  # type: ignore[arg-type]  # needs_frames
                                    self.crop_encoder.dim)
             rows = object_features(geometry, appearance)[:filled]
+            if self.state_estimator is not None:
+                rows = self.state_estimator.slots(rows, np.array((truth.ego.speed_ms, truth.ego.accel_ms2)))
         return with_ego(rows, np.array((truth.ego.speed_ms, truth.ego.accel_ms2))) if self.ego else rows
+
+
+def _encoder_part(ckpt: Checkpoint, path: str | Path, prefix: str, what: str) -> dict[str, torch.Tensor]:
+    """The ``encoder.<prefix>.*`` tensors of a checkpoint (one shipped encoder), or one InputError naming them."""
+    state = {k[len(prefix) + 1:]: v for k, v in ckpt.encoder_state.items() if k.startswith(prefix + ".")}
+    if not state:
+        raise InputError(f"{ckpt.meta['objects']['kind']} object checkpoint without its {what} "
+                         f"(encoder.{prefix}.* tensors)", file=str(path), field="checkpoint")
+    return state
 
 
 def _frame_encoder(ckpt: Checkpoint, path: str | Path, vgg16_weights: str) -> FrameEncoder:
@@ -185,7 +201,7 @@ def _frame_encoder(ckpt: Checkpoint, path: str | Path, vgg16_weights: str) -> Fr
         raise InputError("checkpoint was trained on features of an unknown encoder; it cannot run on frames",
                          file=str(path), field="encoder")
     if name == "simcnn":
-        state = {k: v for k, v in ckpt.encoder_state.items() if not k.startswith("crop.")}
+        state = {k: v for k, v in ckpt.encoder_state.items() if not k.startswith(("crop.", "state."))}
         encoder: FrameEncoder = SimCNNEncoder(state_dict=state or None)
     else:
         encoder = get_frame_encoder(name, vgg16_weights or None)

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -26,10 +27,11 @@ from torch import nn
 from envs.camera.detector import FALSE_POSITIVE_ID0
 from envs.errors import InputError
 from model.checkpoint import file_sha256
-from model.datasets.sim import ENCODER_FILE, FEATURES_DIR, SIGNALS, clip_files, read_clip, split_dir
+from model.datasets.sim import ENCODER_FILE, FEATURES_DIR, SIGNALS, STATE_FILE, clip_files, read_clip, split_dir
 from model.encoders.crop import CropEncoder
 from model.encoders.frame import SimCNNEncoder
-from model.objects import SLOTS_FORMAT, clip_geometry, object_features
+from model.encoders.state import STATE_SCALE, StateEstimator, StateNet
+from model.objects import EGO_SCALE, SLOTS_FORMAT, clip_geometry, object_features
 
 TARGETS: tuple[str, ...] = ("lead_present", "lead_inv_gap", "lead_brake_light", "near_present", "near_lateral",
                             "near_inv_gap", "near_indicator_in", "crossing_present")
@@ -54,6 +56,10 @@ class PretrainConfig:
     :param weight_decay: Adam weight decay
     :param val_fraction: share of clips held out to report head accuracy
     :param seed: seed of the frame draw, the initialisation and the shuffling
+    :param crops_per_clip: object crops drawn per clip for the crop encoder
+    :param crop_epochs: passes of the crop encoder's pretraining
+    :param state_epochs: passes of each state-estimator fit (:func:`pretrain_state`)
+    :param state_folds: folds of the state estimator's out-of-fold estimates of the training clips
     """
 
     dataset: Path
@@ -68,11 +74,14 @@ class PretrainConfig:
     seed: int = 0
     crops_per_clip: int = 48
     crop_epochs: int = 6
+    state_epochs: int = 30
+    state_folds: int = 2
     progress: bool = True
 
     def __post_init__(self) -> None:
         checks = {"frames_per_clip": self.frames_per_clip >= 1, "epochs": self.epochs >= 1,
                   "crops_per_clip": self.crops_per_clip >= 1, "crop_epochs": self.crop_epochs >= 1,
+                  "state_epochs": self.state_epochs >= 1, "state_folds": self.state_folds >= 2,
                   "batch_size": self.batch_size >= 1, "lr": self.lr > 0, "val_fraction": 0 < self.val_fraction < 1}
         for name, ok in checks.items():
             if not ok:
@@ -265,27 +274,31 @@ def pretrain_simcnn(config: PretrainConfig) -> dict:
 
 
 def extract_features(dataset: str | Path, split: str, weights: str | Path | None, tag: str = "simcnn",
-                     progress: bool = True, crop_weights: str | Path | None = None) -> Path:
+                     progress: bool = True, crop_weights: str | Path | None = None, frames: bool = True) -> Path:
     """Encode every clip of a split with the frozen SimCNN (``weights``; None = seeded random) into
     ``features/<tag>/<clip>.npy`` (T×1024 float32) and, with ``crop_weights`` (the crop encoder), its pixel object
     slots into ``<clip>.objects.npy`` (:func:`clip_object_slots`); clips already encoded with the same weights are
-    kept."""
+    kept. ``frames=False`` (a model that reads no frame features) encodes no frame: ``<clip>.npy`` is T×0 and the
+    folder's encoder is None."""
     folder = split_dir(dataset, split)
     files = clip_files(folder) if folder.is_dir() else []
     if not files:
         raise InputError(f"no clips in split {split!r}", file=str(folder), field="dataset")
-    encoder = SimCNNEncoder(weights)
+    if not frames and crop_weights is None:
+        raise InputError("frames=False leaves only the object slots: needs crop_weights", field="features")
+    encoder = SimCNNEncoder(weights) if frames else None
     crop_encoder = None
     if crop_weights is not None:
         crop_encoder = CropEncoder(crop_weights)
-    digest = file_sha256(weights) if weights else "seed0"
+    digest = (file_sha256(weights) if weights else "seed0") if frames else "no-frames"
     slots_digest = None
     if crop_weights is not None:
         slots_digest = f"{file_sha256(crop_weights)}+{SLOTS_FORMAT}"
     target = folder / FEATURES_DIR / tag
     target.mkdir(parents=True, exist_ok=True)
     info_file = target / ENCODER_FILE
-    info = {"encoder": encoder.name, "dim": encoder.dim, "weights_sha256": digest,
+    info = {"encoder": None if encoder is None else encoder.name, "dim": 0 if encoder is None else encoder.dim,
+            "weights_sha256": digest,
             "weights": None if weights is None else str(weights), "objects_sha256": slots_digest,
             "crop_weights": None if crop_weights is None else str(crop_weights)}
     old = json.loads(info_file.read_text()) if info_file.is_file() else {}
@@ -306,9 +319,11 @@ def extract_features(dataset: str | Path, split: str, weights: str | Path | None
                 np.save(tmp, clip_object_slots(clip, crop_encoder).astype(np.float32))
                 tmp.replace(dest.with_suffix(".objects.npy"))
             if not dest.is_file():
-                frames = read_clip(f, ("frames",))["frames"]
                 tmp = target / f".{f.stem}.tmp.npy"
-                np.save(tmp, encoder.encode(frames).astype(np.float32))
+                if encoder is None:
+                    np.save(tmp, np.zeros((read_clip(f, ("tracks",))["tracks"].shape[0], 0), dtype=np.float32))
+                else:
+                    np.save(tmp, encoder.encode(read_clip(f, ("frames",))["frames"]).astype(np.float32))
                 tmp.replace(dest)
             bar.advance(task)
     info_file.write_text(json.dumps(info, indent=1, sort_keys=True))
@@ -411,3 +426,166 @@ def clip_object_slots(clip: dict, crop_encoder) -> np.ndarray:
     appearance = np.zeros((*filled.shape, crop_encoder.dim), dtype=np.float32)
     appearance[filled] = crop_encoder.encode(clip["crops"][filled])
     return np.stack([object_features(g, a) for g, a in zip(geometry, appearance)])
+
+
+# ------------------------------------------------------------------------------------------ per-object states
+
+def _state_rows(folder: Path, tag: str, files: list[Path], with_truth: bool) -> tuple[list[np.ndarray], ...]:
+    """Per clip: pixel slots T×19×D, ego T×2 and (``with_truth``) exact states T×19×7 and the real-object mask T×19
+    (filled, not a false positive)."""
+    slots, egos, truths, real = [], [], [], []
+    for f in files:
+        path = folder / FEATURES_DIR / tag / f"{f.stem}.objects.npy"
+        if not path.is_file():
+            raise InputError("pixel object slots not extracted for this clip (extract the features first)",
+                             file=str(path), field="pretrain.dataset")
+        slots.append(np.load(path, allow_pickle=False))
+        clip = read_clip(f, ("ego", "object_truth", "tracks") if with_truth else ("ego",))
+        egos.append(clip["ego"].astype(np.float32))
+        if with_truth:
+            truths.append(clip["object_truth"].astype(np.float32))
+            real.append((slots[-1][..., 0] > 0) & (clip["tracks"] < FALSE_POSITIVE_ID0))
+    return slots, egos, truths, real
+
+
+def _fit_state(x: torch.Tensor, y: torch.Tensor, config: PretrainConfig, label: str, progress) -> StateEstimator:
+    """One :class:`~model.encoders.state.StateNet` fitted on rows ``x`` (STATE_IN) → ``y`` (4 scaled readings,
+    3 lamp states): smooth L1 on the readings, BCE ×0.3 on the lamps, AdamW at half the pretraining ``lr`` on
+    batches of 8 × ``batch_size`` rows (one row is one object in one frame: cheap). Every fit starts from
+    ``config.seed`` (initialisation, then one torch permutation of the rows per epoch)."""
+    torch.manual_seed(config.seed)
+    net = StateNet()
+    net.mean.copy_(x.mean(0))
+    net.std.copy_(x.std(0) + 1e-3)
+    optim = torch.optim.AdamW(net.body.parameters(), lr=config.lr / 2, weight_decay=config.weight_decay)
+    batch = 8 * config.batch_size
+    task = progress.add_task(f"state estimator ({label})", total=config.state_epochs, info="")
+    for epoch in range(config.state_epochs):
+        net.train()
+        order = torch.randperm(len(x))
+        for b in range(0, len(x), batch):
+            idx = order[b:b + batch]
+            out = net(x[idx])
+            loss = F.smooth_l1_loss(out[:, :4], y[idx, :4], beta=0.05) + \
+                0.3 * F.binary_cross_entropy_with_logits(out[:, 4:], y[idx, 4:])
+            optim.zero_grad()
+            loss.backward()
+            optim.step()
+        progress.update(task, advance=1, info=f"epoch {epoch + 1} loss {float(loss.detach()):.3f}")
+    return StateEstimator(net=net)
+
+
+def _state_xy(slots: list[np.ndarray], egos: list[np.ndarray], truths: list[np.ndarray],
+              real: list[np.ndarray], clips: np.ndarray) -> tuple[torch.Tensor, torch.Tensor]:
+    """Training rows of the given clips: real objects only (a false positive has no state to learn)."""
+    xs, ys = [], []
+    for i in clips:
+        t, k = np.nonzero(real[i])
+        ego = egos[i][t] / EGO_SCALE
+        xs.append(np.concatenate((slots[i][t, k], ego), axis=1))
+        truth = truths[i][t, k]
+        ys.append(np.concatenate((truth[:, :4] / STATE_SCALE, truth[:, 4:7]), axis=1))
+    return torch.from_numpy(np.concatenate(xs)).float(), torch.from_numpy(np.concatenate(ys)).float()
+
+
+def state_errors(estimates: list[np.ndarray], truths: list[np.ndarray], real: list[np.ndarray]) -> dict:
+    """RMSE of range, lateral offset, range rate and lateral speed (SI units) and lamp accuracy at 0.5, per range
+    band, of sensor-layout estimates against exact states."""
+    est = np.concatenate([e[r] for e, r in zip(estimates, real)])
+    tru = np.concatenate([t[r] for t, r in zip(truths, real)])
+    out: dict[str, dict] = {}
+    names = ("range_m", "lateral_m", "range_rate_ms", "lateral_speed_ms")
+    for lo, hi in ((0, 15), (15, 30), (30, 50), (50, 1000)):
+        sel = (tru[:, 0] >= lo) & (tru[:, 0] < hi)
+        if not sel.any():
+            continue
+        err = est[sel][:, 1:5] * STATE_SCALE - tru[sel][:, :4]
+        band = {f"rmse_{n}": float(np.sqrt((err[:, j] ** 2).mean())) for j, n in enumerate(names)}
+        band["rows"] = int(sel.sum())
+        out[f"{lo}-{hi}m" if hi < 1000 else f">{lo}m"] = band
+    lit = est[:, 5:8] > 0.5
+    out["lamps_accuracy"] = {n: float((lit[:, j] == (tru[:, 4 + j] > 0.5)).mean())
+                             for j, n in enumerate(("brake_light", "indicator_left", "indicator_right"))}
+    return out
+
+
+def pretrain_state(config: PretrainConfig, out: str | Path, splits: Sequence[str] = ("test",),
+                   tag: str = "simcnn") -> dict:
+    """Fit the state estimator (:mod:`model.encoders.state`) on ``config.split``'s pixel slots and exact states,
+    write its weights to ``out`` and each clip's estimates to ``features/<tag>/<clip>.state.npy``.
+
+    The training split's clips get **out-of-fold** estimates: ``config.state_folds`` estimators, each fitted on the
+    other folds' clips, so the temporal model trains on estimates as noisy as those it meets on unseen clips (an
+    estimator's errors on its own training rows are a third smaller). The other ``splits`` and the closed loop use
+    the estimator fitted on all training clips. Returns ``{"val": out-of-fold errors (:func:`state_errors`),
+    "rows", "weights", "weights_sha256"}``."""
+    from safetensors.torch import save_file
+
+    files = _pretrain_files(config)
+    folder = split_dir(config.dataset, config.split)
+    info = json.loads((folder / FEATURES_DIR / tag / ENCODER_FILE).read_text()) \
+        if (folder / FEATURES_DIR / tag / ENCODER_FILE).is_file() else {}
+    if not info.get("objects_sha256"):
+        raise InputError("no pixel object slots extracted (extract the features with the crop encoder first)",
+                         file=str(folder / FEATURES_DIR / tag), field="pretrain.dataset")
+    slots, egos, truths, real = _state_rows(folder, tag, files, with_truth=True)
+    # a seeded uniform draw per clip puts it in one fold; fold k's clips are estimated by the fit on the others
+    fold = (np.random.default_rng(config.seed).random(len(files)) * config.state_folds).astype(int)
+    estimates: list[np.ndarray] = [np.empty(0)] * len(files)
+    with _progress(config.progress) as bar:
+        for k in range(config.state_folds):
+            est = _fit_state(*_state_xy(slots, egos, truths, real, np.flatnonzero(fold != k)), config,
+                             f"fold {k + 1} of {config.state_folds}", bar)
+            for i in np.flatnonzero(fold == k):
+                estimates[i] = est.slots(slots[i], egos[i])
+        x, y = _state_xy(slots, egos, truths, real, np.arange(len(files)))
+        final = _fit_state(x, y, config, "all clips", bar)
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    save_file({k: v.detach().contiguous().clone() for k, v in final.state_dict().items()}, str(out),
+              metadata={"testbed": json.dumps({"pretrain": config.to_dict(), "folds": config.state_folds},
+                                              sort_keys=True)})
+    digest = file_sha256(out)
+    _write_states(folder / FEATURES_DIR / tag, files, estimates, digest, info["objects_sha256"], "out-of-fold")
+    for split in splits:
+        other = split_dir(config.dataset, split)
+        other_files = clip_files(other)
+        other_info = json.loads((other / FEATURES_DIR / tag / ENCODER_FILE).read_text())
+        o_slots, o_egos, _, _ = _state_rows(other, tag, other_files, with_truth=False)
+        _write_states(other / FEATURES_DIR / tag, other_files,
+                      [final.slots(s, e) for s, e in zip(o_slots, o_egos)], digest, other_info["objects_sha256"],
+                      "final")
+    return {"val": state_errors(estimates, truths, real), "rows": int(len(x)), "weights": str(out),
+            "weights_sha256": digest}
+
+
+def _write_states(target: Path, files: list[Path], estimates: list[np.ndarray], digest: str, objects_sha256: str,
+                  estimator: str) -> None:
+    """Each clip's ``<clip>.state.npy`` (atomically), then the folder's :data:`STATE_FILE` stamp, last."""
+    (target / STATE_FILE).unlink(missing_ok=True)
+    for f, est in zip(files, estimates):
+        tmp = target / f".{f.stem}.state.tmp.npy"
+        np.save(tmp, est.astype(np.float32))
+        tmp.replace(target / f"{f.stem}.state.npy")
+    (target / STATE_FILE).write_text(json.dumps({"weights_sha256": digest, "objects_sha256": objects_sha256,
+                                                 "estimator": estimator, "clips": len(files)}, indent=1,
+                                                sort_keys=True))
+
+
+def states_current(dataset: str | Path, splits: Sequence[str], weights: str | Path, tag: str = "simcnn") -> bool:
+    """Whether every split's state estimates were written by the estimator ``weights`` from its current object
+    slots (a recipe reuses them only then)."""
+    weights = Path(weights)
+    if not weights.is_file():
+        return False
+    digest = file_sha256(weights)
+    for split in splits:
+        target = split_dir(dataset, split) / FEATURES_DIR / tag
+        stamp, info = target / STATE_FILE, target / ENCODER_FILE
+        if not stamp.is_file() or not info.is_file():
+            return False
+        done = json.loads(stamp.read_text())
+        if done.get("weights_sha256") != digest or \
+                done.get("objects_sha256") != json.loads(info.read_text()).get("objects_sha256"):
+            return False
+    return True

@@ -30,6 +30,7 @@ from model.datasets import ClipDataset, get_dataset, parse_dataset_spec
 from model.dual_branch import AUX_HORIZONS_S, DualBranchConfig, DualBranchModel
 from model.encoders.crop import CropEncoder
 from model.encoders.frame import FrameEncoder, SimCNNEncoder
+from model.encoders.state import StateEstimator
 from model.learned import LearnedAnticipator
 from model.losses import LearnedLossWeights, frame_time_loss, mil_loss, video_ce_loss
 from model.metrics import FAR_RATE, MODES, evaluate
@@ -40,6 +41,10 @@ LOSS_NAMES = ("ce", "time", "mil")
 # AUX_HORIZONS_S (from model.dual_branch): a frame of a positive clip is 1 for horizon h when its contact is at most
 # h seconds ahead (negatives: 0 everywhere).
 SELECT_BY = ("ap", "tta_at_far")
+
+
+NEUTRAL_FIELDS: dict[str, object] = {"modality_dropout": 0.0, "state_weights": None}
+""":class:`TrainConfig` fields added after checkpoints were built, and the value at which they change nothing."""
 
 
 @dataclass
@@ -56,6 +61,8 @@ class TrainConfig:
     :param cache_dir: text-bank cache folder
     :param encoder_weights: weights file of the frame encoder the features came from (simcnn), shipped in the checkpoint
     :param crop_weights: weights file of the crop encoder the pixel object slots came from, shipped in the checkpoint
+    :param state_weights: weights file of the state estimator the ``estimated`` object slots came from, shipped in
+        the checkpoint (:mod:`model.encoders.state`)
     :param limit: use only the first N clips of the split (quick runs)
     :param text_loss: train with the text branch's MIL loss; False is the paper's "text branch removed" ablation
         (the similarities then get no training signal and the classifier learns from L_ce and L_t alone)
@@ -83,6 +90,7 @@ class TrainConfig:
     cache_dir: Path | None = None
     encoder_weights: Path | None = None
     crop_weights: Path | None = None
+    state_weights: Path | None = None
     epochs: int = 30
     batch_size: int = 10
     lr: float = 1e-3
@@ -117,8 +125,11 @@ class TrainConfig:
                 raise InputError(f"out of range (got {getattr(self, name)!r})", field=name)
 
     def to_dict(self) -> dict:
+        """The fields (paths as strings); fields added later are left out at the value that trains as before
+        (:data:`NEUTRAL_FIELDS`), so a recipe's stage stamps from before they existed still match."""
         d = asdict(self)
-        return {k: (str(v) if isinstance(v, Path) else v) for k, v in d.items() if k != "progress"}
+        return {k: (str(v) if isinstance(v, Path) else v) for k, v in d.items()
+                if k != "progress" and not (k in NEUTRAL_FIELDS and v == NEUTRAL_FIELDS[k])}
 
 
 @dataclass
@@ -295,14 +306,17 @@ def _text_bank(config: TrainConfig) -> TextBank:
 
 
 def _encoder_state(encoder: str | None, weights: Path | None,
-                   crop_weights: Path | None = None) -> dict[str, torch.Tensor]:
+                   crop_weights: Path | None = None, state_weights: Path | None = None) -> dict[str, torch.Tensor]:
     """Tensors of the encoders to ship in the checkpoint: the frame encoder's (simcnn only; vgg16 comes from
-    torchvision's file) and the crop encoder's under ``crop.`` (pixel object slots)."""
+    torchvision's file), the crop encoder's under ``crop.`` (pixel and estimated object slots) and the state
+    estimator's under ``state.`` (estimated object slots)."""
     state: dict[str, torch.Tensor] = {}
     if encoder == "simcnn":
         state.update(SimCNNEncoder(weights).state_dict())
     if crop_weights is not None:
         state.update({f"crop.{k}": v for k, v in CropEncoder(crop_weights).state_dict().items()})
+    if state_weights is not None:
+        state.update({f"state.{k}": v for k, v in StateEstimator(state_weights).state_dict().items()})
     return state
 
 
@@ -505,7 +519,7 @@ def train(config: TrainConfig) -> Path:
     if resumed is not None:
         meta["resume"] = resumed.lineage
     encoder_state = _encoder_state(dataset.encoder if mcfg.input_dim else None, config.encoder_weights,
-                                   config.crop_weights)
+                                   config.crop_weights, config.state_weights)
     if resumed is not None and resumed.parent.encoder_state and config.encoder_weights is None:
         encoder_state = resumed.parent.encoder_state  # the frame encoder the parent's features came from
     return save_checkpoint(config.out, model, meta, loss_weights.state_dict(), encoder_state)

@@ -29,7 +29,7 @@ from envs.errors import InputError
 from envs.suite import load_suites
 from model.checkpoint import file_sha256, read_metadata
 from model.dual_branch import READOUTS
-from model.pretrain import PretrainConfig, extract_features, pretrain_crops, pretrain_simcnn
+from model.pretrain import PretrainConfig, extract_features, pretrain_crops, pretrain_simcnn, pretrain_state, states_current
 from model.train import TrainConfig, evaluate_checkpoint, train
 from testbed.clips import ClipSpec, generate_clips, plan_clips
 from testbed.selection import SelectionGrid, policy_spec, select_operating_point
@@ -79,7 +79,7 @@ def _config_block(name: str, config_cls: type, fields: tuple[str, ...], doc: str
 
 PretrainBlock = _config_block(
     "PretrainBlock", PretrainConfig, ("frames_per_clip", "epochs", "batch_size", "lr", "weight_decay", "seed",
-                                      "crops_per_clip", "crop_epochs"),
+                                      "crops_per_clip", "crop_epochs", "state_epochs", "state_folds"),
     "Fields of :class:`model.pretrain.PretrainConfig`.")
 TrainBlock = _config_block(
     "TrainBlock", TrainConfig,
@@ -102,7 +102,8 @@ class SelectBlock(_Model):
     readouts: list[Literal[READOUTS]] = Field(default=["accident"], min_length=1)  # type: ignore[valid-type]
 
 
-NEUTRAL_DEFAULTS: dict[tuple[str, str], Any] = {("train", "modality_dropout"): 0.0}
+NEUTRAL_DEFAULTS: dict[tuple[str, str], Any] = {("train", "modality_dropout"): 0.0, ("pretrain", "state_epochs"): 30,
+                                                ("pretrain", "state_folds"): 2}
 """(block, field) → the value at which a later-added field changes nothing: left out of :meth:`Recipe.sha256`."""
 
 
@@ -112,12 +113,14 @@ class Recipe(_Model):
     :param name: recipe name
     :param data: where clips go, their shape, and the splits to generate (``train`` trains, ``test`` is held out)
     :param inputs: what the temporal model reads: ``frame`` (frame features only, the paper's variant), ``pixel``
-        (frame features and per-object box geometry and crop features from the detector sensor model) or
-        ``sensor`` (per-object readings of the object-list sensor only: the perception-free ``objects`` reference)
+        (frame features and per-object box geometry and crop features from the detector sensor model),
+        ``estimated`` (those per-object pixel features through the state estimator, :mod:`model.encoders.state`:
+        per object what the object-list sensor would read, estimated from its boxes and crop) or ``sensor``
+        (per-object readings of the object-list sensor only: the perception-free ``objects`` reference)
     :param pretrain: simcnn and crop-encoder pretraining settings
     :param train: temporal-model training settings
     :param ego: the ego's own speed and acceleration (what its CAN bus gives) join every object slot
-        (``pixel`` and ``sensor`` inputs only)
+        (object inputs only: ``pixel``, ``estimated``, ``sensor``)
     :param select: closed-loop selection of the operating point (None = keep the learned threshold)
     :param out: folder of the shipped checkpoint (``model.safetensors`` and ``model.json``)
     :param threads: torch threads (the checkpoint bytes depend on it)
@@ -127,7 +130,7 @@ class Recipe(_Model):
     name: str
     description: str = ""
     data: DataBlock
-    inputs: Literal["frame", "pixel", "sensor"] = "frame"
+    inputs: Literal["frame", "pixel", "estimated", "sensor"] = "frame"
     pretrain: PretrainBlock = Field(default_factory=PretrainBlock)  # type: ignore[valid-type]  # a model built at import
     train: TrainBlock = Field(default_factory=TrainBlock)  # type: ignore[valid-type]  # a model built at import
     ego: bool = False
@@ -166,7 +169,7 @@ def load_recipe(path: str | Path) -> Recipe:
     if recipe.format != RECIPE_FORMAT:
         raise InputError(f"unsupported format (expected {RECIPE_FORMAT})", file=str(path), field="format")
     if recipe.ego and recipe.inputs == "frame":
-        raise InputError("the ego's speed and acceleration join object slots: needs inputs pixel or sensor",
+        raise InputError("the ego's speed and acceleration join object slots: needs inputs pixel, estimated or sensor",
                          file=str(path), field="ego")
     for split in ("train", "test"):
         if split not in recipe.data.splits:
@@ -218,16 +221,43 @@ def _reuse_or_run(stamp: Path, key: dict, weights: Path, run, console: Console,
     return result
 
 
-SIMCNN_WEIGHTS, CROP_WEIGHTS = "simcnn.safetensors", "cropcnn.safetensors"
-"""File names of the pretrained frame and crop encoders under the recipe's data root."""
+SIMCNN_WEIGHTS, CROP_WEIGHTS, STATE_WEIGHTS = "simcnn.safetensors", "cropcnn.safetensors", "state.safetensors"
+"""File names of the pretrained frame and crop encoders and of the state estimator under the recipe's data root."""
+CROP_INPUTS = ("pixel", "estimated")
+"""Inputs read off each detected object's crop (they need the crop encoder)."""
 INPUT_DATASET_KWARGS = {"frame": {"features": "simcnn"}, "pixel": {"features": "simcnn", "objects": "pixel"},
-                        "sensor": {"objects": "sensor"}}
+                        "estimated": {"features": "simcnn", "objects": "estimated"}, "sensor": {"objects": "sensor"}}
 """The ``sim`` dataset options that give the temporal model the inputs a recipe names (``Recipe.inputs``)."""
+
+
+def _encoder_key(config: PretrainConfig) -> dict[str, Any]:
+    """What the simcnn and crop-encoder stages depend on: the pretraining block less the state estimator's fields
+    (a change there refits only the estimator)."""
+    return {k: v for k, v in config.to_dict().items() if k not in ("state_epochs", "state_folds")}
+
+
+OBJECTS_TAG = "objects"
+"""Feature folder of a recipe whose model reads no frame features: its object slots beside T×0 frame features."""
+
+
+def reads_frames(recipe: Recipe) -> bool:
+    """Whether the recipe's model reads frame features (then simcnn is pretrained and every frame encoded)."""
+    return recipe.inputs == "frame" or (recipe.inputs != "sensor" and recipe.train.frame_features)  # type: ignore[attr-defined]  # a model built at import
+
+
+def feature_tag(recipe: Recipe) -> str | None:
+    """The feature folder the recipe's training reads (None: objects-only ``sensor`` items)."""
+    if recipe.inputs == "sensor":
+        return None
+    return INPUT_DATASET_KWARGS[recipe.inputs]["features"] if reads_frames(recipe) else OBJECTS_TAG
 
 
 def dataset_kwargs(recipe: Recipe) -> dict[str, Any]:
     """The ``sim`` dataset options of the recipe's inputs (training, scoring and :func:`model.train.predict`)."""
-    return {**INPUT_DATASET_KWARGS[recipe.inputs], **({"ego": True} if recipe.ego else {})}
+    kwargs = {**INPUT_DATASET_KWARGS[recipe.inputs], **({"ego": True} if recipe.ego else {})}
+    if recipe.inputs != "sensor":
+        kwargs["features"] = feature_tag(recipe)
+    return kwargs
 
 
 def train_config(recipe: Recipe, out: Path, **overrides: Any) -> TrainConfig:
@@ -236,8 +266,9 @@ def train_config(recipe: Recipe, out: Path, **overrides: Any) -> TrainConfig:
     retrained ablations)."""
     root = Path(recipe.data.root)
     return TrainConfig(dataset=f"sim:{root}", out=out, split="train",
-                       encoder_weights=root / SIMCNN_WEIGHTS if recipe.inputs != "sensor" else None,
-                       crop_weights=root / CROP_WEIGHTS if recipe.inputs == "pixel" else None,
+                       encoder_weights=root / SIMCNN_WEIGHTS if reads_frames(recipe) else None,
+                       crop_weights=root / CROP_WEIGHTS if recipe.inputs in CROP_INPUTS else None,
+                       state_weights=root / STATE_WEIGHTS if recipe.inputs == "estimated" else None,
                        cache_dir=root / "textbank", dataset_kwargs=dataset_kwargs(recipe),
                        **{**recipe.train.model_dump(), **overrides})  # type: ignore[attr-defined]  # a model built at import
 
@@ -270,25 +301,40 @@ def build_model(recipe: Recipe, workers: int = 2, console: Console | None = None
     pre: dict[str, Any] = {}
     weights = crop_weights = None
     pcfg = PretrainConfig(dataset=root, out=root / SIMCNN_WEIGHTS, split="train", **recipe.pretrain.model_dump())  # type: ignore[attr-defined]  # a model built at import
-    if recipe.inputs != "sensor":
+    tag = feature_tag(recipe)
+    if reads_frames(recipe):
         t0 = _stage(console, "pretraining simcnn on per-frame ground truth")
         weights = pcfg.out
-        pre["simcnn"] = _reuse_or_run(root / "simcnn.json", {"pretrain": pcfg.to_dict(), "data": identities["train"]},
+        pre["simcnn"] = _reuse_or_run(root / "simcnn.json", {"pretrain": _encoder_key(pcfg), "data": identities["train"]},
                                       weights, lambda: pretrain_simcnn(pcfg), console)
         seconds["pretrain"] = _done(console, t0)
         reused += ["pretrain"] if pre["simcnn"].get("reused") else []
-    if recipe.inputs == "pixel":
+    if recipe.inputs in CROP_INPUTS:
         t0 = _stage(console, "pretraining the crop encoder on per-object lamps and false positives")
         crop_weights = root / CROP_WEIGHTS
-        pre["crops"] = _reuse_or_run(root / "cropcnn.json", {"pretrain": pcfg.to_dict(), "data": identities["train"]},
+        pre["crops"] = _reuse_or_run(root / "cropcnn.json", {"pretrain": _encoder_key(pcfg), "data": identities["train"]},
                                      crop_weights, lambda: pretrain_crops(pcfg, crop_weights), console)
         seconds["pretrain_crops"] = _done(console, t0)
         reused += ["pretrain_crops"] if pre["crops"].get("reused") else []
-    if recipe.inputs != "sensor":
-        t0 = _stage(console, "extracting frozen features")
+    if tag is not None:
+        t0 = _stage(console, "extracting frozen features" if reads_frames(recipe) else
+                    "extracting the object slots (the model reads no frame features: no frame is encoded)")
         for split in recipe.data.splits:
-            extract_features(root, split, weights, "simcnn", crop_weights=crop_weights)
+            extract_features(root, split, weights, tag, crop_weights=crop_weights, frames=reads_frames(recipe))
         seconds["features"] = _done(console, t0)
+    if recipe.inputs == "estimated":
+        t0 = _stage(console, "pretraining the state estimator on per-object exact states (out-of-fold estimates)")
+        state_weights, others = root / STATE_WEIGHTS, [s for s in recipe.data.splits if s != "train"]
+        stamp = root / "state.json"
+        if not states_current(root, list(recipe.data.splits), state_weights, str(tag)):
+            stamp.unlink(missing_ok=True)  # estimates missing or from other slots: fit again
+        pre["state"] = _reuse_or_run(stamp, {"pretrain": pcfg.to_dict(), "data": identities["train"],
+                                             "crops": pre["crops"]["weights_sha256"]},
+                                     state_weights, lambda: pretrain_state(pcfg, state_weights, others, str(tag)),
+                                     console,
+                                     "the state estimator and its estimates")
+        seconds["pretrain_state"] = _done(console, t0)
+        reused += ["pretrain_state"] if pre["state"].get("reused") else []
 
     t0 = _stage(console, f"training the Dual-Branch model ({recipe.inputs} inputs)")
     raw = root / f"{recipe.name}.raw.safetensors"

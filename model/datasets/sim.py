@@ -6,6 +6,9 @@ Layout of a dataset root::
     <root>/<split>/generation.json          how the split was generated (suites, hashes, clip spec, seeds)
     <root>/<split>/features/<tag>/<clip_id>.npy   T×D float32 frame-encoder features of the clip (optional)
     <root>/<split>/features/<tag>/encoder.json    {"encoder": "simcnn", "weights_sha256": ..., "dim": D}
+    <root>/<split>/features/<tag>/<clip_id>.objects.npy   T×19×D pixel object slots (with the crop encoder)
+    <root>/<split>/features/<tag>/<clip_id>.state.npy     T×19×14 state estimates of those slots (optional)
+    <root>/<split>/features/<tag>/state.json      {"weights_sha256": ..., "objects_sha256": ..., "estimator": ...}
 
 Keys of a clip file: ``frames`` T×S×S×3 uint8 RGB (already resized to the encoder's input size), ``signals`` T×K
 float32 ground-truth signals of each frame (names in :data:`SIGNALS`, used to pretrain the frame encoder), ``label``
@@ -51,6 +54,9 @@ NEAR_RANGE_M = 60.0
 FEATURES_DIR = "features"
 GENERATION_FILE = "generation.json"
 ENCODER_FILE = "encoder.json"
+STATE_FILE = "state.json"
+"""Stamp of a feature folder's state estimates (``<clip>.state.npy``): the estimator's and the object slots' digests;
+written last, so a folder without it holds none or an incomplete set."""
 
 
 def split_dir(root: str | Path, split: str) -> Path:
@@ -104,9 +110,11 @@ def encoder_info(folder: Path, tag: str) -> dict:
         raise InputError(f"cannot read: {err}", file=str(path)) from None
 
 
-OBJECT_KINDS = ("pixel", "sensor")
+OBJECT_KINDS = ("pixel", "estimated", "sensor")
 """What a ``sim`` item's object slots hold: ``pixel`` — box geometry and crop-encoder features, extracted with the
-frame features (``features/<tag>/<clip>.objects.npy``); ``sensor`` — the object-list sensor's readings
+frame features (``features/<tag>/<clip>.objects.npy``); ``estimated`` — those slots through the state estimator
+(:mod:`model.encoders.state`), in the ``sensor`` layout (``features/<tag>/<clip>.state.npy``, written by
+:func:`model.pretrain.pretrain_state`); ``sensor`` — the object-list sensor's readings
 (:func:`model.objects.sensor_features`, read from the clip itself; the items then carry no frame features)."""
 
 
@@ -171,11 +179,17 @@ def load_sim(  # noqa: C901 - a chain of independent file checks
 
     from model.objects import sensor_features, with_ego  # OpenCV and the detector: only for object slots
 
+    if objects == "estimated" and feat_dir is not None and not (feat_dir / STATE_FILE).is_file():
+        raise InputError("no state estimates in this feature set (the recipe's state-estimator stage writes them)",
+                         file=str(feat_dir), field="objects")
+
     def slots(rec: ClipRecord) -> np.ndarray:
-        if objects == "pixel":
+        if objects in ("pixel", "estimated"):
             if rec.key is None:
-                raise InputError("pixel object slots need extracted features (testbed dataset features ...)",
+                raise InputError(f"{objects} object slots need extracted features (testbed dataset features ...)",
                                  file=str(rec.source), field="objects")
+            if objects == "estimated":
+                return _npy(rec.key.with_suffix(".state.npy"), "state estimates")
             return _npy(rec.key.with_suffix(".objects.npy"), "object slots")
         sensor, det = npz_array(rec.source, "sensor", ndim=3), npz_array(rec.source, "det", ndim=3)
         return np.stack([sensor_features(s, d) for s, d in zip(sensor, det)])

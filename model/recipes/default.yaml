@@ -1,27 +1,27 @@
-# The recipe of the model shipped in model/checkpoints/default/ — `make model` runs it (and objects.yaml after it):
+# The recipe of the pixel model shipped in model/checkpoints/default/ (its third design) — `make model` runs it, and
+# objects.yaml after it, on the same clips:
 #   clips (baseline rollouts of scenarios/train/ and the held-out scenarios/test/, with the detector sensor model's
-#   boxes, crops and the object-list sensor's readings) → simcnn pretrained on per-frame ground truth → crop encoder
-#   pretrained on per-object lamps → frozen frame + object features → Dual-Branch training (frame features, object
-#   slots pooled by attention, MiniLM text branch, auxiliary look-ahead heads) → test metrics → the operating point
-#   chosen closed-loop on scenarios/val/.
+#   boxes, 32² crops and, for training targets only, the exact relative state of every detected object)
+#   → simcnn pretrained on per-frame ground truth (its features feed the crop pipeline's extraction, not the model)
+#   → crop encoder pretrained on per-object lamps → per-object pixel slots (box geometry over time + crop feature)
+#   → the state estimator (model/encoders/state.py), fitted per object and per frame on the exact states: range,
+#     lateral offset, their rates and lamp probabilities read off each box and crop, out-of-fold on the training
+#     clips → the objects reference's temporal model on those estimates (no frame features, MiniLM text branch,
+#     auxiliary look-ahead heads) → test metrics → read-out and operating point chosen closed-loop on scenarios/val/.
+# Why: trained end to end on clip labels, the first two designs never learned to read box looming as an inverse time
+# to contact and leaned on the frame features instead, which do not carry over to hand-written scenes
+# (bench/RESULTS-notes.md, "Third design").
 # The checkpoint's metadata records this recipe's SHA-256 (of its validated content; comments do not count) and the
 # data config's. Work files (clips, features, the raw checkpoint) go to data.root, which git ignores.
-# This is the first design's recipe, kept as it built the shipped pixel checkpoint: its training split names the five
-# training suites it was built from (scenarios/train/ has since gained near-miss.yaml, which only the objects recipe
-# reads), and its clips have their own work folder, since the objects recipe now cuts its clips differently.
 format: testbed-recipe/1
 name: default
-description: Object-level Dual-Branch (detector boxes + crops + frame features), text branch on MiniLM.
-inputs: pixel
+description: Pixel Dual-Branch on per-object states estimated from detector boxes and crops, text branch on MiniLM.
+inputs: estimated
 data:
-  root: out/recipe-data-pixel
-  clips: {fps: 20, frames: 100, align: dad, size: 112}
+  root: out/recipe-data
+  clips: {fps: 20, frames: 100, align: dad, size: 112, negative_after_s: 3.0}
   splits:
-    train:
-      suites: [scenarios/train/ccr.yaml, scenarios/train/ccrb.yaml, scenarios/train/crossing.yaml,
-               scenarios/train/cut.yaml, scenarios/train/lookalike.yaml]
-      episodes: 900
-      seed: 0
+    train: {suites: [scenarios/train/], episodes: 1000, seed: 0}
     test: {suites: [scenarios/test/], episodes: 300, seed: 500000}
 pretrain:
   frames_per_clip: 16
@@ -31,6 +31,8 @@ pretrain:
   seed: 0
   crops_per_clip: 48
   crop_epochs: 6
+  state_epochs: 30
+  state_folds: 2
 train:
   text_encoder: minilm
   epochs: 24
@@ -45,11 +47,14 @@ train:
   window: 50
   aux_weight: 1.0
   select_by: tta_at_far
+  frame_features: false
+ego: true
 select:
   suites: [scenarios/val/]
   thresholds: [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.85, 0.9, 0.95, 0.98]
   debounce: [[1, 1], [2, 3], [3, 5]]
   hold_s: [0.0, 1.0]
   max_false_warnings: 1
+  readouts: [accident, within_1s, within_2s, within_3s]
 out: model/checkpoints/default
 threads: 2

@@ -186,14 +186,17 @@ def build_model_cmd(
     recipe: Path = typer.Option(Path("model/recipes/default.yaml"), "--recipe", "-r", help="Recipe file."),
     workers: int = typer.Option(2, "--workers", "-j", help="Clip-generation processes (same bytes for any number)."),
 ) -> None:
-    """Reproduce a shipped model from its recipe: generate clips → pretrain simcnn → features → train → evaluate.
+    """Reproduce a shipped model from its recipe: generate clips → pretrain the encoders its inputs need (simcnn
+    only where the model reads frame features; the crop encoder for object slots) → features / object slots →
+    the state estimator (``inputs: estimated``) → train → evaluate → choose the operating point closed-loop.
 
     Every stage resumes from what is already on disk, so an interrupted run picks up where it stopped. The
-    checkpoint's metadata records the recipe's and the data config's SHA-256.
+    checkpoint's metadata records the recipe's and the data config's SHA-256 and each stage's time.
 
     Example:
 
-      testbed build-model --recipe model/recipes/default.yaml      # what `make model` runs
+      testbed build-model --recipe model/recipes/default.yaml      # the pixel model (what `make model` runs first)
+      testbed build-model --recipe model/recipes/objects.yaml      # the perception-free reference, on the same clips
     """
     from testbed.recipe import build_model, load_recipe  # loaded when the command runs: `testbed --help` stays light
 

@@ -206,8 +206,16 @@ def model_info_cmd(
     c = model.config
     table.add_row("shape", f"D_in {c.input_dim} → D {c.hidden_dim}, {c.num_heads} heads, W {c.window}, "
                            f"C {c.num_classes}×{c.text_dim}", "")
+    if c.object_dim:
+        objects = (meta or {}).get("objects") or {}
+        table.add_row("object slots", f"{objects.get('kind', '?')}, {c.object_dim} per slot"
+                                      f"{', ego state' if objects.get('ego') else ''} (timed with 3 filled)", "")
     if meta is not None:
         table.add_row("encoder / fps", f"{meta['encoder'].get('name')} / {meta['fps']:g}", "")
+        point = meta.get("operating_point")
+        if point:
+            table.add_row("operating point", f"{meta.get('readout') or 'accident'}: threshold {point['threshold']:g}, "
+                                             f"{point['k']} of {point['n']}, latch {point['hold_s']:g} s", "")
         table.add_row("threshold", f"τ {meta['threshold']['tau']:.4f} → p {meta['threshold']['probability']:.4f}", "")
         table.add_row("text bank", f"{meta['text_bank']['encoder']} {meta['text_bank']['hash'][:12]}", "")
     Console().print(table)

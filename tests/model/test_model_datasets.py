@@ -254,6 +254,7 @@ def write_sim_clip(folder, name, seed, t=T):
     write_clip(folder / f"{name}.npz", {
         "frames": rng.integers(0, 256, (t, 32, 32, 3)).astype(np.uint8), "signals": np.zeros((t, 9), np.float32),
         "det": det, "tracks": tracks, "crops": crops, "sensor": sensor, "object_truth": sensor.copy(),
+        "ego": np.stack([np.full(t, 15.0 + seed), np.linspace(0.0, -2.0, t)], axis=1).astype(np.float32),
         "frame_size": np.array((224, 224), np.int64), "label": np.int64(seed % 2), "toa": np.int64(4),
         "fps": np.float64(20.0), "meta": np.array('{"family": "ccrs", "scenario_id": "s", "suite": "x", "seed": 1}'),
     })
@@ -274,7 +275,7 @@ def test_sim_object_slots_round_trip_pixel_and_sensor(tmp_path):
     clips = [write_sim_clip(folder, f"c{i}", i) for i in range(2)]
     with pytest.raises(InputError, match="need extracted features"):
         get_dataset("sim", tmp_path, "train", objects="pixel")[0]
-    with pytest.raises(InputError, match="pixel, sensor"):
+    with pytest.raises(InputError, match="pixel, estimated, sensor"):
         get_dataset("sim", tmp_path, "train", objects="dad")
     encoder = CropEncoder(seed=7)  # not the default seed: the slots must come from the weights file
     save_file({k: v.contiguous() for k, v in encoder.state_dict().items()}, str(tmp_path / "crop.safetensors"))
@@ -299,3 +300,67 @@ def test_sim_object_slots_round_trip_pixel_and_sensor(tmp_path):
         np.testing.assert_array_equal(item.objects, np.stack([sensor_features(s, d) for s, d in zip(readings, det)]))
         np.testing.assert_allclose(item.objects[:, 0, 1], readings[:, 0, 0] / 50.0, rtol=1e-6)  # range / 50 m
         assert item.objects[2, 2, 0] == 1.0 and item.objects[4, 2, 0] == 0.0  # the false positive's frames only
+
+
+def test_state_estimates_are_out_of_fold_on_training_clips_and_the_final_estimator_elsewhere(tmp_path):
+    """:func:`model.pretrain.pretrain_state` writes every clip's ``.state.npy``: the held-out split's are the saved
+    estimator's on that clip's pixel slots and ego state (what the closed loop computes); the training split's come
+    from the fold estimators that did not see the clip, so they differ from the saved one's. Seeded: the same run
+    gives the same weights. New object slots make the estimates stale, and the loader names what is missing."""
+    import torch
+    from safetensors.torch import save_file
+
+    from model.checkpoint import file_sha256
+    from model.encoders.crop import CropEncoder
+    from model.encoders.state import StateEstimator
+    from model.objects import SENSOR_DIM
+    from model.pretrain import PretrainConfig, extract_features, pretrain_state, states_current
+
+    torch.set_num_threads(1)
+    for split, n in (("train", 4), ("test", 2)):
+        (tmp_path / split).mkdir()
+        for i in range(n):
+            write_sim_clip(tmp_path / split, f"{split}{i}", i + (10 if split == "test" else 0))
+    crop = tmp_path / "crop.safetensors"
+    save_file({k: v.contiguous() for k, v in CropEncoder(seed=7).state_dict().items()}, str(crop))
+    for split in ("train", "test"):
+        extract_features(tmp_path, split, None, "rand", progress=False, crop_weights=crop)
+    with pytest.raises(InputError, match="needs crop_weights"):
+        extract_features(tmp_path, "train", None, "frameless", progress=False, frames=False)
+    with pytest.raises(InputError, match="no state estimates"):
+        get_dataset("sim", tmp_path, "train", features="rand", objects="estimated")
+    cfg = PretrainConfig(dataset=tmp_path, out=tmp_path / "simcnn.safetensors", batch_size=4, state_epochs=2,
+                         progress=False)
+    weights = tmp_path / "state.safetensors"
+    result = pretrain_state(cfg, weights, ("test",), tag="rand")
+    assert result["rows"] == 4 * T * 2  # two real objects per frame; the false positive has no state to learn
+    assert {"lamps_accuracy"} < set(result["val"]) and result["weights_sha256"] == file_sha256(weights)
+    assert states_current(tmp_path, ["train", "test"], weights, "rand")
+    final = StateEstimator(weights)
+    for split in ("train", "test"):
+        pixel = get_dataset("sim", tmp_path, split, features="rand", objects="pixel")
+        estimated = get_dataset("sim", tmp_path, split, features="rand", objects="estimated", ego=True)
+        for p_item, e_item in zip(pixel, estimated):
+            ego = read_ego(tmp_path / split / f"{p_item.id}.npz")
+            assert e_item.objects.shape == (T, K, SENSOR_DIM + 2)
+            rows = e_item.objects[..., :SENSOR_DIM]
+            np.testing.assert_array_equal(rows[..., 0], p_item.objects[..., 0])
+            if split == "test":
+                np.testing.assert_array_equal(rows, final.slots(p_item.objects, ego))
+            else:
+                assert not np.allclose(rows, final.slots(p_item.objects, ego))
+    again = pretrain_state(cfg, tmp_path / "again.safetensors", ("test",), tag="rand")
+    assert again["weights_sha256"] == result["weights_sha256"]
+    save_file({k: v.contiguous() for k, v in CropEncoder(seed=8).state_dict().items()}, str(crop))
+    extract_features(tmp_path, "test", None, "rand", progress=False, crop_weights=crop)
+    assert not states_current(tmp_path, ["train", "test"], tmp_path / "again.safetensors", "rand")
+    (tmp_path / "train" / "features" / "rand" / "train1.state.npy").unlink()
+    with pytest.raises(InputError, match="state estimates not extracted") as err:
+        get_dataset("sim", tmp_path, "train", features="rand", objects="estimated")[1]
+    assert "train1.state.npy" in str(err.value)
+
+
+def read_ego(path):
+    from model.datasets.sim import read_clip
+
+    return read_clip(path, ("ego",))["ego"]

@@ -229,12 +229,18 @@ def test_closed_loop_object_slots_equal_the_training_clips():
 
     sc = ccrs_suite().scenarios[0]
     clip = make_clip(ClipJob(0, sc, 4), ClipSpec(fps=20, frames=100, align="dad", size=32))
-    expected = clip_object_slots(clip, CropEncoder(seed=3))
+    ant, rec = _pixel_anticipator(20.0)
+    _assert_streamed_slots_equal_the_clip(ant, rec, sc, clip, clip_object_slots(clip, CropEncoder(seed=3)), 1e-5)
+
+
+def _assert_streamed_slots_equal_the_clip(ant, rec, sc, clip, expected, rtol):  # noqa: ANN001
+    """Stream the seed-4 baseline rollout of ``sc`` through ``ant`` (frames from the scenario's dashcam, as the
+    runner renders them) and compare the slots it handed the model with ``expected``, the clip's offline slots,
+    from 1 s in (age capped, motion history of real frames only) up to contact."""
     meta = json.loads(str(clip["meta"]))
     env, truths, ep = baseline_run(sc, 4)
     try:
         cam = Dashcam(env.unwrapped.road, ep)  # as the runner: the scenario's camera block
-        ant, rec = _pixel_anticipator(20.0)
         ant.reset(ep)
         for truth in truths:
             ant.step(cam.render(truth), truth)
@@ -245,11 +251,11 @@ def test_closed_loop_object_slots_equal_the_training_clips():
     compared = 0
     for k in range(len(expected)):
         step = k - (toa - contact)  # clip frame k shows this step (its first frames repeat step 0)
-        if step < 20 or step > contact:  # 1 s in (age capped, motion history of real frames only), up to contact
+        if step < 20 or step > contact:
             continue
         got = rec.slots[step]  # the filled slots (the model's pooling ignores empty ones, so they are not fed)
-        assert not expected[k][len(got):].any(), f"step {step}: a filled slot was dropped"
-        np.testing.assert_allclose(got, expected[k][: len(got)], rtol=1e-5, atol=1e-5, err_msg=f"step {step}")
+        assert got.shape[1] == expected.shape[-1] and not expected[k][len(got):].any(), f"step {step}: slot dropped"
+        np.testing.assert_allclose(got, expected[k][: len(got)], rtol=rtol, atol=1e-5, err_msg=f"step {step}")
         compared += expected[k][:, 0].sum() > 0
     assert compared >= 30  # frames with the target detected
 
@@ -316,3 +322,94 @@ def test_sensor_checkpoint_with_ego_and_a_look_ahead_readout_runs_as_trained(tmp
     assert make_anticipator(f"model:{path},readout=accident").readout == "accident"
     with pytest.raises(InputError, match="unknown read-out 'within_9s'"):
         LearnedAnticipator.from_checkpoint(path, readout="within_9s")
+
+
+def _state_estimator(seed: int = 5):
+    """A seeded, untrained state estimator with non-trivial standardisation (its numbers only need to be the same
+    offline and online)."""
+    from model.encoders.state import STATE_IN, StateEstimator, StateNet
+
+    torch.manual_seed(seed)
+    net = StateNet(hidden=32)
+    net.mean.copy_(torch.randn(STATE_IN) * 0.1)
+    net.std.copy_(torch.rand(STATE_IN) + 0.5)
+    return StateEstimator(net=net)
+
+
+def test_closed_loop_state_estimates_equal_the_training_clips():
+    """``estimated`` slots online — detector, box tracks, crops, crop encoder, then the state estimator with the
+    ego's speed and acceleration — equal the offline pipeline's on the clip of the same rollout
+    (:func:`model.pretrain.clip_object_slots` then :meth:`StateEstimator.slots` with the clip's ``ego``)."""
+    from model.dual_branch import DualBranchConfig, DualBranchModel
+    from model.encoders.crop import CropEncoder
+    from model.learned import LearnedAnticipator
+    from model.pretrain import clip_object_slots
+    from testbed.clips import ClipJob, ClipSpec, make_clip
+
+    sc = ccrs_suite().scenarios[0]
+    clip = make_clip(ClipJob(0, sc, 4), ClipSpec(fps=20, frames=100, align="dad", size=32))
+    estimator = _state_estimator()
+    expected = estimator.slots(clip_object_slots(clip, CropEncoder(seed=3)), clip["ego"])
+    assert expected.shape == (100, 19, SENSOR_DIM)
+    torch.manual_seed(0)
+    model = DualBranchModel(DualBranchConfig(input_dim=0, hidden_dim=16, num_heads=2, window=4, text_dim=8,
+                                             object_dim=SENSOR_DIM), torch.randn(2, 8))
+    ant = LearnedAnticipator(model, None, 20.0, "model:test", "estimated", CropEncoder(seed=3),
+                             state_estimator=estimator)
+    assert ant.needs_frames  # crops are cut from the frame
+    rec = _Recorder(ant.model)
+    ant.model.step_probability = rec
+    _assert_streamed_slots_equal_the_clip(ant, rec, sc, clip, expected, 1e-4)
+
+
+def test_state_estimator_slots_keep_empty_slots_and_the_class():
+    from model.encoders.crop import CROP_DIM
+    from model.encoders.state import StateEstimator
+
+    est = _state_estimator()
+    pixel = np.zeros((3, 4, GEOMETRY_DIM + CROP_DIM), np.float32)
+    pixel[:, 0, 0] = pixel[1, 2, 0] = 1.0
+    pixel[:, 0, COL["class_truck"]] = pixel[1, 2, COL["class_car"]] = 1.0
+    pixel[:, 0, 1:GEOMETRY_DIM - len(CLASSES)] = 0.3
+    ego = np.array([(20.0, 0.0), (20.0, -3.0), (0.0, 0.0)], np.float32)
+    out = est.slots(pixel, ego)
+    assert out.shape == (3, 4, SENSOR_DIM)
+    filled = pixel[..., 0] > 0
+    np.testing.assert_array_equal(out[..., 0], filled.astype(np.float32))
+    assert not out[~filled].any()  # empty slots stay zero rows, as the model's mask needs
+    np.testing.assert_array_equal(out[filled][:, 8:], pixel[filled][:, COL["class_car"]:COL["class_car"] + len(CLASSES)])
+    assert ((out[filled][:, 5:8] > 0) & (out[filled][:, 5:8] < 1)).all()  # lamp probabilities
+    assert not np.allclose(out[0, 0], out[1, 0])  # the ego's state is an input: same box, other reading
+    np.testing.assert_allclose(est.slots(pixel[1], ego[1]), out[1], rtol=1e-5, atol=1e-6)  # one frame alone
+    assert not est.slots(np.zeros((4, GEOMETRY_DIM + CROP_DIM), np.float32), ego[0]).any()
+    reloaded = StateEstimator(state_dict=est.state_dict())
+    np.testing.assert_array_equal(reloaded.slots(pixel, ego), out)
+
+
+def test_estimated_checkpoint_ships_its_crop_encoder_and_state_estimator(tmp_path):
+    from envs.errors import InputError
+    from model.checkpoint import save_checkpoint
+    from model.dual_branch import DualBranchConfig, DualBranchModel
+    from model.encoders.crop import CropEncoder
+    from model.learned import LearnedAnticipator
+
+    torch.manual_seed(0)
+    model = DualBranchModel(DualBranchConfig(input_dim=0, hidden_dim=16, num_heads=2, window=4, text_dim=8,
+                                             object_dim=SENSOR_DIM + 2), torch.randn(2, 8)).eval()
+    meta = {"encoder": {"name": None, "dim": 0}, "fps": 20, "text_bank": {"hash": "h", "encoder": "minilm"},
+            "objects": {"kind": "estimated", "ego": True, "dim": SENSOR_DIM + 2, "slots": 19},
+            "operating_point": {"threshold": 0.8, "k": 2, "n": 3, "hold_s": 1.0}}
+    est = _state_estimator()
+    crop = {f"crop.{k}": v for k, v in CropEncoder(seed=3).state_dict().items()}
+    path = save_checkpoint(tmp_path / "est", model, meta,
+                           encoder_state={**crop, **{f"state.{k}": v for k, v in est.state_dict().items()}})
+    ant = LearnedAnticipator.from_checkpoint(path)
+    assert (ant.objects, ant.ego, ant.needs_frames, ant.encoder) == ("estimated", True, True, None)
+    for name, tensor in est.state_dict().items():
+        torch.testing.assert_close(ant.state_estimator.state_dict()[name], tensor)
+    from testbed.cli import main
+
+    assert main(["model-info", str(path), "--steps", "5"]) == 0  # FLOPs and step time with filled object slots
+    lacking = save_checkpoint(tmp_path / "lacking", model, meta, encoder_state=crop)
+    with pytest.raises(InputError, match=r"estimated object checkpoint without its state estimator \(encoder\.state"):
+        LearnedAnticipator.from_checkpoint(lacking)

@@ -73,8 +73,8 @@ def _probabilities(output) -> np.ndarray:
 
 @pytest.mark.slow
 def test_pixel_model_batched_frames_equal_one_at_a_time(tmp_path):
-    """The shipped pixel model (simcnn frame features + crops) on five episodes in one lockstep batch: P within 1e-6
-    of B = 1 at every step, and the same warnings, outcomes and scores."""
+    """The shipped pixel model (detector crops through the state estimator) on five episodes in one lockstep batch:
+    P within 1e-6 of B = 1 at every step, and the same warnings, outcomes and scores."""
     _, jobs = _scale_jobs(tmp_path)
     config = RunConfig(policy="warning-aeb", anticipator=PIXEL)
     batch = jobs[:5]

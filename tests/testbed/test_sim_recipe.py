@@ -47,3 +47,31 @@ def test_bad_recipe_names_file_and_field(tmp_path):
         nosplit = tmp_path / "nosplit.yaml"
         nosplit.write_text(DEFAULT.read_text().replace("    test: {", "    held: {"))
         load_recipe(nosplit)
+
+
+def test_estimated_inputs_train_on_the_state_estimates_with_both_encoders_shipped(tmp_path):
+    """The shipped pixel recipe reads the state estimator's slots; its training run ships the crop encoder and the
+    estimator, and the estimator's pretraining fields count in the hash only away from their defaults."""
+    from testbed.recipe import STATE_WEIGHTS, dataset_kwargs, train_config
+
+    recipe = load_recipe(DEFAULT)
+    assert recipe.inputs == "estimated" and recipe.ego and not recipe.train.frame_features
+    assert dataset_kwargs(recipe) == {"features": "objects", "objects": "estimated", "ego": True}  # no frame encoded
+    cfg = train_config(recipe, tmp_path / "raw.safetensors")
+    root = Path(recipe.data.root)
+    assert cfg.crop_weights == root / "cropcnn.safetensors" and cfg.state_weights == root / STATE_WEIGHTS
+    assert cfg.encoder_weights is None  # simcnn is not pretrained for a model that reads no frame features
+    objects = load_recipe(DEFAULT.with_name("objects.yaml"))
+    assert train_config(objects, tmp_path / "o.safetensors").state_weights is None
+    assert "state_weights" not in train_config(objects, tmp_path / "o.safetensors").to_dict()
+    text = DEFAULT.read_text()
+    fewer = tmp_path / "fewer.yaml"
+    fewer.write_text(text.replace("  state_epochs: 30", "  state_epochs: 10"))
+    assert load_recipe(fewer).sha256() != recipe.sha256() and load_recipe(fewer).pretrain.state_epochs == 10
+    unstated = tmp_path / "unstated.yaml"
+    unstated.write_text(text.replace("  state_epochs: 30\n  state_folds: 2\n", ""))
+    assert load_recipe(unstated).sha256() == recipe.sha256()
+    frame = tmp_path / "frame.yaml"
+    frame.write_text(text.replace("inputs: estimated", "inputs: frame"))
+    with pytest.raises(InputError, match="needs inputs pixel, estimated or sensor"):
+        load_recipe(frame)

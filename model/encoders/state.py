@@ -1,0 +1,95 @@
+"""The state estimator: what the object-list sensor reads, estimated per detected object from pixels alone.
+
+The pixel model's object slots carry box geometry over time and a crop feature (:mod:`model.objects`); the
+perception-free ``objects`` reference reads range, range rate, lateral offset, lateral speed and lamp flags off an
+object-list sensor instead. Trained end to end on clip labels, the temporal model does not learn to read box
+looming as an inverse time to contact (``bench/RESULTS-notes.md``, third round: 0.33 s of lead on box geometry and
+crops alone). This encoder is that missing step, supervised per object and per frame: a small MLP maps a filled
+pixel slot — its :data:`~model.objects.GEOMETRY_FIELDS`, its crop feature and the ego's own speed and acceleration
+(a car's CAN bus; they tell a stationary target's range rate) — to the sensor layout of
+:func:`model.objects.sensor_features`: range/50, lateral/5, range rate/10, lateral speed/3 and the probabilities of
+a lit brake light and left and right indicator. :func:`model.pretrain.pretrain_state` fits it on the clips' exact
+relative states (``object_truth``), which only training sees; online it reads boxes and crops, never depth, speed
+or TTC. The weights ship inside each checkpoint that uses them (``encoder.state.*``).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch import nn
+
+from envs.camera.detector import CLASSES
+from model.encoders.crop import CROP_DIM
+from model.encoders.frame import load_into, load_state_dict_file
+from model.objects import EGO_DIM, EGO_SCALE, GEOMETRY_DIM, GEOMETRY_FIELDS, SENSOR_DIM
+
+STATE_IN = GEOMETRY_DIM + CROP_DIM + EGO_DIM
+"""Inputs per filled slot: geometry, crop feature, ego speed and acceleration (scaled by :data:`EGO_SCALE`)."""
+STATE_OUT = 7
+"""Outputs: four scaled kinematic readings and three lamp logits."""
+STATE_SCALE = np.array((50.0, 5.0, 10.0, 3.0), dtype=np.float32)
+"""Scale of range, lateral offset, range rate and lateral speed, as in :func:`model.objects.sensor_features`."""
+_CLASS0 = GEOMETRY_FIELDS.index(f"class_{CLASSES[0]}")
+
+
+class StateNet(nn.Module):
+    """Standardised slot row (:data:`STATE_IN`) → :data:`STATE_OUT` (kinematics scaled, lamps as logits)."""
+
+    mean: torch.Tensor
+    std: torch.Tensor
+
+    def __init__(self, hidden: int = 256) -> None:
+        super().__init__()
+        self.register_buffer("mean", torch.zeros(STATE_IN))
+        self.register_buffer("std", torch.ones(STATE_IN))
+        self.body = nn.Sequential(nn.Linear(STATE_IN, hidden), nn.GELU(), nn.Linear(hidden, hidden), nn.GELU(),
+                                  nn.Linear(hidden, STATE_OUT))
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.body((x - self.mean) / self.std)
+
+
+class StateEstimator:
+    """Frozen :class:`StateNet` (a weights file or a checkpoint's state dict).
+
+    :attr name: ``"state"``
+    """
+
+    name = "state"
+
+    def __init__(self, weights: str | Path | None = None, state_dict: dict[str, torch.Tensor] | None = None,
+                 net: StateNet | None = None) -> None:
+        state = state_dict if state_dict is not None else load_state_dict_file(weights) if weights else None
+        if net is None:  # the hidden width is the stored first layer's
+            first = (state or {}).get("body.0.weight")
+            net = StateNet(int(first.shape[0]) if first is not None and first.ndim == 2 else 256)
+        if state is not None:
+            load_into(net, state, "checkpoint" if state_dict is not None else str(weights))
+        self.net = net.eval()
+
+    def state_dict(self) -> dict[str, torch.Tensor]:
+        return self.net.state_dict()
+
+    def slots(self, pixel: np.ndarray, ego: np.ndarray) -> np.ndarray:
+        """Sensor-layout slots ``…×K×SENSOR_DIM`` from pixel slots ``…×K×(GEOMETRY_DIM + CROP_DIM)`` and the ego's
+        speed and acceleration ``…×2`` (m/s, m/s², one row per frame); empty slots (channel 0 = 0) stay zero."""
+        pixel = np.asarray(pixel, dtype=np.float32)
+        ego = np.broadcast_to(np.asarray(ego, dtype=np.float32) / EGO_SCALE, (*pixel.shape[:-2], EGO_DIM))
+        out = np.zeros((*pixel.shape[:-1], SENSOR_DIM), dtype=np.float32)
+        filled = pixel[..., 0] > 0
+        if not filled.any():
+            return out
+        rows = pixel[filled]
+        ego_rows = np.broadcast_to(ego[..., None, :], (*pixel.shape[:-1], EGO_DIM))[filled]
+        with torch.inference_mode():
+            est = self.net(torch.from_numpy(np.concatenate((rows, ego_rows), axis=1))).numpy()
+        block = np.zeros((len(rows), SENSOR_DIM), dtype=np.float32)
+        block[:, 0] = 1.0
+        block[:, 1:5] = est[:, :4]
+        block[:, 5:8] = 1.0 / (1.0 + np.exp(-np.clip(est[:, 4:], -30.0, 30.0)))
+        block[:, 8:] = rows[:, _CLASS0:_CLASS0 + len(CLASSES)]
+        out[filled] = block
+        return out
