@@ -8,8 +8,8 @@ Two measurements, each against B = 1 in the same process (the machine's load can
   ``warning-aeb`` on the first ``--episodes`` episodes of ``scenarios/ccr.yaml``, through ``run_suites`` on one
   worker; baselines are cached by a first pass, so the times are the intervention runs (simulation, dashcam,
   encoders, model, policy). Prints episodes per minute per B, the ratio to B = 1, and checks that every B wrote the
-  same results. (Measured 1.27× at B = 6 with the first design, whose simcnn frame features were batched; the third
-  design reads no frame feature and encodes its crops per episode, so little of its frame work is batched.)
+  same results. The shipped third design reads no frame feature: what is batched is the crop encoder, over the
+  detected objects of every episode in the batch.
 * **vgg16, the anticipator step** — a frame-only Dual-Branch model (4096 → 128) on the VGG-16 fc7 encoder with
   torchvision's seeded weights in the real layout (the released ones are not needed to time), on random 224²
   frames: B forks stepped one by one against one :meth:`~model.anticipator.Anticipator.step_batch` call. A whole

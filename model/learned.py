@@ -141,7 +141,7 @@ class LearnedAnticipator(Anticipator):
         if frame is None and self.needs_frames:
             raise InputError("needs a rendered frame every step", field=self.name)
         feature = None if self.encoder is None else self.encoder.encode(frame)[0]  # type: ignore[arg-type]  # needs_frames
-        return self._step_encoded(feature, frame, truth)
+        return self._step_encoded(feature, None if self.objects is None else self._slots(frame, truth))
 
     def fork(self) -> "LearnedAnticipator":
         """A copy for another episode in the same batch: its own temporal model (the stream state lives in the
@@ -151,39 +151,60 @@ class LearnedAnticipator(Anticipator):
         return twin
 
     def step_batch(self, forks, frames, truths) -> list[float]:
-        """The forks' frames through the frame encoder in one batch, then each fork's object slots and temporal
-        model step (the step's state is per episode)."""
+        """The forks' frames through the frame encoder in one batch, every fork's object crops through the crop
+        encoder in one batch, then each fork's object slots and temporal model step (the step's state is per
+        episode)."""
         if self.needs_frames and any(f is None for f in frames):
             raise InputError("needs a rendered frame every step", field=self.name)
         if self.encoder is None:
             features: list[np.ndarray | None] = [None] * len(forks)
         else:
             features = list(self.encoder.encode(np.stack(frames)))
-        return [a._step_encoded(x, f, t) for a, x, f, t in zip(forks, features, frames, truths)]
+        if self.objects is None:
+            return [a._step_encoded(x, None) for a, x in zip(forks, features)]
+        seen = [a._detect(t) for a, t in zip(forks, truths)]
+        if self.crop_encoder is None:
+            appearance: list[np.ndarray | None] = [None] * len(forks)
+        else:
+            crops = [crop_objects(f, s[1][: len(s[0]), :4]) for f, s in zip(frames, seen)]
+            codes = self.crop_encoder.encode(np.concatenate(crops))
+            appearance = list(np.split(codes, np.cumsum([len(c) for c in crops])[:-1]))
+        return [a._step_encoded(x, a._rows(s, p, t)) for a, x, s, p, t in zip(forks, features, seen, appearance, truths)]
 
-    def _step_encoded(self, feature: np.ndarray | None, frame: np.ndarray | None, truth: StepTruth) -> float:
-        """One step from this frame's encoded feature (None without frame features)."""
-        slots = None if self.objects is None else torch.from_numpy(self._slots(frame, truth))
-        prob = self.model.step_probability(None if feature is None else torch.from_numpy(feature), slots)
+    def _step_encoded(self, feature: np.ndarray | None, slots: np.ndarray | None) -> float:
+        """One step from this frame's encoded feature and object slots (None where the model has none)."""
+        prob = self.model.step_probability(None if feature is None else torch.from_numpy(feature),
+                                           None if slots is None else torch.from_numpy(slots))
         return prob if self.readout == READOUTS[0] else self.model.readout_probability(self.readout)
 
     def _slots(self, frame: np.ndarray | None, truth: StepTruth) -> np.ndarray:
         """This frame's filled object slots (at least one row; K × object_dim), as :mod:`model.objects` builds them
         for training. Empty slots change nothing in the model's pooling, so they are not fed to it."""
+        seen = self._detect(truth)
+        appearance = None
+        if self.crop_encoder is not None:
+            appearance = self.crop_encoder.encode(crop_objects(frame, seen[1][: len(seen[0]), :4]))  # type: ignore[arg-type]  # needs_frames
+        return self._rows(seen, appearance, truth)
+
+    def _detect(self, truth: StepTruth) -> tuple[tuple, np.ndarray, np.ndarray]:
+        """This frame's detections, their ``det`` rows and their box geometry (the track history advances)."""
         dets = self.detector.detect(truth)
         det = det_array(dets)
-        tracks = track_array(dets)
-        geometry = self.tracks.update(det, tracks)
+        return dets, det, self.tracks.update(det, track_array(dets))
+
+    def _rows(self, seen: tuple[tuple, np.ndarray, np.ndarray], appearance: np.ndarray | None,
+              truth: StepTruth) -> np.ndarray:
+        """The filled slots from :meth:`_detect`'s output and the crop encoder's features of those detections."""
+        dets, det, geometry = seen
         filled = max(1, len(dets))
+        ego = np.array((truth.ego.speed_ms, truth.ego.accel_ms2))
         if self.sensor is not None:
             rows = sensor_features(pad_slots(self.sensor.measure(truth, dets), len(STATE_FIELDS)), det)[:filled]
         else:
-            appearance = pad_slots(self.crop_encoder.encode(crop_objects(frame, det[: len(dets), :4])),  # type: ignore[arg-type]  # needs_frames
-                                   self.crop_encoder.dim)
-            rows = object_features(geometry, appearance)[:filled]
+            rows = object_features(geometry, pad_slots(appearance, self.crop_encoder.dim))[:filled]  # type: ignore[arg-type]  # pixel kinds have both
             if self.state_estimator is not None:
-                rows = self.state_estimator.slots(rows, np.array((truth.ego.speed_ms, truth.ego.accel_ms2)))
-        return with_ego(rows, np.array((truth.ego.speed_ms, truth.ego.accel_ms2))) if self.ego else rows
+                rows = self.state_estimator.slots(rows, ego)
+        return with_ego(rows, ego) if self.ego else rows
 
 
 def _encoder_part(ckpt: Checkpoint, path: str | Path, prefix: str, what: str) -> dict[str, torch.Tensor]:
