@@ -31,13 +31,13 @@ from envs.sensors import STATE_FIELDS, ObjectSensor
 from envs.truth import EpisodeInfo, StepTruth
 from model.anticipator import Anticipator, OperatingPoint
 from model.checkpoint import Checkpoint, load_checkpoint
+from model.datasets.sim import OBJECT_KINDS
 from model.dual_branch import READOUTS
 from model.encoders.crop import CropEncoder
 from model.encoders.frame import FrameEncoder, SimCNNEncoder, get_frame_encoder
 from model.encoders.state import StateEstimator
 from model.objects import BoxTracks, crop_objects, object_features, pad_slots, sensor_features, with_ego
 
-OBJECT_KINDS = ("pixel", "estimated", "sensor")
 PIXEL_KINDS = ("pixel", "estimated")
 """Object kinds read off the rendered frame (boxes and crops)."""
 
@@ -166,7 +166,7 @@ class LearnedAnticipator(Anticipator):
         if self.crop_encoder is None:
             appearance: list[np.ndarray | None] = [None] * len(forks)
         else:
-            crops = [crop_objects(f, s[1][: len(s[0]), :4]) for f, s in zip(frames, seen)]
+            crops = [_crops(f, s) for f, s in zip(frames, seen)]
             codes = self.crop_encoder.encode(np.concatenate(crops))
             appearance = list(np.split(codes, np.cumsum([len(c) for c in crops])[:-1]))
         return [a._step_encoded(x, a._rows(s, p, t)) for a, x, s, p, t in zip(forks, features, seen, appearance, truths)]
@@ -183,7 +183,7 @@ class LearnedAnticipator(Anticipator):
         seen = self._detect(truth)
         appearance = None
         if self.crop_encoder is not None:
-            appearance = self.crop_encoder.encode(crop_objects(frame, seen[1][: len(seen[0]), :4]))  # type: ignore[arg-type]  # needs_frames
+            appearance = self.crop_encoder.encode(_crops(frame, seen))  # type: ignore[arg-type]  # needs_frames
         return self._rows(seen, appearance, truth)
 
     def _detect(self, truth: StepTruth) -> tuple[tuple, np.ndarray, np.ndarray]:
@@ -205,6 +205,12 @@ class LearnedAnticipator(Anticipator):
             if self.state_estimator is not None:
                 rows = self.state_estimator.slots(rows, ego)
         return with_ego(rows, ego) if self.ego else rows
+
+
+def _crops(frame: np.ndarray, seen: tuple[tuple, np.ndarray, np.ndarray]) -> np.ndarray:
+    """The crops of :meth:`LearnedAnticipator._detect`'s detections, cut from ``frame``."""
+    dets, det, _ = seen
+    return crop_objects(frame, det[: len(dets), :4])
 
 
 def _encoder_part(ckpt: Checkpoint, path: str | Path, prefix: str, what: str) -> dict[str, torch.Tensor]:

@@ -523,11 +523,7 @@ def pretrain_state(config: PretrainConfig, out: str | Path, splits: Sequence[str
 
     files = _pretrain_files(config)
     folder = split_dir(config.dataset, config.split)
-    info = json.loads((folder / FEATURES_DIR / tag / ENCODER_FILE).read_text()) \
-        if (folder / FEATURES_DIR / tag / ENCODER_FILE).is_file() else {}
-    if not info.get("objects_sha256"):
-        raise InputError("no pixel object slots extracted (extract the features with the crop encoder first)",
-                         file=str(folder / FEATURES_DIR / tag), field="pretrain.dataset")
+    _objects_digest(folder / FEATURES_DIR / tag)  # before any fit: the slots must be there
     slots, egos, truths, real = _state_rows(folder, tag, files, with_truth=True)
     # a seeded uniform draw per clip puts it in one fold; fold k's clips are estimated by the fit on the others
     fold = (np.random.default_rng(config.seed).random(len(files)) * config.state_folds).astype(int)
@@ -546,22 +542,31 @@ def pretrain_state(config: PretrainConfig, out: str | Path, splits: Sequence[str
               metadata={"testbed": json.dumps({"pretrain": config.to_dict(), "folds": config.state_folds},
                                               sort_keys=True)})
     digest = file_sha256(out)
-    _write_states(folder / FEATURES_DIR / tag, files, estimates, digest, info["objects_sha256"], "out-of-fold")
+    _write_states(folder / FEATURES_DIR / tag, files, estimates, digest, "out-of-fold")
     for split in splits:
         other = split_dir(config.dataset, split)
         other_files = clip_files(other)
-        other_info = json.loads((other / FEATURES_DIR / tag / ENCODER_FILE).read_text())
         o_slots, o_egos, _, _ = _state_rows(other, tag, other_files, with_truth=False)
-        _write_states(other / FEATURES_DIR / tag, other_files,
-                      [final.slots(s, e) for s, e in zip(o_slots, o_egos)], digest, other_info["objects_sha256"],
-                      "final")
+        _write_states(other / FEATURES_DIR / tag, other_files, [final.slots(s, e) for s, e in zip(o_slots, o_egos)],
+                      digest, "final")
     return {"val": state_errors(estimates, truths, real), "rows": int(len(x)), "weights": str(out),
             "weights_sha256": digest}
 
 
-def _write_states(target: Path, files: list[Path], estimates: list[np.ndarray], digest: str, objects_sha256: str,
-                  estimator: str) -> None:
-    """Each clip's ``<clip>.state.npy`` (atomically), then the folder's :data:`STATE_FILE` stamp, last."""
+def _objects_digest(target: Path) -> str:
+    """The digest of the pixel object slots in a feature folder (its encoder stamp's ``objects_sha256``), or one
+    InputError naming the folder when none were extracted."""
+    info = json.loads((target / ENCODER_FILE).read_text()) if (target / ENCODER_FILE).is_file() else {}
+    if not info.get("objects_sha256"):
+        raise InputError("no pixel object slots extracted (extract the features with the crop encoder first)",
+                         file=str(target), field="pretrain.dataset")
+    return str(info["objects_sha256"])
+
+
+def _write_states(target: Path, files: list[Path], estimates: list[np.ndarray], digest: str, estimator: str) -> None:
+    """Each clip's ``<clip>.state.npy`` (atomically), then the folder's :data:`STATE_FILE` stamp, last: the
+    estimator's digest and that of the object slots the estimates came from."""
+    objects_sha256 = _objects_digest(target)
     (target / STATE_FILE).unlink(missing_ok=True)
     for f, est in zip(files, estimates):
         tmp = target / f".{f.stem}.state.tmp.npy"
@@ -581,11 +586,9 @@ def states_current(dataset: str | Path, splits: Sequence[str], weights: str | Pa
     digest = file_sha256(weights)
     for split in splits:
         target = split_dir(dataset, split) / FEATURES_DIR / tag
-        stamp, info = target / STATE_FILE, target / ENCODER_FILE
-        if not stamp.is_file() or not info.is_file():
+        if not (target / STATE_FILE).is_file() or not (target / ENCODER_FILE).is_file():
             return False
-        done = json.loads(stamp.read_text())
-        if done.get("weights_sha256") != digest or \
-                done.get("objects_sha256") != json.loads(info.read_text()).get("objects_sha256"):
+        done = json.loads((target / STATE_FILE).read_text())
+        if done.get("weights_sha256") != digest or done.get("objects_sha256") != _objects_digest(target):
             return False
     return True

@@ -30,7 +30,7 @@ from envs.suite import load_suites
 from model.checkpoint import file_sha256, read_metadata
 from model.dual_branch import READOUTS
 from model.pretrain import PretrainConfig, extract_features, pretrain_crops, pretrain_simcnn, pretrain_state, states_current
-from model.train import TrainConfig, evaluate_checkpoint, train
+from model.train import NEUTRAL_FIELDS, TrainConfig, evaluate_checkpoint, train
 from testbed.clips import ClipSpec, generate_clips, plan_clips
 from testbed.selection import SelectionGrid, policy_spec, select_operating_point
 
@@ -102,8 +102,11 @@ class SelectBlock(_Model):
     readouts: list[Literal[READOUTS]] = Field(default=["accident"], min_length=1)  # type: ignore[valid-type]
 
 
-NEUTRAL_DEFAULTS: dict[tuple[str, str], Any] = {("train", "modality_dropout"): 0.0, ("pretrain", "state_epochs"): 30,
-                                                ("pretrain", "state_folds"): 2}
+STATE_FIELDS = ("state_epochs", "state_folds")
+"""Pretraining fields of the state estimator alone (added after the first recipes were built)."""
+NEUTRAL_DEFAULTS: dict[tuple[str, str], Any] = {
+    **{("train", name): value for name, value in NEUTRAL_FIELDS.items() if name in TrainBlock.model_fields},
+    **{("pretrain", f.name): f.default for f in dataclasses.fields(PretrainConfig) if f.name in STATE_FIELDS}}
 """(block, field) → the value at which a later-added field changes nothing: left out of :meth:`Recipe.sha256`."""
 
 
@@ -208,12 +211,13 @@ def _done(console: Console, t0: float) -> float:
 
 
 def _reuse_or_run(stamp: Path, key: dict, weights: Path, run, console: Console,
-                  what: str = "the pretrained encoder") -> dict:
-    """A stage that writes ``weights``: reuse them when ``stamp`` records the same ``key`` and their digest, else
-    run (``run`` returns a dict with ``weights_sha256``) and record it."""
+                  what: str = "the pretrained encoder", current=lambda: True) -> dict:
+    """A stage that writes ``weights``: reuse them when ``stamp`` records the same ``key`` and their digest (and
+    ``current()`` holds: what else the stage wrote is still there and up to date), else run (``run`` returns a dict
+    with ``weights_sha256``) and record it."""
     done = json.loads(stamp.read_text()) if stamp.is_file() else None
     if done is not None and done.get("key") == key and weights.is_file() and \
-            done["result"]["weights_sha256"] == file_sha256(weights):
+            done["result"]["weights_sha256"] == file_sha256(weights) and current():
         console.print(f"  reusing {what}")
         return {**done["result"], "reused": True}
     result = run()
@@ -233,7 +237,7 @@ INPUT_DATASET_KWARGS = {"frame": {"features": "simcnn"}, "pixel": {"features": "
 def _encoder_key(config: PretrainConfig) -> dict[str, Any]:
     """What the simcnn and crop-encoder stages depend on: the pretraining block less the state estimator's fields
     (a change there refits only the estimator)."""
-    return {k: v for k, v in config.to_dict().items() if k not in ("state_epochs", "state_folds")}
+    return {k: v for k, v in config.to_dict().items() if k not in STATE_FIELDS}
 
 
 OBJECTS_TAG = "objects"
@@ -325,14 +329,11 @@ def build_model(recipe: Recipe, workers: int = 2, console: Console | None = None
     if recipe.inputs == "estimated":
         t0 = _stage(console, "pretraining the state estimator on per-object exact states (out-of-fold estimates)")
         state_weights, others = root / STATE_WEIGHTS, [s for s in recipe.data.splits if s != "train"]
-        stamp = root / "state.json"
-        if not states_current(root, list(recipe.data.splits), state_weights, str(tag)):
-            stamp.unlink(missing_ok=True)  # estimates missing or from other slots: fit again
-        pre["state"] = _reuse_or_run(stamp, {"pretrain": pcfg.to_dict(), "data": identities["train"],
-                                             "crops": pre["crops"]["weights_sha256"]},
+        pre["state"] = _reuse_or_run(root / "state.json", {"pretrain": pcfg.to_dict(), "data": identities["train"],
+                                                           "crops": pre["crops"]["weights_sha256"]},
                                      state_weights, lambda: pretrain_state(pcfg, state_weights, others, str(tag)),
-                                     console,
-                                     "the state estimator and its estimates")
+                                     console, "the state estimator and its estimates",
+                                     lambda: states_current(root, list(recipe.data.splits), state_weights, str(tag)))
         seconds["pretrain_state"] = _done(console, t0)
         reused += ["pretrain_state"] if pre["state"].get("reused") else []
 
