@@ -36,7 +36,7 @@ test-fast: venv
 bench: venv
 	$(BIN)/python bench/run_all.py
 
-# Both shipped checkpoints from their recipes, on one set of clips (out/recipe-data): the second build reuses them.
+# Both shipped checkpoints from their recipes, on one set of clips (out/model-data): the second build reuses them.
 model: venv
 	$(BIN)/testbed build-model --recipe model/recipes/default.yaml --workers 2
 	$(BIN)/testbed build-model --recipe model/recipes/objects.yaml --workers 2

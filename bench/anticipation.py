@@ -13,8 +13,9 @@ Stages (each writes ``OUT/<stage>.json``; ``report`` renders every JSON present 
   video-level recall and false-alarm rate at the stored operating point (its threshold and debounce, the closed
   loop's :class:`policies.warning.WarningLogic`) and at the learned σ(τ); the pretraining metrics, checkpoint sizes
   and the ``make model`` stage times recorded in the metadata.
-* ``closed`` — closed loop on three campaigns: ``demo`` (``scenarios/demo.yaml``), ``catalogue`` (the top-level
-  ``scenarios/*.yaml`` except demo.yaml) and ``test`` (``scenarios/test/*.yaml``): ``model`` and ``objects`` with
+* ``closed`` — closed loop on four campaigns: ``demo`` (``scenarios/demo.yaml``), ``catalogue`` (the top-level
+  ``scenarios/*.yaml`` except demo.yaml and vru.yaml), ``vru`` (``scenarios/vru.yaml``: Euro NCAP's pedestrian,
+  bicyclist and motorcycle grids) and ``test`` (``scenarios/test/*.yaml``): ``model`` and ``objects`` with
   ``warning-aeb`` at their stored operating points, the reference ``ttc-aeb`` (perfect state) and, on the demo suite,
   ``none`` (the pixel model's warnings without braking); each campaign's runs share one baseline cache.
 * ``threshold`` — ablation on the demo suite: each model with the learned σ(τ) as a plain threshold
@@ -63,10 +64,10 @@ RECIPES = {"model": ROOT / "model" / "recipes" / "default.yaml", "objects": ROOT
 """The shipped models by run name: the pixel model and the perception-free ``objects`` reference."""
 LABELS = {"model": "model (pixel)", "objects": "objects (reference)"}
 STAGES = ("offline", "closed", "threshold", "window", "text", "report")
-CAMPAIGNS = ("demo", "catalogue", "test")
+CAMPAIGNS = ("demo", "catalogue", "vru", "test")
 NOT_CAR_CATALOGUE = ("demo.yaml", "vru.yaml")
 """Top-level suites outside issue 11's "car catalogue as it stands when this issue starts": the demo, and the
-pedestrian/cyclist suite that came after it (neither shipped model has seen a vulnerable road user in training)."""
+pedestrian/cyclist suite that came after it (its own campaign, ``vru``)."""
 FAR_TARGET_S, MTTA_TARGET_S, AP_TARGET = 1.5, 2.0, 0.95
 SHIPPED_TARGET_BYTES, BUILD_TARGET_S = 20e6, 45 * 60
 LEAD_FAMILIES, LEAD_MARGIN_S = ("cut-in", "ccrb"), 0.5
@@ -89,6 +90,8 @@ def campaign_files(which: str) -> list[Path]:
         return [scen / "demo.yaml"]
     if which == "catalogue":  # the top-level files only: train/, val/ and test/ are clip and selection suites
         return sorted(p for p in scen.glob("*.yaml") if p.name not in NOT_CAR_CATALOGUE)
+    if which == "vru":  # Euro NCAP's VRU grids: never trained or selected on (train/ and val/ have vru.yaml of their own)
+        return [scen / "vru.yaml"]
     if which == "test":
         return sorted((scen / "test").glob("*.yaml"))
     raise ValueError(f"unknown campaign {which!r}")
@@ -522,7 +525,8 @@ def render(out: Path, target: Path, notes: Path | None = None) -> str:
         for name, p in models.items():
             lines += _offline_section(name, p)
         lines += _build_rows(models)
-    titles = {"demo": "demo suite", "catalogue": "car catalogue", "test": "held-out test suites"}
+    titles = {"demo": "demo suite", "catalogue": "car catalogue", "vru": "pedestrians, cyclists and motorcycles",
+              "test": "held-out test suites"}
     for which in CAMPAIGNS:
         if which not in parts.get("closed", {}):
             continue

@@ -30,7 +30,7 @@ from model.checkpoint import file_sha256
 from model.datasets.sim import ENCODER_FILE, FEATURES_DIR, SIGNALS, STATE_FILE, clip_files, read_clip, split_dir
 from model.encoders.crop import CropEncoder
 from model.encoders.frame import SimCNNEncoder
-from model.encoders.state import STATE_SCALE, StateEstimator, StateNet
+from model.encoders.state import STATE_SCALE, StateEnsemble, StateEstimator, StateNet
 from model.objects import EGO_SCALE, SLOTS_FORMAT, clip_geometry, object_features
 
 TARGETS: tuple[str, ...] = ("lead_present", "lead_inv_gap", "lead_brake_light", "near_present", "near_lateral",
@@ -60,6 +60,8 @@ class PretrainConfig:
     :param crop_epochs: passes of the crop encoder's pretraining
     :param state_epochs: passes of each state-estimator fit (:func:`pretrain_state`)
     :param state_folds: folds of the state estimator's out-of-fold estimates of the training clips
+    :param state_members: state estimators averaged (:class:`~model.encoders.state.StateEnsemble`), member ``m``
+        drawn from seed ``seed + m`` (its fold split, initialisation and shuffling); 1 is a single fit
     """
 
     dataset: Path
@@ -76,12 +78,14 @@ class PretrainConfig:
     crop_epochs: int = 6
     state_epochs: int = 30
     state_folds: int = 2
+    state_members: int = 1
     progress: bool = True
 
     def __post_init__(self) -> None:
         checks = {"frames_per_clip": self.frames_per_clip >= 1, "epochs": self.epochs >= 1,
                   "crops_per_clip": self.crops_per_clip >= 1, "crop_epochs": self.crop_epochs >= 1,
                   "state_epochs": self.state_epochs >= 1, "state_folds": self.state_folds >= 2,
+                  "state_members": self.state_members >= 1,
                   "batch_size": self.batch_size >= 1, "lr": self.lr > 0, "val_fraction": 0 < self.val_fraction < 1}
         for name, ok in checks.items():
             if not ok:
@@ -448,12 +452,13 @@ def _state_rows(folder: Path, tag: str, files: list[Path], with_truth: bool) -> 
     return slots, egos, truths, real
 
 
-def _fit_state(x: torch.Tensor, y: torch.Tensor, config: PretrainConfig, label: str, progress) -> StateEstimator:
+def _fit_state(x: torch.Tensor, y: torch.Tensor, config: PretrainConfig, seed: int, label: str,
+               progress) -> StateNet:
     """One :class:`~model.encoders.state.StateNet` fitted on rows ``x`` (STATE_IN) → ``y`` (4 scaled readings,
     3 lamp states): smooth L1 on the readings, BCE ×0.3 on the lamps, AdamW at half the pretraining ``lr`` on
-    batches of 8 × ``batch_size`` rows (one row is one object in one frame: cheap). Every fit starts from
-    ``config.seed`` (initialisation, then one torch permutation of the rows per epoch)."""
-    torch.manual_seed(config.seed)
+    batches of 8 × ``batch_size`` rows (one row is one object in one frame: cheap). The fit starts from ``seed``
+    (initialisation, then one torch permutation of the rows per epoch)."""
+    torch.manual_seed(seed)
     net = StateNet()
     net.mean.copy_(x.mean(0))
     net.std.copy_(x.std(0) + 1e-3)
@@ -472,7 +477,12 @@ def _fit_state(x: torch.Tensor, y: torch.Tensor, config: PretrainConfig, label: 
             loss.backward()
             optim.step()
         progress.update(task, advance=1, info=f"epoch {epoch + 1} loss {float(loss.detach()):.3f}")
-    return StateEstimator(net=net)
+    return net.eval()
+
+
+def _estimator(nets: list[StateNet]) -> StateEstimator:
+    """One fit as itself, several as their :class:`~model.encoders.state.StateEnsemble`."""
+    return StateEstimator(net=nets[0] if len(nets) == 1 else StateEnsemble(nets))
 
 
 def _state_xy(slots: list[np.ndarray], egos: list[np.ndarray], truths: list[np.ndarray],
@@ -517,30 +527,38 @@ def pretrain_state(config: PretrainConfig, out: str | Path, splits: Sequence[str
     The training split's clips get **out-of-fold** estimates: ``config.state_folds`` estimators, each fitted on the
     other folds' clips, so the temporal model trains on estimates as noisy as those it meets on unseen clips (an
     estimator's errors on its own training rows are a third smaller). The other ``splits`` and the closed loop use
-    the estimator fitted on all training clips. Returns ``{"val": out-of-fold errors (:func:`state_errors`),
-    "rows", "weights", "weights_sha256"}``."""
+    the estimator fitted on all training clips. With ``config.state_members`` = M > 1 this is done M times, member
+    ``m`` from seed ``config.seed + m`` (its own fold split too): a training clip's estimate averages the M fold
+    fits that did not see it, the saved estimator is the ensemble of the M fits on all clips. Returns
+    ``{"val": out-of-fold errors (:func:`state_errors`), "rows", "weights", "weights_sha256"}``."""
     from safetensors.torch import save_file
 
     files = _pretrain_files(config)
     folder = split_dir(config.dataset, config.split)
     _objects_digest(folder / FEATURES_DIR / tag)  # before any fit: the slots must be there
     slots, egos, truths, real = _state_rows(folder, tag, files, with_truth=True)
-    # a seeded uniform draw per clip puts it in one fold; fold k's clips are estimated by the fit on the others
-    fold = (np.random.default_rng(config.seed).random(len(files)) * config.state_folds).astype(int)
-    estimates: list[np.ndarray] = [np.empty(0)] * len(files)
+    x, y = _state_xy(slots, egos, truths, real, np.arange(len(files)))
+    held_out: list[list[StateNet]] = [[] for _ in files]  # per clip: each member's fit that did not see it
+    finals: list[StateNet] = []
     with _progress(config.progress) as bar:
-        for k in range(config.state_folds):
-            est = _fit_state(*_state_xy(slots, egos, truths, real, np.flatnonzero(fold != k)), config,
-                             f"fold {k + 1} of {config.state_folds}", bar)
-            for i in np.flatnonzero(fold == k):
-                estimates[i] = est.slots(slots[i], egos[i])
-        x, y = _state_xy(slots, egos, truths, real, np.arange(len(files)))
-        final = _fit_state(x, y, config, "all clips", bar)
+        for m in range(config.state_members):
+            seed = config.seed + m
+            member = f"member {m + 1} of {config.state_members}, " if config.state_members > 1 else ""
+            # a seeded uniform draw per clip puts it in one fold; fold k's clips are estimated by the fit on the others
+            fold = (np.random.default_rng(seed).random(len(files)) * config.state_folds).astype(int)
+            for k in range(config.state_folds):
+                net = _fit_state(*_state_xy(slots, egos, truths, real, np.flatnonzero(fold != k)), config, seed,
+                                 f"{member}fold {k + 1} of {config.state_folds}", bar)
+                for i in np.flatnonzero(fold == k):
+                    held_out[i].append(net)
+            finals.append(_fit_state(x, y, config, seed, f"{member}all clips", bar))
+    estimates = [_estimator(nets).slots(s, e) for nets, s, e in zip(held_out, slots, egos)]
+    final = _estimator(finals)
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     save_file({k: v.detach().contiguous().clone() for k, v in final.state_dict().items()}, str(out),
-              metadata={"testbed": json.dumps({"pretrain": config.to_dict(), "folds": config.state_folds},
-                                              sort_keys=True)})
+              metadata={"testbed": json.dumps({"pretrain": config.to_dict(), "folds": config.state_folds,
+                                               "members": config.state_members}, sort_keys=True)})
     digest = file_sha256(out)
     _write_states(folder / FEATURES_DIR / tag, files, estimates, digest, "out-of-fold")
     for split in splits:

@@ -29,6 +29,8 @@ DEFAULT_REPORTS: dict[str, list[str]] = {
         "The driver noticed the slower truck early, eased off and followed at a safe gap without braking hard.",
         "A vehicle merged ahead with plenty of room; the ego car adjusted its speed smoothly and continued safely.",
         "The road was clear and dry, vehicles travelled at consistent speeds and no evasive action was required.",
+        "A pedestrian waiting at the kerb stayed on the pavement while the car passed at a steady speed.",
+        "The car overtook a bicyclist riding in the next lane, leaving ample lateral clearance.",
     ],
     "accident": [
         "The vehicle failed to slow down in wet conditions, leading to a rear-end collision with the car ahead.",
@@ -36,6 +38,8 @@ DEFAULT_REPORTS: dict[str, list[str]] = {
         "A car cut into the lane directly in front of the ego vehicle, which could not stop in time and collided.",
         "The ego vehicle approached a stopped vehicle at high speed and hit it before the driver could react.",
         "A vehicle crossed the path of the ego car at an intersection, causing a broadside collision.",
+        "A child ran into the road from behind a parked car and was struck by the vehicle, which did not brake.",
+        "The driver did not see a bicyclist crossing the road at night and hit the rider at speed.",
     ],
 }
 

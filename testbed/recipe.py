@@ -79,7 +79,8 @@ def _config_block(name: str, config_cls: type, fields: tuple[str, ...], doc: str
 
 PretrainBlock = _config_block(
     "PretrainBlock", PretrainConfig, ("frames_per_clip", "epochs", "batch_size", "lr", "weight_decay", "seed",
-                                      "crops_per_clip", "crop_epochs", "state_epochs", "state_folds"),
+                                      "crops_per_clip", "crop_epochs", "state_epochs", "state_folds",
+                                      "state_members"),
     "Fields of :class:`model.pretrain.PretrainConfig`.")
 TrainBlock = _config_block(
     "TrainBlock", TrainConfig,
@@ -102,7 +103,7 @@ class SelectBlock(_Model):
     readouts: list[Literal[READOUTS]] = Field(default=["accident"], min_length=1)  # type: ignore[valid-type]
 
 
-STATE_FIELDS = ("state_epochs", "state_folds")
+STATE_FIELDS = ("state_epochs", "state_folds", "state_members")
 """Pretraining fields of the state estimator alone (added after the first recipes were built)."""
 NEUTRAL_DEFAULTS: dict[tuple[str, str], Any] = {
     **{("train", name): value for name, value in NEUTRAL_FIELDS.items() if name in TrainBlock.model_fields},

@@ -11,6 +11,12 @@ pixel slot — its :data:`~model.objects.GEOMETRY_FIELDS`, its crop feature and 
 a lit brake light and left and right indicator. :func:`model.pretrain.pretrain_state` fits it on the clips' exact
 relative states (``object_truth``), which only training sees; online it reads boxes and crops, never depth, speed
 or TTC. The weights ship inside each checkpoint that uses them (``encoder.state.*``).
+
+One fit's estimates depend on its draw (fold split, initialisation, shuffling), and the closed loop amplifies the
+difference: two draws of one recipe avoided 24/41 and 13/41 validation crashes (``bench/RESULTS-notes.md``). A
+:class:`StateEnsemble` averages the raw outputs (scaled readings and lamp logits) of members fitted with different
+seeds (``pretrain.state_members``); its state dict prefixes each member's tensors with ``members.<i>.``, and a
+single :class:`StateNet`'s keeps its own names.
 """
 
 from __future__ import annotations
@@ -52,8 +58,34 @@ class StateNet(nn.Module):
         return self.body((x - self.mean) / self.std)
 
 
+class StateEnsemble(nn.Module):
+    """The mean of its members' raw :class:`StateNet` outputs (scaled readings and lamp logits)."""
+
+    def __init__(self, members: list[StateNet]) -> None:
+        super().__init__()
+        self.members = nn.ModuleList(members)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return torch.stack([m(x) for m in self.members]).mean(0)
+
+
+def _net_for(state: dict[str, torch.Tensor] | None) -> StateNet | StateEnsemble:
+    """An untrained net of the stored shape: one :class:`StateNet`, or a :class:`StateEnsemble` of as many members
+    as ``members.<i>.`` prefixes, each as wide as its stored first layer."""
+    state = state or {}
+
+    def width(prefix: str) -> int:
+        first = state.get(f"{prefix}body.0.weight")
+        return int(first.shape[0]) if first is not None and first.ndim == 2 else 256
+
+    members = sorted({int(k.split(".")[1]) for k in state if k.startswith("members.") and k.split(".")[1].isdigit()})
+    if not members:
+        return StateNet(width(""))
+    return StateEnsemble([StateNet(width(f"members.{i}.")) for i in range(members[-1] + 1)])
+
+
 class StateEstimator:
-    """Frozen :class:`StateNet` (a weights file or a checkpoint's state dict).
+    """Frozen :class:`StateNet` or :class:`StateEnsemble` (a weights file or a checkpoint's state dict).
 
     :attr name: ``"state"``
     """
@@ -61,14 +93,18 @@ class StateEstimator:
     name = "state"
 
     def __init__(self, weights: str | Path | None = None, state_dict: dict[str, torch.Tensor] | None = None,
-                 net: StateNet | None = None) -> None:
+                 net: StateNet | StateEnsemble | None = None) -> None:
         state = state_dict if state_dict is not None else load_state_dict_file(weights) if weights else None
-        if net is None:  # the hidden width is the stored first layer's
-            first = (state or {}).get("body.0.weight")
-            net = StateNet(int(first.shape[0]) if first is not None and first.ndim == 2 else 256)
+        if net is None:  # the stored shape: members and hidden widths
+            net = _net_for(state)
         if state is not None:
             load_into(net, state, "checkpoint" if state_dict is not None else str(weights))
         self.net = net.eval()
+
+    @property
+    def members(self) -> int:
+        """How many fits the estimates average (1 for a single :class:`StateNet`)."""
+        return len(self.net.members) if isinstance(self.net, StateEnsemble) else 1
 
     def state_dict(self) -> dict[str, torch.Tensor]:
         return self.net.state_dict()

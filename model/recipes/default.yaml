@@ -1,13 +1,15 @@
 # The recipe of the pixel model shipped in model/checkpoints/default/ (its third design) — `make model` runs it, and
 # objects.yaml after it, on the same clips:
-#   clips (baseline rollouts of scenarios/train/ and the held-out scenarios/test/, with the detector sensor model's
-#   boxes, 32² crops and, for training targets only, the exact relative state of every detected object)
-#   → simcnn pretrained on per-frame ground truth (its features feed the crop pipeline's extraction, not the model)
+#   clips (baseline rollouts of scenarios/train/ and the held-out scenarios/test/ — cars, trucks, motorcycles,
+#   pedestrians and bicyclists — with the detector sensor model's boxes, 32² crops and, for training targets only,
+#   the exact relative state of every detected object)
 #   → crop encoder pretrained on per-object lamps → per-object pixel slots (box geometry over time + crop feature)
 #   → the state estimator (model/encoders/state.py), fitted per object and per frame on the exact states: range,
 #     lateral offset, their rates and lamp probabilities read off each box and crop, out-of-fold on the training
-#     clips → the objects reference's temporal model on those estimates (no frame features, MiniLM text branch,
-#     auxiliary look-ahead heads) → test metrics → read-out and operating point chosen closed-loop on scenarios/val/.
+#     clips, averaged over 3 fits from other seeds (one fit's draw moved the val result by 11 crashes)
+#   → the objects reference's temporal model on those estimates (no frame features, so no simcnn is pretrained;
+#     MiniLM text branch, auxiliary look-ahead heads) → test metrics → read-out and operating point chosen
+#     closed-loop on scenarios/val/.
 # Why: trained end to end on clip labels, the first two designs never learned to read box looming as an inverse time
 # to contact and leaned on the frame features instead, which do not carry over to hand-written scenes
 # (bench/RESULTS-notes.md, "Third design").
@@ -18,11 +20,11 @@ name: default
 description: Pixel Dual-Branch on per-object states estimated from detector boxes and crops, text branch on MiniLM.
 inputs: estimated
 data:
-  root: out/recipe-data
+  root: out/model-data
   clips: {fps: 20, frames: 100, align: dad, size: 112, negative_after_s: 3.0}
   splits:
-    train: {suites: [scenarios/train/], episodes: 1000, seed: 0}
-    test: {suites: [scenarios/test/], episodes: 300, seed: 500000}
+    train: {suites: [scenarios/train/], episodes: 1300, seed: 0}
+    test: {suites: [scenarios/test/], episodes: 360, seed: 500000}
 pretrain:
   frames_per_clip: 16
   epochs: 8
@@ -33,6 +35,7 @@ pretrain:
   crop_epochs: 6
   state_epochs: 30
   state_folds: 2
+  state_members: 3
 train:
   text_encoder: minilm
   epochs: 24

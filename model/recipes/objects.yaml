@@ -9,11 +9,11 @@ name: objects
 description: The perception-free reference — the same temporal model on the object-list sensor's noisy range, range rate, lateral offset, lateral speed and lamp flags per detected object.
 inputs: sensor
 data:
-  root: out/recipe-data
+  root: out/model-data
   clips: {fps: 20, frames: 100, align: dad, size: 112, negative_after_s: 3.0}
   splits:
-    train: {suites: [scenarios/train/], episodes: 1000, seed: 0}
-    test: {suites: [scenarios/test/], episodes: 300, seed: 500000}
+    train: {suites: [scenarios/train/], episodes: 1300, seed: 0}
+    test: {suites: [scenarios/test/], episodes: 360, seed: 500000}
 pretrain:
   frames_per_clip: 16
   epochs: 8

@@ -9,11 +9,11 @@ name: pixel-second-design
 description: Object-level Dual-Branch (detector boxes + crops + frame features), text branch on MiniLM.
 inputs: pixel
 data:
-  root: out/recipe-data
+  root: out/model-data
   clips: {fps: 20, frames: 100, align: dad, size: 112, negative_after_s: 3.0}
   splits:
-    train: {suites: [scenarios/train/], episodes: 1000, seed: 0}
-    test: {suites: [scenarios/test/], episodes: 300, seed: 500000}
+    train: {suites: [scenarios/train/], episodes: 1300, seed: 0}
+    test: {suites: [scenarios/test/], episodes: 360, seed: 500000}
 pretrain:
   frames_per_clip: 16
   epochs: 8

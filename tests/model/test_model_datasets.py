@@ -1,5 +1,6 @@
 """Every dataset loader on a fixture in its real on-disk format (small T and D), and its error messages."""
 
+import dataclasses
 import pickle
 
 import numpy as np
@@ -351,6 +352,30 @@ def test_state_estimates_are_out_of_fold_on_training_clips_and_the_final_estimat
                 assert not np.allclose(rows, final.slots(p_item.objects, ego))
     again = pretrain_state(cfg, tmp_path / "again.safetensors", ("test",), tag="rand")
     assert again["weights_sha256"] == result["weights_sha256"]
+    # an ensemble of 2: member 0 is the single fit above (seed + 0), member 1 another draw; the held-out split's
+    # estimates are the ensemble's, the training clips' differ from it (out-of-fold) and from the single fit's
+    single = {split: [np.load(tmp_path / split / "features" / "rand" / f"{split}{i}.state.npy") for i in range(n)]
+              for split, n in (("train", 4), ("test", 2))}
+    pair = pretrain_state(dataclasses.replace(cfg, state_members=2), tmp_path / "pair.safetensors", ("test",),
+                          tag="rand")
+    assert pair["rows"] == result["rows"] and states_current(tmp_path, ["train", "test"], tmp_path / "pair.safetensors",
+                                                             "rand")
+    ensemble = StateEstimator(tmp_path / "pair.safetensors")
+    assert ensemble.members == 2
+    for name, tensor in final.state_dict().items():
+        torch.testing.assert_close(ensemble.state_dict()[f"members.0.{name}"], tensor, rtol=0, atol=0)
+    assert not torch.equal(ensemble.state_dict()["members.1.body.0.weight"], final.state_dict()["body.0.weight"])
+    for split in ("train", "test"):
+        for p_item in get_dataset("sim", tmp_path, split, features="rand", objects="pixel"):
+            rows = np.load(tmp_path / split / "features" / "rand" / f"{p_item.id}.state.npy")
+            ego = read_ego(tmp_path / split / f"{p_item.id}.npz")
+            assert not np.allclose(rows, single[split][int(p_item.id[-1])])
+            if split == "test":
+                np.testing.assert_array_equal(rows, ensemble.slots(p_item.objects, ego))
+            else:
+                assert not np.allclose(rows, ensemble.slots(p_item.objects, ego))
+    with pytest.raises(InputError, match="pretrain.state_members"):
+        dataclasses.replace(cfg, state_members=0)
     save_file({k: v.contiguous() for k, v in CropEncoder(seed=8).state_dict().items()}, str(crop))
     extract_features(tmp_path, "test", None, "rand", progress=False, crop_weights=crop)
     assert not states_current(tmp_path, ["train", "test"], tmp_path / "again.safetensors", "rand")

@@ -386,6 +386,39 @@ def test_state_estimator_slots_keep_empty_slots_and_the_class():
     np.testing.assert_array_equal(reloaded.slots(pixel, ego), out)
 
 
+def test_state_ensemble_averages_its_members_raw_outputs_and_round_trips():
+    """A :class:`StateEnsemble`'s readings are the mean of its members' scaled readings and its lamp probabilities
+    the sigmoid of the mean logit (computed here by hand from each member alone); its state dict prefixes each
+    member's tensors, and a reload rebuilds the same members, widths included."""
+    from model.encoders.crop import CROP_DIM
+    from model.encoders.state import StateEnsemble, StateEstimator, StateNet
+
+    torch.manual_seed(1)
+    nets = [StateNet(32), StateNet(48)]
+    for net in nets:
+        net.std.uniform_(0.5, 2.0)
+    est = StateEstimator(net=StateEnsemble(nets))
+    assert est.members == 2 and _state_estimator().members == 1
+    rng = np.random.default_rng(0)
+    pixel = np.zeros((2, 3, GEOMETRY_DIM + CROP_DIM), np.float32)
+    pixel[..., 1:] = rng.normal(size=pixel[..., 1:].shape)
+    pixel[0, :2, 0] = pixel[1, 0, 0] = 1.0
+    ego = np.array([(12.0, -1.0), (25.0, 0.5)], np.float32)
+    out = est.slots(pixel, ego)
+    alone = [StateEstimator(net=n).slots(pixel, ego) for n in nets]
+    filled = pixel[..., 0] > 0
+    np.testing.assert_allclose(out[filled][:, 1:5], (alone[0][filled][:, 1:5] + alone[1][filled][:, 1:5]) / 2,
+                               rtol=1e-5, atol=1e-6)
+    logit = [np.log(a[filled][:, 5:8] / (1 - a[filled][:, 5:8])) for a in alone]
+    np.testing.assert_allclose(out[filled][:, 5:8], 1 / (1 + np.exp(-(logit[0] + logit[1]) / 2)), rtol=1e-4)
+    assert not out[~filled].any()
+    state = est.state_dict()
+    assert {"members.0.body.0.weight", "members.1.mean"} <= set(state) and "body.0.weight" not in state
+    reloaded = StateEstimator(state_dict=state)
+    assert reloaded.members == 2 and reloaded.net.members[1].body[0].out_features == 48
+    np.testing.assert_array_equal(reloaded.slots(pixel, ego), out)
+
+
 def test_estimated_checkpoint_ships_its_crop_encoder_and_state_estimator(tmp_path):
     from envs.errors import InputError
     from model.checkpoint import save_checkpoint

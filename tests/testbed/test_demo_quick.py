@@ -57,16 +57,9 @@ def test_shipped_checkpoint_metadata_matches_the_code(name):
     assert 0.0 < model.threshold < 1.0 and model.fps == 20
 
 
-# Both shipped models warn this cut-in 0.97 s ahead (the objects reference of the second design; the pixel model's
-# third design), short of the second: a missed target, reported in bench/RESULTS-notes.md (the pixel model's first
-# design warned 1.27 s ahead, the objects reference's first design 1.82 s). Strict, so the test fails as soon as a
-# rebuilt checkpoint meets it.
-MISSES_ONE_SECOND = {"objects": "objects reference: 0.97 s lead on cut-in-signalled-40m",
-                     "default": "pixel model, third design: 0.97 s lead on cut-in-signalled-40m"}
-
-
-@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.xfail(strict=True, reason=MISSES_ONE_SECOND[n]))
-                                  if n in MISSES_ONE_SECOND else n for n in sorted(SHIPPED)])
+# Both shipped models, rebuilt with pedestrians and cyclists in their clips (the pixel model with a 3-fit state
+# estimator), warn this cut-in at least 1 s ahead; the builds before warned 0.97 s ahead (bench/RESULTS-notes.md).
+@pytest.mark.parametrize("name", sorted(SHIPPED))
 def test_shipped_checkpoint_warns_a_second_ahead_in_a_crash_scenario_outside_the_demo(name):
     """A signalled cut-in of the catalogue that the demo suite does not hold — the indicator is a cue a TTC rule
     cannot see: the warning comes at least 1 s before the baseline's contact, at the stored operating point."""
