@@ -21,10 +21,12 @@ single :class:`StateNet`'s keeps its own names.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 import torch
+import torch.nn.functional as F
 from torch import nn
 
 from envs.camera.detector import CLASSES
@@ -49,6 +51,7 @@ class StateNet(nn.Module):
 
     def __init__(self, hidden: int = 256) -> None:
         super().__init__()
+        self.hidden = hidden
         self.register_buffer("mean", torch.zeros(STATE_IN))
         self.register_buffer("std", torch.ones(STATE_IN))
         self.body = nn.Sequential(nn.Linear(STATE_IN, hidden), nn.GELU(), nn.Linear(hidden, hidden), nn.GELU(),
@@ -67,6 +70,28 @@ class StateEnsemble(nn.Module):
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return torch.stack([m(x) for m in self.members]).mean(0)
+
+    def frozen(self) -> Callable[[torch.Tensor], torch.Tensor]:
+        """:meth:`forward` on a snapshot of the parameters, all members in one batched pass (three ``baddbmm``
+        instead of a pass per member: the closed loop calls it every frame on a few rows, where each op's overhead
+        is the cost); the module itself when the members' widths differ."""
+        members: list[StateNet] = [m for m in self.members if isinstance(m, StateNet)]
+        if len({m.hidden for m in members}) != 1:
+            return self
+
+        def stack(get: Callable[[StateNet], torch.Tensor]) -> torch.Tensor:
+            return torch.stack([get(m).detach().clone() for m in members])
+
+        mean, std = stack(lambda m: m.mean)[:, None], stack(lambda m: m.std)[:, None]
+        weights = [stack(lambda m, i=i: m.body[i].weight.T) for i in (0, 2, 4)]  # type: ignore[misc]  # layer index bound per lambda
+        biases = [stack(lambda m, i=i: m.body[i].bias)[:, None] for i in (0, 2, 4)]  # type: ignore[misc]
+
+        def forward(x: torch.Tensor) -> torch.Tensor:
+            h = F.gelu(torch.baddbmm(biases[0], (x[None] - mean) / std, weights[0]))
+            h = F.gelu(torch.baddbmm(biases[1], h, weights[1]))
+            return torch.baddbmm(biases[2], h, weights[2]).mean(0)
+
+        return forward
 
 
 def _net_for(state: dict[str, torch.Tensor] | None) -> StateNet | StateEnsemble:
@@ -100,6 +125,7 @@ class StateEstimator:
         if state is not None:
             load_into(net, state, "checkpoint" if state_dict is not None else str(weights))
         self.net = net.eval()
+        self._forward = net.frozen() if isinstance(net, StateEnsemble) else net
 
     @property
     def members(self) -> int:
@@ -121,7 +147,7 @@ class StateEstimator:
         rows = pixel[filled]
         ego_rows = np.broadcast_to(ego[..., None, :], (*pixel.shape[:-1], EGO_DIM))[filled]
         with torch.inference_mode():
-            est = self.net(torch.from_numpy(np.concatenate((rows, ego_rows), axis=1))).numpy()
+            est = self._forward(torch.from_numpy(np.concatenate((rows, ego_rows), axis=1))).numpy()
         block = np.zeros((len(rows), SENSOR_DIM), dtype=np.float32)
         block[:, 0] = 1.0
         block[:, 1:5] = est[:, :4]

@@ -391,7 +391,7 @@ def test_state_ensemble_averages_its_members_raw_outputs_and_round_trips():
     the sigmoid of the mean logit (computed here by hand from each member alone); its state dict prefixes each
     member's tensors, and a reload rebuilds the same members, widths included."""
     from model.encoders.crop import CROP_DIM
-    from model.encoders.state import StateEnsemble, StateEstimator, StateNet
+    from model.encoders.state import STATE_IN, StateEnsemble, StateEstimator, StateNet
 
     torch.manual_seed(1)
     nets = [StateNet(32), StateNet(48)]
@@ -417,6 +417,22 @@ def test_state_ensemble_averages_its_members_raw_outputs_and_round_trips():
     reloaded = StateEstimator(state_dict=state)
     assert reloaded.members == 2 and reloaded.net.members[1].body[0].out_features == 48
     np.testing.assert_array_equal(reloaded.slots(pixel, ego), out)
+    # members of one width (as pretrain_state fits them) run in one batched pass: the same numbers as the module's
+    torch.manual_seed(2)
+    same = StateEnsemble([StateNet(32) for _ in range(3)])
+    for net in same.members:
+        net.mean.normal_()
+        net.std.uniform_(0.5, 2.0)
+    x = torch.randn(7, STATE_IN)
+    fused = same.frozen()
+    mixed = StateEnsemble(nets)
+    assert fused is not same and mixed.frozen() is mixed  # widths 32 and 48: the module's loop
+    with torch.inference_mode():
+        torch.testing.assert_close(fused(x), same(x), rtol=1e-5, atol=1e-6)
+    batched = StateEstimator(net=same)
+    looped = StateEstimator(net=same)
+    looped._forward = same  # the module's own per-member loop
+    np.testing.assert_allclose(batched.slots(pixel, ego), looped.slots(pixel, ego), rtol=1e-5, atol=1e-6)
 
 
 def test_estimated_checkpoint_ships_its_crop_encoder_and_state_estimator(tmp_path):
