@@ -538,21 +538,27 @@ def pretrain_state(config: PretrainConfig, out: str | Path, splits: Sequence[str
     _objects_digest(folder / FEATURES_DIR / tag)  # before any fit: the slots must be there
     slots, egos, truths, real = _state_rows(folder, tag, files, with_truth=True)
     x, y = _state_xy(slots, egos, truths, real, np.arange(len(files)))
-    held_out: list[list[StateNet]] = [[] for _ in files]  # per clip: each member's fit that did not see it
+    folds: list[np.ndarray] = []  # per member: each clip's fold
+    fits: list[list[StateNet]] = []  # per member: the fit of each fold, on the other folds' clips
     finals: list[StateNet] = []
     with _progress(config.progress) as bar:
         for m in range(config.state_members):
             seed = config.seed + m
             member = f"member {m + 1} of {config.state_members}, " if config.state_members > 1 else ""
             # a seeded uniform draw per clip puts it in one fold; fold k's clips are estimated by the fit on the others
-            fold = (np.random.default_rng(seed).random(len(files)) * config.state_folds).astype(int)
-            for k in range(config.state_folds):
-                net = _fit_state(*_state_xy(slots, egos, truths, real, np.flatnonzero(fold != k)), config, seed,
-                                 f"{member}fold {k + 1} of {config.state_folds}", bar)
-                for i in np.flatnonzero(fold == k):
-                    held_out[i].append(net)
+            folds.append((np.random.default_rng(seed).random(len(files)) * config.state_folds).astype(int))
+            fits.append([_fit_state(*_state_xy(slots, egos, truths, real, np.flatnonzero(folds[m] != k)), config, seed,
+                                    f"{member}fold {k + 1} of {config.state_folds}", bar)
+                         for k in range(config.state_folds)])
             finals.append(_fit_state(x, y, config, seed, f"{member}all clips", bar))
-    estimates = [_estimator(nets).slots(s, e) for nets, s, e in zip(held_out, slots, egos)]
+    # a clip's estimator: each member's fit that did not see it (one per distinct combination of folds)
+    held_out: dict[tuple[int, ...], StateEstimator] = {}
+    estimates = []
+    for i, (s_i, e_i) in enumerate(zip(slots, egos)):
+        key = tuple(int(f[i]) for f in folds)
+        if key not in held_out:
+            held_out[key] = _estimator([fits[m][k] for m, k in enumerate(key)])
+        estimates.append(held_out[key].slots(s_i, e_i))
     final = _estimator(finals)
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 import torch
@@ -75,7 +76,7 @@ class StateEnsemble(nn.Module):
         """:meth:`forward` on a snapshot of the parameters, all members in one batched pass (three ``baddbmm``
         instead of a pass per member: the closed loop calls it every frame on a few rows, where each op's overhead
         is the cost); the module itself when the members' widths differ."""
-        members: list[StateNet] = [m for m in self.members if isinstance(m, StateNet)]
+        members = [cast(StateNet, m) for m in self.members]
         if len({m.hidden for m in members}) != 1:
             return self
 
