@@ -148,6 +148,36 @@ def alarm_rates(checkpoint: Path, dataset: str, kwargs: dict, points: dict[str, 
     return video_alarms(scores, lengths, data.labels.numpy(), data.toas.numpy(), data.fps, points)
 
 
+def mirror_gap(checkpoint: Path, dataset: str, kwargs: dict, readout: str) -> dict | None:
+    """How differently the checkpoint answers each held-out ``test`` clip and its mirror image
+    (:func:`model.objects.mirror_slots`), at read-out ``readout``: mean, 90th percentile and maximum over the clips'
+    frames of |p − p_mirror|; None for slots without a mirror image (pixel geometry, frame features)."""
+    from model.checkpoint import load_checkpoint
+    from model.datasets import get_dataset, parse_dataset_spec
+    from model.dual_branch import READOUTS
+    from model.objects import mirror_slots
+    from model.train import MIRROR_KINDS, load_features
+
+    ckpt = load_checkpoint(checkpoint)
+    if (ckpt.meta.get("objects") or {}).get("kind") not in MIRROR_KINDS or ckpt.model.config.input_dim:
+        return None
+    kind, path = parse_dataset_spec(dataset)
+    data = load_features(get_dataset(kind, path, "test", **kwargs))
+    model = ckpt.model.eval()
+    column = READOUTS.index(readout)
+
+    def probability(objects: torch.Tensor) -> torch.Tensor:
+        with torch.no_grad():
+            out = model(None, objects)
+        return out.probs if column == 0 else torch.sigmoid(out.aux[..., column - 1])  # type: ignore[index]  # read-outs need aux heads
+
+    assert data.objects is not None  # sensor-layout kinds have slots
+    gap = (probability(data.objects) - probability(mirror_slots(data.objects))).abs()
+    real = gap[torch.arange(gap.shape[1])[None, :] < data.lengths[:, None]].double()
+    return {"readout": readout, "mean": float(real.mean()), "p90": float(real.quantile(0.9)),
+            "max": float(real.max()), "frames": int(real.numel())}
+
+
 def offline_one(name: str, checkpoint: Path | None = None) -> dict:
     """The offline numbers of one shipped model (``checkpoint`` overrides the recipe's, for tests)."""
     from model.checkpoint import read_metadata
@@ -170,6 +200,7 @@ def offline_one(name: str, checkpoint: Path | None = None) -> dict:
             "operating_point": meta.get("operating_point"),
             "selection": {k: (meta.get("selection") or {}).get(k) for k in ("finalists", "suites")},
             "objects": meta.get("objects"), "at_threshold": alarm_rates(ckpt, dataset, kwargs, points),
+            "mirror": mirror_gap(ckpt, dataset, kwargs, meta.get("readout") or "accident"),
             "best_epoch": meta["metrics"]["best_epoch"], "pretrain": info.get("pretrain", {}),
             "build_seconds": info.get("seconds", {}), "reused_stages": info.get("reused_stages", []),
             "recipe_sha256": info.get("sha256"),
@@ -378,6 +409,12 @@ def _offline_section(name: str, p: dict) -> list[str]:
         pt = r["point"]
         lines.append(f"| {label} | {pt['threshold']:.3f} | {pt['k']}/{pt['n']} | {_pct(r['recall'])} | "
                      f"{_pct(r['false_alarm_rate'])} | {_f(r['mean_lead_s'], 2)} |")
+    mirror = p.get("mirror")
+    if mirror:
+        lines += ["", f"Mirror symmetry: over the {mirror['frames']} frames of these clips, the {mirror['readout']} "
+                  f"probability of a clip and of its mirror image (`model.objects.mirror_slots`) differ by "
+                  f"{mirror['mean']:.3f} on average, {mirror['p90']:.3f} at the 90th percentile, {mirror['max']:.3f} "
+                  f"at most."]
     finalists = (p.get("selection") or {}).get("finalists") or []
     if finalists:
         lines += ["", f"Closed-loop choice of the operating point (`testbed/selection.py`, on "

@@ -17,11 +17,15 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import TYPE_CHECKING, TypeVar
 
 import cv2
 import numpy as np
 
 from envs.camera.detector import CLASSES, MAX_OBJECTS
+
+if TYPE_CHECKING:
+    import torch
 
 CROP_PX = 32
 """Side of an object crop [px]."""
@@ -149,6 +153,25 @@ def sensor_features(states: np.ndarray, det: np.ndarray) -> np.ndarray:
         out[i, 0] = 1.0
         out[i, 1:8] = states[i] / scale
         out[i, 8 + int(row[5]) - 1] = 1.0
+    return out
+
+
+SlotArray = TypeVar("SlotArray", np.ndarray, "torch.Tensor")
+MIRROR_NEGATE = (2, 4)
+"""Columns of a sensor-layout slot (:func:`sensor_features`) that change sign in the mirror image of a scene: lateral
+offset and lateral speed."""
+MIRROR_SWAP = (6, 7)
+"""Columns a mirror image swaps: the left and the right indicator."""
+
+
+def mirror_slots(slots: SlotArray) -> SlotArray:
+    """The slots of the scene's mirror image about the ego's longitudinal axis (``…×F`` sensor-layout rows, the ego's
+    :data:`EGO_FIELDS` after them or not): lateral offset and speed negated, left and right indicators swapped;
+    range, range rate, brake light, class and the ego's own state stay. Empty slots stay zero. A new array or tensor
+    (numpy or torch, as given)."""
+    out = slots.copy() if isinstance(slots, np.ndarray) else slots.clone()
+    out[..., list(MIRROR_NEGATE)] = -slots[..., list(MIRROR_NEGATE)]
+    out[..., list(MIRROR_SWAP)] = slots[..., list(MIRROR_SWAP[::-1])]
     return out
 
 

@@ -34,7 +34,7 @@ from model.encoders.state import StateEstimator
 from model.learned import LearnedAnticipator
 from model.losses import LearnedLossWeights, frame_time_loss, mil_loss, video_ce_loss
 from model.metrics import FAR_RATE, MODES, evaluate
-from model.objects import EGO_DIM, GEOMETRY_DIM
+from model.objects import EGO_DIM, GEOMETRY_DIM, mirror_slots
 from model.textbank import DEFAULT_REPORTS, TextBank, build_text_bank
 
 LOSS_NAMES = ("ce", "time", "mil")
@@ -43,7 +43,7 @@ LOSS_NAMES = ("ce", "time", "mil")
 SELECT_BY = ("ap", "tta_at_far")
 
 
-NEUTRAL_FIELDS: dict[str, object] = {"modality_dropout": 0.0, "state_weights": None}
+NEUTRAL_FIELDS: dict[str, object] = {"modality_dropout": 0.0, "state_weights": None, "mirror": False}
 """:class:`TrainConfig` fields added after checkpoints were built, and the value at which they change nothing."""
 
 
@@ -77,6 +77,12 @@ class TrainConfig:
         and the ego's state stay): the model cannot lean on one modality alone, so box motion (looming, drift) keeps a
         say when the frame or crop features of a scene it never saw mislead it. 0 = off. Inference always sees every
         input.
+    :param mirror: train on each clip or, with probability 1/2 drawn per clip and per batch, on its mirror image about
+        the ego's longitudinal axis (:func:`model.objects.mirror_slots`: lateral offsets and speeds negated, left and
+        right indicators swapped). A scene and its mirror image are equally dangerous, and a model trained without it
+        answered them differently (frame probabilities 0.08 apart on average over the held-out clips, 0.25 at the 90th
+        percentile; ``bench/RESULTS-notes.md``). Needs object slots in the sensor layout (``estimated`` or
+        ``sensor``) and ``frame_features`` False: a frame feature has no mirror image short of re-encoding the frame.
     :param select_by: validation metric that picks the kept epoch: ``ap`` (the paper's), or ``tta_at_far`` (mean
         time-to-accident of positives at a 5 % false-alarm rate on the validation clips, AP breaking ties)
     """
@@ -110,6 +116,7 @@ class TrainConfig:
     select_by: str = "ap"
     frame_features: bool = True
     modality_dropout: float = 0.0
+    mirror: bool = False
     limit: int | None = None
     resume_from: Path | None = None
     progress: bool = True
@@ -246,6 +253,29 @@ def drop_modalities(feats: torch.Tensor, objects: torch.Tensor | None, p: float,
         cols = objects[..., appearance]
         objects[..., appearance] = cols * (~draws[:, 1]).to(cols.dtype)[:, None, None, None]
     return feats, objects
+
+
+MIRROR_KINDS = ("estimated", "sensor")
+"""Object-slot kinds in the sensor layout, the ones :func:`model.objects.mirror_slots` can mirror."""
+
+
+def _check_mirror(config: TrainConfig, dataset: ClipDataset, mcfg: DualBranchConfig, path: str) -> None:
+    """``mirror`` needs sensor-layout object slots and no frame features in the model (one InputError line)."""
+    if not config.mirror:
+        return
+    if dataset.objects not in MIRROR_KINDS:
+        raise InputError(f"mirror needs object slots of kind {' or '.join(MIRROR_KINDS)} "
+                         f"(got {dataset.objects!r})", file=path, field="mirror")
+    if mcfg.input_dim:
+        raise InputError("mirror needs frame_features: false (a frame feature has no mirror image)", file=path,
+                         field="mirror")
+
+
+def mirror_batch(objects: torch.Tensor, rng: np.random.Generator) -> torch.Tensor:
+    """Each clip of a B×T×K×F slot batch replaced by its mirror image (:func:`model.objects.mirror_slots`) with
+    probability 1/2, one draw per clip from ``rng`` (the run's seeded generator). The input is not modified."""
+    flip = torch.from_numpy(rng.random(objects.shape[0]) < 0.5)
+    return torch.where(flip[:, None, None, None], mirror_slots(objects), objects)
 
 
 def compute_losses(model: DualBranchModel, weights: LearnedLossWeights, feats, lengths, labels, toas, fps: float,
@@ -448,6 +478,7 @@ def train(config: TrainConfig) -> Path:
                                 aux_dim=len(AUX_HORIZONS_S) if config.aux_weight > 0 else 0)
         model = DualBranchModel(mcfg, torch.from_numpy(bank.embeddings))
         loss_weights = LearnedLossWeights(LOSS_NAMES)
+    _check_mirror(config, dataset, mcfg, str(path))
     main = [p for n, p in model.named_parameters() if n != "tau"]
     optim = torch.optim.Adam([
         {"params": main, "lr": config.lr, "weight_decay": config.weight_decay},
@@ -472,6 +503,8 @@ def train(config: TrainConfig) -> Path:
                 sel = order[b * config.batch_size:(b + 1) * config.batch_size]
                 feats, lengths, labels, toas = data.batch(sel)
                 feats, objects = drop_modalities(feats, data.objects_for(sel), config.modality_dropout, rng, appearance)
+                if config.mirror:
+                    objects = mirror_batch(objects, rng)  # type: ignore[arg-type]  # _check_mirror: slots exist
                 loss, parts = compute_losses(model, loss_weights, feats, lengths, labels, toas, data.fps, config.mil_k,
                                              config.text_loss, objects, config.aux_weight)
                 optim.zero_grad()

@@ -12,9 +12,11 @@ Two stages keep that affordable:
    "contact within h s" the grid names) records its probability at every step of every episode. Until the first
    warning an intervention run is the baseline step for step, so each grid point's first-warning time follows
    exactly from the stream: its false warnings exactly, its warning lead before each baseline contact exactly.
-2. **Closed loop.** The ``finalists`` feasible points with the longest mean lead (an unwarned crash counts 0, a
-   lead is counted up to ``lead_cap_s``) are run with ``warning-aeb``; the most crashes avoided wins, then fewer
-   false warnings, then the longer mean lead, then the grid order (a higher threshold first).
+2. **Closed loop.** The ``finalists`` feasible warning rules (read-out, threshold, k-of-n) with the longest mean lead
+   (an unwarned crash counts 0, a lead is counted up to ``lead_cap_s``) are run with ``warning-aeb``, each at every
+   latch time of the grid: a latch acts only after the first warning, so stage 1 cannot tell latch times apart and
+   ranking them there would spend finalists on one rule twice. The most crashes avoided wins, then fewer false
+   warnings, then the longer mean lead, then the earlier finalist (stage-1 rank; a shorter latch first).
 """
 
 from __future__ import annotations
@@ -42,7 +44,7 @@ class SelectionGrid:
     :param debounce: (k, n) pairs: k warning frames among the last n
     :param hold_s: latch times [s]
     :param max_false_warnings: most warnings allowed on the campaign's baseline-safe episodes
-    :param finalists: points run closed-loop
+    :param finalists: warning rules (read-out, threshold, k, n) run closed-loop, each at every ``hold_s``
     :param lead_cap_s: a warning lead counts at most this much in the ranking of stage 1 [s]
     """
 
@@ -150,7 +152,7 @@ def select_operating_point(checkpoint: str | Path, suite_paths: Sequence[str], o
     if not feasible:  # nothing quiet enough: the quietest points go to the closed loop
         least = min(r["false_warnings"] for r in rows)
         feasible = [r for r in rows if r["false_warnings"] == least]
-    ranked = sorted(feasible, key=lambda r: (-r["mean_lead_s"], r["false_warnings"]))[: grid.finalists]
+    ranked = finalist_rows(feasible, grid)
     finalists = []
     for i, row in enumerate(ranked):
         point = OperatingPoint(row["threshold"], row["k"], row["n"], row["hold_s"])
@@ -170,6 +172,20 @@ def select_operating_point(checkpoint: str | Path, suite_paths: Sequence[str], o
                                          -finalists.index(f)))
     return Selection(OperatingPoint(best["threshold"], best["k"], best["n"], best["hold_s"]), best["readout"], rows,
                      finalists, [str(p) for p in suite_paths])
+
+
+def finalist_rows(feasible: Sequence[dict], grid: SelectionGrid) -> list[dict]:
+    """The stage-1 rows that go to the closed loop: the ``grid.finalists`` distinct warning rules (read-out,
+    threshold, k, n) of the longest mean lead (fewer false warnings, then the grid order, breaking ties), each with
+    all its latch times in grid order. Stage 1 scores a rule the same at every latch time."""
+    ranked = sorted(feasible, key=lambda r: (-r["mean_lead_s"], r["false_warnings"]))
+    rules: list[tuple] = []
+    for row in ranked:
+        rule = (row["readout"], row["threshold"], row["k"], row["n"])
+        if rule not in rules:
+            rules.append(rule)
+    chosen = rules[: grid.finalists]
+    return [row for rule in chosen for row in feasible if (row["readout"], row["threshold"], row["k"], row["n"]) == rule]
 
 
 def anticipator_spec(checkpoint: str | Path, readout: str = "accident") -> str:

@@ -50,6 +50,7 @@ train:
   window: 50
   aux_weight: 1.0
   select_by: tta_at_far
+  mirror: true
   frame_features: false
 ego: true
 select:

@@ -36,6 +36,7 @@ train:
   window: 50
   aux_weight: 1.0
   select_by: tta_at_far
+  mirror: true
 ego: true
 select:
   suites: [scenarios/val/]

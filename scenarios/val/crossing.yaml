@@ -139,3 +139,21 @@ scenarios:
         actors[0].type: {choice: [car, car, truck]}
         conditions.lighting: {choice: [day, dusk, night_lit, night_unlit]}
         conditions.weather: {choice: [clear, rain, fog]}
+  - id: oncoming-pass
+    family: false-alarm
+    description: Look-alike of crossing — oncoming traffic goes straight through and passes the ego.
+    actors:
+      - {id: oncoming, approach: oncoming, distance_m: 100, speed_kmh: 40}
+    expect: {baseline: safe, warning: false}
+    sample:
+      n: 3
+      seed: 7406
+      ranges:
+        ego.speed_kmh: [25, 50]
+        ego.distance_m: [50, 100]
+        actors[0].distance_m: [60, 140]
+        actors[0].speed_kmh: [25, 55]
+        actors[0].type: {choice: [car, car, truck]}
+        conditions.lighting: {choice: [day, dusk, night_lit, night_unlit]}
+        conditions.weather: {choice: [clear, rain, fog]}
+        camera.noise_std: {choice: [0, 0, 3]}

@@ -5,6 +5,7 @@ import pickle
 
 import numpy as np
 import pytest
+from model_support import write_sim_clip
 
 from envs.errors import InputError
 from model.datasets import get_dataset, parse_dataset_spec, register_dataset
@@ -231,35 +232,6 @@ def test_dad_object_slots_refuse_a_wrong_det_shape(tmp_path):
     assert "b001_000001.npz" in str(err.value)
     with pytest.raises(InputError, match="'dad'"):
         get_dataset("dad", tmp_path, "train", objects="pixel")
-
-
-def write_sim_clip(folder, name, seed, t=T):
-    """One clip in the exact ``sim`` layout (testbed.clips.make_clip's keys), its object arrays by hand: two tracked
-    actors in every frame, a false positive in frames 2-3, the other slots empty."""
-    from envs.camera.detector import FALSE_POSITIVE_ID0
-    from testbed.clips import write_clip
-
-    rng = np.random.default_rng(seed)
-    det = np.zeros((t, K, 6), np.float32)
-    tracks = np.zeros((t, K), np.int64)
-    for f in range(t):
-        det[f, 0] = (100 + 2 * f, 110, 130 + 2 * f, 130 + f, 0.9, 1)  # a car drifting right and looming
-        det[f, 1] = (20, 100, 60, 140, 0.8, 2)  # a truck
-        tracks[f, :2] = (1, 2)
-        if f in (2, 3):
-            det[f, 2] = (150, 105, 160, 112, 0.4, 1)
-            tracks[f, 2] = FALSE_POSITIVE_ID0
-    filled = det[..., 5] > 0
-    crops = np.where(filled[..., None, None, None], rng.integers(0, 256, (t, K, 32, 32, 3)), 0).astype(np.uint8)
-    sensor = np.where(filled[..., None], rng.normal(size=(t, K, 7)), 0).astype(np.float32)
-    write_clip(folder / f"{name}.npz", {
-        "frames": rng.integers(0, 256, (t, 32, 32, 3)).astype(np.uint8), "signals": np.zeros((t, 9), np.float32),
-        "det": det, "tracks": tracks, "crops": crops, "sensor": sensor, "object_truth": sensor.copy(),
-        "ego": np.stack([np.full(t, 15.0 + seed), np.linspace(0.0, -2.0, t)], axis=1).astype(np.float32),
-        "frame_size": np.array((224, 224), np.int64), "label": np.int64(seed % 2), "toa": np.int64(4),
-        "fps": np.float64(20.0), "meta": np.array('{"family": "ccrs", "scenario_id": "s", "suite": "x", "seed": 1}'),
-    })
-    return det, tracks, crops, sensor
 
 
 def test_sim_object_slots_round_trip_pixel_and_sensor(tmp_path):

@@ -18,11 +18,14 @@ from model.objects import (
     CROP_PX,
     GEOMETRY_DIM,
     GEOMETRY_FIELDS,
+    MIRROR_NEGATE,
+    MIRROR_SWAP,
     SENSOR_DIM,
     SPANS,
     BoxTracks,
     clip_geometry,
     crop_objects,
+    mirror_slots,
     object_features,
     pad_slots,
     sensor_features,
@@ -182,6 +185,31 @@ def test_ego_columns_join_filled_slots_only_by_hand():
     assert not out[0, 1:, 4:].any() and not out[1, 2, 4:].any()
     one = with_ego(slots[0], ego[0])  # one frame's K×F rows, as the closed loop feeds them
     np.testing.assert_array_equal(one, out[0])
+
+
+def test_mirror_slots_are_the_slots_of_the_mirrored_readings():
+    """The mirror image of a scene, built independently from its readings: a car 20 m ahead, 1.5 m to the left and
+    drifting left at 0.6 m/s with its left indicator on, mirrored, is 1.5 m to the right drifting right with its
+    right indicator on; range, range rate, brake light, class and the ego's state stay. Twice is the identity, empty
+    slots stay zero, numpy and torch agree."""
+    from envs.sensors import STATE_FIELDS
+
+    reading = (20.0, 1.5, -4.0, 0.6, 1.0, 1.0, 0.0)
+    mirrored = (20.0, -1.5, -4.0, -0.6, 1.0, 0.0, 1.0)
+    det = np.array([(1, 2, 3, 4, 0.9, CLASSES.index("car") + 1), (0,) * 6], np.float32)
+    ego = np.array((14.0, -1.0), np.float32)
+    rows = with_ego(sensor_features(np.array([reading, (0.0,) * 7], np.float32), det), ego)
+    want = with_ego(sensor_features(np.array([mirrored, (0.0,) * 7], np.float32), det), ego)
+    got = mirror_slots(rows)
+    np.testing.assert_array_equal(got, want)
+    np.testing.assert_array_equal(mirror_slots(got), rows)
+    assert not got[1].any()
+    np.testing.assert_array_equal(rows, with_ego(sensor_features(np.array([reading, (0.0,) * 7], np.float32), det),
+                                                 ego))  # the input is not modified
+    np.testing.assert_array_equal(mirror_slots(torch.from_numpy(rows)).numpy(), want)
+    # the columns follow the sensor's field order (present first)
+    assert [STATE_FIELDS[c - 1] for c in MIRROR_NEGATE] == ["lateral_m", "lateral_speed_ms"]
+    assert [STATE_FIELDS[c - 1] for c in MIRROR_SWAP] == ["indicator_left", "indicator_right"]
 
 
 def ccrs_suite():

@@ -2,6 +2,7 @@
 
 import json
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -216,3 +217,51 @@ def test_modality_dropout_zeroes_whole_clips_of_one_input_and_is_seeded():
     assert drop_modalities(feats, objects, 0.0, np.random.default_rng(7), cols) == (feats, objects)
     with pytest.raises(InputError, match="modality_dropout"):
         TrainConfig(dataset="sim:x", out="x.safetensors", modality_dropout=1.0)
+
+
+def test_mirror_batch_mirrors_whole_clips_and_is_seeded():
+    """About half the clips of a batch become their mirror image (lateral columns negated, indicators swapped), the
+    others stay as they were, every frame and slot of a clip alike; the draws follow the generator."""
+    from model.objects import mirror_slots
+    from model.train import mirror_batch
+
+    objects = torch.randn(64, 5, 3, 12)
+    first = mirror_batch(objects, np.random.default_rng(3))
+    assert torch.equal(first, mirror_batch(objects, np.random.default_rng(3)))
+    kept = (first == objects).flatten(1).all(1)
+    flipped = (first == mirror_slots(objects)).flatten(1).all(1)
+    assert (kept ^ flipped).all()  # each clip wholly one or the other
+    assert 16 < int(flipped.sum()) < 48
+
+
+def _sensor_data(root, n=12):
+    from model_support import write_sim_clip
+
+    (root / "train").mkdir(parents=True)
+    for i in range(n):
+        write_sim_clip(root / "train", f"c{i:02d}", i, t=8)
+
+
+def test_mirror_training_is_seeded_and_needs_sensor_layout_slots(synthetic, tmp_path):
+    """``mirror`` trains on sensor-layout slots (deterministic, another model than without it, recorded in the
+    checkpoint; left out of the stored config when off, as before it existed); on frame features it is one
+    InputError naming the field."""
+    root, bank = synthetic
+    _sensor_data(tmp_path / "sim")
+
+    def run(mirror, name):
+        cfg = TrainConfig(dataset=f"sim:{tmp_path / 'sim'}", out=tmp_path / name, text_bank=bank, epochs=2,
+                          hidden_dim=16, num_heads=2, window=4, val_fraction=0.25, progress=False,
+                          dataset_kwargs={"objects": "sensor"}, frame_features=False, mirror=mirror)
+        return train(cfg)
+
+    on = run(True, "on.safetensors")
+    assert run(True, "on.safetensors").read_bytes() == on.read_bytes()
+    assert read_metadata(on)["train"]["mirror"] is True
+    off = run(False, "off.safetensors")
+    assert "mirror" not in read_metadata(off)["train"]
+    a, b = load_checkpoint(on).model.state_dict(), load_checkpoint(off).model.state_dict()
+    assert any(not torch.equal(a[k], b[k]) for k in a)
+    with pytest.raises(InputError, match="mirror needs object slots") as err:
+        train(replace(_config(root, bank, tmp_path / "x.safetensors", epochs=1), mirror=True))
+    assert err.value.field == "mirror"

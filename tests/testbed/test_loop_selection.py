@@ -107,3 +107,16 @@ def test_recipe_refuses_an_unknown_readout(tmp_path):
     bad.write_text(text.replace("readouts: [accident,", "readouts: [soon,"))
     with pytest.raises(InputError, match=r"select\.readouts\.0"):
         load_recipe(bad)
+
+
+def test_finalists_are_distinct_warning_rules_each_at_every_latch_time():
+    """Stage 1 scores a rule alike at every latch time: the finalists are the best distinct (read-out, threshold,
+    k, n) rules, each with all its latch times in grid order, not one rule twice."""
+    from testbed.selection import finalist_rows
+
+    grid = SelectionGrid(thresholds=(0.5, 0.8, 0.9), debounce=((1, 1),), hold_s=(0.0, 1.0), finalists=2)
+    lead = {0.9: 0.7, 0.8: 1.2, 0.5: 1.5}
+    rows = [{"readout": "accident", "threshold": p.threshold, "k": p.k, "n": p.n, "hold_s": p.hold_s,
+             "false_warnings": 0, "mean_lead_s": lead[p.threshold]} for p in grid.points()]
+    chosen = finalist_rows(rows, grid)
+    assert [(r["threshold"], r["hold_s"]) for r in chosen] == [(0.5, 0.0), (0.5, 1.0), (0.8, 0.0), (0.8, 1.0)]
