@@ -154,7 +154,6 @@ def mirror_gap(checkpoint: Path, dataset: str, kwargs: dict, readout: str) -> di
     frames of |p − p_mirror|; None for slots without a mirror image (pixel geometry, frame features)."""
     from model.checkpoint import load_checkpoint
     from model.datasets import get_dataset, parse_dataset_spec
-    from model.dual_branch import READOUTS
     from model.objects import mirror_slots
     from model.train import MIRROR_KINDS, load_features
 
@@ -164,12 +163,10 @@ def mirror_gap(checkpoint: Path, dataset: str, kwargs: dict, readout: str) -> di
     kind, path = parse_dataset_spec(dataset)
     data = load_features(get_dataset(kind, path, "test", **kwargs))
     model = ckpt.model.eval()
-    column = READOUTS.index(readout)
 
     def probability(objects: torch.Tensor) -> torch.Tensor:
         with torch.no_grad():
-            out = model(None, objects)
-        return out.probs if column == 0 else torch.sigmoid(out.aux[..., column - 1])  # type: ignore[index]  # read-outs need aux heads
+            return model(None, objects).readout(readout)
 
     assert data.objects is not None  # sensor-layout kinds have slots
     gap = (probability(data.objects) - probability(mirror_slots(data.objects))).abs()

@@ -82,6 +82,16 @@ class DualBranchOutput:
     similarities: torch.Tensor
     aux: torch.Tensor | None = None
 
+    def readout(self, name: str) -> torch.Tensor:
+        """B×T probabilities of read-out ``name`` (:data:`READOUTS`), as
+        :meth:`DualBranchModel.readout_probability` gives them frame by frame: P(accident), or the look-ahead head
+        "contact within h seconds" (its logits through a sigmoid)."""
+        if name == READOUTS[0]:
+            return self.probs
+        if self.aux is None or name not in READOUTS:
+            raise ValueError(f"read-out {name!r} needs a model with auxiliary heads")
+        return torch.sigmoid(self.aux[..., READOUTS.index(name) - 1])
+
 
 class ObjectPool(nn.Module):
     """Object slots (…×K×F, channel 0 = present) → one …×D vector: a per-slot MLP, then attention pooling (a

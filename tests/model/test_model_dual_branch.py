@@ -187,6 +187,14 @@ def test_look_ahead_readouts_stream_as_in_batch():
         np.testing.assert_allclose(got, aux[t].numpy(), atol=1e-5)
     with pytest.raises(ValueError, match="auxiliary"):
         object_model(0).readout_probability("within_2s")
+    with torch.no_grad():  # the batch output's read-outs: the same σ of the head, and P(accident) itself
+        out = model(None, obj)
+        no_aux = object_model(0)(None, obj)
+    for i, r in enumerate(READOUTS[1:]):
+        torch.testing.assert_close(out.readout(r), aux[None, :, i])
+    assert out.readout(READOUTS[0]) is out.probs
+    with pytest.raises(ValueError, match="auxiliary"):
+        no_aux.readout("within_2s")
 
 
 def test_objects_only_model_has_no_frame_projection():
