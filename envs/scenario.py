@@ -292,6 +292,22 @@ class CrossingPath(_Model):
         return self
 
 
+class ApproachSync(_Model):
+    """An intersection actor placed by the synchronisation helper (:func:`envs.sync.approach_distance_m`) instead of
+    ``distance_m``: crossing straight from the left or the right, its centre reaches the point of the ego's front at
+    ``impact_pct`` of the ego's width exactly when the ego's front reaches it (``lead_s`` earlier when given), with
+    both holding their initial speeds, as Euro NCAP's crossing tests (CCCscp) place their targets.
+
+    :param impact_pct: the impact location [% of the ego's width], from the edge on the actor's side (an actor from
+        the right is ``near``, from the right edge; one from the left ``far``, from the left edge; 50 = the centre)
+    :param lead_s: the actor reaches the conflict point this long before the ego does [s]: 0 is the test, > 0 a
+        car that has crossed already, < 0 one that arrives after the ego has passed
+    """
+
+    impact_pct: float = Field(50.0, ge=0.0, le=100.0)
+    lead_s: float = Field(0.0, ge=-30.0, le=30.0)
+
+
 class ObstructionConfig(_Model):
     """A parked vehicle that hides a crossing road user until it steps out (Euro NCAP CPNCO, CBNAO).
 
@@ -328,6 +344,8 @@ class ActorConfig(_Model):
         the ego's front at this % of its width from the ego's right edge (50 = centred)
     :param path: a straight path across the road, synchronised with the ego (highway and merge roads)
     :param obstruction: with ``path``: a parked vehicle that hides the actor until it steps out
+    :param sync: with ``approach`` (left or right, ``turn: straight``): place it by the synchronisation helper at an
+        impact location instead of ``distance_m`` (:class:`ApproachSync`)
     :param behavior: between events: ``constant`` keeps the speed exactly, ``idm`` follows its own lead
     :param parked: a stationary vehicle with brakes released (no brake lights); default: stopped in traffic
     :param color_rgb: body colour for the camera (default: from a palette)
@@ -351,12 +369,15 @@ class ActorConfig(_Model):
     approach: Approach | None = None
     turn: Turn = "straight"
     distance_m: float | None = Field(None, gt=0.0)
+    sync: ApproachSync | None = None
     color_rgb: tuple[Annotated[int, Field(ge=0, le=255)], ...] | None = Field(None, min_length=3, max_length=3)
     events: list[Event] = Field(default_factory=list)
 
     @model_validator(mode="after")
     def _placement(self) -> ActorConfig:  # noqa: C901 - one flat list of independent checks
         given = [k for k in ("gap_m", "headway_s", "ttc_s", "offset_m") if getattr(self, k) is not None]
+        if self.sync is not None and self.approach is None:
+            raise ValueError("sync: needs approach (an intersection actor); on a straight road use path")
         if self.size is not None and self.type != "pedestrian":
             raise ValueError(f"size: only for a pedestrian (got type {self.type})")
         if self.obstruction is not None and self.path is None:
@@ -378,8 +399,14 @@ class ActorConfig(_Model):
         if self.approach is not None:
             if given or self.lane is not None:
                 raise ValueError("an intersection actor is placed by approach/turn/distance_m, not lane/gap_m")
-            if self.distance_m is None:
-                raise ValueError("distance_m: required with approach")
+            if (self.distance_m is None) == (self.sync is None):
+                raise ValueError("distance_m: give distance_m or sync with approach (one of them)")
+            if self.sync is not None:
+                if self.approach == "oncoming" or self.turn != "straight":
+                    raise ValueError("sync: places a car crossing straight from the left or the right "
+                                     f"(got approach {self.approach}, turn {self.turn})")
+                if self.speed_kmh <= 0.0:
+                    raise ValueError("speed_kmh: a synchronised actor needs a speed > 0 (it holds it to the conflict)")
             return self
         if len(given) != 1:
             raise ValueError(f"must give exactly one of gap_m, headway_s, ttc_s, offset_m (got {', '.join(given) or 'none'})")

@@ -33,7 +33,7 @@ from envs.drivers import Driver, make_driver
 from envs.errors import InputError
 from envs.road import APPROACH_CORNER, RoadLayout, build_road
 from envs.scenario import G_MS2, VRU_TYPES, ActorConfig, Scenario
-from envs.sync import lane_lateral_m, obstruction_pose, path_start
+from envs.sync import approach_distance_m, lane_lateral_m, obstruction_pose, path_start
 from envs.truth import Collision, Conditions, EpisodeInfo, StepTruth, VehicleState
 from envs.vehicles import (
     DIMENSIONS,
@@ -390,9 +390,9 @@ class ScenarioEnv(gym.Env):
             return self._make_path_actor(cfg, color, v_ego, ego_len)
         lateral = cfg.lateral_m
         if cfg.approach is not None:
-            assert cfg.distance_m is not None  # the scenario model requires it with an approach
             corner = APPROACH_CORNER[cfg.approach]
-            pos, heading, index = layout.approach_pose(corner, cfg.distance_m, length)
+            distance_m = approach_distance_m(cfg, sc.ego, layout.lane_width_m)
+            pos, heading, index = layout.approach_pose(corner, distance_m, length)
         else:
             assert cfg.lane is not None  # the scenario model requires a lane without an approach
             x = self.ego.position[0] + start_offset_m(cfg, v_ego, ego_len)

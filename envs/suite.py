@@ -43,7 +43,7 @@ from pydantic import ValidationError
 from envs.errors import InputError
 from envs.road import APPROACH_CORNER, build_road
 from envs.scenario import VRU_TYPES, ActorConfig, Scenario, SuiteFile
-from envs.sync import lane_lateral_m, obstruction_pose, path_start
+from envs.sync import approach_distance_m, lane_lateral_m, obstruction_pose, path_start
 from envs.vehicles import DIMENSIONS, KMH, start_offset_m
 
 SWEEP_KEYS = ("matrix", "sample", "perturb")
@@ -572,11 +572,16 @@ def check_scenario(sc: Scenario) -> tuple[str, str] | None:  # noqa: C901 - one 
         elif road.kind == "intersection":
             if a.approach is None:
                 return f"{f}.approach", "required on an intersection road (left | right | oncoming), with turn and distance_m"
-            assert a.distance_m is not None  # the actor model requires it with an approach
+            if a.sync is not None and sc.ego.turn != "straight":
+                return f"{f}.sync", f"synchronises with an ego driving straight (got ego turn {sc.ego.turn})"
+            distance_m = approach_distance_m(a, sc.ego, road.lane_width_m)
             try:
-                pose = layout.approach_pose(APPROACH_CORNER[a.approach], a.distance_m, DIMENSIONS[a.type].length_m)
+                pose = layout.approach_pose(APPROACH_CORNER[a.approach], distance_m, DIMENSIONS[a.type].length_m)
             except ValueError as err:
-                return f"{f}.distance_m", str(err)
+                if a.sync is None:
+                    return f"{f}.distance_m", str(err)
+                return f"{f}.sync", (f"places it {distance_m:.1f} m from the centre, but its start {err}; start the "
+                                     "ego farther out (ego.distance_m) or change lead_s or the speeds")
         else:
             if a.approach is not None:
                 return f"{f}.approach", f"only on an intersection road (got {road.kind}); use lane and gap_m"

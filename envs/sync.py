@@ -22,8 +22,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from envs.scenario import ActorConfig, CrossingPath, ObstructionConfig
-from envs.vehicles import DIMENSIONS
+from envs.scenario import ActorConfig, CrossingPath, EgoConfig, ObstructionConfig
+from envs.vehicles import DIMENSIONS, KMH
 
 
 def travel_time_s(distance_m: float, speed_ms: float, accel_ms2: float | None = None) -> float:
@@ -110,7 +110,7 @@ def sync_distance_m(ego_distance_m: float, ego_speed_ms: float, speed_ms: float,
     """How far from a conflict point another road user must start [m] so that it reaches it ``lead_s`` before
     the ego, which is ``ego_distance_m`` [m] from it at ``ego_speed_ms`` [m/s]; it moves at ``speed_ms`` [m/s]
     from the start, or accelerates from a standstill at ``accel_ms2`` [m/s²] (the inverse of
-    :func:`travel_time_s`). An intersection's crossing car takes ``distance_m`` from it."""
+    :func:`travel_time_s`). :func:`approach_distance_m` places an intersection's crossing car with it."""
     t = ego_distance_m / ego_speed_ms - lead_s
     if t <= 0.0:
         return 0.0
@@ -120,6 +120,37 @@ def sync_distance_m(ego_distance_m: float, ego_speed_ms: float, speed_ms: float,
     if t <= ramp_s:
         return 0.5 * accel_ms2 * t * t
     return speed_ms * (t - ramp_s / 2.0)
+
+
+APPROACH_SIDE = {"left": "far", "right": "near"}
+"""Side of an intersection actor crossing from the left or the right, as :func:`impact_lateral_m` takes it (right-hand
+traffic: one from the right is on the passenger side)."""
+
+
+def approach_distance_m(actor: ActorConfig, ego: EgoConfig, lane_width_m: float) -> float:
+    """``distance_m`` of an intersection actor (front bumper to the intersection centre along its approach [m]): its
+    own, or where its :class:`envs.scenario.ApproachSync` places it.
+
+    The layout of :mod:`envs.road` (right-hand traffic, one lane per direction ``lane_width_m`` wide, every lane
+    ``lane_width_m / 2`` right of its road's centreline) puts the path of a car from the left ``w/2`` before the
+    centre on the ego's way and that of a car from the right ``w/2`` after it. Both crossing at 90°, with
+    ``s`` = +1 from the left and −1 from the right and ``l`` the impact location's offset right of the ego's
+    centreline (:func:`impact_lateral_m`):
+
+    * the ego's front reaches the actor's side after ``d_ego − s·w/2 − width/2`` at its initial speed;
+    * the actor's centre must then, ``lead_s`` earlier, have covered ``distance_m + length/2 + s·(w/2 + l)``
+      (:func:`sync_distance_m` gives that cover at its speed).
+    """
+    if actor.sync is None:
+        assert actor.distance_m is not None  # the actor model requires distance_m or sync with an approach
+        return actor.distance_m
+    assert actor.approach in APPROACH_SIDE  # the actor model allows sync from the left or the right only
+    sign = 1.0 if actor.approach == "left" else -1.0
+    dims, ego_width_m = DIMENSIONS[actor.type], DIMENSIONS[ego.type].width_m
+    lateral_m = impact_lateral_m(actor.sync.impact_pct, ego_width_m, APPROACH_SIDE[actor.approach])
+    ego_to_side_m = ego.distance_m - sign * lane_width_m / 2.0 - dims.width_m / 2.0
+    cover_m = sync_distance_m(ego_to_side_m, ego.speed_kmh * KMH, actor.speed_kmh * KMH, lead_s=actor.sync.lead_s)
+    return cover_m - dims.length_m / 2.0 - sign * (lane_width_m / 2.0 + lateral_m)
 
 
 def obstruction_pose(start: PathStart, path: CrossingPath, obstruction: ObstructionConfig, length_m: float,

@@ -59,6 +59,75 @@ def test_intersection_paths(turn, heading):
     assert last.lane_index[1].startswith("o")
 
 
+def synced_crossing(approach: str, pct: float, speed_kmh: float, ego_kmh: float, lead_s: float = 0.0,
+                    **ego) -> Scenario:
+    """An intersection scenario whose target is placed by ``sync`` (no distance_m), the ego cruising straight."""
+    return Scenario.model_validate({
+        "id": "x", "fps": 20, "physics_hz": 60, "duration_s": 9.0, "road": {"kind": "intersection", "lane_width_m": 3.5},
+        "ego": {"speed_kmh": ego_kmh, "distance_m": 60, **ego}, "expect": {"baseline": "collision"},
+        "actors": [{"id": "t", "type": "car", "approach": approach, "turn": "straight", "speed_kmh": speed_kmh,
+                    "sync": {"impact_pct": pct, "lead_s": lead_s}}]})
+
+
+@pytest.mark.parametrize("approach, pct, speed_kmh, ego_kmh", [
+    ("left", 50, 30, 50), ("right", 50, 30, 50), ("left", 25, 50, 30), ("right", 25, 50, 30), ("left", 75, 20, 40),
+    ("right", 75, 40, 40)])
+def test_intersection_sync_hits_the_requested_impact_location(approach, pct, speed_kmh, ego_kmh):
+    """CCCscp by impact location, in closed form from the first step's positions: with both holding their speeds,
+    the ego's front reaches the crossing car's near side at t = gap / v_ego, and the car's centre is then on the
+    requested point of the ego's front (impact_pct from the edge on the car's side: a car from the left is
+    farside) within 2 cm. The rollout's first contact is that instant to a physics tick, where the car is within
+    the distance it covers in one tick (+ 5 cm)."""
+    from envs.sync import impact_lateral_m
+
+    truths = rollout(synced_crossing(approach, pct, speed_kmh, ego_kmh))
+    ego0, car0 = truths[0].ego, truths[0].actor("t")
+    v_ego, v_car, tick = ego_kmh / 3.6, speed_kmh / 3.6, 1.0 / 60
+    assert ego0.heading_rad == pytest.approx(-math.pi / 2) and car0.speed_ms == pytest.approx(v_car)
+    t_front = (ego0.y_m - ego0.length_m / 2 - (car0.y_m + car0.width_m / 2)) / v_ego - truths[0].time_s
+    car_x = car0.x_m + math.cos(car0.heading_rad) * v_car * t_front  # the ego drives toward -y: its right is +x
+    wanted = impact_lateral_m(pct, ego0.width_m, "far" if approach == "left" else "near")
+    assert car_x - ego0.x_m == pytest.approx(wanted, abs=0.02)
+    last = truths[-1]
+    assert last.collision is not None and last.collision.actor_id == "t"
+    assert last.collision.time_s == pytest.approx(truths[0].time_s + t_front, abs=tick)
+    assert abs(last.actor("t").x_m - last.ego.x_m - wanted) <= v_car * tick + 0.05
+
+
+def test_intersection_sync_lead_time_lets_the_car_pass_first():
+    """``lead_s`` > 0: the car is that much earlier, so 1.5 s ahead of a 50 km/h ego it has crossed when the ego
+    arrives; the same car with no lead is hit."""
+    assert rollout(synced_crossing("left", 50, 30, 50, lead_s=1.5))[-1].collision is None
+    assert rollout(synced_crossing("left", 50, 30, 50))[-1].collision is not None
+
+
+@pytest.mark.parametrize("actor, ego, field, reason", [
+    ({"approach": "oncoming"}, {}, "actors[0]", "crossing straight from the left or the right"),
+    ({"turn": "left"}, {}, "actors[0]", "crossing straight from the left or the right"),
+    ({"distance_m": 30}, {}, "actors[0]", "give distance_m or sync"),
+    ({"speed_kmh": 0}, {}, "actors[0].speed_kmh", "needs a speed > 0"),
+    ({}, {"turn": "left"}, "actors[0].sync", "ego driving straight"),
+    ({"speed_kmh": 90}, {"speed_kmh": 20}, "actors[0].sync", "start the ego farther out"),
+])
+def test_bad_intersection_sync_is_one_line(actor, ego, field, reason):
+    from envs.errors import InputError
+    from envs.suite import parse_suite
+
+    target = {"id": "t", "type": "car", "approach": "left", "turn": "straight", "speed_kmh": 30, "sync": {}, **actor}
+    data = {"suite": "s", "scenarios": [{"id": "x", "road": {"kind": "intersection"},
+                                         "ego": {"speed_kmh": 40, "distance_m": 40, **ego}, "actors": [target],
+                                         "expect": {"baseline": "collision"}}]}
+    with pytest.raises(InputError) as err:
+        parse_suite(data, "f.yaml")
+    assert f"scenarios[0].{field}" in str(err.value) and reason in str(err.value), str(err.value)
+    assert "\n" not in str(err.value)
+    with pytest.raises(InputError, match="sync: needs approach"):
+        parse_suite({"suite": "s", "scenarios": [{"id": "x", "road": {"kind": "highway", "lanes": 2},
+                                                  "ego": {"lane": 1, "speed_kmh": 40},
+                                                  "actors": [{"id": "t", "lane": 1, "gap_m": 20, "sync": {}}],
+                                                  "expect": {"baseline": "safe"}}]}, "f.yaml")
+
+
 def test_merge_ramp_lane_change_waits_for_the_acceleration_lane():
     sc = Scenario.model_validate({
         "id": "m", "fps": 20, "physics_hz": 60, "duration_s": 9.0,
