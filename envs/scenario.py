@@ -579,18 +579,38 @@ class Scenario(_Model):
         return self.conditions.friction_mu
 
     def content_hash(self) -> str:
-        """SHA-256 (first 16 hex digits) of the canonical JSON of everything that defines the scenario."""
-        return _canonical_hash(self.model_dump(mode="json"))
+        """SHA-256 (first 16 hex digits) of the canonical JSON of everything that defines the scenario (fields added
+        later left out at their neutral value, :data:`HASH_NEUTRAL`)."""
+        return _canonical_hash(_hash_view(self.model_dump(mode="json")))
 
     def simulation_hash(self) -> str:
         """Hash (as :meth:`content_hash`) of what the simulation depends on: the scenario without its names (id,
         suite, description, sweep params) and its expectations. Keys baseline caches and clips; ``testbed compare``
         gates on a change."""
-        return _canonical_hash(self.model_dump(mode="json", exclude={"id", "suite", "description", "params", "expect"}))
+        return _canonical_hash(_hash_view(self.model_dump(mode="json",
+                                                          exclude={"id", "suite", "description", "params", "expect"})))
 
     def expectations_hash(self) -> str:
         """Hash (as :meth:`content_hash`) of the expectations alone (``expect``)."""
         return _canonical_hash(self.expect.model_dump(mode="json"))
+
+
+HASH_NEUTRAL: dict[str, dict[str, object]] = {"actors": {"sync": None}}
+"""Fields added after scenario hashes were first recorded (per list of the scenario's dump: each actor), and the
+value at which they change nothing. :meth:`Scenario.content_hash` and :meth:`Scenario.simulation_hash` leave them
+out there, so the clips, baseline caches, archives and ``testbed compare`` gates keyed by the hashes of scenarios
+that do not use them stay valid."""
+
+
+def _hash_view(dump: dict) -> dict:
+    """``dump`` (a scenario's JSON dump, changed in place and returned) without the :data:`HASH_NEUTRAL` fields at
+    their neutral value."""
+    for key, neutral in HASH_NEUTRAL.items():
+        for item in dump.get(key) or ():
+            for name, value in neutral.items():
+                if name in item and item[name] == value:
+                    del item[name]
+    return dump
 
 
 def _canonical_hash(data: object) -> str:

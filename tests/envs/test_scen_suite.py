@@ -69,6 +69,26 @@ def test_load_and_defaults(tmp_path):
     assert sc.content_hash() != suite.scenarios[0].model_copy(update={"duration_s": 9.0}).content_hash()
 
 
+def test_hashes_are_stable_across_later_fields():
+    """A scenario's hashes are what they were before later fields (:data:`envs.scenario.HASH_NEUTRAL`) existed —
+    these literals are the hashes of the code before ``sync`` — so clips, baseline caches and archives stay valid;
+    a scenario that sets such a field hashes otherwise."""
+    from envs.scenario import HASH_NEUTRAL, Scenario
+
+    data = {"id": "x", "fps": 20, "physics_hz": 60, "duration_s": 6.0, "road": {"kind": "highway", "lanes": 2},
+            "ego": {"lane": 1, "speed_kmh": 50}, "actors": [{"id": "t", "lane": 1, "gap_m": 30, "speed_kmh": 0}],
+            "expect": {"baseline": "collision"}}
+    sc = Scenario.model_validate(data)
+    assert (sc.simulation_hash(), sc.content_hash()) == ("b3f94ae3f3089321", "b57258a7dea6fcca")
+    assert "sync" in HASH_NEUTRAL["actors"] and "sync" in sc.actors[0].model_dump()
+    crossing = {"id": "x", "road": {"kind": "intersection"}, "ego": {"speed_kmh": 40, "distance_m": 60},
+                "expect": {"baseline": "collision"},
+                "actors": [{"id": "t", "approach": "left", "turn": "straight", "speed_kmh": 30}]}
+    synced = Scenario.model_validate({**crossing, "actors": [{**crossing["actors"][0], "sync": {}}]})
+    placed = Scenario.model_validate({**crossing, "actors": [{**crossing["actors"][0], "distance_m": 30}]})
+    assert synced.simulation_hash() != placed.simulation_hash()
+
+
 def test_matrix_grid_templated_ids_and_params(tmp_path):
     data = with_entry(id="ccrs-{speed_kmh}kmh-{actors.target.lateral_m}m",
                       matrix={"ego.speed_kmh": [20, 40.0], "actors.target.lateral_m": [0.0, -0.45]})
