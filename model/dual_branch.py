@@ -25,6 +25,8 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from model.objects import KINEMATIC_DIM, kinematic_features
+
 AUX_HORIZONS_S = (1.0, 2.0, 3.0)
 """Horizons of the auxiliary look-ahead read-outs: "contact within h seconds" (trained by :mod:`model.train`)."""
 READOUTS = ("accident", *(f"within_{h:g}s" for h in AUX_HORIZONS_S))
@@ -46,6 +48,9 @@ class DualBranchConfig:
     :param object_dim: size of one object slot's feature (0 = frame-only, the paper's variant); slot channel 0 is
         1 for a detected object and 0 for an empty slot
     :param aux_dim: auxiliary per-frame read-outs of the hidden state trained on look-ahead targets (0 = none)
+    :param kinematics: the object slots are in the sensor layout (:func:`model.objects.sensor_features`, read or
+        estimated), and each slot's embedding also sees :func:`model.objects.kinematic_features` of it (inverse time
+        to contact, lateral offset at contact, required deceleration); False feeds the slots as they are
     """
 
     input_dim: int = 4096
@@ -58,6 +63,7 @@ class DualBranchConfig:
     temperature: float = 0.07
     object_dim: int = 0
     aux_dim: int = 0
+    kinematics: bool = False
 
     def __post_init__(self) -> None:
         if self.input_dim < 0 or self.object_dim < 0 or self.aux_dim < 0 or self.input_dim + self.object_dim == 0:
@@ -66,6 +72,8 @@ class DualBranchConfig:
             raise ValueError(f"hidden_dim {self.hidden_dim} must divide by num_heads {self.num_heads}")
         if self.window < 1 or self.num_classes < 2:
             raise ValueError("window must be >= 1 and num_classes >= 2")
+        if self.kinematics and self.object_dim < 5:
+            raise ValueError(f"kinematics needs sensor-layout object slots (object_dim >= 5, got {self.object_dim})")
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -96,17 +104,21 @@ class DualBranchOutput:
 class ObjectPool(nn.Module):
     """Object slots (…×K×F, channel 0 = present) → one …×D vector: a per-slot MLP, then attention pooling (a
     learnt score per slot, softmax over the present ones) and max pooling, concatenated and projected. A frame
-    without objects gives the projection of zeros."""
+    without objects gives the projection of zeros. With ``kinematics`` the per-slot MLP also sees
+    :func:`model.objects.kinematic_features` of each slot."""
 
-    def __init__(self, object_dim: int, dim: int) -> None:
+    def __init__(self, object_dim: int, dim: int, kinematics: bool = False) -> None:
         super().__init__()
-        self.embed = nn.Sequential(nn.Linear(object_dim, dim), nn.GELU(), nn.Linear(dim, dim))
+        self.kinematics = kinematics
+        width = object_dim + (KINEMATIC_DIM if kinematics else 0)
+        self.embed = nn.Sequential(nn.Linear(width, dim), nn.GELU(), nn.Linear(dim, dim))
         self.score = nn.Linear(dim, 1)
         self.out = nn.Linear(2 * dim, dim)
 
     def forward(self, objects: torch.Tensor) -> torch.Tensor:
         present = objects[..., 0] > 0.5  # …×K
-        e = self.embed(objects)  # …×K×D
+        rows = torch.cat((objects, kinematic_features(objects)), dim=-1) if self.kinematics else objects
+        e = self.embed(rows)  # …×K×D
         score = self.score(e)[..., 0].masked_fill(~present, float("-inf"))
         any_present = present.any(dim=-1, keepdim=True)
         w = torch.softmax(torch.where(any_present, score, torch.zeros_like(score)), dim=-1) * present
@@ -226,7 +238,7 @@ class DualBranchModel(nn.Module):
         self.config = config
         d = config.hidden_dim
         self.projection = nn.Linear(config.input_dim, d) if config.input_dim else None
-        self.objects = ObjectPool(config.object_dim, d) if config.object_dim else None
+        self.objects = ObjectPool(config.object_dim, d, config.kinematics) if config.object_dim else None
         self.aux_head = nn.Linear(d, config.aux_dim) if config.aux_dim else None
         self.norm_in = nn.LayerNorm(d)
         self.attention = CausalWindowAttention(d, config.num_heads, config.window)

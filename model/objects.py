@@ -175,6 +175,43 @@ def mirror_slots(slots: SlotArray) -> SlotArray:
     return out
 
 
+KINEMATIC_FIELDS = ("inverse_ttc", "lateral_at_contact", "required_decel")
+"""What :func:`kinematic_features` derives from a sensor-layout slot's range, lateral offset and their rates: the
+closing rate over the range [1/s] (the inverse of the time to contact a TTC rule thresholds), the lateral offset the
+object will have at that contact if both keep their rates [m, clipped to ±10], and the constant deceleration that
+would stop the closing within the range [m/s², clipped to 20]."""
+KINEMATIC_DIM = len(KINEMATIC_FIELDS)
+KINEMATIC_SCALE = (2.0, 5.0, 10.0)
+"""Scales of the :data:`KINEMATIC_FIELDS` columns (1/s, m, m/s²)."""
+KINEMATIC_HORIZON_S = 6.0
+"""Longest time to contact the lateral extrapolation runs to [s] (an object not closing is extrapolated this far)."""
+
+
+def kinematic_features(slots: "torch.Tensor") -> "torch.Tensor":
+    """``…×K×KINEMATIC_DIM`` scaled :data:`KINEMATIC_FIELDS` of sensor-layout slots ``…×K×F``
+    (:func:`sensor_features`' columns 1–4: range/50, lateral/5, range rate/10, lateral speed/3), zero on empty slots.
+
+    A ratio such as closing rate over range is what a TTC rule thresholds, and what a small MLP over the scaled
+    readings only approximates; given as inputs, the temporal model can spend its capacity on what kinematics does
+    not say (lamps, indicators, how the rates change). The mirror image (:func:`mirror_slots`) negates the lateral
+    column and leaves the other two, as it should.
+    """
+    import torch
+
+    rng_m = (50.0 * slots[..., 1]).clamp(min=1.0)
+    lateral_m, closing_ms = 5.0 * slots[..., 2], (-10.0 * slots[..., 3]).clamp(min=0.0)
+    lateral_speed_ms = 3.0 * slots[..., 4]
+    ttc_s = (rng_m / closing_ms.clamp(min=1e-3)).clamp(max=KINEMATIC_HORIZON_S)
+    cols = (
+        (closing_ms / rng_m).clamp(max=2.0 * KINEMATIC_SCALE[0]),
+        (lateral_m + lateral_speed_ms * ttc_s).clamp(-10.0, 10.0),
+        (closing_ms ** 2 / (2.0 * rng_m)).clamp(max=20.0),
+    )
+    scale = torch.tensor(KINEMATIC_SCALE, dtype=slots.dtype, device=slots.device)
+    out = torch.stack(cols, dim=-1) / scale
+    return out * (slots[..., :1] > 0.5).to(slots.dtype)
+
+
 def clip_geometry(det: np.ndarray, tracks: np.ndarray, width: int, height: int, fps: float) -> np.ndarray:
     """T×K×GEOMETRY_DIM geometry of a whole clip (``det`` T×K×6, ``tracks`` T×K), frame by frame."""
     boxes = BoxTracks(width, height, fps)

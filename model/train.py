@@ -43,7 +43,8 @@ LOSS_NAMES = ("ce", "time", "mil")
 SELECT_BY = ("ap", "tta_at_far")
 
 
-NEUTRAL_FIELDS: dict[str, object] = {"modality_dropout": 0.0, "state_weights": None, "mirror": False}
+NEUTRAL_FIELDS: dict[str, object] = {"modality_dropout": 0.0, "state_weights": None, "mirror": False,
+                                     "kinematics": False}
 """:class:`TrainConfig` fields added after checkpoints were built, and the value at which they change nothing."""
 
 
@@ -67,7 +68,8 @@ class TrainConfig:
     :param text_loss: train with the text branch's MIL loss; False is the paper's "text branch removed" ablation
         (the similarities then get no training signal and the classifier learns from L_ce and L_t alone)
     :param resume_from: parent checkpoint to continue training from (its model shape overrides ``hidden_dim``,
-        ``num_heads``, ``window`` and ``dropout``); ``text_bank`` then swaps in a new bank, None keeps the parent's
+        ``num_heads``, ``window``, ``dropout`` and ``kinematics``); ``text_bank`` then swaps in a new bank, None keeps
+        the parent's
     :param aux_weight: weight of the auxiliary look-ahead loss (per frame, "contact within h seconds" for each h in
         :data:`AUX_HORIZONS_S`, from the clip's toa; 0 = off, the paper's three losses alone)
     :param frame_features: feed the frame encoder's features to the model; False with object slots trains on the
@@ -83,6 +85,10 @@ class TrainConfig:
         answered them differently (frame probabilities 0.08 apart on average over the held-out clips, 0.25 at the 90th
         percentile; ``bench/RESULTS-notes.md``). Needs object slots in the sensor layout (``estimated`` or
         ``sensor``) and ``frame_features`` False: a frame feature has no mirror image short of re-encoding the frame.
+    :param kinematics: give each object slot's embedding :func:`model.objects.kinematic_features` of it too (the
+        closing rate over the range, the lateral offset at contact, the required deceleration), which a small MLP over
+        the scaled readings would only approximate (:attr:`DualBranchConfig.kinematics`). Needs object slots in the
+        sensor layout (``estimated`` or ``sensor``).
     :param select_by: validation metric that picks the kept epoch: ``ap`` (the paper's), or ``tta_at_far`` (mean
         time-to-accident of positives at a 5 % false-alarm rate on the validation clips, AP breaking ties)
     """
@@ -117,6 +123,7 @@ class TrainConfig:
     frame_features: bool = True
     modality_dropout: float = 0.0
     mirror: bool = False
+    kinematics: bool = False
     limit: int | None = None
     resume_from: Path | None = None
     progress: bool = True
@@ -256,17 +263,18 @@ def drop_modalities(feats: torch.Tensor, objects: torch.Tensor | None, p: float,
 
 
 MIRROR_KINDS = ("estimated", "sensor")
-"""Object-slot kinds in the sensor layout, the ones :func:`model.objects.mirror_slots` can mirror."""
+"""Object-slot kinds in the sensor layout, the ones :func:`model.objects.mirror_slots` can mirror and
+:func:`model.objects.kinematic_features` can read."""
 
 
-def _check_mirror(config: TrainConfig, dataset: ClipDataset, mcfg: DualBranchConfig, path: str) -> None:
-    """``mirror`` needs sensor-layout object slots and no frame features in the model (one InputError line)."""
-    if not config.mirror:
-        return
-    if dataset.objects not in MIRROR_KINDS:
-        raise InputError(f"mirror needs object slots of kind {' or '.join(MIRROR_KINDS)} "
-                         f"(got {dataset.objects!r})", file=path, field="mirror")
-    if mcfg.input_dim:
+def _check_sensor_layout(config: TrainConfig, dataset: ClipDataset, mcfg: DualBranchConfig | None, path: str) -> None:
+    """``mirror`` and ``kinematics`` need sensor-layout object slots, and ``mirror`` no frame features in the model
+    (``mcfg``; None checks the dataset alone, before a model is built). One InputError line naming the field."""
+    for name in ("kinematics", "mirror"):
+        if getattr(config, name) and dataset.objects not in MIRROR_KINDS:
+            raise InputError(f"{name} needs object slots of kind {' or '.join(MIRROR_KINDS)} "
+                             f"(got {dataset.objects!r})", file=path, field=name)
+    if config.mirror and mcfg is not None and mcfg.input_dim:
         raise InputError("mirror needs frame_features: false (a frame feature has no mirror image)", file=path,
                          field="mirror")
 
@@ -447,9 +455,10 @@ def train(config: TrainConfig) -> Path:
         resumed = resume_model(config.resume_from, config.text_bank)
         pc = resumed.model.config
         config = replace(config, hidden_dim=pc.hidden_dim, num_heads=pc.num_heads, window=pc.window,
-                         dropout=pc.dropout)
+                         dropout=pc.dropout, kinematics=pc.kinematics)
     kind, path = parse_dataset_spec(config.dataset)
     dataset = get_dataset(kind, path, config.split, **config.dataset_kwargs)
+    _check_sensor_layout(config, dataset, None, str(path))
     data = load_features(dataset, config.limit, config.progress)
     train_idx, val_idx = stratified_split(data.labels.numpy(), config.val_fraction, config.seed)
     if train_idx.size == 0 or val_idx.size == 0:
@@ -475,10 +484,11 @@ def train(config: TrainConfig) -> Path:
                                 num_heads=config.num_heads, window=config.window, text_dim=bank.dim,
                                 num_classes=len(bank.class_names), dropout=config.dropout,
                                 object_dim=0 if data.objects is None else int(data.objects.shape[3]),
-                                aux_dim=len(AUX_HORIZONS_S) if config.aux_weight > 0 else 0)
+                                aux_dim=len(AUX_HORIZONS_S) if config.aux_weight > 0 else 0,
+                                kinematics=config.kinematics)
         model = DualBranchModel(mcfg, torch.from_numpy(bank.embeddings))
         loss_weights = LearnedLossWeights(LOSS_NAMES)
-    _check_mirror(config, dataset, mcfg, str(path))
+    _check_sensor_layout(config, dataset, mcfg, str(path))
     main = [p for n, p in model.named_parameters() if n != "tau"]
     optim = torch.optim.Adam([
         {"params": main, "lr": config.lr, "weight_decay": config.weight_decay},
@@ -504,7 +514,7 @@ def train(config: TrainConfig) -> Path:
                 feats, lengths, labels, toas = data.batch(sel)
                 feats, objects = drop_modalities(feats, data.objects_for(sel), config.modality_dropout, rng, appearance)
                 if config.mirror:
-                    objects = mirror_batch(objects, rng)  # type: ignore[arg-type]  # _check_mirror: slots exist
+                    objects = mirror_batch(objects, rng)  # type: ignore[arg-type]  # _check_sensor_layout: slots exist
                 loss, parts = compute_losses(model, loss_weights, feats, lengths, labels, toas, data.fps, config.mil_k,
                                              config.text_loss, objects, config.aux_weight)
                 optim.zero_grad()

@@ -8,8 +8,9 @@
 #     lateral offset, their rates and lamp probabilities read off each box and crop, out-of-fold on the training
 #     clips, averaged over 3 fits from other seeds (one fit's draw moved the val result by 11 crashes)
 #   → the objects reference's temporal model on those estimates (no frame features, so no simcnn is pretrained;
-#     MiniLM text branch, auxiliary look-ahead heads) → test metrics → read-out and operating point chosen
-#     closed-loop on scenarios/val/.
+#     MiniLM text branch, auxiliary look-ahead heads; each slot's embedding also reads the estimates' kinematic
+#     features — closing rate over range, lateral offset at contact, required deceleration — and trains on mirror
+#     images too) → test metrics → read-out and operating point chosen closed-loop on scenarios/val/.
 # Why: trained end to end on clip labels, the first two designs never learned to read box looming as an inverse time
 # to contact and leaned on the frame features instead, which do not carry over to hand-written scenes
 # (bench/RESULTS-notes.md, "Third design").
@@ -51,6 +52,7 @@ train:
   aux_weight: 1.0
   select_by: tta_at_far
   mirror: true
+  kinematics: true
   frame_features: false
 ego: true
 select:

@@ -1,8 +1,9 @@
 # The recipe of the `objects` reference shipped in model/checkpoints/objects/ — `make model` runs it after
 # default.yaml, on the same clips: per detected object (the detector sensor model's boxes) the object-list sensor's
 # noisy range, range rate, lateral offset, lateral speed and brake/indicator flags, plus the ego's own speed and
-# acceleration — never TTC, never the future — through the same temporal model, losses, text branch and closed-loop
-# choice of the read-out and operating point. It tells how much of the pixel model's gap to a TTC rule is
+# acceleration — never a TTC reading, never the future — through the same temporal model (which derives each
+# object's closing rate over range, lateral offset at contact and required deceleration from those readings itself:
+# `kinematics`), losses, text branch and closed-loop choice of the read-out and operating point. It tells how much of the pixel model's gap to a TTC rule is
 # perception and how much anticipation.
 format: testbed-recipe/1
 name: objects
@@ -37,6 +38,7 @@ train:
   aux_weight: 1.0
   select_by: tta_at_far
   mirror: true
+  kinematics: true
 ego: true
 select:
   suites: [scenarios/val/]

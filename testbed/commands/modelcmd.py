@@ -209,7 +209,8 @@ def model_info_cmd(
     if c.object_dim:
         objects = (meta or {}).get("objects") or {}
         table.add_row("object slots", f"{objects.get('kind', '?')}, {c.object_dim} per slot"
-                                      f"{', ego state' if objects.get('ego') else ''} (timed with 3 filled)", "")
+                                      f"{', ego state' if objects.get('ego') else ''}"
+                                      f"{', kinematic features' if c.kinematics else ''} (timed with 3 filled)", "")
     if meta is not None:
         table.add_row("encoder / fps", f"{meta['encoder'].get('name')} / {meta['fps']:g}", "")
         point = meta.get("operating_point")

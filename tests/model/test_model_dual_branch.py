@@ -146,16 +146,17 @@ def slots(batch: int, frames: int, k: int, present: int, seed: int = 0) -> torch
     return out
 
 
-def object_model(input_dim: int, aux_dim: int = 0) -> DualBranchModel:
+def object_model(input_dim: int, aux_dim: int = 0, kinematics: bool = False) -> DualBranchModel:
     torch.manual_seed(1)
     cfg = DualBranchConfig(input_dim=input_dim, hidden_dim=32, num_heads=4, window=6, text_dim=12, num_classes=3,
-                           object_dim=F, aux_dim=aux_dim)
+                           object_dim=F, aux_dim=aux_dim, kinematics=kinematics)
     return DualBranchModel(cfg, torch.randn(3, 12)).eval()
 
 
-@pytest.mark.parametrize("input_dim", [24, 0])  # frame + objects, and an objects-only model
-def test_object_model_streaming_equals_batch(input_dim):
-    model = object_model(input_dim, aux_dim=3)
+@pytest.mark.parametrize(("input_dim", "kinematics"), [(24, False), (0, False), (0, True)])
+def test_object_model_streaming_equals_batch(input_dim, kinematics):
+    """Frame + objects, an objects-only model, and one whose slots also feed their kinematic features."""
+    model = object_model(input_dim, aux_dim=3, kinematics=kinematics)
     x = torch.randn(1, 3 * 6 + 2, input_dim) if input_dim else None
     obj = slots(1, 3 * 6 + 2, 19, 4)
     obj[0, 5:9, 2:] = 0.0  # objects leave and come back
@@ -245,14 +246,36 @@ def test_empty_slots_change_nothing():
         assert not torch.allclose(model(x, more).probs, a.probs, atol=1e-4)
 
 
-def test_frames_without_objects_give_finite_gradients():
-    model = object_model(0).train()
+@pytest.mark.parametrize("kinematics", [False, True])
+def test_frames_without_objects_give_finite_gradients(kinematics):
+    model = object_model(0, kinematics=kinematics).train()
     obj = slots(2, 6, 19, 3)
     obj[:, 2:] = 0.0  # four frames with nothing detected
     out = model(None, obj)
     (out.probs.sum() + out.similarities.sum()).backward()
     grads = [p.grad for p in model.parameters() if p.grad is not None]
     assert grads and all(torch.isfinite(g).all() for g in grads)
+
+
+def test_kinematics_feed_the_slot_embedding_and_need_the_sensor_layout():
+    """With ``kinematics`` the slot MLP is wider by the kinematic columns and reads them: with the weights of the raw
+    readings (but presence) zeroed, a car closing at 5 m/s and one keeping its distance still give other outputs,
+    where the plain model cannot tell them apart. A slot too narrow for the sensor layout is refused."""
+    from model.objects import KINEMATIC_DIM
+
+    plain, kin = object_model(0), object_model(0, kinematics=True)
+    assert kin.objects.embed[0].in_features == plain.objects.embed[0].in_features + KINEMATIC_DIM
+    still = torch.zeros(1, 4, 2, F)
+    still[..., 0, 0], still[..., 0, 1] = 1.0, 0.4  # a car 20 m ahead in slot 0, slot 1 empty
+    closing = still.clone()
+    closing[..., 0, 3] = -0.5  # closing at 5 m/s
+    with torch.no_grad():
+        for model in (plain, kin):
+            model.objects.embed[0].weight[:, 1:F] = 0.0
+        assert torch.equal(plain(None, still).probs, plain(None, closing).probs)
+        assert not torch.allclose(kin(None, still).probs, kin(None, closing).probs)
+    with pytest.raises(ValueError, match="kinematics needs sensor-layout"):
+        DualBranchConfig(input_dim=0, object_dim=4, hidden_dim=32, num_heads=4, kinematics=True)
 
 
 def test_streaming_equals_batch_in_the_paper_configuration():

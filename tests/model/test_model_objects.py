@@ -212,6 +212,32 @@ def test_mirror_slots_are_the_slots_of_the_mirrored_readings():
     assert [STATE_FIELDS[c - 1] for c in MIRROR_SWAP] == ["indicator_left", "indicator_right"]
 
 
+def test_kinematic_features_by_hand():
+    """Closed-form values on readings built through :func:`sensor_features`:
+    - a car 20 m ahead, +1 m lateral, closing at 5 m/s and drifting at −0.5 m/s: inverse TTC 5/20 = 0.25 /s, contact
+      in 4 s at 1 − 0.5·4 = −1 m lateral, 5²/(2·20) = 0.625 m/s² to stop the closing;
+    - a car pulling away at 3 m/s from 10 m, −2 m lateral and not drifting: nothing closing, lateral extrapolated to
+      the horizon (−2 m, it does not drift), no deceleration needed;
+    - a car 0.5 m ahead closing at 10 m/s: the range is floored at 1 m and every column clipped (10 /s → 4, 50 m/s²
+      → 20);
+    - an empty slot: zeros.
+    The mirror image negates the lateral column only, and the ego columns after the slot do not matter."""
+    from model.objects import KINEMATIC_FIELDS, KINEMATIC_HORIZON_S, KINEMATIC_SCALE, kinematic_features
+
+    readings = np.array([(20.0, 1.0, -5.0, -0.5, 0, 0, 0), (10.0, -2.0, 3.0, 0.0, 1, 0, 0),
+                         (0.5, 0.0, -10.0, 0.0, 0, 0, 0), (0.0,) * 7], np.float32)
+    det = np.array([(1, 2, 3, 4, 0.9, CLASSES.index("car") + 1)] * 3 + [(0,) * 6], np.float32)
+    rows = torch.from_numpy(with_ego(sensor_features(readings, det), np.array((20.0, 0.0), np.float32)))
+    got = kinematic_features(rows).numpy() * np.array(KINEMATIC_SCALE, np.float32)
+    want = np.array([(0.25, -1.0, 0.625), (0.0, -2.0, 0.0), (4.0, 0.0, 20.0), (0.0, 0.0, 0.0)], np.float32)
+    assert KINEMATIC_FIELDS == ("inverse_ttc", "lateral_at_contact", "required_decel") and KINEMATIC_HORIZON_S == 6.0
+    np.testing.assert_allclose(got, want, atol=1e-5)
+    mirrored = kinematic_features(mirror_slots(rows)).numpy()
+    np.testing.assert_allclose(mirrored, kinematic_features(rows).numpy() * np.array((1, -1, 1), np.float32),
+                               atol=1e-6)
+    np.testing.assert_array_equal(kinematic_features(rows[:, :SENSOR_DIM]).numpy(), kinematic_features(rows).numpy())
+
+
 def ccrs_suite():
     """The ego (54 km/h) closing on a stopped car 60 m ahead: contact at t = 4 s, 112×112 camera."""
     return parse_suite({

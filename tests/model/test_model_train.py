@@ -265,3 +265,27 @@ def test_mirror_training_is_seeded_and_needs_sensor_layout_slots(synthetic, tmp_
     with pytest.raises(InputError, match="mirror needs object slots") as err:
         train(replace(_config(root, bank, tmp_path / "x.safetensors", epochs=1), mirror=True))
     assert err.value.field == "mirror"
+
+
+def test_kinematics_training_is_recorded_and_needs_sensor_layout_slots(synthetic, tmp_path):
+    """``kinematics`` trains a model whose slot embedding reads the kinematic columns: recorded in the checkpoint's
+    train block and model config, rebuilt on load (and left out, the config False, when off); on a dataset without
+    sensor-layout slots it is one InputError naming the field."""
+    root, bank = synthetic
+    _sensor_data(tmp_path / "sim")
+
+    def run(kinematics, name):
+        cfg = TrainConfig(dataset=f"sim:{tmp_path / 'sim'}", out=tmp_path / name, text_bank=bank, epochs=1,
+                          hidden_dim=16, num_heads=2, window=4, val_fraction=0.25, progress=False,
+                          dataset_kwargs={"objects": "sensor"}, frame_features=False, kinematics=kinematics)
+        return train(cfg)
+
+    on, off = run(True, "on.safetensors"), run(False, "off.safetensors")
+    assert read_metadata(on)["train"]["kinematics"] is True and "kinematics" not in read_metadata(off)["train"]
+    model_on, model_off = load_checkpoint(on).model, load_checkpoint(off).model
+    assert model_on.config.kinematics and model_on.objects.kinematics
+    assert not model_off.config.kinematics
+    assert model_on.objects.embed[0].in_features > model_off.objects.embed[0].in_features
+    with pytest.raises(InputError, match="kinematics needs object slots") as err:
+        train(replace(_config(root, bank, tmp_path / "x.safetensors", epochs=1), kinematics=True))
+    assert err.value.field == "kinematics"

@@ -30,11 +30,16 @@ def test_hash_ignores_comments_and_location_but_not_settings(tmp_path):
     assert load_recipe(same).sha256() == base
     assert load_recipe(changed).sha256() != base
     # a field added later counts only away from its neutral default (old checkpoints stay current)
-    neutral, dropped = tmp_path / "neutral.yaml", tmp_path / "dropped.yaml"
-    neutral.write_text(text.replace("  window: 50", "  window: 50\n  modality_dropout: 0.0"))
-    dropped.write_text(text.replace("  window: 50", "  window: 50\n  modality_dropout: 0.5"))
-    assert load_recipe(neutral).sha256() == base
-    assert load_recipe(dropped).sha256() != base and load_recipe(dropped).train.modality_dropout == 0.5
+    for name, off, on in (("modality_dropout", "0.0", "0.5"), ("kinematics", "false", "true"),
+                          ("mirror", "false", "true")):
+        bare = "\n".join(line for line in text.splitlines() if not line.startswith(f"  {name}:")) + "\n"
+        unset, neutral, changed = (tmp_path / f"{name}-{k}.yaml" for k in ("unset", "neutral", "changed"))
+        unset.write_text(bare)
+        neutral.write_text(bare.replace("  window: 50", f"  window: 50\n  {name}: {off}"))
+        changed.write_text(bare.replace("  window: 50", f"  window: 50\n  {name}: {on}"))
+        assert load_recipe(neutral).sha256() == load_recipe(unset).sha256(), name
+        assert load_recipe(changed).sha256() != load_recipe(unset).sha256(), name
+        assert getattr(load_recipe(changed).train, name) not in (0.0, False)
 
 
 def test_bad_recipe_names_file_and_field(tmp_path):
