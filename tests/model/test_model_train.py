@@ -242,6 +242,13 @@ def _sensor_data(root, n=12):
         write_sim_clip(root / "train", f"c{i:02d}", i, t=8)
 
 
+def _train_sensor(tmp_path, bank, name, epochs, **options):
+    """A small model trained on the ``sensor`` slots of :func:`_sensor_data` under ``tmp_path / "sim"``."""
+    return train(TrainConfig(dataset=f"sim:{tmp_path / 'sim'}", out=tmp_path / name, text_bank=bank, epochs=epochs,
+                             hidden_dim=16, num_heads=2, window=4, val_fraction=0.25, progress=False,
+                             dataset_kwargs={"objects": "sensor"}, frame_features=False, **options))
+
+
 def test_mirror_training_is_seeded_and_needs_sensor_layout_slots(synthetic, tmp_path):
     """``mirror`` trains on sensor-layout slots (deterministic, another model than without it, recorded in the
     checkpoint; left out of the stored config when off, as before it existed); on frame features it is one
@@ -250,10 +257,7 @@ def test_mirror_training_is_seeded_and_needs_sensor_layout_slots(synthetic, tmp_
     _sensor_data(tmp_path / "sim")
 
     def run(mirror, name):
-        cfg = TrainConfig(dataset=f"sim:{tmp_path / 'sim'}", out=tmp_path / name, text_bank=bank, epochs=2,
-                          hidden_dim=16, num_heads=2, window=4, val_fraction=0.25, progress=False,
-                          dataset_kwargs={"objects": "sensor"}, frame_features=False, mirror=mirror)
-        return train(cfg)
+        return _train_sensor(tmp_path, bank, name, 2, mirror=mirror)
 
     on = run(True, "on.safetensors")
     assert run(True, "on.safetensors").read_bytes() == on.read_bytes()
@@ -275,10 +279,7 @@ def test_kinematics_training_is_recorded_and_needs_sensor_layout_slots(synthetic
     _sensor_data(tmp_path / "sim")
 
     def run(kinematics, name):
-        cfg = TrainConfig(dataset=f"sim:{tmp_path / 'sim'}", out=tmp_path / name, text_bank=bank, epochs=1,
-                          hidden_dim=16, num_heads=2, window=4, val_fraction=0.25, progress=False,
-                          dataset_kwargs={"objects": "sensor"}, frame_features=False, kinematics=kinematics)
-        return train(cfg)
+        return _train_sensor(tmp_path, bank, name, 1, kinematics=kinematics)
 
     on, off = run(True, "on.safetensors"), run(False, "off.safetensors")
     assert read_metadata(on)["train"]["kinematics"] is True and "kinematics" not in read_metadata(off)["train"]
