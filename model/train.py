@@ -267,14 +267,15 @@ MIRROR_KINDS = ("estimated", "sensor")
 :func:`model.objects.kinematic_features` can read."""
 
 
-def _check_sensor_layout(config: TrainConfig, dataset: ClipDataset, mcfg: DualBranchConfig | None, path: str) -> None:
-    """``mirror`` and ``kinematics`` need sensor-layout object slots, and ``mirror`` no frame features in the model
-    (``mcfg``; None checks the dataset alone, before a model is built). One InputError line naming the field."""
+def _check_sensor_layout(config: TrainConfig, dataset: ClipDataset, frame_features: bool, path: str) -> None:
+    """``mirror`` and ``kinematics`` need sensor-layout object slots, and ``mirror`` a model that reads no frame
+    features (``frame_features``: the new model's setting, or the parent's when resuming). One InputError line naming
+    the field, before any data is read."""
     for name in ("kinematics", "mirror"):
         if getattr(config, name) and dataset.objects not in MIRROR_KINDS:
             raise InputError(f"{name} needs object slots of kind {' or '.join(MIRROR_KINDS)} "
                              f"(got {dataset.objects!r})", file=path, field=name)
-    if config.mirror and mcfg is not None and mcfg.input_dim:
+    if config.mirror and frame_features:
         raise InputError("mirror needs frame_features: false (a frame feature has no mirror image)", file=path,
                          field="mirror")
 
@@ -458,7 +459,8 @@ def train(config: TrainConfig) -> Path:
                          dropout=pc.dropout, kinematics=pc.kinematics)
     kind, path = parse_dataset_spec(config.dataset)
     dataset = get_dataset(kind, path, config.split, **config.dataset_kwargs)
-    _check_sensor_layout(config, dataset, None, str(path))
+    _check_sensor_layout(config, dataset, bool(resumed.model.config.input_dim) if resumed else config.frame_features,
+                         str(path))
     data = load_features(dataset, config.limit, config.progress)
     train_idx, val_idx = stratified_split(data.labels.numpy(), config.val_fraction, config.seed)
     if train_idx.size == 0 or val_idx.size == 0:
@@ -488,7 +490,6 @@ def train(config: TrainConfig) -> Path:
                                 kinematics=config.kinematics)
         model = DualBranchModel(mcfg, torch.from_numpy(bank.embeddings))
         loss_weights = LearnedLossWeights(LOSS_NAMES)
-    _check_sensor_layout(config, dataset, mcfg, str(path))
     main = [p for n, p in model.named_parameters() if n != "tau"]
     optim = torch.optim.Adam([
         {"params": main, "lr": config.lr, "weight_decay": config.weight_decay},
