@@ -467,6 +467,21 @@ def write_crossing(root: Path) -> Path:
     return path
 
 
+def synced_crossing(master: str, target: str, final_speed: str = '<AbsoluteSpeed value="${$Target_kph / 3.6}"/>',
+                    set_off: bool = False) -> str:
+    """:data:`CROSSING` with the target synchronised to the ego from the start, as Euro NCAP's CCCscp files time
+    their targets: it reaches ``target`` (a position element) when the ego's reference point reaches ``master``, at
+    ``final_speed`` (a FinalSpeed child); ``set_off`` keeps the target's SpeedAction beside it."""
+    sync = ('<Action name="Sync"><PrivateAction><SynchronizeAction masterEntityRef="Ego">'
+            f'<TargetPositionMaster>{master}</TargetPositionMaster><TargetPosition>{target}</TargetPosition>'
+            f'<FinalSpeed>{final_speed}</FinalSpeed></SynchronizeAction></PrivateAction></Action>')
+    text = CROSSING.replace('<Action name="Go">', sync + '<Action name="Go">')
+    if not set_off:
+        text = re.sub(r'<Action name="Go">.*?</Action>', "", text, flags=re.S)
+    return text.replace('name="Start_time" parameterType="double" value="-1"',
+                        'name="Start_time" parameterType="double" value="0"')
+
+
 # ------------------------------------------------------------------------------------------ VRU crossings
 
 CPNA = """<?xml version="1.0" encoding="utf-8"?>

@@ -18,7 +18,13 @@ scenario):
   At an X-intersection (our ``intersection`` road): a ``LanePosition`` on an approach lane gives the approach
   (left, right, oncoming: as seen by the ego) and the front bumper's distance to the centre; an
   ``AssignRouteAction`` gives the turn (the road of its last waypoint; straight without one); an actor speeding
-  up sets off along its path (``cross``).
+  up sets off along its path (``cross``). A car crossing straight from the left or the right that a
+  ``SynchronizeAction`` times to the ego from the start (Euro NCAP's CCCscp: ``TargetPositionMaster`` and
+  ``TargetPosition`` a ``LanePosition`` on any straight road of the file, a connecting road included, or a
+  ``WorldPosition``; ``FinalSpeed`` absolute) gets our ``sync`` (:class:`envs.scenario.ApproachSync`): the
+  impact location where the file's synchronisation makes the two meet, both holding their speeds
+  (:meth:`_Builder._approach_sync`). It holds ``FinalSpeed`` from the start; when the file starts it elsewhere
+  or at another speed (leaving the profile to the simulator), the description says so.
 * Storyboard: actor ``SpeedAction`` (linear, by rate, time or distance) → ``brake`` / ``accelerate``;
   ``LongitudinalDistanceAction`` (not continuous, at the start) → the actor's start gap; ``LaneChangeAction`` →
   ``change_lane``; ``LightStateAction`` on indicators or warning lights → ``signal``; ``VariableAction`` s feed
@@ -67,7 +73,7 @@ from envs.openscenario.params import (
 )
 from envs.openscenario.vru import MAX_ANGLE_DEG, MIN_ANGLE_DEG, ON_PATH_TOL_M, Line, polyline, sync_accel_ms2, timed_speed_ms
 from envs.openscenario.xmlsafe import Node, parse_xml
-from envs.sync import half_extent_m, impact_pct_of, travel_time_s
+from envs.sync import APPROACH_SIDE, half_extent_m, impact_pct_of, travel_time_s
 from envs.vehicles import DIMENSIONS
 
 KMH_PER_MS = 3.6
@@ -303,6 +309,7 @@ class _Builder:
         self._busy: set[int] = set()
         self.places: dict[str, Place] = {}
         self.turns: dict[str, str] = {}
+        self.syncs: dict[str, tuple[Node, str]] = {}
         self.crossing = isinstance(road, XIntersection)
         self.conditions: dict[str, str] = {}
         self._index_storyboard()
@@ -495,6 +502,8 @@ class _Builder:
             a: dict[str, Any] = {"id": self.ids[name], "type": body.type, "approach": side,
                                  "turn": self.turns.get(name, "straight"), "distance_m": self._to_centre(name),
                                  "speed_kmh": _r(place.speed_ms * KMH_PER_MS)}
+            if name in self.syncs:
+                self._approach_sync(name, side, actor_events.get(name, []), a)
             if body.type != "obstacle":
                 a["events"] = actor_events.get(name, [])
             entry["actors"].append(a)
@@ -1180,6 +1189,8 @@ class _Builder:
             t = start.value if start.kind == "time" else None
             if who in self.path_actors:
                 self._path_action(kind, who, start, wp)
+            elif kind.tag == "SynchronizeAction":  # at an intersection (on a straight road its actor has a path)
+                self._crossing_sync(kind, who, start, wp)
             elif kind.tag == "LongitudinalAction":
                 self._longitudinal(kind, who, start, t, wp, events)
             elif kind.tag == "LateralAction":
@@ -1391,13 +1402,15 @@ class _Builder:
     # ------------------------------------------------------------------------------- road users on a path
 
     def _path_actor_names(self) -> set[str]:
-        """Entities moved by a ``FollowTrajectoryAction`` or a ``SynchronizeAction``: our path actors."""
+        """Entities moved by a ``FollowTrajectoryAction``, or by a ``SynchronizeAction`` on a straight road: our
+        path actors (a synchronised car at an intersection is an approach actor, :meth:`_approach_sync`)."""
         names: set[str] = set()
         for ev in self.events:
             for action in ev.node.all("Action"):
                 pa = action.child("PrivateAction")
                 routing = pa.child("RoutingAction") if pa is not None else None
-                if pa is not None and (pa.child("SynchronizeAction") is not None or
+                synced = pa is not None and pa.child("SynchronizeAction") is not None and not self.crossing
+                if pa is not None and (synced or
                                        (routing is not None and routing.child("FollowTrajectoryAction") is not None)):
                     names.update(a for a in ev.actors if a != self.ego)
         return names
@@ -1446,11 +1459,124 @@ class _Builder:
         master = self._actor(str(sync.attrs.get("masterEntityRef", "")), sync, p)
         if master != self.ego:
             raise fail(sync, p, f"the master {master!r} is not the ego; only a synchronisation to the ego maps")
-        target = self._target_place(sync.child("TargetPositionMaster"), self.ego, p)
         ep = self.places[self.ego]
-        if ep.speed_ms <= 0 or target.s_m <= ep.s_m:
+        if self.crossing:
+            start = self._ego_frame(self._place_xy(self.ego))[0]
+            to = self._ego_frame(self._junction_xy(sync.child("TargetPositionMaster"), f"{p}/TargetPositionMaster"))[0]
+        else:
+            start, to = ep.s_m, self._target_place(sync.child("TargetPositionMaster"), self.ego, p).s_m
+        if ep.speed_ms <= 0 or to <= start:
             raise fail(sync, p, "the ego must drive towards TargetPositionMaster (ahead of it, at a speed > 0)")
-        return (target.s_m - ep.s_m) / ep.speed_ms
+        return (to - start) / ep.speed_ms
+
+    # ----------------------------------------------------------------- a synchronised car at an intersection
+
+    def _crossing_sync(self, sync: Node, who: str, start: Cond, p: str) -> None:
+        """Record the SynchronizeAction of an intersection actor (mapped with its entry, :meth:`_approach_sync`)."""
+        if start.kind != "time" or start.value > 1e-9:
+            raise fail(sync, p, "a SynchronizeAction at an intersection maps from the start of the episode (our "
+                                "synchronised actors hold one speed from the start)")
+        if who in self.syncs:
+            raise fail(sync, p, f"a second SynchronizeAction of {who!r} does not map")
+        self.syncs[who] = (sync, p)
+
+    def _junction_xy(self, node: Node | None, p: str) -> tuple[float, float]:
+        """World coordinates [m] of a ``TargetPosition`` / ``TargetPositionMaster`` at the X-intersection: a
+        ``LanePosition`` on a straight road of the file (an approach, or a straight connecting road through the
+        junction) or a ``WorldPosition``."""
+        pos = node.children[0] if node is not None and node.children else None
+        if node is None or pos is None:
+            raise fail(node or Node("SynchronizeAction"), p, "needs TargetPositionMaster and TargetPosition")
+        pp = f"{p}/{pos.tag}"
+        if pos.tag == "WorldPosition":
+            return self._num(pos, "x", pp), self._num(pos, "y", pp)
+        if pos.tag != "LanePosition":
+            raise fail(pos, pp, f"{pos.tag} does not map as a synchronisation target at an intersection (a "
+                                "LanePosition on a straight road of the file, or a WorldPosition)")
+        try:
+            return self.crossroad.point_xy(str(pos.attrs.get("roadId", "")), int(self._num(pos, "laneId", pp)),
+                                           self._num(pos, "s", pp), self._num(pos, "offset", pp, 0.0))
+        except ValueError as err:
+            raise fail(pos, pp, str(err)) from None
+
+    def _place_xy(self, name: str) -> tuple[float, float]:
+        """World coordinates [m] of an entity's reference point where Init places it (on an approach lane)."""
+        place = self.places[name]
+        return self.crossroad.point_xy(place.road_id, place.lane_id, place.s_m)
+
+    def _ego_frame(self, xy: tuple[float, float]) -> tuple[float, float]:
+        """A world point [m] in the ego's frame: from the intersection centre, along the ego's way in and to its
+        right (the frame of :func:`envs.sync.approach_distance_m`)."""
+        road = self.crossroad
+        out = road.arm(self.places[self.ego].road_id).outward
+        px, py = xy[0] - road.centre_xy[0], xy[1] - road.centre_xy[1]
+        return -(px * out[0] + py * out[1]), -(px * out[1] - py * out[0])
+
+    def _approach_sync(self, name: str, side: str, events: list[dict], entry: dict[str, Any]) -> None:
+        """Map the SynchronizeAction of a car crossing straight from the left or the right onto our ``sync``
+        (:class:`envs.scenario.ApproachSync`), in place of ``entry``'s ``distance_m`` and ``speed_kmh``.
+
+        The file: the car's reference point reaches ``TargetPosition`` when the cruising ego's reaches
+        ``TargetPositionMaster``, at ``FinalSpeed``. From there, both at constant speed, the ego's front reaches the
+        car's near side (the file's boxes) a time ``τ`` later, when the car's centre lies ``l`` right of the ego's
+        centreline: the impact location (:func:`envs.sync.impact_pct_of`, at our ego's width). One outside the
+        ego's width is a car that crosses before (or after) it: impact location 50 % and ``lead_s`` = the time it
+        reaches the centreline before the ego's front reaches its path.
+        """
+        sync, p = self.syncs[name]
+        if side not in APPROACH_SIDE or entry["turn"] != "straight":
+            raise fail(sync, p, f"{name!r} comes from the {side} and turns {entry['turn']}; a synchronised car at an "
+                                "intersection maps crossing straight from the left or the right")
+        if any(k in e["do"] for e in events for k in ("brake", "cross", "accelerate")):
+            raise fail(sync, p, f"{name!r} also changes speed in the story; a synchronised car at an intersection "
+                                "maps holding its FinalSpeed (a start from a standstill does not map)")
+        final = sync.child("FinalSpeed")
+        absolute = final.child("AbsoluteSpeed") if final is not None else None
+        if absolute is None:
+            raise fail(sync, p, "needs FinalSpeed/AbsoluteSpeed, the speed it crosses at "
+                                "(RelativeSpeedToMaster does not map)")
+        v = self._num(absolute, "value", f"{p}/FinalSpeed/AbsoluteSpeed")
+        if v <= 0:
+            raise fail(absolute, f"{p}/FinalSpeed/AbsoluteSpeed", f"needs a final speed > 0 (got {v:g} m/s)")
+        arrival = self._sync_arrival_s(sync, p)
+        body, eb, road = self.bodies[name], self.bodies[self.ego], self.crossroad
+        heading = road.arm(self.places[name].road_id).outward
+        hx, hy = -heading[0], -heading[1]  # straight across: it keeps the heading of its way in
+
+        def centre(xy: tuple[float, float]) -> tuple[float, float]:
+            return self._ego_frame((xy[0] + body.center_x_m * hx - body.center_y_m * hy,
+                                    xy[1] + body.center_x_m * hy + body.center_y_m * hx))
+
+        sign = 1.0 if side == "left" else -1.0  # from the left it drives to the ego's right (+)
+        x_t, y_t = centre(self._junction_xy(sync.child("TargetPosition"), f"{p}/TargetPosition"))
+        lane_x = -sign * road.lane_width_m / 2.0
+        if abs(x_t - lane_x) > ON_PATH_TOL_M:
+            raise fail(sync, f"{p}/TargetPosition", f"lies {abs(x_t - lane_x):.3g} m off the path of {name!r} "
+                                                    f"across the ego's way (its lane from the {side})")
+        master_x = self._ego_frame(self._junction_xy(sync.child("TargetPositionMaster"),
+                                                     f"{p}/TargetPositionMaster"))[0]
+        v_e = self.places[self.ego].speed_ms
+        ego_y = self._ego_frame(self._place_xy(self.ego))[1]
+        tau = (x_t - body.width_m / 2.0 - (master_x + eb.center_x_m + eb.length_m / 2.0)) / v_e
+        lateral = y_t + sign * v * tau - (ego_y + eb.center_y_m)
+        pct = impact_pct_of(lateral, DIMENSIONS[eb.type].width_m, APPROACH_SIDE[side])
+        if -1e-9 <= pct <= 100.0 + 1e-9:
+            out: dict[str, float] = {"impact_pct": _r(min(max(pct, 0.0), 100.0))}
+        else:
+            lead = sign * lateral / v
+            if abs(lead) > 30.0:
+                raise fail(sync, p, f"{name!r} crosses the ego's path {lead:.4g} s before the ego reaches it; our "
+                                    "synchronised actors take -30..30 s")
+            out = {"impact_pct": 50.0, "lead_s": _r(lead)}
+        v0, y0 = self.places[name].speed_ms, centre(self._place_xy(name))[1]
+        if abs(v0 - v) > 1e-6 or abs(y0 + sign * v * arrival - y_t) > ON_PATH_TOL_M:
+            self.notes.append(f"{self.ids[name]} holds its synchronisation's final speed, {v * KMH_PER_MS:.4g} km/h, "
+                              f"from the start, placed where it meets the ego as the file's SynchronizeAction makes "
+                              f"it (the file starts it {entry['distance_m']:g} m from the centre at "
+                              f"{v0 * KMH_PER_MS:.4g} km/h and leaves the speed profile to the simulator).")
+        del entry["distance_m"]
+        entry["speed_kmh"] = _r(v * KMH_PER_MS)
+        entry["sync"] = out
 
     def _trajectory(self, fta: Node, who: str, p: str) -> tuple[Line, float | None]:
         """The straight line of a FollowTrajectoryAction's polyline (reference points) and its speed from vertex

@@ -11,14 +11,16 @@ and the scenario says so in its description; lateral positions keep their metres
 
 An X-intersection maps when the file holds one junction and four straight roads that end at it, meet at right
 angles, point at one centre and have one driving lane each way of one width; the junction's connecting roads are
-ignored, since our intersection lays its own paths (straight across, a right and a left turn arc). Positions on
-an approach keep their distance to the intersection centre, which sets the conflict timing.
+not driven, since our intersection lays its own paths (straight across, a right and a left turn arc). Positions on
+an approach keep their distance to the intersection centre, which sets the conflict timing. Points of the file
+(a synchronisation's target positions) may also lie on a straight connecting road or be world coordinates:
+:meth:`XIntersection.point_xy` places a lane position of any straight road of the file.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from envs.errors import InputError
@@ -149,13 +151,57 @@ class Arm:
 
 
 @dataclass(frozen=True)
+class RoadLine:
+    """A road of the file whose plan view is one straight line, with constant-width lanes in one lane section.
+
+    :param x0_m: start of the reference line, x [m]
+    :param y0_m: start of the reference line, y [m]
+    :param heading_rad: heading of the reference line [rad]
+    :param length_m: road length [m]
+    :param lane_t_m: lane id → lateral coordinate t of the lane's centre [m] (t grows to the left)
+    """
+
+    x0_m: float
+    y0_m: float
+    heading_rad: float
+    length_m: float
+    lane_t_m: dict[int, float]
+
+    def point_xy(self, lane_id: int, s_m: float, offset_m: float = 0.0) -> tuple[float, float]:
+        """World coordinates [m] of a lane position (``offset_m`` from the lane centre, + = left)."""
+        if lane_id not in self.lane_t_m:
+            raise ValueError(f"lane {lane_id} is not a lane of the road (lanes: "
+                             f"{', '.join(map(str, sorted(self.lane_t_m)))})")
+        if not -1e-9 <= s_m <= self.length_m + 1e-9:
+            raise ValueError(f"s = {s_m:g} m is off the road (0..{self.length_m:g} m)")
+        t = self.lane_t_m[lane_id] + offset_m
+        c, n = math.cos(self.heading_rad), math.sin(self.heading_rad)
+        return self.x0_m + s_m * c - t * n, self.y0_m + s_m * n + t * c
+
+
+@dataclass(frozen=True)
 class XIntersection:
-    """An OpenDRIVE junction of four perpendicular straight arms with one lane each way → our ``intersection``."""
+    """An OpenDRIVE junction of four perpendicular straight arms with one lane each way → our ``intersection``.
+
+    :param centre_xy: the intersection centre in the file's world coordinates [m]
+    :param lines: road id → its straight line, for every straight road of the file (the arms, and connecting roads
+        of one line and constant lanes), so that :meth:`point_xy` can place lane positions on them
+    """
 
     junction_id: str
     arms: dict[str, Arm]
     lane_width_m: float
     speed_limit_kmh: float | None = None
+    centre_xy: tuple[float, float] = (0.0, 0.0)
+    lines: dict[str, RoadLine] = field(default_factory=dict)
+
+    def point_xy(self, road_id: str, lane_id: int, s_m: float, offset_m: float = 0.0) -> tuple[float, float]:
+        """World coordinates [m] of a lane position on a straight road of the file; ``ValueError`` for a road that
+        is unknown or not one straight line."""
+        if road_id not in self.lines:
+            known = ", ".join(sorted(self.lines))
+            raise ValueError(f"road {road_id} is not a straight road of the file (straight roads: {known})")
+        return self.lines[road_id].point_xy(lane_id, s_m, offset_m)
 
     @property
     def approach_length_m(self) -> float:
@@ -193,6 +239,8 @@ def _x_intersection(root: Node, junction: Node, no) -> XIntersection:
     jp = f"OpenDRIVE/junction[{jid}]"
     arms: dict[str, tuple[Arm, tuple[float, float]]] = {}
     widths: set[float] = set()
+    lines = {rid: line for rid, line in ((r.attrs.get("id", ""), _road_line(r)) for r in root.all("road"))
+             if line is not None}
     for road in root.all("road"):
         if road.attrs.get("junction", "-1") != "-1":
             continue  # a connecting road inside the junction: our intersection lays its own paths
@@ -245,7 +293,33 @@ def _x_intersection(root: Node, junction: Node, no) -> XIntersection:
         raise no(junction, jp, f"lanes of {width:g} m do not map "
                                f"(our lanes are {MIN_LANE_WIDTH_M:g}..{MAX_LANE_WIDTH_M:g} m)")
     limits = [_speed_limit(r) for r in root.all("road") if r.attrs.get("junction", "-1") == "-1"]
-    return XIntersection(jid, out, width, next((v for v in limits if v is not None), None))
+    return XIntersection(jid, out, width, next((v for v in limits if v is not None), None), (cx, cy), lines)
+
+
+def _road_line(road: Node) -> RoadLine | None:
+    """The :class:`RoadLine` of a road whose plan view is one line and whose lanes (one lane section) have constant
+    widths; None for any other road (positions on it do not map)."""
+    plan_view = road.child("planView")
+    geometries = plan_view.all("geometry") if plan_view is not None else []
+    lanes = road.child("lanes")
+    sections = lanes.all("laneSection") if lanes is not None else []
+    if len(geometries) != 1 or [c.tag for c in geometries[0].children] != ["line"] or len(sections) != 1:
+        return None
+    if lanes is not None and any(abs(_num(off, k)) > 1e-9 for off in lanes.all("laneOffset") for k in "abcd"):
+        return None
+    lane_t: dict[int, float] = {}
+    for side, sign in (("right", -1), ("left", 1)):
+        node = sections[0].child(side)
+        edge = 0.0
+        for lane in sorted(node.all("lane") if node is not None else [], key=lambda n: abs(_int(n, "id"))):
+            records = lane.all("width")
+            if len(records) != 1 or any(abs(_num(records[0], k)) > 1e-9 for k in "bcd"):
+                return None
+            w = _num(records[0], "a")
+            lane_t[_int(lane, "id")] = sign * (edge + w / 2)
+            edge += w
+    g = geometries[0]
+    return RoadLine(_num(g, "x"), _num(g, "y"), _num(g, "hdg"), _num(road, "length"), lane_t)
 
 
 def load_road(path: Path) -> StraightRoad | XIntersection:

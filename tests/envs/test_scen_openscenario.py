@@ -11,7 +11,17 @@ from pathlib import Path
 
 import pytest
 import yaml
-from osc_support import CCR, CPNA, CROSSING, CUT_IN, distribution, write_cpna, write_crossing, write_tree
+from osc_support import (
+    CCR,
+    CPNA,
+    CROSSING,
+    CUT_IN,
+    distribution,
+    synced_crossing,
+    write_cpna,
+    write_crossing,
+    write_tree,
+)
 
 from envs.errors import InputError
 from envs.loop import rollout
@@ -613,17 +623,99 @@ def test_the_shipped_cpna_example_collides_at_25_and_75_percent():
         assert hit.contact_lateral_m == pytest.approx(0.45 if pct < 50 else -0.45, abs=0.1), sc.id
 
 
-def test_a_synchronised_vehicle_at_an_intersection_fails_with_one_line(tmp_path, capsys):
-    """Euro NCAP's car-to-car crossings synchronise a vehicle through the junction: not mapped, one line."""
+# ----------------------------------------------------------------- a synchronised car at an X-intersection
+# The crossing template (tests/osc_support.py): centre (0, 0), lanes 3.5 m; the ego drives north in lane -1 of road 1
+# (x = +1.75), its TestCar reference point 1.3 + 2.25 m behind its front, 50 km/h, front 60 m from the centre. In the
+# ego's frame (along its way from the centre, and to its right) a car from the left (road 2, driving east) crosses
+# on x = -1.75, one from the right (road 4, driving west) on x = +1.75.
+XING_EGO_MS, XING_V_MS, XING_FRONT_M, XING_REF_M = 50 / 3.6, 30 / 3.6, 3.55, 1.3
+
+
+def xing_target(side: str, lateral_m: float) -> str:
+    """A WorldPosition of the target's reference point whose box centre is ``lateral_m`` right of the ego's
+    centreline (the ego frame's y = 1.75 + lateral_m = world x), on its lane across the ego's way."""
+    if side == "left":
+        return f'<WorldPosition x="{1.75 + lateral_m - XING_REF_M}" y="-1.75" h="0"/>'
+    return f'<WorldPosition x="{1.75 + lateral_m + XING_REF_M}" y="1.75" h="3.141592653589793"/>'
+
+
+SIDE_SETS = {"left": {}, "right": {"Target_road": "4", "Target_lane": "1", "Target_s": "29.55"}}
+"""Distribution sets putting the template's target on the left (road 2) or the right (road 4), 36 m out."""
+
+
+@pytest.mark.parametrize("side, pct, master", [
+    ("left", 25.0, '<WorldPosition x="1.75" y="-6.2"/>'),           # the ego's front at the car's near side
+    ("left", 75.0, '<LanePosition roadId="1" laneId="-1" s="140"/>'),  # 20 m out: the car still moves 1.3 s
+    ("right", 25.0, '<LanePosition roadId="1" laneId="-1" s="140" offset="0.3"/>'),
+    ("right", 60.0, '<WorldPosition x="1.75" y="-6.2"/>'),
+])
+def test_a_synchronised_car_at_an_intersection_collides_where_the_file_times_it(tmp_path, side, pct, master):
+    """CCCscp-like: the target reaches TargetPosition when the ego's reference point reaches TargetPositionMaster.
+    By hand, both holding their speeds: the ego's front reaches the car's near side ``τ`` after that instant, when
+    the car's centre has moved ``v·τ`` on; placing it so that this is the impact location, the import says that
+    location, and the baseline's first contact is at that time, the car's centre there (within one physics tick)."""
+    from envs.sync import APPROACH_SIDE, impact_lateral_m
+
+    sign = 1.0 if side == "left" else -1.0
+    master_x = -6.2 if "WorldPosition" in master else -20.0
+    arrive_s = (master_x + 60.0 + XING_FRONT_M) / XING_EGO_MS
+    tau_s = (-sign * 1.75 - 0.9 - (master_x + XING_FRONT_M)) / XING_EGO_MS
+    lateral = impact_lateral_m(pct, 1.8, APPROACH_SIDE[side])
     base = write_crossing(tmp_path)
-    sync = ('<Action name="Sync"><PrivateAction><SynchronizeAction masterEntityRef="Ego">'
-            '<TargetPositionMaster><LanePosition roadId="1" laneId="-1" s="150"/></TargetPositionMaster>'
-            '<TargetPosition><LanePosition roadId="2" laneId="-1" s="150"/></TargetPosition>'
-            '<FinalSpeed><AbsoluteSpeed value="8"/></FinalSpeed></SynchronizeAction></PrivateAction></Action>')
-    text = base.read_text()
-    assert text.count('<Action name="Go">') == 1
-    base.write_text(text.replace('<Action name="Go">', sync + '<Action name="Go">'))
-    (tmp_path / "x.xosc").write_text(distribution("crossing.xosc", {}, multi=[   # the set whose target sets off
-        {"Target_road": "4", "Target_lane": "1", "Target_s": "5.55", "Target_kph": "0", "Start_time": "2.5"}]))
+    base.write_text(synced_crossing(master, xing_target(side, lateral - sign * XING_V_MS * tau_s)))
+    (tmp_path / "x.xosc").write_text(distribution("crossing.xosc", {}, multi=[SIDE_SETS[side]]))
+    sc = load_suite(tmp_path / "x.xosc").scenarios[0]
+    car = sc.actors[0]
+    assert (car.approach, car.turn, car.distance_m, car.speed_kmh) == (side, "straight", None, pytest.approx(30.0))
+    assert car.sync.impact_pct == pytest.approx(pct, abs=1e-6) and car.sync.lead_s == 0.0
+    assert sc.family == "crossing" and sc.expect.ncap.kpi == "v_impact"
+    last = rollout(sc)[-1]
+    hit = last.collision
+    assert hit is not None and hit.actor_id == car.id
+    assert abs(hit.time_s - (arrive_s + tau_s)) <= 1.0 / sc.physics_hz + 1e-9
+    # the car's centre then lies on the impact location (the ego drives toward -y: its right is +x)
+    assert abs(last.actor(car.id).x_m - last.ego.x_m - lateral) <= XING_V_MS / sc.physics_hz + 0.05
+
+
+def test_a_synchronised_car_states_where_it_starts_and_one_past_the_ego_crosses_first(tmp_path):
+    """The file's start (36 m out) is not in sync: our car holds its final speed from where it is, and the
+    description says so; at the file's own in-sync start, nothing is said. A target position past the ego's width
+    is a car that crosses first: impact location 50 % and the lead time, no contact."""
+    base = write_crossing(tmp_path)
+    master = '<WorldPosition x="1.75" y="-6.2"/>'
+    arrive_s = (-6.2 + 60.0 + XING_FRONT_M) / XING_EGO_MS
+    base.write_text(synced_crossing(master, xing_target("left", -0.45)))
+    sc = load_suite(base).scenarios[0]
+    assert "holds its synchronisation's final speed, 30 km/h" in sc.description and "36 m" in sc.description
+    in_sync_m = arrive_s * XING_V_MS - (1.75 - 0.45) - 2.25   # centre at y = 1.3 m by then
+    (tmp_path / "x.xosc").write_text(distribution("crossing.xosc", {}, multi=[{"Target_distance": str(in_sync_m)}]))
+    twin = load_suite(tmp_path / "x.xosc").scenarios[0]
+    assert "holds its synchronisation" not in twin.description and twin.actors[0].sync == sc.actors[0].sync
+    again = parse_suite(yaml.safe_load(openscenario_yaml(base)), "again.yaml")   # `testbed scenarios import`
+    assert [s.content_hash() for s in again.scenarios] == [sc.content_hash()]
+    base.write_text(synced_crossing(master, xing_target("left", 4.0)))   # 4 m right of the centreline already
+    early = load_suite(base).scenarios[0].actors[0].sync
+    assert early.impact_pct == 50.0 and early.lead_s == pytest.approx(4.0 / XING_V_MS, abs=1e-6)
+    assert rollout(load_suite(base).scenarios[0])[-1].collision is None
+
+
+@pytest.mark.parametrize("sets, master, target, speed, reason", [
+    ({"Target_road": "3"}, None, '<WorldPosition x="-1.75" y="1.75"/>', None, "crossing straight from the left or"),
+    ({}, None, None, '<RelativeSpeedToMaster value="0" speedTargetValueType="delta"/>', "needs FinalSpeed/Absolute"),
+    ({}, None, '<WorldPosition x="0" y="-0.5"/>', None, "off the path of 'Target'"),
+    ({}, None, '<RoadPosition roadId="2" s="150" t="0"/>', None, "RoadPosition does not map as a synchronisation"),
+    ({}, '<LanePosition roadId="10" laneId="-1" s="30"/>', None, None, "s = 30 m is off the road"),
+    ({}, '<LanePosition roadId="1" laneId="-1" s="20"/>', None, None, "must drive towards TargetPositionMaster"),
+    ({"Target_road": "4", "Target_lane": "1", "Target_s": "5.55", "Target_kph": "0", "Start_kph": "30"}, None,
+     None, None, "also changes speed in the story"),
+])
+def test_synchronised_cars_that_do_not_map_fail_with_one_line(tmp_path, capsys, sets, master, target, speed, reason):
+    """An oncoming or turning car, a speed relative to the ego, a target off the car's path, an unsupported
+    position, a master point off its road or behind the ego, a car that sets off from a standstill: one line."""
+    base = write_crossing(tmp_path)
+    base.write_text(synced_crossing(master or '<WorldPosition x="1.75" y="-6.2"/>',
+                                    target or xing_target("left", 0.0),
+                                    speed or '<AbsoluteSpeed value="${$Target_kph / 3.6}"/>', set_off=True))
+    (tmp_path / "x.xosc").write_text(distribution("crossing.xosc", {}, multi=[sets]))
     line = one_line_error(capsys, ["scenarios", "validate", str(tmp_path / "x.xosc")])
-    assert "SynchronizeAction" in line and "at an intersection does not map" in line
+    assert reason in line and str(tmp_path) in line
