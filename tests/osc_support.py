@@ -468,13 +468,20 @@ def write_crossing(root: Path) -> Path:
 
 
 def synced_crossing(master: str, target: str, final_speed: str = '<AbsoluteSpeed value="${$Target_kph / 3.6}"/>',
-                    set_off: bool = False) -> str:
+                    set_off: bool = False, vertices: tuple[str, ...] = ()) -> str:
     """:data:`CROSSING` with the target synchronised to the ego from the start, as Euro NCAP's CCCscp files time
     their targets: it reaches ``target`` (a position element) when the ego's reference point reaches ``master``, at
-    ``final_speed`` (a FinalSpeed child); ``set_off`` keeps the target's SpeedAction beside it."""
+    ``final_speed`` (a FinalSpeed child); ``set_off`` keeps the target's SpeedAction beside it; ``vertices``
+    (position elements) add a FollowTrajectoryAction polyline through them."""
     sync = ('<Action name="Sync"><PrivateAction><SynchronizeAction masterEntityRef="Ego">'
             f'<TargetPositionMaster>{master}</TargetPositionMaster><TargetPosition>{target}</TargetPosition>'
             f'<FinalSpeed>{final_speed}</FinalSpeed></SynchronizeAction></PrivateAction></Action>')
+    if vertices:
+        points = "".join(f"<Vertex><Position>{v}</Position></Vertex>" for v in vertices)
+        sync += ('<Action name="Path"><PrivateAction><RoutingAction><FollowTrajectoryAction>'
+                 f'<Trajectory name="across" closed="false"><Shape><Polyline>{points}</Polyline></Shape></Trajectory>'
+                 '<TimeReference><None/></TimeReference><TrajectoryFollowingMode followingMode="position"/>'
+                 '</FollowTrajectoryAction></RoutingAction></PrivateAction></Action>')
     text = CROSSING.replace('<Action name="Go">', sync + '<Action name="Go">')
     if not set_off:
         text = re.sub(r'<Action name="Go">.*?</Action>', "", text, flags=re.S)

@@ -24,7 +24,9 @@ scenario):
   ``WorldPosition``; ``FinalSpeed`` absolute) gets our ``sync`` (:class:`envs.scenario.ApproachSync`): the
   impact location where the file's synchronisation makes the two meet, both holding their speeds
   (:meth:`_Builder._approach_sync`). It holds ``FinalSpeed`` from the start; when the file starts it elsewhere
-  or at another speed (leaving the profile to the simulator), the description says so.
+  or at another speed (leaving the profile to the simulator), the description says so. A
+  ``FollowTrajectoryAction`` polyline straight on along a car's own lane is the way our car crosses anyway
+  (:meth:`_Builder._crossing_trajectory`); a turning or timed one does not map.
 * Storyboard: actor ``SpeedAction`` (linear, by rate, time or distance) → ``brake`` / ``accelerate``;
   ``LongitudinalDistanceAction`` (not continuous, at the start) → the actor's start gap; ``LaneChangeAction`` →
   ``change_lane``; ``LightStateAction`` on indicators or warning lights → ``signal``; ``VariableAction`` s feed
@@ -1191,6 +1193,8 @@ class _Builder:
                 self._path_action(kind, who, start, wp)
             elif kind.tag == "SynchronizeAction":  # at an intersection (on a straight road its actor has a path)
                 self._crossing_sync(kind, who, start, wp)
+            elif kind.tag == "RoutingAction" and self.crossing and (fta := kind.child("FollowTrajectoryAction")) is not None:
+                self._crossing_trajectory(fta, who, f"{wp}/FollowTrajectoryAction")
             elif kind.tag == "LongitudinalAction":
                 self._longitudinal(kind, who, start, t, wp, events)
             elif kind.tag == "LateralAction":
@@ -1402,25 +1406,21 @@ class _Builder:
     # ------------------------------------------------------------------------------- road users on a path
 
     def _path_actor_names(self) -> set[str]:
-        """Entities moved by a ``FollowTrajectoryAction``, or by a ``SynchronizeAction`` on a straight road: our
-        path actors (a synchronised car at an intersection is an approach actor, :meth:`_approach_sync`)."""
+        """Entities moved by a ``FollowTrajectoryAction`` or a ``SynchronizeAction`` on a straight road: our path
+        actors (at an intersection a car keeps its approach: :meth:`_approach_sync`, :meth:`_crossing_trajectory`)."""
         names: set[str] = set()
         for ev in self.events:
             for action in ev.node.all("Action"):
                 pa = action.child("PrivateAction")
                 routing = pa.child("RoutingAction") if pa is not None else None
-                synced = pa is not None and pa.child("SynchronizeAction") is not None and not self.crossing
-                if pa is not None and (synced or
-                                       (routing is not None and routing.child("FollowTrajectoryAction") is not None)):
+                if pa is not None and not self.crossing and (pa.child("SynchronizeAction") is not None or (
+                        routing is not None and routing.child("FollowTrajectoryAction") is not None)):
                     names.update(a for a in ev.actors if a != self.ego)
         return names
 
     def _path_action(self, kind: Node, who: str, start: Cond, p: str) -> None:
         """Record a story action of a road user on a path (its path and timing are mapped with its entry)."""
         rec = self.vru[who]
-        if self.crossing:
-            raise fail(kind, p, "a trajectory or synchronisation at an intersection does not map (our intersection "
-                                "actors follow their approach and turn); VRU paths need a straight road")
         if start.kind != "time":
             raise fail(kind, p, "an action of a road user on a path must start at a known time (our path starts "
                                 "with the episode, or after a delay)")
@@ -1479,6 +1479,36 @@ class _Builder:
         if who in self.syncs:
             raise fail(sync, p, f"a second SynchronizeAction of {who!r} does not map")
         self.syncs[who] = (sync, p)
+
+    def _crossing_trajectory(self, fta: Node, who: str, p: str) -> None:
+        """A ``FollowTrajectoryAction`` at the X-intersection: a polyline straight on along the car's own lane (the
+        way our car crosses anyway) maps to nothing more; a turn, a timed or a closed trajectory does not map."""
+        ref = fta.child("TrajectoryRef")
+        traj = fta.child("Trajectory") or (ref.child("Trajectory") if ref is not None else None)
+        shape = traj.child("Shape") if traj is not None else None
+        line = shape.children[0] if shape is not None and shape.children else None
+        timing = fta.child("TimeReference")
+        if traj is None or line is None or line.tag != "Polyline" or self._flag(traj, "closed", False):
+            raise fail(fta, p, "at an intersection a trajectory maps as an open Polyline straight on along the car's "
+                               "lane (our intersection lays its own paths)")
+        if timing is not None and timing.child("Timing") is not None:
+            raise fail(timing, f"{p}/TimeReference", "vertex times at an intersection do not map (the car's speed or "
+                                                      "its SynchronizeAction times it)")
+        if abs(self._num(fta, "initialDistanceOffset", p, 0.0)) > 1e-9:
+            raise fail(fta, p, "initialDistanceOffset does not map (the trajectory starts where the entity stands)")
+        x0, y0 = self._place_xy(who)
+        out = self.crossroad.arm(self.places[who].road_id).outward
+        last = -math.inf
+        for k, vertex in enumerate(line.all("Vertex")):
+            vp = f"{p}/Trajectory/Shape/Polyline/Vertex[{k}]"
+            x, y = self._junction_xy(vertex.child("Position"), f"{vp}/Position")
+            along, off = -((x - x0) * out[0] + (y - y0) * out[1]), (x - x0) * out[1] - (y - y0) * out[0]
+            if abs(off) > ON_PATH_TOL_M or along < last - 1e-9:
+                raise fail(vertex, vp, f"lies {abs(off):.3g} m off the lane of {who!r} straight on (or runs back); "
+                                       "a turning trajectory at an intersection does not map (a route sets the turn)")
+            last = along
+        if self.turns.get(who, "straight") != "straight":
+            raise fail(fta, p, f"{who!r} turns {self.turns[who]} on its route but its trajectory runs straight on")
 
     def _junction_xy(self, node: Node | None, p: str) -> tuple[float, float]:
         """World coordinates [m] of a ``TargetPosition`` / ``TargetPositionMaster`` at the X-intersection: a

@@ -699,6 +699,29 @@ def test_a_synchronised_car_states_where_it_starts_and_one_past_the_ego_crosses_
     assert rollout(load_suite(base).scenarios[0])[-1].collision is None
 
 
+def test_a_straight_trajectory_through_the_junction_maps_and_a_turning_one_fails(tmp_path, capsys):
+    """Beside its synchronisation, a polyline along the car's own lane straight through the junction (the road it
+    starts on, a world point in the junction, the far arm's lane) is the way our car crosses: the same scenario.
+    One that bends into another road, or a timed one, is one line."""
+    base = write_crossing(tmp_path)
+    master, target = '<WorldPosition x="1.75" y="-6.2"/>', xing_target("left", 0.0)
+    base.write_text(synced_crossing(master, target))
+    plain = load_suite(base).scenarios[0]
+    straight = ('<LanePosition roadId="2" laneId="-1" s="${160 - 3.55 - $Target_distance}"/>',
+                '<WorldPosition x="0" y="-1.75"/>', '<LanePosition roadId="4" laneId="-1" s="40"/>')
+    base.write_text(synced_crossing(master, target, vertices=straight))
+    assert load_suite(base).scenarios[0].content_hash() == plain.content_hash()
+    turning = (straight[0], '<WorldPosition x="0" y="-1.75"/>', '<LanePosition roadId="3" laneId="-1" s="140"/>')
+    base.write_text(synced_crossing(master, target, vertices=turning))
+    line = one_line_error(capsys, ["scenarios", "validate", str(base)])
+    assert "Vertex[2]" in line and "a turning trajectory at an intersection does not map" in line
+    timed = synced_crossing(master, target, vertices=straight).replace(
+        "<TimeReference><None/></TimeReference>", '<TimeReference><Timing domainAbsoluteRelative="relative" '
+                                                  'scale="1" offset="0"/></TimeReference>')
+    base.write_text(timed)
+    assert "vertex times at an intersection do not map" in one_line_error(capsys, ["scenarios", "validate", str(base)])
+
+
 @pytest.mark.parametrize("sets, master, target, speed, reason", [
     ({"Target_road": "3"}, None, '<WorldPosition x="-1.75" y="1.75"/>', None, "crossing straight from the left or"),
     ({}, None, None, '<RelativeSpeedToMaster value="0" speedTargetValueType="delta"/>', "needs FinalSpeed/Absolute"),
