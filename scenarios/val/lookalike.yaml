@@ -1,6 +1,6 @@
 # Validation look-alikes of everyday highway traffic that share cues with the crash families but end safely —
 # overtaking traffic, a vehicle braking hard in the next lane, a lead pulling away, traffic the ego follows, a slower
-# vehicle it settles behind, a stopped vehicle beside its lane and a neighbour signalling without moving: every
+# vehicle it settles behind, a stopped or slower vehicle beside its lane and a neighbour signalling without moving: every
 # highway look-alike kind of scenarios/train/; run closed-loop by `make model` for model selection only. Its own sample seeds (75xx), disjoint from scenarios/train/, scenarios/test/ and
 # scenarios/demo.yaml. A warning in any of them is a false warning.
 suite: val-lookalike
@@ -125,6 +125,24 @@ scenarios:
         actors[0].lateral_m: [-0.6, 0.6]
         actors[0].type: {choice: [car, car, truck, obstacle]}
         actors[0].parked: {choice: [true, false]}
+        conditions.lighting: {choice: [day, dusk, night_lit, night_unlit]}
+        conditions.weather: {choice: [clear, rain, fog, snow]}
+        camera.noise_std: {choice: [0, 0, 3]}
+  - id: pass-slower
+    family: false-alarm
+    description: Look-alike of CCRm — a slower vehicle in the neighbouring lane, closed on and passed safely.
+    actors: [{id: target, lane: 2, ttc_s: 6, speed_kmh: 40}]
+    expect: {baseline: safe, warning: false}
+    sample:
+      n: 6
+      seed: 7508
+      ranges:
+        ego.speed_kmh: [60, 120]
+        actors[0].lane: {choice: [0, 2]}
+        actors[0].ttc_s: [4.0, 8.0]
+        actors[0].speed_kmh: [5, 50]
+        actors[0].lateral_m: [-0.6, 0.6]
+        actors[0].type: {choice: [car, car, truck, motorcycle]}
         conditions.lighting: {choice: [day, dusk, night_lit, night_unlit]}
         conditions.weather: {choice: [clear, rain, fog, snow]}
         camera.noise_std: {choice: [0, 0, 3]}
