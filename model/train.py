@@ -267,10 +267,22 @@ MIRROR_KINDS = ("estimated", "sensor")
 :func:`model.objects.kinematic_features` can read."""
 
 
+def _reads_frame_features(config: TrainConfig, dataset: ClipDataset, resumed: Resumed | None) -> bool:
+    """Whether the trained model will read frame features: the parent's when resuming, else ``frame_features`` on a
+    dataset whose clips carry some (frames to encode, or T×D features with D > 0; an objects-only ``sensor``
+    dataset's clips hold T×0). Reads one clip."""
+    if resumed is not None:
+        return bool(resumed.model.config.input_dim)
+    if not config.frame_features or len(dataset) == 0:
+        return False
+    first = dataset[0]
+    return first.features is None or first.features.shape[1] > 0
+
+
 def _check_sensor_layout(config: TrainConfig, dataset: ClipDataset, frame_features: bool, path: str) -> None:
     """``mirror`` and ``kinematics`` need sensor-layout object slots, and ``mirror`` a model that reads no frame
-    features (``frame_features``: the new model's setting, or the parent's when resuming). One InputError line naming
-    the field, before any data is read."""
+    features (``frame_features``: :func:`_reads_frame_features`). One InputError line naming the field, before the
+    data is loaded."""
     for name in ("kinematics", "mirror"):
         if getattr(config, name) and dataset.objects not in MIRROR_KINDS:
             raise InputError(f"{name} needs object slots of kind {' or '.join(MIRROR_KINDS)} "
@@ -459,8 +471,7 @@ def train(config: TrainConfig) -> Path:
                          dropout=pc.dropout, kinematics=pc.kinematics)
     kind, path = parse_dataset_spec(config.dataset)
     dataset = get_dataset(kind, path, config.split, **config.dataset_kwargs)
-    _check_sensor_layout(config, dataset, bool(resumed.model.config.input_dim) if resumed else config.frame_features,
-                         str(path))
+    _check_sensor_layout(config, dataset, _reads_frame_features(config, dataset, resumed), str(path))
     data = load_features(dataset, config.limit, config.progress)
     train_idx, val_idx = stratified_split(data.labels.numpy(), config.val_fraction, config.seed)
     if train_idx.size == 0 or val_idx.size == 0:

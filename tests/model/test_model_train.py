@@ -246,7 +246,7 @@ def _train_sensor(tmp_path, bank, name, epochs, **options):
     """A small model trained on the ``sensor`` slots of :func:`_sensor_data` under ``tmp_path / "sim"``."""
     return train(TrainConfig(dataset=f"sim:{tmp_path / 'sim'}", out=tmp_path / name, text_bank=bank, epochs=epochs,
                              hidden_dim=16, num_heads=2, window=4, val_fraction=0.25, progress=False,
-                             dataset_kwargs={"objects": "sensor"}, frame_features=False, **options))
+                             dataset_kwargs={"objects": "sensor"}, **{"frame_features": False, **options}))
 
 
 def test_mirror_training_is_seeded_and_needs_sensor_layout_slots(synthetic, tmp_path):
@@ -266,8 +266,30 @@ def test_mirror_training_is_seeded_and_needs_sensor_layout_slots(synthetic, tmp_
     assert "mirror" not in read_metadata(off)["train"]
     a, b = load_checkpoint(on).model.state_dict(), load_checkpoint(off).model.state_dict()
     assert any(not torch.equal(a[k], b[k]) for k in a)
+    # the objects recipe's setting: frame_features left on, but the objects-only clips carry T×0 frame features
+    run_default = _train_sensor(tmp_path, bank, "default.safetensors", 1, mirror=True, frame_features=True)
+    assert load_checkpoint(run_default).model.config.input_dim == 0
     with pytest.raises(InputError, match="mirror needs object slots") as err:
         train(replace(_config(root, bank, tmp_path / "x.safetensors", epochs=1), mirror=True))
+    assert err.value.field == "mirror"
+
+
+def test_mirror_refuses_a_model_that_reads_frame_features(synthetic, tmp_path):
+    """A model that reads frame features cannot train on mirror images (a frame feature has no mirror image): one
+    InputError naming ``mirror``. Whether it reads them is the dataset's question too: T×0 features read none."""
+    from model.datasets import get_dataset
+    from model.train import _check_sensor_layout, _reads_frame_features
+
+    root, bank = synthetic
+    _sensor_data(tmp_path / "sim")
+    sensor = get_dataset("sim", tmp_path / "sim", "train", objects="sensor")
+    config = replace(_config(root, bank, tmp_path / "x.safetensors", epochs=1), mirror=True)
+    paper = get_dataset("paper", root / "data", "train")
+    assert _reads_frame_features(config, paper, None)
+    assert not _reads_frame_features(config, sensor, None)
+    assert not _reads_frame_features(replace(config, frame_features=False), paper, None)
+    with pytest.raises(InputError, match="mirror needs frame_features: false") as err:
+        _check_sensor_layout(config, sensor, True, "clips")
     assert err.value.field == "mirror"
 
 
