@@ -656,7 +656,10 @@ class _Builder:
                 self._road_id(node, pp)
                 lane = int(self._num(node, "laneId", pp))
                 s = self._num(node, "s", pp)
-                return self._place(lane, s, road.lane_center_t(lane) + self._num(node, "offset", pp, 0.0), node, pp)
+                offset = self._num(node, "offset", pp, 0.0)
+                if free and lane not in road.right_lanes:  # a road user on a sidewalk, a parked car on the shoulder
+                    return self._place_t(s, road.any_lane_center_t(lane) + offset, node, pp, free)
+                return self._place(lane, s, road.lane_center_t(lane) + offset, node, pp)
             if node.tag == "RoadPosition":
                 self._road_id(node, pp)
                 return self._place_t(self._num(node, "s", pp), self._num(node, "t", pp), node, pp, free)

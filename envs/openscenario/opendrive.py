@@ -76,6 +76,8 @@ class StraightRoad:
     :param x0_m: start of the reference line, x [m]
     :param y0_m: start of the reference line, y [m]
     :param heading_rad: heading of the reference line [rad]
+    :param lane_t_m: every lane id (driving or not: sidewalks, borders, shoulders) → lateral coordinate t of its
+        centre [m], where a road user standing off the driving lanes may start (:meth:`any_lane_center_t`)
     """
 
     road_id: str
@@ -88,6 +90,7 @@ class StraightRoad:
     x0_m: float = 0.0
     y0_m: float = 0.0
     heading_rad: float = 0.0
+    lane_t_m: dict[int, float] = field(default_factory=dict)
 
     @property
     def our_lane_width_m(self) -> float:
@@ -111,6 +114,16 @@ class StraightRoad:
         """Lateral coordinate t of a right driving lane's centre [m] (t grows to the left)."""
         k = self.our_lane(lane_id)
         return -(self.inner_offset_m + (k + 0.5) * self.lane_width_m)
+
+    def any_lane_center_t(self, lane_id: int) -> float:
+        """Lateral coordinate t of the centre of any lane of the road [m]: a driving lane, or a sidewalk, border,
+        shoulder ... beside them (``ValueError`` for an id the road has not)."""
+        if lane_id in self.right_lanes:
+            return self.lane_center_t(lane_id)
+        if lane_id not in self.lane_t_m:
+            raise ValueError(f"lane {lane_id} is not a lane of road {self.road_id} (lanes: "
+                             f"{', '.join(map(str, sorted(self.lane_t_m) or self.right_lanes))})")
+        return self.lane_t_m[lane_id]
 
     def locate_t(self, t_m: float) -> tuple[int, float]:
         """The right driving lane id holding lateral coordinate ``t`` and the offset from its centre (+ = left)."""
@@ -307,9 +320,18 @@ def _road_line(road: Node) -> RoadLine | None:
         return None
     if lanes is not None and any(abs(_num(off, k)) > 1e-9 for off in lanes.all("laneOffset") for k in "abcd"):
         return None
+    lane_t = _lane_centres(sections[0])
+    if lane_t is None:
+        return None
+    g = geometries[0]
+    return RoadLine(_num(g, "x"), _num(g, "y"), _num(g, "hdg"), _num(road, "length"), lane_t)
+
+
+def _lane_centres(section: Node) -> dict[int, float] | None:
+    """Lane id → t of its centre [m] for every lane of a lane section, or None when a width is not constant."""
     lane_t: dict[int, float] = {}
     for side, sign in (("right", -1), ("left", 1)):
-        node = sections[0].child(side)
+        node = section.child(side)
         edge = 0.0
         for lane in sorted(node.all("lane") if node is not None else [], key=lambda n: abs(_int(n, "id"))):
             records = lane.all("width")
@@ -318,8 +340,7 @@ def _road_line(road: Node) -> RoadLine | None:
             w = _num(records[0], "a")
             lane_t[_int(lane, "id")] = sign * (edge + w / 2)
             edge += w
-    g = geometries[0]
-    return RoadLine(_num(g, "x"), _num(g, "y"), _num(g, "hdg"), _num(road, "length"), lane_t)
+    return lane_t
 
 
 def load_road(path: Path) -> StraightRoad | XIntersection:
@@ -390,7 +411,7 @@ def _load(root: Node, fname: str, no) -> StraightRoad | XIntersection:
     return StraightRoad(road_id=road.attrs.get("id", ""), length_m=length, lane_width_m=width,
                         right_lanes=tuple(right), left_lanes=tuple(left), inner_offset_m=inner_offset,
                         speed_limit_kmh=_speed_limit(road), x0_m=_num(first, "x"),
-                        y0_m=_num(first, "y"), heading_rad=_num(first, "hdg"))
+                        y0_m=_num(first, "y"), heading_rad=_num(first, "hdg"), lane_t_m=_lane_centres(section) or {})
 
 
 def _side(side: Node | None, sign: int, where: str, no) -> tuple[list[int], float, float]:

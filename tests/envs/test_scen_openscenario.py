@@ -577,6 +577,26 @@ def test_vru_paths_that_do_not_map_fail_with_one_line(tmp_path, capsys, change, 
     assert str(path) in line and where in line and message in line, line
 
 
+def test_a_walker_starting_on_a_sidewalk_lane_is_placed_at_its_centre(tmp_path, capsys):
+    """A LanePosition on a sidewalk beside the driving lanes (lanes -1, -2 of 3.5 m, a 0.5 m border, a 2 m
+    sidewalk: its centre at t = -8.5 m, 0.25 m in with the offset) starts the crossing there: the same scenario as
+    the WorldPosition of that point. A vehicle that is no road user on a path may not stand there (one line)."""
+    start = '<WorldPosition x="$_cross_s" y="$VRU_start_t" z="0" h="$VRU_heading"/>'
+    kerb = '<LanePosition roadId="0" laneId="-4" s="$_cross_s" offset="0.25"/>'
+    assert CPNA.count(start) == 2   # Init and the first vertex
+    world = load_suite(write_cpna(tmp_path / "w", params={"VRU_start_t": -8.25, "Sync_time_s": 6})).scenarios[0]
+    path = write_cpna(tmp_path / "s", params={"Sync_time_s": 6}, text=CPNA.replace(start, kerb))
+    road = tmp_path / "s" / "roads" / "straight.xodr"
+    sidewalk = '<lane id="-4" type="sidewalk"><width sOffset="0" a="2.0" b="0" c="0" d="0"/></lane>'
+    road.write_text(road.read_text().replace("</right>", sidewalk + "</right>"))
+    lane = load_suite(path).scenarios[0]
+    assert lane.actors[0].path.start_m == pytest.approx(8.25 - 1.75)
+    assert lane.content_hash() == world.content_hash()
+    path.write_text(CPNA.replace("laneId=\"-1\" s=\"$_ego_s\"", "laneId=\"-4\" s=\"$_ego_s\""))
+    line = one_line_error(capsys, ["scenarios", "validate", str(path)])
+    assert "lane -4 of road 0 is not a driving lane" in line
+
+
 def test_a_bicycle_crossing_and_a_stop_after_the_ego_has_crossed_its_path(tmp_path, capsys):
     """A CBNA-like bicycle (reference point at its rear axle, 0.6 m behind its centre) maps to our cyclist: its
     centre, not its reference point, meets the ego, and its 0.6 m handlebar lies along the road; Euro NCAP's
