@@ -15,7 +15,8 @@ scenario):
 * Init: ``TeleportAction`` to a ``LanePosition``, ``RelativeLanePosition``, ``RoadPosition``,
   ``RelativeRoadPosition``, ``RelativeObjectPosition`` or ``WorldPosition`` on the straight road
   (:mod:`envs.openscenario.opendrive`); a step ``SpeedAction``; an ``EnvironmentAction`` → ``conditions``.
-  At an X-intersection (our ``intersection`` road): a ``LanePosition`` on an approach lane gives the approach
+  At an X-intersection (our ``intersection`` road): a ``LanePosition`` on an approach lane (or a ``RoadPosition``
+  or ``WorldPosition`` on its centre line, heading in) gives the approach
   (left, right, oncoming: as seen by the ego) and the front bumper's distance to the centre; an
   ``AssignRouteAction`` gives the turn (the road of its last waypoint; straight without one); an actor speeding
   up sets off along its path (``cross``). A car crossing straight from the left or the right that a
@@ -86,6 +87,8 @@ MIN_DURATION_S = 5.0
 """Shortest duration the importer gives a scenario without a time in its stop trigger [s]."""
 MAX_DURATION_S = 600.0
 """Longest episode of our format [s]."""
+APPROACH_TOL_M = 0.01
+"""How far a world or road position may lie off an approach lane's centre line at an intersection [m]."""
 VEHICLE_TYPES = {"car": "car", "van": "car", "truck": "truck", "bus": "truck", "trailer": "truck",
                  "semitrailer": "truck", "motorbike": "motorcycle", "bicycle": "cyclist"}
 """OpenSCENARIO vehicle categories → our actor types (a ``Pedestrian`` entity is our ``pedestrian``)."""
@@ -698,9 +701,33 @@ class _Builder:
                              "RelativeRoadPosition, RelativeObjectPosition, WorldPosition)")
 
     def _crossing_position(self, node: Node, pp: str) -> Place:
-        """A LanePosition on an approach lane of the X-intersection."""
+        """A position on an approach lane of the X-intersection: a ``LanePosition`` on it, or a ``RoadPosition`` /
+        ``WorldPosition`` at its centre line (:meth:`_approach_at`)."""
+        if node.tag == "WorldPosition":
+            place = self._approach_at((self._num(node, "x", pp), self._num(node, "y", pp)), node, pp)
+            if "h" in node.attrs:
+                out = self.crossroad.arm(place.road_id).outward
+                off = math.remainder(self._num(node, "h", pp) - math.atan2(-out[1], -out[0]), math.tau)
+                if abs(off) > 1e-3:
+                    raise fail(node, pp, f"heads {math.degrees(off):+.3g} deg off its approach lane; our intersection "
+                                         "vehicles start driving in along it")
+            return place
+        if node.tag == "RoadPosition":
+            rid = str(node.attrs.get("roadId", ""))
+            t = self._num(node, "t", pp)
+            try:
+                line = self.crossroad.lines[rid] if rid in self.crossroad.lines else None
+                if line is None:
+                    raise ValueError(f"road {rid} is not a straight road of the file")
+                c, n = math.cos(line.heading_rad), math.sin(line.heading_rad)
+                s = self._num(node, "s", pp)
+                xy = (line.x0_m + s * c - t * n, line.y0_m + s * n + t * c)
+            except ValueError as err:
+                raise fail(node, pp, str(err)) from None
+            return self._approach_at(xy, node, pp)
         if node.tag != "LanePosition":
-            raise fail(node, pp, f"{node.tag} does not map at an intersection (a LanePosition on an approach)")
+            raise fail(node, pp, f"{node.tag} does not map at an intersection (a LanePosition, RoadPosition or "
+                                 "WorldPosition on an approach lane)")
         rid = str(node.attrs.get("roadId", ""))
         lane, s = int(self._num(node, "laneId", pp)), self._num(node, "s", pp)
         try:
@@ -715,6 +742,23 @@ class _Builder:
         if not 0.0 <= s <= arm.length_m:
             raise fail(node, pp, f"s = {s:g} m is off road {rid} (0..{arm.length_m:g} m)")
         return Place(lane, s, 0.0, road_id=rid)
+
+    def _approach_at(self, xy: tuple[float, float], node: Node, pp: str) -> Place:
+        """The place on an approach lane whose centre line holds world point ``xy`` (within
+        :data:`APPROACH_TOL_M`): its arm, lane and s."""
+        road = self.crossroad
+        px, py = xy[0] - road.centre_xy[0], xy[1] - road.centre_xy[1]
+        for rid, arm in road.arms.items():
+            ox, oy = arm.outward
+            out = px * ox + py * oy                 # from the centre out along the arm
+            right = -(px * oy - py * ox)            # right of the way in (-outward): the approach lane's side
+            if out >= arm.end_to_centre_m - 1e-9 and abs(right - road.lane_width_m / 2.0) <= APPROACH_TOL_M:
+                s = arm.length_m + arm.end_to_centre_m - out if arm.junction_at_end else out - arm.end_to_centre_m
+                if not -1e-9 <= s <= arm.length_m + 1e-9:
+                    raise fail(node, pp, f"lies {out:.4g} m out on road {rid}, past its end")
+                return Place(arm.approach_lane, min(max(s, 0.0), arm.length_m), 0.0, road_id=rid)
+        raise fail(node, pp, f"({xy[0]:g}, {xy[1]:g}) is not on the centre of an approach lane; our intersection "
+                             "vehicles start on one (no lateral offset, not inside the junction)")
 
     def _route(self, name: str, ra: Node, p: str) -> None:
         """An AssignRouteAction: the turn at the intersection, from the road of the route's last waypoint."""

@@ -417,6 +417,24 @@ def test_crossing_xosc_files_roll_out_like_the_catalogue_crossings(tmp_path):
         assert abs(contact_time(osc) - contact_time(twin)) <= 1.0 / twin.physics_hz, twin_id
 
 
+def test_world_and_road_positions_on_an_approach_lane_place_like_lane_positions(tmp_path, capsys):
+    """The crossing template's ego as a RoadPosition (road 1, t = -1.75: lane -1's centre) and its target as a
+    WorldPosition (road 2 runs east from x = -160: s = 120.45 is x = -39.55, lane -1 at y = -1.75): the same
+    scenario. Off a lane's centre line, or heading out of the junction, is one line."""
+    base = write_crossing(tmp_path)
+    lanes = load_suite(base).scenarios[0]
+    ego = '<LanePosition roadId="1" laneId="-1" s="${160 - 3.55 - $Ego_distance}"/>'
+    target = '<LanePosition roadId="$Target_road" laneId="$Target_lane" s="$Target_s"/>'
+    assert CROSSING.count(ego) == 1 and CROSSING.count(target) == 1
+    text = CROSSING.replace(ego, '<RoadPosition roadId="1" s="${160 - 3.55 - $Ego_distance}" t="-1.75"/>')
+    base.write_text(text.replace(target, '<WorldPosition x="-39.55" y="-1.75" h="0"/>'))
+    assert load_suite(base).scenarios[0].content_hash() == lanes.content_hash()
+    for where, reason in (('x="-39.55" y="-1.0" h="0"', "is not on the centre of an approach lane"),
+                          ('x="-39.55" y="-1.75" h="3.14159"', "heads +180 deg off its approach lane")):
+        base.write_text(text.replace(target, f"<WorldPosition {where}/>"))
+        assert reason in one_line_error(capsys, ["scenarios", "validate", str(base)])
+
+
 def test_crossing_positions_that_do_not_map_fail(tmp_path, capsys):
     base = write_crossing(tmp_path)
     base.write_text(CROSSING.replace('value="-1"/>\n    <ParameterDeclaration name="Target_s"',
