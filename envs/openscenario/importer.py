@@ -1602,8 +1602,10 @@ class _Builder:
         """
         sync, p = self.syncs[name]
         if side not in APPROACH_SIDE or entry["turn"] != "straight":
-            raise fail(sync, p, f"{name!r} comes from the {side} and turns {entry['turn']}; a synchronised car at an "
-                                "intersection maps crossing straight from the left or the right")
+            where = "ahead (oncoming)" if side == "oncoming" else f"the {side}"
+            raise fail(sync, p, f"{name!r} comes from {where} and turns {entry['turn']}; a synchronised car at an "
+                                "intersection maps crossing straight from the left or the right (a turn across "
+                                "an oncoming car, CCFtap, maps placed by its distance)")
         if any(k in e["do"] for e in events for k in ("brake", "cross", "accelerate")):
             raise fail(sync, p, f"{name!r} also changes speed in the story; a synchronised car at an intersection "
                                 "maps holding its FinalSpeed (a start from a standstill does not map)")
