@@ -40,7 +40,9 @@ scenario):
   impact location (at our ego's width, the file's metres) from its line and the synchronisation's
   ``TargetPosition``; timing from the synchronisation (``TargetPositionMaster``, ``FinalSpeed``), vertex times or
   a ``SpeedAction``; a parked vehicle beside the path becomes its ``obstruction``; an ego traveled distance in
-  the stop trigger that has passed every path ends the test.
+  the stop trigger that has passed every path ends the test. A trajectory within :data:`ALONG_TOL_DEG` of the
+  road's direction (Euro NCAP's CPLA, CBLA) is a road user along its lane instead: placed where Init puts it, at
+  the one speed of its vertex times or with its SpeedActions as our events (:meth:`_Builder._walks_along`).
 * Stop trigger: a ``SimulationTimeCondition`` gives ``duration_s``; the end-of-test conditions of Euro NCAP files
   (collision, ego standstill, ego slower than a speed or than the target, ego past the target) end our episodes
   too (contact, standstill) or come after everything scored. Without a time, ``duration_s`` is the time the ego
@@ -87,6 +89,8 @@ MIN_DURATION_S = 5.0
 """Shortest duration the importer gives a scenario without a time in its stop trigger [s]."""
 MAX_DURATION_S = 600.0
 """Longest episode of our format [s]."""
+ALONG_TOL_DEG = 1.0
+"""Largest angle [deg] between the road and a road user's trajectory that maps as walking (riding) along it."""
 APPROACH_TOL_M = 0.01
 """How far a world or road position may lie off an approach lane's centre line at an intersection [m]."""
 VEHICLE_TYPES = {"car": "car", "van": "car", "truck": "truck", "bus": "truck", "trailer": "truck",
@@ -320,7 +324,8 @@ class _Builder:
         self._index_storyboard()
         self.setters = self._setters()
         self.path_actors = self._path_actor_names()
-        self.vru: dict[str, dict[str, Any]] = {name: {"speeds": []} for name in self.path_actors}
+        self.vru: dict[str, dict[str, Any]] = {name: {"speeds": [], "lon": []} for name in self.path_actors}
+        self.along: set[str] = set()
         self.free = set(self.bodies) - {self.ego} if self.path_actors else set()
 
     @property
@@ -460,7 +465,7 @@ class _Builder:
             "actors": [],
         }
         paths = {name: self._path_entry(name, body, eb, actor_events.get(name, []))
-                 for name, body in self._placed_actors() if name in self.path_actors}
+                 for name, body in self._placed_actors() if name in self.path_actors and name not in self.along}
         hidden = self._obstructions(paths)
         for name, body in self._placed_actors():
             if name in paths:
@@ -1191,7 +1196,45 @@ class _Builder:
         for _t, _o, ev, action in timeline:
             start = self.start(ev)
             self._map_action(ev, action, start, out, signals)
+        for name in sorted(self.path_actors):
+            if self._walks_along(name):
+                self.along.add(name)
+                out[name] = self._along_events(name)
         return out
+
+    def _walks_along(self, name: str) -> bool:
+        """Whether a road user's trajectory (without a synchronisation) runs along the road in its direction of
+        travel (Euro NCAP's CPLA, CBLA): then it is an actor along its lane, not a crossing path."""
+        rec = self.vru[name]
+        if "traj" not in rec or "sync" in rec:
+            return False
+        fta, p, _t = rec["traj"]
+        line, _speed = self._trajectory(fta, name, p)
+        angle = line.angle_deg
+        if angle > 180.0 - ALONG_TOL_DEG:
+            raise fail(fta, p, "a trajectory along the road against the ego's direction does not map (our road users "
+                               "along the road move the ego's way)")
+        return angle <= ALONG_TOL_DEG
+
+    def _along_events(self, name: str) -> list[dict]:
+        """The events of a road user whose trajectory runs along the road: its SpeedActions as our events, or the
+        one speed of its vertex times from the start."""
+        rec, place = self.vru[name], self.places[name]
+        fta, p, t0 = rec["traj"]
+        if place.lane_id == 0:
+            raise fail(fta, p, f"{name!r} walks along the road off the driving lanes; our road users along the road "
+                               "move on a lane (a sidewalk walker is no conflict)")
+        _line, speed = self._trajectory(fta, name, p)
+        events: list[dict] = []
+        if speed is not None:
+            if t0 > 1e-9 or rec["lon"] or place.speed_ms not in (0.0, speed):
+                raise fail(fta, p, "a timed trajectory along the road maps followed from the start, at its one speed, "
+                                   "with no SpeedAction beside it")
+            place.speed_ms = speed
+            return events
+        for lon, start, lp in rec["lon"]:
+            self._longitudinal(lon, name, start, start.value, lp, events)
+        return events
 
     def _is_variable(self, action: Node) -> bool:
         g = action.child("GlobalAction")
@@ -1485,6 +1528,7 @@ class _Builder:
         sa = kind.child("SpeedAction") if kind.tag == "LongitudinalAction" else None
         if sa is not None:
             rec["speeds"].append((sa, f"{p}/SpeedAction", start.value))
+            rec["lon"].append((kind, start, p))
             return
         raise fail(kind, p, f"{kind.tag} does not map for a road user on a straight path (FollowTrajectoryAction, "
                             "SynchronizeAction, SpeedAction)")
@@ -1732,7 +1776,8 @@ class _Builder:
         line = Line(place.s_m + dcs, place.t_m + dct, line.ds, line.dt)  # the line of its centre, from its start
         if not MIN_ANGLE_DEG <= line.angle_deg <= MAX_ANGLE_DEG:
             raise fail(node, p, f"the path runs at {line.angle_deg:.4g} deg to the road; a crossing path takes "
-                                f"{MIN_ANGLE_DEG:g}..{MAX_ANGLE_DEG:g} deg (a road user along the lane is placed on it)")
+                                f"{MIN_ANGLE_DEG:g}..{MAX_ANGLE_DEG:g} deg (one within {ALONG_TOL_DEG:g} deg of the road's "
+                                "direction is a road user along its lane)")
         ego_t = ep.t_m + eb.center_y_m
         if target is not None and sync is not None:
             c = (target.s_m + dcs, target.t_m + dct)
@@ -1827,7 +1872,10 @@ class _Builder:
         the VRU trajectory"): the end of the test when the ego's rear has then passed every path, else an error."""
         eb, ep = self.bodies[self.ego], self.places[self.ego]
         rear0 = ep.s_m + eb.center_x_m - eb.length_m / 2
-        for name in self.path_actors:
+        for name in sorted(self.path_actors):
+            if name in self.along:
+                raise fail(c, p, f"a stop on the ego's traveled distance does not map beside {name!r}, a road user "
+                                 "along the road (it maps once the ego has passed every crossing path)")
             geom = self._path_entry(name, self.bodies[name], eb, [])[1]
             if rear0 + self._num(c, "value", p) < geom.conflict_s_m + geom.half_along_m:
                 raise fail(c, p, f"stops the test before the ego has passed {name!r}'s path; a stop on the ego's "
@@ -1902,7 +1950,7 @@ class _Builder:
             events = actor_events.get(name, [])
             last = max([last, *(e["when"].get("time_s", 0.0) for e in events)])
             place = self.places[name]
-            if name in self.path_actors:
+            if name in self.path_actors and name not in self.along:
                 best = min(best, self._path_entry(name, body, eb, events)[1].ego_s)
                 continue
             if place.lane_id != ep.lane_id:

@@ -615,6 +615,33 @@ def test_a_walker_starting_on_a_sidewalk_lane_is_placed_at_its_centre(tmp_path, 
     assert "lane -4 of road 0 is not a driving lane" in line
 
 
+def test_a_walker_on_a_trajectory_along_the_lane_is_an_actor_along_it(tmp_path, capsys):
+    """CPLA written as a trajectory: the walker stands 0.45 m right of the ego's lane centre (25 % from the right)
+    and follows a timed polyline 40 m along the road at 5 km/h. It maps onto an actor along lane 0 at that
+    offset and speed, its gap from the file's boxes (the walker's 0.32 m depth lies along the road now), and the
+    cruising ego reaches it when the gap closes at the speed difference. Against the ego's direction: one line."""
+    text = re.sub(r'<Action name="VRUSync">.*?</Action>', "", CPNA, flags=re.S)
+    end = '<WorldPosition x="$_cross_s" y="$VRU_end_t" z="0" h="$VRU_heading"/>'
+    assert text.count(end) == 1
+    timed = (text.replace(end, '<WorldPosition x="${$_cross_s + 40}" y="$VRU_start_t" z="0" h="$VRU_heading"/>')
+             .replace("<Vertex>", '<Vertex time="T">', 2).replace('time="T"', 'time="0"', 1)
+             .replace('time="T"', 'time="28.8"', 1)
+             .replace("<TimeReference><None/></TimeReference>", '<TimeReference><Timing domainAbsoluteRelative='
+                                                                '"relative" scale="1" offset="0"/></TimeReference>'))
+    path = write_cpna(tmp_path, params={"VRU_heading": 0, "VRU_start_t": -2.2}, text=timed)
+    sc = load_suite(path).scenarios[0]
+    walker = sc.actors[0]
+    cross_s = 100 + 4 * EGO_MS + 1.3 + 2.25 + 0.25
+    gap = cross_s - (100 + 1.3) - (4.5 + 0.32) / 2
+    assert (walker.type, walker.lane, walker.path) == ("pedestrian", 0, None)
+    assert walker.lateral_m == pytest.approx(0.45) and walker.speed_kmh == pytest.approx(5.0)
+    assert walker.gap_m == pytest.approx(gap, abs=1e-6) and walker.events == []
+    hit = rollout(sc)[-1].collision
+    assert hit is not None and abs(hit.time_s - walker.gap_m / (EGO_MS - 5 / 3.6)) <= 1.0 / sc.physics_hz + 1e-9
+    path.write_text(timed.replace("${$_cross_s + 40}", "${$_cross_s - 40}"))
+    assert "against the ego's direction does not map" in one_line_error(capsys, ["scenarios", "validate", str(path)])
+
+
 def test_a_bicycle_crossing_and_a_stop_after_the_ego_has_crossed_its_path(tmp_path, capsys):
     """A CBNA-like bicycle (reference point at its rear axle, 0.6 m behind its centre) maps to our cyclist: its
     centre, not its reference point, meets the ego, and its 0.6 m handlebar lies along the road; Euro NCAP's
