@@ -638,6 +638,14 @@ def test_a_walker_on_a_trajectory_along_the_lane_is_an_actor_along_it(tmp_path, 
     assert walker.gap_m == pytest.approx(gap, abs=1e-6) and walker.events == []
     hit = rollout(sc)[-1].collision
     assert hit is not None and abs(hit.time_s - walker.gap_m / (EGO_MS - 5 / 3.6)) <= 1.0 / sc.physics_hz + 1e-9
+    walk = ('<Action name="Walk"><PrivateAction><LongitudinalAction><SpeedAction><SpeedActionDynamics '
+            'dynamicsShape="linear" value="1" dynamicsDimension="rate"/><SpeedActionTarget><AbsoluteTargetSpeed '
+            'value="${5 / 3.6}"/></SpeedActionTarget></SpeedAction></LongitudinalAction></PrivateAction></Action>')
+    untimed = text.replace(end, '<WorldPosition x="${$_cross_s + 40}" y="$VRU_start_t" z="0" h="$VRU_heading"/>')
+    path.write_text(untimed.replace('<Action name="VRUTrajectory">', walk + '<Action name="VRUTrajectory">'))
+    [event] = load_suite(path).scenarios[0].actors[0].events   # sets off from standing: our accelerate event
+    assert event.do.kind == "accelerate" and event.when.time_s == 0.0
+    assert (event.do.accelerate.accel_ms2, event.do.accelerate.to_speed_kmh) == (1.0, pytest.approx(5.0))
     path.write_text(timed.replace("${$_cross_s + 40}", "${$_cross_s - 40}"))
     assert "against the ego's direction does not map" in one_line_error(capsys, ["scenarios", "validate", str(path)])
 
