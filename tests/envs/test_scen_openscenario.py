@@ -417,6 +417,24 @@ def test_crossing_xosc_files_roll_out_like_the_catalogue_crossings(tmp_path):
         assert abs(contact_time(osc) - contact_time(twin)) <= 1.0 / twin.physics_hz, twin_id
 
 
+def test_world_and_road_positions_on_an_approach_lane_place_like_lane_positions(tmp_path, capsys):
+    """The crossing template's ego as a RoadPosition (road 1, t = -1.75: lane -1's centre) and its target as a
+    WorldPosition (road 2 runs east from x = -160: s = 120.45 is x = -39.55, lane -1 at y = -1.75): the same
+    scenario. Off a lane's centre line, or heading out of the junction, is one line."""
+    base = write_crossing(tmp_path)
+    lanes = load_suite(base).scenarios[0]
+    ego = '<LanePosition roadId="1" laneId="-1" s="${160 - 3.55 - $Ego_distance}"/>'
+    target = '<LanePosition roadId="$Target_road" laneId="$Target_lane" s="$Target_s"/>'
+    assert CROSSING.count(ego) == 1 and CROSSING.count(target) == 1
+    text = CROSSING.replace(ego, '<RoadPosition roadId="1" s="${160 - 3.55 - $Ego_distance}" t="-1.75"/>')
+    base.write_text(text.replace(target, '<WorldPosition x="-39.55" y="-1.75" h="0"/>'))
+    assert load_suite(base).scenarios[0].content_hash() == lanes.content_hash()
+    for where, reason in (('x="-39.55" y="-1.0" h="0"', "is not on the centre of an approach lane"),
+                          ('x="-39.55" y="-1.75" h="3.14159"', "heads +180 deg off its approach lane")):
+        base.write_text(text.replace(target, f"<WorldPosition {where}/>"))
+        assert reason in one_line_error(capsys, ["scenarios", "validate", str(base)])
+
+
 def test_crossing_positions_that_do_not_map_fail(tmp_path, capsys):
     base = write_crossing(tmp_path)
     base.write_text(CROSSING.replace('value="-1"/>\n    <ParameterDeclaration name="Target_s"',
@@ -575,6 +593,61 @@ def test_vru_paths_that_do_not_map_fail_with_one_line(tmp_path, capsys, change, 
     path = write_cpna(tmp_path, **change)
     line = one_line_error(capsys, ["scenarios", "validate", str(path)])
     assert str(path) in line and where in line and message in line, line
+
+
+def test_a_walker_starting_on_a_sidewalk_lane_is_placed_at_its_centre(tmp_path, capsys):
+    """A LanePosition on a sidewalk beside the driving lanes (lanes -1, -2 of 3.5 m, a 0.5 m border, a 2 m
+    sidewalk: its centre at t = -8.5 m, 0.25 m in with the offset) starts the crossing there: the same scenario as
+    the WorldPosition of that point. A vehicle that is no road user on a path may not stand there (one line)."""
+    start = '<WorldPosition x="$_cross_s" y="$VRU_start_t" z="0" h="$VRU_heading"/>'
+    kerb = '<LanePosition roadId="0" laneId="-4" s="$_cross_s" offset="0.25"/>'
+    assert CPNA.count(start) == 2   # Init and the first vertex
+    world = load_suite(write_cpna(tmp_path / "w", params={"VRU_start_t": -8.25, "Sync_time_s": 6})).scenarios[0]
+    path = write_cpna(tmp_path / "s", params={"Sync_time_s": 6}, text=CPNA.replace(start, kerb))
+    road = tmp_path / "s" / "roads" / "straight.xodr"
+    sidewalk = '<lane id="-4" type="sidewalk"><width sOffset="0" a="2.0" b="0" c="0" d="0"/></lane>'
+    road.write_text(road.read_text().replace("</right>", sidewalk + "</right>"))
+    lane = load_suite(path).scenarios[0]
+    assert lane.actors[0].path.start_m == pytest.approx(8.25 - 1.75)
+    assert lane.content_hash() == world.content_hash()
+    path.write_text(CPNA.replace("laneId=\"-1\" s=\"$_ego_s\"", "laneId=\"-4\" s=\"$_ego_s\""))
+    line = one_line_error(capsys, ["scenarios", "validate", str(path)])
+    assert "lane -4 of road 0 is not a driving lane" in line
+
+
+def test_a_walker_on_a_trajectory_along_the_lane_is_an_actor_along_it(tmp_path, capsys):
+    """CPLA written as a trajectory: the walker stands 0.45 m right of the ego's lane centre (25 % from the right)
+    and follows a timed polyline 40 m along the road at 5 km/h. It maps onto an actor along lane 0 at that
+    offset and speed, its gap from the file's boxes (the walker's 0.32 m depth lies along the road now), and the
+    cruising ego reaches it when the gap closes at the speed difference. Against the ego's direction: one line."""
+    text = re.sub(r'<Action name="VRUSync">.*?</Action>', "", CPNA, flags=re.S)
+    end = '<WorldPosition x="$_cross_s" y="$VRU_end_t" z="0" h="$VRU_heading"/>'
+    assert text.count(end) == 1
+    timed = (text.replace(end, '<WorldPosition x="${$_cross_s + 40}" y="$VRU_start_t" z="0" h="$VRU_heading"/>')
+             .replace("<Vertex>", '<Vertex time="T">', 2).replace('time="T"', 'time="0"', 1)
+             .replace('time="T"', 'time="28.8"', 1)
+             .replace("<TimeReference><None/></TimeReference>", '<TimeReference><Timing domainAbsoluteRelative='
+                                                                '"relative" scale="1" offset="0"/></TimeReference>'))
+    path = write_cpna(tmp_path, params={"VRU_heading": 0, "VRU_start_t": -2.2}, text=timed)
+    sc = load_suite(path).scenarios[0]
+    walker = sc.actors[0]
+    cross_s = 100 + 4 * EGO_MS + 1.3 + 2.25 + 0.25
+    gap = cross_s - (100 + 1.3) - (4.5 + 0.32) / 2
+    assert (walker.type, walker.lane, walker.path) == ("pedestrian", 0, None)
+    assert walker.lateral_m == pytest.approx(0.45) and walker.speed_kmh == pytest.approx(5.0)
+    assert walker.gap_m == pytest.approx(gap, abs=1e-6) and walker.events == []
+    hit = rollout(sc)[-1].collision
+    assert hit is not None and abs(hit.time_s - walker.gap_m / (EGO_MS - 5 / 3.6)) <= 1.0 / sc.physics_hz + 1e-9
+    walk = ('<Action name="Walk"><PrivateAction><LongitudinalAction><SpeedAction><SpeedActionDynamics '
+            'dynamicsShape="linear" value="1" dynamicsDimension="rate"/><SpeedActionTarget><AbsoluteTargetSpeed '
+            'value="${5 / 3.6}"/></SpeedActionTarget></SpeedAction></LongitudinalAction></PrivateAction></Action>')
+    untimed = text.replace(end, '<WorldPosition x="${$_cross_s + 40}" y="$VRU_start_t" z="0" h="$VRU_heading"/>')
+    path.write_text(untimed.replace('<Action name="VRUTrajectory">', walk + '<Action name="VRUTrajectory">'))
+    [event] = load_suite(path).scenarios[0].actors[0].events   # sets off from standing: our accelerate event
+    assert event.do.kind == "accelerate" and event.when.time_s == 0.0
+    assert (event.do.accelerate.accel_ms2, event.do.accelerate.to_speed_kmh) == (1.0, pytest.approx(5.0))
+    path.write_text(timed.replace("${$_cross_s + 40}", "${$_cross_s - 40}"))
+    assert "against the ego's direction does not map" in one_line_error(capsys, ["scenarios", "validate", str(path)])
 
 
 def test_a_bicycle_crossing_and_a_stop_after_the_ego_has_crossed_its_path(tmp_path, capsys):
