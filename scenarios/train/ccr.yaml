@@ -98,21 +98,3 @@ scenarios:
         conditions.lighting: {choice: [day, day, dusk, night_lit, night_unlit]}
         conditions.weather: {choice: [clear, clear, rain, fog, snow]}
         camera.noise_std: {choice: [0, 0, 0, 3]}
-  - id: pass-slower
-    family: false-alarm
-    description: Look-alike of CCRm — a slower vehicle in the neighbouring lane, closed on and passed safely.
-    actors: [{id: target, lane: 2, ttc_s: 6, speed_kmh: 40}]
-    expect: {baseline: safe}
-    sample:
-      n: 70
-      seed: 106
-      ranges:
-        ego.speed_kmh: [60, 120]
-        actors[0].lane: {choice: [0, 2]}
-        actors[0].ttc_s: [4.0, 8.0]
-        actors[0].speed_kmh: [5, 50]
-        actors[0].lateral_m: [-0.6, 0.6]
-        actors[0].type: {choice: [car, car, truck, motorcycle]}
-        conditions.lighting: {choice: [day, day, dusk, night_lit, night_unlit]}
-        conditions.weather: {choice: [clear, clear, rain, fog, snow]}
-        camera.noise_std: {choice: [0, 0, 0, 3]}

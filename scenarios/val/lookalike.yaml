@@ -1,7 +1,9 @@
 # Validation look-alikes of everyday highway traffic that share cues with the crash families but end safely —
 # overtaking traffic, a vehicle braking hard in the next lane, a lead pulling away, traffic the ego follows, a slower
-# vehicle it settles behind, a stopped or slower vehicle beside its lane and a neighbour signalling without moving: every
-# highway look-alike kind of scenarios/train/; run closed-loop by `make model` for model selection only. Its own sample seeds (75xx), disjoint from scenarios/train/, scenarios/test/ and
+# vehicle it settles behind, a stopped vehicle beside its lane and a neighbour signalling without moving (every
+# highway look-alike kind of scenarios/train/), and slower traffic the ego passes in the next lane, which the
+# training suites do not hold (bench/RESULTS-notes.md, "Seventh round"); run closed-loop by `make model` for model
+# selection only. Its own sample seeds (75xx), disjoint from scenarios/train/, scenarios/test/ and
 # scenarios/demo.yaml. A warning in any of them is a false warning.
 suite: val-lookalike
 description: Closed-loop validation — safe highway look-alikes (model selection only).
