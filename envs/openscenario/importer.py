@@ -719,16 +719,9 @@ class _Builder:
             return place
         if node.tag == "RoadPosition":
             rid = str(node.attrs.get("roadId", ""))
-            t = self._num(node, "t", pp)
-            try:
-                line = self.crossroad.lines[rid] if rid in self.crossroad.lines else None
-                if line is None:
-                    raise ValueError(f"road {rid} is not a straight road of the file")
-                c, n = math.cos(line.heading_rad), math.sin(line.heading_rad)
-                s = self._num(node, "s", pp)
-                xy = (line.x0_m + s * c - t * n, line.y0_m + s * n + t * c)
-            except ValueError as err:
-                raise fail(node, pp, str(err)) from None
+            if rid not in self.crossroad.lines:
+                raise fail(node, pp, f"road {rid} is not a straight road of the file")
+            xy = self.crossroad.lines[rid].at_xy(self._num(node, "s", pp), self._num(node, "t", pp))
             return self._approach_at(xy, node, pp)
         if node.tag != "LanePosition":
             raise fail(node, pp, f"{node.tag} does not map at an intersection (a LanePosition, RoadPosition or "
@@ -1574,19 +1567,11 @@ class _Builder:
     def _crossing_trajectory(self, fta: Node, who: str, p: str) -> None:
         """A ``FollowTrajectoryAction`` at the X-intersection: a polyline straight on along the car's own lane (the
         way our car crosses anyway) maps to nothing more; a turn, a timed or a closed trajectory does not map."""
-        ref = fta.child("TrajectoryRef")
-        traj = fta.child("Trajectory") or (ref.child("Trajectory") if ref is not None else None)
-        shape = traj.child("Shape") if traj is not None else None
-        line = shape.children[0] if shape is not None and shape.children else None
+        line = self._polyline(fta, p)
         timing = fta.child("TimeReference")
-        if traj is None or line is None or line.tag != "Polyline" or self._flag(traj, "closed", False):
-            raise fail(fta, p, "at an intersection a trajectory maps as an open Polyline straight on along the car's "
-                               "lane (our intersection lays its own paths)")
         if timing is not None and timing.child("Timing") is not None:
             raise fail(timing, f"{p}/TimeReference", "vertex times at an intersection do not map (the car's speed or "
                                                       "its SynchronizeAction times it)")
-        if abs(self._num(fta, "initialDistanceOffset", p, 0.0)) > 1e-9:
-            raise fail(fta, p, "initialDistanceOffset does not map (the trajectory starts where the entity stands)")
         x0, y0 = self._place_xy(who)
         out = self.crossroad.arm(self.places[who].road_id).outward
         last = -math.inf
@@ -1701,9 +1686,9 @@ class _Builder:
         entry["speed_kmh"] = _r(v * KMH_PER_MS)
         entry["sync"] = out
 
-    def _trajectory(self, fta: Node, who: str, p: str) -> tuple[Line, float | None]:
-        """The straight line of a FollowTrajectoryAction's polyline (reference points) and its speed from vertex
-        times (None without a ``Timing``)."""
+    def _polyline(self, fta: Node, p: str) -> Node:
+        """The ``Polyline`` of a FollowTrajectoryAction (its Trajectory or TrajectoryRef): open, followed from where
+        the entity stands; anything else is one error line."""
         ref = fta.child("TrajectoryRef")
         traj = fta.child("Trajectory") or (ref.child("Trajectory") if ref is not None else None)
         if traj is None:
@@ -1714,10 +1699,16 @@ class _Builder:
             raise fail(fta, p, "initialDistanceOffset does not map (the trajectory starts where the entity stands)")
         shape = traj.child("Shape")
         inner = shape.children[0] if shape is not None and shape.children else None
-        sp = f"{p}/Trajectory/Shape"
         if inner is None or inner.tag != "Polyline":
             what = inner.tag if inner is not None else "an empty Shape"
-            raise fail(inner or traj, sp, f"a {what} trajectory does not map (a straight Polyline)")
+            raise fail(inner or traj, f"{p}/Trajectory/Shape", f"a {what} trajectory does not map (a straight Polyline)")
+        return inner
+
+    def _trajectory(self, fta: Node, who: str, p: str) -> tuple[Line, float | None]:
+        """The straight line of a FollowTrajectoryAction's polyline (reference points) and its speed from vertex
+        times (None without a ``Timing``)."""
+        inner = self._polyline(fta, p)
+        sp = f"{p}/Trajectory/Shape"
         points, times = [], []
         for k, vertex in enumerate(inner.all("Vertex")):
             vp = f"{sp}/Polyline/Vertex[{k}]"

@@ -187,9 +187,12 @@ class RoadLine:
                              f"{', '.join(map(str, sorted(self.lane_t_m)))})")
         if not -1e-9 <= s_m <= self.length_m + 1e-9:
             raise ValueError(f"s = {s_m:g} m is off the road (0..{self.length_m:g} m)")
-        t = self.lane_t_m[lane_id] + offset_m
+        return self.at_xy(s_m, self.lane_t_m[lane_id] + offset_m)
+
+    def at_xy(self, s_m: float, t_m: float) -> tuple[float, float]:
+        """World coordinates [m] of road coordinates (s along the reference line, t to its left) [m]."""
         c, n = math.cos(self.heading_rad), math.sin(self.heading_rad)
-        return self.x0_m + s_m * c - t * n, self.y0_m + s_m * n + t * c
+        return self.x0_m + s_m * c - t_m * n, self.y0_m + s_m * n + t_m * c
 
 
 @dataclass(frozen=True)
