@@ -745,11 +745,9 @@ class _Builder:
         """The place on an approach lane whose centre line holds world point ``xy`` (within
         :data:`APPROACH_TOL_M`): its arm, lane and s."""
         road = self.crossroad
-        px, py = xy[0] - road.centre_xy[0], xy[1] - road.centre_xy[1]
         for rid, arm in road.arms.items():
-            ox, oy = arm.outward
-            out = px * ox + py * oy                 # from the centre out along the arm
-            right = -(px * oy - py * ox)            # right of the way in (-outward): the approach lane's side
+            along, right = self._arm_frame(rid, xy)
+            out = -along  # from the centre out along the arm; its approach lane lies right of the way in
             if out >= arm.end_to_centre_m - 1e-9 and abs(right - road.lane_width_m / 2.0) <= APPROACH_TOL_M:
                 s = arm.length_m + arm.end_to_centre_m - out if arm.junction_at_end else out - arm.end_to_centre_m
                 if not -1e-9 <= s <= arm.length_m + 1e-9:
@@ -1572,13 +1570,13 @@ class _Builder:
         if timing is not None and timing.child("Timing") is not None:
             raise fail(timing, f"{p}/TimeReference", "vertex times at an intersection do not map (the car's speed or "
                                                       "its SynchronizeAction times it)")
-        x0, y0 = self._place_xy(who)
-        out = self.crossroad.arm(self.places[who].road_id).outward
+        rid = self.places[who].road_id
+        along0, right0 = self._arm_frame(rid, self._place_xy(who))
         last = -math.inf
         for k, vertex in enumerate(line.all("Vertex")):
             vp = f"{p}/Trajectory/Shape/Polyline/Vertex[{k}]"
-            x, y = self._junction_xy(vertex.child("Position"), f"{vp}/Position")
-            along, off = -((x - x0) * out[0] + (y - y0) * out[1]), (x - x0) * out[1] - (y - y0) * out[0]
+            along, right = self._arm_frame(rid, self._junction_xy(vertex.child("Position"), f"{vp}/Position"))
+            along, off = along - along0, right - right0
             if abs(off) > ON_PATH_TOL_M or along < last - 1e-9:
                 raise fail(vertex, vp, f"lies {abs(off):.3g} m off the lane of {who!r} straight on (or runs back); "
                                        "a turning trajectory at an intersection does not map (a route sets the turn)")
@@ -1610,13 +1608,18 @@ class _Builder:
         place = self.places[name]
         return self.crossroad.point_xy(place.road_id, place.lane_id, place.s_m)
 
-    def _ego_frame(self, xy: tuple[float, float]) -> tuple[float, float]:
-        """A world point [m] in the ego's frame: from the intersection centre, along the ego's way in and to its
-        right (the frame of :func:`envs.sync.approach_distance_m`)."""
+    def _arm_frame(self, road_id: str, xy: tuple[float, float]) -> tuple[float, float]:
+        """A world point [m] in the frame of an approach: from the intersection centre, along the way in (negative
+        out on the arm) and to its right [m]."""
         road = self.crossroad
-        out = road.arm(self.places[self.ego].road_id).outward
+        out = road.arm(road_id).outward
         px, py = xy[0] - road.centre_xy[0], xy[1] - road.centre_xy[1]
         return -(px * out[0] + py * out[1]), -(px * out[1] - py * out[0])
+
+    def _ego_frame(self, xy: tuple[float, float]) -> tuple[float, float]:
+        """A world point [m] in the ego's frame (:meth:`_arm_frame` of its approach; the frame of
+        :func:`envs.sync.approach_distance_m`)."""
+        return self._arm_frame(self.places[self.ego].road_id, xy)
 
     def _approach_sync(self, name: str, side: str, events: list[dict], entry: dict[str, Any]) -> None:
         """Map the SynchronizeAction of a car crossing straight from the left or the right onto our ``sync``
