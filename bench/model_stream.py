@@ -3,8 +3,8 @@
 Prints ms per frame (median over frames, after the window has filled) of the full step (P(accident) and the text
 branch's similarities), of the probability-only step the closed loop runs (``step_probability``) and of the prefix
 recompute, with their ratios, measured in this process on the same model and frames (paper setup: VGG-16 fc7
-4096-d → D 512, W 50, 8 heads, one thread), plus simcnn's encoding time per 112×112 frame. Target: the step
-<= 0.5 ms. Run: ``.venv/bin/python bench/model_stream.py [--frames 150]``.
+4096-d → D 512, W 50, 8 heads, one thread), plus simcnn's encoding time per 112×112 frame. Target: the closed
+loop's step (``step_probability``) <= 0.5 ms. Run: ``.venv/bin/python bench/model_stream.py [--frames 150]``.
 """
 
 from __future__ import annotations
@@ -62,7 +62,7 @@ def main() -> None:
     print(f"recompute over 2W frames       {recompute_ms:8.3f} ms/frame   ratio recompute/step "
           f"{recompute_ms / step_ms:6.1f}x")
     print(f"simcnn encode 112²             {simcnn_ms:8.3f} ms/frame")
-    print("target: step <= 0.5 ms (timings are noisy on a loaded machine; ratios are what compare)")
+    print("target: step_probability (the closed loop's step) <= 0.5 ms (noisy on a loaded machine; ratios compare)")
 
 
 if __name__ == "__main__":

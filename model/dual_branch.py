@@ -174,36 +174,58 @@ class CausalWindowAttention(nn.Module):
 
         Only the new frame is projected (its q, k, v in one matrix-vector product); the window's keys and values
         come from the ring buffer, and every slot of it takes part (empty slots have an infinitely distant frame,
-        so a zero weight), so the step is a fixed sequence of a dozen kernels whatever the fill."""
-        q, k, v = F.linear(x, self.qkv.weight, self.qkv.bias).view(3, self.num_heads, self.head_dim)
-        bias = cache.append(k, v, self.slopes)  # H×W
-        scores = torch.baddbmm(bias[:, None, :], q[:, None, :], cache.keys.transpose(1, 2),
-                               alpha=1.0 / math.sqrt(self.head_dim))  # H×1×W
+        so a zero weight), so the step is a fixed sequence of a few kernels whatever the fill: the ALiBi bias of
+        each ring position is precomputed (:meth:`step_biases`), and the key and value go in with one copy."""
+        qkv = F.linear(x, self.qkv.weight, self.qkv.bias).view(3, self.num_heads, 1, self.head_dim)
+        bias = cache.append(qkv[1:, :, 0])  # H×1×W
+        scores = torch.baddbmm(bias, qkv[0], cache.keys_t, alpha=1.0 / math.sqrt(self.head_dim))  # H×1×W
         out = torch.bmm(torch.softmax(scores, dim=-1), cache.values)  # H×1×d
         return F.linear(out.view(-1), self.out.weight, self.out.bias)
 
+    def step_biases(self) -> tuple[list[torch.Tensor], list[torch.Tensor]]:
+        """The H×1×W ALiBi bias ``-slope·distance`` over the ring's slots once a frame is appended: ``(filling,
+        full)``, where ``filling[c]`` is the bias after the (c+1)-th frame of a stream (slots not yet written are
+        infinitely far: −inf) and ``full[s]`` the bias once the window has filled and the newest frame is in slot
+        ``s``. Distances are exact small integers, so each equals the bias computed from the distances directly."""
+        w = self.window
+        j = torch.arange(w, dtype=torch.float32)
+        newest = torch.arange(w, dtype=torch.float32)[:, None]  # c (filling) or s (full), one row each
+        filling = torch.where(j[None, :] <= newest, newest - j[None, :], torch.tensor(math.inf))
+        full = torch.remainder(newest - j[None, :], w)
+        slopes = self.slopes[None, :, None, None]
+        return (list((slopes * -filling[:, None, None, :]).unbind(0)),
+                list((slopes * -full[:, None, None, :]).unbind(0)))
+
 
 class KVCache:
-    """Ring buffer of the last ``window`` keys and values (H×W×d each) and each slot's distance to the newest
-    frame (+inf for a slot not yet written)."""
+    """Ring buffer of the last ``window`` keys and values (2×H×W×d: keys, then values), and the ALiBi bias of each
+    slot for the newest frame (taken from :meth:`CausalWindowAttention.step_biases`)."""
 
-    def __init__(self, num_heads: int, head_dim: int, window: int, dtype: torch.dtype = torch.float32) -> None:
-        self.window = window
-        self.keys = torch.zeros(num_heads, window, head_dim, dtype=dtype)
-        self.values = torch.zeros(num_heads, window, head_dim, dtype=dtype)
-        self.distance = torch.full((window,), math.inf, dtype=dtype)  # frames back from the newest; exact integers
+    def __init__(self, attention: CausalWindowAttention, dtype: torch.dtype = torch.float32) -> None:
+        self.window = attention.window
+        self.kv = torch.zeros(2, attention.num_heads, attention.window, attention.head_dim, dtype=dtype)
+        self.keys, self.values = self.kv.unbind(0)  # H×W×d views
+        self.keys_t = self.keys.transpose(1, 2)  # H×d×W, what the scores multiply by
+        self._filling, self._full = attention.step_biases()
         self.count = 0
 
-    def append(self, k: torch.Tensor, v: torch.Tensor, slopes: torch.Tensor) -> torch.Tensor:
-        """Store the newest frame's key and value (H×d each); returns the H×W ALiBi bias ``-slope·distance`` of
-        every slot (−inf for empty ones)."""
-        slot = self.count % self.window
-        self.keys[:, slot] = k
-        self.values[:, slot] = v
-        self.distance += 1.0
-        self.distance[slot] = 0.0
-        self.count += 1
-        return slopes[:, None] * -self.distance[None, :]
+    def append(self, kv: torch.Tensor) -> torch.Tensor:
+        """Store the newest frame's key and value (2×H×d); returns the H×1×W ALiBi bias of every slot (−inf for
+        empty ones)."""
+        count = self.count
+        slot = count % self.window
+        self.kv[:, :, slot] = kv
+        self.count = count + 1
+        return self._filling[count] if count < self.window else self._full[slot]
+
+
+def _sigmoid(z0: float, z1: float) -> float:
+    """P(accident) = σ(z₁ − z₀) from the two logits, in double precision without overflow."""
+    margin = z1 - z0
+    if margin >= 0.0:
+        return 1.0 / (1.0 + math.exp(-margin))
+    e = math.exp(margin)
+    return e / (1.0 + e)
 
 
 class _StreamState:
@@ -212,11 +234,18 @@ class _StreamState:
     def __init__(self, model: "DualBranchModel") -> None:
         cfg = model.config
         attn = model.attention
-        self.cache = KVCache(cfg.num_heads, attn.head_dim, cfg.window)
-        self.prompt_sum = torch.zeros(cfg.num_classes, cfg.hidden_dim)
+        self.cache = KVCache(attn)
+        self.class_sums = torch.zeros(2, cfg.hidden_dim)  # Σ_t softmax(logits_t)_k · V_t for k = 0, 1
+        self.class_source = model.class_source
         self.aux: torch.Tensor | None = None
         self.v: torch.Tensor | None = None  # the last frame's V, for its similarities on demand
         self.text: tuple[tuple[int, ...], torch.Tensor] | None = None  # (weights' versions, projected text bank)
+
+    @property
+    def prompt_sum(self) -> torch.Tensor:
+        """C×D running prompt sums: row c is the sum over the frames of its class source's probability × V (every
+        row of the same source is the same sum, so two are kept)."""
+        return self.class_sums[self.class_source]
 
 
 class DualBranchModel(nn.Module):
@@ -262,7 +291,8 @@ class DualBranchModel(nn.Module):
             raise ValueError(f"the model takes {'frame features' if cfg.input_dim else ''}"
                              f"{' and ' if cfg.input_dim and cfg.object_dim else ''}"
                              f"{'object slots' if cfg.object_dim else ''}")
-        v = self.projection(features.float()) if self.projection is not None else None  # type: ignore[union-attr]  # checked above
+        proj = self.projection
+        v = F.linear(features.float(), proj.weight, proj.bias) if proj is not None else None  # type: ignore[union-attr]  # checked above
         if self.objects is not None:
             pooled = self.objects(objects.float())  # type: ignore[union-attr]  # checked above
             v = pooled if v is None else v + pooled
@@ -341,13 +371,17 @@ class DualBranchModel(nn.Module):
         state = self._stream
         assert state is not None  # reset() starts the stream
         v = self._embed(feature, objects)
-        h = self.norm_out(v + self.dropout(self.attention.step(self.norm_in(v), state.cache)))
-        logits = self.head(h)
-        state.prompt_sum.addcmul_(torch.softmax(logits, dim=-1)[self.class_source][:, None], v[None, :])
+        d = self.config.hidden_dim
+        n_in, n_out = self.norm_in, self.norm_out
+        attended = self.attention.step(F.layer_norm(v, (d,), n_in.weight, n_in.bias, n_in.eps), state.cache)
+        h = F.layer_norm(v + F.dropout(attended, self.dropout.p, self.training), (d,), n_out.weight, n_out.bias,
+                         n_out.eps)
+        logits = F.linear(h, self.head.weight, self.head.bias)
+        state.class_sums.addr_(torch.softmax(logits, dim=-1), v)
         state.v = v
         if self.aux_head is not None:
             state.aux = torch.sigmoid(self.aux_head(h))
-        return float(torch.sigmoid(logits[1] - logits[0]))
+        return _sigmoid(*logits.tolist())
 
     @torch.inference_mode()
     def last_similarities(self) -> torch.Tensor:

@@ -216,21 +216,37 @@ def prepare_search(config: SearchConfig) -> SearchState:
     return SearchState(base, suite, space, identity, [])
 
 
-def _sampler(name: str, seed: int, batch: int) -> Any:
+def _sampler(name: str, seed: int, batch: int, failures: int = 0) -> Any:
     """The seeded sampler. TPE samples at random until it has ``n_startup_trials`` results; with trials asked a
-    batch at a time, optuna's default of 10 makes the first two batches of 8 random, so it starts on one batch."""
+    batch at a time, optuna's default of 10 makes the first two batches of 8 random, so it starts on one batch.
+
+    TPE splits the trials into a "good" group, whose density l(x) it samples from, and the rest, g(x), and asks
+    where l/g is largest. optuna's default good group is the best 10 %; for falsification the good group is every
+    failure found so far (``failures``; at least the best 10 %), so l/g estimates where a failure is likely, not
+    where the single worst one lies (chosen on a development space of another scenario,
+    ``bench/spaces/dev-ccrs.yaml`` against ``ttc-aeb``, seeds 1–4, 96 trials: 95 failures per 100 against 84 with
+    the default split). optuna deprecated ``gamma`` in 4.9 (removal planned for 6.0); ``constraints.txt`` pins 5.0,
+    and the deprecation warning is not the user's concern."""
     import optuna  # the search's own dependency (extra 'search'): loaded when a search runs
 
     seed %= 2**32
     with warnings.catch_warnings():  # multivariate TPE and CMA-ES with_margin are flagged experimental
         warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+        warnings.filterwarnings("ignore", message="`gamma` has been deprecated", category=FutureWarning)
         if name == "tpe":
             return optuna.samplers.TPESampler(seed=seed, multivariate=True, constant_liar=True,
-                                              n_startup_trials=max(int(batch), 1))
+                                              n_startup_trials=max(int(batch), 1), gamma=_good_group(failures))
         if name == "cmaes":
             return optuna.samplers.CmaEsSampler(seed=seed, with_margin=True, warn_independent_sampling=False,
                                                 independent_sampler=optuna.samplers.RandomSampler(seed=seed))
         return optuna.samplers.RandomSampler(seed=seed)
+
+
+def _good_group(failures: int) -> Callable[[int], int]:
+    """TPE's ``gamma``: of ``n`` trials, the ``failures`` best are good (at least 10 %, at most all but one)."""
+    def gamma(n: int) -> int:
+        return min(max(math.ceil(0.1 * n), failures), max(n - 1, 1))
+    return gamma
 
 
 def _suggest(trial: Any, axis: Range) -> Any:
@@ -319,7 +335,8 @@ def run_search(config: SearchConfig, budget: int, out: str | Path, *, workers: i
                 if left <= 0:
                     break
                 first = len(study.trials)
-                study.sampler = _sampler(config.sampler, config.seed * 1_000_003 + first, config.batch)
+                study.sampler = _sampler(config.sampler, config.seed * 1_000_003 + first, config.batch,
+                                         sum(1 for r in state.trials if r.get("failure")))
                 for _ in range(min(config.batch, left)):
                     trial = study.ask()
                     params = {axis.path: _suggest(trial, axis) for axis in state.space.axes}
@@ -353,9 +370,11 @@ def evaluate_points(state: SearchState, points: Sequence[Mapping[str, Any]], run
                     cache: Mapping[str, Mapping[str, Any]] | None = None) -> list[dict[str, Any]]:
     """Run the scenarios at ``points`` (each once, however often it repeats) as one in-memory suite through the
     runner (``out``: its run folder) and score them: one record per point, in order. A point of ``cache`` (by
-    scenario id) is taken from there."""
-    scenarios = [point_scenario(state.base, state.space, p) for p in points]
-    todo = list({s.id: s for s in scenarios if s.id not in (cache or {})}.values())
+    scenario id) is taken from there. A point the scenario refuses (a combination of values no single axis end
+    shows, e.g. a target placed at a TTC it is faster than the ego for) is not run: its record has status
+    ``invalid`` and the scenario's reason, and the search goes on."""
+    scenarios = [_valid_point(state, p) for p in points]
+    todo = list({s.id: s for s in scenarios if isinstance(s, Scenario) and s.id not in (cache or {})}.values())
     found: dict[str, dict[str, Any]] = {k: dict(v) for k, v in (cache or {}).items()}
     if todo:
         suite = Suite(state.suite.suite, state.suite.description, state.suite.path, todo)
@@ -366,10 +385,22 @@ def evaluate_points(state: SearchState, points: Sequence[Mapping[str, Any]], run
         for scenario in todo:
             found[scenario.id] = score_point(scenario, by_id[scenario.id])
     records = []
-    for scenario, params in zip(scenarios, points):
-        record = {k: v for k, v in found[scenario.id].items() if k != "number"}
+    for point, params in zip(scenarios, points):
+        if isinstance(point, Scenario):
+            record = {k: v for k, v in found[point.id].items() if k != "number"}
+        else:
+            record = {"scenario_id": None, "simulation_hash": None, "status": "invalid", "robustness": None,
+                      "failure": None, "outcome": None, "error": point}
         records.append({**record, "params": dict(params)})
     return records
+
+
+def _valid_point(state: SearchState, params: Mapping[str, Any]) -> Scenario | str:
+    """The scenario at ``params``, or the one-line reason the scenario refuses it."""
+    try:
+        return point_scenario(state.base, state.space, params)
+    except InputError as err:
+        return str(err)
 
 
 def score_point(scenario: Scenario, episodes: Sequence[EpisodeResult]) -> dict[str, Any]:
@@ -409,6 +440,7 @@ def write_search(out: Path, state: SearchState, run: RunConfig) -> None:
     summary = {"trials": len(state.trials), "failures": len(failing),
                "failures_per_100": round(100.0 * len(failing) / len(state.trials), 2) if state.trials else None,
                "by_failure": {k: sum(r.get("failure") == k for r in state.trials) for k in FAILURES},
+               "invalid": sum(r["status"] == "invalid" for r in state.trials),
                "min_robustness": min((r["robustness"] for r in state.trials if r["robustness"] is not None), default=None)}
     atomic_write(out / SEARCH_FILE, dumps({"identity": state.identity, "summary": summary,
                                            "trials": state.trials}).encode())

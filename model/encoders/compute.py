@@ -68,6 +68,12 @@ class Compute:
         return {"device": self.device, "precision": self.precision, "channels_last": self.channels_last}
 
 
+SMALL_CNN_COMPUTE = Compute("cpu", "fp32", channels_last=True)
+"""Where the small CNNs (``simcnn``, the crop encoder) run: eager fp32, channels-last. Their convolutions are a few
+MFLOPs, so the cost is per-call overhead, and NHWC spares oneDNN a layout reorder per layer: 0.66 → 0.44 ms per 112²
+simcnn frame and 0.81 → 0.66 ms for three crops on one thread (outputs within 1e-6 of NCHW)."""
+
+
 def choose_compute(precision: str | None = None, device: str | None = None) -> Compute:
     """The fastest accurate setting this machine offers, or the one asked for (arguments, else the environment).
 

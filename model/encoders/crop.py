@@ -15,6 +15,7 @@ import torch
 from torch import nn
 
 from envs.errors import InputError
+from model.encoders.compute import SMALL_CNN_COMPUTE
 from model.encoders.frame import load_into, load_state_dict_file
 from model.objects import CROP_PX
 
@@ -57,10 +58,10 @@ class CropEncoder:
             load_into(net, state_dict, "checkpoint")
         elif weights:
             load_into(net, load_state_dict_file(weights), weights)
-        self.net = net.eval()
+        self.net = SMALL_CNN_COMPUTE.prepare(net.eval())
 
     def state_dict(self) -> dict[str, torch.Tensor]:
-        return self.net.state_dict()
+        return {k: v.contiguous() for k, v in self.net.state_dict().items()}
 
     @staticmethod
     def preprocess(crops: np.ndarray) -> torch.Tensor:
@@ -76,4 +77,4 @@ class CropEncoder:
         """N crops → N×dim float32 (N may be 0)."""
         if len(crops) == 0:
             return np.zeros((0, self.dim), dtype=np.float32)
-        return self.net(self.preprocess(crops)).numpy()
+        return self.net(SMALL_CNN_COMPUTE.input(self.preprocess(crops))).numpy()

@@ -23,7 +23,7 @@ import torch
 from torch import nn
 
 from envs.errors import InputError
-from model.encoders.compute import Compute, choose_compute
+from model.encoders.compute import SMALL_CNN_COMPUTE, Compute, choose_compute
 
 IMAGENET_MEAN = np.array([0.485, 0.456, 0.406], dtype=np.float32)
 IMAGENET_STD = np.array([0.229, 0.224, 0.225], dtype=np.float32)
@@ -166,6 +166,7 @@ class SimCNNEncoder(FrameEncoder):
     name = "simcnn"
     dim = 1024
     size = 112
+    compute = SMALL_CNN_COMPUTE
 
     def __init__(self, weights: str | Path | None = None, seed: int = 0,
                  state_dict: dict[str, torch.Tensor] | None = None) -> None:
@@ -182,13 +183,13 @@ class SimCNNEncoder(FrameEncoder):
                         fan_in = mod.in_channels * mod.kernel_size[0] * mod.kernel_size[1]
                         mod.weight.copy_(torch.randn(mod.weight.shape, generator=gen) * (2.0 / fan_in) ** 0.5)
                         mod.bias.zero_()  # type: ignore[union-attr]  # every conv here has a bias
-        self._net = net.eval()
+        self._net = self.compute.prepare(net.eval())
 
     def network(self) -> nn.Module:
         return self._net
 
     def state_dict(self) -> dict[str, torch.Tensor]:
-        return self._net.state_dict()
+        return {k: v.contiguous() for k, v in self._net.state_dict().items()}
 
     def preprocess(self, frames: np.ndarray) -> torch.Tensor:
         imgs = [cv2.resize(f, (self.size, self.size), interpolation=cv2.INTER_AREA) for f in frames]

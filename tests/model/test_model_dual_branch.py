@@ -53,6 +53,19 @@ def test_streaming_equals_batch_beyond_the_window(model):
     assert abs(model.step(x[0, 0])[0] - float(batch.probs[0, 0])) < 1e-5  # reset forgets the past
 
 
+def test_step_biases_are_minus_slope_times_each_slots_distance():
+    # a hand-run ring: after frame n (0-based) the newest is in slot n % W, and slot j holds the frame written last
+    # there, n - ((n - j) mod W) back, or nothing yet (infinitely far: -inf)
+    attn = DualBranchModel(CFG, torch.randn(3, 12)).attention
+    filling, full = attn.step_biases()
+    w = CFG.window
+    for n in range(3 * w):
+        dist = torch.tensor([float((n - j) % w) if j <= n else math.inf for j in range(w)])
+        expected = (-attn.slopes[:, None] * dist[None, :])[:, None, :]
+        got = filling[n] if n < w else full[n % w]
+        assert got.shape == (CFG.num_heads, 1, w) and torch.equal(got, expected)
+
+
 def test_threshold_is_the_probability_of_tau(model):
     with torch.no_grad():
         model.tau.fill_(1.3)
@@ -303,3 +316,12 @@ def test_similarities_need_a_streamed_frame(model):
     model.reset()
     with pytest.raises(ValueError, match="no frame"):
         model.last_similarities()
+
+
+def test_the_streamed_probability_is_the_sigmoid_of_the_margin_without_overflow():
+    from model.dual_branch import _sigmoid
+
+    for z0, z1 in [(0.0, 0.0), (0.3, -1.2), (-2.0, 5.0), (1e3, -1e3), (-1e3, 1e3)]:
+        assert _sigmoid(z0, z1) == pytest.approx(float(torch.sigmoid(torch.tensor(z1 - z0, dtype=torch.float64))),
+                                                 abs=1e-15)
+    assert _sigmoid(1e3, -1e3) == 0.0 and _sigmoid(-1e3, 1e3) == 1.0

@@ -7,8 +7,11 @@ import pytest
 import torch
 
 from envs.errors import InputError
-from model.encoders.frame import IMAGENET_MEAN, IMAGENET_STD, SimCNNEncoder, Vgg16Fc7, get_frame_encoder
+from model.encoders import compute
+from model.encoders.crop import CropCNN, CropEncoder
+from model.encoders.frame import IMAGENET_MEAN, IMAGENET_STD, SimCNN, SimCNNEncoder, Vgg16Fc7, get_frame_encoder
 from model.encoders.text import get_text_encoder
+from model.objects import CROP_PX
 from model.textbank import DEFAULT_REPORTS, TextBank, build_text_bank
 
 torch.set_num_threads(1)
@@ -245,6 +248,28 @@ def test_choose_compute_follows_the_hardware_and_the_environment(monkeypatch):
     assert compute.choose_compute(precision="fp32", device="cuda") == compute.Compute("cuda", "fp32", True)
 
 
-def test_simcnn_stays_plain_fp32():
-    """The shipped simcnn model's numbers must not move with the machine: it keeps eager fp32."""
-    assert SimCNNEncoder().info() == {"encoder": "simcnn", "device": "cpu", "precision": "fp32", "channels_last": False}
+def test_small_cnns_stay_fp32_whatever_the_machine(monkeypatch):
+    """The small CNNs' numbers must not move with the machine: fp32 channels-last, fixed, even where bf16 is native."""
+    monkeypatch.setattr(compute, "cpu_has_native_bf16", lambda: True)
+    assert SimCNNEncoder().info() == {"encoder": "simcnn", "device": "cpu", "precision": "fp32", "channels_last": True}
+    assert compute.SMALL_CNN_COMPUTE == compute.Compute("cpu", "fp32", channels_last=True)
+
+
+def test_small_cnns_channels_last_equal_the_plain_nchw_network():
+    """The channels-last layout changes only the memory order: features equal plain NCHW eager fp32 within 1e-5."""
+    rng = np.random.default_rng(3)
+    frames = rng.integers(0, 256, (3, 224, 224, 3), dtype=np.uint8)
+    enc = SimCNNEncoder(seed=4)
+    plain = SimCNN().eval()
+    plain.load_state_dict(enc.state_dict())
+    with torch.no_grad():
+        reference = plain(enc.preprocess(frames)).numpy()
+    np.testing.assert_allclose(enc.encode(frames), reference, rtol=1e-5, atol=1e-5)
+    crops = rng.integers(0, 256, (5, CROP_PX, CROP_PX, 3), dtype=np.uint8)
+    crop_enc = CropEncoder(seed=4)
+    plain_crop = CropCNN().eval()
+    plain_crop.load_state_dict(crop_enc.state_dict())
+    assert all(t.is_contiguous() for t in crop_enc.state_dict().values())  # safetensors needs plain layout
+    with torch.no_grad():
+        reference = plain_crop(CropEncoder.preprocess(crops)).numpy()
+    np.testing.assert_allclose(crop_enc.encode(crops), reference, rtol=1e-5, atol=1e-5)

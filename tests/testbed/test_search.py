@@ -168,8 +168,12 @@ def test_a_search_finds_failures_only_inside_the_closed_form_region(ice, tmp_pat
     speeds = [(r["params"]["ego.speed_kmh"], r) for r in state.trials]
     assert len(speeds) == 24 and all(r["status"] == "ok" for _, r in speeds)
     fails = [(v, r) for v, r in speeds if r["failure"]]
-    assert fails and len(fails) < len(speeds)
-    for v, r in speeds:
+    assert fails
+    # uniform points over the same space put the closed form to the test on the passing side too
+    spread = run_search(config(ice, batch=8, sampler="random", seed=1), 16, tmp_path / "r")
+    checked = speeds + [(r["params"]["ego.speed_kmh"], r) for r in spread.trials]
+    assert any(not r["failure"] for _, r in checked) and any(r["failure"] for _, r in checked)
+    for v, r in checked:
         if r["failure"]:
             assert v > lo_kmh - TOL_KMH and r["failure"] == "collision"
             # the impact speed of braking from gap v·T': sqrt(v² - 2 a v T')
@@ -193,6 +197,28 @@ def test_a_search_finds_failures_only_inside_the_closed_form_region(ice, tmp_pat
         assert e["simulation_hash"] == hashes[e["scenario_id"]]
     assert (tmp_path / "s" / "search.html").read_text().count("<img") == 0  # one axis: no pair to map
     assert (tmp_path / "s" / "trials.csv").read_text().count("\n") == 25
+
+
+@pytest.mark.slow
+def test_a_point_the_scenario_refuses_is_recorded_invalid_and_the_search_goes_on(ice, tmp_path):
+    # each axis end is valid (check_space passes), but a target placed at a TTC must be slower than the ego: the
+    # points with target >= ego are refused by the scenario, not run, and recorded as such
+    suite, _ = ice
+    space = tmp_path / "both.yaml"
+    space.write_text("ranges:\n  ego.speed_kmh: [5.0, 40.0]\n  actors.target.speed_kmh: [0.0, 19.0]\n")
+    state = run_search(config((suite, space), sampler="random", seed=0, batch=8), 24, tmp_path / "s")
+    assert len(state.trials) == 24
+    invalid = [r for r in state.trials if r["status"] == "invalid"]
+    ran = [r for r in state.trials if r["status"] == "ok"]
+    assert invalid and len(invalid) + len(ran) == 24
+    for r in invalid:
+        assert r["params"]["actors.target.speed_kmh"] >= r["params"]["ego.speed_kmh"]
+        assert "faster than the actor" in r["error"] and r["robustness"] is None and r["failure"] is None
+    assert all(r["params"]["actors.target.speed_kmh"] < r["params"]["ego.speed_kmh"] for r in ran)
+    doc = json.loads((tmp_path / "s" / "search.json").read_text())
+    assert doc["summary"]["invalid"] == len(invalid) and doc["summary"]["trials"] == 24
+    rows = (tmp_path / "s" / "trials.csv").read_text().splitlines()[1:]
+    assert sum(",invalid," in row for row in rows) == len(invalid) and len(rows) == 24
 
 
 @pytest.mark.slow
