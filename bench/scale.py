@@ -19,6 +19,7 @@ Printed, per anticipator (medians over interleaved repeats; ratios within this p
 * Ray: start-up (actors up and ready, after ``ray.init``), ``ray.init`` itself, and the overhead per episode
   (scheduling and transfer: the 1-actor run's wall time minus its episodes' compute time, per episode) as a
   fraction of an episode's compute time;
+* with ``--cli``: ``testbed run`` itself as fresh processes at each worker count, what a user's shell sees;
 * with ``--profile``: for the local pool at 2 workers, the spawned workers' start-up, the compute per process,
   pickled sizes and times of the jobs and results, and the parent's writing — for the pool as it was (2 spawned
   processes, the parent only collecting) and as it is (1 spawned + the parent taking jobs).
@@ -46,7 +47,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from envs.suite import load_suites  # noqa: E402
-from testbed.pool import ProcessExecutor, make_executor, run_pool  # noqa: E402
+from testbed.pool import ProcessExecutor, make_executor, prestart_workers, run_pool  # noqa: E402
 from testbed.results import RunDir  # noqa: E402
 from testbed.runner import RunConfig, deliver_episode, plan_run, produce_episode  # noqa: E402
 
@@ -197,6 +198,35 @@ def campaign_table(report: dict, nodes: list[int], cores: int, episodes: int = 1
         print(f"| {a['anticipator']} | {core_h:.0f} | " + " | ".join(cells) + " |")
 
 
+def cli_runs(args) -> list[dict]:
+    """What a user's shell sees: ``testbed run SUITE --workers W`` as a fresh process each time (Python's start-up,
+    the imports and the fork server's start included), interleaved, median wall time per (anticipator, W)."""
+    import subprocess
+
+    exe = Path(sys.executable).with_name("testbed")
+    rows = []
+    for anticipator in args.anticipators.split(","):
+        walls: dict[int, list[float]] = {w: [] for w in args.workers}
+        for repeat in range(args.repeats):
+            for w in args.workers if repeat % 2 == 0 else list(reversed(args.workers)):
+                with tempfile.TemporaryDirectory(prefix="bench-scale-cli-") as tmp:
+                    cmd = [str(exe), "run", args.suite, "--anticipator", anticipator, "--workers", str(w), "--no-cache",
+                           "--no-report", "--no-archive", "--alerts", "none", "--out", tmp]
+                    t0 = time.perf_counter()
+                    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                    walls[w].append(time.perf_counter() - t0)
+                print(f"  cli {anticipator} --workers {w} run {repeat + 1}: {walls[w][-1]:.1f} s", flush=True)
+        med = {w: statistics.median(v) for w, v in walls.items()}
+        rows.append({"anticipator": anticipator, "median_wall_s": med,
+                     "ratio_2_over_1": med[1] / med[2] if 1 in med and 2 in med else None})
+    print("\n| testbed run (fresh process) | " + " | ".join(f"--workers {w} [s]" for w in args.workers) + " | 2/1 |")
+    print("|---" * (2 + len(args.workers)) + "|")
+    for r in rows:
+        ratio = "–" if r["ratio_2_over_1"] is None else f"{r['ratio_2_over_1']:.2f}x"
+        print(f"| {r['anticipator']} | " + " | ".join(f"{v:.1f}" for v in r["median_wall_s"].values()) + f" | {ratio} |")
+    return rows
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--suite", default="scenarios/ccr.yaml")
@@ -211,9 +241,12 @@ def main() -> None:
     parser.add_argument("--nodes", default="1,4,16,64", help="node counts of the 100,000-episode campaign table")
     parser.add_argument("--cores-per-node", type=int, default=16)
     parser.add_argument("--json", type=Path, default=None)
+    parser.add_argument("--cli", action="store_true",
+                        help="also time `testbed run` as fresh processes (start-up included; the whole suite)")
     args = parser.parse_args()
     if args.quick:
         args.limit, args.repeats = args.limit or 8, 1
+    prestart_workers("local", max(args.workers))  # as testbed run does first: the fork server imports meanwhile
     import torch
 
     torch.set_num_threads(1)
@@ -261,6 +294,8 @@ def main() -> None:
     if args.profile:
         report["profile"] = profile_local(suites, args)
         print_profile(report["profile"])
+    if args.cli:
+        report["cli"] = cli_runs(args)
     if args.json:
         args.json.write_text(json.dumps(report, indent=1, default=str) + "\n")
         print(f"wrote {args.json}")

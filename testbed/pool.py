@@ -5,7 +5,8 @@ fully seeded, so the results do not depend on the executor or the number of work
 ``on_done`` hears them does (completion order). An :class:`Executor` decides where the jobs run:
 
 * :class:`InlineExecutor` — in this process, one after another (``workers == 1``, or a single job);
-* :class:`ProcessExecutor` — a pool of spawned processes on this machine, this process taking jobs too;
+* :class:`ProcessExecutor` — a pool of worker processes on this machine (:func:`worker_context`), this process
+  taking jobs too;
 * :class:`testbed.ray_executor.RayExecutor` — one Ray actor per worker, on this machine or a cluster (the optional
   ``[ray]`` extra), passed as ``executor=``; :func:`make_executor` builds either from the command line's options.
 
@@ -20,7 +21,8 @@ import os
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
-from multiprocessing import get_context
+from multiprocessing import get_all_start_methods, get_context
+from multiprocessing.context import BaseContext
 from typing import TypeVar
 
 from envs.errors import InputError
@@ -47,7 +49,7 @@ class Executor(ABC):
     """Runs ``fn`` over jobs and hands each result to ``on_done`` in the calling process.
 
     Every executor is a context manager: ``with make_executor(...) as ex:`` keeps what it starts (the process
-    pool's spawned workers) up between :meth:`run` calls where it can, so a caller with many small batches (a
+    pool's worker processes) up between :meth:`run` calls where it can, so a caller with many small batches (a
     search) pays the start-up once; outside a ``with`` each run starts and stops its own."""
 
     def __enter__(self) -> Executor:
@@ -74,34 +76,68 @@ class InlineExecutor(Executor):
             on_done(fn(job))
 
 
+PRELOAD = ("testbed.runner",)
+"""What the fork server imports once for every worker: the episode loop with the simulator, the camera, the
+policies and the scoring (about 1.1 s on a quiet core; torch, 2 s more, is left to the workers that need it, so a
+``ttc-oracle`` run does not wait for it)."""
+
+
+def worker_context() -> BaseContext:
+    """How worker processes start: ``forkserver`` where the platform has it, else ``spawn``.
+
+    Not ``fork``: a child forked from a process whose OpenMP pool has run (any torch op on more than one thread, e.g.
+    a campaign's earlier model episodes) hangs in its first parallel region, and a process that has rendered holds
+    SDL state. The fork server is a clean process, started once per process (:func:`prestart_workers`), that
+    imports :data:`PRELOAD` and then forks each worker: a worker is up in milliseconds instead of re-importing
+    the simulator (``spawn``: 1-2 s each, the second core's loss that kept 2 workers at 1.56x one)."""
+    if "forkserver" in get_all_start_methods():
+        ctx = get_context("forkserver")
+        ctx.set_forkserver_preload(list(PRELOAD))  # read when the server starts; later calls change nothing
+        return ctx
+    return get_context("spawn")
+
+
+def prestart_workers(executor: str, workers: int) -> None:
+    """Start the fork server now when a local pool of ``workers`` > 1 will follow, so that its imports overlap
+    this process's own start-up (loading suites, planning, checkpoints) instead of the pool's first jobs: a pool
+    made before the server has imported :data:`PRELOAD` blocks until it has. Returns at once."""
+    if executor != "local" or workers < 2:
+        return
+    ctx = worker_context()
+    if ctx.get_start_method() == "forkserver":
+        from multiprocessing import forkserver
+
+        forkserver.ensure_running()
+
+
 def _warm(fn: Callable) -> int:
-    """A spawned worker's first task: unpickling ``fn`` imported its module (the simulator, torch, ...), so this
-    returns, with the worker's process id, only once the worker can start on jobs at once."""
+    """A worker's first task: unpickling ``fn`` imported its module (whatever :data:`PRELOAD` left: torch, ...),
+    so this returns, with the worker's process id, only once the worker can start on jobs at once."""
     return os.getpid()
 
 
 class ProcessExecutor(Executor):
-    """Runs the jobs on ``workers`` processes: spawned ones (spawn: no forked torch or SDL state) and, by default,
-    this one.
+    """Runs the jobs on ``workers`` processes: workers started by :func:`worker_context` (forked from a clean fork
+    server, else spawned; never forked from this process's torch or SDL state) and, by default, this one.
 
-    A spawned worker first imports the simulator, torch and the model stack — seconds (``bench/scale.py
-    --profile``: ~12-20 s on a loaded 2-core machine, against ~0.6 s per ``ttc-oracle`` episode). That start-up is
-    what kept 2 workers at 1.22x one: the second core's first seconds went to imports while this process, warm
-    already, only waited, and the jobs queued for the cold worker waited with it. So:
+    A worker's start-up was what kept 2 workers at 1.22x one: a spawned worker imports the simulator and the model
+    stack (``bench/scale.py --profile``: 1-2 s on a quiet core, ~12-20 s on a loaded 2-core machine, against
+    0.07-0.6 s per ``ttc-oracle`` episode) while this process, warm already, only waited, and the jobs queued for
+    the cold worker waited with it. So workers fork from a fork server that imported once, and:
 
     * this process is one of the ``workers`` (``participate``): it runs jobs itself whenever no result is waiting,
-      and ``workers - 1`` processes are spawned;
-    * a spawned worker gets jobs only once it is warm (its :func:`_warm` probe came back), then at most
+      and ``workers - 1`` worker processes are started;
+    * a worker process gets jobs only once it is warm (its :func:`_warm` probe came back), then at most
       :attr:`depth` at a time, so no job waits behind a worker's imports: all take jobs from one queue and the
       faster side simply does more of them.
 
-    Used as a context manager (``with ProcessExecutor(2) as ex:``), the spawned workers stay up between
+    Used as a context manager (``with ProcessExecutor(2) as ex:``), the worker processes stay up between
     :meth:`run` calls, so a campaign's later stages (the report's figures after the episodes) find them warm;
     otherwise each :meth:`run` starts and stops its own.
 
     :param workers: processes at most, this one included (never more than there are jobs)
-    :param participate: run jobs in this process too (False: ``workers`` spawned processes, this one only collects)
-    :param depth: jobs in flight per warm spawned worker
+    :param participate: run jobs in this process too (False: ``workers`` worker processes, this one only collects)
+    :param depth: jobs in flight per warm worker process
     """
 
     def __init__(self, workers: int, *, participate: bool = True, depth: int = 2) -> None:
@@ -122,15 +158,15 @@ class ProcessExecutor(Executor):
         self._close()
 
     def _close(self) -> None:
-        """Stop the spawned workers (workers still importing are not waited for: they exit once they are up)."""
+        """Stop the worker processes (workers still importing are not waited for: they exit once they are up)."""
         if self._kept is not None:
             self._kept.shutdown(wait=not self._probes, cancel_futures=True)
         self._kept, self._warm, self._probes = None, 0, set()
 
     def _pool(self, spawned: int, fn: Callable) -> ProcessPoolExecutor:
-        """The spawned workers: the kept ones, or a new pool with one warm-up probe per worker."""
+        """The worker processes: the kept ones, or a new pool with one warm-up probe per worker."""
         if self._kept is None:
-            self._kept = ProcessPoolExecutor(max_workers=spawned, mp_context=get_context("spawn"))
+            self._kept = ProcessPoolExecutor(max_workers=spawned, mp_context=worker_context())
             self._probes = {self._kept.submit(_warm, fn) for _ in range(spawned)}
         return self._kept
 

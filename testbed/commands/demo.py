@@ -38,8 +38,10 @@ def demo_cmd(
 
       testbed demo --quick --out out/quick   # two scenarios, a few seconds
     """
+    from testbed.pool import make_executor, prestart_workers  # light (Ray itself loads only for --executor ray)
+
+    prestart_workers(executor, workers)  # the workers' fork server imports while this process starts up
     from testbed.demo import run_demo  # loaded when the command runs: `testbed --help` stays light
-    from testbed.pool import make_executor  # light (Ray itself loads only for --executor ray)
 
     pool = make_executor(executor, workers, 2, ray_address=ray_address, ray_num_cpus=ray_num_cpus,
                          ray_num_gpus=ray_num_gpus)

@@ -156,6 +156,9 @@ def run_command(
     no_archive: bool = typer.Option(False, "--no-archive", help="Do not archive the run's episodes."),
 ) -> None:
     """``testbed run`` (its help is :data:`RUN_HELP`)."""
+    from testbed.pool import prestart_workers
+
+    prestart_workers(executor, workers)  # the workers' fork server imports while this process starts up
     # the pipeline imports the model stack (torch): only when the command runs, not for `testbed --help`
     from envs.suite import load_suites
     from testbed.campaign import prepare_campaign

@@ -89,8 +89,10 @@ def search_command(
     no_cache: bool = typer.Option(False, "--no-cache", help="Always re-simulate baselines."),
 ) -> None:
     """``testbed search`` (its help is :data:`SEARCH_HELP`)."""
+    from testbed.pool import make_executor, prestart_workers
+
+    prestart_workers(executor, workers)  # the workers' fork server imports while this process starts up
     # the pipeline imports the model stack (torch) and optuna: only when the command runs, not for `testbed --help`
-    from testbed.pool import make_executor
     from testbed.runner import RunConfig
     from testbed.search import SearchConfig, compare_searches, run_search, start_search
 

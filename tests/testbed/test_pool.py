@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 import pytest
 
 from envs.errors import InputError
@@ -84,3 +86,42 @@ def test_a_kept_pool_serves_later_runs_with_the_same_warm_workers():
     assert executor._kept is None  # stopped on leaving the block
     assert sorted(x for x, _ in first) == sorted(x for x, _ in second) == list(range(4))
     assert {p for _, p in first + second} <= spawned and os.getpid() not in spawned
+
+
+def _torch_on_two_threads(n: int) -> tuple[int, int]:
+    import torch
+
+    torch.set_num_threads(2)
+    a = torch.ones(256, 256)
+    return os.getpid(), int((a @ a)[0, 0]) + n
+
+
+def test_workers_start_from_a_clean_fork_server_not_from_this_process():
+    # a child forked from a process whose OpenMP pool has run hangs in its first parallel region: workers must not
+    # be forks of this process (which has just run torch on two threads), but forks of the clean fork server
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    import torch
+
+    from testbed.pool import PRELOAD, prestart_workers, worker_context
+
+    torch.set_num_threads(2)
+    torch.ones(512, 512) @ torch.ones(512, 512)
+    assert worker_context().get_start_method() == ("forkserver" if "forkserver" in
+                                                    multiprocessing.get_all_start_methods() else "spawn")
+    assert "testbed.runner" in PRELOAD
+    prestart_workers("local", 2)
+    prestart_workers("ray", 2)  # nothing for Ray or one worker
+    pool = ProcessPoolExecutor(1, mp_context=worker_context())
+    try:
+        pid, value = pool.submit(_torch_on_two_threads, 1).result(timeout=60)  # a hung worker: TimeoutError
+    finally:
+        for proc in list(getattr(pool, "_processes", {}).values()):
+            proc.kill()  # a hung worker would keep shutdown waiting forever
+        pool.shutdown(wait=False, cancel_futures=True)
+    assert value == 257 and pid != os.getpid()
+    results: list[tuple[int, int]] = []
+    with ProcessExecutor(2, participate=False) as ex:
+        ex.run(_torch_on_two_threads, [0, 1, 2], results.append)
+    assert sorted(v for _, v in results) == [256, 257, 258]
