@@ -12,7 +12,8 @@ Per case (CCRb: speed, headway, lead deceleration, surface; cut-in: gap, speed, 
 * failures per 100 episodes: ``testbed search`` (TPE, seed 0) against uniform random sampling (optuna's
   RandomSampler, seed 0) over the same 4-parameter space and budget, and their ratio;
 * boundary agreement: on a 2-parameter slice (``bench/spaces/*-2d.yaml``), a dense grid sweep of ``grid`` x ``grid``
-  points is the reference; the search's (and random's) evaluated points classify the grid points by 5-nearest
+  points is the reference; the search's (random's, and a ``--objective boundary`` search's) evaluated points
+  classify the grid points by 5-nearest
   neighbours (the safety map's estimate); agreement = share of grid points classified as the sweep found them
   (pass / failure).
 
@@ -49,8 +50,9 @@ CASES = {
 OUT = Path("bench/out/search")
 
 
-def _search(suite: str, sid: str, space: str, run: RunConfig, sampler: str, budget: int, out: Path) -> list[dict]:
-    config = SearchConfig(Path(suite), sid, Path(space), run, sampler=sampler, seed=0, batch=8)
+def _search(suite: str, sid: str, space: str, run: RunConfig, sampler: str, budget: int, out: Path,
+            objective: str = "failure") -> list[dict]:
+    config = SearchConfig(Path(suite), sid, Path(space), run, sampler=sampler, seed=0, batch=8, objective=objective)
     return run_search(config, budget, out).trials
 
 
@@ -87,13 +89,14 @@ def case(name: str, policy: str, anticipator: str, budget: int, grid: int) -> di
     truth = np.array([1 if r.get("failure") else 0 for r in sweep])
     agreement = {}
     slice_rates = {}
-    for sampler in ("tpe", "random"):
-        recs = [r for r in _search(suite, sid, space2, run, sampler, budget, OUT / f"{name}-{tag}-2d-{sampler}")
+    for sampler, objective, label in (("tpe", "failure", "tpe"), ("random", "failure", "random"),
+                                      ("tpe", "boundary", "boundary")):
+        recs = [r for r in _search(suite, sid, space2, run, sampler, budget, OUT / f"{name}-{tag}-2d-{label}", objective)
                 if r["status"] == "ok"]
         labels = np.array([1 if r.get("failure") else 0 for r in recs])
         est = knn_classify(_unit(state, recs), labels, _unit(state, sweep), 5, 2)
-        agreement[sampler] = float((est == truth).mean())
-        slice_rates[sampler] = _rate(recs)
+        agreement[label] = float((est == truth).mean())
+        slice_rates[label] = _rate(recs)
     return {**row, "grid_points": len(points), "grid_failure_share": float(truth.mean()), "boundary_agreement": agreement,
             "slice_failures_per_100": slice_rates, "wall_s": time.perf_counter() - t0}
 
@@ -118,13 +121,14 @@ def main() -> None:
     keep = [r for r in old if key(r) not in {key(x) for x in rows}]
     path.write_text(json.dumps(keep + rows, indent=2) + "\n")
     print("| case | policy @ anticipator | budget | failures/100 search (TPE) | failures/100 random | ratio | grid | "
-          "boundary agreement search / random |")
+          "boundary agreement search / random / boundary search |")
     print("|---|---|---|---|---|---|---|---|")
     for r in rows:
         ratio = "–" if r["ratio"] is None else f"{r['ratio']:.2f}x"
         grid_cells = ("– | –" if not r["grid_points"] else
                       f"{r['grid_points']} pts, {100 * r['grid_failure_share']:.0f}% fail | "
-                      f"{100 * r['boundary_agreement']['tpe']:.0f}% / {100 * r['boundary_agreement']['random']:.0f}%")
+                      f"{100 * r['boundary_agreement']['tpe']:.0f}% / {100 * r['boundary_agreement']['random']:.0f}% / "
+                      f"{100 * r['boundary_agreement']['boundary']:.0f}%")
         print(f"| {r['case']} | {r['policy']} @ {r['anticipator']} | {r['budget']} | {r['failures_per_100']['tpe']:.1f} | "
               f"{r['failures_per_100']['random']:.1f} | {ratio} | {grid_cells} |  ({r['wall_s']:.0f} s)")
 

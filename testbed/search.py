@@ -11,7 +11,7 @@ through :func:`testbed.pool.run_pool`; ``DIR/runs/bNNNNN/``), then told to the s
 Files under the search folder ``DIR`` (all written atomically, after every batch):
 
 * ``study.sqlite3`` — the optuna study; a search started again on the same ``DIR`` with the same scenario, space,
-  specs, sampler, seed and batch continues it (asked but unfinished trials are evaluated first); another search
+  specs, sampler, objective, seed and batch continues it (asked but unfinished trials are evaluated first); another search
   there is refused (exit 2);
 * ``search.json`` — the search's identity and every trial (``trials.csv`` the same as a table);
 * ``found.yaml`` — the failing points as a suite of ready entries (ids stating their parameters) whose
@@ -50,6 +50,9 @@ from testbed.scoring import FMVSS127_FALSE_ACTIVATION_G, EpisodeResult
 
 SAMPLERS = ("tpe", "cmaes", "random")
 """The optuna samplers ``--sampler`` names."""
+OBJECTIVES = ("failure", "boundary")
+"""What ``--objective`` minimises: the :func:`robustness` itself (``failure``: find failures, the worst first) or
+its magnitude (``boundary``: points where pass turns into failure, which is what a safety map needs)."""
 STUDY_FILE = "study.sqlite3"
 SEARCH_FILE = "search.json"
 TRIALS_CSV = "trials.csv"
@@ -173,6 +176,7 @@ class SearchConfig:
     :param sampler: ``tpe`` | ``cmaes`` | ``random`` (:data:`SAMPLERS`)
     :param seed: the sampler's seed
     :param batch: trials asked at once and run together on the workers (shapes the search; ``workers`` does not)
+    :param objective: ``failure`` | ``boundary`` (:data:`OBJECTIVES`)
     """
 
     suite: Path
@@ -182,6 +186,7 @@ class SearchConfig:
     sampler: str = "tpe"
     seed: int = 0
     batch: int = 8
+    objective: str = "failure"
 
 
 @dataclass
@@ -201,6 +206,9 @@ def prepare_search(config: SearchConfig) -> SearchState:
         raise InputError(f"unknown sampler {config.sampler!r}; expected {', '.join(SAMPLERS)}", file="--sampler")
     if config.batch < 1:
         raise InputError(f"must be >= 1 (got {config.batch})", file="--batch")
+    if config.objective not in OBJECTIVES:
+        raise InputError(f"unknown objective {config.objective!r}; expected {' or '.join(OBJECTIVES)}",
+                         file="--objective")
     suite = load_suite(config.suite)
     base = suite.get(config.scenario_id)
     space = load_space(config.space)
@@ -213,6 +221,8 @@ def prepare_search(config: SearchConfig) -> SearchState:
                 "anticipator": config.run.anticipator, "driver": config.run.driver,
                 "files_sha256": run["files_sha256"], "sampler": config.sampler, "seed": config.seed,
                 "batch": config.batch}
+    if config.objective != "failure":  # the default leaves the identity of searches made before it existed alone
+        identity["objective"] = config.objective
     return SearchState(base, suite, space, identity, [])
 
 
@@ -335,8 +345,8 @@ def run_search(config: SearchConfig, budget: int, out: str | Path, *, workers: i
                 if left <= 0:
                     break
                 first = len(study.trials)
-                study.sampler = _sampler(config.sampler, config.seed * 1_000_003 + first, config.batch,
-                                         sum(1 for r in state.trials if r.get("failure")))
+                failures = sum(1 for r in state.trials if r.get("failure")) if config.objective == "failure" else 0
+                study.sampler = _sampler(config.sampler, config.seed * 1_000_003 + first, config.batch, failures)
                 for _ in range(min(config.batch, left)):
                     trial = study.ask()
                     params = {axis.path: _suggest(trial, axis) for axis in state.space.axes}
@@ -350,13 +360,20 @@ def run_search(config: SearchConfig, budget: int, out: str | Path, *, workers: i
             write_search(out, state, config.run)  # before telling: a trial told is always on disk
             for record in numbered:
                 if record["status"] == "ok":
-                    study.tell(record["number"], record["robustness"], skip_if_finished=True)
+                    study.tell(record["number"], objective_value(record["robustness"], config.objective),
+                               skip_if_finished=True)
                 else:
                     study.tell(record["number"], state=TrialState.FAIL, skip_if_finished=True)
             if on_batch:
                 on_batch(records)
     write_report(out, state, maps)
     return state
+
+
+def objective_value(robustness_value: float, objective: str) -> float:
+    """What the study minimises for a trial of this robustness: itself (``failure``) or its magnitude
+    (``boundary``: 0 where the episode is on the edge between passing and failing)."""
+    return abs(robustness_value) if objective == "boundary" else robustness_value
 
 
 def known_points(records: Sequence[Mapping[str, Any]]) -> dict[str, dict[str, Any]]:
@@ -645,7 +662,8 @@ def write_report(out: Path, state: SearchState, maps: Sequence[tuple[str, str]] 
         f"<td>{r['robustness']:.3g}</td></tr>" for r in failing)
     body = [f"<h1>testbed search: {html.escape(ident['suite'])}/{html.escape(ident['scenario_id'])}</h1>",
             f"<p>{html.escape(ident['policy'])} @ {html.escape(ident['anticipator'])}; sampler {ident['sampler']}, "
-            f"seed {ident['seed']}, batch {ident['batch']}; {len(state.trials)} trials, {len(failing)} failures "
+            f"objective {ident.get('objective', 'failure')}, seed {ident['seed']}, batch {ident['batch']}; "
+            f"{len(state.trials)} trials, {len(failing)} failures "
             f"({100.0 * len(failing) / max(1, len(state.trials)):.1f} per 100). Maps: {k}-nearest-neighbour "
             f"classification of the evaluated points on a {resolution}-per-axis grid.</p>"]
     body += [f'<figure><img src="data:image/png;base64,{base64.b64encode(png).decode()}" alt="{name}">'

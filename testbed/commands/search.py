@@ -29,7 +29,9 @@ closed-loop episode: negative on a failure (minus the relative impact speed of a
 or more for nothing in a baseline-safe look-alike), else the margin (the smallest gap to the lead [m], capped at
 50; the deceleration left below 0.25 g in a look-alike). Episodes run as in `testbed run`, --batch at a time on
 --workers processes, or on Ray actors with --executor ray (the options of `testbed run`; the trials depend on --seed
-and --batch, never on --workers or the executor).
+and --batch, never on --workers or the executor). TPE's "good" trials are the failures found so far. With
+--objective boundary the study minimises the robustness's magnitude instead: it looks for the edge between passing
+and failing, which draws a better safety map than points deep inside the failure region.
 
 Writes into OUT: study.sqlite3 (the optuna study: running the same search on OUT again continues it up to
 --budget trials; a different search there is refused), search.json and trials.csv (every trial), found.yaml (the
@@ -77,6 +79,8 @@ def search_command(
     sampler: str = typer.Option("tpe", "--sampler", help="tpe | cmaes | random."),
     seed: int = typer.Option(0, "--seed", help="Sampler seed."),
     batch: int = typer.Option(8, "--batch", help="Trials asked at once and run together on the workers."),
+    objective: str = typer.Option("failure", "--objective", help="failure (find failures, worst first) | boundary "
+                                  "(points on the pass/fail edge, for safety maps)."),
     workers: int = typer.Option(1, "--workers", "-j", help="Worker processes or Ray actors (results identical to 1)."),
     executor: str = options.EXECUTOR,
     ray_address: str = options.RAY_ADDRESS,
@@ -121,7 +125,7 @@ def search_command(
     config = SearchConfig(suite, scenario, space,
                           RunConfig(policy=policy, anticipator=anticipator, driver=driver,
                                     cache_dir=None if no_cache else cache),
-                          sampler=sampler, seed=seed, batch=batch)
+                          sampler=sampler, seed=seed, batch=batch, objective=objective)
     started = start_search(config, out)  # bad input: exit 2 before the bar is drawn
     for pair in pairs or []:
         started[0].space.axis(pair[0]), started[0].space.axis(pair[1])

@@ -324,3 +324,29 @@ def test_cmaes_over_numbers_and_choices_fails_only_above_each_surfaces_threshold
         assert (v > lo - TOL_KMH) if r["failure"] else (v < hi + TOL_KMH), (v, r["failure"], lo, hi)
     assert any(r["failure"] for r in state.trials)
     assert len(list((tmp_path / "c").glob("map-*.png"))) == 3  # every pair of the three parameters
+
+
+@pytest.mark.slow
+def test_a_boundary_search_closes_in_on_the_closed_form_threshold(ice, tmp_path):
+    # --objective boundary minimises |robustness|: its best trials sit where avoiding turns into colliding, the
+    # closed-form threshold speed; the study stores |robustness| and the records keep the signed value
+    # (|robustness| is below 1 within about 3 km/h of the threshold: a min gap of v·T' - v²/2a on the avoided side,
+    # the impact speed sqrt(v² - 2 a v T') on the other)
+    lo_kmh, hi_kmh = threshold_kmh(TTC_S)
+    state = run_search(config(ice, batch=4, objective="boundary"), 16, tmp_path / "b")
+    best = sorted(state.trials, key=lambda r: abs(r["robustness"]))[:3]
+    for r in best:
+        assert lo_kmh - 4.0 < r["params"]["ego.speed_kmh"] < hi_kmh + 4.0, r["params"]
+    assert any(r["robustness"] < 0 for r in state.trials) and any(r["robustness"] > 0 for r in state.trials)
+
+    def off(trials):  # median distance of the last two batches to the threshold [km/h]
+        return float(np.median([abs(r["params"]["ego.speed_kmh"] - lo_kmh) for r in trials[-8:]]))
+
+    failing = run_search(config(ice, batch=4), 16, tmp_path / "f")  # the same seed and batches, the default objective
+    assert off(state.trials) < off(failing.trials)
+    doc = json.loads((tmp_path / "b" / "search.json").read_text())
+    assert doc["identity"]["objective"] == "boundary"
+    with pytest.raises(InputError, match="another scenario, space or specs"):  # not the failure search's study
+        run_search(config(ice, batch=4), 16, tmp_path / "b")
+    with pytest.raises(InputError, match="unknown objective"):
+        run_search(config(ice, objective="edge"), 4, tmp_path / "e")
