@@ -18,6 +18,7 @@ reason)`` makes of them, so the run completes.
 from __future__ import annotations
 
 import os
+import sys
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
@@ -110,6 +111,17 @@ def prestart_workers(executor: str, workers: int) -> None:
         forkserver.ensure_running()
 
 
+def _inherit(env: dict[str, str], cwd: str, path: list[str]) -> None:
+    """A worker's initializer: this process's environment, working folder and ``sys.path`` as they are when the
+    pool starts, as a spawned worker would have them (a fork server's children inherit the server's, from when it
+    started: e.g. ``OMP_NUM_THREADS`` set by a command after :func:`prestart_workers` must reach torch, which the
+    workers import later, and relative paths must mean what they mean here)."""
+    os.environ.clear()
+    os.environ.update(env)
+    os.chdir(cwd)
+    sys.path[:] = path
+
+
 def _warm(fn: Callable) -> int:
     """A worker's first task: unpickling ``fn`` imported its module (whatever :data:`PRELOAD` left: torch, ...),
     so this returns, with the worker's process id, only once the worker can start on jobs at once."""
@@ -166,7 +178,8 @@ class ProcessExecutor(Executor):
     def _pool(self, spawned: int, fn: Callable) -> ProcessPoolExecutor:
         """The worker processes: the kept ones, or a new pool with one warm-up probe per worker."""
         if self._kept is None:
-            self._kept = ProcessPoolExecutor(max_workers=spawned, mp_context=worker_context())
+            self._kept = ProcessPoolExecutor(max_workers=spawned, mp_context=worker_context(),
+                                             initializer=_inherit, initargs=(dict(os.environ), os.getcwd(), list(sys.path)))
             self._probes = {self._kept.submit(_warm, fn) for _ in range(spawned)}
         return self._kept
 

@@ -125,3 +125,22 @@ def test_workers_start_from_a_clean_fork_server_not_from_this_process():
     with ProcessExecutor(2, participate=False) as ex:
         ex.run(_torch_on_two_threads, [0, 1, 2], results.append)
     assert sorted(v for _, v in results) == [256, 257, 258]
+
+
+def _surroundings(name: str) -> tuple[str | None, str, bool]:
+    return os.environ.get(name), os.getcwd(), os.path.isfile("marker.txt")
+
+
+def test_workers_see_the_environment_and_folder_of_when_the_pool_starts(monkeypatch, tmp_path):
+    # the fork server may have started long before (its children would inherit its environment and folder): a
+    # variable set afterwards, as `testbed demo` sets OMP_NUM_THREADS, and the folder relative paths start from
+    # must reach the workers as they reached spawned ones
+    from testbed.pool import prestart_workers
+
+    prestart_workers("local", 2)
+    monkeypatch.setenv("TESTBED_POOL_PROBE", "after the server started")
+    (tmp_path / "marker.txt").write_text("here")
+    monkeypatch.chdir(tmp_path)
+    seen: list[tuple[str | None, str, bool]] = []
+    ProcessExecutor(2, participate=False).run(_surroundings, ["TESTBED_POOL_PROBE"] * 2, seen.append)
+    assert seen == [("after the server started", str(tmp_path), True)] * 2
