@@ -1,7 +1,7 @@
 """Falsification search against uniform random sampling and a dense grid sweep (issue 18).
 
     .venv/bin/python bench/search.py [--policy ttc-aeb] [--anticipator ttc-oracle] [--budget 48] [--grid 10]
-        [--only ccrb|cut-in] [--no-grid]
+        [--only ccrb|ccrb-protocol|cut-in] [--no-grid]
 
     # the shipped model drives warning-aeb:
     .venv/bin/python bench/search.py --policy warning-aeb --anticipator model:model/checkpoints/default/model.safetensors \
@@ -46,6 +46,8 @@ from testbed.search import (  # noqa: E402
 CASES = {
     "ccrb": ("scenarios/ccr.yaml", "ccrb2026-50kmh-lat0m", "bench/spaces/ccrb.yaml", "bench/spaces/ccrb-2d.yaml"),
     "cut-in": ("scenarios/cut-in.yaml", "cut-in-signalled-30m", "bench/spaces/cut-in.yaml", "bench/spaces/cut-in-2d.yaml"),
+    "ccrb-protocol": ("scenarios/ccr.yaml", "ccrb2026-50kmh-lat0m", "bench/spaces/ccrb-protocol.yaml",
+                      "bench/spaces/ccrb-2d.yaml"),
 }
 OUT = Path("bench/out/search")
 
