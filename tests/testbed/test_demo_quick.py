@@ -57,11 +57,11 @@ def test_shipped_checkpoint_metadata_matches_the_code(name):
     assert 0.0 < model.threshold < 1.0 and model.fps == 20
 
 
-# The objects reference warns this cut-in at least 1 s ahead. The pixel model (bench/RESULTS-notes.md, "Seventh
-# round") warns it 0.87 s ahead at its stored operating point ("contact within 3 s" at 0.95, 1 of 1, latch 1 s): a
-# missed target of issue 11, kept as a strict expected failure.
+# The objects reference warns this cut-in at least 1 s ahead. The pixel model (bench/RESULTS-notes.md, "Eighth
+# round") does not warn it at its stored operating point ("contact within 3 s" at 0.85, 1 of 1, latch 1 s; the
+# seventh round's weights warned 0.87 s ahead): a missed target of issue 11, kept as a strict expected failure.
 @pytest.mark.parametrize("name", [pytest.param(
-    "default", marks=pytest.mark.xfail(strict=True, reason="issue 11: the pixel model warns this cut-in 0.87 s ahead")),
+    "default", marks=pytest.mark.xfail(strict=True, reason="issue 11: the pixel model does not warn this cut-in")),
     "objects"])
 def test_shipped_checkpoint_warns_a_second_ahead_in_a_crash_scenario_outside_the_demo(name):
     """A signalled cut-in of the catalogue that the demo suite does not hold — the indicator is a cue a TTC rule
