@@ -63,6 +63,12 @@ class Compute:
         x = x.to(self.device, non_blocking=True)
         return x.contiguous(memory_format=torch.channels_last) if self.channels_last else x
 
+    @staticmethod
+    def plain_state_dict(net: nn.Module) -> dict[str, torch.Tensor]:
+        """``net``'s state dict in plain contiguous layout (a channels-last network's weights are not; safetensors
+        and digests want the same bytes whatever the layout it runs in)."""
+        return {k: v.contiguous() for k, v in net.state_dict().items()}
+
     def as_dict(self) -> dict[str, object]:
         """What ``results.json`` records: ``{device, precision, channels_last}``."""
         return {"device": self.device, "precision": self.precision, "channels_last": self.channels_last}

@@ -61,7 +61,7 @@ class CropEncoder:
         self.net = SMALL_CNN_COMPUTE.prepare(net.eval())
 
     def state_dict(self) -> dict[str, torch.Tensor]:
-        return {k: v.contiguous() for k, v in self.net.state_dict().items()}
+        return SMALL_CNN_COMPUTE.plain_state_dict(self.net)
 
     @staticmethod
     def preprocess(crops: np.ndarray) -> torch.Tensor:

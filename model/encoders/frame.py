@@ -189,7 +189,7 @@ class SimCNNEncoder(FrameEncoder):
         return self._net
 
     def state_dict(self) -> dict[str, torch.Tensor]:
-        return {k: v.contiguous() for k, v in self._net.state_dict().items()}
+        return self.compute.plain_state_dict(self._net)
 
     def preprocess(self, frames: np.ndarray) -> torch.Tensor:
         imgs = [cv2.resize(f, (self.size, self.size), interpolation=cv2.INTER_AREA) for f in frames]
