@@ -120,9 +120,10 @@ def import_suite_data(path: Path, ego: str | None = None) -> dict:
         if is_distribution(scenario_root):
             raise InputError("the ScenarioFile of a distribution is itself a distribution",
                              file=str(dist.scenario_file))
-        entries = [_scenario_entry(scenario_root, dist.scenario_file, ego, values, _set_id(path, dist, values))
-                   for values in dist.sets]
-        description = f"Imported from {path.name}: {len(entries)} parameter sets of {dist.scenario_file.name}"
+        entries = [_scenario_entry(scenario_root, dist.scenario_file, ego, values, _set_id(path, dist, values, k))
+                   for k, values in enumerate(dist.sets)]
+        kind = "test runs drawn (Stochastic)" if dist.stochastic else "parameter sets"
+        description = f"Imported from {path.name}: {len(entries)} {kind} of {dist.scenario_file.name}"
     else:
         entries = [_scenario_entry(root, path, ego, {}, suite_id)]
         description = f"Imported from {path.name}"
@@ -143,10 +144,24 @@ def _safe_id(text: str) -> str:
     return _ID_CHARS.sub("_", text).strip("._-")
 
 
-def _set_id(path: Path, dist: Distribution, values: dict[str, str]) -> str:
-    """A parameter set's scenario id: ``NAMEVALUE`` of every varying parameter, or the file's stem."""
+def _set_id(path: Path, dist: Distribution, values: dict[str, str], index: int) -> str:
+    """A parameter set's scenario id: ``NAMEVALUE`` of every varying parameter, or the file's stem. A stochastic
+    test run's id starts ``runK`` (two runs may draw the same values) and shows its numbers to 4 significant
+    digits (the scenario holds them to :data:`envs.openscenario.distribution.DRAW_DECIMALS` decimals)."""
+    if dist.stochastic:
+        width = len(str(len(dist.sets) - 1))
+        parts = [f"run{index:0{width}d}", *(f"{name}{_short(values[name])}" for name in values)]
+        return _safe_id("-".join(parts))[:200]
     parts = [f"{name}{values[name]}" for name in dist.varying if name in values]
     return _safe_id("-".join(parts))[:200] or _safe_id(path.stem)[:200]
+
+
+def _short(text: str) -> str:
+    """A drawn value for an id: a number to 4 significant digits, anything else as written."""
+    try:
+        return f"{float(text):.4g}"
+    except ValueError:
+        return text
 
 
 # ----------------------------------------------------------------------------------------------- model

@@ -9,6 +9,7 @@ import math
 import re
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 from osc_support import (
@@ -306,11 +307,117 @@ def test_roads_that_do_not_map_fail_with_one_line(tmp_path, capsys):
     assert "one 4-way junction of straight arms" in line and "found 1 roads, 2 junctions" in line
 
 
-def test_stochastic_distributions_and_missing_scenario_files_fail(tmp_path):
+def stochastic(scenario_file: str, body: str, runs: str = "5", seed: str | None = "7") -> str:
+    """A Stochastic ParameterValueDistribution over ``scenario_file`` with the StochasticDistribution s ``body``."""
+    seed_attr = "" if seed is None else f' randomSeed="{seed}"'
+    return (distribution(scenario_file, {"Gap_m": ["12"]})
+            .replace("<Deterministic>", f'<Stochastic numberOfTestRuns="{runs}"{seed_attr}>')
+            .replace("</Deterministic>", "</Stochastic>")
+            .replace(re.search(r"<DeterministicSingle.*?</DeterministicSingleParameterDistribution>",
+                               distribution(scenario_file, {"Gap_m": ["12"]})).group(0), body))
+
+
+NORMAL_SPEED = ('<StochasticDistribution parameterName="Ego_speed_kph"><NormalDistribution expectedValue="50" '
+                'variance="25"><Range lowerLimit="40" upperLimit="55"/></NormalDistribution></StochasticDistribution>')
+SET_ID = ('<StochasticDistribution parameterName="Scenario_ID"><ProbabilityDistributionSet>'
+          '<Element value="CCRs" weight="1"/><Element value="CCRm" weight="3"/></ProbabilityDistributionSet>'
+          '</StochasticDistribution>')
+UNIFORM_GAP = ('<StochasticDistribution parameterName="Offset_m"><UniformDistribution><Range lowerLimit="-0.5" '
+               'upperLimit="0.5"/></UniformDistribution></StochasticDistribution>')
+
+
+def test_a_stochastic_distribution_draws_its_test_runs_from_the_seeded_generator(tmp_path):
     write_tree(tmp_path)
-    stochastic = distribution("ccr.xosc", {"Gap_m": ["12"]}).replace("<Deterministic>", "<Stochastic/><Deterministic>")
-    (tmp_path / "s.xosc").write_text(stochastic)
-    with pytest.raises(InputError, match="stochastic distributions are not supported"):
+    (tmp_path / "s.xosc").write_text(stochastic("ccr.xosc", NORMAL_SPEED + SET_ID + UNIFORM_GAP))
+    suite = load_openscenario(tmp_path / "s.xosc")
+    # the documented order, by hand: one PCG64 generator seeded 7, each run draws speed, id, offset in file order
+    rng = np.random.default_rng(7)
+    expected = []
+    for _ in range(5):
+        speed = rng.normal(50, 5)
+        while not 40 <= speed <= 55:
+            speed = rng.normal(50, 5)
+        sid = ["CCRs", "CCRm"][int(rng.choice(2, p=[0.25, 0.75]))]
+        expected.append((round(speed, 6), sid, round(rng.uniform(-0.5, 0.5), 6)))
+    got = [(s.params["Ego_speed_kph"], s.params["Scenario_ID"], s.params["Offset_m"]) for s in suite.scenarios]
+    assert got == expected
+    assert [s.ego.speed_kmh for s in suite.scenarios] == pytest.approx([e[0] for e in expected])
+    assert suite.ids[0] == f"run0-Ego_speed_kph{expected[0][0]:.4g}-Scenario_ID{expected[0][1]}-Offset_m{expected[0][2]:.4g}"
+    assert len(set(suite.ids)) == 5 and all(i.startswith(f"run{k}-") for k, i in enumerate(suite.ids))
+    assert "5 test runs drawn (Stochastic)" in suite.description
+    # the same file gives the same scenarios; another seed others; no seed is seed 0
+    again = load_openscenario(tmp_path / "s.xosc")
+    assert [s.content_hash() for s in again.scenarios] == [s.content_hash() for s in suite.scenarios]
+    (tmp_path / "s8.xosc").write_text(stochastic("ccr.xosc", NORMAL_SPEED + SET_ID + UNIFORM_GAP, seed="8"))
+    assert load_openscenario(tmp_path / "s8.xosc").scenarios[0].ego.speed_kmh != suite.scenarios[0].ego.speed_kmh
+    (tmp_path / "s0.xosc").write_text(stochastic("ccr.xosc", NORMAL_SPEED, seed=None))
+    (tmp_path / "s00.xosc").write_text(stochastic("ccr.xosc", NORMAL_SPEED, seed="0"))
+    assert [s.ego.speed_kmh for s in load_openscenario(tmp_path / "s0.xosc").scenarios] == \
+        [s.ego.speed_kmh for s in load_openscenario(tmp_path / "s00.xosc").scenarios]
+    # the YAML written from it reloads to the same content
+    text = openscenario_yaml(tmp_path / "s.xosc")
+    assert [s.content_hash() for s in parse_suite(yaml.safe_load(text), "s.yaml").scenarios] == \
+        [s.content_hash() for s in suite.scenarios]
+
+
+def test_each_stochastic_kind_draws_its_documented_law():
+    from envs.openscenario.distribution import draw
+    from envs.openscenario.xmlsafe import Node
+
+    def no(n, where, reason):
+        return InputError(reason, field=where)
+
+    def sample(node: Node, n: int = 20000) -> np.ndarray:
+        rng = np.random.default_rng(3)
+        return np.array([float(draw(node, rng, "d", no)) for _ in range(n)])
+
+    rng_node = lambda lo, hi: Node("Range", {"lowerLimit": str(lo), "upperLimit": str(hi)})  # noqa: E731
+    lognormal = sample(Node("LogNormalDistribution", {"expectedValue": "10", "variance": "4"}))
+    assert lognormal.mean() == pytest.approx(10, abs=0.06) and lognormal.var() == pytest.approx(4, rel=0.06)
+    assert (lognormal > 0).all()
+    poisson = sample(Node("PoissonDistribution", {"expectedValue": "3"}, (rng_node(1, 4),)))
+    assert set(np.unique(poisson)) == {1.0, 2.0, 3.0, 4.0}
+    # truncated Poisson(3) on 1..4: P(k) ∝ 3^k / k!
+    law = np.array([3 ** k / math.factorial(k) for k in range(1, 5)])
+    assert np.bincount(poisson.astype(int), minlength=5)[1:] / len(poisson) == pytest.approx(law / law.sum(), abs=0.01)
+    hist = sample(Node("Histogram", {}, (Node("HistogramBin", {"weight": "1"}, (rng_node(0, 1),)),
+                                          Node("HistogramBin", {"weight": "3"}, (rng_node(10, 12),)))))
+    assert ((hist >= 0) & (hist <= 1)).mean() == pytest.approx(0.25, abs=0.01)
+    assert ((hist >= 10) & (hist <= 12)).mean() == pytest.approx(0.75, abs=0.01)
+    assert hist[hist >= 10].mean() == pytest.approx(11, abs=0.02)
+    normal = sample(Node("NormalDistribution", {"expectedValue": "2", "variance": "0"}), 10)
+    assert (normal == 2).all()
+
+
+@pytest.mark.parametrize(("body", "runs", "seed", "message"), [
+    ('<StochasticDistribution parameterName="Gap_m"><UserDefinedDistribution type="x">f</UserDefinedDistribution>'
+     "</StochasticDistribution>", "2", "1", "UserDefinedDistribution is defined by another tool"),
+    ('<StochasticDistribution parameterName="Gap_m"><NormalDistribution expectedValue="0" variance="1">'
+     '<Range lowerLimit="9" upperLimit="10"/></NormalDistribution></StochasticDistribution>', "2", "1",
+     "no draw fell inside its Range"),
+    (NORMAL_SPEED, "0", "1", "numberOfTestRuns must be a whole number from 1"),
+    (NORMAL_SPEED, "2", "1.5", "randomSeed must be a whole number"),
+    (NORMAL_SPEED + NORMAL_SPEED, "2", "1", "parameter 'Ego_speed_kph' is distributed twice"),
+    ('<StochasticDistribution parameterName="Gap_m"><LogNormalDistribution expectedValue="-1" variance="1"/>'
+     "</StochasticDistribution>", "2", "1", "expectedValue of a log-normal distribution must be > 0"),
+    ('<StochasticDistribution parameterName="Scenario_ID"><ProbabilityDistributionSet><Element value="CCRs" '
+     'weight="0"/></ProbabilityDistributionSet></StochasticDistribution>', "2", "1", "weights must be >= 0"),
+    ('<StochasticDistribution parameterName="Gap_m"><UniformDistribution/></StochasticDistribution>', "2", "1",
+     "needs a Range with lowerLimit and upperLimit"),
+])
+def test_a_broken_stochastic_distribution_is_one_line(tmp_path, capsys, body, runs, seed, message):
+    write_tree(tmp_path)
+    (tmp_path / "s.xosc").write_text(stochastic("ccr.xosc", body, runs=runs, seed=seed))
+    line = one_line_error(capsys, ["scenarios", "validate", str(tmp_path / "s.xosc")])
+    assert message in line and "s.xosc" in line and "Stochastic" in line
+
+
+def test_a_distribution_that_is_both_kinds_and_missing_scenario_files_fail(tmp_path):
+    write_tree(tmp_path)
+    both = distribution("ccr.xosc", {"Gap_m": ["12"]}).replace(
+        "<Deterministic>", '<Stochastic numberOfTestRuns="1"/><Deterministic>')
+    (tmp_path / "s.xosc").write_text(both)
+    with pytest.raises(InputError, match="a distribution is Deterministic or Stochastic, not both"):
         load_openscenario(tmp_path / "s.xosc")
     (tmp_path / "m.xosc").write_text(distribution("missing.xosc", {"Gap_m": ["12"]}))
     with pytest.raises(InputError, match="missing.xosc: no such file"):
