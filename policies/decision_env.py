@@ -26,13 +26,17 @@ demand (``send`` into the loop), which the brake actuator (latency, jerk limit, 
 
   Ground truth is used for the reward only, never for the observation (unless opted into).
 * ``terminated`` at contact or when the ego has stopped with nothing closing; ``truncated`` at ``duration_s``.
+* ``expert``: a hand-written braking policy's spec (e.g. ``warning-aeb``) decides beside the agent in the same
+  loop, at the anticipator's operating point, as in ``testbed run``; its demand for each step is
+  ``info["expert_demand_ms2"]`` (what a warm start imitates, :func:`policies.training.collect_demonstrations`).
+  The agent's action is what the brake gets; the expert only watches.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Generator, Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Any
 
@@ -84,6 +88,26 @@ class RewardConfig:
     short_cost: float = 0.2
     short_margin_m: float = 8.0
 
+    @classmethod
+    def parse(cls, text: str, source: str = "--reward") -> RewardConfig:
+        """``KEY=VALUE,...`` over the defaults (``""``: the defaults); an unknown key or a value that is not a
+        finite number >= 0 is one :class:`InputError`."""
+        values: dict[str, float] = {}
+        names = [f.name for f in fields(cls)]
+        for item in filter(None, (part.strip() for part in text.split(","))):
+            key, eq, raw = item.partition("=")
+            key = key.strip()
+            if not eq or key not in names:
+                raise InputError(f"unknown reward weight {key!r} (valid: {', '.join(names)})", field=source)
+            try:
+                value = float(raw)
+            except ValueError:
+                raise InputError(f"{key} must be a number (got {raw.strip()!r})", field=source) from None
+            if not (math.isfinite(value) and value >= 0):
+                raise InputError(f"{key} must be a finite number >= 0 (got {raw.strip()})", field=source)
+            values[key] = value
+        return cls(**values)
+
 
 @dataclass(frozen=True)
 class BaselineOutcome:
@@ -126,13 +150,14 @@ class BrakingDecisionEnv(gym.Env):
     :param anticipator: anticipator spec, run online (``ttc-oracle``, ``noisy-oracle``, ``model:<ckpt>``, ``objects``)
     :param observation: what the agent observes (default ``ObservationSpec()``)
     :param reward: the reward's weights (default ``RewardConfig()``)
+    :param expert: a braking policy spec deciding beside the agent (its demand in ``info``), or None
     """
 
     metadata = {"render_modes": []}
 
     def __init__(self, suites: Sequence[str | Path] = (), scenarios: Sequence[Scenario] = (),
                  anticipator: str = "ttc-oracle", observation: ObservationSpec | None = None,
-                 reward: RewardConfig | None = None) -> None:
+                 reward: RewardConfig | None = None, expert: str | None = None) -> None:
         super().__init__()
         from envs.suite import load_suites  # the suite loader (pydantic models) only for envs that read files
         from model.registry import make_anticipator
@@ -146,6 +171,14 @@ class BrakingDecisionEnv(gym.Env):
         self.observation_spec = observation = observation or ObservationSpec()
         self.reward_config = reward or RewardConfig()
         self.builder = ObservationBuilder(observation)
+        self.expert_spec = expert
+        if expert is not None:
+            from policies.registry import make_policy
+
+            self.expert = make_policy(expert, "--warm-start")
+            if getattr(self.expert, "name", "") == "sb3":
+                raise InputError("the expert must be a hand-written policy, not a learned one", field="--warm-start")
+            self.expert.check_anticipator(anticipator)
         low, high = observation.bounds()
         self.observation_space = spaces.Box(low, high, dtype=np.float32)
         self.action_space = spaces.Box(0.0, MAX_BRAKE_MS2, shape=(1,), dtype=np.float32)
@@ -163,7 +196,8 @@ class BrakingDecisionEnv(gym.Env):
         index = int(options["episode"]) if "episode" in options else int(self.np_random.integers(len(self.pool)))
         self.scenario, self.episode_seed = self.pool[index]
         self.baseline = baseline_outcome(self.scenario, self.episode_seed)
-        self._steps = episode_steps(self.scenario, self.episode_seed, brake=TRAINING_BRAKE, anticipator=self.anticipator)
+        self._steps = episode_steps(self.scenario, self.episode_seed, brake=TRAINING_BRAKE, anticipator=self.anticipator,
+                                    policy=self.expert if self.expert_spec is not None else None)
         step = next(self._steps)
         self.builder.reset(step.episode)
         self._demand = 0.0
@@ -219,8 +253,11 @@ class BrakingDecisionEnv(gym.Env):
         return -float(cost)
 
     def _info(self, step: DecisionStep) -> dict[str, Any]:
-        return {"scenario_id": self.scenario.id, "seed": self.episode_seed, "baseline_collided": self.baseline.collided,
+        info = {"scenario_id": self.scenario.id, "seed": self.episode_seed, "baseline_collided": self.baseline.collided,
                 "probability": float(step.probability)}
+        if self.expert_spec is not None:
+            info["expert_demand_ms2"] = float(step.brake_demand_ms2)
+        return info
 
 
 def reward_dict(reward: RewardConfig) -> dict[str, float]:

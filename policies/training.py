@@ -10,6 +10,18 @@ both written atomically.
 The same config and seed give the same weights and the same evaluation results for any ``workers``; ``envs`` is
 part of the recipe (it changes the rollouts), recorded in the card. SB3 zips hold wall-clock fields, so two zips
 of one recipe differ in bytes, not in weights.
+
+**Warm start** (``warm_start``, PPO): reinforcement learning from scratch finds one of two poles, never brake or
+always brake (``bench/RESULTS-learned-braking.md``), because the reward of braking at the right moment is rare
+under random exploration. So the policy can start as a hand-written one: :func:`collect_demonstrations` runs the
+expert (e.g. ``warning-aeb`` at the anticipator's operating point) in the decision env, :func:`behaviour_clone`
+fits PPO's action mean to the expert's demand and its value head to the demonstrations' discounted returns, and
+sets the action noise to ``warm_std_ms2``; PPO then improves on it with the counterfactual reward. A brake demand
+of 0 is fitted as :data:`NO_BRAKE_TARGET_MS2` (the env clips it to 0), so the warm policy's noise does not brake.
+
+**Choosing the snapshot** (``max_false_activations``): of the evaluated snapshots (the warm start's included, at
+step 0), the one with the most NCAP points among those with at most that many false activations on the
+evaluation suites becomes the policy (:func:`choose_snapshot`); validation data only, never the test suites.
 """
 
 from __future__ import annotations
@@ -45,6 +57,12 @@ class TrainPolicyConfig:
     :param reward: the counterfactual reward's weights
     :param n_steps: PPO's rollout length per env (its update every ``n_steps * envs`` steps)
     :param eval_every_steps: evaluate a snapshot every this many steps (0 = only at the end, if at all)
+    :param warm_start: a hand-written braking policy spec the policy starts as (PPO only; None = from scratch)
+    :param warm_start_episodes: expert episodes drawn for the warm start
+    :param warm_start_steps: behaviour cloning's gradient steps (minibatches drawn with replacement)
+    :param warm_std_ms2: the warm policy's action noise (its Gaussian's std) [m/s²]
+    :param max_false_activations: keep the evaluated snapshot with the most NCAP points among those with at most
+        this many false activations (None = the last one)
     """
 
     suites: tuple[str, ...]
@@ -57,6 +75,11 @@ class TrainPolicyConfig:
     reward: RewardConfig = field(default_factory=RewardConfig)
     n_steps: int = 256
     eval_every_steps: int = 0
+    warm_start: str | None = None
+    warm_start_episodes: int = 200
+    warm_start_steps: int = 4000
+    warm_std_ms2: float = 0.3
+    max_false_activations: int | None = None
 
     def __post_init__(self) -> None:
         if self.algo not in ALGORITHMS:
@@ -68,6 +91,118 @@ class TrainPolicyConfig:
             raise InputError(f"must be >= 0 (got {self.eval_every_steps})", field="--eval-every")
         if not self.suites:
             raise InputError("give at least one suite", field="--suites")
+        if self.warm_start is not None and self.algo != "ppo":
+            raise InputError(f"a warm start fits PPO's Gaussian policy (got --algo {self.algo})", field="--warm-start")
+        for name in ("warm_start_episodes", "warm_start_steps"):
+            if getattr(self, name) < 1:
+                raise InputError(f"must be >= 1 (got {getattr(self, name)})", field=f"--{name.replace('_', '-')}")
+        if not 0.0 < self.warm_std_ms2 <= 5.0:
+            raise InputError(f"must be in (0, 5] m/s² (got {self.warm_std_ms2})", field="--warm-std")
+        if self.max_false_activations is not None and self.max_false_activations < 0:
+            raise InputError(f"must be >= 0 (got {self.max_false_activations})", field="--max-false-activations")
+
+
+NO_BRAKE_TARGET_MS2 = -1.0
+"""The action mean a warm start fits where the expert does not brake [m/s²]: below the Box, so the env's clip
+makes it 0 and the warm policy's noise (``warm_std_ms2``) almost never brakes by chance."""
+BC_BATCH = 256
+"""Behaviour cloning's minibatch."""
+
+
+@dataclass(frozen=True)
+class Demonstrations:
+    """An expert's decision steps: observations ``(N, obs)``, its brake demands ``(N,)`` [m/s²], the discounted
+    returns from each step ``(N,)``, and how many episodes, collisions and brake onsets they hold."""
+
+    observations: np.ndarray
+    demands: np.ndarray
+    returns: np.ndarray
+    episodes: int
+    summary: dict[str, Any]
+
+
+def collect_demonstrations(config: TrainPolicyConfig, gamma: float = 0.99) -> Demonstrations:
+    """Run ``config.warm_start`` in the decision env for ``config.warm_start_episodes`` episodes drawn (with
+    replacement, seeded by ``config.seed``) from the training suites; the agent sends the expert's demand."""
+    assert config.warm_start is not None  # the caller checks
+    env = BrakingDecisionEnv(suites=config.suites, anticipator=config.anticipator, observation=config.observation,
+                             reward=config.reward, expert=config.warm_start)
+    obs_rows: list[np.ndarray] = []
+    demands: list[float] = []
+    returns: list[float] = []
+    collided = braked = 0
+    try:
+        obs, info = env.reset(seed=config.seed)
+        for _ in range(config.warm_start_episodes):
+            rewards: list[float] = []
+            done = False
+            while not done:
+                demand = info["expert_demand_ms2"]
+                obs_rows.append(np.asarray(obs, dtype=np.float32))
+                demands.append(demand)
+                obs, reward, terminated, truncated, info = env.step(np.array([demand], dtype=np.float32))
+                rewards.append(float(reward))
+                done = terminated or truncated
+            collided += int(bool(info.get("collided")))
+            braked += int(any(d > 0 for d in demands[len(demands) - len(rewards):]))
+            backwards, g = [], 0.0
+            for r in reversed(rewards):
+                g = r + gamma * g
+                backwards.append(g)
+            returns.extend(reversed(backwards))
+            obs, info = env.reset()
+    finally:
+        env.close()
+    summary = {"episodes": config.warm_start_episodes, "steps": len(demands), "collisions": collided,
+               "episodes_braking": braked, "braking_steps": int(sum(d > 0 for d in demands))}
+    return Demonstrations(np.stack(obs_rows), np.asarray(demands, dtype=np.float32),
+                          np.asarray(returns, dtype=np.float32), config.warm_start_episodes, summary)
+
+
+def behaviour_clone(model: Any, demos: Demonstrations, config: TrainPolicyConfig) -> dict[str, float]:
+    """Fit PPO's policy to the demonstrations (module docstring): the action mean to the expert's demand (0 as
+    :data:`NO_BRAKE_TARGET_MS2`), the value head to the discounted returns, by ``warm_start_steps`` Adam steps on
+    seeded minibatches; then the action noise to ``config.warm_std_ms2``. Returns the final losses and how often
+    the fitted mean brakes exactly when the expert does (``agreement``)."""
+    import math
+
+    import torch
+
+    policy = model.policy
+    obs = torch.as_tensor(demos.observations)
+    target = torch.as_tensor(np.where(demos.demands > 0, demos.demands, NO_BRAKE_TARGET_MS2)).reshape(-1, 1)
+    value_target = torch.as_tensor(demos.returns).reshape(-1, 1)
+    optimizer = torch.optim.Adam(policy.parameters(), lr=1e-3)
+    generator = torch.Generator().manual_seed(config.seed)
+    policy.set_training_mode(True)
+
+    def heads(x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        latent_pi, latent_vf = policy.mlp_extractor(policy.extract_features(x))
+        return policy.action_net(latent_pi), policy.value_net(latent_vf)
+
+    action_loss = value_loss = math.nan
+    for _ in range(config.warm_start_steps):
+        batch = torch.randint(len(obs), (BC_BATCH,), generator=generator)
+        mean, value = heads(obs[batch])
+        a_loss = torch.nn.functional.mse_loss(mean, target[batch])
+        v_loss = torch.nn.functional.mse_loss(value, value_target[batch])
+        optimizer.zero_grad()
+        (a_loss + 0.5 * v_loss).backward()
+        optimizer.step()
+        action_loss, value_loss = a_loss.item(), v_loss.item()
+    policy.set_training_mode(False)
+    with torch.no_grad():
+        policy.log_std.fill_(math.log(config.warm_std_ms2))
+        mean, _ = heads(obs)
+    agreement = float(((mean.reshape(-1) > 0).numpy() == (demos.demands > 0)).mean())
+    return {"action_mse": action_loss, "value_mse": value_loss, "agreement": agreement}
+
+
+def choose_snapshot(evaluations: Sequence[dict[str, Any]], max_false_activations: int) -> dict[str, Any] | None:
+    """The evaluation with the most NCAP points among those with at most ``max_false_activations`` false
+    activations (ties: the earlier step), or None when none qualifies."""
+    fit = [e for e in evaluations if e["false_activations"] <= max_false_activations]
+    return max(fit, key=lambda e: (e["ncap_points"], -e["step"]), default=None)
 
 
 Evaluate = Callable[[Path, int], dict[str, Any]]
@@ -143,6 +278,10 @@ def base_card(config: TrainPolicyConfig) -> dict[str, Any]:
         "reward": asdict(config.reward),
         "brake": {"latency_s": TRAINING_BRAKE.latency_s, "jerk_ms3": TRAINING_BRAKE.jerk_ms3},
         "hyperparameters": hyperparameters(config),
+        "warm_start": None if config.warm_start is None else {
+            "expert": config.warm_start, "episodes": config.warm_start_episodes, "gradient_steps": config.warm_start_steps,
+            "std_ms2": config.warm_std_ms2},
+        "max_false_activations": config.max_false_activations,
         "suites": [{"suite": s.suite, "file": str(getattr(s, "path", "") or ""),
                     "scenarios": [sc.content_hash() for sc in s.scenarios]} for s in suites],
         "versions": {"stable_baselines3": stable_baselines3.__version__, "torch": torch.__version__},
@@ -207,12 +346,25 @@ def train_policy(config: TrainPolicyConfig, out: Path, *, workers: int = 1,
         tb = str(tensorboard_dir) if tensorboard_dir is not None and _has_tensorboard() else None
         model = cls("MlpPolicy", vec, seed=config.seed, device="cpu", verbose=0, tensorboard_log=tb,
                     **hyperparameters(config))
+        if config.warm_start is not None:
+            demos = collect_demonstrations(config, gamma=float(model.gamma))
+            card["warm_start"].update(demonstrations=demos.summary, fit=behaviour_clone(model, demos, config))
+            if evaluate is not None:
+                run_evaluation(model, 0)
         model.learn(total_timesteps=config.steps, callback=Progress(), progress_bar=False)
         if evaluate is not None:
             run_evaluation(model, model.num_timesteps)
         card["trained_steps"] = int(model.num_timesteps)
         card["evaluations"] = evaluations
         card["tensorboard"] = tb
+        card["chosen_step"] = None
+        if config.max_false_activations is not None and evaluations:
+            chosen = choose_snapshot(evaluations, config.max_false_activations)
+            if chosen is not None and chosen["step"] != model.num_timesteps:
+                card["chosen_step"] = chosen["step"]
+                model = cls.load(str(snapshots / f"step-{chosen['step']:09d}.zip"), device="cpu")
+            elif chosen is not None:
+                card["chosen_step"] = chosen["step"]
         return save_policy(model, out, card)
     finally:
         vec.close()

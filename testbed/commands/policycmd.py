@@ -35,6 +35,16 @@ digest, ground-truth flag, seed, reward, evaluations, the zip's sha256. Run it l
 
 A run refuses, with one line, an anticipator other than the training's. TensorBoard logs go to OUT.tb/ when
 tensorboard is installed.
+
+From scratch, PPO and SAC tend to find one of two poles, never brake or always brake. --warm-start SPEC starts PPO
+as a hand-written policy instead: the expert (e.g. warning-aeb, at the anticipator's operating point) drives
+--warm-start-episodes training episodes, PPO's policy is fitted to its demands and its value head to their returns,
+then PPO improves on it. --max-false-activations N keeps, of the snapshots evaluated on --eval-suites (the warm
+start's at step 0 included), the one with the most NCAP points among those with at most N false activations.
+--reward KEY=VALUE,... sets the reward's weights (policies/decision_env.py RewardConfig), recorded in the card:
+
+  testbed train-policy --suites scenarios/train/ --anticipator objects --warm-start warning-aeb --steps 150000 \
+      --eval-every 25000 --max-false-activations 0 --reward false_activation_cost=20 --out out/ppo-warm.zip
 """
 
 
@@ -68,6 +78,14 @@ def train_policy_cmd(
     eval_every: int = typer.Option(0, "--eval-every", help="Evaluate a snapshot every N steps (0: at the end only)."),
     no_eval: bool = typer.Option(False, "--no-eval", help="No closed-loop evaluation."),
     cache: Path = typer.Option(DEFAULT_CACHE, "--cache", help="Baseline cache folder of the evaluations."),
+    warm_start: Optional[str] = typer.Option(None, "--warm-start", help="PPO starts as this hand-written braking "
+                                             "policy (e.g. warning-aeb), fitted to its demands."),
+    warm_start_episodes: int = typer.Option(200, "--warm-start-episodes", help="Expert episodes of the warm start."),
+    warm_std: float = typer.Option(0.3, "--warm-std", help="The warm policy's action noise [m/s²]."),
+    max_false_activations: Optional[int] = typer.Option(
+        None, "--max-false-activations", help="Keep the evaluated snapshot with the most NCAP points among those "
+        "with at most N false activations (default: the last)."),
+    reward: str = typer.Option("", "--reward", help="Reward weights KEY=VALUE,... (RewardConfig's fields)."),
 ) -> None:
     """``testbed train-policy`` (its help is :data:`TRAIN_POLICY_HELP`)."""
     # SB3 and torch load only when the command runs
@@ -80,7 +98,13 @@ def train_policy_cmd(
     check_workers(workers)
     config = TrainPolicyConfig(suites=tuple(str(s) for s in suites), anticipator=anticipator, algo=algo, steps=steps,
                                seed=seed, envs=envs, observation=ObservationSpec(history, sensor, ground_truth),
-                               reward=RewardConfig(), n_steps=n_steps, eval_every_steps=eval_every)
+                               reward=RewardConfig.parse(reward), n_steps=n_steps, eval_every_steps=eval_every,
+                               warm_start=warm_start, warm_start_episodes=warm_start_episodes, warm_std_ms2=warm_std,
+                               max_false_activations=max_false_activations)
+    if max_false_activations is not None and no_eval:
+        from envs.errors import InputError
+
+        raise InputError("chooses among evaluated snapshots: drop --no-eval", field="--max-false-activations")
     console = Console(stderr=True)
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                TimeRemainingColumn(), TextColumn("{task.fields[note]}"))
@@ -99,6 +123,11 @@ def train_policy_cmd(
 
         card = train_policy(config, out, workers=workers, on_step=lambda n: bar.update(task, completed=min(n, steps)),
                             evaluate=None if no_eval else evaluate, tensorboard_dir=out.with_name(out.stem + ".tb"))
+    if card.get("chosen_step") is not None:
+        console.print(f"kept the snapshot of step {card['chosen_step']} (most NCAP points with at most "
+                      f"{max_false_activations} false activations on {', '.join(map(str, eval_suites))})")
+    elif max_false_activations is not None:
+        console.print(f"no snapshot had at most {max_false_activations} false activations: kept the last one")
     console.print(f"wrote {out} and {out.with_suffix('.json')} (sha256 {card['policy_sha256'][:12]}…, "
                   f"{card['trained_steps']} steps, ground truth {'on' if card['ground_truth'] else 'off'}"
                   + ("" if card["tensorboard"] else "; no TensorBoard logs: tensorboard is not installed") + ")")
