@@ -58,7 +58,9 @@ class TrainPolicyConfig:
     :param n_steps: PPO's rollout length per env (its update every ``n_steps * envs`` steps)
     :param eval_every_steps: evaluate a snapshot every this many steps (0 = only at the end, if at all)
     :param warm_start: a hand-written braking policy spec the policy starts as (PPO only; None = from scratch)
-    :param warm_start_episodes: expert episodes drawn for the warm start
+    :param warm_start_episodes: episodes drawn for the warm start, in all rounds together
+    :param warm_start_rounds: rounds of the warm start: the expert drives the first, the fitted policy the others
+        (DAgger: the expert labels the states the policy reaches)
     :param warm_start_steps: behaviour cloning's gradient steps (minibatches drawn with replacement)
     :param warm_std_ms2: the warm policy's action noise (its Gaussian's std) [m/s²]
     :param max_false_activations: keep the evaluated snapshot with the most NCAP points among those with at most
@@ -77,6 +79,7 @@ class TrainPolicyConfig:
     eval_every_steps: int = 0
     warm_start: str | None = None
     warm_start_episodes: int = 200
+    warm_start_rounds: int = 3
     warm_start_steps: int = 4000
     warm_std_ms2: float = 0.3
     max_false_activations: int | None = None
@@ -93,7 +96,13 @@ class TrainPolicyConfig:
             raise InputError("give at least one suite", field="--suites")
         if self.warm_start is not None and self.algo != "ppo":
             raise InputError(f"a warm start fits PPO's Gaussian policy (got --algo {self.algo})", field="--warm-start")
-        for name in ("warm_start_episodes", "warm_start_steps"):
+        if self.warm_start is not None:
+            from policies.registry import LEARNED_POLICY_PREFIX, make_policy
+
+            if self.warm_start.split(":", 1)[0] == LEARNED_POLICY_PREFIX:
+                raise InputError("the expert must be a hand-written policy, not a learned one", field="--warm-start")
+            make_policy(self.warm_start, "--warm-start")  # the spec parses, its keys exist
+        for name in ("warm_start_episodes", "warm_start_rounds", "warm_start_steps"):
             if getattr(self, name) < 1:
                 raise InputError(f"must be >= 1 (got {getattr(self, name)})", field=f"--{name.replace('_', '-')}")
         if not 0.0 < self.warm_std_ms2 <= 5.0:
@@ -121,10 +130,14 @@ class Demonstrations:
     summary: dict[str, Any]
 
 
-def collect_demonstrations(config: TrainPolicyConfig, gamma: float = 0.99) -> Demonstrations:
-    """Run ``config.warm_start`` in the decision env for ``config.warm_start_episodes`` episodes drawn (with
-    replacement, seeded by ``config.seed``) from the training suites; the agent sends the expert's demand."""
+def collect_demonstrations(config: TrainPolicyConfig, gamma: float = 0.99, *, episodes: int | None = None,
+                           act: Callable[[np.ndarray], float] | None = None, round_: int = 0) -> Demonstrations:
+    """Run ``config.warm_start`` in the decision env for ``episodes`` (default ``config.warm_start_episodes``)
+    episodes drawn (with replacement, seeded by ``config.seed`` and ``round_``) from the training suites. The agent
+    sends the expert's demand, or ``act(observation)``'s when given (a DAgger round: the learner drives, the
+    expert's demands are the labels)."""
     assert config.warm_start is not None  # the caller checks
+    count = config.warm_start_episodes if episodes is None else episodes
     env = BrakingDecisionEnv(suites=config.suites, anticipator=config.anticipator, observation=config.observation,
                              reward=config.reward, expert=config.warm_start)
     obs_rows: list[np.ndarray] = []
@@ -132,15 +145,16 @@ def collect_demonstrations(config: TrainPolicyConfig, gamma: float = 0.99) -> De
     returns: list[float] = []
     collided = braked = 0
     try:
-        obs, info = env.reset(seed=config.seed)
-        for _ in range(config.warm_start_episodes):
+        obs, info = env.reset(seed=config.seed + 1_000_003 * round_)
+        for _ in range(count):
             rewards: list[float] = []
             done = False
             while not done:
                 demand = info["expert_demand_ms2"]
                 obs_rows.append(np.asarray(obs, dtype=np.float32))
                 demands.append(demand)
-                obs, reward, terminated, truncated, info = env.step(np.array([demand], dtype=np.float32))
+                sent = demand if act is None else act(obs)
+                obs, reward, terminated, truncated, info = env.step(np.array([sent], dtype=np.float32))
                 rewards.append(float(reward))
                 done = terminated or truncated
             collided += int(bool(info.get("collided")))
@@ -153,17 +167,38 @@ def collect_demonstrations(config: TrainPolicyConfig, gamma: float = 0.99) -> De
             obs, info = env.reset()
     finally:
         env.close()
-    summary = {"episodes": config.warm_start_episodes, "steps": len(demands), "collisions": collided,
-               "episodes_braking": braked, "braking_steps": int(sum(d > 0 for d in demands))}
+    summary = {"episodes": count, "steps": len(demands), "collisions": collided, "episodes_braking": braked,
+               "braking_steps": int(sum(d > 0 for d in demands))}
     return Demonstrations(np.stack(obs_rows), np.asarray(demands, dtype=np.float32),
-                          np.asarray(returns, dtype=np.float32), config.warm_start_episodes, summary)
+                          np.asarray(returns, dtype=np.float32), count, summary)
+
+
+def warm_start(model: Any, config: TrainPolicyConfig) -> dict[str, Any]:
+    """The warm start (module docstring) in ``config.warm_start_rounds`` rounds over ``config.warm_start_episodes``
+    episodes in all: the expert drives the first round's, the policy fitted so far (its mean action) each later
+    round's, the expert labelling every step (DAgger), and the policy is fitted again to all of them after each
+    round. Returns what the card records: each round's demonstrations and the last fit."""
+    rounds = config.warm_start_rounds
+    share = [config.warm_start_episodes // rounds + (r < config.warm_start_episodes % rounds) for r in range(rounds)]
+    gamma = float(model.gamma)
+    parts: list[Demonstrations] = []
+    fit: dict[str, float] = {}
+    for r in range(rounds):
+        act = None if r == 0 else (lambda o: float(model.predict(o, deterministic=True)[0][0]))
+        parts.append(collect_demonstrations(config, gamma, episodes=share[r], act=act, round_=r))
+        demos = Demonstrations(np.concatenate([d.observations for d in parts]),
+                               np.concatenate([d.demands for d in parts]),
+                               np.concatenate([d.returns for d in parts]), sum(d.episodes for d in parts), {})
+        fit = behaviour_clone(model, demos, config)
+    return {"demonstrations": [d.summary for d in parts], "fit": fit}
 
 
 def behaviour_clone(model: Any, demos: Demonstrations, config: TrainPolicyConfig) -> dict[str, float]:
     """Fit PPO's policy to the demonstrations (module docstring): the action mean to the expert's demand (0 as
-    :data:`NO_BRAKE_TARGET_MS2`), the value head to the discounted returns, by ``warm_start_steps`` Adam steps on
-    seeded minibatches; then the action noise to ``config.warm_std_ms2``. Returns the final losses and how often
-    the fitted mean brakes exactly when the expert does (``agreement``)."""
+    :data:`NO_BRAKE_TARGET_MS2`; braking and not braking weigh half each), the value head to the discounted
+    returns, by ``warm_start_steps`` Adam steps on seeded minibatches; then the action noise to
+    ``config.warm_std_ms2``. Returns the final losses and how often the fitted mean brakes exactly when the expert
+    does (``agreement``; on the expert's braking and its other steps apart)."""
     import math
 
     import torch
@@ -172,6 +207,11 @@ def behaviour_clone(model: Any, demos: Demonstrations, config: TrainPolicyConfig
     obs = torch.as_tensor(demos.observations)
     target = torch.as_tensor(np.where(demos.demands > 0, demos.demands, NO_BRAKE_TARGET_MS2)).reshape(-1, 1)
     value_target = torch.as_tensor(demos.returns).reshape(-1, 1)
+    # braking steps are a few percent of all: each class weighs half of the action loss
+    braking = torch.as_tensor(demos.demands > 0).reshape(-1, 1)
+    share = float(braking.float().mean())
+    weight = torch.where(braking, 0.5 / max(share, 1e-6), 0.5 / max(1.0 - share, 1e-6)) if 0 < share < 1 else \
+        torch.ones_like(target)
     optimizer = torch.optim.Adam(policy.parameters(), lr=1e-3)
     generator = torch.Generator().manual_seed(config.seed)
     policy.set_training_mode(True)
@@ -184,7 +224,7 @@ def behaviour_clone(model: Any, demos: Demonstrations, config: TrainPolicyConfig
     for _ in range(config.warm_start_steps):
         batch = torch.randint(len(obs), (BC_BATCH,), generator=generator)
         mean, value = heads(obs[batch])
-        a_loss = torch.nn.functional.mse_loss(mean, target[batch])
+        a_loss = (weight[batch] * (mean - target[batch]) ** 2).mean()
         v_loss = torch.nn.functional.mse_loss(value, value_target[batch])
         optimizer.zero_grad()
         (a_loss + 0.5 * v_loss).backward()
@@ -194,8 +234,11 @@ def behaviour_clone(model: Any, demos: Demonstrations, config: TrainPolicyConfig
     with torch.no_grad():
         policy.log_std.fill_(math.log(config.warm_std_ms2))
         mean, _ = heads(obs)
-    agreement = float(((mean.reshape(-1) > 0).numpy() == (demos.demands > 0)).mean())
-    return {"action_mse": action_loss, "value_mse": value_loss, "agreement": agreement}
+    fitted, expert = (mean.reshape(-1) > 0).numpy(), demos.demands > 0
+    agree = fitted == expert
+    return {"action_mse": action_loss, "value_mse": value_loss, "agreement": float(agree.mean()),
+            "agreement_braking": float(agree[expert].mean()) if expert.any() else 1.0,
+            "agreement_not_braking": float(agree[~expert].mean()) if (~expert).any() else 1.0}
 
 
 def choose_snapshot(evaluations: Sequence[dict[str, Any]], max_false_activations: int) -> dict[str, Any] | None:
@@ -279,7 +322,8 @@ def base_card(config: TrainPolicyConfig) -> dict[str, Any]:
         "brake": {"latency_s": TRAINING_BRAKE.latency_s, "jerk_ms3": TRAINING_BRAKE.jerk_ms3},
         "hyperparameters": hyperparameters(config),
         "warm_start": None if config.warm_start is None else {
-            "expert": config.warm_start, "episodes": config.warm_start_episodes, "gradient_steps": config.warm_start_steps,
+            "expert": config.warm_start, "episodes": config.warm_start_episodes, "rounds": config.warm_start_rounds,
+            "gradient_steps": config.warm_start_steps,
             "std_ms2": config.warm_std_ms2},
         "max_false_activations": config.max_false_activations,
         "suites": [{"suite": s.suite, "file": str(getattr(s, "path", "") or ""),
@@ -347,8 +391,7 @@ def train_policy(config: TrainPolicyConfig, out: Path, *, workers: int = 1,
         model = cls("MlpPolicy", vec, seed=config.seed, device="cpu", verbose=0, tensorboard_log=tb,
                     **hyperparameters(config))
         if config.warm_start is not None:
-            demos = collect_demonstrations(config, gamma=float(model.gamma))
-            card["warm_start"].update(demonstrations=demos.summary, fit=behaviour_clone(model, demos, config))
+            card["warm_start"].update(warm_start(model, config))
             if evaluate is not None:
                 run_evaluation(model, 0)
         model.learn(total_timesteps=config.steps, callback=Progress(), progress_bar=False)

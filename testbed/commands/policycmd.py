@@ -80,7 +80,10 @@ def train_policy_cmd(
     cache: Path = typer.Option(DEFAULT_CACHE, "--cache", help="Baseline cache folder of the evaluations."),
     warm_start: Optional[str] = typer.Option(None, "--warm-start", help="PPO starts as this hand-written braking "
                                              "policy (e.g. warning-aeb), fitted to its demands."),
-    warm_start_episodes: int = typer.Option(200, "--warm-start-episodes", help="Expert episodes of the warm start."),
+    warm_start_episodes: int = typer.Option(200, "--warm-start-episodes",
+                                            help="Episodes of the warm start, all rounds together."),
+    warm_start_rounds: int = typer.Option(3, "--warm-start-rounds", help="Warm-start rounds: the expert drives the "
+                                          "first, the fitted policy the others, the expert labelling (DAgger)."),
     warm_std: float = typer.Option(0.3, "--warm-std", help="The warm policy's action noise [m/s²]."),
     max_false_activations: Optional[int] = typer.Option(
         None, "--max-false-activations", help="Keep the evaluated snapshot with the most NCAP points among those "
@@ -99,7 +102,8 @@ def train_policy_cmd(
     config = TrainPolicyConfig(suites=tuple(str(s) for s in suites), anticipator=anticipator, algo=algo, steps=steps,
                                seed=seed, envs=envs, observation=ObservationSpec(history, sensor, ground_truth),
                                reward=RewardConfig.parse(reward), n_steps=n_steps, eval_every_steps=eval_every,
-                               warm_start=warm_start, warm_start_episodes=warm_start_episodes, warm_std_ms2=warm_std,
+                               warm_start=warm_start, warm_start_episodes=warm_start_episodes,
+                               warm_start_rounds=warm_start_rounds, warm_std_ms2=warm_std,
                                max_false_activations=max_false_activations)
     if max_false_activations is not None and no_eval:
         from envs.errors import InputError

@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import re
 import shutil
 
 import gymnasium as gym
@@ -171,6 +172,59 @@ def test_counterfactual_reward_in_closed_form(tiny):
         np.testing.assert_allclose(rewards, expected, rtol=1e-9, atol=1e-12)
 
 
+@pytest.mark.slow
+def test_an_expert_beside_the_agent_reports_the_demands_of_its_own_run(tiny):
+    from envs.loop import episode_steps
+
+    env = BrakingDecisionEnv(suites=[str(tiny)], anticipator="ttc-oracle", expert="warning-aeb")
+    scenario, seed = env.pool[0]
+    # independent: the expert itself in the loop, as testbed run drives it
+    own = list(episode_steps(scenario, seed, brake=TRAINING_BRAKE, anticipator=make_anticipator("ttc-oracle"),
+                             policy=make_policy("warning-aeb")))
+    _, info = env.reset(seed=0, options={"episode": 0})
+    demands, last = [info["expert_demand_ms2"]], info
+    while True:
+        _, _, terminated, truncated, last = env.step(np.array([demands[-1]], np.float32))
+        if terminated or truncated:
+            break
+        demands.append(last["expert_demand_ms2"])
+    assert demands == pytest.approx([s.brake_demand_ms2 for s in own[: len(demands)]])
+    assert max(demands) > 0 and not last["collided"] and own[-1].truth.collision is None
+    # the expert only watches: the agent's zero demand gives the baseline's collision
+    env.reset(seed=0, options={"episode": 0})
+    while True:
+        _, _, terminated, truncated, last = env.step(np.zeros(1, np.float32))
+        if terminated or truncated:
+            break
+    assert last["collided"] and max(demands) > 0
+
+
+def test_reward_weights_parse_from_the_command_line():
+    assert RewardConfig.parse("") == RewardConfig()
+    assert RewardConfig.parse("false_activation_cost=20, jerk_cost=0") == dataclasses.replace(
+        RewardConfig(), false_activation_cost=20.0, jerk_cost=0.0)
+    for text, message in (("crash_cost=1", "unknown reward weight 'crash_cost' (valid: collision_cost"),
+                          ("jerk_cost", "unknown reward weight 'jerk_cost'"),
+                          ("jerk_cost=x", "jerk_cost must be a number"),
+                          ("jerk_cost=-1", "must be a finite number >= 0"),
+                          ("jerk_cost=inf", "must be a finite number >= 0")):
+        with pytest.raises(InputError, match=re.escape(message)):
+            RewardConfig.parse(text)
+
+
+def test_the_snapshot_choice_keeps_the_most_points_within_the_false_activation_budget():
+    from policies.training import choose_snapshot
+
+    evals = [{"step": 0, "ncap_points": 10.0, "false_activations": 0},
+             {"step": 100, "ncap_points": 14.0, "false_activations": 2},
+             {"step": 200, "ncap_points": 12.0, "false_activations": 0},
+             {"step": 300, "ncap_points": 12.0, "false_activations": 1}]
+    assert choose_snapshot(evals, 0)["step"] == 200
+    assert choose_snapshot(evals, 1)["step"] == 200  # a tie: the earlier step
+    assert choose_snapshot(evals, 2)["step"] == 100
+    assert choose_snapshot(evals[1:2], 1) is None
+
+
 # ------------------------------------------------------------------------------------- train and run
 
 
@@ -242,6 +296,50 @@ def test_same_seed_same_weights_and_evaluations_for_any_workers(trained, tiny, t
     assert again["evaluations"] == card["evaluations"] and other["seed"] == 1 and subproc["evaluations"] == []
     strip = lambda c: {k: v for k, v in c.items() if k not in ("policy_sha256", "evaluations")}  # noqa: E731
     assert strip(again) == strip(card)
+
+
+@pytest.mark.slow
+def test_a_warm_start_clones_the_expert_and_the_budget_picks_the_snapshot(tiny, tmp_path, capsys):
+    out = tmp_path / "warm.zip"
+    argv = ["train-policy", "--suites", str(tiny), "--anticipator", "ttc-oracle", "--warm-start", "warning-aeb",
+            "--warm-start-episodes", "8", "--steps", "128", "--envs", "2", "--workers", "1", "--n-steps", "32",
+            "--eval-suites", str(tiny), "--eval-every", "64", "--max-false-activations", "0",
+            "--reward", "false_activation_cost=20", "--out", str(out), "--cache", str(tmp_path / "cache")]
+    assert main(argv) == 0
+    card = json.loads(out.with_suffix(".json").read_text())
+    warm = card["warm_start"]
+    # three rounds (the expert drives 3 episodes, then the fitted policy 3 and 2, the expert labelling)
+    assert warm["expert"] == "warning-aeb" and [d["episodes"] for d in warm["demonstrations"]] == [3, 3, 2]
+    assert sum(d["braking_steps"] for d in warm["demonstrations"]) > 0
+    assert warm["fit"]["agreement"] >= 0.98 and warm["fit"]["agreement_braking"] >= 0.95
+    assert card["reward"]["false_activation_cost"] == 20.0 and card["max_false_activations"] == 0
+    # step 0 is the warm policy: it acts as the expert does on these episodes (the crash avoided, the look-alike not
+    # braked for); the kept snapshot is within the budget
+    steps = [e["step"] for e in card["evaluations"]]
+    assert steps == [0, 64, 128]
+    assert card["evaluations"][0]["avoided"] == 1 and card["evaluations"][0]["false_activations"] == 0
+    chosen = next(e for e in card["evaluations"] if e["step"] == card["chosen_step"])
+    assert chosen["false_activations"] == 0
+    assert "kept the snapshot of step" in capsys.readouterr().err
+    # the same recipe gives the same weights
+    again = tmp_path / "again.zip"
+    assert main([*argv[:-4], "--out", str(again), "--cache", str(tmp_path / "cache")]) == 0
+    for k, v in weights(out).items():
+        assert torch.equal(v, weights(again)[k]), k
+
+
+def test_a_warm_start_needs_ppo_and_a_budget_needs_evaluations(tiny, tmp_path, capsys):
+    base = ["train-policy", "--suites", str(tiny), "--anticipator", "ttc-oracle", "--steps", "10",
+            "--out", str(tmp_path / "p.zip")]
+    assert main([*base, "--algo", "sac", "--warm-start", "warning-aeb", "--no-eval"]) == 2
+    assert "a warm start fits PPO's Gaussian policy" in capsys.readouterr().err
+    assert main([*base, "--max-false-activations", "0", "--no-eval"]) == 2
+    assert "drop --no-eval" in capsys.readouterr().err
+    assert main([*base, "--warm-start", "sb3:x.zip", "--no-eval"]) == 2
+    assert capsys.readouterr().err.strip()
+    assert main([*base, "--reward", "nope=1", "--no-eval"]) == 2
+    assert "unknown reward weight 'nope'" in capsys.readouterr().err
+    assert not (tmp_path / "p.zip").exists()
 
 
 def test_observation_spec_checks_its_keys():
