@@ -183,7 +183,14 @@ class StopAction(_Model):
     decel_ms2: float = Field(gt=0.0, le=12.0)
 
 
-ACTION_KINDS = ("brake", "accelerate", "change_lane", "signal", "cross", "stop")
+class SetSpeedAction(_Model):
+    """Change speed to ``speed_kmh`` [km/h] at once: within one physics tick, then hold it (a step change, as an
+    OpenSCENARIO ``SpeedAction`` with ``dynamicsShape="step"`` asks)."""
+
+    speed_kmh: float = Field(ge=0.0, le=250.0)
+
+
+ACTION_KINDS = ("brake", "accelerate", "change_lane", "signal", "cross", "stop", "set_speed")
 """The actions an event may take, one each."""
 
 
@@ -196,6 +203,7 @@ class EventAction(_Model):
     signal: SignalAction | None = None
     cross: CrossAction | None = None
     stop: StopAction | None = None
+    set_speed: SetSpeedAction | None = None
 
     @model_validator(mode="after")
     def _exactly_one(self) -> EventAction:
@@ -269,10 +277,10 @@ class CrossingPath(_Model):
     :param angle_deg: angle between the path and the ego's heading [deg]; 90 = straight across, below 90 the
         path also runs the ego's way
     :param start_m: distance along the path from the actor's start to the conflict point [m]
-    :param accel_ms2: start from a standstill with this acceleration [m/s²] (after ``delay_s``); None = already
-        moving at ``speed_kmh`` when the episode starts
-    :param delay_s: time it stands before it sets off [s] (needs ``accel_ms2``); ignored while a ``cross`` event
-        starts it (then the event's trigger decides, and the synchronisation assumes ``delay_s``)
+    :param accel_ms2: start from a standstill with this acceleration [m/s²] (after ``delay_s``); None = at
+        ``speed_kmh`` at once: from the start, or after ``delay_s`` standing (a step start, within one physics tick)
+    :param delay_s: time it stands before it sets off [s]; ignored while a ``cross`` event starts it (then the
+        event's trigger decides, and the synchronisation assumes ``delay_s``)
     :param lead_s: the actor reaches the conflict point this long before the ego does [s]: 0 is the test, > 0 a
         road user who has already crossed, < 0 one who arrives after the ego has passed
     """
@@ -284,12 +292,6 @@ class CrossingPath(_Model):
     accel_ms2: float | None = Field(None, gt=0.0, le=8.0)
     delay_s: float = Field(0.0, ge=0.0, le=60.0)
     lead_s: float = Field(0.0, ge=-30.0, le=30.0)
-
-    @model_validator(mode="after")
-    def _delay_needs_start(self) -> CrossingPath:
-        if self.delay_s and self.accel_ms2 is None:
-            raise ValueError("delay_s: needs accel_ms2 (a road user already moving cannot wait)")
-        return self
 
 
 class ApproachSync(_Model):
@@ -595,22 +597,34 @@ class Scenario(_Model):
         return _canonical_hash(self.expect.model_dump(mode="json"))
 
 
-HASH_NEUTRAL: dict[str, dict[str, object]] = {"actors": {"sync": None}}
-"""Fields added after scenario hashes were first recorded (per list of the scenario's dump: each actor), and the
-value at which they change nothing. :meth:`Scenario.content_hash` and :meth:`Scenario.simulation_hash` leave them
-out there, so the clips, baseline caches, archives and ``testbed compare`` gates keyed by the hashes of scenarios
-that do not use them stay valid."""
+HASH_NEUTRAL: dict[str, dict[str, object]] = {"actors": {"sync": None}, "actors.events.do": {"set_speed": None}}
+"""Fields added after scenario hashes were first recorded (per list item of the scenario's dump, by its dotted path:
+each actor, each actor event's action), and the value at which they change nothing. :meth:`Scenario.content_hash`
+and :meth:`Scenario.simulation_hash` leave them out there, so the clips, baseline caches, archives and ``testbed
+compare`` gates keyed by the hashes of scenarios that do not use them stay valid."""
 
 
 def _hash_view(dump: dict) -> dict:
     """``dump`` (a scenario's JSON dump, changed in place and returned) without the :data:`HASH_NEUTRAL` fields at
     their neutral value."""
-    for key, neutral in HASH_NEUTRAL.items():
-        for item in dump.get(key) or ():
+    for path, neutral in HASH_NEUTRAL.items():
+        for item in _items_at(dump, path.split(".")):
             for name, value in neutral.items():
                 if name in item and item[name] == value:
                     del item[name]
     return dump
+
+
+def _items_at(node: object, keys: list[str]) -> list[dict]:
+    """The mappings a dotted path reaches in a dump, lists expanded at every step."""
+    if not keys:
+        return [node] if isinstance(node, dict) else [x for x in node if isinstance(x, dict)] \
+            if isinstance(node, list) else []
+    if isinstance(node, list):
+        return [found for x in node for found in _items_at(x, keys)]
+    if isinstance(node, dict) and node.get(keys[0]) is not None:
+        return _items_at(node[keys[0]], keys[1:])
+    return []
 
 
 def _canonical_hash(data: object) -> str:

@@ -324,6 +324,9 @@ class ScenarioEnv(gym.Env):
             actor.command_speed_change("cross", do.cross.accel_ms2, do.cross.speed_kmh * KMH)
         elif kind == "stop":
             actor.command_speed_change("brake", do.stop.decel_ms2, 0.0)
+        elif kind == "set_speed":  # an unbounded rate: the end speed is reached within this physics tick
+            speed_ms = do.set_speed.speed_kmh * KMH
+            actor.command_speed_change("brake" if speed_ms < actor.speed else "accelerate", math.inf, speed_ms)
         elif kind == "change_lane":
             actor.command_lane_change(do.change_lane.to_lane, do.change_lane.duration_s)
         else:
@@ -421,11 +424,13 @@ class ScenarioEnv(gym.Env):
                   "body": cfg.body}
         if cfg.path is not None:
             start = path_start(cfg.path, speed, dims.length_m, dims.width_m, **self._ego_geometry())
-            waits = cfg.path.accel_ms2 is not None
+            waits = cfg.path.accel_ms2 is not None or cfg.path.delay_s > 0
             by_event = any(e.do.kind == "cross" for e in cfg.events)
+            # no acceleration given: a step start, reached within one physics tick
+            accel = math.inf if cfg.path.accel_ms2 is None else cfg.path.accel_ms2
             return PathActor(self.road, np.array([start.x_m, start.y_m]), start.heading_rad, 0.0 if waits else speed,
                              start_s=cfg.path.delay_s if waits and not by_event else None,
-                             start_accel_ms2=cfg.path.accel_ms2 or 1.0, cruise_ms=speed, **common)
+                             start_accel_ms2=accel, cruise_ms=speed, **common)
         assert cfg.lane is not None  # the actor model requires a lane without a path or an approach
         lateral = lane_lateral_m(cfg, sc.ego.lane, self.layout.lane_width_m, self.ego.WIDTH)
         x = self.ego.position[0] + start_offset_m(cfg, v_ego, ego_len)

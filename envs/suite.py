@@ -614,6 +614,9 @@ def check_scenario(sc: Scenario) -> tuple[str, str] | None:  # noqa: C901 - one 
                 to_lane = event.do.change_lane.to_lane if event.do.change_lane is not None else None
                 if to_lane not in lane_ids:
                     return f"{ef}.do.change_lane.to_lane", f"unknown lane {to_lane} (the road has {lane_text})"
+            if kind == "set_speed" and (road.kind == "intersection" or a.path is not None):
+                return f"{ef}.do.set_speed", ("a step change of speed is for road users along the road (at an "
+                                              "intersection or on a path, use cross, brake or stop)")
             if kind == "cross" and road.kind != "intersection" and a.path is None:
                 return f"{ef}.do.cross", f"cross needs an intersection road or a path (got {road.kind}, no path)"
             if a.type in VRU_TYPES and kind in ("change_lane", "signal"):

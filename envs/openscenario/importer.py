@@ -978,7 +978,7 @@ class _Builder:
         change = lat.child("LaneChangeAction") if lat is not None else None
         if speed is not None and el.actors:
             spec = self._speed_change(speed, el.actors[0], t, el.path)
-            return 0.0 if spec is None else abs(spec[1] - spec[2]) / spec[0]
+            return 0.0 if spec is None or math.isinf(spec[0]) else abs(spec[1] - spec[2]) / spec[0]
         if change is not None and el.actors:
             return self._lane_change_duration(change, el.actors[0], t, el.path)
         return 0.0
@@ -1319,6 +1319,12 @@ class _Builder:
                 return
             rate, v0, v1 = spec
             kind = "brake" if v1 < v0 else "cross" if self.crossing else "accelerate"
+            if math.isinf(rate):
+                if self.crossing:
+                    raise fail(sa, p, "a step speed change does not map at an intersection (our actors there set "
+                                      "off at a finite acceleration: a linear SpeedAction)")
+                events.append({"when": self._when(start, who, sa, p), "do": {"set_speed": {"speed_kmh": _r(v1 * KMH_PER_MS)}}})
+                return
             if kind == "brake":
                 do = {"decel_ms2": _r(rate), "to_speed_kmh": _r(v1 * KMH_PER_MS)}
             elif kind == "cross":  # our intersection actors set off along their path with a cross action
@@ -1351,10 +1357,12 @@ class _Builder:
         if dyn is None:
             raise fail(sa, p, "needs SpeedActionDynamics")
         shape, dim = str(dyn.attrs.get("dynamicsShape", "")), str(dyn.attrs.get("dynamicsDimension", ""))
+        if shape == "step":  # at once: our set_speed (along the road) or a step start (a crossing path)
+            return None if abs(v1 - v0) < 1e-9 else (math.inf, v0, v1)
         value = self._num(dyn, "value", p)
         if shape != "linear":
-            raise fail(dyn, p, f"a {shape} speed change does not map (our actors change speed at a constant rate: "
-                               "linear)")
+            raise fail(dyn, p, f"a {shape} speed change does not map (our actors change speed at a constant rate, "
+                               "linear, or at once, step)")
         if abs(v1 - v0) < 1e-9:
             return None
         if dim == "rate":
@@ -1856,7 +1864,7 @@ class _Builder:
                 spec = self._speed_change(sa, name, t0, sp)
                 if spec is None:
                     raise fail(sa, sp, "it never moves")
-                accel, v, delay = spec[0], spec[2], t0
+                accel, v, delay = (None if math.isinf(spec[0]) else spec[0]), spec[2], t0
                 conflict_s = delay + travel_time_s(u, v, accel)
             else:
                 raise fail(node, p, "its speed does not map: a straight path is crossed at one speed, from the start "

@@ -922,3 +922,72 @@ def test_synchronised_cars_that_do_not_map_fail_with_one_line(tmp_path, capsys, 
     (tmp_path / "x.xosc").write_text(distribution("crossing.xosc", {}, multi=[sets]))
     line = one_line_error(capsys, ["scenarios", "validate", str(tmp_path / "x.xosc")])
     assert reason in line and str(tmp_path) in line
+
+
+# ------------------------------------------------------------------------------- step speed changes
+
+
+STEP = ('<SpeedActionDynamics dynamicsShape="step" value="0" dynamicsDimension="time"/>'
+        '<SpeedActionTarget><AbsoluteTargetSpeed value="{v}"/></SpeedActionTarget>')
+
+
+def test_a_step_speed_change_in_the_story_is_our_set_speed_and_holds_from_the_next_tick(tmp_path):
+    # CCRb's brake, written as a step from 50 km/h to 20 km/h one second after the placement
+    ccr = CCR.replace('<SpeedActionDynamics dynamicsShape="linear" value="$Decel" dynamicsDimension="rate"/>\n'
+                      '                <SpeedActionTarget><AbsoluteTargetSpeed value="0"/></SpeedActionTarget>',
+                      STEP.format(v="${20 / 3.6}"))
+    assert ccr != CCR
+    write_tree(tmp_path, ccr=ccr)
+    (tmp_path / "step.xosc").write_text(distribution("ccr.xosc", {
+        "Scenario_ID": ["CCRb"], "Target_speed_kph": ["50"], "isBraking": ["true"], "Gap_m": ["12"]}))
+    sc = load_openscenario(tmp_path / "step.xosc").scenarios[0]
+    [event] = sc.actors[0].events
+    assert event.do.kind == "set_speed" and event.do.set_speed.speed_kmh == pytest.approx(20)
+    assert event.when.time_s == 1.0
+    truths = rollout(sc)
+    tick = 1.0 / sc.physics_hz
+    for t in truths:
+        v = t.actors[0].speed_ms
+        if t.time_s <= 1.0 - 1e-9:
+            assert v == pytest.approx(50 / 3.6), t.time_s
+        elif t.time_s >= 1.0 + tick - 1e-9 and t.collision is None:
+            assert v == pytest.approx(20 / 3.6), t.time_s
+    # closed form: 12 m free space at t = 1 s, closing at 30 km/h from there
+    hit = truths[-1].collision
+    assert hit is not None and abs(hit.time_s - (1.0 + 12.0 / (30 / 3.6))) <= tick + 1e-9
+    # the YAML written from it is the same scenario
+    text = openscenario_yaml(tmp_path / "step.xosc")
+    assert "set_speed" in text
+    assert parse_suite(yaml.safe_load(text), "s.yaml").scenarios[0].content_hash() == sc.content_hash()
+
+
+def test_a_step_start_of_a_crossing_walker_waits_then_walks_at_once(tmp_path, capsys):
+    go = ('<Event name="Go" priority="parallel"><Action name="Step"><PrivateAction><LongitudinalAction><SpeedAction>'
+          + STEP.format(v="${5 / 3.6}") + '</SpeedAction></LongitudinalAction></PrivateAction></Action>'
+          '<StartTrigger><ConditionGroup><Condition name="t" delay="0" conditionEdge="none"><ByValueCondition>'
+          '<SimulationTimeCondition value="1.5" rule="greaterThan"/></ByValueCondition></Condition>'
+          '</ConditionGroup></StartTrigger></Event>')
+    text = re.sub(r'<Action name="VRUSync">.*?</Action>', "", CPNA, flags=re.S)
+    text = text.replace("</Event>\n          </Maneuver>", "</Event>" + go + "\n          </Maneuver>", 1)
+    sc = load_suite(write_cpna(tmp_path, text=text)).scenarios[0]
+    walker = sc.actors[0]
+    assert walker.path is not None and walker.path.accel_ms2 is None and walker.path.delay_s == 1.5
+    tick = 1.0 / sc.physics_hz
+    for t in rollout(sc):
+        if t.collision is not None:
+            break
+        v = next(a.speed_ms for a in t.actors if a.actor_id == walker.id)
+        if t.time_s <= 1.5 - 1e-9:
+            assert v == 0.0, t.time_s
+        elif t.time_s >= 1.5 + tick - 1e-9:
+            assert v == pytest.approx(5 / 3.6), t.time_s
+    # at an intersection a step start has no mapping: one line
+    (tmp_path / "x").mkdir()
+    crossing = write_crossing(tmp_path / "x")
+    linear = '<SpeedActionDynamics dynamicsShape="linear" value="3" dynamicsDimension="rate"/>'
+    assert linear in crossing.read_text()
+    crossing.write_text(crossing.read_text().replace(linear, STEP.split("<SpeedActionTarget>")[0]))
+    (tmp_path / "x" / "d.xosc").write_text(distribution("crossing.xosc", {}, multi=[
+        {"Target_road": "4", "Target_lane": "1", "Target_s": "5.55", "Target_kph": "0", "Start_time": "2.5"}]))
+    assert "a step speed change does not map at an intersection" in one_line_error(
+        capsys, ["scenarios", "validate", str(tmp_path / "x" / "d.xosc")])
