@@ -195,7 +195,8 @@ def warm_start(model: Any, config: TrainPolicyConfig) -> dict[str, Any]:
 
 def behaviour_clone(model: Any, demos: Demonstrations, config: TrainPolicyConfig) -> dict[str, float]:
     """Fit PPO's policy to the demonstrations (module docstring): the action mean to the expert's demand (0 as
-    :data:`NO_BRAKE_TARGET_MS2`; braking and not braking weigh half each), the value head to the discounted
+    :data:`NO_BRAKE_TARGET_MS2`; unweighted: balancing the rare braking steps made the fit brake where the
+    expert does not), the value head to the discounted
     returns, by ``warm_start_steps`` Adam steps on seeded minibatches; then the action noise to
     ``config.warm_std_ms2``. Returns the final losses and how often the fitted mean brakes exactly when the expert
     does (``agreement``; on the expert's braking and its other steps apart)."""
@@ -207,11 +208,6 @@ def behaviour_clone(model: Any, demos: Demonstrations, config: TrainPolicyConfig
     obs = torch.as_tensor(demos.observations)
     target = torch.as_tensor(np.where(demos.demands > 0, demos.demands, NO_BRAKE_TARGET_MS2)).reshape(-1, 1)
     value_target = torch.as_tensor(demos.returns).reshape(-1, 1)
-    # braking steps are a few percent of all: each class weighs half of the action loss
-    braking = torch.as_tensor(demos.demands > 0).reshape(-1, 1)
-    share = float(braking.float().mean())
-    weight = torch.where(braking, 0.5 / max(share, 1e-6), 0.5 / max(1.0 - share, 1e-6)) if 0 < share < 1 else \
-        torch.ones_like(target)
     optimizer = torch.optim.Adam(policy.parameters(), lr=1e-3)
     generator = torch.Generator().manual_seed(config.seed)
     policy.set_training_mode(True)
@@ -224,7 +220,7 @@ def behaviour_clone(model: Any, demos: Demonstrations, config: TrainPolicyConfig
     for _ in range(config.warm_start_steps):
         batch = torch.randint(len(obs), (BC_BATCH,), generator=generator)
         mean, value = heads(obs[batch])
-        a_loss = (weight[batch] * (mean - target[batch]) ** 2).mean()
+        a_loss = torch.nn.functional.mse_loss(mean, target[batch])
         v_loss = torch.nn.functional.mse_loss(value, value_target[batch])
         optimizer.zero_grad()
         (a_loss + 0.5 * v_loss).backward()
