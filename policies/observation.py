@@ -8,7 +8,9 @@ share the builder, so a policy sees at run time exactly what it saw in training.
 The vector, in order (:meth:`ObservationSpec.fields`), every entry scaled to about unit range:
 
 * ``p_0 .. p_{history-1}``: the anticipator's probability over the last ``history`` decision steps, oldest first (the
-  probability in force, held between the anticipator's frames; 0 before the episode's first step);
+  probability in force, held between the anticipator's frames; 0 before the episode's first step); with
+  ``probability="logit"`` its log-odds ln(p / (1 − p)) / :data:`LOGIT_SCALE`, clipped to [−1, 1], which spreads
+  the values near 1 where warning thresholds lie (0.95 and 0.98 are 0.29 and 0.39 apart, not 0.03);
 * ``ego_speed``: the ego's speed [m/s] / 40; ``ego_accel``: its acceleration [m/s²] / 10 (the car's own
   odometry and IMU); ``brake_level``: the deceleration the brake delivers now [m/s²] / 10;
 * with ``sensor=objects``: ``obj_present``, ``obj_range``, ``obj_range_rate``: the object-list sensor's
@@ -32,6 +34,10 @@ from envs.truth import EpisodeInfo, StepTruth
 
 SENSORS = ("objects",)
 """Named sensors an observation may add (``sensor=NAME``)."""
+PROBABILITY_SCALES = ("linear", "logit")
+"""How the probability history enters the vector (``probability=``)."""
+LOGIT_SCALE = 10.0
+"""Log-odds are divided by this (so ±10, p ≈ 4.5e-5 and 1 − 4.5e-5, reach ±1)."""
 
 SPEED_SCALE_MS = 40.0
 ACCEL_SCALE_MS2 = 10.0
@@ -61,12 +67,16 @@ class ObservationSpec:
     history: int = 10
     sensor: str | None = None
     ground_truth: bool = False
+    probability: str = "linear"
 
     def __post_init__(self) -> None:
         if not isinstance(self.history, int) or self.history < 1:
             raise InputError(f"must be an integer >= 1 (got {self.history!r})", field="history")
         if self.sensor is not None and self.sensor not in SENSORS:
             raise InputError(f"unknown sensor {self.sensor!r} (valid: {', '.join(SENSORS)})", field="sensor")
+        if self.probability not in PROBABILITY_SCALES:
+            raise InputError(f"unknown probability scale {self.probability!r} (valid: {', '.join(PROBABILITY_SCALES)})",
+                             field="probability")
 
     def fields(self) -> tuple[str, ...]:
         """Names of the vector's entries, in order."""
@@ -84,7 +94,8 @@ class ObservationSpec:
 
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Low and high bound of every entry (float32)."""
-        pairs = [_BOUNDS.get(name, (0.0, 1.0)) for name in self.fields()]
+        p_bounds = (-1.0, 1.0) if self.probability == "logit" else (0.0, 1.0)
+        pairs = [_BOUNDS.get(name, p_bounds) for name in self.fields()]
         return (np.array([lo for lo, _ in pairs], dtype=np.float32), np.array([hi for _, hi in pairs], dtype=np.float32))
 
     def to_dict(self) -> dict[str, Any]:
@@ -94,11 +105,14 @@ class ObservationSpec:
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> ObservationSpec:
         """The spec of :meth:`to_dict`'s data."""
-        return cls(history=int(data["history"]), sensor=data.get("sensor"), ground_truth=bool(data.get("ground_truth", False)))
+        return cls(history=int(data["history"]), sensor=data.get("sensor"), ground_truth=bool(data.get("ground_truth", False)),
+                   probability=str(data.get("probability", "linear")))  # cards before the field: linear
 
     def describe(self) -> str:
-        """``history=10,sensor=none,ground_truth=false``: the spec as the keys of ``sb3:<zip>``."""
-        return f"history={self.history},sensor={self.sensor or 'none'},ground_truth={str(self.ground_truth).lower()}"
+        """``history=10,sensor=none,ground_truth=false``: the spec as the keys of ``sb3:<zip>`` (and
+        ``,probability=logit`` when not linear)."""
+        text = f"history={self.history},sensor={self.sensor or 'none'},ground_truth={str(self.ground_truth).lower()}"
+        return text if self.probability == "linear" else f"{text},probability={self.probability}"
 
 
 class ObservationBuilder:
@@ -127,7 +141,7 @@ class ObservationBuilder:
         """The vector at ``truth``'s decision step; ``probability`` is the anticipator's probability in force
         (NaN counts as 0). Call once per decision step, in order."""
         self._history.append(0.0 if math.isnan(probability) else float(probability))
-        values = list(self._history)
+        values = list(self._history) if self.spec.probability == "linear" else [_logit(p) for p in self._history]
         values += [truth.ego.speed_ms / SPEED_SCALE_MS, truth.ego.accel_ms2 / ACCEL_SCALE_MS2,
                    truth.brake_decel_ms2 / ACCEL_SCALE_MS2]
         if self.spec.sensor == "objects":
@@ -147,3 +161,13 @@ class ObservationBuilder:
             return [0.0, 2.5, 0.0]
         nearest = min(ahead, key=lambda row: float(row[0]))
         return [1.0, float(nearest[0]) / RANGE_SCALE_M, float(nearest[2]) / RATE_SCALE_MS]
+
+
+def _logit(p: float) -> float:
+    """ln(p / (1 − p)) / :data:`LOGIT_SCALE`, clipped to [−1, 1] (0 and 1 included)."""
+    bound = LOGIT_SCALE
+    if p <= 0.0:
+        return -1.0
+    if p >= 1.0:
+        return 1.0
+    return max(-bound, min(bound, math.log(p / (1.0 - p)))) / bound

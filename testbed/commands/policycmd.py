@@ -69,6 +69,8 @@ def train_policy_cmd(
     workers: int = typer.Option(_cores(), "--workers", "-j",
                                 help="> 1: the environments in subprocesses; also the evaluation's workers."),
     history: int = typer.Option(10, "--history", help="Decision steps of probability history observed."),
+    probability: str = typer.Option("linear", "--probability", help="The history as probabilities (linear) or "
+                                    "as log-odds (logit), which spread the values near 1 where thresholds lie."),
     sensor: Optional[str] = typer.Option(None, "--sensor", help="A named sensor added to the observation: objects."),
     ground_truth: bool = typer.Option(False, "--ground-truth",
                                       help="Observe the simulator's gap and TTC (recorded with the policy)."),
@@ -100,7 +102,7 @@ def train_policy_cmd(
 
     check_workers(workers)
     config = TrainPolicyConfig(suites=tuple(str(s) for s in suites), anticipator=anticipator, algo=algo, steps=steps,
-                               seed=seed, envs=envs, observation=ObservationSpec(history, sensor, ground_truth),
+                               seed=seed, envs=envs, observation=ObservationSpec(history, sensor, ground_truth, probability),
                                reward=RewardConfig.parse(reward), n_steps=n_steps, eval_every_steps=eval_every,
                                warm_start=warm_start, warm_start_episodes=warm_start_episodes,
                                warm_start_rounds=warm_start_rounds, warm_std_ms2=warm_std,
