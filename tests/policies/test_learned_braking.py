@@ -349,10 +349,30 @@ def test_observation_spec_checks_its_keys():
         ObservationSpec(sensor="lidar")
     spec = ObservationSpec(history=3, sensor="objects", ground_truth=True)
     assert spec.dim == 3 + 3 + 3 + 2 and ObservationSpec.from_dict(spec.to_dict()) == spec
-    assert dataclasses.asdict(spec) == {"history": 3, "sensor": "objects", "ground_truth": True}
+    assert dataclasses.asdict(spec) == {"history": 3, "sensor": "objects", "ground_truth": True,
+                                        "probability": "linear"}
     low, high = spec.bounds()
     assert low.shape == high.shape == (spec.dim,) and bool(np.all(low < high))
     assert not math.isnan(float(high.sum()))
+    with pytest.raises(InputError, match="unknown probability scale 'log'"):
+        ObservationSpec(probability="log")
+    # a card written before the probability scale existed reads as linear
+    assert ObservationSpec.from_dict({"history": 3, "sensor": None, "ground_truth": False}).probability == "linear"
+
+
+def test_a_logit_history_is_the_log_odds_scaled_and_clipped():
+    from policies.observation import LOGIT_SCALE
+
+    spec = ObservationSpec(history=4, probability="logit")
+    assert spec.bounds()[0][:4].tolist() == [-1.0] * 4 and spec.describe().endswith(",probability=logit")
+    builder = ObservationBuilder(spec)
+    builder.reset(episode(0))
+    truth = approach()[0]
+    for p in (0.5, 0.98, 1.0):
+        obs = builder.observe(truth, p)
+    expected = [-1.0, 0.0, math.log(0.98 / 0.02) / LOGIT_SCALE, 1.0]  # the empty slot (0) is the bound
+    np.testing.assert_allclose(obs[:4], expected, rtol=1e-6)
+    assert obs[4] == pytest.approx(truth.ego.speed_ms / 40)
 
 
 def test_unknown_policy_lists_the_learned_one():
