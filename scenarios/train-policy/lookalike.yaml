@@ -5,6 +5,10 @@
 # probabilities that are better separated than anywhere else (bench/RESULTS-learned-braking.md). Disjoint
 # from scenarios/train/, scenarios/val/, scenarios/test/ and scenarios/demo.yaml. `make model` does not read it.
 #
+# One kind more than the original: slower traffic the ego passes in the next lane (`pass-slower`, the
+# look-alike kind scenarios/val/ holds and scenarios/train/ does not; here with its own seed), where policies
+# trained without it braked on val.
+#
 # The header of the original follows.
 # Training distribution: everyday highway scenes that share cues with the crash families but end safely —
 # overtaking traffic, a braking vehicle in the next lane, a lead pulling away, dense background traffic.
@@ -93,3 +97,21 @@ scenarios:
         conditions.lighting: {choice: [day, day, dusk, night_lit, night_unlit]}
         conditions.weather: {choice: [clear, clear, rain, fog, snow]}
         camera.noise_std: {choice: [0, 0, 0, 3]}
+  - id: pass-slower
+    family: false-alarm
+    description: Look-alike of CCRm — a slower vehicle in the neighbouring lane, closed on and passed safely.
+    actors: [{id: target, lane: 2, ttc_s: 6, speed_kmh: 40}]
+    expect: {baseline: safe, warning: false}
+    sample:
+      n: 45
+      seed: 60508
+      ranges:
+        ego.speed_kmh: [60, 120]
+        actors[0].lane: {choice: [0, 2]}
+        actors[0].ttc_s: [4.0, 8.0]
+        actors[0].speed_kmh: [5, 50]
+        actors[0].lateral_m: [-0.6, 0.6]
+        actors[0].type: {choice: [car, car, truck, motorcycle]}
+        conditions.lighting: {choice: [day, dusk, night_lit, night_unlit]}
+        conditions.weather: {choice: [clear, rain, fog, snow]}
+        camera.noise_std: {choice: [0, 0, 3]}
