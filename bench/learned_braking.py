@@ -1,6 +1,8 @@
 """A learned braking policy against a val-tuned ``warning-aeb`` and ``staged``, on the demo suite and scenarios/test/.
 
     .venv/bin/python bench/learned_braking.py [--steps 200000] [--algo ppo] [--anticipator objects] [--workers N]
+        [--suites scenarios/train] [--warm-start warning-aeb] [--probability logit] [--reward KEY=VALUE,...]
+        [--eval-every N --max-false-activations N]  # as testbed train-policy (evaluated on scenarios/val/)
         [--policy out/bench-learned/policy.zip]   # skip training: evaluate this policy
         [--no-tune]                                # warning-aeb at the checkpoint's stored (val-chosen) point
         [--sets demo test]                         # which evaluation sets
@@ -28,6 +30,7 @@ from pathlib import Path
 os.environ.setdefault("SDL_VIDEODRIVER", "offscreen")
 
 from model.registry import OBJECTS_CHECKPOINT, OBJECTS_NAME  # noqa: E402
+from policies.decision_env import RewardConfig  # noqa: E402
 from policies.observation import ObservationSpec  # noqa: E402
 from policies.training import TrainPolicyConfig, train_policy  # noqa: E402
 from testbed.policy_eval import evaluate_policy  # noqa: E402
@@ -73,6 +76,13 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--envs", type=int, default=4)
     parser.add_argument("--workers", type=int, default=len(os.sched_getaffinity(0)))
+    parser.add_argument("--suites", nargs="+", default=["scenarios/train"], help="training suites")
+    parser.add_argument("--warm-start", default=None, help="PPO starts as this hand-written policy (e.g. warning-aeb)")
+    parser.add_argument("--probability", default="linear", choices=("linear", "logit"))
+    parser.add_argument("--reward", default="", help="reward weights KEY=VALUE,...")
+    parser.add_argument("--eval-every", type=int, default=0, help="evaluate a snapshot on scenarios/val/ every N steps")
+    parser.add_argument("--max-false-activations", type=int, default=None,
+                        help="keep the val snapshot with the most NCAP points within this many false activations")
     parser.add_argument("--policy", type=Path, default=None, help="evaluate this trained policy instead of training")
     parser.add_argument("--no-tune", action="store_true", help="warning-aeb at the checkpoint's stored point")
     parser.add_argument("--sets", nargs="+", default=list(EVAL_SETS), choices=list(EVAL_SETS),
@@ -86,10 +96,19 @@ def main() -> None:
 
     policy_zip = args.policy or out / "policy.zip"
     if args.policy is None:
-        config = TrainPolicyConfig(suites=("scenarios/train",), anticipator=args.anticipator, algo=args.algo,
-                                   steps=args.steps, seed=args.seed, envs=args.envs, observation=ObservationSpec())
+        config = TrainPolicyConfig(suites=tuple(args.suites), anticipator=args.anticipator, algo=args.algo,
+                                   steps=args.steps, seed=args.seed, envs=args.envs,
+                                   observation=ObservationSpec(probability=args.probability),
+                                   reward=RewardConfig.parse(args.reward), eval_every_steps=args.eval_every,
+                                   warm_start=args.warm_start, max_false_activations=args.max_false_activations)
+
+        def evaluate(snapshot: Path, step: int) -> dict:
+            return evaluate_policy(["scenarios/val"], f"sb3:{snapshot}", args.anticipator, snapshot.with_suffix(""),
+                                   workers=args.workers, cache_dir=cache)
+
         start = time.perf_counter()
-        card = train_policy(config, policy_zip, workers=args.workers)
+        wants_eval = args.eval_every or args.max_false_activations is not None
+        card = train_policy(config, policy_zip, workers=args.workers, evaluate=evaluate if wants_eval else None)
         train_s = time.perf_counter() - start
         doc["training"] = {"steps": card["trained_steps"], "wall_s": train_s, "budget_s": BUDGET_S,
                            "budget_ratio": train_s / BUDGET_S, "envs": args.envs, "workers": args.workers,

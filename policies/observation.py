@@ -10,7 +10,7 @@ The vector, in order (:meth:`ObservationSpec.fields`), every entry scaled to abo
 * ``p_0 .. p_{history-1}``: the anticipator's probability over the last ``history`` decision steps, oldest first (the
   probability in force, held between the anticipator's frames; 0 before the episode's first step); with
   ``probability="logit"`` its log-odds ln(p / (1 − p)) / :data:`LOGIT_SCALE`, clipped to [−1, 1], which spreads
-  the values near 1 where warning thresholds lie (0.95 and 0.98 are 0.29 and 0.39 apart, not 0.03);
+  the values near 1 where warning thresholds lie (0.95 and 0.98 become 0.29 and 0.39: 0.10 apart, not 0.03);
 * ``ego_speed``: the ego's speed [m/s] / 40; ``ego_accel``: its acceleration [m/s²] / 10 (the car's own
   odometry and IMU); ``brake_level``: the deceleration the brake delivers now [m/s²] / 10;
 * with ``sensor=objects``: ``obj_present``, ``obj_range``, ``obj_range_rate``: the object-list sensor's

@@ -60,7 +60,9 @@ class TrainPolicyConfig:
     :param warm_start: a hand-written braking policy spec the policy starts as (PPO only; None = from scratch)
     :param warm_start_episodes: episodes drawn for the warm start, in all rounds together
     :param warm_start_rounds: rounds of the warm start: the expert drives the first, the fitted policy the others
-        (DAgger: the expert labels the states the policy reaches)
+        (DAgger: the expert labels the states the policy reaches). 1 by default: an expert whose state the
+        observation cannot show (``warning-aeb``'s latch and its release on the ground truth's threat) labels the
+        fitted policy's states inconsistently (bench/RESULTS-learned-braking.md)
     :param warm_start_steps: behaviour cloning's gradient steps (minibatches drawn with replacement)
     :param warm_std_ms2: the warm policy's action noise (its Gaussian's std) [m/s²]
     :param max_false_activations: keep the evaluated snapshot with the most NCAP points among those with at most
@@ -79,7 +81,7 @@ class TrainPolicyConfig:
     eval_every_steps: int = 0
     warm_start: str | None = None
     warm_start_episodes: int = 200
-    warm_start_rounds: int = 3
+    warm_start_rounds: int = 1
     warm_start_steps: int = 4000
     warm_std_ms2: float = 0.3
     max_false_activations: int | None = None

@@ -84,7 +84,7 @@ def train_policy_cmd(
                                              "policy (e.g. warning-aeb), fitted to its demands."),
     warm_start_episodes: int = typer.Option(200, "--warm-start-episodes",
                                             help="Episodes of the warm start, all rounds together."),
-    warm_start_rounds: int = typer.Option(3, "--warm-start-rounds", help="Warm-start rounds: the expert drives the "
+    warm_start_rounds: int = typer.Option(1, "--warm-start-rounds", help="Warm-start rounds: the expert drives the "
                                           "first, the fitted policy the others, the expert labelling (DAgger)."),
     warm_std: float = typer.Option(0.3, "--warm-std", help="The warm policy's action noise [m/s²]."),
     max_false_activations: Optional[int] = typer.Option(

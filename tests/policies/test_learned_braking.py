@@ -232,7 +232,8 @@ def test_the_snapshot_choice_keeps_the_most_points_within_the_false_activation_b
 def test_trained_policy_runs_in_testbed_run_as_it_acted_in_training(trained, tiny, tmp_path):
     out, card = trained
     assert card["ground_truth"] is False and card["anticipator"]["name"] == "ttc-oracle" and card["seed"] == 0
-    assert card["trained_steps"] >= 256 and card["observation"] == {"history": 10, "sensor": None, "ground_truth": False}
+    assert card["trained_steps"] >= 256 and card["observation"] == {"history": 10, "sensor": None, "ground_truth": False,
+                                                                 "probability": "linear"}
     assert [e["step"] for e in card["evaluations"]] == [card["trained_steps"]]
     rc = main(["run", str(tiny), "--policy", f"sb3:{out}", "--anticipator", "ttc-oracle", "--out", str(tmp_path / "run"),
                "--no-cache", "--no-report", "--no-archive"])
@@ -302,7 +303,8 @@ def test_same_seed_same_weights_and_evaluations_for_any_workers(trained, tiny, t
 def test_a_warm_start_clones_the_expert_and_the_budget_picks_the_snapshot(tiny, tmp_path, capsys):
     out = tmp_path / "warm.zip"
     argv = ["train-policy", "--suites", str(tiny), "--anticipator", "ttc-oracle", "--warm-start", "warning-aeb",
-            "--warm-start-episodes", "8", "--steps", "128", "--envs", "2", "--workers", "1", "--n-steps", "32",
+            "--warm-start-episodes", "8", "--warm-start-rounds", "3", "--steps", "128", "--envs", "2", "--workers", "1",
+            "--n-steps", "32",
             "--eval-suites", str(tiny), "--eval-every", "64", "--max-false-activations", "0",
             "--reward", "false_activation_cost=20", "--out", str(out), "--cache", str(tmp_path / "cache")]
     assert main(argv) == 0
