@@ -28,7 +28,9 @@ scenario):
   or at another speed (leaving the profile to the simulator), the description says so. A
   ``FollowTrajectoryAction`` polyline straight on along a car's own lane is the way our car crosses anyway
   (:meth:`_Builder._crossing_trajectory`); a turning or timed one does not map.
-* Storyboard: actor ``SpeedAction`` (linear, by rate, time or distance) → ``brake`` / ``accelerate``;
+* Storyboard: actor ``SpeedAction`` (linear, by rate, time or distance) → ``brake`` / ``accelerate``, a step one
+  → ``set_speed`` (a crossing road user's step start from a standstill → its path's ``delay_s`` without
+  ``accel_ms2``; at an intersection a step does not map);
   ``LongitudinalDistanceAction`` (not continuous, at the start) → the actor's start gap; ``LaneChangeAction`` →
   ``change_lane``; ``LightStateAction`` on indicators or warning lights → ``signal``; ``VariableAction`` s feed
   ``VariableCondition`` s. Start triggers: ``SimulationTimeCondition``, ``StoryboardElementStateCondition`` on an
