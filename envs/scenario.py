@@ -617,14 +617,11 @@ def _hash_view(dump: dict) -> dict:
 
 def _items_at(node: object, keys: list[str]) -> list[dict]:
     """The mappings a dotted path reaches in a dump, lists expanded at every step."""
-    if not keys:
-        return [node] if isinstance(node, dict) else [x for x in node if isinstance(x, dict)] \
-            if isinstance(node, list) else []
     if isinstance(node, list):
         return [found for x in node for found in _items_at(x, keys)]
-    if isinstance(node, dict) and node.get(keys[0]) is not None:
-        return _items_at(node[keys[0]], keys[1:])
-    return []
+    if not isinstance(node, dict):
+        return []
+    return _items_at(node.get(keys[0]), keys[1:]) if keys else [node]
 
 
 def _canonical_hash(data: object) -> str:

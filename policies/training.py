@@ -123,7 +123,8 @@ BC_BATCH = 256
 @dataclass(frozen=True)
 class Demonstrations:
     """An expert's decision steps: observations ``(N, obs)``, its brake demands ``(N,)`` [m/s²], the discounted
-    returns from each step ``(N,)``, and how many episodes, collisions and brake onsets they hold."""
+    returns from each step ``(N,)``, the number of episodes, and a summary for the card (steps, collisions,
+    episodes and steps with braking)."""
 
     observations: np.ndarray
     demands: np.ndarray
@@ -175,7 +176,7 @@ def collect_demonstrations(config: TrainPolicyConfig, gamma: float = 0.99, *, ep
                           np.asarray(returns, dtype=np.float32), count, summary)
 
 
-def warm_start(model: Any, config: TrainPolicyConfig) -> dict[str, Any]:
+def run_warm_start(model: Any, config: TrainPolicyConfig) -> dict[str, Any]:
     """The warm start (module docstring) in ``config.warm_start_rounds`` rounds over ``config.warm_start_episodes``
     episodes in all: the expert drives the first round's, the policy fitted so far (its mean action) each later
     round's, the expert labelling every step (DAgger), and the policy is fitted again to all of them after each
@@ -197,11 +198,11 @@ def warm_start(model: Any, config: TrainPolicyConfig) -> dict[str, Any]:
 
 def behaviour_clone(model: Any, demos: Demonstrations, config: TrainPolicyConfig) -> dict[str, float]:
     """Fit PPO's policy to the demonstrations (module docstring): the action mean to the expert's demand (0 as
-    :data:`NO_BRAKE_TARGET_MS2`; unweighted: balancing the rare braking steps made the fit brake where the
-    expert does not), the value head to the discounted
-    returns, by ``warm_start_steps`` Adam steps on seeded minibatches; then the action noise to
-    ``config.warm_std_ms2``. Returns the final losses and how often the fitted mean brakes exactly when the expert
-    does (``agreement``; on the expert's braking and its other steps apart)."""
+    :data:`NO_BRAKE_TARGET_MS2`), the value head to the discounted returns, by ``warm_start_steps`` Adam steps on
+    seeded minibatches; then the action noise to ``config.warm_std_ms2``. The loss is unweighted: balancing the
+    rare braking steps made the fit brake where the expert does not. Returns the final losses and how often the
+    fitted mean brakes exactly when the expert does (``agreement``; on the expert's braking and its other steps
+    apart)."""
     import math
 
     import torch
@@ -389,7 +390,7 @@ def train_policy(config: TrainPolicyConfig, out: Path, *, workers: int = 1,
         model = cls("MlpPolicy", vec, seed=config.seed, device="cpu", verbose=0, tensorboard_log=tb,
                     **hyperparameters(config))
         if config.warm_start is not None:
-            card["warm_start"].update(warm_start(model, config))
+            card["warm_start"].update(run_warm_start(model, config))
             if evaluate is not None:
                 run_evaluation(model, 0)
         model.learn(total_timesteps=config.steps, callback=Progress(), progress_bar=False)
@@ -401,11 +402,10 @@ def train_policy(config: TrainPolicyConfig, out: Path, *, workers: int = 1,
         card["chosen_step"] = None
         if config.max_false_activations is not None and evaluations:
             chosen = choose_snapshot(evaluations, config.max_false_activations)
-            if chosen is not None and chosen["step"] != model.num_timesteps:
+            if chosen is not None:
                 card["chosen_step"] = chosen["step"]
-                model = cls.load(str(snapshots / f"step-{chosen['step']:09d}.zip"), device="cpu")
-            elif chosen is not None:
-                card["chosen_step"] = chosen["step"]
+                if chosen["step"] != model.num_timesteps:
+                    model = cls.load(str(snapshots / f"step-{chosen['step']:09d}.zip"), device="cpu")
         return save_policy(model, out, card)
     finally:
         vec.close()
