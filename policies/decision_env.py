@@ -172,12 +172,8 @@ class BrakingDecisionEnv(gym.Env):
         self.reward_config = reward or RewardConfig()
         self.builder = ObservationBuilder(observation)
         self.expert_spec = expert
-        if expert is not None:
-            from policies.registry import make_policy
-
-            self.expert = make_policy(expert, "--warm-start")
-            if getattr(self.expert, "name", "") == "sb3":
-                raise InputError("the expert must be a hand-written policy, not a learned one", field="--warm-start")
+        self.expert = None if expert is None else make_expert(expert)
+        if self.expert is not None:
             self.expert.check_anticipator(anticipator)
         low, high = observation.bounds()
         self.observation_space = spaces.Box(low, high, dtype=np.float32)
@@ -197,7 +193,7 @@ class BrakingDecisionEnv(gym.Env):
         self.scenario, self.episode_seed = self.pool[index]
         self.baseline = baseline_outcome(self.scenario, self.episode_seed)
         self._steps = episode_steps(self.scenario, self.episode_seed, brake=TRAINING_BRAKE, anticipator=self.anticipator,
-                                    policy=self.expert if self.expert_spec is not None else None)
+                                    policy=self.expert)
         step = next(self._steps)
         self.builder.reset(step.episode)
         self._demand = 0.0
@@ -255,9 +251,19 @@ class BrakingDecisionEnv(gym.Env):
     def _info(self, step: DecisionStep) -> dict[str, Any]:
         info = {"scenario_id": self.scenario.id, "seed": self.episode_seed, "baseline_collided": self.baseline.collided,
                 "probability": float(step.probability)}
-        if self.expert_spec is not None:
+        if self.expert is not None:
             info["expert_demand_ms2"] = float(step.brake_demand_ms2)
         return info
+
+
+def make_expert(spec: str) -> Any:
+    """The hand-written braking policy ``spec`` names, as an expert beside the agent; a learned one (``sb3:``) is
+    an :class:`InputError`."""
+    from policies.registry import LEARNED_POLICY_PREFIX, make_policy
+
+    if spec.split(":", 1)[0] == LEARNED_POLICY_PREFIX:
+        raise InputError("the expert must be a hand-written policy, not a learned one", field="--warm-start")
+    return make_policy(spec, "--warm-start")
 
 
 def reward_dict(reward: RewardConfig) -> dict[str, float]:

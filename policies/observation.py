@@ -165,9 +165,8 @@ class ObservationBuilder:
 
 def _logit(p: float) -> float:
     """ln(p / (1 − p)) / :data:`LOGIT_SCALE`, clipped to [−1, 1] (0 and 1 included)."""
-    bound = LOGIT_SCALE
     if p <= 0.0:
         return -1.0
     if p >= 1.0:
         return 1.0
-    return max(-bound, min(bound, math.log(p / (1.0 - p)))) / bound
+    return max(-1.0, min(1.0, math.log(p / (1.0 - p)) / LOGIT_SCALE))

@@ -38,7 +38,7 @@ from typing import Any
 import numpy as np
 
 from envs.errors import InputError
-from policies.decision_env import TRAINING_BRAKE, BrakingDecisionEnv, RewardConfig
+from policies.decision_env import TRAINING_BRAKE, BrakingDecisionEnv, RewardConfig, make_expert
 from policies.learned import ALGORITHMS, CARD_VERSION, anticipator_identity, card_path
 from policies.observation import ObservationSpec
 
@@ -99,11 +99,7 @@ class TrainPolicyConfig:
         if self.warm_start is not None and self.algo != "ppo":
             raise InputError(f"a warm start fits PPO's Gaussian policy (got --algo {self.algo})", field="--warm-start")
         if self.warm_start is not None:
-            from policies.registry import LEARNED_POLICY_PREFIX, make_policy
-
-            if self.warm_start.split(":", 1)[0] == LEARNED_POLICY_PREFIX:
-                raise InputError("the expert must be a hand-written policy, not a learned one", field="--warm-start")
-            make_policy(self.warm_start, "--warm-start")  # the spec parses, its keys exist
+            make_expert(self.warm_start)  # the spec parses, its keys exist, and it is not a learned policy
         for name in ("warm_start_episodes", "warm_start_rounds", "warm_start_steps"):
             if getattr(self, name) < 1:
                 raise InputError(f"must be >= 1 (got {getattr(self, name)})", field=f"--{name.replace('_', '-')}")

@@ -125,21 +125,14 @@ def _single(d: Node, where: str, no) -> list[str]:
             raise no(ds, f"{where}/DistributionSet", "needs at least one Element")
         return values
     if dr is not None:
-        rng = dr.child("Range")
-        if rng is None:
-            raise no(dr, f"{where}/DistributionRange", "needs stepWidth and a Range with lowerLimit, upperLimit")
-        try:
-            step = float(dr.attrs.get("stepWidth", "nan"))
-            lo, hi = float(rng.attrs.get("lowerLimit", "nan")), float(rng.attrs.get("upperLimit", "nan"))
-        except ValueError:
-            raise no(dr, f"{where}/DistributionRange",
-                     "needs stepWidth and a Range with lowerLimit, upperLimit") from None
-        if not (math.isfinite(step) and math.isfinite(lo) and math.isfinite(hi)) or step <= 0 or lo > hi:
-            raise no(dr, f"{where}/DistributionRange", f"needs stepWidth > 0 and lowerLimit <= upperLimit "
-                                                       f"(got {step:g}, {lo:g}..{hi:g})")
+        rp = f"{where}/DistributionRange"
+        step = _number(dr, "stepWidth", rp, no, required=True)
+        if step <= 0:
+            raise no(dr, rp, f"stepWidth must be > 0 (got {step:g})")
+        lo, hi = _range(dr, rp, no, required=True)  # type: ignore[misc]  # required
         n = int(math.floor((hi - lo) / step + 1e-9)) + 1
         if n > MAX_SETS:
-            raise no(dr, f"{where}/DistributionRange", f"holds {n:,} values; at most {MAX_SETS:,}")
+            raise no(dr, rp, f"holds {n:,} values; at most {MAX_SETS:,}")
         return [_text(round(lo + k * step, 9)) for k in range(n)]
     raise no(d, where, "needs a DistributionSet or a DistributionRange (UserDefinedDistribution is not supported)")
 
