@@ -13,7 +13,10 @@ that the compute time per episode and each worker's start-up are measured inside
 
 Printed, per anticipator (medians over interleaved repeats; ratios within this process only):
 
-* wall time and episodes per hour for (executor, workers) in (local, ray) x (1, 2), and the 2/1 ratio;
+* wall time and episodes per hour for (executor, workers) in (local, ray, ray-kept) x (1, 2), and the 2/1 ratio;
+  ``ray`` starts its actors in every run (a fresh executor, as one ``testbed run`` does), ``ray-kept`` is one
+  entered executor per worker count whose actors stay up from run to run (as ``testbed search`` keeps them for its
+  batches), warmed by one uncounted run;
 * episodes per hour per core (1 worker: 3600 / compute seconds per episode) and the anticipator's per-frame cost
   in simulated steps (``testbed.shards.FRAME_COST``: 2 x t(anticipator) / t(ttc-oracle) - 2);
 * Ray: start-up (actors up and ready, after ``ray.init``), ``ray.init`` itself, and the overhead per episode
@@ -117,16 +120,26 @@ def bench_anticipator(suites, anticipator: str, args, ray_ok: bool) -> dict:
     plan = plan_run(suites, config)
     if args.limit:
         plan = type(plan)(plan.suites, plan.config, plan.jobs[: args.limit])
-    kinds = ["local"] + (["ray"] if ray_ok else [])
+    kinds = ["local"] + (["ray", "ray-kept"] if ray_ok else [])
     cells = [(k, w) for k in kinds for w in args.workers]
     runs: dict[str, list[dict]] = {f"{k}/{w}": [] for k, w in cells}
+    kept = {}
+    if ray_ok:  # the kept executors' actors start here, in an uncounted warm-up run each
+        from testbed.ray_executor import RayExecutor
+
+        for w in args.workers:
+            kept[w] = RayExecutor(w).__enter__()
+            one_run(plan, kept[w], w)
     for repeat in range(args.repeats):
         order = cells if repeat % 2 == 0 else list(reversed(cells))  # interleaved, alternating direction
         for kind, workers in order:
-            runs[f"{kind}/{workers}"].append(one_run(plan, executor_for(kind, workers, len(plan.jobs)), workers))
+            executor = kept[workers] if kind == "ray-kept" else executor_for(kind, workers, len(plan.jobs))
+            runs[f"{kind}/{workers}"].append(one_run(plan, executor, workers))
             r = runs[f"{kind}/{workers}"][-1]
             print(f"  {anticipator} {kind}/{workers} run {repeat + 1}: {r['wall_s']:.1f} s, "
                   f"compute {r['compute_s']:.1f} s", flush=True)
+    for executor in kept.values():
+        executor.__exit__(None, None, None)
     n = len(plan.jobs)
     med = {cell: statistics.median(r["wall_s"] for r in rs) for cell, rs in runs.items()}
     single = runs["local/1"]
@@ -139,8 +152,11 @@ def bench_anticipator(suites, anticipator: str, args, ray_ok: bool) -> dict:
     if ray_ok:
         one = runs["ray/1"]
         over = statistics.median((r["timings"].get("run_s", r["wall_s"]) - r["compute_s"]) / n for r in one)
+        kept_over = statistics.median((r["wall_s"] - r["compute_s"]) / n for r in runs["ray-kept/1"])
         out["ray"] = {"startup_s": statistics.median(r["timings"].get("startup_s", float("nan")) for r in one),
-                      "overhead_s_per_episode": over, "overhead_fraction": over / per_episode_s}
+                      "kept_startup_s": statistics.median(r["timings"]["startup_s"] for r in runs["ray-kept/1"]),
+                      "overhead_s_per_episode": over, "overhead_fraction": over / per_episode_s,
+                      "kept_overhead_s_per_episode": kept_over, "kept_overhead_fraction": kept_over / per_episode_s}
     return out
 
 
@@ -260,7 +276,9 @@ def main() -> None:
             print("ray not installed: local executor only")
         else:
             t0 = time.perf_counter()
-            ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False,
+            # CPU tokens for the kept executors' idle actors (1 + 2) beside a cold run's (2): scheduling tokens only,
+            # the machine's cores are shared as in the local runs (an idle actor uses no CPU)
+            ray.init(num_cpus=3 * max(args.workers), include_dashboard=False, log_to_driver=False,
                      runtime_env={"env_vars": {"PYTHONPATH": str(ROOT), "SDL_VIDEODRIVER": "offscreen",
                                                "PYTHONHASHSEED": "0", "OMP_NUM_THREADS": "1"}})
             report["ray_init_s"] = time.perf_counter() - t0
@@ -270,22 +288,25 @@ def main() -> None:
     report["anticipators"] = [bench_anticipator(suites, a, args, ray_ok) for a in args.anticipators.split(",")]
     base = report["anticipators"][0]
     print("\n| anticipator | episodes | " + " | ".join(f"{c} wall [s]" for c in base["median_wall_s"])
-          + " | 2/1 local | 2/1 ray | episodes/h/core | frame cost [steps] |")
-    print("|---" * (5 + len(base["median_wall_s"])) + "|")
+          + " | 2/1 local | 2/1 ray | 2/1 ray kept | episodes/h/core | frame cost [steps] |")
+    print("|---" * (6 + len(base["median_wall_s"])) + "|")
     for a in report["anticipators"]:
         cost = 2 * a["compute_s_per_episode"] / base["compute_s_per_episode"] - 2
         a["frame_cost_steps"] = cost
         ratios = a["ratio_2_over_1"]
         print(f"| {a['anticipator']} | {a['episodes']} | " + " | ".join(f"{w:.1f}" for w in a["median_wall_s"].values())
               + (f" | {ratios['local']:.2f}x | " if "local" in ratios else " | – | ")
-              + (f"{ratios['ray']:.2f}x" if "ray" in ratios else "–")
+              + (f"{ratios['ray']:.2f}x | " if "ray" in ratios else "– | ")
+              + (f"{ratios['ray-kept']:.2f}x" if "ray-kept" in ratios else "–")
               + f" | {a['episodes_per_hour_per_core']:.0f} | {cost:.2f} |")
     for a in report["anticipators"]:
         if "ray" in a:
             r = a["ray"]
             print(f"ray {a['anticipator']}: actors ready in {r['startup_s']:.1f} s; overhead "
                   f"{r['overhead_s_per_episode'] * 1e3:.0f} ms per episode = {100 * r['overhead_fraction']:.1f} % "
-                  "of an episode")
+                  f"of an episode; kept actors: ready in {r['kept_startup_s']:.2f} s, a run's wall minus its "
+                  f"episodes' compute {r['kept_overhead_s_per_episode'] * 1e3:.0f} ms per episode = "
+                  f"{100 * r['kept_overhead_fraction']:.1f} %")
     campaign_table(report, [int(n) for n in args.nodes.split(",")], args.cores_per_node)
     if ray_ok:
         import ray

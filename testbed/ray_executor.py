@@ -8,6 +8,11 @@ flight per actor (one running, the next already transferred), waits with ``ray.w
 :class:`~testbed.runner.EpisodeOutput`: the entry, step-log bytes, clip, archive rows, alerts), so a cluster needs
 no shared filesystem and ``--resume``, progress, observers and ``results.json`` behave as with the local pool.
 
+Entered (``with RayExecutor(...) as ex:``, as ``testbed search`` does for its batches), the executor keeps Ray and
+its actors up from one :meth:`~RayExecutor.run` to the next: a later run pays neither ``ray.init`` nor the actors'
+start (each imports the testbed: about 2 s), only a re-bind when its ``fn`` is another function. Outside a ``with``
+each run starts and stops its own actors (and the local Ray instance it started).
+
 A dead actor (lost node, ``ray.kill``) costs only its in-flight jobs: each goes back to the front of the queue
 and runs on a replacement actor, up to :attr:`RayExecutor.retries` times, then ``on_lost(job, reason)`` records
 it (an ``error`` episode) and the run goes on. An exception raised by a job itself propagates, as locally.
@@ -54,6 +59,10 @@ class _Worker:
     def __init__(self, fn: Callable[[Any], Any]) -> None:
         self.fn = fn
 
+    def bind(self, fn: Callable[[Any], Any]) -> None:
+        """Run ``fn`` from now on (a kept actor serving the next run of an entered executor)."""
+        self.fn = fn
+
     def ready(self) -> int:
         """The actor's process id, once it is up (start-up is measured by waiting on this)."""
         return os.getpid()
@@ -92,13 +101,33 @@ class RayExecutor(Executor):
         self.retries, self.depth = int(retries), max(1, int(depth))
         self.actors: list[Any] = []
         self.timings: dict[str, float] = {}
+        self._keep = False  # entered: Ray and the actors stay up between runs
+        self._owned = False  # this executor started the local Ray instance (and shuts it down)
+        self._bound: Callable[[Any], Any] | None = None  # the fn the actors hold
+
+    def __enter__(self) -> RayExecutor:
+        self._keep = True
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._keep = False
+        self._close()
+
+    def _close(self) -> None:
+        """Kill the actors, and shut down the local Ray instance if this executor started it."""
+        for actor in self.actors:
+            self.ray.kill(actor)
+        self.actors, self._bound = [], None
+        if self._owned:
+            self.ray.shutdown()
+            self._owned = False
 
     # -- Ray itself ---------------------------------------------------------------------------------------
-    def _init(self) -> bool:
-        """Connect to (or start) Ray unless this process already has; True when this call started it."""
+    def _init(self) -> None:
+        """Connect to (or start) Ray unless this process already has (:attr:`_owned`: this call started it)."""
         ray = self.ray
         if ray.is_initialized():
-            return False
+            return
         env = dict(WORKER_ENV)
         if self.address is None:  # a local instance: its actors import the testbed from this checkout
             root = str(Path(__file__).resolve().parent.parent)
@@ -110,7 +139,7 @@ class RayExecutor(Executor):
                 ray.init(address=self.address, log_to_driver=False, runtime_env={"env_vars": env})
             except (ConnectionError, RuntimeError, ValueError) as err:
                 raise InputError(f"cannot connect to the Ray cluster: {err}", file="--ray-address") from None
-        return True
+        self._owned = True
 
     def _check_resources(self) -> None:
         """An actor must fit the cluster, or it would wait for resources forever: :class:`InputError` otherwise."""
@@ -132,21 +161,35 @@ class RayExecutor(Executor):
             return
         ray = self.ray
         started = time.perf_counter()
-        owned = self._init()
         try:
+            self._init()
             self._check_resources()
-            self.actors = [self._actor(fn) for _ in range(min(self.workers, len(jobs)))]
-            ray.get([actor.ready.remote() for actor in self.actors])
+            self._up(fn, min(self.workers, len(jobs)))
             self.timings = {"startup_s": time.perf_counter() - started, "replaced": 0}
             begun = time.perf_counter()
             self._schedule(fn, jobs, on_done, on_lost)
             self.timings["run_s"] = time.perf_counter() - begun
-        finally:
-            for actor in self.actors:
-                ray.kill(actor)
-            self.actors = []
-            if owned:
-                ray.shutdown()
+        except BaseException:
+            self._close()
+            raise
+        if not self._keep:
+            self._close()
+
+    def _up(self, fn: Callable[[J], R], needed: int) -> None:
+        """At least ``needed`` live actors holding ``fn``, every one ready: the kept ones (re-bound if they hold
+        another function; one that died since the last run is replaced) and new ones for the rest."""
+        ray = self.ray
+        rebind = fn is not self._bound
+        self._bound = fn
+        self.actors += [self._actor(fn) for _ in range(needed - len(self.actors))]
+        for slot, actor in enumerate(self.actors):
+            try:
+                if rebind:
+                    ray.get(actor.bind.remote(fn))
+                ray.get(actor.ready.remote())
+            except ray.exceptions.RayActorError:
+                self.actors[slot] = self._actor(fn)
+                ray.get(self.actors[slot].ready.remote())
 
     def _schedule(self, fn: Callable[[J], R], jobs: Sequence[J], on_done: Callable[[R], None],
                   on_lost: LostHandler | None) -> None:

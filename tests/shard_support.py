@@ -51,6 +51,10 @@ def negate(x: int) -> int:
     return -x
 
 
+def double(x: int) -> int:
+    return 2 * x
+
+
 def dies_on_two(x: int) -> int:
     if x == 2:
         os._exit(3)  # the worker's process dies, as on a lost node

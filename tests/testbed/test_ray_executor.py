@@ -7,7 +7,7 @@ import json
 import sys
 
 import pytest
-from shard_support import EPISODES, comparable, dies_on_two, negate, raises_on_two, write_scale_suite
+from shard_support import EPISODES, comparable, dies_on_two, double, negate, raises_on_two, write_scale_suite
 
 from envs.errors import InputError
 from envs.suite import load_suites
@@ -44,6 +44,28 @@ def test_jobs_lost_with_their_actor_are_retried_then_recorded(ray_session):
     assert sorted(ok) == sorted(-x for x in range(7))
     with pytest.raises(InputError, match="--ray-num-gpus: an actor needs 1000 GPUs but the Ray cluster has"):
         run_pool(negate, [1], 1, ok.append, executor=RayExecutor(1, num_gpus=1000))  # would wait forever
+
+
+@pytest.mark.slow
+def test_an_entered_executor_keeps_its_actors_between_runs(ray_session):
+    from testbed.ray_executor import RayExecutor
+
+    done: list = []
+    with RayExecutor(2) as executor:
+        run_pool(negate, [1, 2, 3], 2, done.append, executor=executor)
+        kept = list(executor.actors)
+        pids = set(ray_session.get([a.ready.remote() for a in kept]))
+        run_pool(double, [4, 5], 2, done.append, executor=executor)  # another fn: the same actors, re-bound
+        assert executor.actors == kept and executor.timings["replaced"] == 0
+        ray_session.kill(kept[1])  # an actor lost between runs is replaced when the next run starts
+        run_pool(negate, [6, 7], 2, done.append, executor=executor)
+        assert executor.actors[0] == kept[0] and executor.actors[1] != kept[1]
+        assert ray_session.get(executor.actors[0].ready.remote()) in pids
+    assert sorted(done) == sorted([-1, -2, -3, 8, 10, -6, -7])
+    assert executor.actors == [] and ray_session.is_initialized()  # killed on exit; Ray was not its to stop
+    ok: list = []
+    run_pool(negate, [1, 2], 2, ok.append, executor=executor)  # not entered: its own actors, killed after
+    assert sorted(ok) == [-2, -1] and executor.actors == []
 
 
 @pytest.mark.slow
