@@ -30,6 +30,11 @@ demand (``send`` into the loop), which the brake actuator (latency, jerk limit, 
   loop, at the anticipator's operating point, as in ``testbed run``; its demand for each step is
   ``info["expert_demand_ms2"]`` (what a warm start imitates, :func:`policies.training.collect_demonstrations`).
   The agent's action is what the brake gets; the expert only watches.
+* ``shield`` (:class:`policies.shield.Shield`): its gate decides beside the agent (as an expert does: the same
+  spec, or the expert when none is given), and the agent's demand is capped below 0.25 g while the gate does not
+  brake; the capped demand is what the brake gets, and what the jerk cost sees.
+* ``info["brake_demand_ms2"]`` after a step: the demand the brake got for it (the action clipped to the Box, and
+  shielded); ``info["expert_demand_ms2"]``: the expert's (gate's) demand for the next decision.
 """
 
 from __future__ import annotations
@@ -50,6 +55,8 @@ from envs.loop import DecisionStep, episode_steps, rollout
 from envs.scenario import G_MS2, Scenario
 from policies import DECISION_ENV_ID
 from policies.observation import ObservationBuilder, ObservationSpec
+from policies.registry import make_hand_written_policy
+from policies.shield import Shield
 
 __all__ = ["DECISION_ENV_ID", "BrakingDecisionEnv", "RewardConfig", "baseline_outcome"]
 MAX_BRAKE_MS2 = 10.0
@@ -151,13 +158,15 @@ class BrakingDecisionEnv(gym.Env):
     :param observation: what the agent observes (default ``ObservationSpec()``)
     :param reward: the reward's weights (default ``RewardConfig()``)
     :param expert: a braking policy spec deciding beside the agent (its demand in ``info``), or None
+    :param shield: caps the agent's demand while its gate does not brake (the gate decides beside the agent as
+        the expert; given both, they must be the same spec), or None
     """
 
     metadata = {"render_modes": []}
 
     def __init__(self, suites: Sequence[str | Path] = (), scenarios: Sequence[Scenario] = (),
                  anticipator: str = "ttc-oracle", observation: ObservationSpec | None = None,
-                 reward: RewardConfig | None = None, expert: str | None = None) -> None:
+                 reward: RewardConfig | None = None, expert: str | None = None, shield: Shield | None = None) -> None:
         super().__init__()
         from envs.suite import load_suites  # the suite loader (pydantic models) only for envs that read files
         from model.registry import make_anticipator
@@ -171,8 +180,13 @@ class BrakingDecisionEnv(gym.Env):
         self.observation_spec = observation = observation or ObservationSpec()
         self.reward_config = reward or RewardConfig()
         self.builder = ObservationBuilder(observation)
+        if shield is not None and expert is not None and expert != shield.gate:
+            raise InputError(f"the shield's gate {shield.gate!r} and the expert {expert!r} must be the same policy: "
+                             "one decides beside the agent", field="--shield")
+        self.shield = shield
+        expert = expert if shield is None else shield.gate
         self.expert_spec = expert
-        self.expert = None if expert is None else make_expert(expert)
+        self.expert = None if expert is None else make_hand_written_policy(expert, "--warm-start")
         if self.expert is not None:
             self.expert.check_anticipator(anticipator)
         low, high = observation.bounds()
@@ -197,6 +211,7 @@ class BrakingDecisionEnv(gym.Env):
         step = next(self._steps)
         self.builder.reset(step.episode)
         self._demand = 0.0
+        self._gate_ms2 = step.brake_demand_ms2  # the gate's (expert's) demand for the decision the agent takes
         self._collided = False
         self._activated = False  # a false activation (0.25 g in a baseline-safe episode) charged already
         self._done = False
@@ -209,7 +224,10 @@ class BrakingDecisionEnv(gym.Env):
         demand = float(np.clip(np.asarray(action, dtype=np.float64).reshape(-1)[0], 0.0, MAX_BRAKE_MS2))
         if not math.isfinite(demand):
             raise ValueError("brake demand must be finite")
+        if self.shield is not None:
+            demand = self.shield.apply(demand, self._gate_ms2)
         step = self._steps.send(demand)
+        self._gate_ms2 = step.brake_demand_ms2
         reward = self._reward(step, demand)
         self._demand = demand
         truth = step.truth
@@ -217,7 +235,7 @@ class BrakingDecisionEnv(gym.Env):
         terminated = step.done and not truncated
         self._done = step.done
         obs = self.builder.observe(truth, step.probability)
-        info = self._info(step)
+        info = {**self._info(step), "brake_demand_ms2": demand}
         if step.done:
             info.update(collided=truth.collided, impact_speed_ms=truth.collision.impact_speed_ms if truth.collision
                         else 0.0)
@@ -254,16 +272,6 @@ class BrakingDecisionEnv(gym.Env):
         if self.expert is not None:
             info["expert_demand_ms2"] = float(step.brake_demand_ms2)
         return info
-
-
-def make_expert(spec: str) -> Any:
-    """The hand-written braking policy ``spec`` names, as an expert beside the agent; a learned one (``sb3:``) is
-    an :class:`InputError`."""
-    from policies.registry import LEARNED_POLICY_PREFIX, make_policy
-
-    if spec.split(":", 1)[0] == LEARNED_POLICY_PREFIX:
-        raise InputError("the expert must be a hand-written policy, not a learned one", field="--warm-start")
-    return make_policy(spec, "--warm-start")
 
 
 def reward_dict(reward: RewardConfig) -> dict[str, float]:

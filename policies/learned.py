@@ -6,9 +6,14 @@ and the zip's own sha256. Loading checks the card against the zip and the model'
 with one line, an anticipator (:meth:`LearnedPolicy.check_anticipator`) or observation keys that differ from
 training.
 
+A policy trained inside a shield (:mod:`policies.shield`, the card's ``shield``) runs inside it: its gate decides
+beside it and caps its demand below 0.25 g while the gate does not brake.
+
 Spec: ``sb3:<policy.zip>[,history=..,sensor=..,ground_truth=..]`` (observation keys, optional; each given must
-equal the card's) plus the warning keys every policy takes (``threshold,k,n,hold_s``: its warning, scored as FCW,
-is the anticipator's operating point; the brake demand is the model's). The brake actuator is the card's.
+equal the card's), ``shield=`` (a hand-written gate policy's name instead of the card's, or ``none``: without a
+shield, for a comparison; recorded in the results) plus the warning keys every policy takes
+(``threshold,k,n,hold_s``: its warning, scored as FCW, is the anticipator's operating point; the brake demand is
+the model's). The brake actuator is the card's.
 """
 
 from __future__ import annotations
@@ -30,7 +35,8 @@ from model.anticipator import OperatingPoint
 from policies.base import Decision, Policy
 from policies.observation import ObservationBuilder, ObservationSpec
 from policies.params import WarningParams, key
-from policies.registry import LEARNED_POLICY_PREFIX
+from policies.registry import LEARNED_POLICY_PREFIX, make_hand_written_policy
+from policies.shield import Shield
 
 CARD_VERSION = 1
 ALGORITHMS = {"ppo": "PPO", "sac": "SAC"}
@@ -103,6 +109,7 @@ class LearnedParams(WarningParams):
     history: int | None = key(None, "probability history of the observation [decision steps] (must equal training's)")
     sensor: str | None = key(None, "named sensor of the observation, or none (must equal training's)")
     ground_truth: bool | None = key(None, "ground truth in the observation (must equal training's)")
+    shield: str | None = key(None, "the shield's gate policy name instead of the card's, or none: no shield")
 
 
 class LearnedPolicy(Policy):
@@ -138,6 +145,8 @@ class LearnedPolicy(Policy):
                              field="observation")
         self.builder = ObservationBuilder(self.observation)
         self.high_ms2 = float(self.model.action_space.high[0])
+        self.shield = _shield(Shield.from_dict(self.card.get("shield")), params.shield, source)
+        self.gate = None if self.shield is None else make_hand_written_policy(self.shield.gate, source)
 
     @property
     def latency_s(self) -> float:
@@ -161,12 +170,15 @@ class LearnedPolicy(Policy):
     def record(self) -> dict[str, Any]:
         """What results record of this policy: its card's identity fields."""
         keys = ("algo", "observation", "anticipator", "ground_truth", "seed", "steps", "envs", "policy_sha256")
-        return {"policy": LEARNED_POLICY_PREFIX, **{k: self.card.get(k) for k in keys}}
+        return {"policy": LEARNED_POLICY_PREFIX, **{k: self.card.get(k) for k in keys},
+                "shield": None if self.shield is None else self.shield.to_dict()}
 
     def reset(self, episode: EpisodeInfo, anticipator: OperatingPoint | float) -> None:
         super().reset(episode, anticipator)
         self.builder.reset(episode)
         self._probability = 0.0
+        if self.gate is not None:
+            self.gate.reset(episode, anticipator)
 
     def step(self, truth: StepTruth, probability: float | None) -> Decision:
         if probability is not None:
@@ -174,8 +186,23 @@ class LearnedPolicy(Policy):
         obs = self.builder.observe(truth, self._probability)
         action, _ = self.model.predict(obs, deterministic=True)
         demand = float(np.clip(np.asarray(action, dtype=np.float64).reshape(-1)[0], 0.0, self.high_ms2))
-        return Decision(warning=self.warning.update(truth.time_s, probability),
-                        brake_demand_ms2=demand if math.isfinite(demand) else 0.0)
+        demand = demand if math.isfinite(demand) else 0.0
+        if self.shield is not None and self.gate is not None:
+            demand = self.shield.apply(demand, self.gate.step(truth, probability).brake_demand_ms2)
+        return Decision(warning=self.warning.update(truth.time_s, probability), brake_demand_ms2=demand)
+
+
+def _shield(trained: Shield | None, given: str | None, source: str) -> Shield | None:
+    """The shield a run applies: the card's, or the spec's ``shield=`` gate (with the card's cap, else the
+    default), or none for ``shield=none``."""
+    if given is None:
+        return trained
+    if given == "none":
+        return None
+    try:
+        return Shield(given) if trained is None else Shield(given, trained.cap_ms2)
+    except InputError as err:
+        raise InputError(err.reason, file=source, field="shield") from None
 
 
 def _load_model(path: str, algo: str, source: str) -> Any:

@@ -40,3 +40,11 @@ def make_policy(spec: str, source: str = "--policy") -> Policy:
         if err.file:
             raise
         raise InputError(err.reason, file=source, field=err.field) from None
+
+
+def make_hand_written_policy(spec: str, source: str) -> Policy:
+    """:func:`make_policy` for a role only a hand-written policy may fill (a warm start's expert, a shield's gate):
+    a learned one (``sb3:``) is an :class:`InputError` addressed to ``source``."""
+    if spec.split(":", 1)[0] == LEARNED_POLICY_PREFIX:
+        raise InputError("must be a hand-written policy, not a learned one", field=source)
+    return make_policy(spec, source)

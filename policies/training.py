@@ -38,9 +38,11 @@ from typing import Any
 import numpy as np
 
 from envs.errors import InputError
-from policies.decision_env import TRAINING_BRAKE, BrakingDecisionEnv, RewardConfig, make_expert
+from policies.decision_env import TRAINING_BRAKE, BrakingDecisionEnv, RewardConfig
 from policies.learned import ALGORITHMS, CARD_VERSION, anticipator_identity, card_path
 from policies.observation import ObservationSpec
+from policies.registry import make_hand_written_policy
+from policies.shield import Shield
 
 
 @dataclass(frozen=True)
@@ -67,6 +69,8 @@ class TrainPolicyConfig:
     :param warm_std_ms2: the warm policy's action noise (its Gaussian's std) [m/s²]
     :param max_false_activations: keep the evaluated snapshot with the most NCAP points among those with at most
         this many false activations (None = the last one)
+    :param shield: the policy learns, and later runs, inside this shield (:mod:`policies.shield`); None = none.
+        With a warm start its gate must be the expert.
     """
 
     suites: tuple[str, ...]
@@ -85,6 +89,7 @@ class TrainPolicyConfig:
     warm_start_steps: int = 4000
     warm_std_ms2: float = 0.3
     max_false_activations: int | None = None
+    shield: Shield | None = None
 
     def __post_init__(self) -> None:
         if self.algo not in ALGORITHMS:
@@ -99,12 +104,15 @@ class TrainPolicyConfig:
         if self.warm_start is not None and self.algo != "ppo":
             raise InputError(f"a warm start fits PPO's Gaussian policy (got --algo {self.algo})", field="--warm-start")
         if self.warm_start is not None:
-            make_expert(self.warm_start)  # the spec parses, its keys exist, and it is not a learned policy
+            make_hand_written_policy(self.warm_start, "--warm-start")  # it parses and is not a learned one
         for name in ("warm_start_episodes", "warm_start_rounds", "warm_start_steps"):
             if getattr(self, name) < 1:
                 raise InputError(f"must be >= 1 (got {getattr(self, name)})", field=f"--{name.replace('_', '-')}")
         if not 0.0 < self.warm_std_ms2 <= 5.0:
             raise InputError(f"must be in (0, 5] m/s² (got {self.warm_std_ms2})", field="--warm-std")
+        if self.shield is not None and self.warm_start is not None and self.shield.gate != self.warm_start:
+            raise InputError(f"the shield's gate must be the warm start's expert {self.warm_start!r} (got "
+                             f"{self.shield.gate!r}): one policy decides beside the agent", field="--shield")
         if self.max_false_activations is not None and self.max_false_activations < 0:
             raise InputError(f"must be >= 0 (got {self.max_false_activations})", field="--max-false-activations")
 
@@ -138,7 +146,7 @@ def collect_demonstrations(config: TrainPolicyConfig, gamma: float = 0.99, *, ep
     assert config.warm_start is not None  # the caller checks
     count = config.warm_start_episodes if episodes is None else episodes
     env = BrakingDecisionEnv(suites=config.suites, anticipator=config.anticipator, observation=config.observation,
-                             reward=config.reward, expert=config.warm_start)
+                             reward=config.reward, expert=config.warm_start, shield=config.shield)
     obs_rows: list[np.ndarray] = []
     demands: list[float] = []
     returns: list[float] = []
@@ -264,7 +272,7 @@ def _make_env(config: TrainPolicyConfig) -> BrakingDecisionEnv:
 
     torch.set_num_threads(1)  # a learned anticipator in each env process: one thread each
     return BrakingDecisionEnv(suites=config.suites, anticipator=config.anticipator, observation=config.observation,
-                              reward=config.reward)
+                              reward=config.reward, shield=config.shield)
 
 
 def make_vec_env(config: TrainPolicyConfig, workers: int) -> Any:
@@ -321,6 +329,7 @@ def base_card(config: TrainPolicyConfig) -> dict[str, Any]:
             "gradient_steps": config.warm_start_steps,
             "std_ms2": config.warm_std_ms2},
         "max_false_activations": config.max_false_activations,
+        "shield": None if config.shield is None else config.shield.to_dict(),
         "suites": [{"suite": s.suite, "file": str(getattr(s, "path", "") or ""),
                     "scenarios": [sc.content_hash() for sc in s.scenarios]} for s in suites],
         "versions": {"stable_baselines3": stable_baselines3.__version__, "torch": torch.__version__},

@@ -159,7 +159,6 @@ class RayExecutor(Executor):
             on_lost: LostHandler | None = None) -> None:
         if not jobs:
             return
-        ray = self.ray
         started = time.perf_counter()
         try:
             self._init()

@@ -45,6 +45,12 @@ start's at step 0 included), the one with the most NCAP points among those with 
 
   testbed train-policy --suites scenarios/train/ --anticipator objects --warm-start warning-aeb --steps 150000 \
       --eval-every 25000 --max-false-activations 0 --reward false_activation_cost=20 --out out/ppo-warm.zip
+
+--shield SPEC trains, and runs, the policy inside a shield (policies/shield.py): the hand-written gate policy SPEC
+(the warm start's expert, when there is one) decides beside it, and while the gate does not brake the learned
+demand is capped at --shield-cap (0.2 g), below FMVSS 127's 0.25 g. The policy then has at most the gate's false
+activations, and learns where to pre-brake gently and how to brake once the gate has fired. Recorded in the card;
+`--policy sb3:out/ppo.zip,shield=none` runs the policy without it, for a comparison.
 """
 
 
@@ -91,11 +97,17 @@ def train_policy_cmd(
         None, "--max-false-activations", help="Keep the evaluated snapshot with the most NCAP points among those "
         "with at most N false activations (default: the last)."),
     reward: str = typer.Option("", "--reward", help="Reward weights KEY=VALUE,... (RewardConfig's fields)."),
+    shield: Optional[str] = typer.Option(None, "--shield", help="Train and run inside a shield whose gate is this "
+                                         "hand-written policy (e.g. warning-aeb; with --warm-start, its expert)."),
+    shield_cap: Optional[float] = typer.Option(None, "--shield-cap", help="The shield's demand cap while its gate "
+                                               "does not brake [m/s², below 0.25 g = 2.4525; default 0.2 g = 1.962].",
+                                               show_default=False),
 ) -> None:
     """``testbed train-policy`` (its help is :data:`TRAIN_POLICY_HELP`)."""
     # SB3 and torch load only when the command runs
     from policies.decision_env import RewardConfig
     from policies.observation import ObservationSpec
+    from policies.shield import Shield
     from policies.training import TrainPolicyConfig, train_policy
     from testbed.policy_eval import evaluate_policy
     from testbed.pool import check_workers
@@ -106,7 +118,9 @@ def train_policy_cmd(
                                reward=RewardConfig.parse(reward), n_steps=n_steps, eval_every_steps=eval_every,
                                warm_start=warm_start, warm_start_episodes=warm_start_episodes,
                                warm_start_rounds=warm_start_rounds, warm_std_ms2=warm_std,
-                               max_false_activations=max_false_activations)
+                               max_false_activations=max_false_activations,
+                               shield=None if shield is None else Shield(shield, *(() if shield_cap is None
+                                                                                   else (shield_cap,))))
     if max_false_activations is not None and no_eval:
         from envs.errors import InputError
 

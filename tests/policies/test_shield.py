@@ -1,0 +1,121 @@
+"""The shield of a learned braking policy: the cap in closed form, the decision env applying it step by step, and
+a shielded policy braking in ``testbed run`` as it did in training."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from envs.errors import InputError
+from envs.scenario import G_MS2
+from model.registry import make_anticipator
+from policies import make_policy
+from policies.decision_env import BrakingDecisionEnv
+from policies.shield import DEFAULT_CAP_MS2, Shield
+from testbed.cli import main
+
+TINY = """\
+suite: tiny
+defaults: {duration_s: 5.0, fps: 20, physics_hz: 60}
+scenarios:
+  - id: ccrs-50
+    family: ccrs
+    ego: {speed_kmh: 50}
+    actors: [{id: gvt, type: car, lane: 0, gap_m: 45.0, speed_kmh: 0}]
+    expect: {baseline: collision}
+  - id: follow
+    family: false-alarm
+    ego: {speed_kmh: 72}
+    actors: [{id: lead, type: car, lane: 0, gap_m: 40.0, speed_kmh: 72}]
+    expect: {baseline: safe, warning: false}
+"""
+"""A crash 3.2 s ahead (index 0 of the env's pool: the gate fires after a while) and a safe look-alike (index 1)."""
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory):
+    path = tmp_path_factory.mktemp("suite") / "tiny.yaml"
+    path.write_text(TINY)
+    return path
+
+
+def test_the_cap_holds_only_while_the_gate_does_not_brake():
+    shield = Shield("warning-aeb")
+    assert shield.cap_ms2 == pytest.approx(1.962) == DEFAULT_CAP_MS2  # 0.2 g, g = 9.81 m/s²
+    assert shield.apply(8.0, 0.0) == DEFAULT_CAP_MS2  # the gate idle: capped
+    assert shield.apply(1.0, 0.0) == 1.0  # gentle pre-braking passes
+    assert shield.apply(8.0, 6.0) == 8.0 and shield.apply(2.0, 6.0) == 2.0  # the gate brakes: any demand
+    assert shield.apply(0.0, 6.0) == 0.0
+    assert Shield.from_dict(shield.to_dict()) == shield and Shield.from_dict(None) is None
+    assert Shield("staged", 0.0).apply(5.0, 0.0) == 0.0
+
+
+def test_a_bad_shield_is_one_input_error():
+    with pytest.raises(InputError, match=r"--shield-cap: must be in \[0, 2.4525\) m/s², below 0.25 g"):
+        Shield("warning-aeb", 0.25 * G_MS2)
+    with pytest.raises(InputError, match="--shield-cap"):
+        Shield("warning-aeb", -0.1)
+    with pytest.raises(InputError, match="--shield: must be a hand-written policy, not a learned one"):
+        Shield("sb3:policy.zip")
+    with pytest.raises(InputError, match="unknown policy 'aeb'"):
+        Shield("aeb")
+
+
+@pytest.mark.slow
+def test_the_env_caps_the_agents_demand_until_the_gate_brakes(tiny):
+    env = BrakingDecisionEnv(suites=[str(tiny)], anticipator="ttc-oracle", shield=Shield("warning-aeb"))
+    with pytest.raises(InputError, match="the shield's gate 'warning-aeb' and the expert 'staged' must be the same"):
+        BrakingDecisionEnv(suites=[str(tiny)], anticipator="ttc-oracle", expert="staged", shield=Shield("warning-aeb"))
+    for index, gate_fires in ((0, True), (1, False)):  # the crash: the gate fires; the look-alike: it never does
+        _, info = env.reset(seed=0, options={"episode": index})
+        gate, applied = [info["expert_demand_ms2"]], []
+        while True:  # the agent asks for 10 m/s² at every step
+            _, _, terminated, truncated, info = env.step(np.array([10.0], np.float32))
+            applied.append(info["brake_demand_ms2"])
+            if terminated or truncated:
+                break
+            gate.append(info["expert_demand_ms2"])
+        assert applied == [10.0 if g > 0 else pytest.approx(DEFAULT_CAP_MS2) for g in gate[: len(applied)]]
+        assert (max(gate) > 0) == gate_fires and applied[0] == pytest.approx(DEFAULT_CAP_MS2)
+    # the look-alike's brake never delivered 0.25 g: no false activation, whatever the agent asked
+    assert not info["baseline_collided"] and max(applied) < 0.25 * G_MS2
+
+
+@pytest.mark.slow
+def test_a_shielded_policy_brakes_in_testbed_run_as_in_training(tiny, tmp_path, capsys):
+    torch.set_num_threads(1)
+    out = tmp_path / "shielded.zip"
+    rc = main(["train-policy", "--suites", str(tiny), "--anticipator", "ttc-oracle", "--warm-start", "warning-aeb",
+               "--warm-start-episodes", "4", "--shield", "warning-aeb", "--steps", "128", "--envs", "2",
+               "--workers", "1", "--n-steps", "32", "--no-eval", "--out", str(out)])
+    assert rc == 0
+    card = json.loads(out.with_suffix(".json").read_text())
+    assert card["shield"] == {"gate": "warning-aeb", "cap_ms2": DEFAULT_CAP_MS2}
+    policy = make_policy(f"sb3:{out}")
+    assert policy.record()["shield"] == card["shield"] and make_policy(f"sb3:{out},shield=none").shield is None
+    assert make_policy(f"sb3:{out},shield=staged").shield == Shield("staged", DEFAULT_CAP_MS2)
+    # step by step, the deployed policy's demands are the ones the training env's brake got for the same actions
+    from testbed.runner import simulate
+
+    env = BrakingDecisionEnv(suites=[str(tiny)], anticipator="ttc-oracle", shield=Shield("warning-aeb"))
+    for index, (scenario, seed) in enumerate(env.pool):
+        obs, _ = env.reset(seed=0, options={"episode": index})
+        applied = []
+        while True:
+            action, _ = policy.model.predict(obs, deterministic=True)
+            obs, _, terminated, truncated, info = env.step(action)
+            applied.append(info["brake_demand_ms2"])
+            if terminated or truncated:
+                break
+        run = simulate(scenario, seed, policy.brake_config(), anticipator=make_anticipator("ttc-oracle"), policy=policy)
+        assert run.log.brake_demand_ms2[: len(applied)] == pytest.approx(applied, abs=1e-6)
+    rc = main(["run", str(tiny), "--policy", f"sb3:{out}", "--anticipator", "ttc-oracle", "--out", str(tmp_path / "r"),
+               "--no-cache", "--no-report", "--no-archive"])
+    doc = json.loads((tmp_path / "r" / "results.json").read_text())
+    assert rc in (0, 1) and doc["policy_info"]["shield"] == card["shield"]
+    assert main(["run", str(tiny), "--policy", f"sb3:{out},shield=sb3:x.zip", "--anticipator", "ttc-oracle",
+                 "--out", str(tmp_path / "bad"), "--no-cache"]) == 2
+    assert "must be a hand-written policy" in capsys.readouterr().err.strip().splitlines()[-1]
