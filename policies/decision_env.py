@@ -31,8 +31,9 @@ demand (``send`` into the loop), which the brake actuator (latency, jerk limit, 
   ``info["expert_demand_ms2"]`` (what a warm start imitates, :func:`policies.training.collect_demonstrations`).
   The agent's action is what the brake gets; the expert only watches.
 * ``shield`` (:class:`policies.shield.Shield`): its gate decides beside the agent (as an expert does: the same
-  spec, or the expert when none is given), and the agent's demand is capped below 0.25 g while the gate does not
-  brake; the capped demand is what the brake gets, and what the jerk cost sees.
+  spec, or the expert when none is given), and while the gate does not brake the agent's demand is capped at the
+  shield's cap (0 by default, always below 0.25 g); the capped demand is what the brake gets, and what the jerk
+  cost sees.
 * ``info["brake_demand_ms2"]`` after a step: the demand the brake got for it (the action clipped to the Box, and
   shielded); ``info["expert_demand_ms2"]``: the expert's (gate's) demand for the next decision.
 """
@@ -52,18 +53,15 @@ from gymnasium import spaces
 from envs.brake import BrakeConfig
 from envs.errors import InputError
 from envs.loop import DecisionStep, episode_steps, rollout
-from envs.scenario import G_MS2, Scenario
+from envs.scenario import Scenario
 from policies import DECISION_ENV_ID
 from policies.observation import ObservationBuilder, ObservationSpec
 from policies.registry import make_hand_written_policy
-from policies.shield import Shield
+from policies.shield import FALSE_ACTIVATION_MS2, Shield, beside_agent
 
 __all__ = ["DECISION_ENV_ID", "BrakingDecisionEnv", "RewardConfig", "baseline_outcome"]
 MAX_BRAKE_MS2 = 10.0
 """Upper bound of the brake demand the agent may send [m/s²]."""
-
-FALSE_ACTIVATION_MS2 = 0.25 * G_MS2
-"""FMVSS 127's false-activation scale: 0.25 g [m/s²]."""
 
 TRAINING_BRAKE = BrakeConfig(latency_s=0.1, jerk_ms3=40.0)
 """The brake actuator of training and of the deployed policy (the braking policies' default ``latency_s`` and
@@ -180,11 +178,8 @@ class BrakingDecisionEnv(gym.Env):
         self.observation_spec = observation = observation or ObservationSpec()
         self.reward_config = reward or RewardConfig()
         self.builder = ObservationBuilder(observation)
-        if shield is not None and expert is not None and expert != shield.gate:
-            raise InputError(f"the shield's gate {shield.gate!r} and the expert {expert!r} must be the same policy: "
-                             "one decides beside the agent", field="--shield")
         self.shield = shield
-        expert = expert if shield is None else shield.gate
+        expert = beside_agent(shield, expert)
         self.expert_spec = expert
         self.expert = None if expert is None else make_hand_written_policy(expert, "--warm-start")
         if self.expert is not None:

@@ -7,7 +7,7 @@ with one line, an anticipator (:meth:`LearnedPolicy.check_anticipator`) or obser
 training.
 
 A policy trained inside a shield (:mod:`policies.shield`, the card's ``shield``) runs inside it: its gate decides
-beside it and caps its demand below 0.25 g while the gate does not brake.
+beside it, and while the gate does not brake the learned demand is capped at the shield's cap (0 by default).
 
 Spec: ``sb3:<policy.zip>[,history=..,sensor=..,ground_truth=..]`` (observation keys, optional; each given must
 equal the card's), ``shield=`` (a hand-written gate policy's name instead of the card's, or ``none``: without a

@@ -1,20 +1,22 @@
-"""A shield for learned braking: full authority only while a hand-written policy brakes, pre-braking below 0.25 g
-otherwise.
+"""A shield for learned braking: full authority only while a hand-written policy brakes.
 
 Shielding (Alshiekh et al., "Safe Reinforcement Learning via Shielding", AAAI 2018) puts a simple, verifiable rule
 between a learned policy and the actuator. Here the rule is a hand-written braking policy (the *gate*, e.g.
 ``warning-aeb`` at the anticipator's operating point) deciding beside the learned one in the same loop: while the
-gate brakes, the learned demand goes to the brake as it is (harder, softer or later than the gate's own); while it
-does not, the learned demand is capped at :attr:`Shield.cap_ms2`, below FMVSS 127's false-activation level of
-0.25 g. The brake never delivers more than its demand, so **a shielded policy's false activations happen only in
-episodes where the gate brakes**, whatever was learned, while it may still pre-brake gently on an early, uncertain
-warning and shape the braking once the gate has fired. The gate decides on the shielded run's own trajectory: a
-gentle pre-brake changes what the camera sees next, so the gate can fire in an episode where it would not have fired
-driving alone (or not fire where it would have); the bound is exact per trajectory, and measured, not assumed, per
-suite (``bench/learned_braking.py``).
+gate brakes, the learned demand goes to the brake as it is (harder, softer, or released); while it does not, the
+learned demand is capped at :attr:`Shield.cap_ms2`.
+
+With the default cap of 0 the shielded run *is* the gate's own run until the gate first brakes (the same commands
+in a deterministic simulator), so **the shielded policy brakes only in episodes where the gate alone would have
+braked, and has at most the gate's false activations**, whatever was learned; what it learns is how to brake once
+the gate has fired (harder in a crash, not at all on a look-alike the gate mistook). A cap above 0 (below FMVSS
+127's 0.25 g) lets it pre-brake gently before the gate fires, but then the gate decides on another trajectory: on
+``scenarios/val/`` a 0.2 g pre-brake slowed the approach enough that the anticipator's warning, and with it the
+gate, never came in crashes that still happened (``bench/RESULTS-learned-braking.md``), so the bound holds per
+trajectory only.
 
 Used in training (``testbed train-policy --shield SPEC``: the decision env applies it, so PPO learns inside it) and
-recorded in the policy's card, which ``sb3:`` applies at run time (its ``shield`` key overrides the card's, or
+recorded in the policy's card, which ``sb3:`` applies at run time (its ``shield`` key swaps the gate, or
 ``shield=none`` lifts it, for a comparison).
 """
 
@@ -27,11 +29,12 @@ from envs.errors import InputError
 from envs.scenario import G_MS2
 from policies.registry import make_hand_written_policy
 
-DEFAULT_CAP_MS2 = 0.2 * G_MS2
-"""The demand cap while the gate does not brake: 0.2 g [m/s²], a fifth below FMVSS 127's 0.25 g."""
+DEFAULT_CAP_MS2 = 0.0
+"""The demand cap while the gate does not brake [m/s²]: 0, no braking before the gate's (the exact bound above)."""
 
 FALSE_ACTIVATION_MS2 = 0.25 * G_MS2
-"""FMVSS 127's false-activation level [m/s²]: a cap must stay below it."""
+"""FMVSS 127's false-activation level, 0.25 g [m/s²]: a cap stays below it, and the decision env's reward charges
+a false activation at it."""
 
 
 @dataclass(frozen=True)
@@ -64,3 +67,14 @@ class Shield:
         """A card's record (None: no shield)."""
         return None if data is None else cls(str(data["gate"]), float(data["cap_ms2"]))
 
+
+def beside_agent(shield: Shield | None, expert: str | None) -> str | None:
+    """The one hand-written policy that decides beside a learning agent: the warm start's expert, the shield's gate,
+    or both when they are the same spec (:class:`InputError` when they differ: a loop has one policy beside the
+    agent)."""
+    if shield is None:
+        return expert
+    if expert is not None and expert != shield.gate:
+        raise InputError(f"the shield's gate {shield.gate!r} and the warm start's expert {expert!r} must be the same "
+                         "policy: one decides beside the agent", field="--shield")
+    return shield.gate

@@ -42,7 +42,7 @@ from policies.decision_env import TRAINING_BRAKE, BrakingDecisionEnv, RewardConf
 from policies.learned import ALGORITHMS, CARD_VERSION, anticipator_identity, card_path
 from policies.observation import ObservationSpec
 from policies.registry import make_hand_written_policy
-from policies.shield import Shield
+from policies.shield import Shield, beside_agent
 
 
 @dataclass(frozen=True)
@@ -110,9 +110,7 @@ class TrainPolicyConfig:
                 raise InputError(f"must be >= 1 (got {getattr(self, name)})", field=f"--{name.replace('_', '-')}")
         if not 0.0 < self.warm_std_ms2 <= 5.0:
             raise InputError(f"must be in (0, 5] m/s² (got {self.warm_std_ms2})", field="--warm-std")
-        if self.shield is not None and self.warm_start is not None and self.shield.gate != self.warm_start:
-            raise InputError(f"the shield's gate must be the warm start's expert {self.warm_start!r} (got "
-                             f"{self.shield.gate!r}): one policy decides beside the agent", field="--shield")
+        beside_agent(self.shield, self.warm_start)  # a shield's gate is the warm start's expert, if both are given
         if self.max_false_activations is not None and self.max_false_activations < 0:
             raise InputError(f"must be >= 0 (got {self.max_false_activations})", field="--max-false-activations")
 

@@ -49,7 +49,7 @@ def demo_cmd(
     console = Console(stderr=True)
     columns = (TextColumn("{task.description:>8}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                TextColumn("[red]{task.fields[failed]} failed"))
-    with Progress(*columns, console=console) as bar:
+    with pool, Progress(*columns, console=console) as bar:  # entered: the workers (or Ray actors) serve every run
         tasks: dict[str, TaskID] = {}
 
         def on_run(name: str, total: int) -> None:

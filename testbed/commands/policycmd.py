@@ -47,10 +47,11 @@ start's at step 0 included), the one with the most NCAP points among those with 
       --eval-every 25000 --max-false-activations 0 --reward false_activation_cost=20 --out out/ppo-warm.zip
 
 --shield SPEC trains, and runs, the policy inside a shield (policies/shield.py): the hand-written gate policy SPEC
-(the warm start's expert, when there is one) decides beside it, and while the gate does not brake the learned
-demand is capped at --shield-cap (0.2 g), below FMVSS 127's 0.25 g. The policy then has at most the gate's false
-activations, and learns where to pre-brake gently and how to brake once the gate has fired. Recorded in the card;
-`--policy sb3:out/ppo.zip,shield=none` runs the policy without it, for a comparison.
+(the warm start's expert, when there is one) decides beside it, and the learned demand reaches the brake only while
+the gate brakes. Until the gate fires the run is the gate's own, so the policy has at most the gate's false
+activations; it learns how to brake once the gate has fired. --shield-cap A (below 0.25 g) allows gentle
+pre-braking before that, at the price of that bound. Recorded in the card; `--policy sb3:out/ppo.zip,shield=none`
+runs the policy without it, for a comparison.
 """
 
 
@@ -100,7 +101,7 @@ def train_policy_cmd(
     shield: Optional[str] = typer.Option(None, "--shield", help="Train and run inside a shield whose gate is this "
                                          "hand-written policy (e.g. warning-aeb; with --warm-start, its expert)."),
     shield_cap: Optional[float] = typer.Option(None, "--shield-cap", help="The shield's demand cap while its gate "
-                                               "does not brake [m/s², below 0.25 g = 2.4525; default 0.2 g = 1.962].",
+                                               "does not brake [m/s², below 0.25 g = 2.4525; default 0: none].",
                                                show_default=False),
 ) -> None:
     """``testbed train-policy`` (its help is :data:`TRAIN_POLICY_HELP`)."""

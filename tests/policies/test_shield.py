@@ -14,6 +14,7 @@ from envs.scenario import G_MS2
 from model.registry import make_anticipator
 from policies import make_policy
 from policies.decision_env import BrakingDecisionEnv
+from policies.observation import ObservationBuilder
 from policies.shield import DEFAULT_CAP_MS2, Shield
 from testbed.cli import main
 
@@ -44,13 +45,13 @@ def tiny(tmp_path_factory):
 
 def test_the_cap_holds_only_while_the_gate_does_not_brake():
     shield = Shield("warning-aeb")
-    assert shield.cap_ms2 == pytest.approx(1.962) == DEFAULT_CAP_MS2  # 0.2 g, g = 9.81 m/s²
-    assert shield.apply(8.0, 0.0) == DEFAULT_CAP_MS2  # the gate idle: capped
-    assert shield.apply(1.0, 0.0) == 1.0  # gentle pre-braking passes
+    assert shield.cap_ms2 == DEFAULT_CAP_MS2 == 0.0  # by default no braking before the gate's
+    assert shield.apply(8.0, 0.0) == 0.0 and shield.apply(1.0, 0.0) == 0.0
     assert shield.apply(8.0, 6.0) == 8.0 and shield.apply(2.0, 6.0) == 2.0  # the gate brakes: any demand
     assert shield.apply(0.0, 6.0) == 0.0
-    assert Shield.from_dict(shield.to_dict()) == shield and Shield.from_dict(None) is None
-    assert Shield("staged", 0.0).apply(5.0, 0.0) == 0.0
+    gentle = Shield("staged", 1.5)  # pre-braking below 0.25 g allowed
+    assert gentle.apply(1.0, 0.0) == 1.0 and gentle.apply(8.0, 0.0) == 1.5 and gentle.apply(8.0, 0.1) == 8.0
+    assert Shield.from_dict(gentle.to_dict()) == gentle and Shield.from_dict(None) is None
 
 
 def test_a_bad_shield_is_one_input_error():
@@ -64,10 +65,25 @@ def test_a_bad_shield_is_one_input_error():
         Shield("aeb")
 
 
+def test_train_policy_refuses_a_gate_other_than_the_expert_in_one_line(tiny, tmp_path, capsys):
+    base = ["train-policy", "--suites", str(tiny), "--anticipator", "ttc-oracle", "--steps", "10", "--no-eval",
+            "--out", str(tmp_path / "p.zip")]
+    assert main([*base, "--warm-start", "warning-aeb", "--shield", "staged"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--shield: the shield's gate 'staged' and the warm start's expert 'warning-aeb'" in err[0]
+    assert main([*base, "--shield", "warning-aeb", "--shield-cap", "3"]) == 2
+    assert "--shield-cap: must be in [0, 2.4525)" in capsys.readouterr().err
+    assert not (tmp_path / "p.zip").exists()
+
+
 @pytest.mark.slow
 def test_the_env_caps_the_agents_demand_until_the_gate_brakes(tiny):
-    env = BrakingDecisionEnv(suites=[str(tiny)], anticipator="ttc-oracle", shield=Shield("warning-aeb"))
-    with pytest.raises(InputError, match="the shield's gate 'warning-aeb' and the expert 'staged' must be the same"):
+    from envs.loop import episode_steps
+    from policies.decision_env import TRAINING_BRAKE
+
+    cap = 1.5
+    env = BrakingDecisionEnv(suites=[str(tiny)], anticipator="ttc-oracle", shield=Shield("warning-aeb", cap))
+    with pytest.raises(InputError, match="the shield's gate 'warning-aeb' and the warm start's expert 'staged' must be the same"):
         BrakingDecisionEnv(suites=[str(tiny)], anticipator="ttc-oracle", expert="staged", shield=Shield("warning-aeb"))
     for index, gate_fires in ((0, True), (1, False)):  # the crash: the gate fires; the look-alike: it never does
         _, info = env.reset(seed=0, options={"episode": index})
@@ -78,10 +94,27 @@ def test_the_env_caps_the_agents_demand_until_the_gate_brakes(tiny):
             if terminated or truncated:
                 break
             gate.append(info["expert_demand_ms2"])
-        assert applied == [10.0 if g > 0 else pytest.approx(DEFAULT_CAP_MS2) for g in gate[: len(applied)]]
-        assert (max(gate) > 0) == gate_fires and applied[0] == pytest.approx(DEFAULT_CAP_MS2)
-    # the look-alike's brake never delivered 0.25 g: no false activation, whatever the agent asked
-    assert not info["baseline_collided"] and max(applied) < 0.25 * G_MS2
+        assert applied == [10.0 if g > 0 else pytest.approx(cap) for g in gate[: len(applied)]]
+        assert (max(gate) > 0) == gate_fires and applied[0] == pytest.approx(cap)
+    assert not info["baseline_collided"] and max(applied) < 0.25 * G_MS2  # the look-alike: never 0.25 g
+
+    # cap 0 (the default): until the gate first brakes, the shielded run is the gate's own run, step for step
+    env = BrakingDecisionEnv(suites=[str(tiny)], anticipator="ttc-oracle", shield=Shield("warning-aeb"))
+    for index in (0, 1):
+        scenario, seed = env.pool[index]
+        own = list(episode_steps(scenario, seed, brake=TRAINING_BRAKE, anticipator=make_anticipator("ttc-oracle"),
+                                 policy=make_policy("warning-aeb")))
+        first = next((i for i, s in enumerate(own) if s.brake_demand_ms2 > 0), len(own) - 1)
+        builder = ObservationBuilder(env.observation_spec)
+        builder.reset(own[0].episode)
+        expected = [builder.observe(s.truth, s.probability) for s in own[: first + 1]]
+        obs, _ = env.reset(seed=0, options={"episode": index})
+        seen = [obs]
+        for _ in range(first):
+            obs, *_ = env.step(np.array([10.0], np.float32))
+            seen.append(obs)
+        np.testing.assert_array_equal(np.array(seen), np.array(expected))
+        assert (first < len(own) - 1) == (index == 0)  # the gate fires in the crash only
 
 
 @pytest.mark.slow
