@@ -53,11 +53,19 @@ class Executor(ABC):
     pool's worker processes) up between :meth:`run` calls where it can, so a caller with many small batches (a
     search) pays the start-up once; outside a ``with`` each run starts and stops its own."""
 
+    _keep = False
+    """Entered: keep what :meth:`run` starts up until :meth:`__exit__`."""
+
     def __enter__(self) -> Executor:
+        self._keep = True
         return self
 
-    def __exit__(self, *exc: object) -> None:  # noqa: B027 - a default on purpose: nothing kept, nothing to stop
-        """Nothing kept by default."""
+    def __exit__(self, *exc: object) -> None:
+        self._keep = False
+        self._close()
+
+    def _close(self) -> None:  # noqa: B027 - a default on purpose: nothing kept, nothing to stop
+        """Stop what the executor keeps (nothing, by default)."""
 
     @abstractmethod
     def run(self, fn: Callable[[J], R], jobs: Sequence[J], on_done: Callable[[R], None],
@@ -157,17 +165,8 @@ class ProcessExecutor(Executor):
         self.participate = participate
         self.depth = max(1, depth)
         self._kept: ProcessPoolExecutor | None = None
-        self._keep = False
         self._warm = 0
         self._probes: set[Future] = set()
-
-    def __enter__(self) -> ProcessExecutor:
-        self._keep = True
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self._keep = False
-        self._close()
 
     def _close(self) -> None:
         """Stop the worker processes (workers still importing are not waited for: they exit once they are up)."""

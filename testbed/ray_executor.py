@@ -101,17 +101,8 @@ class RayExecutor(Executor):
         self.retries, self.depth = int(retries), max(1, int(depth))
         self.actors: list[Any] = []
         self.timings: dict[str, float] = {}
-        self._keep = False  # entered: Ray and the actors stay up between runs
         self._owned = False  # this executor started the local Ray instance (and shuts it down)
         self._bound: Callable[[Any], Any] | None = None  # the fn the actors hold
-
-    def __enter__(self) -> RayExecutor:
-        self._keep = True
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self._keep = False
-        self._close()
 
     def _close(self) -> None:
         """Kill the actors, and shut down the local Ray instance if this executor started it."""

@@ -14,6 +14,7 @@ import pytest
 import torch
 from gymnasium.utils.env_checker import check_env
 from loop_support import approach, episode
+from policy_support import write_tiny_suite
 
 import policies
 from envs.errors import InputError
@@ -25,29 +26,11 @@ from policies.decision_env import TRAINING_BRAKE, BrakingDecisionEnv, RewardConf
 from policies.observation import ObservationBuilder, ObservationSpec
 from testbed.cli import main
 
-TINY = """\
-suite: tiny
-defaults: {duration_s: 3.0, fps: 20, physics_hz: 60}
-scenarios:
-  - id: ccrs-50
-    family: ccrs
-    ego: {speed_kmh: 50}
-    actors: [{id: gvt, type: car, lane: 0, gap_m: 25.0, speed_kmh: 0}]
-    expect: {baseline: collision}
-  - id: follow
-    family: false-alarm
-    ego: {speed_kmh: 72}
-    actors: [{id: lead, type: car, lane: 0, gap_m: 40.0, speed_kmh: 72}]
-    expect: {baseline: safe, warning: false}
-"""
-"""A crash (index 0 of the env's pool) and a safe look-alike (index 1)."""
-
 
 @pytest.fixture(scope="module")
 def tiny(tmp_path_factory):
-    path = tmp_path_factory.mktemp("suite") / "tiny.yaml"
-    path.write_text(TINY)
-    return path
+    """A crash (index 0 of the env pool) and a safe look-alike (index 1)."""
+    return write_tiny_suite(tmp_path_factory.mktemp("suite"))
 
 
 def train(tiny, out, seed=0, workers=1, steps=256):

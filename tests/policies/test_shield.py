@@ -8,6 +8,7 @@ import json
 import numpy as np
 import pytest
 import torch
+from policy_support import write_tiny_suite
 
 from envs.errors import InputError
 from envs.scenario import G_MS2
@@ -18,29 +19,11 @@ from policies.observation import ObservationBuilder
 from policies.shield import DEFAULT_CAP_MS2, Shield
 from testbed.cli import main
 
-TINY = """\
-suite: tiny
-defaults: {duration_s: 5.0, fps: 20, physics_hz: 60}
-scenarios:
-  - id: ccrs-50
-    family: ccrs
-    ego: {speed_kmh: 50}
-    actors: [{id: gvt, type: car, lane: 0, gap_m: 45.0, speed_kmh: 0}]
-    expect: {baseline: collision}
-  - id: follow
-    family: false-alarm
-    ego: {speed_kmh: 72}
-    actors: [{id: lead, type: car, lane: 0, gap_m: 40.0, speed_kmh: 72}]
-    expect: {baseline: safe, warning: false}
-"""
-"""A crash 3.2 s ahead (index 0 of the env's pool: the gate fires after a while) and a safe look-alike (index 1)."""
-
 
 @pytest.fixture(scope="module")
 def tiny(tmp_path_factory):
-    path = tmp_path_factory.mktemp("suite") / "tiny.yaml"
-    path.write_text(TINY)
-    return path
+    """A crash 3.2 s ahead (index 0: the gate fires after a while) and a safe look-alike (index 1)."""
+    return write_tiny_suite(tmp_path_factory.mktemp("suite"), gap_m=45.0, duration_s=5.0)
 
 
 def test_the_cap_holds_only_while_the_gate_does_not_brake():
