@@ -33,6 +33,7 @@ Printed, per anticipator (medians over interleaved repeats; ratios within this p
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import pickle
@@ -123,23 +124,22 @@ def bench_anticipator(suites, anticipator: str, args, ray_ok: bool) -> dict:
     kinds = ["local"] + (["ray", "ray-kept"] if ray_ok else [])
     cells = [(k, w) for k in kinds for w in args.workers]
     runs: dict[str, list[dict]] = {f"{k}/{w}": [] for k, w in cells}
-    kept = {}
-    if ray_ok:  # the kept executors' actors start here, in an uncounted warm-up run each
-        from testbed.ray_executor import RayExecutor
+    with contextlib.ExitStack() as stack:
+        kept = {}
+        if ray_ok:  # the kept executors' actors start here, in an uncounted warm-up run each
+            from testbed.ray_executor import RayExecutor
 
-        for w in args.workers:
-            kept[w] = RayExecutor(w).__enter__()
-            one_run(plan, kept[w], w)
-    for repeat in range(args.repeats):
-        order = cells if repeat % 2 == 0 else list(reversed(cells))  # interleaved, alternating direction
-        for kind, workers in order:
-            executor = kept[workers] if kind == "ray-kept" else executor_for(kind, workers, len(plan.jobs))
-            runs[f"{kind}/{workers}"].append(one_run(plan, executor, workers))
-            r = runs[f"{kind}/{workers}"][-1]
-            print(f"  {anticipator} {kind}/{workers} run {repeat + 1}: {r['wall_s']:.1f} s, "
-                  f"compute {r['compute_s']:.1f} s", flush=True)
-    for executor in kept.values():
-        executor.__exit__(None, None, None)
+            for w in args.workers:
+                kept[w] = stack.enter_context(RayExecutor(w))
+                one_run(plan, kept[w], w)
+        for repeat in range(args.repeats):
+            order = cells if repeat % 2 == 0 else list(reversed(cells))  # interleaved, alternating direction
+            for kind, workers in order:
+                executor = kept[workers] if kind == "ray-kept" else executor_for(kind, workers, len(plan.jobs))
+                runs[f"{kind}/{workers}"].append(one_run(plan, executor, workers))
+                r = runs[f"{kind}/{workers}"][-1]
+                print(f"  {anticipator} {kind}/{workers} run {repeat + 1}: {r['wall_s']:.1f} s, "
+                      f"compute {r['compute_s']:.1f} s", flush=True)
     n = len(plan.jobs)
     med = {cell: statistics.median(r["wall_s"] for r in rs) for cell, rs in runs.items()}
     single = runs["local/1"]

@@ -27,6 +27,7 @@ evaluation suites becomes the policy (:func:`choose_snapshot`); validation data 
 from __future__ import annotations
 
 import json
+import math
 import os
 import random
 from collections.abc import Callable, Sequence
@@ -205,8 +206,6 @@ def behaviour_clone(model: Any, demos: Demonstrations, config: TrainPolicyConfig
     rare braking steps made the fit brake where the expert does not. Returns the final losses and how often the
     fitted mean brakes exactly when the expert does (``agreement``; on the expert's braking and its other steps
     apart)."""
-    import math
-
     import torch
 
     policy = model.policy

@@ -169,12 +169,12 @@ class RayExecutor(Executor):
         """At least ``needed`` live actors holding ``fn``, every one ready: the kept ones (re-bound if they hold
         another function; one that died since the last run is replaced) and new ones for the rest."""
         ray = self.ray
-        rebind = fn is not self._bound
+        rebind, kept = fn is not self._bound, len(self.actors)
         self._bound = fn
-        self.actors += [self._actor(fn) for _ in range(needed - len(self.actors))]
+        self.actors += [self._actor(fn) for _ in range(needed - kept)]
         for slot, actor in enumerate(self.actors):
             try:
-                if rebind:
+                if rebind and slot < kept:  # a new actor already holds fn
                     ray.get(actor.bind.remote(fn))
                 ray.get(actor.ready.remote())
             except ray.exceptions.RayActorError:

@@ -108,7 +108,7 @@ def train_policy_cmd(
     # SB3 and torch load only when the command runs
     from policies.decision_env import RewardConfig
     from policies.observation import ObservationSpec
-    from policies.shield import Shield
+    from policies.shield import DEFAULT_CAP_MS2, Shield
     from policies.training import TrainPolicyConfig, train_policy
     from testbed.policy_eval import evaluate_policy
     from testbed.pool import check_workers
@@ -120,8 +120,8 @@ def train_policy_cmd(
                                warm_start=warm_start, warm_start_episodes=warm_start_episodes,
                                warm_start_rounds=warm_start_rounds, warm_std_ms2=warm_std,
                                max_false_activations=max_false_activations,
-                               shield=None if shield is None else Shield(shield, *(() if shield_cap is None
-                                                                                   else (shield_cap,))))
+                               shield=None if shield is None else Shield(shield, DEFAULT_CAP_MS2 if shield_cap is None
+                                                                         else shield_cap))
     if max_false_activations is not None and no_eval:
         from envs.errors import InputError
 
