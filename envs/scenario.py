@@ -348,6 +348,11 @@ class ActorConfig(_Model):
     :param obstruction: with ``path``: a parked vehicle that hides the actor until it steps out
     :param sync: with ``approach`` (left or right, ``turn: straight``): place it by the synchronisation helper at an
         impact location instead of ``distance_m`` (:class:`ApproachSync`)
+    :param oncoming: it comes toward the ego against the road's direction (Euro NCAP's head-on tests CCFhos and
+        CCFhol, a pedestrian walking toward the ego): placed by ``lane`` and ``gap_m`` / ``headway_s`` /
+        ``ttc_s`` / ``offset_m`` as any actor (the gap is front bumper to front bumper; ``ttc_s`` counts both
+        speeds as closing), it holds its lane at ``lateral_m`` heading the other way, and a ``change_lane`` moves
+        it across the road while it keeps heading the other way
     :param behavior: between events: ``constant`` keeps the speed exactly, ``idm`` follows its own lead
     :param parked: a stationary vehicle with brakes released (no brake lights); default: stopped in traffic
     :param color_rgb: body colour for the camera (default: from a palette)
@@ -366,6 +371,7 @@ class ActorConfig(_Model):
     offset_m: float | None = None
     lateral_m: float = Field(0.0, ge=-3.0, le=3.0)
     speed_kmh: float = Field(0.0, ge=0.0, le=250.0)
+    oncoming: bool = False
     behavior: Literal["constant", "idm"] = "constant"
     parked: bool = False
     approach: Approach | None = None
@@ -384,6 +390,15 @@ class ActorConfig(_Model):
             raise ValueError(f"size: only for a pedestrian (got type {self.type})")
         if self.obstruction is not None and self.path is None:
             raise ValueError("obstruction: needs a path (it hides a road user crossing the road)")
+        if self.oncoming:
+            if self.path is not None or self.approach is not None:
+                raise ValueError("oncoming: for a road user along a straight road's lane (a path or an intersection "
+                                 "approach has its own direction)")
+            if self.type == "obstacle":
+                raise ValueError("oncoming: an obstacle is static and faces no way")
+            if self.behavior == "idm":
+                raise ValueError("behavior: an oncoming actor keeps its speed between events (constant); IDM follows "
+                                 "traffic of its own direction")
         if self.impact_pct is not None and (self.lateral_m or self.path is not None):
             raise ValueError("impact_pct: give impact_pct or lateral_m, not both (a path has its own impact_pct)")
         if self.path is not None:
@@ -597,7 +612,8 @@ class Scenario(_Model):
         return _canonical_hash(self.expect.model_dump(mode="json"))
 
 
-HASH_NEUTRAL: dict[str, dict[str, object]] = {"actors": {"sync": None}, "actors.events.do": {"set_speed": None}}
+HASH_NEUTRAL: dict[str, dict[str, object]] = {"actors": {"sync": None, "oncoming": False},
+                                              "actors.events.do": {"set_speed": None}}
 """Fields added after scenario hashes were first recorded (per list item of the scenario's dump, by its dotted path:
 each actor, each actor event's action), and the value at which they change nothing. :meth:`Scenario.content_hash`
 and :meth:`Scenario.simulation_hash` leave them out there, so the clips, baseline caches, archives and ``testbed

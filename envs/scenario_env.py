@@ -403,9 +403,11 @@ class ScenarioEnv(gym.Env):
             pos, heading, index = layout.pose_on_lane(cfg.lane, x, lateral)
         if cfg.type == "obstacle":
             return ObstacleBody(road, pos, heading, actor_id=cfg.id, color_rgb=color)
+        if cfg.oncoming:
+            heading += math.pi
         actor = ActorVehicle(road, pos, heading, speed, actor_id=cfg.id, kind=cfg.type, color_rgb=color,
                              physics_hz=sc.physics_hz, behavior=cfg.behavior, lateral_m=lateral,
-                             parked=cfg.parked, target_lane_index=index)
+                             parked=cfg.parked, target_lane_index=index, oncoming=cfg.oncoming)
         if cfg.approach is not None:
             actor.plan_route_to(layout.exit_node(APPROACH_CORNER[cfg.approach], cfg.turn))
         return actor
@@ -435,6 +437,8 @@ class ScenarioEnv(gym.Env):
         lateral = lane_lateral_m(cfg, sc.ego.lane, self.layout.lane_width_m, self.ego.WIDTH)
         x = self.ego.position[0] + start_offset_m(cfg, v_ego, ego_len)
         pos, heading, index = self.layout.pose_on_lane(cfg.lane, x, lateral)
+        if cfg.oncoming:  # walking or riding toward the ego
+            heading += math.pi
         return PathActor(self.road, pos, heading, speed, target_lane_index=index, **common)
 
     def _make_obstruction(self, i: int, cfg: ActorConfig, v_ego: float) -> ActorVehicle:

@@ -587,7 +587,11 @@ def check_scenario(sc: Scenario) -> tuple[str, str] | None:  # noqa: C901 - one 
                 return f"{f}.approach", f"only on an intersection road (got {road.kind}); use lane and gap_m"
             if a.lane not in lane_ids:
                 return f"{f}.lane", f"unknown lane {a.lane} (the road has {lane_text})"
-            if a.ttc_s is not None and v_ego - a.speed_kmh * KMH <= 0:
+            if a.oncoming and road.kind != "highway":
+                return f"{f}.oncoming", f"an oncoming actor needs a highway road (got {road.kind})"
+            if a.ttc_s is not None and a.oncoming and v_ego + a.speed_kmh * KMH <= 0:
+                return f"{f}.ttc_s", "needs the ego or the oncoming actor moving"
+            if a.ttc_s is not None and not a.oncoming and v_ego - a.speed_kmh * KMH <= 0:
                 return f"{f}.ttc_s", (f"needs the ego faster than the actor (ego {sc.ego.speed_kmh:g} km/h, "
                                       f"actor {a.speed_kmh:g} km/h)")
             x = ego_pose[0][0] + start_offset_m(a, v_ego, ego_dims.length_m)

@@ -67,16 +67,21 @@ def _clamp(x: float, lo: float, hi: float) -> float:
     return lo if x < lo else hi if x > hi else x
 
 
-def steer_to(vehicle: ControlledVehicle, lane_index: LaneIndex, lat_ref_m: float = 0.0, lat_rate_ms: float = 0.0) -> float:
+def steer_to(vehicle: ControlledVehicle, lane_index: LaneIndex, lat_ref_m: float = 0.0, lat_rate_ms: float = 0.0,
+             against: bool = False) -> float:
     """highway-env's cascaded lateral-position → heading → steering controller (``ControlledVehicle``'s gains),
-    tracking a lateral offset reference ``lat_ref_m`` [m] moving at ``lat_rate_ms`` [m/s]; scalar math, since
-    this runs for every vehicle every tick. Returns the steering angle [rad]."""
+    tracking a lateral offset reference ``lat_ref_m`` [m, + right of the lane's direction] moving at
+    ``lat_rate_ms`` [m/s]; scalar math, since this runs for every vehicle every tick. ``against``: the vehicle
+    drives the lane the other way (an oncoming actor): it looks ahead toward the lane's start and aims at the
+    lane's heading + π, turning the other way for the same lateral correction. Returns the steering angle [rad]."""
     lane = vehicle.road.network.get_lane(lane_index)
     s, lat = lane.local_coordinates(vehicle.position)
     speed = vehicle.speed if abs(vehicle.speed) > 1e-2 else 1e-2
     lateral_speed = lat_rate_ms - vehicle.KP_LATERAL * (lat - lat_ref_m)
-    heading_ref = float(lane.heading_at(s + vehicle.speed * vehicle.TAU_PURSUIT)) + _clamp(
-        math.asin(_clamp(lateral_speed / speed, -1.0, 1.0)), -math.pi / 4, math.pi / 4)
+    sign = -1.0 if against else 1.0
+    heading_ref = float(lane.heading_at(s + sign * vehicle.speed * vehicle.TAU_PURSUIT)) \
+        + (math.pi if against else 0.0) + sign * _clamp(
+            math.asin(_clamp(lateral_speed / speed, -1.0, 1.0)), -math.pi / 4, math.pi / 4)
     heading_rate = vehicle.KP_HEADING * ((heading_ref - vehicle.heading + math.pi) % (2 * math.pi) - math.pi)
     slip = math.asin(_clamp(vehicle.LENGTH / 2 / speed * heading_rate, -1.0, 1.0))
     limit = vehicle.MAX_STEERING_ANGLE
@@ -177,7 +182,8 @@ class ActorVehicle(_Body, IDMVehicle):
     (``"idm"``, desired speed = its current target speed, capped by the lane's speed limit).
 
     :param behavior: ``constant`` or ``idm``
-    :param lateral_m: offset from the lane centre it holds [m], positive = right
+    :param lateral_m: offset from the lane centre it holds [m], positive = right of the lane's direction
+    :param oncoming: it drives its lane the other way (heading = the lane's + π), as :func:`steer_to` ``against``
     :param parked: stationary with brakes released (no brake lights)
     :param physics_hz: tick rate [Hz]
     """
@@ -199,8 +205,9 @@ class ActorVehicle(_Body, IDMVehicle):
     def __init__(self, road: Road, position, heading: float, speed: float, *, actor_id: str, kind: ActorKind,
                  color_rgb, physics_hz: int, behavior: str = "constant", lateral_m: float = 0.0,
                  parked: bool = False, target_lane_index: LaneIndex | None = None, route=None,
-                 lane_changes: bool = False, body: str | None = None) -> None:
+                 lane_changes: bool = False, body: str | None = None, oncoming: bool = False) -> None:
         self._init_body(actor_id, kind, color_rgb, body or kind)
+        self.oncoming = oncoming
         super().__init__(road, position, heading, speed, target_lane_index=target_lane_index,
                          target_speed=speed, route=route, enable_lane_change=lane_changes)
         self.target_speed = float(speed)  # highway-env treats 0 as "unset"; a stationary actor wants 0
@@ -262,7 +269,7 @@ class ActorVehicle(_Body, IDMVehicle):
 
     def _steer(self) -> float:
         lat_ref, lat_rate = self._lateral_reference()
-        return steer_to(self, self.target_lane_index, lat_ref, lat_rate)
+        return steer_to(self, self.target_lane_index, lat_ref, lat_rate, self.oncoming)
 
     def _longitudinal(self) -> float:
         if self.mode is not None:
@@ -288,7 +295,8 @@ class ActorVehicle(_Body, IDMVehicle):
             return
         if self.indicator_until_s is not None and self.now_s >= self.indicator_until_s:
             self.indicator, self.indicator_until_s = "off", None
-        self.follow_road()
+        if not self.oncoming:  # one that drives a lane the other way never reaches the lane's end
+            self.follow_road()
         self._try_start_lane_change()
         if self.enable_lane_change and self.lane_change is None:
             self.change_lane_policy()
@@ -364,6 +372,7 @@ def start_offset_m(cfg: ActorConfig, v_ego_ms: float, ego_length_m: float) -> fl
         gap = cfg.headway_s * v_ego_ms
     else:
         assert cfg.ttc_s is not None  # the actor model requires one of gap_m, headway_s, ttc_s
-        gap = cfg.ttc_s * (v_ego_ms - cfg.speed_kmh * KMH)
+        closing = v_ego_ms + cfg.speed_kmh * KMH if cfg.oncoming else v_ego_ms - cfg.speed_kmh * KMH
+        gap = cfg.ttc_s * closing
     half = (ego_length_m + length) / 2
     return gap + half if gap >= 0 else gap - half

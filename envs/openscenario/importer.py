@@ -344,6 +344,10 @@ class _Builder:
         self.vru: dict[str, dict[str, Any]] = {name: {"speeds": [], "lon": []} for name in self.path_actors}
         self.along: set[str] = set()
         self.free = set(self.bodies) - {self.ego} if self.path_actors else set()
+        self.oncoming: set[str] = set()
+        self.lane_shift = 0
+        """Our lanes left of the file's right-hand driving lanes: its lanes of the other direction, drawn when an
+        actor comes that way (set by :meth:`_entry`)."""
 
     @property
     def straight(self) -> StraightRoad:
@@ -461,14 +465,20 @@ class _Builder:
         road = self.road
         if isinstance(road, XIntersection):  # self.crossing
             return self._crossing_entry(road, actor_events, duration)
-        roadcfg = {"kind": "highway", "lanes": len(road.right_lanes), "lane_width_m": _r(road.our_lane_width_m),
-                   "length_m": _r(road.length_m)}
+        # an actor coming the other way: the road's lanes of the other direction are drawn too (our leftmost lanes)
+        self.lane_shift = len(road.left_lanes) if self.oncoming else 0
+        roadcfg = {"kind": "highway", "lanes": len(road.right_lanes) + self.lane_shift,
+                   "lane_width_m": _r(road.our_lane_width_m), "length_m": _r(road.length_m)}
         if road.speed_limit_kmh is not None:
             roadcfg["speed_limit_kmh"] = _r(road.speed_limit_kmh)
         if road.lane_width_m > road.our_lane_width_m:
             self.notes.append(f"The file's {road.lane_width_m:g} m lanes are our widest, {road.our_lane_width_m:g} m.")
         eb, ep = self.bodies[self.ego], self.places[self.ego]
-        ego_lane = road.our_lane(ep.lane_id)
+        ego_lane = road.our_lane(ep.lane_id) + self.lane_shift
+        for events in actor_events.values():
+            for e in events:
+                if "change_lane" in e["do"]:
+                    e["do"]["change_lane"]["to_lane"] += self.lane_shift
         if abs(ep.t_m - road.lane_center_t(ep.lane_id)) > 1e-6:
             raise InputError("the ego must start on its lane centre (a lateral offset of the ego does not map)",
                              file=self.fname, field="Storyboard/Init")
@@ -543,15 +553,16 @@ class _Builder:
 
     def _actor_entry(self, name: str, body: Body, eb: Body, ego_x: float, events: list[dict]) -> dict:
         place, road = self.places[name], self.straight
-        lane = road.our_lane(place.lane_id)
-        centre_s = place.s_m + body.center_x_m
-        centre_t = place.t_m + body.center_y_m
+        lane = road.our_lane(place.lane_id) + self.lane_shift
+        facing = -1.0 if name in self.oncoming else 1.0  # an oncoming body's box lies behind its reference point
+        centre_s = place.s_m + facing * body.center_x_m
+        centre_t = place.t_m + facing * body.center_y_m
         lateral = -(centre_t - road.lane_center_t(place.lane_id))
         d = centre_s - ego_x
         half = (eb.length_m + body.length_m) / 2
         a: dict[str, Any] = {"id": self.ids[name], "type": body.type, **({"size": body.size} if body.size else {}),
-                             "lane": lane}
-        if lane == road.our_lane(self.places[self.ego].lane_id) or abs(d) >= half:
+                             "lane": lane, **({"oncoming": True} if name in self.oncoming else {})}
+        if lane == road.our_lane(self.places[self.ego].lane_id) + self.lane_shift or abs(d) >= half:
             a["gap_m"] = _r(d - half if d >= 0 else d + half)
         else:
             a["offset_m"] = _r(d)
@@ -674,8 +685,7 @@ class _Builder:
         if orient is not None and name not in self.path_actors:
             h = self._num(orient, "h", pp, 0.0)
             along = road.heading_rad if orient.attrs.get("type") == "absolute" else 0.0
-            if abs((h - along + math.pi) % (2 * math.pi) - math.pi) > 1e-6:
-                raise fail(orient, pp, "a heading off the lane does not map (our vehicles drive along their lane)")
+            self._heading(h - along, name, orient, pp)
         try:
             if node.tag == "LanePosition":
                 self._road_id(node, pp)
@@ -692,9 +702,8 @@ class _Builder:
                 dx, dy = self._num(node, "x", pp) - road.x0_m, self._num(node, "y", pp) - road.y0_m
                 c, s_ = math.cos(road.heading_rad), math.sin(road.heading_rad)
                 h = self._num(node, "h", pp, road.heading_rad)
-                if abs((h - road.heading_rad + math.pi) % (2 * math.pi) - math.pi) > 1e-6 \
-                        and name not in self.path_actors:
-                    raise fail(node, pp, "a heading off the road does not map (our vehicles drive along their lane)")
+                if name not in self.path_actors:
+                    self._heading(h - road.heading_rad, name, node, pp)
                 return self._place_t(dx * c + dy * s_, -dx * s_ + dy * c, node, pp, free)
             if node.tag in ("RelativeLanePosition", "RelativeRoadPosition", "RelativeObjectPosition"):
                 ref = self._actor(str(node.attrs.get("entityRef", "")), node, pp)
@@ -721,6 +730,18 @@ class _Builder:
             raise fail(node, pp, str(err)) from None
         raise fail(node, pp, f"{node.tag} does not map (LanePosition, RelativeLanePosition, RoadPosition, "
                              "RelativeRoadPosition, RelativeObjectPosition, WorldPosition)")
+
+    def _heading(self, off_rad: float, name: str, node: Node, pp: str) -> None:
+        """Check a start heading ``off_rad`` off the road's direction: along it, or (an actor, not the ego) the
+        other way: an oncoming actor (Euro NCAP's CCFhos)."""
+        off = abs((off_rad + math.pi) % (2 * math.pi) - math.pi)
+        if off <= 1e-6:
+            self.oncoming.discard(name)
+        elif abs(off - math.pi) <= 1e-6 and name != self.ego:
+            self.oncoming.add(name)
+        else:
+            raise fail(node, pp, "a heading off the road does not map (our vehicles drive along their lane, "
+                                 "or against it toward the ego)")
 
     def _crossing_position(self, node: Node, pp: str) -> Place:
         """A position on an approach lane of the X-intersection: a ``LanePosition`` on it, or a ``RoadPosition`` /
@@ -1435,6 +1456,9 @@ class _Builder:
             inner = lat.children[0].tag if lat.children else "nothing"
             raise fail(lat, p, f"{inner} does not map (LaneChangeAction)")
         p = f"{p}/LaneChangeAction"
+        if who in self.oncoming:
+            raise fail(lca, p, "a lane change of an actor coming the other way does not map (our oncoming actors "
+                               "change lanes by our lane numbers; Euro NCAP's CCFhol is not mapped yet)")
         if self.crossing:
             raise fail(lca, p, "lane changes need a straight road (our intersection has one lane each way)")
         if abs(self._num(lca, "targetLaneOffset", p, 0.0)) > 1e-9:
@@ -1974,8 +1998,13 @@ class _Builder:
                 continue
             if place.lane_id != ep.lane_id:
                 continue
-            gap = place.s_m + body.center_x_m - ego_x - (eb.length_m + body.length_m) / 2
+            facing = -1.0 if name in self.oncoming else 1.0
+            gap = place.s_m + facing * body.center_x_m - ego_x - (eb.length_m + body.length_m) / 2
             if gap < 0:
+                continue
+            if name in self.oncoming:  # closing at both speeds (its own speed changes are not predicted)
+                if v_e + place.speed_ms > 0:
+                    best = min(best, gap / (v_e + place.speed_ms))
                 continue
             best = min(best, _contact_time(gap, v_e, place.speed_ms, events))
         if math.isfinite(best):

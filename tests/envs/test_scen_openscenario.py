@@ -991,3 +991,54 @@ def test_a_step_start_of_a_crossing_walker_waits_then_walks_at_once(tmp_path, ca
         {"Target_road": "4", "Target_lane": "1", "Target_s": "5.55", "Target_kph": "0", "Start_time": "2.5"}]))
     assert "a step speed change does not map at an intersection" in one_line_error(
         capsys, ["scenarios", "validate", str(tmp_path / "x" / "d.xosc")])
+
+
+HEAD_ON_TWIN = """
+suite: twin
+defaults: {fps: 20, physics_hz: 60, duration_s: 10.0, expect: {baseline: collision}}
+scenarios:
+  - id: ccfhos
+    road: {kind: highway, lanes: 3, lane_width_m: 3.5, length_m: 1500}
+    ego: {lane: 1, speed_kmh: 50}
+    actors: [{id: target, lane: 1, oncoming: true, gap_m: GAP, speed_kmh: 50}]
+"""
+
+
+def head_on(ds: str, heading: str = "${pi}") -> str:
+    """The CCR test scenario turned into a Euro NCAP CCFhos: the target ``ds`` ahead in the ego's lane, heading
+    ``heading`` against the road, both at 50 km/h."""
+    place = ('<RelativeLanePosition entityRef="Ego" dLane="0" ds="${{$Headway_s * ($_ego_ms - $_target_ms) + 4.5}}" '
+             'offset="$Offset_m"/>')
+    assert place in CCR
+    return (CCR.replace(place, f'<RelativeRoadPosition entityRef="Ego" ds="{ds}" dt="0"><Orientation h="{heading}"/>'
+                               '</RelativeRoadPosition>')
+            .replace('name="Target_speed_kph" parameterType="double" value="0"',
+                     'name="Target_speed_kph" parameterType="double" value="50"')
+            .replace('value="CCRs"', 'value="CCFhos"'))
+
+
+def test_a_head_on_target_maps_to_an_oncoming_actor_and_rolls_out_like_its_twin(tmp_path):
+    """Euro NCAP's CCFhos: a target placed ahead in the ego's lane heading the other way (``h = pi``) is our
+    ``oncoming`` actor; the road gets the file's lane of the other direction (our lane 0), the ego stays in its
+    lane; the gap is front bumper to front bumper (the target's box lies behind its reference point, the file's
+    rear axle); contact comes within one tick of the YAML twin's, at the summed speeds; the KPI is the speed
+    reduction."""
+    ds = 80.0
+    sc = load_openscenario(write_tree(tmp_path, ccr=head_on(str(ds)))).scenarios[0]
+    (target,) = sc.actors
+    assert (sc.road.lanes, sc.ego.lane, target.lane, target.oncoming) == (3, 1, 1, True)
+    # TestCar: reference point 1.3 m behind the box centre, 4.5 m long, for the ego and the target alike
+    gap = ds - 2 * (1.3 + 4.5 / 2)
+    assert target.gap_m == pytest.approx(gap) and target.speed_kmh == pytest.approx(50.0)
+    assert (sc.family, sc.expect.ncap.kpi) == ("ccfhos", "v_reduction")
+    twin = parse_suite(yaml.safe_load(HEAD_ON_TWIN.replace("GAP", str(gap))), "twin.yaml").get("ccfhos")
+    assert abs(contact_time(sc) - contact_time(twin)) <= 1.0 / 60
+    assert contact_time(sc) == pytest.approx(gap / (2 * 50 / 3.6), abs=1.0 / 60)
+    hit = rollout(sc)[-1].collision
+    assert hit.impact_speed_ms == pytest.approx(2 * 50 / 3.6, abs=1e-3)
+
+
+def test_a_heading_neither_along_nor_against_the_road_still_fails(tmp_path, capsys):
+    write_tree(tmp_path, ccr=head_on("80", "1.0"))
+    message = one_line_error(capsys, ["scenarios", "validate", str(tmp_path / "ccr.xosc")])
+    assert "a heading off the road does not map" in message and "RelativeRoadPosition" in message
