@@ -14,7 +14,9 @@ increasing order of precedence (every binary operator is left-associative)::
     unary    := "-" unary | primary
     primary  := NUMBER | "true" | "false" | "pi" | "$" NAME | FUNC "(" expr ("," expr)* ")" | "(" expr ")"
 
-with the functions ``sign``, ``abs``, ``min``, ``max``, ``round``, ``floor``, ``ceil``, ``sqrt`` and ``pow``.
+with the functions ``sign``, ``abs``, ``min``, ``max``, ``round``, ``floor``, ``ceil``, ``sqrt`` and ``pow``, and
+the trigonometric ``sin``, ``cos``, ``tan``, ``asin``, ``acos`` and ``atan`` (radians) that Euro NCAP's turning
+scenarios use (esmini evaluates them too).
 So ``$a/$b*$c`` is ``($a/$b)*$c`` and ``-2*3`` is ``(-2)*3``. Numbers are doubles (``%`` is the C remainder,
 ``round`` rounds half away from zero); booleans only meet ``and``, ``or``, ``not``, ``==`` and ``!=``. Anything
 else (an unknown name or function, a string, a stray character, division by zero, a result that is not finite)
@@ -59,6 +61,12 @@ FUNCTIONS: dict[str, tuple[int, Callable[..., float]]] = {
     "ceil": (1, lambda x: float(math.ceil(x))),
     "sqrt": (1, math.sqrt),
     "pow": (2, math.pow),
+    "sin": (1, math.sin),
+    "cos": (1, math.cos),
+    "tan": (1, math.tan),
+    "asin": (1, math.asin),
+    "acos": (1, math.acos),
+    "atan": (1, math.atan),
 }
 """Function name → (number of arguments, implementation on floats)."""
 CONSTANTS: dict[str, Value] = {"true": True, "false": False, "pi": math.pi}

@@ -142,6 +142,14 @@ def _read(path: Path) -> Node:
     return root
 
 
+def _id_text(value: object) -> str:
+    """An id attribute (``roadId``) as text: a parameter of a number type resolves to a float, ``0.0`` naming
+    road ``0``."""
+    if isinstance(value, float) and value.is_integer():
+        return str(int(value))
+    return str(value)
+
+
 def _safe_id(text: str) -> str:
     return _ID_CHARS.sub("_", text).strip("._-")
 
@@ -473,6 +481,10 @@ class _Builder:
             roadcfg["speed_limit_kmh"] = _r(road.speed_limit_kmh)
         if road.lane_width_m > road.our_lane_width_m:
             self.notes.append(f"The file's {road.lane_width_m:g} m lanes are our widest, {road.our_lane_width_m:g} m.")
+        if road.street_lamps and self.conditions.get("lighting") == "night_unlit":
+            self.conditions["lighting"] = "night_lit"
+            self.notes.append(f"Night on a road with {road.street_lamps} lit street lamps: our night_lit road, whose "
+                              "street lights stand where ours do.")
         eb, ep = self.bodies[self.ego], self.places[self.ego]
         ego_lane = road.our_lane(ep.lane_id) + self.lane_shift
         for events in actor_events.values():
@@ -610,12 +622,24 @@ class _Builder:
         if todo:
             name, pa, p = todo[0]
             raise fail(pa, p, "its position refers to an entity that is never placed")
+        self._place_on_init_trajectories()
         for name, pa, p in others:
             if name not in self.places:
                 raise fail(pa, p, f"{name!r} needs a TeleportAction in Init before anything else")
             self._init_private(name, pa, p)
         if self.ego not in self.places:
             raise fail(actions, "Storyboard/Init/Actions", f"the ego {self.ego!r} needs a TeleportAction in Init")
+
+    def _place_on_init_trajectories(self) -> None:
+        """Place a road user that Init moves along a trajectory without teleporting it on the trajectory's first
+        vertex (Euro NCAP's VRU files)."""
+        for name, (fta, p) in self._init_trajectories().items():
+            if name in self.places or name not in self.path_actors:
+                continue
+            vertex = next(iter(self._polyline(fta, p).all("Vertex")), None)
+            place = self._position(vertex, name, f"{p}/Trajectory/Shape/Polyline/Vertex[0]") if vertex else None
+            if place is not None:
+                self.places[name] = place
 
     def _init_global(self, node: Node, p: str) -> None:
         env = node.child("EnvironmentAction")
@@ -642,6 +666,12 @@ class _Builder:
             return
         if act.tag in ("ControllerAction", "ActivateControllerAction") and name == self.ego:
             return  # the ego is driven by the testbed's driver and the policy under test
+        if act.tag == "RoutingAction" and act.child("FollowTrajectoryAction") is not None and name in self.path_actors:
+            rec = self.vru[name]
+            if "traj" in rec:
+                raise fail(act, p, f"a second FollowTrajectoryAction of {name!r} does not map (one straight path)")
+            rec["traj"] = (act.child("FollowTrajectoryAction"), f"{p}/RoutingAction/FollowTrajectoryAction", 0.0)
+            return
         if act.tag == "RoutingAction":
             self._route(name, act, f"{p}/RoutingAction")
             return
@@ -726,10 +756,40 @@ class _Builder:
                     return self._place_t(base.s_m + ds, base.t_m + dt, node, pp, free)
                 dx, dy = self._num(node, "dx", pp), self._num(node, "dy", pp)
                 return self._place_t(base.s_m + dx, base.t_m + dy, node, pp, free)
+            if node.tag == "TrajectoryPosition":
+                return self._trajectory_position(node, name, pp)
         except ValueError as err:
             raise fail(node, pp, str(err)) from None
         raise fail(node, pp, f"{node.tag} does not map (LanePosition, RelativeLanePosition, RoadPosition, "
-                             "RelativeRoadPosition, RelativeObjectPosition, WorldPosition)")
+                             "RelativeRoadPosition, RelativeObjectPosition, WorldPosition, TrajectoryPosition)")
+
+    def _trajectory_position(self, node: Node, name: str, pp: str) -> Place | None:
+        """A ``TrajectoryPosition`` on a straight road: ``s`` [m] along its (polyline) trajectory from the first
+        vertex, ``t`` [m] to the left of it (Euro NCAP's VRU files give their synchronisation targets so)."""
+        ref = node.child("TrajectoryRef")
+        traj = ref.child("Trajectory") if ref is not None else None
+        shape = traj.child("Shape") if traj is not None else None
+        line = shape.child("Polyline") if shape is not None else None
+        if line is None:
+            raise fail(node, pp, "needs a TrajectoryRef to a Polyline trajectory (or a CatalogReference to one)")
+        points = []
+        for k, vertex in enumerate(line.all("Vertex")):
+            place = self._position(vertex, name, f"{pp}/TrajectoryRef/Trajectory/Shape/Polyline/Vertex[{k}]")
+            if place is None:
+                return None
+            points.append((place.s_m, place.t_m))
+        if len(points) < 2:
+            raise fail(line, pp, "a polyline needs at least two vertices")
+        s, t = self._num(node, "s", pp), self._num(node, "t", pp, 0.0)
+        for (s0, t0), (s1, t1) in zip(points, points[1:]):
+            length = math.hypot(s1 - s0, t1 - t0)
+            if s <= length + 1e-9 or (s1, t1) == points[-1]:
+                if length < 1e-9:
+                    raise fail(line, pp, "a polyline segment has no length")
+                ds, dt = (s1 - s0) / length, (t1 - t0) / length
+                return self._place_t(s0 + s * ds - t * dt, t0 + s * dt + t * ds, node, pp, name in self.free)
+            s -= length
+        raise AssertionError("unreachable: the last segment returns")
 
     def _heading(self, off_rad: float, name: str, node: Node, pp: str) -> None:
         """Check a start heading ``off_rad`` off the road's direction: along it, or (an actor, not the ego) the
@@ -756,7 +816,7 @@ class _Builder:
                                          "vehicles start driving in along it")
             return place
         if node.tag == "RoadPosition":
-            rid = str(node.attrs.get("roadId", ""))
+            rid = _id_text(node.attrs.get("roadId", ""))
             if rid not in self.crossroad.lines:
                 raise fail(node, pp, f"road {rid} is not a straight road of the file")
             xy = self.crossroad.lines[rid].at_xy(self._num(node, "s", pp), self._num(node, "t", pp))
@@ -764,7 +824,7 @@ class _Builder:
         if node.tag != "LanePosition":
             raise fail(node, pp, f"{node.tag} does not map at an intersection (a LanePosition, RoadPosition or "
                                  "WorldPosition on an approach lane)")
-        rid = str(node.attrs.get("roadId", ""))
+        rid = _id_text(node.attrs.get("roadId", ""))
         lane, s = int(self._num(node, "laneId", pp)), self._num(node, "s", pp)
         try:
             arm = self.crossroad.arm(rid)
@@ -809,13 +869,13 @@ class _Builder:
         if last is None or "roadId" not in last.attrs:
             raise fail(points[-1], p, "the last Waypoint needs a LanePosition or RoadPosition naming a road")
         try:
-            self.turns[name] = self.crossroad.turn(self.places[name].road_id, str(last.attrs["roadId"]))
+            self.turns[name] = self.crossroad.turn(self.places[name].road_id, _id_text(last.attrs["roadId"]))
         except ValueError as err:
             raise fail(last, p, str(err)) from None
 
     def _road_id(self, node: Node, pp: str) -> None:
         road_id = self.straight.road_id
-        rid = str(node.attrs.get("roadId", road_id))
+        rid = _id_text(node.attrs.get("roadId", road_id))
         if rid != road_id:
             raise fail(node, pp, f"unknown road {rid!r} (the OpenDRIVE file has road {road_id!r})")
 
@@ -1026,7 +1086,10 @@ class _Builder:
         if not conds:
             return ALWAYS
         if any(c.kind == "end" for c in conds):
-            return Cond("end")
+            return Cond("end")  # (with an ego traveled distance beside it, it ends the test later still)
+        if any(c.kind == "ego_travel" for c in conds):
+            raise fail(node, p, "a stop on the ego's traveled distance before it has passed where every actor "
+                                "ahead started does not map (it depends on the intervention)")
         times = [c.value for c in conds if c.kind == "time"]
         runs = [c for c in conds if c.kind == "run"]
         if len(runs) > 1:
@@ -1160,8 +1223,14 @@ class _Builder:
                     return Cond("end")
                 return Cond("time", 0.0) if v0 < value else Cond("run", ("ego_speed_below", value))
             raise fail(c, p, f"rule {rule!r} does not map")
-        if c.tag == "RelativeSpeedCondition" and who == self.ego and allow_end and rule in ("lessThan", "lessOrEqual"):
-            return Cond("end")
+        if c.tag == "RelativeSpeedCondition" and allow_end:
+            other = self._actor(str(c.attrs.get("entityRef", "")), c, p)
+            # the ego slower than the target (its speed relative to the ego's above a value, or the ego's
+            # relative to it below one): it can no longer reach the target, the end of the test
+            ego_slower = (who == self.ego and rule in ("lessThan", "lessOrEqual")) or \
+                (other == self.ego and rule in ("greaterThan", "greaterOrEqual"))
+            if ego_slower:
+                return Cond("end")
         if c.tag == "RelativeDistanceCondition":
             other = self._actor(str(c.attrs.get("entityRef", "")), c, p)
             if rule in ("greaterThan", "greaterOrEqual") and allow_end:
@@ -1186,6 +1255,8 @@ class _Builder:
             return Cond("time", self._num(c, "value", p) / speed)
         if c.tag == "TraveledDistanceCondition" and allow_end and self.path_actors:  # true from `value` on
             return self._past_the_paths(c, p)
+        if c.tag == "TraveledDistanceCondition" and allow_end:
+            return self._past_the_starts(c, p)
         if c.tag == "TraveledDistanceCondition":
             raise fail(c, p, "the ego's traveled distance depends on the intervention; it does not map")
         raise fail(c, p, f"{c.tag} of {who!r} does not map here")
@@ -1302,7 +1373,7 @@ class _Builder:
         for who in ev.actors:
             wp = f"{p}/PrivateAction/{kind.tag}"
             if who == self.ego:
-                if kind.tag in ("ControllerAction", "ActivateControllerAction"):
+                if kind.tag in ("ControllerAction", "ActivateControllerAction") or self._ego_headlights_on(kind, wp):
                     continue
                 raise fail(kind, wp, "the ego is driven by the testbed (its driver and the policy under test); "
                                      "a scripted ego action does not map")
@@ -1405,8 +1476,8 @@ class _Builder:
         v = self.places[who].speed_ms
         changes = []
         for ev in self.events:
-            if who not in ev.actors:
-                continue
+            if who not in ev.actors or not self._changes_speed(ev, who, speed_only=True):
+                continue  # (a catalog maneuver of the actor's group may only set variables: Euro NCAP's files)
             if id(ev) in self._busy:
                 continue  # an event waiting for this one: it starts later
             s = self.start(ev)
@@ -1483,6 +1554,23 @@ class _Builder:
         events.append({"when": self._when(start, who, lca, p),
                        "do": {"change_lane": {"to_lane": lane, "duration_s": _r(duration)}}})
 
+    def _ego_headlights_on(self, kind: Node, p: str) -> bool:
+        """Whether a story action of the ego switches its low or high beams on (Euro NCAP's night tests): our
+        camera lights the road with the ego's headlights from dusk on, so it maps to nothing (noted); at day they
+        add nothing to our frames."""
+        light = kind.child("LightStateAction") if kind.tag == "AppearanceAction" else None
+        lt, state = (light.child("LightType"), light.child("LightState")) if light is not None else (None, None)
+        vl = lt.child("VehicleLight") if lt is not None else None
+        if vl is None or state is None or str(vl.attrs.get("vehicleLightType", "")) not in ("lowBeam", "highBeam"):
+            return False
+        if str(state.attrs.get("mode", "")) != "on":
+            raise fail(state, p, "switching the ego's headlights off does not map (ours are on from dusk)")
+        note = ("The ego's headlights are the camera's own: on from dusk (conditions.lighting "
+                f"{self.conditions.get('lighting', 'day')}).")
+        if note not in self.notes:
+            self.notes.append(note)
+        return True
+
     def _lane_of(self, who: str, events: list[dict]) -> int:
         lane = self.straight.our_lane(self.places[who].lane_id)
         for e in events:
@@ -1538,7 +1626,7 @@ class _Builder:
     def _path_actor_names(self) -> set[str]:
         """Entities moved by a ``FollowTrajectoryAction`` or a ``SynchronizeAction`` on a straight road: our path
         actors (at an intersection a car keeps its approach: :meth:`_approach_sync`, :meth:`_crossing_trajectory`)."""
-        names: set[str] = set()
+        names: set[str] = set(self._init_trajectories()) if not self.crossing else set()
         for ev in self.events:
             for action in ev.node.all("Action"):
                 pa = action.child("PrivateAction")
@@ -1547,6 +1635,22 @@ class _Builder:
                         routing is not None and routing.child("FollowTrajectoryAction") is not None)):
                     names.update(a for a in ev.actors if a != self.ego)
         return names
+
+    def _init_trajectories(self) -> dict[str, tuple[Node, str]]:
+        """Entities that Init moves with a ``FollowTrajectoryAction`` (Euro NCAP's VRU files place the road user
+        that way, without a TeleportAction): name → (the action, its element path)."""
+        actions = self.storyboard.child("Init")
+        actions = actions.child("Actions") if actions is not None else None
+        out: dict[str, tuple[Node, str]] = {}
+        for node in actions.all("Private") if actions is not None else []:
+            name = str(node.attrs.get("entityRef", ""))
+            for k, pa in enumerate(node.all("PrivateAction")):
+                routing = pa.child("RoutingAction")
+                fta = routing.child("FollowTrajectoryAction") if routing is not None else None
+                if fta is not None and name != self.ego:
+                    out[name] = (fta, f"Storyboard/Init/Actions/{node.label}/PrivateAction[{k}]/RoutingAction/"
+                                      "FollowTrajectoryAction")
+        return out
 
     def _path_action(self, kind: Node, who: str, start: Cond, p: str) -> None:
         """Record a story action of a road user on a path (its path and timing are mapped with its entry)."""
@@ -1647,7 +1751,7 @@ class _Builder:
             raise fail(pos, pp, f"{pos.tag} does not map as a synchronisation target at an intersection (a "
                                 "LanePosition on a straight road of the file, or a WorldPosition)")
         try:
-            return self.crossroad.point_xy(str(pos.attrs.get("roadId", "")), int(self._num(pos, "laneId", pp)),
+            return self.crossroad.point_xy(_id_text(pos.attrs.get("roadId", "")), int(self._num(pos, "laneId", pp)),
                                            self._num(pos, "s", pp), self._num(pos, "offset", pp, 0.0))
         except ValueError as err:
             raise fail(pos, pp, str(err)) from None
@@ -1861,8 +1965,21 @@ class _Builder:
                                        "does not map")
             conflict_s = self._sync_arrival_s(sync[0], sync[1])
             v0 = place.speed_ms
+            steady = self._steady_m(absolute, v, sync[1])
             if abs(v0 - v) < 1e-6 and abs(u / v - conflict_s) <= 1e-3:
                 conflict_s = u / v
+            elif v0 <= 1e-9 and steady is not None:
+                # Euro NCAP: it accelerates over the rest of its way (u - steady) and holds v for the last `steady`
+                # metres; it stands until then
+                if not 0.0 <= steady < u:
+                    raise fail(absolute, sync[1], f"its steady state starts {steady:g} m before the target, "
+                                                  f"outside its {u:.4g} m path")
+                accel = v * v / (2.0 * (u - steady))
+                delay = conflict_s - (steady + 2.0 * (u - steady)) / v
+                if delay < -1e-6:
+                    raise fail(absolute, sync[1], f"it would have to set off {-delay:.3g} s before the start to "
+                                                  "arrive in time")
+                delay = max(delay, 0.0)
             elif v0 <= 1e-9:
                 try:
                     accel = sync_accel_ms2(u, v, conflict_s)
@@ -1910,6 +2027,17 @@ class _Builder:
                  "speed_kmh": _r(v * KMH_PER_MS), "path": path, "events": events}
         return entry, PathGeom(c[0], c[1], line.side, half, ego_s)
 
+    def _steady_m(self, absolute: Node, v: float, p: str) -> float | None:
+        """The distance before the target over which a synchronised entity holds its final speed [m]: the
+        ``AbsoluteSpeed``'s ``TargetDistanceSteadyState`` or ``TargetTimeSteadyState`` (× the speed); None
+        without one."""
+        dist, time = absolute.child("TargetDistanceSteadyState"), absolute.child("TargetTimeSteadyState")
+        if dist is not None:
+            return self._num(dist, "distance", f"{p}/TargetDistanceSteadyState")
+        if time is not None:
+            return v * self._num(time, "time", f"{p}/TargetTimeSteadyState")
+        return None
+
     def _past_the_paths(self, c: Node, p: str) -> Cond:
         """A stop on the ego's traveled distance in a file with crossing paths (Euro NCAP's "stop after crossing
         the VRU trajectory"): the end of the test when the ego's rear has then passed every path, else an error."""
@@ -1924,6 +2052,18 @@ class _Builder:
                 raise fail(c, p, f"stops the test before the ego has passed {name!r}'s path; a stop on the ego's "
                                  "traveled distance maps only once the crossing is over")
         return Cond("end")
+
+    def _past_the_starts(self, c: Node, p: str) -> Cond:
+        """A stop on the ego's traveled distance on a straight road without crossing paths (Euro NCAP's "ego
+        travelled farther than the initial distance to the target"): the end of the test once the ego's front has
+        then passed where every actor ahead of it started; else ``ego_travel``, which maps only beside another
+        end-of-test condition in its group (it can then only end the test later)."""
+        eb, ep = self.bodies[self.ego], self.places[self.ego]
+        front = ep.s_m + eb.center_x_m + eb.length_m / 2 + self._num(c, "value", p)
+        starts = [place.s_m for name, place in self.places.items() if name != self.ego and place.s_m > ep.s_m]
+        if all(front >= s for s in starts):
+            return Cond("end")
+        return Cond("ego_travel", self._num(c, "value", p))
 
     def _obstructions(self, paths: dict[str, tuple[dict, PathGeom]]) -> set[str]:
         """Map each parked vehicle beside a crossing path onto that actor's ``obstruction``; their names."""

@@ -10,7 +10,8 @@ a width above :data:`MAX_LANE_WIDTH_M` (a test-track pad such as Euro NCAP's 28 
 and the scenario says so in its description; lateral positions keep their metres from the lane centre.
 
 An X-intersection maps when the file holds one junction and four straight roads that end at it, meet at right
-angles, point at one centre and have one driving lane each way of one width; the junction's connecting roads are
+angles, point at one centre and have one driving lane each way of one width (driving lanes beyond the innermost one
+of each side, as Euro NCAP's own X-intersection has, are not ours: nothing may start on them); the junction's connecting roads are
 not driven, since our intersection lays its own paths (straight across, a right and a left turn arc). Positions on
 an approach keep their distance to the intersection centre, which sets the conflict timing. Points of the file
 (a synchronisation's target positions) may also lie on a straight connecting road or be world coordinates:
@@ -91,6 +92,8 @@ class StraightRoad:
     y0_m: float = 0.0
     heading_rad: float = 0.0
     lane_t_m: dict[int, float] = field(default_factory=dict)
+    street_lamps: int = 0
+    """Lit street lamps beside it (OpenDRIVE objects of type ``streetLamp`` whose subtype does not say Off)."""
 
     @property
     def our_lane_width_m(self) -> float:
@@ -278,8 +281,10 @@ def _x_intersection(root: Node, junction: Node, no) -> XIntersection:
         section = lanes.child("laneSection") if lanes is not None else None
         if lanes is None or section is None or len(lanes.all("laneSection")) != 1:
             raise no(road, f"{rp}/lanes", "an approach needs exactly one laneSection")
-        right, _, wr = _side(section.child("right"), -1, f"{rp}/lanes/laneSection/right", no)
-        left, _, wl = _side(section.child("left"), 1, f"{rp}/lanes/laneSection/left", no)
+        # our approaches have one lane each way: the innermost driving lane of each side (Euro NCAP's own
+        # X-intersection has a wider outer driving lane beside it, where nothing of ours drives)
+        right, _, wr = _side(section.child("right"), -1, f"{rp}/lanes/laneSection/right", no, innermost=True)
+        left, _, wl = _side(section.child("left"), 1, f"{rp}/lanes/laneSection/left", no, innermost=True)
         if right != [-1] or left != [1]:
             raise no(section, f"{rp}/lanes/laneSection",
                      "our intersection has one driving lane each way on every approach")
@@ -414,11 +419,20 @@ def _load(root: Node, fname: str, no) -> StraightRoad | XIntersection:
     return StraightRoad(road_id=road.attrs.get("id", ""), length_m=length, lane_width_m=width,
                         right_lanes=tuple(right), left_lanes=tuple(left), inner_offset_m=inner_offset,
                         speed_limit_kmh=_speed_limit(road), x0_m=_num(first, "x"),
-                        y0_m=_num(first, "y"), heading_rad=_num(first, "hdg"), lane_t_m=_lane_centres(section) or {})
+                        y0_m=_num(first, "y"), heading_rad=_num(first, "hdg"), lane_t_m=_lane_centres(section) or {},
+                        street_lamps=_lit_street_lamps(road))
 
 
-def _side(side: Node | None, sign: int, where: str, no) -> tuple[list[int], float, float]:
-    """Driving lane ids of one side (innermost first), the width of non-driving lanes inside them, their width."""
+def _lit_street_lamps(road: Node) -> int:
+    """How many lit street lamps a road's ``objects`` hold (type ``streetLamp``, a subtype not ending in Off)."""
+    objects = road.child("objects")
+    return sum(1 for o in (objects.all("object") if objects is not None else [])
+               if o.attrs.get("type") == "streetLamp" and not str(o.attrs.get("subtype", "")).lower().endswith("off"))
+
+
+def _side(side: Node | None, sign: int, where: str, no, innermost: bool = False) -> tuple[list[int], float, float]:
+    """Driving lane ids of one side (innermost first), the width of non-driving lanes inside them, their width;
+    ``innermost``: only the innermost driving lane (the lanes beyond it are not ours)."""
     if side is None:
         return [], 0.0, 0.0
     lanes = sorted(side.all("lane"), key=lambda n: abs(_int(n, "id")))
@@ -432,6 +446,8 @@ def _side(side: Node | None, sign: int, where: str, no) -> tuple[list[int], floa
             raise no(lane, f"{where}/lane[{lid}]", "only lanes of constant width map (one width record, b = c = d = 0)")
         w = _num(records[0], "a")
         if lane.attrs.get("type") == "driving":
+            if driving and innermost:
+                break
             if driving and abs(lid) != abs(driving[-1]) + 1:
                 raise no(lane, f"{where}/lane[{lid}]", "a non-driving lane between driving lanes does not map")
             driving.append(lid)

@@ -102,6 +102,8 @@ def one_line_error(capsys, argv: list[str]) -> str:
     ("not $flag or false", False),
     ("$flag == true", True),
     ("65 * pi / 180", 65 * math.pi / 180),
+    ("2 * 9 * cos(pi / 4) * sin(0.5 / 2)", 18 * math.cos(math.pi / 4) * math.sin(0.25)),  # Euro NCAP CCFtap's arc
+    ("tan(pi / 4) + asin(1) * 2 / pi + acos(1) + atan(1) * 4 / pi", 3.0),
 ])
 def test_expressions(source, expected):
     params = {"a": 8.0, "b": 2.0, "c": 3.0, "flag": True, "Ego_speed_kph": 50.0}
@@ -120,6 +122,8 @@ def test_expressions(source, expected):
     ("sqrt(-1)", "negative"),
     ("pow(10, 400)", "not"),
     ("min(1)", "takes 2 arguments"),
+    ("asin(2)", "asin() is not defined for 2"),
+    ("cos(1, 2)", "takes 1 argument"),
     ("true + 1", "needs numbers"),
     ("(" * 100 + "1" + ")" * 100, "nested deeper"),
     ("1" * 3000, "longer than"),
@@ -1042,3 +1046,178 @@ def test_a_heading_neither_along_nor_against_the_road_still_fails(tmp_path, caps
     write_tree(tmp_path, ccr=head_on("80", "1.0"))
     message = one_line_error(capsys, ["scenarios", "validate", str(tmp_path / "ccr.xosc")])
     assert "a heading off the road does not map" in message and "RelativeRoadPosition" in message
+
+
+# ------------------------------------------------- Euro NCAP's own file structure (Vector's OSC-NCAP-scenarios)
+# Their VRU files place the road user by an Init FollowTrajectoryAction (no TeleportAction) along a catalog
+# polyline of LanePositions, synchronise it to a TrajectoryPosition on that polyline, and give the final speed a
+# TargetDistanceSteadyState: it accelerates, then holds its final speed for the last metres. The CPNA template
+# turned into that structure: lane -1 (centre t = -1.75 m), the walker crossing from offset -4 m to +7.75 m.
+def lane_vertex(offset: str) -> str:
+    return (f'<Vertex><Position><LanePosition roadId="0" laneId="-1" s="$_cross_s" offset="{offset}">'
+            '<Orientation h="${pi/2}" type="relative"/></LanePosition></Position></Vertex>')
+
+
+WALK = (f'<Trajectory name="Walk" closed="false"><Shape><Polyline>{lane_vertex("-4")}{lane_vertex("7.75")}'
+        '</Polyline></Shape></Trajectory>')
+
+
+def ncap_style_cpna(steady_m: float) -> str:
+    init = ('<PrivateAction><TeleportAction><Position>\n'
+            '            <WorldPosition x="$_cross_s" y="$VRU_start_t" z="0" h="$VRU_heading"/>\n'
+            '          </Position></TeleportAction></PrivateAction>')
+    start = CPNA.index('<Action name="VRUTrajectory">')
+    end = CPNA.index('<Action name="VRUSync">')
+    assert init in CPNA
+    text = CPNA[:start] + CPNA[end:]
+    text = text.replace(init, f'<PrivateAction><RoutingAction><FollowTrajectoryAction>{WALK}<TimeReference><None/>'
+                              '</TimeReference><TrajectoryFollowingMode followingMode="position"/>'
+                              '</FollowTrajectoryAction></RoutingAction></PrivateAction>')
+    target = '<TargetPosition><WorldPosition x="$_cross_s" y="$Impact_t" z="0" h="$VRU_heading"/></TargetPosition>'
+    assert target in text
+    text = text.replace(target, f'<TargetPosition><TrajectoryPosition s="4" t="0"><TrajectoryRef>{WALK}'
+                                '</TrajectoryRef></TrajectoryPosition></TargetPosition>')
+    final = '<FinalSpeed><AbsoluteSpeed value="${$VRU_speed_kph / 3.6}"/></FinalSpeed>'
+    assert final in text
+    return text.replace(final, '<FinalSpeed><AbsoluteSpeed value="${$VRU_speed_kph / 3.6}">'
+                               f'<TargetDistanceSteadyState distance="{steady_m}"/></AbsoluteSpeed></FinalSpeed>')
+
+
+def test_an_init_trajectory_a_trajectory_target_and_a_steady_state_map_like_euro_ncaps_files(tmp_path):
+    """Placed at the first vertex of its Init trajectory, synchronised to the point 4 m along it (the ego's lane
+    centre), holding 5 km/h for the last 3 m: it stands, accelerates at v²/(2·(4 - 3)) and sets off so that it
+    arrives when the ego does (4 s): delay = 4 - (3 + 2·1) / v. Contact comes then, within one tick, at 50 %."""
+    v, u, steady = 5 / 3.6, 4.0, 3.0
+    sc = load_openscenario(write_cpna(tmp_path, text=ncap_style_cpna(steady))).scenarios[0]
+    path = sc.actors[0].path
+    assert (path.side, path.angle_deg, path.start_m) == ("near", 90.0, pytest.approx(u))
+    assert path.impact_pct == pytest.approx(50.0)
+    assert path.accel_ms2 == pytest.approx(v * v / (2 * (u - steady)), rel=1e-5)
+    assert path.delay_s == pytest.approx(SYNC_S - (steady + 2 * (u - steady)) / v, rel=1e-5)
+    truths = rollout(sc)
+    hit = truths[-1].collision
+    assert hit is not None and abs(hit.time_s - SYNC_S) <= 1.0 / sc.physics_hz + 1e-9
+    walker = [t.actors[0] for t in truths]
+    at_steady = next(w for t, w in zip(truths, walker) if t.time_s >= SYNC_S - steady / v - 1e-9)
+    assert at_steady.speed_ms == pytest.approx(v, abs=0.02)
+
+
+def test_a_steady_state_that_cannot_be_met_in_time_fails_with_one_line(tmp_path, capsys):
+    """Holding 5 km/h for 3.9 of its 4 m leaves 0.1 m to accelerate in: it would have to set off before the start."""
+    write_cpna(tmp_path, text=ncap_style_cpna(1.0).replace('distance="1.0"', 'distance="0.1"').replace(
+        'name="Sync_time_s" parameterType="double" value="4"', 'name="Sync_time_s" parameterType="double" value="2"'))
+    message = one_line_error(capsys, ["scenarios", "validate", str(tmp_path / "cpna.xosc")])
+    assert "before the start to arrive in time" in message
+
+
+def test_a_variables_only_catalog_maneuver_in_the_targets_group_and_euro_ncap_end_conditions(tmp_path):
+    """Euro NCAP's files put their LogAndSetVariables maneuver (variable setters on a collision and on the ego's
+    speed) in the target's own maneuver group, and end the test when the target is faster than the ego by a margin
+    (RelativeSpeedCondition) or when the ego has traveled past where the target started. The CCRb file so written
+    imports to the same scenario as the plain one."""
+    flags = CCR[CCR.index('<Story name="Flags">'):CCR.index('<Story name="Braking">')]
+    catalog = flags[flags.index("<CatalogReference"):flags.index("</CatalogReference>") + len("</CatalogReference>")]
+    group = '<Actors selectTriggeringEntities="false"><EntityRef entityRef="Target"/></Actors>'
+    ends = """<ConditionGroup>
+        <Condition name="faster" delay="0" conditionEdge="rising"><ByEntityCondition>
+          <TriggeringEntities triggeringEntitiesRule="any"><EntityRef entityRef="Target"/></TriggeringEntities>
+          <EntityCondition><RelativeSpeedCondition value="2" rule="greaterThan" entityRef="Ego"/></EntityCondition>
+        </ByEntityCondition></Condition>
+        <Condition name="far" delay="0" conditionEdge="none"><ByEntityCondition>
+          <TriggeringEntities triggeringEntitiesRule="any"><EntityRef entityRef="Ego"/></TriggeringEntities>
+          <EntityCondition><TraveledDistanceCondition value="5"/></EntityCondition>
+        </ByEntityCondition></Condition>
+      </ConditionGroup>
+      <ConditionGroup><Condition name="past" delay="0" conditionEdge="none"><ByEntityCondition>
+          <TriggeringEntities triggeringEntitiesRule="any"><EntityRef entityRef="Ego"/></TriggeringEntities>
+          <EntityCondition><TraveledDistanceCondition value="400"/></EntityCondition>
+      </ByEntityCondition></Condition></ConditionGroup>
+    </StopTrigger>"""
+    text = CCR.replace(flags, "").replace(group, group + catalog).replace("</StopTrigger>", ends)
+    ccrb = {"Scenario_ID": ["CCRb"], "Target_speed_kph": ["50"], "isBraking": ["true"], "Gap_m": ["12"]}
+    write_tree(tmp_path / "plain")
+    write_tree(tmp_path / "ncap", ccr=text)
+    for root in ("plain", "ncap"):
+        (tmp_path / root / "ccrb.xosc").write_text(distribution("ccr.xosc", ccrb))
+    plain, ncap = (load_openscenario(tmp_path / root / "ccrb.xosc").scenarios[0] for root in ("plain", "ncap"))
+    assert ncap.actors == plain.actors and ncap.duration_s == plain.duration_s
+    assert ncap.simulation_hash() == plain.simulation_hash()
+
+
+def test_a_stop_on_the_egos_traveled_distance_before_the_target_fails(tmp_path, capsys):
+    """Alone in its group, a stop after 5 m of the ego's travel (short of the target 40 m ahead) depends on the
+    intervention: one line."""
+    alone = """<ConditionGroup><Condition name="short" delay="0" conditionEdge="none"><ByEntityCondition>
+          <TriggeringEntities triggeringEntitiesRule="any"><EntityRef entityRef="Ego"/></TriggeringEntities>
+          <EntityCondition><TraveledDistanceCondition value="5"/></EntityCondition>
+      </ByEntityCondition></Condition></ConditionGroup>
+    </StopTrigger>"""
+    write_tree(tmp_path, ccr=CCR.replace("</StopTrigger>", alone))
+    message = one_line_error(capsys, ["scenarios", "validate", str(tmp_path / "ccr.xosc")])
+    assert "traveled distance before it has passed where every actor ahead started" in message
+
+
+def test_an_x_intersection_with_wider_outer_driving_lanes_maps_like_one_without(tmp_path, capsys):
+    """Euro NCAP's own X-intersection has a 5.5 m driving lane outside each 3.5 m one: ours are the inner lanes,
+    so the crossing imports to the same scenarios; starting on an outer lane is one line."""
+    plain = tmp_path / "plain"
+    plain.mkdir()
+    write_crossing(plain)
+    wide = tmp_path / "wide"
+    wide.mkdir()
+    write_crossing(wide)
+    outer = '<lane id="{k}" type="driving"><width sOffset="0" a="5.5" b="0" c="0" d="0"/></lane>'
+    road = (wide / "roads" / "x.xodr")
+    assert road.exists()
+    text = road.read_text()
+    text = text.replace('<left><lane id="1"', '<left>' + outer.format(k=2) + '<lane id="1"')
+    text = re.sub(r'(<right><lane id="-1" type="driving"><width sOffset="0" a="3.5" b="0" c="0" d="0"/></lane>)'
+                  r'(</right></laneSection></lanes></road><road id="(?:[1-4]|10)")',
+                  lambda m: m.group(1) + outer.format(k=-2) + m.group(2), text)
+    assert text.count('a="5.5"') == 8
+    road.write_text(text)
+    a, b = (load_openscenario(root / "crossing.xosc").scenarios[0] for root in (plain, wide))
+    assert a.simulation_hash() == b.simulation_hash()
+    crossing = (wide / "crossing.xosc").read_text()
+    lane = re.search(r'laneId="(-?1)"', crossing)
+    assert lane is not None
+    (wide / "crossing.xosc").write_text(crossing.replace(lane.group(0), f'laneId="{2 * int(lane.group(1))}"', 1))
+    message = one_line_error(capsys, ["scenarios", "validate", str(wide / "crossing.xosc")])
+    assert "approach lane" in message
+
+
+def test_night_with_lit_street_lamps_and_the_egos_low_beams(tmp_path, capsys):
+    """A night environment (0.1 lux) on a road whose OpenDRIVE objects hold lit street lamps is our night_lit
+    (unlit lamps do not count); the ego switching its low beams on maps to nothing (ours are on at night), switching
+    them off is one line; a roadId given by an int parameter names the road."""
+    lamps = ('<objects><object name="L1" type="streetLamp" subtype="Streetlight Single" id="1" s="90" t="-6" '
+             'height="5" zOffset="0" hdg="0"/><object name="L2" type="streetLamp" subtype="Streetlight Single Off" '
+             'id="2" s="120" t="-6" height="5" zOffset="0" hdg="0"/></objects>')
+    beams = """<Story name="Beams"><Act name="Beams"><ManeuverGroup name="Beams" maximumExecutionCount="1">
+          <Actors selectTriggeringEntities="false"><EntityRef entityRef="Ego"/></Actors>
+          <Maneuver name="Beams"><Event name="Beams" priority="override"><Action name="Beams"><PrivateAction>
+            <AppearanceAction><LightStateAction><LightType><VehicleLight vehicleLightType="lowBeam"/></LightType>
+              <LightState mode="MODE"/></LightStateAction></AppearanceAction></PrivateAction></Action></Event>
+          </Maneuver></ManeuverGroup>
+        <StartTrigger><ConditionGroup><Condition name="go" delay="0" conditionEdge="none">
+          <ByValueCondition><SimulationTimeCondition value="0" rule="greaterOrEqual"/></ByValueCondition>
+        </Condition></ConditionGroup></StartTrigger></Act></Story>
+    <StopTrigger>"""
+    text = (CCR.replace('name="Environment" parameterType="string" value="Day"',
+                        'name="Environment" parameterType="string" value="WetNight"')
+            .replace('<LanePosition roadId="0" laneId="-1" s="{ego_s}"/>', '<LanePosition roadId="$Road" laneId="-1" '
+                     's="{ego_s}"/>')
+            .replace('<ParameterDeclaration name="Scenario_ID"', '<ParameterDeclaration name="Road" parameterType="int" '
+                     'value="0"/><ParameterDeclaration name="Scenario_ID"')
+            .replace("<StopTrigger>", beams.replace("MODE", "on"), 1))
+    path = write_tree(tmp_path, ccr=text)
+    xodr = tmp_path / "roads" / "straight.xodr"
+    xodr.write_text(xodr.read_text().replace("</lanes>", "</lanes>" + lamps))
+    sc = load_openscenario(path).scenarios[0]
+    assert sc.conditions.lighting == "night_lit" and "1 lit street lamps" in sc.description
+    assert "headlights are the camera's own" in sc.description
+    xodr.write_text(xodr.read_text().replace('subtype="Streetlight Single"', 'subtype="Streetlight Single Off"'))
+    assert load_openscenario(path).scenarios[0].conditions.lighting == "night_unlit"
+    path.write_text(path.read_text().replace('<LightState mode="on"/>', '<LightState mode="off"/>'))
+    message = one_line_error(capsys, ["scenarios", "validate", str(path)])
+    assert "switching the ego's headlights off does not map" in message
