@@ -310,6 +310,18 @@ class ApproachSync(_Model):
     lead_s: float = Field(0.0, ge=-30.0, le=30.0)
 
 
+class ParkedBehind(_Model):
+    """A second parked vehicle in line behind an obstruction (Euro NCAP's CPNCO: a small car, then a large one).
+
+    :param type: its class (its dimensions)
+    :param gap_m: from its front bumper to the obstruction's rear bumper [m]
+    """
+
+    type: Literal["car", "truck"] = "car"
+    gap_m: float = Field(1.0, ge=0.0, le=20.0)
+    color_rgb: tuple[Annotated[int, Field(ge=0, le=255)], ...] | None = Field(None, min_length=3, max_length=3)
+
+
 class ObstructionConfig(_Model):
     """A parked vehicle that hides a crossing road user until it steps out (Euro NCAP CPNCO, CBNAO).
 
@@ -319,12 +331,14 @@ class ObstructionConfig(_Model):
     :param type: the parked vehicle's class (its dimensions)
     :param gap_m: from its front bumper to the near edge of the actor's body on its path [m]
     :param lateral_m: from the ego's side to the parked vehicle's near side, across the road [m]
+    :param behind: a second parked vehicle in line behind it, on the same centre line
     """
 
     type: Literal["car", "truck"] = "car"
     gap_m: float = Field(1.0, ge=0.0, le=20.0)
     lateral_m: float = Field(1.0, ge=0.2, le=10.0)
     color_rgb: tuple[Annotated[int, Field(ge=0, le=255)], ...] | None = Field(None, min_length=3, max_length=3)
+    behind: ParkedBehind | None = None
 
 
 class ActorConfig(_Model):
@@ -613,6 +627,7 @@ class Scenario(_Model):
 
 
 HASH_NEUTRAL: dict[str, dict[str, object]] = {"actors": {"sync": None, "oncoming": False},
+                                              "actors.obstruction": {"behind": None},
                                               "actors.events.do": {"set_speed": None}}
 """Fields added after scenario hashes were first recorded (per list item of the scenario's dump, by its dotted path:
 each actor, each actor event's action), and the value at which they change nothing. :meth:`Scenario.content_hash`

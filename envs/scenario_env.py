@@ -33,7 +33,7 @@ from envs.drivers import Driver, make_driver
 from envs.errors import InputError
 from envs.road import APPROACH_CORNER, RoadLayout, build_road
 from envs.scenario import G_MS2, VRU_TYPES, ActorConfig, Scenario
-from envs.sync import approach_distance_m, lane_lateral_m, obstruction_pose, path_start
+from envs.sync import OBSTRUCTION_IDS, approach_distance_m, lane_lateral_m, obstruction_poses, path_start
 from envs.truth import Collision, Conditions, EpisodeInfo, StepTruth, VehicleState
 from envs.vehicles import (
     DIMENSIONS,
@@ -378,7 +378,7 @@ class ScenarioEnv(gym.Env):
             else:
                 road.vehicles.append(body)
                 self._scripted_vehicles.append(body)
-        obstructions = [self._make_obstruction(i, cfg, v_ego) for i, cfg in enumerate(sc.actors) if cfg.obstruction]
+        obstructions = [v for cfg in sc.actors if cfg.obstruction for v in self._make_obstructions(cfg)]
         road.vehicles.extend(obstructions)
         traffic = self._make_traffic()
         self.bodies = [self.ego, *self._scripted, *obstructions, *traffic]
@@ -441,16 +441,18 @@ class ScenarioEnv(gym.Env):
             heading += math.pi
         return PathActor(self.road, pos, heading, speed, target_lane_index=index, **common)
 
-    def _make_obstruction(self, i: int, cfg: ActorConfig, v_ego: float) -> ActorVehicle:
-        """The parked vehicle that hides a path actor's start (:class:`envs.scenario.ObstructionConfig`)."""
+    def _make_obstructions(self, cfg: ActorConfig) -> list[ActorVehicle]:
+        """The parked vehicles that hide a path actor's start (:class:`envs.scenario.ObstructionConfig`): ids
+        ``<actor>-obstruction`` and, for the one behind it, ``<actor>-obstruction-behind``."""
         ob, path, dims = cfg.obstruction, cfg.path, DIMENSIONS[cfg.body]
         assert ob is not None and path is not None  # the actor model requires a path with an obstruction
         start = path_start(path, cfg.speed_kmh * KMH, dims.length_m, dims.width_m, **self._ego_geometry())
-        x, y, heading = obstruction_pose(start, path, ob, dims.length_m, dims.width_m, **self._ego_geometry())
-        return ActorVehicle(self.road, np.array([x, y]), heading, 0.0, actor_id=f"{cfg.id}-obstruction", kind=ob.type,
-                            color_rgb=ob.color_rgb or OBSTRUCTION_RGB,
-                            physics_hz=self.scenario.physics_hz, parked=True,
-                            target_lane_index=self.road.network.get_closest_lane_index(np.array([x, y]), heading))
+        poses = obstruction_poses(start, path, ob, dims.length_m, dims.width_m, **self._ego_geometry())
+        colours = [ob.color_rgb, ob.behind.color_rgb if ob.behind is not None else None]
+        return [ActorVehicle(self.road, np.array([x, y]), heading, 0.0, actor_id=f"{cfg.id}-{name}", kind=kind,
+                             color_rgb=rgb or OBSTRUCTION_RGB, physics_hz=self.scenario.physics_hz, parked=True,
+                             target_lane_index=self.road.network.get_closest_lane_index(np.array([x, y]), heading))
+                for name, (kind, x, y, heading), rgb in zip(OBSTRUCTION_IDS, poses, colours)]
 
     def _make_traffic(self) -> list[ActorVehicle]:
         cfg, sc, layout = self.scenario.traffic, self.scenario, self.layout

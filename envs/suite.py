@@ -43,7 +43,7 @@ from pydantic import ValidationError
 from envs.errors import InputError
 from envs.road import APPROACH_CORNER, build_road
 from envs.scenario import VRU_TYPES, ActorConfig, Scenario, SuiteFile
-from envs.sync import approach_distance_m, lane_lateral_m, obstruction_pose, path_start
+from envs.sync import OBSTRUCTION_IDS, approach_distance_m, lane_lateral_m, obstruction_poses, path_start
 from envs.vehicles import DIMENSIONS, KMH, start_offset_m
 
 SWEEP_KEYS = ("matrix", "sample", "perturb")
@@ -561,8 +561,9 @@ def check_scenario(sc: Scenario) -> tuple[str, str] | None:  # noqa: C901 - one 
                     "ego_length_m": ego_dims.length_m, "ego_width_m": ego_dims.width_m}
     for j, a in enumerate(sc.actors):
         f = f"actors[{j}]"
-        if a.obstruction is not None and f"{a.id}-obstruction" in ids:
-            return f"{f}.obstruction", f"its parked vehicle's id {a.id}-obstruction is another actor's"
+        for suffix in OBSTRUCTION_IDS[:1 if a.obstruction is None or a.obstruction.behind is None else 2]:
+            if a.obstruction is not None and f"{a.id}-{suffix}" in ids:
+                return f"{f}.obstruction", f"its parked vehicle's id {a.id}-{suffix} is another actor's"
         if a.path is not None:
             problem = _check_path_actor(a, f, road.kind, ego_geometry, ego_poly)
             if problem is not None:
@@ -641,8 +642,9 @@ def _check_path_actor(a: ActorConfig, f: str, road_kind: str, ego_geometry: dict
                                     "episode starts; make lead_s larger")
     shapes = [("path", np.array([start.x_m, start.y_m]), start.heading_rad, dims)]
     if a.obstruction is not None:
-        x, y, heading = obstruction_pose(start, a.path, a.obstruction, dims.length_m, dims.width_m, **ego_geometry)
-        shapes.append(("obstruction", np.array([x, y]), heading, DIMENSIONS[a.obstruction.type]))
+        poses = obstruction_poses(start, a.path, a.obstruction, dims.length_m, dims.width_m, **ego_geometry)
+        for name, (kind, x, y, heading) in zip(("obstruction", "obstruction.behind"), poses):
+            shapes.append((name, np.array([x, y]), heading, DIMENSIONS[kind]))
     ego_xy = np.array([ego_geometry["ego_x_m"], ego_geometry["ego_y_m"]])
     for name, xy, heading, d in shapes:
         if hw_utils.are_polygons_intersecting(ego_poly, _polygon(xy, heading, d.length_m, d.width_m),

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Literal
 
 from envs.scenario import ActorConfig, CrossingPath, EgoConfig, ObstructionConfig
 from envs.vehicles import DIMENSIONS, KMH
@@ -153,12 +154,18 @@ def approach_distance_m(actor: ActorConfig, ego: EgoConfig, lane_width_m: float)
     return cover_m - dims.length_m / 2.0 - sign * (lane_width_m / 2.0 + lateral_m)
 
 
-def obstruction_pose(start: PathStart, path: CrossingPath, obstruction: ObstructionConfig, length_m: float,
-                     width_m: float, *, ego_x_m: float, ego_y_m: float, ego_heading_rad: float, ego_speed_ms: float,
-                     ego_length_m: float, ego_width_m: float) -> tuple[float, float, float]:
-    """Centre (x, y) [m] and heading [rad] of the parked vehicle that hides a path actor of this size [m]: parallel
-    to the ego's heading on the actor's side, its front ``gap_m`` short of the actor's body on its path, its near
-    side ``lateral_m`` beyond the ego's edge (:class:`envs.scenario.ObstructionConfig`)."""
+OBSTRUCTION_IDS = ("obstruction", "obstruction-behind")
+"""Id suffixes of an actor's parked obstruction vehicles (``<actor id>-<suffix>``), the first one first."""
+
+
+def obstruction_poses(start: PathStart, path: CrossingPath, obstruction: ObstructionConfig, length_m: float,
+                      width_m: float, *, ego_x_m: float, ego_y_m: float, ego_heading_rad: float, ego_speed_ms: float,
+                      ego_length_m: float, ego_width_m: float) -> list[tuple[Literal["car", "truck"], float, float, float]]:
+    """``(type, centre x [m], centre y [m], heading [rad])`` of the parked vehicles that hide a path actor of this
+    size [m] (:class:`envs.scenario.ObstructionConfig`): the obstruction, parallel to the ego's heading on the
+    actor's side, its front ``gap_m`` short of the actor's body on its path, its near side ``lateral_m`` beyond the
+    ego's edge; then the one ``behind`` it, if any, on its centre line, its front ``behind.gap_m`` short of the
+    first one's rear."""
     dims = DIMENSIONS[obstruction.type]
     c, s = math.cos(ego_heading_rad), math.sin(ego_heading_rad)
     rel_x, rel_y = start.conflict_x_m - ego_x_m, start.conflict_y_m - ego_y_m
@@ -167,4 +174,9 @@ def obstruction_pose(start: PathStart, path: CrossingPath, obstruction: Obstruct
     along = conflict_along - actor_half - obstruction.gap_m - dims.length_m / 2.0
     sign = 1.0 if path.side == "near" else -1.0
     across = sign * (ego_width_m / 2.0 + obstruction.lateral_m + dims.width_m / 2.0)
-    return ego_x_m + along * c - across * s, ego_y_m + along * s + across * c, ego_heading_rad
+    parked: list[tuple[Literal["car", "truck"], float]] = [(obstruction.type, along)]
+    if obstruction.behind is not None:
+        second = DIMENSIONS[obstruction.behind.type]
+        parked.append((obstruction.behind.type, along - dims.length_m / 2.0 - obstruction.behind.gap_m
+                       - second.length_m / 2.0))
+    return [(kind, ego_x_m + a * c - across * s, ego_y_m + a * s + across * c, ego_heading_rad) for kind, a in parked]

@@ -2073,6 +2073,7 @@ class _Builder:
         eb, ep = self.bodies[self.ego], self.places[self.ego]
         ego_t, ego_w = ep.t_m + eb.center_y_m, DIMENSIONS[eb.type].width_m
         moving = {a for ev in self.events for a in ev.actors}
+        found: list[tuple[float, str, str, dict, float, float, float]] = []  # gap, name, path owner, entry, s, t, lateral
         for name, body in self._placed_actors():
             place = self.places[name]
             if name in paths or body.type not in ("car", "truck") or place.speed_ms > 0 or name in moving:
@@ -2083,19 +2084,29 @@ class _Builder:
             for pname, (entry, geom) in paths.items():
                 on_side = (t_c < ego_t) == (geom.side == "near")
                 gap = geom.conflict_s_m - geom.half_along_m - (s_c + body.length_m / 2)
-                if on_side and 0.2 <= lateral <= 10.0 and 0.0 <= gap <= 20.0:
+                if on_side and 0.2 <= lateral <= 10.0 and 0.0 <= gap <= 40.0:
                     owners.append((pname, entry, gap))
-            if not owners:
-                continue
-            where = "Storyboard/Init"
             if len(owners) > 1:
                 raise InputError(f"parked {name!r} stands beside several crossing paths; our obstruction hides one "
-                                 "road user", file=self.fname, field=where)
-            pname, entry, gap = owners[0]
-            if "obstruction" in entry:
-                raise InputError(f"parked {name!r} is a second vehicle beside {pname!r}'s path; our obstruction is "
-                                 "one parked vehicle", file=self.fname, field=where)
-            entry["obstruction"] = {"type": body.type, "gap_m": _r(gap), "lateral_m": _r(lateral)}
+                                 "road user", file=self.fname, field="Storyboard/Init")
+            if owners:
+                found.append((owners[0][2], name, owners[0][0], owners[0][1], s_c, t_c, lateral))
+        firsts: dict[str, tuple[str, float, float]] = {}  # path owner -> (first parked, its rear s, its centre t)
+        for gap, name, pname, entry, s_c, t_c, lateral in sorted(found, key=lambda f: f[0]):
+            body = self.bodies[name]
+            if pname not in firsts:
+                if gap > 20.0:
+                    continue  # too far from the path to hide it
+                entry["obstruction"] = {"type": body.type, "gap_m": _r(gap), "lateral_m": _r(lateral)}
+                firsts[pname] = (name, s_c - body.length_m / 2, t_c)
+            else:
+                first, rear, t_first = firsts[pname]
+                behind = rear - (s_c + body.length_m / 2)
+                if "behind" in entry["obstruction"] or abs(t_c - t_first) > ON_PATH_TOL_M or not 0.0 <= behind <= 20.0:
+                    raise InputError(f"parked {name!r} is another vehicle beside {pname!r}'s path; our obstruction is "
+                                     f"{first!r} and at most one vehicle in line behind it (0..20 m, on its centre "
+                                     "line)", file=self.fname, field="Storyboard/Init")
+                entry["obstruction"]["behind"] = {"type": body.type, "gap_m": _r(behind)}
             hidden.add(name)
         return hidden
 
@@ -2156,16 +2167,24 @@ class _Builder:
 
 def _contact_time(gap_m: float, v_ego: float, v_actor: float, events: list[dict],
                   horizon_s: float = MAX_DURATION_S, dt: float = 0.01) -> float:
-    """When a cruising ego closes ``gap_m`` to an actor whose timed speed changes are ``events`` [s] (inf: never)."""
-    changes = sorted(((e["when"]["time_s"], e["do"]) for e in events if "time_s" in e["when"]
-                      and ("brake" in e["do"] or "accelerate" in e["do"])), key=lambda c: c[0])
+    """When a cruising ego closes ``gap_m`` to an actor whose speed changes are ``events`` (inf: never): those at a
+    time [s], and those when the ego's gap to it falls below a value (Euro NCAP's CBLA: the bicycle sets off as
+    the ego approaches)."""
+    speed_changes = [e for e in events if "brake" in e["do"] or "accelerate" in e["do"]]
+    changes = sorted(((e["when"]["time_s"], e["do"]) for e in speed_changes if "time_s" in e["when"]),
+                     key=lambda c: c[0])
+    by_gap = [(e["when"]["gap_m_below"], e["do"]) for e in speed_changes
+              if "gap_m_below" in e["when"] and e["when"].get("ref", "ego") == "ego"]
     v, t, k, target, rate = v_actor, 0.0, 0, v_actor, 0.0
     while t < horizon_s:
+        fired = [do for below, do in by_gap if gap_m <= below]
+        by_gap = [(below, do) for below, do in by_gap if gap_m > below]
         while k < len(changes) and changes[k][0] <= t + 1e-9:
-            do = changes[k][1]
+            fired.append(changes[k][1])
+            k += 1
+        for do in fired:
             spec = do.get("brake") or do.get("accelerate")
             target, rate = spec["to_speed_kmh"] / KMH_PER_MS, spec.get("decel_ms2", spec.get("accel_ms2"))
-            k += 1
         if v != target:
             v = max(v - rate * dt, target) if target < v else min(v + rate * dt, target)
         closing = v_ego - v
@@ -2173,7 +2192,7 @@ def _contact_time(gap_m: float, v_ego: float, v_actor: float, events: list[dict]
             return t + gap_m / closing
         gap_m -= closing * dt
         t += dt
-        if v_ego <= v and k >= len(changes):
+        if v_ego <= v and k >= len(changes) and not by_gap:
             return math.inf
     return math.inf
 

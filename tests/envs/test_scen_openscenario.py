@@ -668,7 +668,8 @@ def test_a_timed_trajectory_without_synchronisation_keeps_its_own_timing(tmp_pat
 
 def test_a_parked_car_beside_the_path_is_its_obstruction(tmp_path, capsys):
     """A stationary car at the kerb, its front 1 m short of the walker's path and its side 1 m beyond the ego's,
-    is the CPNCO obstruction (gap and lateral in closed form); a second one does not map."""
+    is the CPNCO obstruction (gap and lateral in closed form); a second one in line behind it (Euro NCAP's own
+    CPNCO parks two) is its ``behind`` vehicle, gap 6 - 4.5 m; one beside it off that line does not map."""
     front_gap, side_gap = 1.0, 1.0
     x = CROSS_S - 0.25 - front_gap - (1.3 + 2.25)          # its reference point (rear axle)
     y = EGO_T - (EGO_W / 2 + side_gap + 1.8 / 2)           # its centre (the catalog car is 1.8 m wide)
@@ -678,9 +679,17 @@ def test_a_parked_car_beside_the_path_is_its_obstruction(tmp_path, capsys):
     ob = sc.actors[0].obstruction
     assert (ob.type, ob.gap_m, ob.lateral_m) == ("car", pytest.approx(front_gap), pytest.approx(side_gap))
     assert rollout(sc)[-1].collision.actor_id == "VRU"
-    twice = write_cpna(tmp_path / "two", parked=((x, y), (x - 6.0, y)))
-    line = one_line_error(capsys, ["scenarios", "validate", str(twice)])
-    assert "our obstruction is one parked vehicle" in line
+    twice = load_suite(write_cpna(tmp_path / "two", parked=((x, y), (x - 6.0, y)))).scenarios[0]
+    (walker,) = twice.actors
+    assert walker.obstruction.gap_m == pytest.approx(front_gap)
+    assert (walker.obstruction.behind.type, walker.obstruction.behind.gap_m) == ("car", pytest.approx(1.5))
+    first = rollout(twice)[0]
+    parked = {a.actor_id: a for a in first.actors}
+    assert parked["VRU-obstruction"].x_m - parked["VRU-obstruction-behind"].x_m == pytest.approx(6.0)
+    assert parked["VRU-obstruction"].y_m == pytest.approx(parked["VRU-obstruction-behind"].y_m)
+    off_line = write_cpna(tmp_path / "off", parked=((x, y), (x - 6.0, y - 3.0)))
+    line = one_line_error(capsys, ["scenarios", "validate", str(off_line)])
+    assert "at most one vehicle in line behind it" in line
 
 
 @pytest.mark.parametrize("change, where, message", [
@@ -1221,3 +1230,17 @@ def test_night_with_lit_street_lamps_and_the_egos_low_beams(tmp_path, capsys):
     path.write_text(path.read_text().replace('<LightState mode="on"/>', '<LightState mode="off"/>'))
     message = one_line_error(capsys, ["scenarios", "validate", str(path)])
     assert "switching the ego's headlights off does not map" in message
+
+
+def test_the_predicted_contact_follows_a_speed_change_triggered_by_the_egos_approach():
+    """Euro NCAP's CBLA: the bicycle 44.63 m ahead sets off (2.48 m/s² to 15 km/h) once the ego (20 km/h) is within
+    15.17 m: contact at (44.63 - 15.17) / v_e + t_acc + (15.17 - v_e t_acc + v_b t_acc / 2) / (v_e - v_b)."""
+    from envs.openscenario.importer import _contact_time
+
+    v_e, v_b, a, gap, below = 20 / 3.6, 15 / 3.6, 2.480159, 44.632, 15.166667
+    t_acc = v_b / a
+    expected = (gap - below) / v_e + t_acc + (below - v_e * t_acc + v_b * t_acc / 2) / (v_e - v_b)
+    events = [{"when": {"gap_m_below": below, "ref": "ego"},
+               "do": {"accelerate": {"accel_ms2": a, "to_speed_kmh": 15.0}}}]
+    assert _contact_time(gap, v_e, 0.0, events) == pytest.approx(expected, abs=0.02)
+    assert _contact_time(gap, v_e, 0.0, []) == pytest.approx(gap / v_e, abs=0.02)
