@@ -625,6 +625,11 @@ class _Builder:
         self._place_on_init_trajectories()
         for name, pa, p in others:
             if name not in self.places:
+                routing = pa.child("RoutingAction")
+                if name == self.ego and routing is not None and routing.child("FollowTrajectoryAction") is not None:
+                    raise fail(pa, p, "an ego that Init sets on a trajectory does not map (Euro NCAP's turning tests: "
+                                      "CCFtap, CPTA, CMFtap): our ego keeps its lane and turns along our "
+                                      "intersection's own arcs (an AssignRouteAction gives the turn)")
                 raise fail(pa, p, f"{name!r} needs a TeleportAction in Init before anything else")
             self._init_private(name, pa, p)
         if self.ego not in self.places:
@@ -1976,9 +1981,13 @@ class _Builder:
                                                   f"outside its {u:.4g} m path")
                 accel = v * v / (2.0 * (u - steady))
                 delay = conflict_s - (steady + 2.0 * (u - steady)) / v
-                if delay < -1e-6:
-                    raise fail(absolute, sync[1], f"it would have to set off {-delay:.3g} s before the start to "
-                                                  "arrive in time")
+                if delay < -1e-9:  # it cannot keep that profile and arrive in time: it sets off at once, late
+                    conflict_s -= delay
+                    note = (f"{self.ids[name]} cannot reach its synchronisation target in time with the file's "
+                            f"steady state: it sets off at once and arrives {-delay:.3g} s late (as a simulator "
+                            "that starts it at once does).")
+                    if note not in self.notes:
+                        self.notes.append(note)
                 delay = max(delay, 0.0)
             elif v0 <= 1e-9:
                 try:

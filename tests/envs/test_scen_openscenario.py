@@ -1111,12 +1111,21 @@ def test_an_init_trajectory_a_trajectory_target_and_a_steady_state_map_like_euro
     assert at_steady.speed_ms == pytest.approx(v, abs=0.02)
 
 
-def test_a_steady_state_that_cannot_be_met_in_time_fails_with_one_line(tmp_path, capsys):
-    """Holding 5 km/h for 3.9 of its 4 m leaves 0.1 m to accelerate in: it would have to set off before the start."""
-    write_cpna(tmp_path, text=ncap_style_cpna(1.0).replace('distance="1.0"', 'distance="0.1"').replace(
-        'name="Sync_time_s" parameterType="double" value="4"', 'name="Sync_time_s" parameterType="double" value="2"'))
-    message = one_line_error(capsys, ["scenarios", "validate", str(tmp_path / "cpna.xosc")])
-    assert "before the start to arrive in time" in message
+def test_a_steady_state_that_cannot_be_met_in_time_sets_off_at_once_and_arrives_late(tmp_path):
+    """Synchronised to 4.5 s while its profile (3 m steady, 1 m to accelerate) takes 3.6 s, it stands 0.9 s; to 3 s,
+    it would have to set off 0.6 s before the start: it sets off at once and arrives 0.6 s after the ego, as a
+    simulator that starts it at once does (esmini: "not enough time to reach destination"), and says so."""
+    v, u, steady = 5 / 3.6, 4.0, 3.0
+    profile = (steady + 2 * (u - steady)) / v
+    for sync_s, delay, lead in ((4.5, 4.5 - profile, 0.0), (3.0, 0.0, -(profile - 3.0))):
+        root = tmp_path / str(sync_s)
+        root.mkdir()
+        sc = load_openscenario(write_cpna(root, text=ncap_style_cpna(steady).replace(
+            'name="Sync_time_s" parameterType="double" value="4"',
+            f'name="Sync_time_s" parameterType="double" value="{sync_s}"'))).scenarios[0]
+        path = sc.actors[0].path
+        assert path.delay_s == pytest.approx(delay, abs=1e-5) and path.lead_s == pytest.approx(lead, abs=1e-5)
+        assert ("arrives" in sc.description) == (lead != 0.0)
 
 
 def test_a_variables_only_catalog_maneuver_in_the_targets_group_and_euro_ncap_end_conditions(tmp_path):
@@ -1244,3 +1253,17 @@ def test_the_predicted_contact_follows_a_speed_change_triggered_by_the_egos_appr
                "do": {"accelerate": {"accel_ms2": a, "to_speed_kmh": 15.0}}}]
     assert _contact_time(gap, v_e, 0.0, events) == pytest.approx(expected, abs=0.02)
     assert _contact_time(gap, v_e, 0.0, []) == pytest.approx(gap / v_e, abs=0.02)
+
+
+def test_an_ego_set_on_a_trajectory_is_one_line_naming_the_turning_tests(tmp_path, capsys):
+    """Euro NCAP's turning tests set the ego on a clothoid trajectory in Init instead of teleporting it."""
+    teleport = ('<PrivateAction><TeleportAction><Position><LanePosition roadId="0" laneId="-1" s="{ego_s}"/>'
+                '</Position></TeleportAction></PrivateAction>')
+    assert teleport in CCR
+    along = WALK.replace("$_cross_s", "100")
+    write_tree(tmp_path, ccr=CCR.replace(teleport, f'<PrivateAction><RoutingAction><FollowTrajectoryAction>{along}'
+                                                   '<TimeReference><None/></TimeReference><TrajectoryFollowingMode '
+                                                   'followingMode="position"/></FollowTrajectoryAction></RoutingAction>'
+                                                   '</PrivateAction>'))
+    message = one_line_error(capsys, ["scenarios", "validate", str(tmp_path / "ccr.xosc")])
+    assert "an ego that Init sets on a trajectory does not map" in message and "CCFtap" in message
