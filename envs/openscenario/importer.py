@@ -619,17 +619,19 @@ class _Builder:
                 else:
                     self.places[name] = pos
             todo = left
+        for name, pa, p in others:
+            routing = pa.child("RoutingAction")
+            if name == self.ego and name not in self.places and routing is not None \
+                    and routing.child("FollowTrajectoryAction") is not None:
+                raise fail(pa, p, "an ego that Init sets on a trajectory does not map (Euro NCAP's turning tests: "
+                                  "CCFtap, CPTA, CMFtap): our ego keeps its lane and turns along our "
+                                  "intersection's own arcs (an AssignRouteAction gives the turn)")
         if todo:
             name, pa, p = todo[0]
             raise fail(pa, p, "its position refers to an entity that is never placed")
         self._place_on_init_trajectories()
         for name, pa, p in others:
             if name not in self.places:
-                routing = pa.child("RoutingAction")
-                if name == self.ego and routing is not None and routing.child("FollowTrajectoryAction") is not None:
-                    raise fail(pa, p, "an ego that Init sets on a trajectory does not map (Euro NCAP's turning tests: "
-                                      "CCFtap, CPTA, CMFtap): our ego keeps its lane and turns along our "
-                                      "intersection's own arcs (an AssignRouteAction gives the turn)")
                 raise fail(pa, p, f"{name!r} needs a TeleportAction in Init before anything else")
             self._init_private(name, pa, p)
         if self.ego not in self.places:
