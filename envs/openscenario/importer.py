@@ -91,6 +91,8 @@ MIN_DURATION_S = 5.0
 """Shortest duration the importer gives a scenario without a time in its stop trigger [s]."""
 MAX_DURATION_S = 600.0
 """Longest episode of our format [s]."""
+SWERVE_TOL_M = 0.1
+"""How far an oncoming vehicle's clothoid swerve may end from a lane centre to map onto our lane change [m]."""
 ALONG_TOL_DEG = 1.0
 """Largest angle [deg] between the road and a road user's trajectory that maps as walking (riding) along it."""
 APPROACH_TOL_M = 0.01
@@ -353,6 +355,8 @@ class _Builder:
         self.along: set[str] = set()
         self.free = set(self.bodies) - {self.ego} if self.path_actors else set()
         self.oncoming: set[str] = set()
+        self.followers: dict[str, list[str]] = {}
+        """Per vehicle, the actors that Init keeps at a distance from it (they move with it)."""
         self.lane_shift = 0
         """Our lanes left of the file's right-hand driving lanes: its lanes of the other direction, drawn when an
         actor comes that way (set by :meth:`_entry`)."""
@@ -565,11 +569,21 @@ class _Builder:
 
     def _actor_entry(self, name: str, body: Body, eb: Body, ego_x: float, events: list[dict]) -> dict:
         place, road = self.places[name], self.straight
-        lane = road.our_lane(place.lane_id) + self.lane_shift
         facing = -1.0 if name in self.oncoming else 1.0  # an oncoming body's box lies behind its reference point
         centre_s = place.s_m + facing * body.center_x_m
         centre_t = place.t_m + facing * body.center_y_m
-        lateral = -(centre_t - road.lane_center_t(place.lane_id))
+        if place.lane_id in road.left_lanes:
+            if name not in self.oncoming:
+                raise InputError(f"{name!r} starts on a lane of the other direction heading along the road (a "
+                                 "vehicle there must come toward the ego)", file=self.fname, field="Storyboard/Init")
+            lane, lateral = 0, 0.0
+        else:
+            lane = road.our_lane(place.lane_id) + self.lane_shift
+            lateral = -(centre_t - road.lane_center_t(place.lane_id))
+        if self.lane_shift and (place.lane_id in road.left_lanes or abs(lateral) > road.lane_width_m / 2):
+            for k, lid in enumerate(reversed(road.left_lanes)):  # on (or offset into) a lane of the other direction
+                if abs(centre_t - road.lane_t_m[lid]) <= road.lane_width_m / 2:
+                    lane, lateral = k, -(centre_t - road.lane_t_m[lid])
         d = centre_s - ego_x
         half = (eb.length_m + body.length_m) / 2
         a: dict[str, Any] = {"id": self.ids[name], "type": body.type, **({"size": body.size} if body.size else {}),
@@ -673,6 +687,10 @@ class _Builder:
             return
         if act.tag in ("ControllerAction", "ActivateControllerAction") and name == self.ego:
             return  # the ego is driven by the testbed's driver and the policy under test
+        lda = act.child("LongitudinalDistanceAction") if act.tag == "LongitudinalAction" else None
+        if lda is not None and name != self.ego and self._flag(lda, "continuous", False):
+            self._keeps_distance(lda, name, f"{p}/LongitudinalAction/LongitudinalDistanceAction")
+            return
         if act.tag == "RoutingAction" and act.child("FollowTrajectoryAction") is not None and name in self.path_actors:
             rec = self.vru[name]
             if "traj" in rec:
@@ -684,6 +702,18 @@ class _Builder:
             return
         raise fail(act, f"{p}/{act.tag}", f"{act.tag} in Init is not supported"
                    + (" (only TeleportAction and a step SpeedAction)" if name != self.ego else ""))
+
+    def _keeps_distance(self, lda: Node, name: str, p: str) -> None:
+        """An Init ``LongitudinalDistanceAction`` held throughout (continuous) to a vehicle that keeps one speed
+        (CCFhol's second oncoming car): it is placed at that distance and drives at that speed, which keeps it."""
+        ref = self._actor(str(lda.attrs.get("entityRef", "")), lda, p)
+        if ref == self.ego or any(self._changes_speed(ev, ref) for ev in self.events if ref in ev.actors):
+            raise fail(lda, p, "a distance kept throughout maps only to an actor that keeps one speed (ours do not "
+                               "follow at a distance)")
+        self.followers.setdefault(ref, []).append(name)
+        self.places[name].speed_ms = self.places[ref].speed_ms
+        copy = Node(lda.tag, {**lda.attrs, "continuous": "false"}, lda.children, lda.line, lda.file)
+        self._distance(copy, name, 0.0, p)
 
     def _speed_target(self, sa: Node, name: str, p: str, current: float) -> float:
         target = sa.child("SpeedActionTarget")
@@ -731,6 +761,8 @@ class _Builder:
                 offset = self._num(node, "offset", pp, 0.0)
                 if free and lane not in road.right_lanes:  # a road user on a sidewalk, a parked car on the shoulder
                     return self._place_t(s, road.any_lane_center_t(lane) + offset, node, pp, free)
+                if lane in road.left_lanes and name in self.oncoming:  # an oncoming vehicle's own lane
+                    return Place(lane, s, road.lane_t_m[lane] + offset)
                 return self._place(lane, s, road.lane_center_t(lane) + offset, node, pp)
             if node.tag == "RoadPosition":
                 self._road_id(node, pp)
@@ -762,6 +794,8 @@ class _Builder:
                     ds, dt = self._num(node, "ds", pp), self._num(node, "dt", pp)
                     return self._place_t(base.s_m + ds, base.t_m + dt, node, pp, free)
                 dx, dy = self._num(node, "dx", pp), self._num(node, "dy", pp)
+                if orient is None and ref in self.oncoming and name not in self.path_actors:
+                    self.oncoming.add(name)  # its orientation is relative to the reference's: it comes that way too
                 return self._place_t(base.s_m + dx, base.t_m + dy, node, pp, free)
             if node.tag == "TrajectoryPosition":
                 return self._trajectory_position(node, name, pp)
@@ -899,6 +933,8 @@ class _Builder:
         try:
             lane, _ = self.straight.locate_t(t)
         except ValueError:
+            if not free and t > 0 and (left := self.straight.locate_left_t(t)) is not None:
+                return Place(left, s, t)  # a lane of the other direction (an oncoming vehicle's, CCFhol)
             if not free:
                 raise
             lane = 0
@@ -1380,14 +1416,14 @@ class _Builder:
         for who in ev.actors:
             wp = f"{p}/PrivateAction/{kind.tag}"
             if who == self.ego:
-                if kind.tag in ("ControllerAction", "ActivateControllerAction") or self._ego_headlights_on(kind, wp):
-                    continue
-                raise fail(kind, wp, "the ego is driven by the testbed (its driver and the policy under test); "
-                                     "a scripted ego action does not map")
+                self._ego_action(kind, wp)
+                continue
             events = out.setdefault(who, [])
             t = start.value if start.kind == "time" else None
             if who in self.path_actors:
                 self._path_action(kind, who, start, wp)
+            elif who in self.oncoming and kind.tag in ("SynchronizeAction", "RoutingAction"):
+                self._oncoming_action(kind, who, start, wp, events)
             elif kind.tag == "SynchronizeAction":  # at an intersection (on a straight road its actor has a path)
                 self._crossing_sync(kind, who, start, wp)
             elif kind.tag == "RoutingAction" and self.crossing and (fta := kind.child("FollowTrajectoryAction")) is not None:
@@ -1561,6 +1597,84 @@ class _Builder:
         events.append({"when": self._when(start, who, lca, p),
                        "do": {"change_lane": {"to_lane": lane, "duration_s": _r(duration)}}})
 
+    def _ego_action(self, kind: Node, p: str) -> None:
+        """A story action of the ego: a controller action or its headlights switched on map to nothing; anything
+        else is an error (the ego is driven by the testbed)."""
+        if kind.tag in ("ControllerAction", "ActivateControllerAction") or self._ego_headlights_on(kind, p):
+            return
+        raise fail(kind, p, "the ego is driven by the testbed (its driver and the policy under test); a scripted "
+                            "ego action does not map")
+
+    def _oncoming_action(self, kind: Node, who: str, start: Cond, p: str, events: list[dict]) -> None:
+        """A ``SynchronizeAction`` or a trajectory of an oncoming vehicle (Euro NCAP's CCFhol)."""
+        if kind.tag == "SynchronizeAction":
+            self._oncoming_sync(kind, who, start, p)
+            return
+        fta = kind.child("FollowTrajectoryAction")
+        if fta is None:
+            raise fail(kind, p, f"{kind.children[0].tag if kind.children else 'nothing'} of an oncoming vehicle "
+                                "does not map")
+        self._oncoming_swerve(fta, who, start, f"{p}/FollowTrajectoryAction", events)
+
+    def _oncoming_sync(self, sync: Node, who: str, start: Cond, p: str) -> None:
+        """A ``SynchronizeAction`` of an oncoming vehicle that keeps its speed (Euro NCAP's CCFhol: it reaches its
+        target point as the ego reaches its own, then swerves): it starts where that speed brings it there on time
+        (moved along its lane, with the actors that keep their distance to it; the description says by how much)."""
+        final = sync.child("FinalSpeed")
+        absolute = final.child("AbsoluteSpeed") if final is not None else None
+        place = self.places[who]
+        if start.kind != "time" or start.value > 1e-9 or absolute is None:
+            raise fail(sync, p, "an oncoming vehicle's synchronisation maps from the start, with an AbsoluteSpeed")
+        v = self._num(absolute, "value", p)
+        if abs(v - place.speed_ms) > 1e-6 or v <= 0:
+            raise fail(sync, p, f"its final speed {v:g} m/s is not the speed it drives at ({place.speed_ms:g} m/s): "
+                                "our oncoming actors keep one speed")
+        target = self._target_place(sync.child("TargetPosition"), who, p)
+        t_ego = self._sync_arrival_s(sync, p)
+        late = (place.s_m - target.s_m) / v - t_ego
+        if abs(late) > 1.0:
+            raise fail(sync, p, f"it would arrive {late:+.3g} s off the ego; a synchronisation that changes an "
+                                "oncoming vehicle's speed by more than a nudge does not map")
+        for name in (who, *self.followers.get(who, [])):
+            self.places[name].s_m -= late * v
+        if abs(late) > 1e-6:
+            self.notes.append(f"{self.ids[who]} starts {late * v:.3g} m nearer so that it reaches its synchronisation "
+                              f"point with the ego at its speed (the file leaves {late:+.3g} s to the simulator).")
+
+    def _oncoming_swerve(self, fta: Node, who: str, start: Cond, p: str, events: list[dict]) -> None:
+        """A ``FollowTrajectoryAction`` of an oncoming vehicle along a ``ClothoidSpline`` that swerves across and
+        straightens (Euro NCAP's CCFhol): our ``change_lane`` to the lane where the swerve ends (within
+        :data:`SWERVE_TOL_M` of its centre), over the time the swerve takes at the vehicle's speed."""
+        ref = fta.child("TrajectoryRef")
+        traj = fta.child("Trajectory") or (ref.child("Trajectory") if ref is not None else None)
+        shape = traj.child("Shape") if traj is not None else None
+        spline = shape.child("ClothoidSpline") if shape is not None else None
+        timing = fta.child("TimeReference")
+        if spline is None or start.kind != "time" or (timing is not None and timing.child("Timing") is not None):
+            raise fail(fta, p, "an oncoming vehicle's trajectory maps as a swerve: a ClothoidSpline without vertex "
+                               "times, started at a known time")
+        segments = [(self._num(g, "curvatureStart", p), self._num(g, "curvatureEnd", p), self._num(g, "length", p))
+                    for g in spline.all("ClothoidSplineSegment")]
+        while segments and abs(segments[-1][0]) < 1e-12 and abs(segments[-1][1]) < 1e-12:
+            segments.pop()  # the straight run after the swerve
+        along, left, heading = _clothoid_end(segments)
+        if not segments or abs(heading) > 0.01:
+            raise fail(spline, p, "the clothoids must swerve and end along the road again")
+        road, place = self.straight, self.places[who]
+        t_end = place.t_m - left  # its left is the road's right: it faces the other way
+        lanes = [(k - len(road.left_lanes), t) for k, t in enumerate(
+            [road.lane_t_m[lid] for lid in reversed(road.left_lanes)] + [road.lane_center_t(lid) for lid in road.right_lanes])]
+        lane, centre = min(lanes, key=lambda lt: abs(lt[1] - t_end))
+        if abs(centre - t_end) > SWERVE_TOL_M:
+            raise fail(spline, p, f"the swerve ends {abs(centre - t_end):.3g} m off a lane centre; our lane changes "
+                                  "end on one")
+        v = self._speed_at(who, start.value)
+        events.append({"when": self._when(start, who, fta, p),
+                       "do": {"change_lane": {"to_lane": lane, "duration_s": _r(along / v)}}})
+        self.notes.append(f"{self.ids[who]} swerves {abs(left):.3g} m across over {along:.3g} m on clothoids: our "
+                          f"lane change over {along / v:.3g} s, ending on the lane centre {abs(centre - t_end):.2g} m "
+                          "from where the file's ends.")
+
     def _ego_headlights_on(self, kind: Node, p: str) -> bool:
         """Whether a story action of the ego switches its low or high beams on (Euro NCAP's night tests): our
         camera lights the road with the ego's headlights from dusk on, so it maps to nothing (noted); at day they
@@ -1640,8 +1754,28 @@ class _Builder:
                 routing = pa.child("RoutingAction") if pa is not None else None
                 if pa is not None and not self.crossing and (pa.child("SynchronizeAction") is not None or (
                         routing is not None and routing.child("FollowTrajectoryAction") is not None)):
-                    names.update(a for a in ev.actors if a != self.ego)
+                    names.update(a for a in ev.actors if a != self.ego and not self._starts_against_road(a))
         return names
+
+    def _starts_against_road(self, name: str) -> bool:
+        """Whether Init teleports a vehicle heading against the road (relative ``h = pi``: Euro NCAP's head-on
+        targets); such a vehicle is our oncoming actor, never a crossing path, whatever its story does."""
+        if name not in self.bodies or self.bodies[name].type in ("pedestrian", "cyclist"):
+            return False
+        actions = self.storyboard.child("Init")
+        actions = actions.child("Actions") if actions is not None else None
+        for node in actions.all("Private") if actions is not None else []:
+            if str(node.attrs.get("entityRef", "")) != name:
+                continue
+            for pa in node.all("PrivateAction"):
+                tp = pa.child("TeleportAction")
+                pos = tp.child("Position") if tp is not None else None
+                inner = pos.children[0] if pos is not None and pos.children else None
+                orient = inner.child("Orientation") if inner is not None else None
+                if orient is not None and orient.attrs.get("type", "relative") == "relative":
+                    h = self._num(orient, "h", "Storyboard/Init", 0.0)
+                    return abs(abs((h + math.pi) % (2 * math.pi) - math.pi) - math.pi) <= 1e-6
+        return False
 
     def _init_trajectories(self) -> dict[str, tuple[Node, str]]:
         """Entities that Init moves with a ``FollowTrajectoryAction`` (Euro NCAP's VRU files place the road user
@@ -2070,8 +2204,17 @@ class _Builder:
         then passed where every actor ahead of it started; else ``ego_travel``, which maps only beside another
         end-of-test condition in its group (it can then only end the test later)."""
         eb, ep = self.bodies[self.ego], self.places[self.ego]
-        front = ep.s_m + eb.center_x_m + eb.length_m / 2 + self._num(c, "value", p)
-        starts = [place.s_m for name, place in self.places.items() if name != self.ego and place.s_m > ep.s_m]
+        front0 = ep.s_m + eb.center_x_m + eb.length_m / 2
+        front = front0 + self._num(c, "value", p)
+        starts = []
+        for name, place in self.places.items():
+            if name == self.ego or place.s_m <= ep.s_m:
+                continue
+            closing = ep.speed_ms + place.speed_ms
+            if name in self.oncoming and closing > 0:  # it comes toward the ego: where the two meet
+                starts.append(front0 + ep.speed_ms * (place.s_m - front0) / closing)
+            else:
+                starts.append(place.s_m)
         if all(front >= s for s in starts):
             return Cond("end")
         return Cond("ego_travel", self._num(c, "value", p))
@@ -2174,6 +2317,20 @@ class _Builder:
         else:
             duration = last + DURATION_MARGIN_S
         return _r(min(max(math.ceil(round(duration * 2, 3)) / 2, MIN_DURATION_S), MAX_DURATION_S), 3)
+
+
+def _clothoid_end(segments: list[tuple[float, float, float]], step_m: float = 0.01) -> tuple[float, float, float]:
+    """Where a chain of clothoid segments ``(curvature at start, at end [1/m], length [m])`` ends, in the frame of
+    its start: (distance along [m], to the left [m], heading [rad]); midpoint integration in ``step_m`` steps."""
+    x = y = h = 0.0
+    for k0, k1, length in segments:
+        n = max(1, math.ceil(length / step_m))
+        ds = length / n
+        for i in range(n):
+            k = k0 + (k1 - k0) * (i + 0.5) / n
+            mid = h + 0.5 * k * ds
+            x, y, h = x + math.cos(mid) * ds, y + math.sin(mid) * ds, h + k * ds
+    return x, y, h
 
 
 def _contact_time(gap_m: float, v_ego: float, v_actor: float, events: list[dict],

@@ -128,6 +128,14 @@ class StraightRoad:
                              f"{', '.join(map(str, sorted(self.lane_t_m) or self.right_lanes))})")
         return self.lane_t_m[lane_id]
 
+    def locate_left_t(self, t_m: float) -> int | None:
+        """The left-hand (other direction) driving lane id holding lateral coordinate ``t``; None if none does."""
+        for lid in self.left_lanes:
+            centre = self.lane_t_m.get(lid)
+            if centre is not None and abs(t_m - centre) <= self.lane_width_m / 2 + 1e-9:
+                return lid
+        return None
+
     def locate_t(self, t_m: float) -> tuple[int, float]:
         """The right driving lane id holding lateral coordinate ``t`` and the offset from its centre (+ = left)."""
         depth = -t_m - self.inner_offset_m

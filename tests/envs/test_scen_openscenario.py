@@ -1267,3 +1267,134 @@ def test_an_ego_set_on_a_trajectory_is_one_line_naming_the_turning_tests(tmp_pat
                                                    '</PrivateAction>'))
     message = one_line_error(capsys, ["scenarios", "validate", str(tmp_path / "ccr.xosc")])
     assert "an ego that Init sets on a trajectory does not map" in message and "CCFtap" in message
+
+
+# Euro NCAP CCFhol as their files write it: the target starts in the lane of the other direction heading against
+# the road (a LanePosition of the ego's lane offset 3.5 m to the left, h = pi), a second oncoming car keeps 20 m
+# freespace behind it (an Init LongitudinalDistanceAction, continuous), the target is synchronised to reach its
+# swerve point when the ego reaches its own, then swerves into the ego's lane on clothoids.
+CCFHOL = """<?xml version="1.0" encoding="utf-8"?>
+<OpenSCENARIO>
+  <FileHeader revMajor="1" revMinor="3" date="2026-01-01T00:00:00" author="tests" description="CCFhol-like (test)"/>
+  <ParameterDeclarations>
+    <ParameterDeclaration name="v" parameterType="double" value="${70 / 3.6}"/>
+    <ParameterDeclaration name="Kappa" parameterType="double" value="0.004"/>
+    <ParameterDeclaration name="Gvt_s" parameterType="double" value="END_S"/>
+    <ParameterDeclaration name="Ego_sync_s" parameterType="double" value="${100 + 6 * $v}"/>
+    <ParameterDeclaration name="Gvt_sync_s" parameterType="double" value="${$Ego_sync_s + 200}"/>
+  </ParameterDeclarations>
+  <CatalogLocations><VehicleCatalog><Directory path="catalogs/vehicles"/></VehicleCatalog></CatalogLocations>
+  <RoadNetwork><LogicFile filepath="roads/straight.xodr"/></RoadNetwork>
+  <Entities>
+    <ScenarioObject name="Ego"><CatalogReference catalogName="Vehicles" entryName="TestCar"/></ScenarioObject>
+    <ScenarioObject name="GVT"><CatalogReference catalogName="Vehicles" entryName="TestCar"/></ScenarioObject>
+    <ScenarioObject name="SOV"><CatalogReference catalogName="Vehicles" entryName="TestCar"/></ScenarioObject>
+  </Entities>
+  <Storyboard>
+    <Init><Actions>
+      <Private entityRef="Ego">
+        <PrivateAction><TeleportAction><Position><LanePosition roadId="0" laneId="-1" s="100"/>
+          </Position></TeleportAction></PrivateAction>
+        <PrivateAction><LongitudinalAction><SpeedAction>
+          <SpeedActionDynamics dynamicsShape="step" value="0" dynamicsDimension="time"/>
+          <SpeedActionTarget><AbsoluteTargetSpeed value="$v"/></SpeedActionTarget></SpeedAction>
+            </LongitudinalAction></PrivateAction>
+      </Private>
+      <Private entityRef="GVT">
+        <PrivateAction><TeleportAction><Position><LanePosition roadId="0" laneId="-1" s="$Gvt_s" offset="3.5">
+          <Orientation h="${pi}"/></LanePosition></Position></TeleportAction></PrivateAction>
+        <PrivateAction><LongitudinalAction><SpeedAction>
+          <SpeedActionDynamics dynamicsShape="step" value="0" dynamicsDimension="time"/>
+          <SpeedActionTarget><AbsoluteTargetSpeed value="$v"/></SpeedActionTarget></SpeedAction>
+            </LongitudinalAction></PrivateAction>
+      </Private>
+      <Private entityRef="SOV">
+        <PrivateAction><TeleportAction><Position><RelativeObjectPosition entityRef="GVT" dx="20" dy="0"/>
+          </Position></TeleportAction></PrivateAction>
+        <PrivateAction><LongitudinalAction><LongitudinalDistanceAction entityRef="GVT" distance="20" freespace="true"
+          continuous="true" displacement="leadingReferencedEntity" coordinateSystem="road"/>
+            </LongitudinalAction></PrivateAction>
+      </Private>
+    </Actions></Init>
+    <Story name="S"><Act name="A">
+      <ManeuverGroup name="G" maximumExecutionCount="1">
+        <Actors selectTriggeringEntities="false"><EntityRef entityRef="GVT"/></Actors>
+        <Maneuver name="Sync"><Event name="Sync" priority="override"><Action name="Sync"><PrivateAction>
+          <SynchronizeAction masterEntityRef="Ego">
+            <TargetPositionMaster><LanePosition roadId="0" laneId="-1" s="$Ego_sync_s"/></TargetPositionMaster>
+            <TargetPosition><LanePosition roadId="0" laneId="1" s="$Gvt_sync_s"><Orientation h="${pi}"/>
+              </LanePosition></TargetPosition>
+            <FinalSpeed><AbsoluteSpeed value="$v"><TargetTimeSteadyState time="3"/></AbsoluteSpeed></FinalSpeed>
+          </SynchronizeAction></PrivateAction></Action></Event></Maneuver>
+        <Maneuver name="Swerve"><Event name="Swerve" priority="override">
+          <Action name="Swerve"><PrivateAction><RoutingAction><FollowTrajectoryAction>
+            <Trajectory name="S" closed="false"><Shape><ClothoidSpline>
+              <ClothoidSplineSegment curvatureStart="$Kappa" curvatureEnd="$Kappa" length="24"/>
+              <ClothoidSplineSegment curvatureStart="0" curvatureEnd="0" length="12"/>
+              <ClothoidSplineSegment curvatureStart="${-$Kappa}" curvatureEnd="${-$Kappa}" length="24"/>
+              <ClothoidSplineSegment curvatureStart="0" curvatureEnd="0" length="100"/>
+            </ClothoidSpline></Shape></Trajectory>
+            <TimeReference><None/></TimeReference><TrajectoryFollowingMode followingMode="position"/>
+          </FollowTrajectoryAction></RoutingAction></PrivateAction></Action>
+          <StartTrigger><ConditionGroup><Condition name="synced" delay="0" conditionEdge="none"><ByValueCondition>
+            <StoryboardElementStateCondition storyboardElementType="maneuver" storyboardElementRef="Sync" state="completeState"/>
+          </ByValueCondition></Condition></ConditionGroup></StartTrigger>
+        </Event></Maneuver>
+      </ManeuverGroup>
+      <StartTrigger><ConditionGroup><Condition name="go" delay="0" conditionEdge="none">
+        <ByValueCondition><SimulationTimeCondition value="0" rule="greaterOrEqual"/></ByValueCondition>
+      </Condition></ConditionGroup></StartTrigger>
+    </Act></Story>
+    <StopTrigger><ConditionGroup><Condition name="t" delay="0" conditionEdge="none">
+      <ByValueCondition><SimulationTimeCondition value="20" rule="greaterThan"/></ByValueCondition>
+    </Condition></ConditionGroup></StopTrigger>
+  </Storyboard>
+</OpenSCENARIO>
+"""
+
+
+def write_ccfhol(root: Path, kappa: float = 0.004, late_s: float = 0.2) -> Path:
+    """The CCFhol-like file: the target's start puts it ``late_s`` behind its synchronisation at its speed."""
+    v = 70 / 3.6
+    ego_sync = 100 + 6 * v
+    end_s = ego_sync + 200 + v * (6 + late_s)
+    path = write_tree(root)
+    path.write_text(CCFHOL.replace("END_S", f"{end_s:.6f}").replace('name="Kappa" parameterType="double" value="0.004"',
+                                                                      f'name="Kappa" parameterType="double" value="{kappa}"'))
+    return path
+
+
+def test_a_ccfhol_swerve_maps_to_an_oncoming_lane_change_and_the_ccfhol_grid_rolls_out(tmp_path):
+    """The target starts in our lane 0 (the other direction's, drawn because it comes that way), heading at the ego;
+    the synchronisation moves its start 0.2 s × v nearer (noted); its clothoid swerve (3.45 m across over 59.9 m,
+    within 0.1 m of the next lane's centre) is our change_lane into the ego's lane over 59.9 m / v, from the time
+    the ego reaches its sync point (6 s); the second car keeps 20 m freespace behind it at its speed. Contact comes
+    head-on when the summed speeds close the front-to-front gap."""
+    from envs.openscenario.importer import _clothoid_end
+
+    v = 70 / 3.6
+    sc = load_openscenario(write_ccfhol(tmp_path)).scenarios[0]
+    gvt, sov = sc.actors
+    # our lanes: the file's lane 1 (the other direction), then its -1 (the ego's) and -2
+    assert (sc.road.lanes, sc.ego.lane, gvt.lane, gvt.oncoming, sov.lane, sov.oncoming) == (3, 1, 0, True, 0, True)
+    (swerve,) = gvt.events
+    along, left, _ = _clothoid_end([(0.004, 0.004, 24), (0, 0, 12), (-0.004, -0.004, 24)])
+    assert swerve.when.time_s == pytest.approx(6.0, abs=1e-6)  # when the ego's reference point is at its sync point
+    assert (swerve.do.change_lane.to_lane, swerve.do.change_lane.duration_s) == (1, pytest.approx(along / v, abs=1e-4))
+    assert "starts" in sc.description and "nearer" in sc.description and f"{abs(left):.3g} m across" in sc.description
+    assert sov.gap_m - gvt.gap_m == pytest.approx(20 + 4.5, abs=1e-6) and sov.speed_kmh == pytest.approx(70.0)
+    (tmp_path / "in-sync").mkdir()
+    in_sync = load_openscenario(write_ccfhol(tmp_path / "in-sync", late_s=0.0)).scenarios[0]
+    assert in_sync.actors[0].gap_m == pytest.approx(gvt.gap_m, abs=1e-5)  # moved to where the sync has it
+    assert "nearer" not in in_sync.description
+    truths = rollout(sc)
+    hit = truths[-1].collision
+    assert hit is not None and hit.actor_id == "GVT"
+    assert hit.time_s == pytest.approx(gvt.gap_m / (2 * v), abs=0.05)
+    assert hit.impact_speed_ms == pytest.approx(2 * v, abs=0.05)
+
+
+def test_a_swerve_that_ends_between_lanes_fails_with_one_line(tmp_path, capsys):
+    write_ccfhol(tmp_path, kappa=0.003)
+    message = one_line_error(capsys, ["scenarios", "validate", str(tmp_path / "ccr.xosc")])
+    assert "the swerve ends" in message and "off a lane centre" in message
