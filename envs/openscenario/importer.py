@@ -45,6 +45,14 @@ scenario):
   the stop trigger that has passed every path ends the test. A trajectory within :data:`ALONG_TOL_DEG` of the
   road's direction (Euro NCAP's CPLA, CBLA) is a road user along its lane instead: placed where Init puts it, at
   the one speed of its vertex times or with its SpeedActions as our events (:meth:`_Builder._walks_along`).
+* Euro NCAP's own files (Vector's OSC-NCAP-scenarios; ``docs/openscenario-ncap.md``): a road user placed by an Init
+  ``FollowTrajectoryAction`` (on its polyline's first vertex), a ``TrajectoryPosition`` target, a final speed with
+  a ``TargetDistanceSteadyState`` / ``TargetTimeSteadyState`` (a stand-accelerate-hold profile in closed form);
+  a vehicle that starts heading against the road is our ``oncoming`` actor (CCFhos), the road's lanes of the other
+  direction then drawn as our leftmost lanes; CCFhol's synchronisation at the target's own speed (its start moved
+  to keep it, noted), its ``ClothoidSpline`` swerve (an oncoming ``change_lane``, :meth:`_Builder._oncoming_swerve`)
+  and the car Init keeps at a distance from it; a second parked vehicle in line behind an obstruction
+  (``obstruction.behind``); the ego's low beams; lit street lamps at night (``night_lit``).
 * Stop trigger: a ``SimulationTimeCondition`` gives ``duration_s``; the end-of-test conditions of Euro NCAP files
   (collision, ego standstill, ego slower than a speed or than the target, ego past the target) end our episodes
   too (contact, standstill) or come after everything scored. Without a time, ``duration_s`` is the time the ego
@@ -1571,8 +1579,8 @@ class _Builder:
             raise fail(lat, p, f"{inner} does not map (LaneChangeAction)")
         p = f"{p}/LaneChangeAction"
         if who in self.oncoming:
-            raise fail(lca, p, "a lane change of an actor coming the other way does not map (our oncoming actors "
-                               "change lanes by our lane numbers; Euro NCAP's CCFhol is not mapped yet)")
+            raise fail(lca, p, "a LaneChangeAction of an actor coming the other way does not map (its swerve maps "
+                               "as a ClothoidSpline FollowTrajectoryAction, as in Euro NCAP's CCFhol)")
         if self.crossing:
             raise fail(lca, p, "lane changes need a straight road (our intersection has one lane each way)")
         if abs(self._num(lca, "targetLaneOffset", p, 0.0)) > 1e-9:
