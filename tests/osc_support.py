@@ -1,7 +1,8 @@
 """OpenSCENARIO test files written by the tests themselves: a Euro NCAP-style car-to-car rear base scenario
 (parameters, derived ``${}`` parameters, catalogs, a straight OpenDRIVE road, a braking story switched by a
 ``ParameterCondition``, stop triggers on variables a catalog maneuver sets), distributions over it, an
-X-intersection crossing, and a Euro NCAP CPNA-style VRU crossing (a straight polyline synchronised to the ego)."""
+X-intersection crossing, a Euro NCAP CPNA-style VRU crossing (a straight polyline synchronised to the ego), and a
+CCFhol-style head-on swerve written the way Euro NCAP's own files write it."""
 
 from __future__ import annotations
 
@@ -614,4 +615,99 @@ def write_cpna(root: Path, *, params: dict[str, float] | None = None, parked: tu
             .replace("<!--SHAPE-->", shape).replace("<!--VERTEX-->", vertex))
     path = root / "cpna.xosc"
     path.write_text(body)
+    return path
+
+
+# Euro NCAP CCFhol as their files write it: the target starts in the lane of the other direction heading against
+# the road (a LanePosition of the ego's lane offset 3.5 m to the left, h = pi), a second oncoming car keeps 20 m
+# freespace behind it (an Init LongitudinalDistanceAction, continuous), the target is synchronised to reach its
+# swerve point when the ego reaches its own, then swerves into the ego's lane on clothoids.
+CCFHOL = """<?xml version="1.0" encoding="utf-8"?>
+<OpenSCENARIO>
+  <FileHeader revMajor="1" revMinor="3" date="2026-01-01T00:00:00" author="tests" description="CCFhol-like (test)"/>
+  <ParameterDeclarations>
+    <ParameterDeclaration name="v" parameterType="double" value="${70 / 3.6}"/>
+    <ParameterDeclaration name="Kappa" parameterType="double" value="0.004"/>
+    <ParameterDeclaration name="Gvt_s" parameterType="double" value="END_S"/>
+    <ParameterDeclaration name="Ego_sync_s" parameterType="double" value="${100 + 6 * $v}"/>
+    <ParameterDeclaration name="Gvt_sync_s" parameterType="double" value="${$Ego_sync_s + 200}"/>
+  </ParameterDeclarations>
+  <CatalogLocations><VehicleCatalog><Directory path="catalogs/vehicles"/></VehicleCatalog></CatalogLocations>
+  <RoadNetwork><LogicFile filepath="roads/straight.xodr"/></RoadNetwork>
+  <Entities>
+    <ScenarioObject name="Ego"><CatalogReference catalogName="Vehicles" entryName="TestCar"/></ScenarioObject>
+    <ScenarioObject name="GVT"><CatalogReference catalogName="Vehicles" entryName="TestCar"/></ScenarioObject>
+    <ScenarioObject name="SOV"><CatalogReference catalogName="Vehicles" entryName="TestCar"/></ScenarioObject>
+  </Entities>
+  <Storyboard>
+    <Init><Actions>
+      <Private entityRef="Ego">
+        <PrivateAction><TeleportAction><Position><LanePosition roadId="0" laneId="-1" s="100"/>
+          </Position></TeleportAction></PrivateAction>
+        <PrivateAction><LongitudinalAction><SpeedAction>
+          <SpeedActionDynamics dynamicsShape="step" value="0" dynamicsDimension="time"/>
+          <SpeedActionTarget><AbsoluteTargetSpeed value="$v"/></SpeedActionTarget></SpeedAction>
+            </LongitudinalAction></PrivateAction>
+      </Private>
+      <Private entityRef="GVT">
+        <PrivateAction><TeleportAction><Position><LanePosition roadId="0" laneId="-1" s="$Gvt_s" offset="3.5">
+          <Orientation h="${pi}"/></LanePosition></Position></TeleportAction></PrivateAction>
+        <PrivateAction><LongitudinalAction><SpeedAction>
+          <SpeedActionDynamics dynamicsShape="step" value="0" dynamicsDimension="time"/>
+          <SpeedActionTarget><AbsoluteTargetSpeed value="$v"/></SpeedActionTarget></SpeedAction>
+            </LongitudinalAction></PrivateAction>
+      </Private>
+      <Private entityRef="SOV">
+        <PrivateAction><TeleportAction><Position><RelativeObjectPosition entityRef="GVT" dx="20" dy="0"/>
+          </Position></TeleportAction></PrivateAction>
+        <PrivateAction><LongitudinalAction><LongitudinalDistanceAction entityRef="GVT" distance="20" freespace="true"
+          continuous="true" displacement="leadingReferencedEntity" coordinateSystem="road"/>
+            </LongitudinalAction></PrivateAction>
+      </Private>
+    </Actions></Init>
+    <Story name="S"><Act name="A">
+      <ManeuverGroup name="G" maximumExecutionCount="1">
+        <Actors selectTriggeringEntities="false"><EntityRef entityRef="GVT"/></Actors>
+        <Maneuver name="Sync"><Event name="Sync" priority="override"><Action name="Sync"><PrivateAction>
+          <SynchronizeAction masterEntityRef="Ego">
+            <TargetPositionMaster><LanePosition roadId="0" laneId="-1" s="$Ego_sync_s"/></TargetPositionMaster>
+            <TargetPosition><LanePosition roadId="0" laneId="1" s="$Gvt_sync_s"><Orientation h="${pi}"/>
+              </LanePosition></TargetPosition>
+            <FinalSpeed><AbsoluteSpeed value="$v"><TargetTimeSteadyState time="3"/></AbsoluteSpeed></FinalSpeed>
+          </SynchronizeAction></PrivateAction></Action></Event></Maneuver>
+        <Maneuver name="Swerve"><Event name="Swerve" priority="override">
+          <Action name="Swerve"><PrivateAction><RoutingAction><FollowTrajectoryAction>
+            <Trajectory name="S" closed="false"><Shape><ClothoidSpline>
+              <ClothoidSplineSegment curvatureStart="$Kappa" curvatureEnd="$Kappa" length="24"/>
+              <ClothoidSplineSegment curvatureStart="0" curvatureEnd="0" length="12"/>
+              <ClothoidSplineSegment curvatureStart="${-$Kappa}" curvatureEnd="${-$Kappa}" length="24"/>
+              <ClothoidSplineSegment curvatureStart="0" curvatureEnd="0" length="100"/>
+            </ClothoidSpline></Shape></Trajectory>
+            <TimeReference><None/></TimeReference><TrajectoryFollowingMode followingMode="position"/>
+          </FollowTrajectoryAction></RoutingAction></PrivateAction></Action>
+          <StartTrigger><ConditionGroup><Condition name="synced" delay="0" conditionEdge="none"><ByValueCondition>
+            <StoryboardElementStateCondition storyboardElementType="maneuver" storyboardElementRef="Sync" state="completeState"/>
+          </ByValueCondition></Condition></ConditionGroup></StartTrigger>
+        </Event></Maneuver>
+      </ManeuverGroup>
+      <StartTrigger><ConditionGroup><Condition name="go" delay="0" conditionEdge="none">
+        <ByValueCondition><SimulationTimeCondition value="0" rule="greaterOrEqual"/></ByValueCondition>
+      </Condition></ConditionGroup></StartTrigger>
+    </Act></Story>
+    <StopTrigger><ConditionGroup><Condition name="t" delay="0" conditionEdge="none">
+      <ByValueCondition><SimulationTimeCondition value="20" rule="greaterThan"/></ByValueCondition>
+    </Condition></ConditionGroup></StopTrigger>
+  </Storyboard>
+</OpenSCENARIO>
+"""
+
+
+def write_ccfhol(root: Path, kappa: float = 0.004, late_s: float = 0.2) -> Path:
+    """The CCFhol-like file: the target's start puts it ``late_s`` behind its synchronisation at its speed."""
+    v = 70 / 3.6
+    ego_sync = 100 + 6 * v
+    end_s = ego_sync + 200 + v * (6 + late_s)
+    path = write_tree(root)
+    path.write_text(CCFHOL.replace("END_S", f"{end_s:.6f}").replace('name="Kappa" parameterType="double" value="0.004"',
+                                                                      f'name="Kappa" parameterType="double" value="{kappa}"'))
     return path
