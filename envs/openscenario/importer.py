@@ -720,8 +720,7 @@ class _Builder:
                                "follow at a distance)")
         self.followers.setdefault(ref, []).append(name)
         self.places[name].speed_ms = self.places[ref].speed_ms
-        copy = Node(lda.tag, {**lda.attrs, "continuous": "false"}, lda.children, lda.line, lda.file)
-        self._distance(copy, name, 0.0, p)
+        self._distance(lda, name, 0.0, p, held=True)
 
     def _speed_target(self, sa: Node, name: str, p: str, current: float) -> float:
         target = sa.child("SpeedActionTarget")
@@ -770,7 +769,7 @@ class _Builder:
                 if free and lane not in road.right_lanes:  # a road user on a sidewalk, a parked car on the shoulder
                     return self._place_t(s, road.any_lane_center_t(lane) + offset, node, pp, free)
                 if lane in road.left_lanes and name in self.oncoming:  # an oncoming vehicle's own lane
-                    return Place(lane, s, road.lane_t_m[lane] + offset)
+                    return self._place(lane, s, road.lane_t_m[lane] + offset, node, pp)
                 return self._place(lane, s, road.lane_center_t(lane) + offset, node, pp)
             if node.tag == "RoadPosition":
                 self._road_id(node, pp)
@@ -930,7 +929,8 @@ class _Builder:
 
     def _place(self, lane: int, s: float, t: float, node: Node, pp: str) -> Place:
         road = self.straight
-        road.our_lane(lane)
+        if lane not in road.left_lanes:  # (a lane of the other direction only holds oncoming vehicles: callers)
+            road.our_lane(lane)
         if not 0.0 <= s <= road.length_m:
             raise fail(node, pp, f"s = {s:g} m is off the road (0..{road.length_m:g} m)")
         return Place(lane, s, t)
@@ -942,7 +942,7 @@ class _Builder:
             lane, _ = self.straight.locate_t(t)
         except ValueError:
             if not free and t > 0 and (left := self.straight.locate_left_t(t)) is not None:
-                return Place(left, s, t)  # a lane of the other direction (an oncoming vehicle's, CCFhol)
+                return self._place(left, s, t, node, pp)  # a lane of the other direction (an oncoming one's, CCFhol)
             if not free:
                 raise
             lane = 0
@@ -1544,11 +1544,12 @@ class _Builder:
             v = self._speed_target(sa, who, "", v)
         return v
 
-    def _distance(self, lda: Node, who: str, t: float | None, p: str) -> None:
-        """A LongitudinalDistanceAction at the start: re-place the actor at that gap."""
+    def _distance(self, lda: Node, who: str, t: float | None, p: str, held: bool = False) -> None:
+        """A LongitudinalDistanceAction at the start: re-place the actor at that gap (``held``: a continuous one
+        that the actor keeps by driving at its reference's constant speed, :meth:`_keeps_distance`)."""
         if self.crossing:
             raise fail(lda, p, "does not map at an intersection (place the actor by its distance to the centre)")
-        if t is None or t > 1e-9 or self._flag(lda, "continuous", False):
+        if t is None or t > 1e-9 or (self._flag(lda, "continuous", False) and not held):
             raise fail(lda, p, "maps only at the start and not continuous (our actors do not keep distances)")
         if lda.child("DynamicConstraints") is not None:
             raise fail(lda, p, "dynamic constraints do not map (the gap is set at the start)")
