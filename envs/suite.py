@@ -87,20 +87,38 @@ class Suite:
 # ------------------------------------------------------------------------------------------------ loading
 
 
-def load_suites(paths: Iterable[str | Path], ego: str | None = None) -> list[Suite]:
-    """Load suite files; a directory contributes its ``*.yaml`` / ``*.yml`` files in name order. A ``*.xosc``
-    file named explicitly is read as OpenSCENARIO (:mod:`envs.openscenario`; ``ego`` names its ego entity)."""
+def suite_files(paths: Iterable[str | Path], recursive: bool = False) -> list[Path]:
+    """The suite files that ``paths`` name: a file as given; a directory its ``*.yaml`` / ``*.yml`` files and its
+    OpenSCENARIO ``*.xosc`` scenario and distribution files (catalogs left out), in name order, with those of every
+    folder below it when ``recursive`` (a clone of Euro NCAP's OpenSCENARIO files, say). A directory that holds
+    none is an :class:`InputError`."""
     files: list[Path] = []
     for p in paths:
         path = Path(p)
-        if path.is_dir():
-            found = sorted([*path.glob("*.yaml"), *path.glob("*.yml")])
-            if not found:
-                raise InputError("no *.yaml suite files in this directory", file=str(path))
-            files.extend(found)
-        else:
+        if not path.is_dir():
             files.append(path)
-    suites = [load_suite(f, ego) for f in files]
+            continue
+        pattern = "**/*" if recursive else "*"
+        found = sorted(f for f in path.glob(pattern) if f.is_file() and (
+            f.suffix.lower() in (".yaml", ".yml") or (f.suffix.lower() == ".xosc" and not _is_catalog(f))))
+        if not found:
+            raise InputError("no suite files (*.yaml, *.yml, *.xosc) in this directory"
+                             + (" or below it" if recursive else ""), file=str(path))
+        files.extend(found)
+    return files
+
+
+def _is_catalog(path: Path) -> bool:
+    """Whether an ``*.xosc`` file is an OpenSCENARIO catalog (read through a scenario's CatalogLocations)."""
+    from envs.openscenario import is_catalog_file  # the XML importer loads for .xosc files only
+
+    return is_catalog_file(path)
+
+
+def load_suites(paths: Iterable[str | Path], ego: str | None = None) -> list[Suite]:
+    """Load suite files (:func:`suite_files`: a directory contributes its YAML and OpenSCENARIO files in name
+    order); a ``*.xosc`` file is read as OpenSCENARIO (:mod:`envs.openscenario`; ``ego`` names its ego entity)."""
+    suites = [load_suite(f, ego) for f in suite_files(paths)]
     seen: dict[str, Path] = {}
     for s in suites:
         if s.suite in seen:

@@ -32,6 +32,18 @@ def is_openscenario(path: str | Path) -> bool:
     return Path(path).suffix.lower() in SUFFIXES
 
 
+def is_catalog_file(path: str | Path) -> bool:
+    """Whether an OpenSCENARIO file is a catalog (vehicles, maneuvers, trajectories ...: read through a scenario's
+    ``CatalogLocations``, not a suite); a file that does not parse is not one (loading it reports why)."""
+    from envs.errors import InputError
+    from envs.openscenario.xmlsafe import parse_xml
+
+    try:
+        return parse_xml(Path(path), "OpenSCENARIO").child("Catalog") is not None
+    except InputError:
+        return False
+
+
 def load_openscenario(path: str | Path, ego: str | None = None):
     """The :class:`envs.suite.Suite` of an OpenSCENARIO scenario or distribution file.
 
@@ -55,4 +67,4 @@ def openscenario_yaml(path: str | Path, ego: str | None = None) -> str:
     return header + yaml.safe_dump(data, sort_keys=False, allow_unicode=True, width=120)
 
 
-__all__ = ["SUFFIXES", "is_openscenario", "load_openscenario", "openscenario_yaml"]
+__all__ = ["SUFFIXES", "is_catalog_file", "is_openscenario", "load_openscenario", "openscenario_yaml"]

@@ -28,7 +28,7 @@ scenarios_app = typer.Typer(
     no_args_is_help=True,
 )
 
-PATHS_HELP = "Suite files (YAML, or OpenSCENARIO *.xosc) or directories of *.yaml files."
+PATHS_HELP = "Suite files (YAML, or OpenSCENARIO *.xosc) or directories of them (catalogs left out)."
 EGO_HELP = "OpenSCENARIO files: the entity that is the ego (default: the one named Ego, any case)."
 
 
@@ -67,19 +67,19 @@ def list_(
 
 @scenarios_app.command("validate")
 def validate(paths: list[Path] = typer.Argument(..., help=PATHS_HELP),
-             ego: str | None = typer.Option(None, "--ego", help=EGO_HELP)) -> None:
-    """Validate suite files: print one line per file, errors as FILE: FIELD: REASON; exit 2 on any error.
+             ego: str | None = typer.Option(None, "--ego", help=EGO_HELP),
+             recursive: bool = typer.Option(False, "--recursive", "-r",
+                                            help="Directories: their folders below too (catalogs left out).")) -> None:
+    """Validate suite files: print one line per file, errors as FILE: FIELD: REASON; exit 2 on any error. With
+    several files a last line counts them.
 
-    Example: testbed scenarios validate scenarios/
+    Examples: testbed scenarios validate scenarios/ ·
+    testbed scenarios validate -r OSC-NCAP-scenarios/OpenSCENARIO/NCAP   (Euro NCAP's own files: which map)
     """
-    files: list[Path] = []
-    for p in paths:
-        files.extend(sorted([*p.glob("*.yaml"), *p.glob("*.yml")]) if p.is_dir() else [p])
-    if not files:
-        raise InputError("no *.yaml suite files found", file=" ".join(map(str, paths)))
-    from envs.suite import load_suite  # highway-env loads with the suite checks: not for `testbed --help`
+    from envs.suite import load_suite, suite_files  # highway-env loads with the suite checks: not for --help
 
-    failed = 0
+    files = suite_files(paths, recursive)
+    failed = scenarios = 0
     for f in files:
         try:
             suite = load_suite(f, ego)
@@ -87,7 +87,10 @@ def validate(paths: list[Path] = typer.Argument(..., help=PATHS_HELP),
             failed += 1
             typer.echo(f"error: {err}", err=True)
         else:
+            scenarios += len(suite.scenarios)
             typer.echo(f"ok {f}: suite {suite.suite}, {len(suite.scenarios)} scenarios")
+    if len(files) > 1:
+        typer.echo(f"{len(files) - failed} of {len(files)} files ok ({scenarios} scenarios), {failed} refused")
     if failed:
         # SystemExit, not typer.Exit: testbed.cli.main runs click with standalone_mode=False, which returns a
         # typer.Exit code from app() where main() drops it

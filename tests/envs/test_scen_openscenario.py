@@ -1304,3 +1304,22 @@ def test_a_swerve_that_ends_between_lanes_fails_with_one_line(tmp_path, capsys):
     write_ccfhol(tmp_path, kappa=0.003)
     message = one_line_error(capsys, ["scenarios", "validate", str(tmp_path / "ccr.xosc")])
     assert "the swerve ends" in message and "off a lane centre" in message
+
+
+def test_validate_walks_a_tree_of_openscenario_files_leaving_catalogs_out(tmp_path, capsys):
+    """`testbed scenarios validate -r DIR` (a clone of Euro NCAP's files, say): every scenario and distribution
+    file below DIR, catalogs left out, one line each and a count; without -r only DIR's own files."""
+    write_tree(tmp_path)  # ccr.xosc, catalogs/*/*.xosc, roads/
+    (tmp_path / "grid").mkdir()
+    (tmp_path / "grid" / "grid.xosc").write_text(distribution("../ccr.xosc", {"Ego_speed_kph": ["30", "50"]}))
+    (tmp_path / "grid" / "broken.xosc").write_text("<OpenSCENARIO><FileHeader/></OpenSCENARIO>")
+    assert cli(["scenarios", "validate", "-r", str(tmp_path)]) == 2
+    out, err = capsys.readouterr()
+    assert "ok " + str(tmp_path / "ccr.xosc") in out and "ok " + str(tmp_path / "grid" / "grid.xosc") in out
+    assert "catalogs" not in out + err and len(err.strip().splitlines()) == 1 and "broken.xosc" in err
+    assert out.strip().splitlines()[-1] == "2 of 3 files ok (3 scenarios), 1 refused"
+    assert cli(["scenarios", "validate", str(tmp_path)]) == 0
+    assert capsys.readouterr().out.strip().splitlines() == [f"ok {tmp_path / 'ccr.xosc'}: suite ccr, 1 scenarios"]
+    (tmp_path / "empty").mkdir()
+    message = one_line_error(capsys, ["scenarios", "validate", str(tmp_path / "empty")])
+    assert "no suite files (*.yaml, *.yml, *.xosc) in this directory" in message
