@@ -801,8 +801,10 @@ class _Builder:
                     ds, dt = self._num(node, "ds", pp), self._num(node, "dt", pp)
                     return self._place_t(base.s_m + ds, base.t_m + dt, node, pp, free)
                 dx, dy = self._num(node, "dx", pp), self._num(node, "dy", pp)
-                if orient is None and ref in self.oncoming and name not in self.path_actors:
-                    self.oncoming.add(name)  # its orientation is relative to the reference's: it comes that way too
+                if ref in self.oncoming:  # dx, dy are in the reference's own frame: it faces the other way
+                    dx, dy = -dx, -dy
+                    if orient is None and name not in self.path_actors:
+                        self.oncoming.add(name)  # its orientation is relative to the reference's: it comes that way too
                 return self._place_t(base.s_m + dx, base.t_m + dy, node, pp, free)
             if node.tag == "TrajectoryPosition":
                 return self._trajectory_position(node, name, pp)

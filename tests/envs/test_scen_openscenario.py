@@ -1323,3 +1323,14 @@ def test_validate_walks_a_tree_of_openscenario_files_leaving_catalogs_out(tmp_pa
     (tmp_path / "empty").mkdir()
     message = one_line_error(capsys, ["scenarios", "validate", str(tmp_path / "empty")])
     assert "no suite files (*.yaml, *.yml, *.xosc) in this directory" in message
+
+
+def test_a_relative_object_position_is_in_the_frame_of_an_oncoming_reference(tmp_path):
+    """Without the distance action, the second car stands where its RelativeObjectPosition puts it: 20 m ahead of
+    the target in the target's own frame, so 20 m nearer the ego, and facing the same way (oncoming)."""
+    text = write_ccfhol(tmp_path, late_s=0.0).read_text()  # in sync: the target is not moved
+    lda = text[text.index("<PrivateAction><LongitudinalAction><LongitudinalDistanceAction"):]
+    lda = lda[:lda.index("</PrivateAction>") + len("</PrivateAction>")]
+    (tmp_path / "ccr.xosc").write_text(text.replace(lda, ""))
+    gvt, sov = load_openscenario(tmp_path / "ccr.xosc").scenarios[0].actors
+    assert sov.oncoming and sov.lane == gvt.lane and sov.gap_m == pytest.approx(gvt.gap_m - 20.0, abs=1e-6)
