@@ -152,6 +152,11 @@ def _read(path: Path) -> Node:
     return root
 
 
+def _off_road_rad(off_rad: float) -> float:
+    """How far a heading ``off_rad`` off the road's direction turns from it [rad], 0..pi (pi: the other way)."""
+    return abs((off_rad + math.pi) % (2 * math.pi) - math.pi)
+
+
 def _id_text(value: object) -> str:
     """An id attribute (``roadId``) as text: a parameter of a number type resolves to a float, ``0.0`` naming
     road ``0``."""
@@ -589,9 +594,9 @@ class _Builder:
             lane = road.our_lane(place.lane_id) + self.lane_shift
             lateral = -(centre_t - road.lane_center_t(place.lane_id))
         if self.lane_shift and (place.lane_id in road.left_lanes or abs(lateral) > road.lane_width_m / 2):
-            for k, lid in enumerate(reversed(road.left_lanes)):  # on (or offset into) a lane of the other direction
-                if abs(centre_t - road.lane_t_m[lid]) <= road.lane_width_m / 2:
-                    lane, lateral = k, -(centre_t - road.lane_t_m[lid])
+            k, centre = self._nearest_lane(centre_t)  # on (or offset into) a lane of the other direction
+            if k < 0 and abs(centre_t - centre) <= road.lane_width_m / 2:
+                lane, lateral = k + self.lane_shift, -(centre_t - centre)
         d = centre_s - ego_x
         half = (eb.length_m + body.length_m) / 2
         a: dict[str, Any] = {"id": self.ids[name], "type": body.type, **({"size": body.size} if body.size else {}),
@@ -844,7 +849,7 @@ class _Builder:
     def _heading(self, off_rad: float, name: str, node: Node, pp: str) -> None:
         """Check a start heading ``off_rad`` off the road's direction: along it, or (an actor, not the ego) the
         other way: an oncoming actor (Euro NCAP's CCFhos)."""
-        off = abs((off_rad + math.pi) % (2 * math.pi) - math.pi)
+        off = _off_road_rad(off_rad)
         if off <= 1e-6:
             self.oncoming.discard(name)
         elif abs(off - math.pi) <= 1e-6 and name != self.ego:
@@ -1608,6 +1613,16 @@ class _Builder:
         events.append({"when": self._when(start, who, lca, p),
                        "do": {"change_lane": {"to_lane": lane, "duration_s": _r(duration)}}})
 
+    def _nearest_lane(self, t_m: float) -> tuple[int, float]:
+        """The driving lane of either direction whose centre is nearest lateral coordinate ``t`` [m]: (our lane
+        index before :attr:`lane_shift` is added, so the other direction's lanes are -1, -2 ... outward, and its
+        centre t [m])."""
+        road = self.straight
+        centres = [road.lane_t_m[lid] for lid in reversed(road.left_lanes)] + \
+            [road.lane_center_t(lid) for lid in road.right_lanes]
+        k = min(range(len(centres)), key=lambda i: abs(centres[i] - t_m))
+        return k - len(road.left_lanes), centres[k]
+
     def _ego_action(self, kind: Node, p: str) -> None:
         """A story action of the ego: a controller action or its headlights switched on map to nothing; anything
         else is an error (the ego is driven by the testbed)."""
@@ -1671,11 +1686,9 @@ class _Builder:
         along, left, heading = _clothoid_end(segments)
         if not segments or abs(heading) > 0.01:
             raise fail(spline, p, "the clothoids must swerve and end along the road again")
-        road, place = self.straight, self.places[who]
+        place = self.places[who]
         t_end = place.t_m - left  # its left is the road's right: it faces the other way
-        lanes = [(k - len(road.left_lanes), t) for k, t in enumerate(
-            [road.lane_t_m[lid] for lid in reversed(road.left_lanes)] + [road.lane_center_t(lid) for lid in road.right_lanes])]
-        lane, centre = min(lanes, key=lambda lt: abs(lt[1] - t_end))
+        lane, centre = self._nearest_lane(t_end)
         if abs(centre - t_end) > SWERVE_TOL_M:
             raise fail(spline, p, f"the swerve ends {abs(centre - t_end):.3g} m off a lane centre; our lane changes "
                                   "end on one")
@@ -1773,35 +1786,32 @@ class _Builder:
         targets); such a vehicle is our oncoming actor, never a crossing path, whatever its story does."""
         if name not in self.bodies or self.bodies[name].type in ("pedestrian", "cyclist"):
             return False
-        actions = self.storyboard.child("Init")
-        actions = actions.child("Actions") if actions is not None else None
-        for node in actions.all("Private") if actions is not None else []:
-            if str(node.attrs.get("entityRef", "")) != name:
-                continue
-            for pa in node.all("PrivateAction"):
-                tp = pa.child("TeleportAction")
-                pos = tp.child("Position") if tp is not None else None
-                inner = pos.children[0] if pos is not None and pos.children else None
-                orient = inner.child("Orientation") if inner is not None else None
-                if orient is not None and orient.attrs.get("type", "relative") == "relative":
-                    h = self._num(orient, "h", "Storyboard/Init", 0.0)
-                    return abs(abs((h + math.pi) % (2 * math.pi) - math.pi) - math.pi) <= 1e-6
+        for who, pa, p in self._init_private_actions():
+            tp = pa.child("TeleportAction") if who == name else None
+            pos = tp.child("Position") if tp is not None else None
+            inner = pos.children[0] if pos is not None and pos.children else None
+            orient = inner.child("Orientation") if inner is not None else None
+            if orient is not None and orient.attrs.get("type", "relative") == "relative":
+                return abs(_off_road_rad(self._num(orient, "h", p, 0.0)) - math.pi) <= 1e-6
         return False
+
+    def _init_private_actions(self) -> Iterator[tuple[str, Node, str]]:
+        """Every ``PrivateAction`` of Init: (entity name, the action, its element path), in file order."""
+        init = self.storyboard.child("Init")
+        actions = init.child("Actions") if init is not None else None
+        for node in actions.all("Private") if actions is not None else []:
+            for k, pa in enumerate(node.all("PrivateAction")):
+                yield str(node.attrs.get("entityRef", "")), pa, f"Storyboard/Init/Actions/{node.label}/PrivateAction[{k}]"
 
     def _init_trajectories(self) -> dict[str, tuple[Node, str]]:
         """Entities that Init moves with a ``FollowTrajectoryAction`` (Euro NCAP's VRU files place the road user
         that way, without a TeleportAction): name → (the action, its element path)."""
-        actions = self.storyboard.child("Init")
-        actions = actions.child("Actions") if actions is not None else None
         out: dict[str, tuple[Node, str]] = {}
-        for node in actions.all("Private") if actions is not None else []:
-            name = str(node.attrs.get("entityRef", ""))
-            for k, pa in enumerate(node.all("PrivateAction")):
-                routing = pa.child("RoutingAction")
-                fta = routing.child("FollowTrajectoryAction") if routing is not None else None
-                if fta is not None and name != self.ego:
-                    out[name] = (fta, f"Storyboard/Init/Actions/{node.label}/PrivateAction[{k}]/RoutingAction/"
-                                      "FollowTrajectoryAction")
+        for name, pa, p in self._init_private_actions():
+            routing = pa.child("RoutingAction")
+            fta = routing.child("FollowTrajectoryAction") if routing is not None else None
+            if fta is not None and name != self.ego:
+                out[name] = (fta, f"{p}/RoutingAction/FollowTrajectoryAction")
         return out
 
     def _path_action(self, kind: Node, who: str, start: Cond, p: str) -> None:
