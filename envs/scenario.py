@@ -325,18 +325,26 @@ class ParkedBehind(_Model):
 class ObstructionConfig(_Model):
     """A parked vehicle that hides a crossing road user until it steps out (Euro NCAP CPNCO, CBNAO).
 
-    It stands parallel to the road on the actor's side, its front ``gap_m`` short of the actor's path, its side
-    ``lateral_m`` beyond the ego's edge, so from the ego it covers the actor's start.
+    ``along: road`` (a kerb along the ego's road, the straight-road tests): it stands parallel to the road on the
+    actor's side, its front ``gap_m`` short of the actor's path, its side ``lateral_m`` beyond the ego's edge, so
+    from the ego it covers the actor's start. ``along: path`` (a side road, Euro NCAP's bicycle tests at a
+    junction: CBNA, CBFA, CBNAO): it stands parallel to the actor's path on the side the ego comes from, where
+    the actor comes from, heading away from the conflict point; its nearer end ``gap_m`` along the path from the
+    conflict point, its side ``lateral_m`` beside the actor's.
 
     :param type: the parked vehicle's class (its dimensions)
-    :param gap_m: from its front bumper to the near edge of the actor's body on its path [m]
-    :param lateral_m: from the ego's side to the parked vehicle's near side, across the road [m]
-    :param behind: a second parked vehicle in line behind it, on the same centre line
+    :param gap_m: ``road``: from its front bumper to the near edge of the actor's body on its path; ``path``: from
+        the conflict point (where the actor's centre meets the ego's front) to its nearer end, along the path [m]
+    :param lateral_m: ``road``: from the ego's side to the parked vehicle's near side, across the road; ``path``:
+        from the actor's side to the parked vehicle's near side, across the path [m]
+    :param along: what it stands parallel to: the ego's ``road`` or the actor's ``path``
+    :param behind: a second parked vehicle in line behind it (farther from the conflict), on the same centre line
     """
 
     type: Literal["car", "truck"] = "car"
-    gap_m: float = Field(1.0, ge=0.0, le=20.0)
+    gap_m: float = Field(1.0, ge=0.0, le=40.0)
     lateral_m: float = Field(1.0, ge=0.2, le=10.0)
+    along: Literal["road", "path"] = "road"
     color_rgb: tuple[Annotated[int, Field(ge=0, le=255)], ...] | None = Field(None, min_length=3, max_length=3)
     behind: ParkedBehind | None = None
 
@@ -358,7 +366,9 @@ class ActorConfig(_Model):
     :param size: pedestrians only: ``adult`` (1.8 m) or ``child`` (1.15 m), Euro NCAP's EPTa and EPTc targets
     :param impact_pct: along-the-road placement by impact location instead of ``lateral_m``: the actor's centre on
         the ego's front at this % of its width from the ego's right edge (50 = centred)
-    :param path: a straight path across the road, synchronised with the ego (highway and merge roads)
+    :param path: a straight path across the road, synchronised with the ego (any road: at an intersection it
+        crosses the ego's way where the synchronisation puts the conflict, a side road's crossing in Euro NCAP's
+        junction tests)
     :param obstruction: with ``path``: a parked vehicle that hides the actor until it steps out
     :param sync: with ``approach`` (left or right, ``turn: straight``): place it by the synchronisation helper at an
         impact location instead of ``distance_m`` (:class:`ApproachSync`)
@@ -426,7 +436,7 @@ class ActorConfig(_Model):
                 raise ValueError("speed_kmh: an actor on a path needs a speed > 0")
             return self
         if self.type in VRU_TYPES and self.approach is not None:
-            raise ValueError(f"approach: a {self.type} takes a path on a straight road, not an intersection approach")
+            raise ValueError(f"approach: a {self.type} takes a path (across the ego's way), not an intersection approach")
         if self.approach is not None:
             if given or self.lane is not None:
                 raise ValueError("an intersection actor is placed by approach/turn/distance_m, not lane/gap_m")
@@ -627,7 +637,7 @@ class Scenario(_Model):
 
 
 HASH_NEUTRAL: dict[str, dict[str, object]] = {"actors": {"sync": None, "oncoming": False},
-                                              "actors.obstruction": {"behind": None},
+                                              "actors.obstruction": {"behind": None, "along": "road"},
                                               "actors.events.do": {"set_speed": None}}
 """Fields added after scenario hashes were first recorded (per list item of the scenario's dump, by its dotted path:
 each actor, each actor event's action), and the value at which they change nothing. :meth:`Scenario.content_hash`

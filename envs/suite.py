@@ -583,11 +583,12 @@ def check_scenario(sc: Scenario) -> tuple[str, str] | None:  # noqa: C901 - one 
             if a.obstruction is not None and f"{a.id}-{suffix}" in ids:
                 return f"{f}.obstruction", f"its parked vehicle's id {a.id}-{suffix} is another actor's"
         if a.path is not None:
-            problem = _check_path_actor(a, f, road.kind, ego_geometry, ego_poly)
+            problem = _check_path_actor(a, f, ego_geometry, ego_poly)
             if problem is not None:
                 return problem
         elif a.moves_straight and road.kind == "intersection":
-            return f"{f}.type", f"a {a.type} needs a highway or merge road (got intersection)"
+            return f"{f}.path", (f"a {a.type} at an intersection crosses the ego's way on a path (along a lane "
+                                 "needs a highway or merge road)")
         elif road.kind == "intersection":
             if a.approach is None:
                 return f"{f}.approach", "required on an intersection road (left | right | oncoming), with turn and distance_m"
@@ -647,11 +648,9 @@ def check_scenario(sc: Scenario) -> tuple[str, str] | None:  # noqa: C901 - one 
     return None
 
 
-def _check_path_actor(a: ActorConfig, f: str, road_kind: str, ego_geometry: dict[str, float],
+def _check_path_actor(a: ActorConfig, f: str, ego_geometry: dict[str, float],
                       ego_poly: np.ndarray) -> tuple[str, str] | None:
-    """A path actor and its obstruction: a straight road, neither on the ego at the start."""
-    if road_kind == "intersection":
-        return f"{f}.path", "a path across the road needs a highway or merge road (got intersection)"
+    """A path actor and its obstruction: neither on the ego at the start."""
     assert a.path is not None  # called for path actors
     dims = DIMENSIONS[a.body]
     start = path_start(a.path, a.speed_kmh * KMH, dims.length_m, dims.width_m, **ego_geometry)

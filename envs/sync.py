@@ -162,10 +162,15 @@ def obstruction_poses(start: PathStart, path: CrossingPath, obstruction: Obstruc
                       width_m: float, *, ego_x_m: float, ego_y_m: float, ego_heading_rad: float, ego_speed_ms: float,
                       ego_length_m: float, ego_width_m: float) -> list[tuple[Literal["car", "truck"], float, float, float]]:
     """``(type, centre x [m], centre y [m], heading [rad])`` of the parked vehicles that hide a path actor of this
-    size [m] (:class:`envs.scenario.ObstructionConfig`): the obstruction, parallel to the ego's heading on the
-    actor's side, its front ``gap_m`` short of the actor's body on its path, its near side ``lateral_m`` beyond the
-    ego's edge; then the one ``behind`` it, if any, on its centre line, its front ``behind.gap_m`` short of the
-    first one's rear."""
+    size [m] (:class:`envs.scenario.ObstructionConfig`): the obstruction, then the one ``behind`` it, if any, on its
+    centre line, its front ``behind.gap_m`` short of the first one's rear.
+
+    ``along: road``: parallel to the ego's heading on the actor's side, its front ``gap_m`` short of the actor's body
+    on its path, its near side ``lateral_m`` beyond the ego's edge. ``along: path``: parallel to the path, heading
+    back the way the actor comes, on the side of the path the ego comes from; its rear ``gap_m`` from the conflict
+    point along the path, its near side ``lateral_m`` beside the actor's."""
+    if obstruction.along == "path":
+        return _poses_along_path(start, obstruction, width_m, ego_heading_rad)
     dims = DIMENSIONS[obstruction.type]
     c, s = math.cos(ego_heading_rad), math.sin(ego_heading_rad)
     rel_x, rel_y = start.conflict_x_m - ego_x_m, start.conflict_y_m - ego_y_m
@@ -180,3 +185,23 @@ def obstruction_poses(start: PathStart, path: CrossingPath, obstruction: Obstruc
         parked.append((obstruction.behind.type, along - dims.length_m / 2.0 - obstruction.behind.gap_m
                        - second.length_m / 2.0))
     return [(kind, ego_x_m + a * c - across * s, ego_y_m + a * s + across * c, ego_heading_rad) for kind, a in parked]
+
+
+def _poses_along_path(start: PathStart, obstruction: ObstructionConfig, width_m: float,
+                      ego_heading_rad: float) -> list[tuple[Literal["car", "truck"], float, float, float]]:
+    """The ``along: path`` poses of :func:`obstruction_poses`: back from the conflict point along the path, beside it
+    on the side of the ego's approach (the normal of the path that points against the ego's heading)."""
+    dx, dy = math.cos(start.heading_rad), math.sin(start.heading_rad)
+    nx, ny = -dy, dx
+    if nx * math.cos(ego_heading_rad) + ny * math.sin(ego_heading_rad) > 0.0:
+        nx, ny = -nx, -ny
+    dims = DIMENSIONS[obstruction.type]
+    across = width_m / 2.0 + obstruction.lateral_m + dims.width_m / 2.0
+    back = [(obstruction.type, obstruction.gap_m + dims.length_m / 2.0)]
+    if obstruction.behind is not None:
+        second = DIMENSIONS[obstruction.behind.type]
+        back.append((obstruction.behind.type, obstruction.gap_m + dims.length_m + obstruction.behind.gap_m
+                     + second.length_m / 2.0))
+    heading = math.atan2(-dy, -dx)
+    return [(kind, start.conflict_x_m - b * dx + across * nx, start.conflict_y_m - b * dy + across * ny, heading)
+            for kind, b in back]

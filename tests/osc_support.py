@@ -1,7 +1,8 @@
 """OpenSCENARIO test files written by the tests themselves: a Euro NCAP-style car-to-car rear base scenario
 (parameters, derived ``${}`` parameters, catalogs, a straight OpenDRIVE road, a braking story switched by a
 ``ParameterCondition``, stop triggers on variables a catalog maneuver sets), distributions over it, an
-X-intersection crossing, a Euro NCAP CPNA-style VRU crossing (a straight polyline synchronised to the ego), and a
+X-intersection crossing, a Euro NCAP CPNA-style VRU crossing (a straight polyline synchronised to the ego), a CBNA-style
+bicycle crossing at a junction (routes, route positions, parked cars on the side road), and a
 CCFhol-style head-on swerve written the way Euro NCAP's own files write it."""
 
 from __future__ import annotations
@@ -710,4 +711,122 @@ def write_ccfhol(root: Path, kappa: float = 0.004, late_s: float = 0.2) -> Path:
     path = write_tree(root)
     path.write_text(CCFHOL.replace("END_S", f"{end_s:.6f}").replace('name="Kappa" parameterType="double" value="0.004"',
                                                                       f'name="Kappa" parameterType="double" value="{kappa}"'))
+    return path
+
+
+# --------------------------------------------------------------------------- a bicycle crossing at a junction
+
+CBNA = """<?xml version="1.0" encoding="utf-8"?>
+<OpenSCENARIO>
+  <FileHeader revMajor="1" revMinor="3" date="2026-01-01T00:00:00" author="tests" description="CBNA-like junction"/>
+  <ParameterDeclarations>
+    <ParameterDeclaration name="Ego_distance" parameterType="double" value="60"/>
+    <ParameterDeclaration name="Parked_gap" parameterType="double" value="12"/>
+    <ParameterDeclaration name="Stop_travel" parameterType="double" value="26"/>
+  </ParameterDeclarations>
+  <CatalogLocations><VehicleCatalog><Directory path="catalogs/vehicles"/></VehicleCatalog></CatalogLocations>
+  <RoadNetwork><LogicFile filepath="roads/x.xodr"/></RoadNetwork>
+  <Entities>
+    <ScenarioObject name="Ego"><CatalogReference catalogName="Vehicles" entryName="TestCar"/></ScenarioObject>
+    <ScenarioObject name="VRU"><Vehicle name="bike" vehicleCategory="bicycle"><BoundingBox><Center x="0" y="0" z="0.9"/>
+      <Dimensions width="0.6" length="1.9" height="1.8"/></BoundingBox>
+      <Performance maxSpeed="10" maxAcceleration="3" maxDeceleration="6"/><Axles>
+      <FrontAxle maxSteering="0.5" wheelDiameter="0.7" trackWidth="0.1" positionX="0.6" positionZ="0.35"/>
+      <RearAxle maxSteering="0" wheelDiameter="0.7" trackWidth="0.1" positionX="-0.6" positionZ="0.35"/></Axles>
+      <Properties/></Vehicle></ScenarioObject>
+    <ScenarioObject name="ParkedLarge"><CatalogReference catalogName="Vehicles" entryName="TestCar"/></ScenarioObject>
+    <ScenarioObject name="ParkedSmall"><CatalogReference catalogName="Vehicles" entryName="TestCar"/></ScenarioObject>
+  </Entities>
+  <Storyboard>
+    <Init>
+      <Actions>
+        <Private entityRef="Ego">
+          <PrivateAction><TeleportAction><Position>EGO_ROUTE_POS</Position></TeleportAction></PrivateAction>
+          <PrivateAction><LongitudinalAction><SpeedAction>
+            <SpeedActionDynamics dynamicsShape="step" value="0" dynamicsDimension="time"/>
+            <SpeedActionTarget><AbsoluteTargetSpeed value="${30 / 3.6}"/></SpeedActionTarget>
+          </SpeedAction></LongitudinalAction></PrivateAction>
+          <PrivateAction><RoutingAction><AssignRouteAction>EGO_ROUTE</AssignRouteAction></RoutingAction></PrivateAction>
+        </Private>
+        <Private entityRef="VRU">
+          <PrivateAction><TeleportAction><Position><RoutePosition><RouteRef>VRU_ROUTE</RouteRef><InRoutePosition>
+            <FromLaneCoordinates laneId="-1" pathS="${158.25 - 20}" laneOffset="0"/></InRoutePosition></RoutePosition>
+          </Position></TeleportAction></PrivateAction>
+          <PrivateAction><RoutingAction><AssignRouteAction>VRU_ROUTE</AssignRouteAction></RoutingAction></PrivateAction>
+        </Private>
+        <Private entityRef="ParkedLarge">
+          <PrivateAction><TeleportAction><Position><RoutePosition><RouteRef>FAR_ROUTE</RouteRef><InRoutePosition>
+            <FromLaneCoordinates laneId="-1" pathS="${160 + 1.75 + $Parked_gap + 0.95}"/></InRoutePosition></RoutePosition>
+          </Position></TeleportAction></PrivateAction>
+        </Private>
+        <Private entityRef="ParkedSmall">
+          <PrivateAction><TeleportAction><Position>
+            <RelativeObjectPosition entityRef="ParkedLarge" dx="${4.5 + 0.2}" dy="0"/>
+          </Position></TeleportAction></PrivateAction>
+        </Private>
+      </Actions>
+    </Init>
+    <Story name="S"><Act name="A">
+      <ManeuverGroup name="G" maximumExecutionCount="1">
+        <Actors selectTriggeringEntities="false"><EntityRef entityRef="VRU"/></Actors>
+        <Maneuver name="M"><Event name="E" priority="override"><Action name="Sync"><PrivateAction>
+          <SynchronizeAction masterEntityRef="Ego">
+            <TargetPositionMaster><RoutePosition><RouteRef>EGO_ROUTE</RouteRef><InRoutePosition>
+              <FromRoadCoordinates pathS="${160 + 1.75 - 0.3 - 3.55}" t="0"/></InRoutePosition></RoutePosition></TargetPositionMaster>
+            <TargetPosition><RoutePosition><RouteRef>VRU_ROUTE</RouteRef><InRoutePosition>
+              <FromRoadCoordinates pathS="158.25" t="0"/></InRoutePosition></RoutePosition></TargetPosition>
+            <FinalSpeed><AbsoluteSpeed value="${15 / 3.6}"><TargetDistanceSteadyState distance="10"/></AbsoluteSpeed></FinalSpeed>
+          </SynchronizeAction></PrivateAction></Action>
+          <StartTrigger><ConditionGroup><Condition name="t" delay="0" conditionEdge="none">
+            <ByValueCondition><SimulationTimeCondition value="0" rule="greaterOrEqual"/></ByValueCondition>
+          </Condition></ConditionGroup></StartTrigger>
+        </Event></Maneuver>
+      </ManeuverGroup>
+      <StartTrigger><ConditionGroup><Condition name="go" delay="0" conditionEdge="none">
+        <ByValueCondition><SimulationTimeCondition value="0" rule="greaterOrEqual"/></ByValueCondition>
+      </Condition></ConditionGroup></StartTrigger>
+    </Act></Story>
+    <StopTrigger><ConditionGroup><Condition name="crossed" delay="0" conditionEdge="none"><ByEntityCondition>
+      <TriggeringEntities triggeringEntitiesRule="any"><EntityRef entityRef="VRU"/></TriggeringEntities>
+      <EntityCondition><TraveledDistanceCondition value="$Stop_travel"/></EntityCondition>
+    </ByEntityCondition></Condition></ConditionGroup></StopTrigger>
+  </Storyboard>
+</OpenSCENARIO>
+"""
+
+
+def _route(name: str, *points: tuple[str, int, float]) -> str:
+    waypoints = "".join(f'<Waypoint routeStrategy="shortest"><Position><LanePosition roadId="{r}" laneId="{lane}" '
+                        f's="{s}"/></Position></Waypoint>' for r, lane, s in points)
+    return f'<Route name="{name}" closed="false">{waypoints}</Route>'
+
+
+CBNA_ROUTES = {
+    # the ego north from the south arm (road 1 along s) to the north arm (road 3, against its s)
+    "EGO_ROUTE": _route("ego", ("1", -1, 0.0), ("3", 1, 0.0)),
+    # the bicycle west from the east arm (road 4, against s) to the west arm (road 2, against s): from the ego's right
+    "VRU_ROUTE": _route("vru", ("4", 1, 150.0), ("2", 1, 150.0)),
+    # the other way along the side road: the parked cars stand east of the junction, in the lane on the ego's side
+    "FAR_ROUTE": _route("far", ("2", -1, 0.0), ("4", -1, 150.0)),
+}
+
+
+def write_cbna(root: Path, *, text: str | None = None) -> Path:
+    """A CBNA-like file on :data:`XING_XODR` (centre at the origin, arms 10..160 m out), written the way Euro NCAP's
+    own bicycle files write theirs: routes across the junction, ``RoutePosition`` s for the ego, the bicycle and
+    two parked cars on the side road, the bicycle synchronised to the ego by route distances with a steady-state
+    final speed, and a stop on the bicycle's traveled distance. The ego's front starts ``Ego_distance`` (60 m)
+    short of the centre at 30 km/h; the bicycle (0.6 m wide) starts 20 m from the ego's centreline on its lane
+    north of the side road's centre, the first parked car's rear ``Parked_gap`` (12 m) east of the ego's
+    centreline."""
+    write_tree(root)
+    (root / "roads" / "x.xodr").write_text(XING_XODR)
+    ego = ('<RoutePosition><RouteRef>EGO_ROUTE</RouteRef><InRoutePosition>'
+           '<FromLaneCoordinates laneId="-1" pathS="${160 - $Ego_distance - 3.55}" laneOffset="0"/>'
+           '</InRoutePosition></RoutePosition>')
+    body = (text or CBNA).replace("EGO_ROUTE_POS", ego)
+    for key, route in CBNA_ROUTES.items():
+        body = body.replace(key, route)
+    path = root / "cbna.xosc"
+    path.write_text(body)
     return path

@@ -53,6 +53,13 @@ scenario):
   to keep it, noted), its ``ClothoidSpline`` swerve (an oncoming ``change_lane``, :meth:`_Builder._oncoming_swerve`)
   and the car Init keeps at a distance from it; a second parked vehicle in line behind an obstruction
   (``obstruction.behind``); the ego's low beams; lit street lamps at night (``night_lit``).
+* Bicycles at a junction (Euro NCAP's CBNA, CBFA, CBNAO): at the X-intersection a pedestrian or cyclist moved by a
+  ``SynchronizeAction`` or a trajectory is a path actor too, placed in the ego's frame (:meth:`_Builder._free_place`)
+  where the straight-road path mapping applies unchanged; ``RoutePosition`` s on a route straight across the
+  junction (:meth:`_Builder._route_line`: ``pathS`` along it, ``laneId`` in its direction) place the ego, the road
+  user and the cars parked beside it, which become its obstruction ``along: path``; a synchronisation target on the
+  road user's own route counts its distance along it; a stop on its traveled distance ends the test once it has
+  crossed.
 * Stop trigger: a ``SimulationTimeCondition`` gives ``duration_s``; the end-of-test conditions of Euro NCAP files
   (collision, ego standstill, ego slower than a speed or than the target, ego past the target) end our episodes
   too (contact, standstill) or come after everything scored. Without a time, ``duration_s`` is the time the ego
@@ -105,6 +112,11 @@ ALONG_TOL_DEG = 1.0
 """Largest angle [deg] between the road and a road user's trajectory that maps as walking (riding) along it."""
 APPROACH_TOL_M = 0.01
 """How far a world or road position may lie off an approach lane's centre line at an intersection [m]."""
+MAX_OBSTRUCTION_GAP_M = 40.0
+"""Farthest a parked vehicle may stand from a crossing path and still map as its obstruction [m] (our
+:class:`envs.scenario.ObstructionConfig` ``gap_m``)."""
+VRU_BODIES = ("pedestrian", "cyclist")
+"""Our road users who cross on a path at an intersection too (a car there keeps its approach)."""
 VEHICLE_TYPES = {"car": "car", "van": "car", "truck": "truck", "bus": "truck", "trailer": "truck",
                  "semitrailer": "truck", "motorbike": "motorcycle", "bicycle": "cyclist"}
 """OpenSCENARIO vehicle categories → our actor types (a ``Pedestrian`` entity is our ``pedestrian``)."""
@@ -221,14 +233,17 @@ class Place:
 
 @dataclass(frozen=True)
 class PathGeom:
-    """Where a road user's straight path meets the ego's (file frame): the conflict point of its centre (s, t)
-    [m], its side, its half-extent along the road [m] and when the ego's front reaches it [s]."""
+    """Where a road user's straight path meets the ego's (file frame; at an intersection the ego's frame): the
+    conflict point of its centre (s, t) [m], its side, its half-extent along the road [m], when the ego's front
+    reaches it [s] and the path's unit direction (ds, dt)."""
 
     conflict_s_m: float
     conflict_t_m: float
     side: str
     half_along_m: float
     ego_s: float
+    ds: float = 1.0
+    dt: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -368,6 +383,11 @@ class _Builder:
         self.along: set[str] = set()
         self.free = set(self.bodies) - {self.ego} if self.path_actors else set()
         self.oncoming: set[str] = set()
+        self.headings: dict[str, float] = {}
+        self.routes: dict[str, float] = {}
+        """At an intersection, per road user crossing on a path along an assigned route: the route's heading [rad]."""
+        """At an intersection, per entity placed beside a crossing road user (:meth:`_free_place`): its heading in
+        the file's world frame [rad]."""
         self.followers: dict[str, list[str]] = {}
         """Per vehicle, the actors that Init keeps at a distance from it (they move with it)."""
         self.lane_shift = 0
@@ -530,7 +550,7 @@ class _Builder:
                 if self.places[name].lane_id == 0:
                     raise InputError(f"entity {name!r} stands off the driving lanes and hides no crossing road user "
                                      "(a parked car or truck maps there as an obstruction: on the path's side, its "
-                                     "front 0..20 m short of the path, its side 0.2..10 m beside the ego's)",
+                                     "front 0..40 m short of the path, its side 0.2..10 m beside the ego's)",
                                      file=self.fname, field="Storyboard/Init")
                 entry["actors"].append(self._actor_entry(name, body, eb, ego_x, actor_events.get(name, [])))
         return entry
@@ -559,7 +579,21 @@ class _Builder:
                     "type": self.bodies[self.ego].type},
             "actors": [],
         }
+        eb = self.bodies[self.ego]
+        paths = {name: self._path_entry(name, body, eb, actor_events.get(name, []))
+                 for name, body in self._placed_actors() if name in self.path_actors}
+        hidden = self._obstructions(paths)
         for name, body in self._placed_actors():
+            if name in paths:
+                entry["actors"].append(paths[name][0])
+                continue
+            if name in hidden:
+                continue
+            if name in self.free:
+                raise InputError(f"{name!r} stands beside a road user crossing the intersection but hides it from no "
+                                 "side (a parked car or truck maps there as its obstruction: parallel to its path, "
+                                 "where it comes from, on the ego's side, 0..40 m from the conflict point, its side "
+                                 "0.2..10 m beside the road user's)", file=self.fname, field="Storyboard/Init")
             place = self.places[name]
             side = road.relation(ep.road_id, place.road_id)
             if side == "same":
@@ -710,6 +744,9 @@ class _Builder:
                 raise fail(act, p, f"a second FollowTrajectoryAction of {name!r} does not map (one straight path)")
             rec["traj"] = (act.child("FollowTrajectoryAction"), f"{p}/RoutingAction/FollowTrajectoryAction", 0.0)
             return
+        if act.tag == "RoutingAction" and name in self.free and self.crossing:
+            self._free_route(name, act, f"{p}/RoutingAction")
+            return
         if act.tag == "RoutingAction":
             self._route(name, act, f"{p}/RoutingAction")
             return
@@ -758,7 +795,7 @@ class _Builder:
         pp = f"{p}/Position/{node.tag}"
         road = self.road
         if isinstance(road, XIntersection):  # self.crossing
-            return self._crossing_position(node, pp)
+            return self._free_place(node, name, pp) if name in self.free else self._crossing_position(node, pp)
         orient = node.child("Orientation")
         free = name in self.free
         if orient is not None and name not in self.path_actors:
@@ -860,12 +897,16 @@ class _Builder:
 
     def _crossing_position(self, node: Node, pp: str) -> Place:
         """A position on an approach lane of the X-intersection: a ``LanePosition`` on it, or a ``RoadPosition`` /
-        ``WorldPosition`` at its centre line (:meth:`_approach_at`)."""
-        if node.tag == "WorldPosition":
-            place = self._approach_at((self._num(node, "x", pp), self._num(node, "y", pp)), node, pp)
-            if "h" in node.attrs:
-                out = self.crossroad.arm(place.road_id).outward
-                off = math.remainder(self._num(node, "h", pp) - math.atan2(-out[1], -out[0]), math.tau)
+        ``WorldPosition`` / ``RoutePosition`` at its centre line (:meth:`_approach_at`)."""
+        if node.tag in ("WorldPosition", "RoutePosition"):
+            if node.tag == "WorldPosition":
+                xy = (self._num(node, "x", pp), self._num(node, "y", pp))
+                heading = self._num(node, "h", pp) if "h" in node.attrs else None
+            else:
+                xy, heading = self._route_xy(node, pp)
+            place = self._approach_at(xy, node, pp)
+            if heading is not None:
+                off = math.remainder(heading - self._way_in_rad(place.road_id), math.tau)
                 if abs(off) > 1e-3:
                     raise fail(node, pp, f"heads {math.degrees(off):+.3g} deg off its approach lane; our intersection "
                                          "vehicles start driving in along it")
@@ -893,6 +934,131 @@ class _Builder:
         if not 0.0 <= s <= arm.length_m:
             raise fail(node, pp, f"s = {s:g} m is off road {rid} (0..{arm.length_m:g} m)")
         return Place(lane, s, 0.0, road_id=rid)
+
+    def _way_in_rad(self, road_id: str) -> float:
+        """The heading [rad, file's world frame] of a vehicle driving in along an approach."""
+        out = self.crossroad.arm(road_id).outward
+        return math.atan2(-out[1], -out[0])
+
+    def _free_place(self, node: Node, name: str, pp: str) -> Place | None:
+        """At an intersection, the place of a road user crossing on a path or of a vehicle parked beside one: in
+        the ego's frame (``s`` along the ego's way from the intersection centre, ``t`` to its left, :meth:`_ego_frame`),
+        its heading kept in :attr:`headings`; None until the ego (or the entity it refers to) is placed."""
+        if self.ego not in self.places:
+            return None
+        if node.tag == "RelativeObjectPosition":
+            ref = self._actor(str(node.attrs.get("entityRef", "")), node, pp)
+            if ref not in self.places:
+                return None
+            if ref not in self.headings:
+                raise fail(node, pp, f"is relative to {ref!r}; beside a crossing road user at an intersection a "
+                                     "relative position maps relative to another entity beside it")
+            base, heading = self.places[ref], self.headings[ref]
+            dx, dy = self._num(node, "dx", pp), self._num(node, "dy", pp)
+            phi = heading - self._way_in_rad(self.places[self.ego].road_id)
+            s = base.s_m + dx * math.cos(phi) - dy * math.sin(phi)
+            t = base.t_m + dx * math.sin(phi) + dy * math.cos(phi)
+        else:
+            xy, heading = self._world_pose(node, pp)
+            along, right = self._ego_frame(xy)
+            s, t = along, -right
+        orient = node.child("Orientation")
+        if orient is not None and node.tag != "RoutePosition":  # (a route's orientation is in its pose already)
+            h = self._num(orient, "h", pp, 0.0)
+            heading = h if orient.attrs.get("type") == "absolute" else heading + h
+        self.headings[name] = heading
+        return Place(0, s, t)
+
+    def _world_pose(self, node: Node, pp: str) -> tuple[tuple[float, float], float]:
+        """World point [m] and heading [rad] of a position at the X-intersection: a ``RoutePosition`` on a route
+        straight across, a ``LanePosition`` or ``RoadPosition`` on a straight road of the file (heading along its
+        lane, along the road), a ``WorldPosition``."""
+        road = self.crossroad
+        try:
+            if node.tag == "RoutePosition":
+                return self._route_xy(node, pp)
+            if node.tag == "WorldPosition":
+                return (self._num(node, "x", pp), self._num(node, "y", pp)), self._num(node, "h", pp, 0.0)
+            if node.tag in ("LanePosition", "RoadPosition"):
+                rid = _id_text(node.attrs.get("roadId", ""))
+                if rid not in road.lines:
+                    raise ValueError(f"road {rid} is not a straight road of the file")
+                line = road.lines[rid]
+                if node.tag == "RoadPosition":
+                    return line.at_xy(self._num(node, "s", pp), self._num(node, "t", pp)), line.heading_rad
+                lane = int(self._num(node, "laneId", pp))
+                xy = road.point_xy(rid, lane, self._num(node, "s", pp), self._num(node, "offset", pp, 0.0))
+                return xy, line.heading_rad + (0.0 if lane < 0 else math.pi)
+        except ValueError as err:
+            raise fail(node, pp, str(err)) from None
+        raise fail(node, pp, f"{node.tag} does not map beside a crossing road user at an intersection (a RoutePosition, "
+                             "LanePosition, RoadPosition, WorldPosition or RelativeObjectPosition)")
+
+    def _route_xy(self, node: Node, pp: str) -> tuple[tuple[float, float], float]:
+        """World point [m] and heading [rad] of a ``RoutePosition``: ``pathS`` along the route's line from its first
+        waypoint (:meth:`_route_line`), at a lane of the route's direction (``laneId``: -1 the first lane right of
+        it, right-hand traffic) plus ``laneOffset`` (``FromLaneCoordinates``) or at ``t`` left of its reference line
+        (``FromRoadCoordinates``); the heading is the route's, turned by a relative ``Orientation``."""
+        ref = node.child("RouteRef")
+        route = ref.child("Route") if ref is not None else None
+        inner = node.child("InRoutePosition")
+        where = inner.children[0] if inner is not None and inner.children else None
+        if route is None or where is None:
+            raise fail(node, pp, "needs a RouteRef to a Route (or a CatalogReference to one) and an InRoutePosition")
+        (x0, y0), heading, lanes_t = self._route_line(route, f"{pp}/RouteRef/Route")
+        wp = f"{pp}/InRoutePosition/{where.tag}"
+        s = self._num(where, "pathS", wp)
+        if where.tag == "FromLaneCoordinates":
+            lane = int(self._num(where, "laneId", wp))
+            if lane not in lanes_t:
+                raise fail(where, wp, f"the route has no lane {lane} (lanes: {', '.join(map(str, sorted(lanes_t)))})")
+            t = lanes_t[lane] + self._num(where, "laneOffset", wp, 0.0)
+        elif where.tag == "FromRoadCoordinates":
+            t = self._num(where, "t", wp)
+        else:
+            raise fail(where, wp, f"{where.tag} does not map (FromLaneCoordinates or FromRoadCoordinates)")
+        c, n = math.cos(heading), math.sin(heading)
+        orient = node.child("Orientation")
+        if orient is not None:
+            h = self._num(orient, "h", pp, 0.0)
+            heading = h if orient.attrs.get("type") == "absolute" else heading + h
+        return (x0 + s * c - t * n, y0 + s * n + t * c), heading
+
+    def _route_line(self, route: Node, p: str) -> tuple[tuple[float, float], float, dict[int, float]]:
+        """The line of a route straight across the X-intersection: from its first waypoint (on the reference line of
+        the waypoint's road), the heading of the waypoint's lane (right-hand traffic: a negative lane drives along
+        the road), and the lanes' centres to the left of that line [m], by lane id in the route's direction; every
+        later waypoint must lie ahead on the same line (a route that turns does not map as a position)."""
+        road = self.crossroad
+        ends: list[tuple[tuple[float, float], float, Node, str]] = []
+        first_lanes: dict[int, float] = {}
+        for k, point in enumerate(route.all("Waypoint")):
+            wpp = f"{p}/Waypoint[{k}]"
+            pos = point.child("Position")
+            lp = pos.children[0] if pos is not None and pos.children else None
+            if lp is None or lp.tag != "LanePosition":
+                raise fail(point, wpp, "a waypoint of a route that places an entity needs a LanePosition")
+            rid = _id_text(lp.attrs.get("roadId", ""))
+            if rid not in road.lines:
+                raise fail(lp, f"{wpp}/LanePosition", f"road {rid} is not a straight road of the file")
+            line, lane = road.lines[rid], int(self._num(lp, "laneId", wpp))
+            along = lane < 0
+            if not ends:
+                first_lanes = {(k if along else -k): (t if along else -t) for k, t in line.lane_t_m.items()}
+            ends.append((line.at_xy(self._num(lp, "s", wpp), 0.0), line.heading_rad + (0.0 if along else math.pi),
+                         lp, f"{wpp}/LanePosition"))
+        if not ends:
+            raise fail(route, p, "a Route needs waypoints")
+        (x0, y0), heading, _lp, _wp = ends[0]
+        c, n = math.cos(heading), math.sin(heading)
+        last = 0.0
+        for (x, y), h, lp, wpp in ends[1:]:
+            ahead, left = (x - x0) * c + (y - y0) * n, -(x - x0) * n + (y - y0) * c
+            if abs(left) > APPROACH_TOL_M or abs(math.remainder(h - heading, math.tau)) > 1e-6 or ahead < last - 1e-9:
+                raise fail(lp, wpp, "the route turns here (or runs back); a position on a route maps on a route "
+                                    "straight across the intersection")
+            last = ahead
+        return (x0, y0), heading, first_lanes
 
     def _approach_at(self, xy: tuple[float, float], node: Node, pp: str) -> Place:
         """The place on an approach lane whose centre line holds world point ``xy`` (within
@@ -927,6 +1093,28 @@ class _Builder:
             self.turns[name] = self.crossroad.turn(self.places[name].road_id, _id_text(last.attrs["roadId"]))
         except ValueError as err:
             raise fail(last, p, str(err)) from None
+
+    def _ego_line(self) -> Place:
+        """The ego's place in the frame of the crossing paths: its own on a straight road; at an intersection in the
+        ego's frame (``s`` along its way from the centre, ``t`` to its left: :meth:`_free_place`)."""
+        ep = self.places[self.ego]
+        if not self.crossing:
+            return ep
+        along, right = self._ego_frame(self._place_xy(self.ego))
+        return Place(ep.lane_id, along, -right, ep.speed_ms, ep.road_id)
+
+    def _free_route(self, name: str, ra: Node, p: str) -> None:
+        """The AssignRouteAction of a road user crossing on a path at an intersection: a route straight across
+        (:meth:`_route_line`), along which it moves; its heading is kept in :attr:`routes`."""
+        assign = ra.child("AssignRouteAction")
+        route = assign.child("Route") if assign is not None else None
+        if route is None:
+            inner = ra.children[0].tag if ra.children else "nothing"
+            raise fail(ra, p, f"{inner} does not map (an AssignRouteAction with a Route)")
+        heading = self._route_line(route, f"{p}/AssignRouteAction/Route")[1]
+        if name in self.headings and abs(math.remainder(heading - self.headings[name], math.tau)) > 1e-6:
+            raise fail(route, p, f"{name!r} is placed heading another way than its route runs")
+        self.routes[name] = heading
 
     def _road_id(self, node: Node, pp: str) -> None:
         road_id = self.straight.road_id
@@ -1306,6 +1494,8 @@ class _Builder:
                 raise fail(c, p, "only a TTC to an entity below a value maps")
             other = self._actor(str(ent.attrs.get("entityRef", "")), ent, p)
             return Cond("run", ("ttc", who, other, self._num(c, "value", p)))
+        if c.tag == "TraveledDistanceCondition" and who in self.path_actors and allow_end:
+            return self._crossed(who, c, p)
         if c.tag == "TraveledDistanceCondition" and who != self.ego:
             speed = self.places[who].speed_ms
             if speed <= 0 or any(self._changes_speed(ev, who) for ev in self.events):
@@ -1769,22 +1959,27 @@ class _Builder:
     # ------------------------------------------------------------------------------- road users on a path
 
     def _path_actor_names(self) -> set[str]:
-        """Entities moved by a ``FollowTrajectoryAction`` or a ``SynchronizeAction`` on a straight road: our path
-        actors (at an intersection a car keeps its approach: :meth:`_approach_sync`, :meth:`_crossing_trajectory`)."""
+        """Entities moved by a ``FollowTrajectoryAction`` or a ``SynchronizeAction`` on a straight road, and road
+        users (pedestrians, cyclists) so moved at an intersection: our path actors (at an intersection a car keeps
+        its approach: :meth:`_approach_sync`, :meth:`_crossing_trajectory`)."""
         names: set[str] = set(self._init_trajectories()) if not self.crossing else set()
         for ev in self.events:
             for action in ev.node.all("Action"):
                 pa = action.child("PrivateAction")
                 routing = pa.child("RoutingAction") if pa is not None else None
-                if pa is not None and not self.crossing and (pa.child("SynchronizeAction") is not None or (
-                        routing is not None and routing.child("FollowTrajectoryAction") is not None)):
+                if pa is None or (pa.child("SynchronizeAction") is None and (
+                        routing is None or routing.child("FollowTrajectoryAction") is None)):
+                    continue
+                if not self.crossing:
                     names.update(a for a in ev.actors if a != self.ego and not self._starts_against_road(a))
+                else:
+                    names.update(a for a in ev.actors if a in self.bodies and self.bodies[a].type in VRU_BODIES)
         return names
 
     def _starts_against_road(self, name: str) -> bool:
         """Whether Init teleports a vehicle heading against the road (relative ``h = pi``: Euro NCAP's head-on
         targets); such a vehicle is our oncoming actor, never a crossing path, whatever its story does."""
-        if name not in self.bodies or self.bodies[name].type in ("pedestrian", "cyclist"):
+        if name not in self.bodies or self.bodies[name].type in VRU_BODIES:
             return False
         for who, pa, p in self._init_private_actions():
             tp = pa.child("TeleportAction") if who == name else None
@@ -1909,9 +2104,12 @@ class _Builder:
         pp = f"{p}/{pos.tag}"
         if pos.tag == "WorldPosition":
             return self._num(pos, "x", pp), self._num(pos, "y", pp)
+        if pos.tag == "RoutePosition":
+            return self._route_xy(pos, pp)[0]
         if pos.tag != "LanePosition":
             raise fail(pos, pp, f"{pos.tag} does not map as a synchronisation target at an intersection (a "
-                                "LanePosition on a straight road of the file, or a WorldPosition)")
+                                "LanePosition on a straight road of the file, a RoutePosition on a route straight "
+                                "across, or a WorldPosition)")
         try:
             return self.crossroad.point_xy(_id_text(pos.attrs.get("roadId", "")), int(self._num(pos, "laneId", pp)),
                                            self._num(pos, "s", pp), self._num(pos, "offset", pp, 0.0))
@@ -2058,7 +2256,7 @@ class _Builder:
     def _path_entry(self, name: str, body: Body, eb: Body, events: list[dict]) -> tuple[dict, PathGeom]:  # noqa: C901 - one check per mapping rule
         """Our entry of a road user on a straight path: angle, side and impact location from its line, speed and
         timing from its SynchronizeAction, vertex times or SpeedAction (see the module docs)."""
-        rec, place, ep = self.vru[name], self.places[name], self.places[self.ego]
+        rec, place, ep = self.vru[name], self.places[name], self._ego_line()
         sync, traj = rec.get("sync"), rec.get("traj")
         first = traj if traj is not None else sync
         assert first is not None  # a path actor has a trajectory or a synchronisation (_path_actor_names)
@@ -2073,7 +2271,11 @@ class _Builder:
                 raise fail(node, p, "the trajectory must be followed from the start (our path actors start with the "
                                     "episode; a later start is a SpeedAction from a standstill)")
         target = self._target_place(sync[0].child("TargetPosition"), name, sync[1]) if sync is not None else None
-        if traj is None:
+        on_route = traj is None and name in self.routes  # it rides (walks) its route; the target is a distance on it
+        if on_route:
+            phi = self.routes[name] - self._way_in_rad(self.places[self.ego].road_id)
+            line = Line(place.s_m, place.t_m, math.cos(phi), math.sin(phi))
+        elif traj is None:
             assert target is not None  # a path actor has a trajectory or a synchronisation
             try:
                 line = polyline([(place.s_m, place.t_m), (target.s_m, target.t_m)])
@@ -2090,6 +2292,8 @@ class _Builder:
         ego_t = ep.t_m + eb.center_y_m
         if target is not None and sync is not None:
             c = (target.s_m + dcs, target.t_m + dct)
+            if on_route:  # a position on its route: how far along it, wherever across the road the file puts it
+                c = line.at(line.along_m(*c))
             if line.off_m(*c) > ON_PATH_TOL_M:
                 raise fail(sync[0], sync[1], f"TargetPosition lies {line.off_m(*c):.3g} m off the entity's path")
             u = line.along_m(*c)
@@ -2191,7 +2395,7 @@ class _Builder:
             path["lead_s"] = _r(lead)
         entry = {"id": self.ids[name], "type": body.type, **({"size": body.size} if body.size else {}),
                  "speed_kmh": _r(v * KMH_PER_MS), "path": path, "events": events}
-        return entry, PathGeom(c[0], c[1], line.side, half, ego_s)
+        return entry, PathGeom(c[0], c[1], line.side, half, ego_s, line.ds, line.dt)
 
     def _steady_m(self, absolute: Node, v: float, p: str) -> float | None:
         """The distance before the target over which a synchronised entity holds its final speed [m]: the
@@ -2219,6 +2423,16 @@ class _Builder:
                                  "traveled distance maps only once the crossing is over")
         return Cond("end")
 
+    def _crossed(self, who: str, c: Node, p: str) -> Cond:
+        """A stop on a crossing road user's traveled distance (Euro NCAP's "stop after the VRU crossed"): the end of
+        the test once it has then crossed the ego's whole width, else an error."""
+        entry = self._path_entry(who, self.bodies[who], self.bodies[self.ego], [])[0]
+        beyond = self._num(c, "value", p) - entry["path"]["start_m"]
+        if beyond < DIMENSIONS[self.bodies[self.ego].type].width_m + self.bodies[who].length_m / 2:
+            raise fail(c, p, f"stops the test {beyond:.3g} m after {who!r} reaches the conflict point, before it has "
+                             "crossed the ego's way; a stop on its traveled distance maps once the crossing is over")
+        return Cond("end")
+
     def _past_the_starts(self, c: Node, p: str) -> Cond:
         """A stop on the ego's traveled distance on a straight road without crossing paths (Euro NCAP's "ego
         travelled farther than the initial distance to the target"): the end of the test once the ego's front has
@@ -2241,49 +2455,80 @@ class _Builder:
         return Cond("ego_travel", self._num(c, "value", p))
 
     def _obstructions(self, paths: dict[str, tuple[dict, PathGeom]]) -> set[str]:
-        """Map each parked vehicle beside a crossing path onto that actor's ``obstruction``; their names."""
+        """Map each parked vehicle beside a crossing path onto that actor's ``obstruction``; their names. On a straight
+        road it stands along the road (:meth:`_beside_road`); at an intersection along the path, on its side road
+        (:meth:`_beside_path`)."""
         hidden: set[str] = set()
         if not paths:
             return hidden
-        eb, ep = self.bodies[self.ego], self.places[self.ego]
-        ego_t, ego_w = ep.t_m + eb.center_y_m, DIMENSIONS[eb.type].width_m
         moving = {a for ev in self.events for a in ev.actors}
-        found: list[tuple[float, str, str, dict, float, float, float]] = []  # gap, name, path owner, entry, s, t, lateral
+        found: list[tuple[float, str, str, dict, float, float, float]] = []  # near end, name, owner, entry, far, line, lateral
         for name, body in self._placed_actors():
             place = self.places[name]
             if name in paths or body.type not in ("car", "truck") or place.speed_ms > 0 or name in moving:
                 continue
-            s_c, t_c = place.s_m + body.center_x_m, place.t_m + body.center_y_m
-            lateral = abs(t_c - ego_t) - body.width_m / 2 - ego_w / 2
             owners = []
             for pname, (entry, geom) in paths.items():
-                on_side = (t_c < ego_t) == (geom.side == "near")
-                gap = geom.conflict_s_m - geom.half_along_m - (s_c + body.length_m / 2)
-                if on_side and 0.2 <= lateral <= 10.0 and 0.0 <= gap <= 40.0:
-                    owners.append((pname, entry, gap))
+                spot = self._beside_path(name, body, geom, pname) if self.crossing else self._beside_road(name, body, geom)
+                if spot is not None:
+                    owners.append((pname, entry, spot))
             if len(owners) > 1:
                 raise InputError(f"parked {name!r} stands beside several crossing paths; our obstruction hides one "
                                  "road user", file=self.fname, field="Storyboard/Init")
             if owners:
-                found.append((owners[0][2], name, owners[0][0], owners[0][1], s_c, t_c, lateral))
-        firsts: dict[str, tuple[str, float, float]] = {}  # path owner -> (first parked, its rear s, its centre t)
-        for gap, name, pname, entry, s_c, t_c, lateral in sorted(found, key=lambda f: f[0]):
+                pname, entry, (near, lateral, line) = owners[0]
+                found.append((near, name, pname, entry, near + body.length_m, line, lateral))
+        firsts: dict[str, tuple[str, float, float]] = {}  # path owner -> (first parked, its far end, its line)
+        for near, name, pname, entry, far, line, lateral in sorted(found, key=lambda f: f[0]):
             body = self.bodies[name]
             if pname not in firsts:
-                if gap > 20.0:
+                if near > MAX_OBSTRUCTION_GAP_M:
                     continue  # too far from the path to hide it
-                entry["obstruction"] = {"type": body.type, "gap_m": _r(gap), "lateral_m": _r(lateral)}
-                firsts[pname] = (name, s_c - body.length_m / 2, t_c)
+                entry["obstruction"] = {"type": body.type, "gap_m": _r(near), "lateral_m": _r(lateral),
+                                        **({"along": "path"} if self.crossing else {})}
+                firsts[pname] = (name, far, line)
             else:
-                first, rear, t_first = firsts[pname]
-                behind = rear - (s_c + body.length_m / 2)
-                if "behind" in entry["obstruction"] or abs(t_c - t_first) > ON_PATH_TOL_M or not 0.0 <= behind <= 20.0:
+                first, first_far, first_line = firsts[pname]
+                behind = near - first_far
+                if "behind" in entry["obstruction"] or abs(line - first_line) > ON_PATH_TOL_M or not 0.0 <= behind <= 20.0:
                     raise InputError(f"parked {name!r} is another vehicle beside {pname!r}'s path; our obstruction is "
                                      f"{first!r} and at most one vehicle in line behind it (0..20 m, on its centre "
                                      "line)", file=self.fname, field="Storyboard/Init")
                 entry["obstruction"]["behind"] = {"type": body.type, "gap_m": _r(behind)}
             hidden.add(name)
         return hidden
+
+    def _beside_road(self, name: str, body: Body, geom: PathGeom) -> tuple[float, float, float] | None:
+        """Where a parked vehicle along a straight road stands beside a crossing path, if it may hide it: (its front's
+        distance short of the path [m], its side's beyond the ego's [m], its centre's t [m]); else None."""
+        eb, ep = self.bodies[self.ego], self.places[self.ego]
+        ego_t, ego_w = ep.t_m + eb.center_y_m, DIMENSIONS[eb.type].width_m
+        place = self.places[name]
+        s_c, t_c = place.s_m + body.center_x_m, place.t_m + body.center_y_m
+        lateral = abs(t_c - ego_t) - body.width_m / 2 - ego_w / 2
+        on_side = (t_c < ego_t) == (geom.side == "near")
+        gap = geom.conflict_s_m - geom.half_along_m - (s_c + body.length_m / 2)
+        return (gap, lateral, t_c) if on_side and 0.2 <= lateral <= 10.0 and 0.0 <= gap <= 2 * MAX_OBSTRUCTION_GAP_M else None
+
+    def _beside_path(self, name: str, body: Body, geom: PathGeom, owner: str) -> tuple[float, float, float] | None:
+        """Where a vehicle parked at an intersection stands beside a crossing path, if it may hide it (parallel to the
+        path on its side road, where the road user comes from, on the side of the ego's approach): (its nearer end's
+        distance from the conflict point [m], its side's beside the road user's [m], its centre's offset from the
+        path [m]); else None (ego frame, :meth:`_free_place`)."""
+        place, eb, ep = self.places[name], self.bodies[self.ego], self._ego_line()
+        phi = self.headings[name] - self._way_in_rad(self.places[self.ego].road_id)
+        s_c = place.s_m + body.center_x_m * math.cos(phi) - body.center_y_m * math.sin(phi)
+        t_c = place.t_m + body.center_x_m * math.sin(phi) + body.center_y_m * math.cos(phi)
+        if abs(geom.ds * math.sin(phi) - geom.dt * math.cos(phi)) > 1e-3:
+            return None  # not parallel to the path
+        a = (s_c - geom.conflict_s_m) * geom.ds + (t_c - geom.conflict_t_m) * geom.dt
+        b = -(s_c - geom.conflict_s_m) * geom.dt + (t_c - geom.conflict_t_m) * geom.ds
+        ego_s, ego_t = ep.s_m + eb.center_x_m, ep.t_m + eb.center_y_m
+        ego_b = -(ego_s - geom.conflict_s_m) * geom.dt + (ego_t - geom.conflict_t_m) * geom.ds
+        near = -a - body.length_m / 2
+        lateral = abs(b) - body.width_m / 2 - self.bodies[owner].width_m / 2
+        on_side = (b > 0) == (ego_b > 0) and a < 0
+        return (near, lateral, b) if on_side and 0.2 <= lateral <= 10.0 and 0.0 <= near <= 2 * MAX_OBSTRUCTION_GAP_M else None
 
     # ----------------------------------------------------------------------------------------- duration
 
@@ -2308,6 +2553,8 @@ class _Builder:
         if self.crossing:
             last = max([0.0, *(e["when"].get("time_s", 0.0) for ev in actor_events.values() for e in ev)])
             arrive = self._to_centre(self.ego) / ep.speed_ms if ep.speed_ms > 0 else last
+            paths = [self._path_entry(name, self.bodies[name], eb, [])[1].ego_s for name in sorted(self.path_actors)]
+            arrive = min([arrive, *paths])
             duration = max(arrive, last) + DURATION_MARGIN_S
             return _r(min(max(math.ceil(round(duration * 2, 3)) / 2, MIN_DURATION_S), MAX_DURATION_S), 3)
         ego_x, v_e = ep.s_m + eb.center_x_m, ep.speed_ms

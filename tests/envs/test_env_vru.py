@@ -1,6 +1,7 @@
 """Vulnerable road users: pedestrians and cyclists on synchronised paths against closed-form kinematics, the
 synchronisation helper's impact locations, along-the-lane placement by impact location, stopping at the kerb,
-the obstruction's placement and the scenario checks."""
+the obstruction's placement (along the road, and along the path at a junction), paths at an intersection and the
+scenario checks."""
 
 from __future__ import annotations
 
@@ -152,11 +153,59 @@ def test_obstruction_stands_between_the_ego_and_the_child():
     assert truths[-1].collision is not None and truths[-1].collision.actor_id == "ped"
 
 
+def junction(actor: dict, ego_distance_m: float, ego_kmh: float = 30.0, duration_s: float = 10.0) -> Scenario:
+    data = {"id": "j", "fps": 20, "physics_hz": PHYSICS_HZ, "duration_s": duration_s,
+            "road": {"kind": "intersection", "lane_width_m": 3.5, "length_m": 150},
+            "ego": {"speed_kmh": ego_kmh, "distance_m": ego_distance_m}, "actors": [actor],
+            "expect": {"baseline": "collision"}}
+    return Scenario.model_validate(data)
+
+
+def test_a_bicycle_path_at_an_intersection_meets_the_ego_where_its_synchronisation_says():
+    """A cyclist crossing the ego's approach at an intersection (Euro NCAP's CBNA at a junction): it stands
+    ``delay_s``, accelerates to 15 km/h and crosses, and first contact comes when the cruising ego's front reaches
+    its near side, ``delay + travel_time(start_m)`` in (closed form), with the ego's front at the impact location;
+    the parked cars beside its path (``along: path``) stand parallel to it, back along it from the conflict point,
+    on the ego's side: the first one's rear ``gap_m`` from the conflict point, its side ``lateral_m`` from the
+    cyclist's, the second one ``behind.gap_m`` behind it on its centre line."""
+    v_e, v_b, accel, delay, start_m = 30 * KMH, 15 * KMH, 1.2, 0.5, 24.0
+    bike = DIMENSIONS["cyclist"]
+    t_conflict = delay + travel_time_s(start_m, v_b, accel)
+    # the ego's front meets the cyclist's near side (its half width across its path) at t_conflict
+    distance_m = v_e * t_conflict + bike.width_m / 2 - 3.5 / 2   # the cyclist's lane lies w/2 past the centre
+    actor = {"id": "bike", "type": "cyclist", "speed_kmh": 15,
+             "path": {"side": "near", "impact_pct": 50, "start_m": start_m, "accel_ms2": accel, "delay_s": delay},
+             "obstruction": {"gap_m": 17.0, "lateral_m": 1.0, "along": "path", "behind": {"gap_m": 0.2}}}
+    truths = rollout(junction(actor, distance_m))
+    first = truths[0]
+    ego, cyc = first.ego, first.actor("bike")
+    near, far = first.actor("bike-obstruction"), first.actor("bike-obstruction-behind")
+    d = (math.cos(cyc.heading_rad), math.sin(cyc.heading_rad))
+    conflict = (cyc.x_m + start_m * d[0], cyc.y_m + start_m * d[1])
+    e = (math.cos(ego.heading_rad), math.sin(ego.heading_rad))
+    assert abs(d[0] * e[0] + d[1] * e[1]) == pytest.approx(0.0, abs=1e-9)       # straight across the ego's way
+    assert (conflict[0] - ego.x_m) * -e[1] + (conflict[1] - ego.y_m) * e[0] == pytest.approx(0.0, abs=1e-6)
+    car = DIMENSIONS["car"]
+    for parked, back_m in ((near, 17.0 + car.length_m / 2), (far, 17.0 + car.length_m + 0.2 + car.length_m / 2)):
+        rel = (parked.x_m - conflict[0], parked.y_m - conflict[1])
+        assert rel[0] * d[0] + rel[1] * d[1] == pytest.approx(-back_m)              # back along the path
+        across = rel[0] * -d[1] + rel[1] * d[0]
+        assert abs(across) == pytest.approx(bike.width_m / 2 + 1.0 + car.width_m / 2)
+        assert (rel[0] * e[0] + rel[1] * e[1]) < 0                                # on the ego's side of the path
+        assert math.cos(parked.heading_rad - cyc.heading_rad) == pytest.approx(-1.0)  # heading away from it
+        assert parked.speed_ms == 0.0
+    hit = truths[-1].collision
+    assert hit is not None and hit.actor_id == "bike"
+    assert abs(hit.time_s - t_conflict) <= 1.0 / PHYSICS_HZ + 1e-9
+    assert hit.contact_lateral_m == pytest.approx(0.0, abs=0.15)
+
+
 @pytest.mark.parametrize("actor, road, field, reason", [
     ({**crossing(), "size": "child", "type": "cyclist"}, "highway", "actors[0].size", "only for a pedestrian"),
     ({**crossing(), "events": [{"when": {"time_s": 1}, "do": {"signal": {"side": "left"}}}]}, "highway",
      "actors[0].events[0].do.signal", "no signal"),
-    (crossing(), "intersection", "actors[0].path", "needs a highway or merge road"),
+    ({"id": "p", "type": "pedestrian", "lane": 0, "gap_m": 10}, "intersection", "actors[0].path",
+     "crosses the ego's way on a path"),
     ({**crossing(), "lane": 1}, "highway", "actors[0]", "placed by it"),
     ({"id": "p", "type": "pedestrian", "lane": 1, "gap_m": 10, "obstruction": {}}, "highway", "actors[0]",
      "needs a path"),

@@ -13,12 +13,14 @@ import numpy as np
 import pytest
 import yaml
 from osc_support import (
+    CBNA,
     CCR,
     CPNA,
     CROSSING,
     CUT_IN,
     distribution,
     synced_crossing,
+    write_cbna,
     write_ccfhol,
     write_cpna,
     write_crossing,
@@ -1334,3 +1336,55 @@ def test_a_relative_object_position_is_in_the_frame_of_an_oncoming_reference(tmp
     (tmp_path / "ccr.xosc").write_text(text.replace(lda, ""))
     gvt, sov = load_openscenario(tmp_path / "ccr.xosc").scenarios[0].actors
     assert sov.oncoming and sov.lane == gvt.lane and sov.gap_m == pytest.approx(gvt.gap_m - 20.0, abs=1e-6)
+
+
+# ------------------------------------------------------------------------------- a bicycle crossing at a junction
+
+CBNA_V_E, CBNA_V_B = 30 / 3.6, 15 / 3.6
+
+
+def test_a_bicycle_crossing_a_junction_maps_from_its_routes(tmp_path):
+    """Euro NCAP's bicycle tests at a junction (CBNA, CBFA, CBNAO) place everyone by ``RoutePosition`` s on routes
+    across the intersection and synchronise the bicycle by route distances: our ``path`` across the ego's approach
+    with its stand-accelerate-hold profile and the parked cars beside it on the side road (``along: path``), all in
+    closed form from the template's numbers (tests/osc_support.py: the ego's front 60 m short of the centre, the
+    bicycle 20 m from the ego's centreline, steady over its last 10 m, the first parked car's rear 12 m beyond it),
+    and a baseline whose first contact is when the file synchronises it."""
+    sc = load_suite(write_cbna(tmp_path)).scenarios[0]
+    assert (sc.road.kind, sc.family, sc.ego.distance_m, sc.ego.turn) == ("intersection", "cbna", 60.0, "straight")
+    (bike,) = sc.actors
+    sync_s = (160 + 1.75 - 0.3 - 3.55 - (160 - 60 - 3.55)) / CBNA_V_E   # the ego's reference point to the master
+    accel = CBNA_V_B ** 2 / (2 * (20 - 10))                            # accelerates over 10 m, holds the last 10 m
+    assert (bike.type, bike.path.side, bike.path.angle_deg) == ("cyclist", "near", pytest.approx(90.0))
+    assert (bike.path.impact_pct, bike.path.start_m) == (pytest.approx(50.0), pytest.approx(20.0))
+    assert bike.path.accel_ms2 == pytest.approx(accel, rel=1e-5)
+    assert bike.path.delay_s == pytest.approx(sync_s - (10 + 2 * 10) / CBNA_V_B, abs=1e-3)
+    assert bike.path.lead_s == 0.0 and bike.speed_kmh == pytest.approx(15.0)
+    ob = bike.obstruction
+    assert (ob.along, ob.type, ob.gap_m) == ("path", "car", pytest.approx(12.0))
+    assert ob.lateral_m == pytest.approx(3.5 - 1.8 / 2 - 0.6 / 2)                 # lane centres 3.5 m apart
+    assert (ob.behind.type, ob.behind.gap_m) == ("car", pytest.approx(0.2))
+    hit = rollout(sc)[-1].collision
+    assert hit is not None and hit.actor_id == "VRU"
+    assert abs(hit.time_s - sync_s) <= 1.0 / sc.physics_hz + 1e-9
+
+
+@pytest.mark.parametrize("change, reason", [
+    (("FAR_ROUTE</RouteRef><InRoutePosition>", "BAD_ROUTE</RouteRef><InRoutePosition>"), "the route turns here"),
+    (('dx="${4.5 + 0.2}" dy="0"', 'dx="${4.5 + 0.2}" dy="-8"'), "hides it from no side"),
+    (('name="Stop_travel" parameterType="double" value="26"', 'name="Stop_travel" parameterType="double" value="21"'),
+     "before it has crossed the ego's way"),
+    (('<FromLaneCoordinates laneId="-1" pathS="${158.25 - 20}"', '<FromLaneCoordinates laneId="-3" pathS="${158.25 - 20}"'),
+     "the route has no lane -3"),
+])
+def test_a_junction_crossing_that_does_not_map_fails_in_one_line(tmp_path, capsys, change, reason):
+    """A route that turns where an entity is placed on it, a parked car that hides nothing (8 m off the first one's
+    line), a stop before the bicycle has crossed the ego's way, a lane the route does not have: one line each."""
+    text = CBNA.replace(*change)
+    assert text != CBNA
+    text = text.replace("BAD_ROUTE", '<Route name="turn" closed="false"><Waypoint routeStrategy="shortest"><Position>'
+                                     '<LanePosition roadId="2" laneId="-1" s="0"/></Position></Waypoint>'
+                                     '<Waypoint routeStrategy="shortest"><Position><LanePosition roadId="3" laneId="1" '
+                                     's="0"/></Position></Waypoint></Route>')
+    line = one_line_error(capsys, ["scenarios", "validate", str(write_cbna(tmp_path, text=text))])
+    assert reason in line and "cbna.xosc" in line, line
