@@ -564,7 +564,7 @@ def test_crossing_positions_that_do_not_map_fail(tmp_path, capsys):
 MUTANT_VALUES = ["", "-1", "0", "1e400", "nan", "$nope", "${1/0}", "${", "abc", "true", "99999999", "-0.5", "2"]
 
 
-@pytest.mark.parametrize("template", ["ccr", "cut-in", "crossing", "road", "cpna"])
+@pytest.mark.parametrize("template", ["ccr", "cut-in", "crossing", "road", "cpna", "cbna"])
 def test_mutated_files_load_or_fail_with_one_input_error(tmp_path, template):
     """Seeded mutations of every attribute kind: a file loads, or fails with an InputError naming the file
     (never another exception, never a traceback)."""
@@ -575,6 +575,8 @@ def test_mutated_files_load_or_fail_with_one_input_error(tmp_path, template):
     base = write_crossing(tmp_path) if template == "crossing" else write_tree(tmp_path)
     if template == "cpna":
         base = write_cpna(tmp_path, parked=((140.0, -4.55),))
+    if template == "cbna":
+        base = write_cbna(tmp_path)
     if template == "cut-in":
         base = tmp_path / "cut.xosc"
         base.write_text(CUT_IN)
