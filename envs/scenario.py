@@ -311,21 +311,29 @@ class ApproachSync(_Model):
 
 
 class ParkedBehind(_Model):
-    """A second parked vehicle in line behind an obstruction (Euro NCAP's CPNCO: a small car, then a large one).
+    """A parked vehicle in line behind an obstruction (Euro NCAP's CPNCO: a small car, then a large one; CCCscp
+    parks three in a row).
 
     :param type: its class (its dimensions)
-    :param gap_m: from its front bumper to the obstruction's rear bumper [m]
+    :param gap_m: from its front bumper to the rear bumper of the one before it [m]
+    :param behind: the next one in line behind it
     """
 
     type: Literal["car", "truck"] = "car"
     gap_m: float = Field(1.0, ge=0.0, le=20.0)
     color_rgb: tuple[Annotated[int, Field(ge=0, le=255)], ...] | None = Field(None, min_length=3, max_length=3)
+    behind: ParkedBehind | None = None
+
+    def chain(self) -> list[ParkedBehind]:
+        """This vehicle and every one in line behind it, nearest first."""
+        return [self, *(self.behind.chain() if self.behind is not None else [])]
 
 
 class ObstructionConfig(_Model):
     """A parked vehicle that hides a crossing road user until it steps out (Euro NCAP CPNCO, CBNAO).
 
-    ``along: road`` (a kerb along the ego's road, the straight-road tests): it stands parallel to the road on the
+    ``along: road`` (a kerb along the ego's road, the straight-road tests; at an intersection beside the ego's
+    approach, hiding a car from the left or the right: Euro NCAP's CCCscp): it stands parallel to the road on the
     actor's side, its front ``gap_m`` short of the actor's path, its side ``lateral_m`` beyond the ego's edge, so
     from the ego it covers the actor's start. ``along: path`` (a side road, Euro NCAP's bicycle tests at a
     junction: CBNA, CBFA, CBNAO): it stands parallel to the actor's path on the side the ego comes from, where
@@ -338,7 +346,7 @@ class ObstructionConfig(_Model):
     :param lateral_m: ``road``: from the ego's side to the parked vehicle's near side, across the road; ``path``:
         from the actor's side to the parked vehicle's near side, across the path [m]
     :param along: what it stands parallel to: the ego's ``road`` or the actor's ``path``
-    :param behind: a second parked vehicle in line behind it (farther from the conflict), on the same centre line
+    :param behind: the parked vehicles in line behind it (farther from the conflict), on the same centre line
     """
 
     type: Literal["car", "truck"] = "car"
@@ -347,6 +355,14 @@ class ObstructionConfig(_Model):
     along: Literal["road", "path"] = "road"
     color_rgb: tuple[Annotated[int, Field(ge=0, le=255)], ...] | None = Field(None, min_length=3, max_length=3)
     behind: ParkedBehind | None = None
+
+    def parked(self) -> list[tuple[str, Literal["car", "truck"], tuple[int, ...] | None]]:
+        """``(id suffix, type, colour)`` of every parked vehicle, the obstruction first: ``obstruction``, then
+        ``obstruction-behind``, ``obstruction-behind-2``, ... (:data:`envs.sync.OBSTRUCTION_IDS` names the first two)."""
+        out: list[tuple[str, Literal["car", "truck"], tuple[int, ...] | None]] = [("obstruction", self.type, self.color_rgb)]
+        for k, car in enumerate(self.behind.chain() if self.behind is not None else []):
+            out.append(("obstruction-behind" + (f"-{k + 1}" if k else ""), car.type, car.color_rgb))
+        return out
 
 
 class ActorConfig(_Model):
@@ -369,7 +385,8 @@ class ActorConfig(_Model):
     :param path: a straight path across the road, synchronised with the ego (any road: at an intersection it
         crosses the ego's way where the synchronisation puts the conflict, a side road's crossing in Euro NCAP's
         junction tests)
-    :param obstruction: with ``path``: a parked vehicle that hides the actor until it steps out
+    :param obstruction: with ``path`` (or ``approach`` from the left or the right): a parked vehicle that hides the
+        actor until it steps (drives) out
     :param sync: with ``approach`` (left or right, ``turn: straight``): place it by the synchronisation helper at an
         impact location instead of ``distance_m`` (:class:`ApproachSync`)
     :param oncoming: it comes toward the ego against the road's direction (Euro NCAP's head-on tests CCFhos and
@@ -412,8 +429,11 @@ class ActorConfig(_Model):
             raise ValueError("sync: needs approach (an intersection actor); on a straight road use path")
         if self.size is not None and self.type != "pedestrian":
             raise ValueError(f"size: only for a pedestrian (got type {self.type})")
-        if self.obstruction is not None and self.path is None:
-            raise ValueError("obstruction: needs a path (it hides a road user crossing the road)")
+        if self.obstruction is not None and self.path is None and self.approach not in ("left", "right"):
+            raise ValueError("obstruction: needs a path or an approach from the left or the right (it hides a road "
+                             "user crossing the ego's way)")
+        if self.obstruction is not None and self.obstruction.along == "path" and self.path is None:
+            raise ValueError("obstruction.along: path needs a path (a car's approach keeps its obstruction along the road)")
         if self.oncoming:
             if self.path is not None or self.approach is not None:
                 raise ValueError("oncoming: for a road user along a straight road's lane (a path or an intersection "
@@ -638,6 +658,7 @@ class Scenario(_Model):
 
 HASH_NEUTRAL: dict[str, dict[str, object]] = {"actors": {"sync": None, "oncoming": False},
                                               "actors.obstruction": {"behind": None, "along": "road"},
+                                              "actors.obstruction.behind": {"behind": None},
                                               "actors.events.do": {"set_speed": None}}
 """Fields added after scenario hashes were first recorded (per list item of the scenario's dump, by its dotted path:
 each actor, each actor event's action), and the value at which they change nothing. :meth:`Scenario.content_hash`

@@ -33,7 +33,15 @@ from envs.drivers import Driver, make_driver
 from envs.errors import InputError
 from envs.road import APPROACH_CORNER, RoadLayout, build_road
 from envs.scenario import G_MS2, VRU_TYPES, ActorConfig, Scenario
-from envs.sync import OBSTRUCTION_IDS, approach_distance_m, lane_lateral_m, obstruction_poses, path_start
+from envs.sync import (
+    APPROACH_SIDE,
+    PathStart,
+    approach_distance_m,
+    approach_start,
+    lane_lateral_m,
+    obstruction_poses,
+    path_start,
+)
 from envs.truth import Collision, Conditions, EpisodeInfo, StepTruth, VehicleState
 from envs.vehicles import (
     DIMENSIONS,
@@ -378,7 +386,8 @@ class ScenarioEnv(gym.Env):
             else:
                 road.vehicles.append(body)
                 self._scripted_vehicles.append(body)
-        obstructions = [v for cfg in sc.actors if cfg.obstruction for v in self._make_obstructions(cfg)]
+        obstructions = [v for cfg, body in zip(sc.actors, self._scripted) if cfg.obstruction
+                        for v in self._make_obstructions(cfg, body)]
         road.vehicles.extend(obstructions)
         traffic = self._make_traffic()
         self.bodies = [self.ego, *self._scripted, *obstructions, *traffic]
@@ -441,18 +450,30 @@ class ScenarioEnv(gym.Env):
             heading += math.pi
         return PathActor(self.road, pos, heading, speed, target_lane_index=index, **common)
 
-    def _make_obstructions(self, cfg: ActorConfig) -> list[ActorVehicle]:
-        """The parked vehicles that hide a path actor's start (:class:`envs.scenario.ObstructionConfig`): ids
-        ``<actor>-obstruction`` and, for the one behind it, ``<actor>-obstruction-behind``."""
-        ob, path, dims = cfg.obstruction, cfg.path, DIMENSIONS[cfg.body]
-        assert ob is not None and path is not None  # the actor model requires a path with an obstruction
-        start = path_start(path, cfg.speed_kmh * KMH, dims.length_m, dims.width_m, **self._ego_geometry())
-        poses = obstruction_poses(start, path, ob, dims.length_m, dims.width_m, **self._ego_geometry())
-        colours = [ob.color_rgb, ob.behind.color_rgb if ob.behind is not None else None]
+    def _make_obstructions(self, cfg: ActorConfig, body: ActorVehicle | PathActor) -> list[ActorVehicle]:
+        """The parked vehicles that hide a crossing actor's start (:class:`envs.scenario.ObstructionConfig`; ``body``
+        is the actor as built): ids ``<actor>-obstruction``, ``<actor>-obstruction-behind``, ... (its ``parked()``)."""
+        ob, dims = cfg.obstruction, DIMENSIONS[cfg.body]
+        assert ob is not None  # called for actors with an obstruction
+        start, side = self._crossing_start(cfg, body)
+        poses = obstruction_poses(start, side, ob, dims.length_m, dims.width_m, **self._ego_geometry())
         return [ActorVehicle(self.road, np.array([x, y]), heading, 0.0, actor_id=f"{cfg.id}-{name}", kind=kind,
                              color_rgb=rgb or OBSTRUCTION_RGB, physics_hz=self.scenario.physics_hz, parked=True,
                              target_lane_index=self.road.network.get_closest_lane_index(np.array([x, y]), heading))
-                for name, (kind, x, y, heading), rgb in zip(OBSTRUCTION_IDS, poses, colours)]
+                for (name, _type, rgb), (kind, x, y, heading) in zip(ob.parked(), poses)]
+
+    def _crossing_start(self, cfg: ActorConfig, body: ActorVehicle | PathActor) -> tuple[PathStart, str]:
+        """Where a crossing actor starts and meets the ego's way, and its side (``near``: from the right): its path's
+        (:func:`envs.sync.path_start`), or an intersection approach's (:func:`envs.sync.approach_start`)."""
+        dims = DIMENSIONS[cfg.body]
+        if cfg.path is not None:
+            start = path_start(cfg.path, cfg.speed_kmh * KMH, dims.length_m, dims.width_m, **self._ego_geometry())
+            return start, cfg.path.side
+        assert cfg.approach in APPROACH_SIDE  # the actor model allows an obstruction with a path or these approaches
+        ego = self._ego_geometry()
+        start = approach_start(float(body.position[0]), float(body.position[1]), float(body.heading),
+                               ego_x_m=ego["ego_x_m"], ego_y_m=ego["ego_y_m"], ego_heading_rad=ego["ego_heading_rad"])
+        return start, APPROACH_SIDE[cfg.approach]
 
     def _make_traffic(self) -> list[ActorVehicle]:
         cfg, sc, layout = self.scenario.traffic, self.scenario, self.layout

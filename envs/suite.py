@@ -43,7 +43,15 @@ from pydantic import ValidationError
 from envs.errors import InputError
 from envs.road import APPROACH_CORNER, build_road
 from envs.scenario import VRU_TYPES, ActorConfig, Scenario, SuiteFile
-from envs.sync import OBSTRUCTION_IDS, approach_distance_m, lane_lateral_m, obstruction_poses, path_start
+from envs.sync import (
+    APPROACH_SIDE,
+    PathStart,
+    approach_distance_m,
+    approach_start,
+    lane_lateral_m,
+    obstruction_poses,
+    path_start,
+)
 from envs.vehicles import DIMENSIONS, KMH, start_offset_m
 
 SWEEP_KEYS = ("matrix", "sample", "perturb")
@@ -579,8 +587,8 @@ def check_scenario(sc: Scenario) -> tuple[str, str] | None:  # noqa: C901 - one 
                     "ego_length_m": ego_dims.length_m, "ego_width_m": ego_dims.width_m}
     for j, a in enumerate(sc.actors):
         f = f"actors[{j}]"
-        for suffix in OBSTRUCTION_IDS[:1 if a.obstruction is None or a.obstruction.behind is None else 2]:
-            if a.obstruction is not None and f"{a.id}-{suffix}" in ids:
+        for suffix, _kind, _rgb in a.obstruction.parked() if a.obstruction is not None else []:
+            if f"{a.id}-{suffix}" in ids:
                 return f"{f}.obstruction", f"its parked vehicle's id {a.id}-{suffix} is another actor's"
         if a.path is not None:
             problem = _check_path_actor(a, f, ego_geometry, ego_poly)
@@ -602,6 +610,13 @@ def check_scenario(sc: Scenario) -> tuple[str, str] | None:  # noqa: C901 - one 
                     return f"{f}.distance_m", str(err)
                 return f"{f}.sync", (f"places it {distance_m:.1f} m from the centre, but its start {err}; start the "
                                      "ego farther out (ego.distance_m) or change lead_s or the speeds")
+            if a.obstruction is not None:
+                start = approach_start(float(pose[0][0]), float(pose[0][1]), float(pose[1]),
+                                       ego_x_m=ego_geometry["ego_x_m"], ego_y_m=ego_geometry["ego_y_m"],
+                                       ego_heading_rad=ego_geometry["ego_heading_rad"])
+                problem = _check_obstruction(a, f, start, APPROACH_SIDE[a.approach], ego_geometry, ego_poly)
+                if problem is not None:
+                    return problem
         else:
             if a.approach is not None:
                 return f"{f}.approach", f"only on an intersection road (got {road.kind}); use lane and gap_m"
@@ -657,17 +672,28 @@ def _check_path_actor(a: ActorConfig, f: str, ego_geometry: dict[str, float],
     if start.ego_time_s < 0.0:
         return f"{f}.path.lead_s", (f"the ego would have passed the conflict point {-start.ego_time_s:.2f} s before the "
                                     "episode starts; make lead_s larger")
-    shapes = [("path", np.array([start.x_m, start.y_m]), start.heading_rad, dims)]
-    if a.obstruction is not None:
-        poses = obstruction_poses(start, a.path, a.obstruction, dims.length_m, dims.width_m, **ego_geometry)
-        for name, (kind, x, y, heading) in zip(("obstruction", "obstruction.behind"), poses):
-            shapes.append((name, np.array([x, y]), heading, DIMENSIONS[kind]))
-    ego_xy = np.array([ego_geometry["ego_x_m"], ego_geometry["ego_y_m"]])
-    for name, xy, heading, d in shapes:
-        if hw_utils.are_polygons_intersecting(ego_poly, _polygon(xy, heading, d.length_m, d.width_m),
+    if hw_utils.are_polygons_intersecting(ego_poly, _polygon(np.array([start.x_m, start.y_m]), start.heading_rad,
+                                                             dims.length_m, dims.width_m), np.zeros(2), np.zeros(2))[0]:
+        centres_m = math.hypot(start.x_m - ego_geometry["ego_x_m"], start.y_m - ego_geometry["ego_y_m"])
+        return f"{f}.path", (f"starts on the ego (centres {centres_m:.2f} m apart); make the conflict later "
+                             "(path.start_m, path.delay_s)")
+    return _check_obstruction(a, f, start, a.path.side, ego_geometry, ego_poly) if a.obstruction is not None else None
+
+
+def _check_obstruction(a: ActorConfig, f: str, start: PathStart, side: str, ego_geometry: dict[str, float],
+                       ego_poly: np.ndarray) -> tuple[str, str] | None:
+    """A crossing actor's parked vehicles: none on the ego at the start."""
+    assert a.obstruction is not None  # called for actors with an obstruction
+    dims = DIMENSIONS[a.body]
+    poses = obstruction_poses(start, side, a.obstruction, dims.length_m, dims.width_m, **ego_geometry)
+    fields = ["obstruction"] + ["obstruction" + ".behind" * k for k in range(1, len(poses))]
+    for name, (kind, x, y, heading) in zip(fields, poses):
+        d = DIMENSIONS[kind]
+        if hw_utils.are_polygons_intersecting(ego_poly, _polygon(np.array([x, y]), heading, d.length_m, d.width_m),
                                               np.zeros(2), np.zeros(2))[0]:
-            return f"{f}.{name}", (f"starts on the ego (centres {np.hypot(*(xy - ego_xy)):.2f} m apart); "
-                                   "make the conflict later (path.start_m, path.delay_s)")
+            centres_m = math.hypot(x - ego_geometry["ego_x_m"], y - ego_geometry["ego_y_m"])
+            return f"{f}.{name}", (f"starts on the ego (centres {centres_m:.2f} m apart); make the conflict later "
+                                   "(path.start_m, path.delay_s) or the gap larger")
     return None
 
 

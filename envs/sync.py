@@ -155,53 +155,66 @@ def approach_distance_m(actor: ActorConfig, ego: EgoConfig, lane_width_m: float)
 
 
 OBSTRUCTION_IDS = ("obstruction", "obstruction-behind")
-"""Id suffixes of an actor's parked obstruction vehicles (``<actor id>-<suffix>``), the first one first."""
+"""Id suffixes of an actor's first two parked obstruction vehicles (``<actor id>-<suffix>``; the ones farther behind
+are ``obstruction-behind-2``, ...: :meth:`envs.scenario.ObstructionConfig.parked`)."""
 
 
-def obstruction_poses(start: PathStart, path: CrossingPath, obstruction: ObstructionConfig, length_m: float,
+def approach_start(x_m: float, y_m: float, heading_rad: float, *, ego_x_m: float, ego_y_m: float,
+                   ego_heading_rad: float) -> PathStart:
+    """The :class:`PathStart` of an intersection actor crossing from the left or the right, for
+    :func:`obstruction_poses`: where it starts (its centre [m], heading [rad]) and where its line crosses the ego's
+    centreline (the conflict point; its times are not used there and are NaN)."""
+    dx, dy = math.cos(heading_rad), math.sin(heading_rad)
+    ex, ey = math.cos(ego_heading_rad), math.sin(ego_heading_rad)
+    det = ex * dy - ey * dx
+    if abs(det) < 1e-9:
+        raise ValueError("the actor's way runs along the ego's: no crossing point")
+    v = ((x_m - ego_x_m) * dy - (y_m - ego_y_m) * dx) / det   # along the ego's centreline
+    return PathStart(x_m=x_m, y_m=y_m, heading_rad=heading_rad, conflict_x_m=ego_x_m + v * ex,
+                     conflict_y_m=ego_y_m + v * ey, conflict_time_s=math.nan, ego_time_s=math.nan)
+
+
+def obstruction_poses(start: PathStart, side: str, obstruction: ObstructionConfig, length_m: float,
                       width_m: float, *, ego_x_m: float, ego_y_m: float, ego_heading_rad: float, ego_speed_ms: float,
                       ego_length_m: float, ego_width_m: float) -> list[tuple[Literal["car", "truck"], float, float, float]]:
-    """``(type, centre x [m], centre y [m], heading [rad])`` of the parked vehicles that hide a path actor of this
-    size [m] (:class:`envs.scenario.ObstructionConfig`): the obstruction, then the one ``behind`` it, if any, on its
-    centre line, its front ``behind.gap_m`` short of the first one's rear.
+    """``(type, centre x [m], centre y [m], heading [rad])`` of the parked vehicles that hide an actor of this size
+    [m] crossing from ``side`` (``near``: from the right) (:class:`envs.scenario.ObstructionConfig`): the
+    obstruction, then every one ``behind`` it in line, on its centre line, each one's front ``gap_m`` short of the
+    rear of the one before it.
 
     ``along: road``: parallel to the ego's heading on the actor's side, its front ``gap_m`` short of the actor's body
     on its path, its near side ``lateral_m`` beyond the ego's edge. ``along: path``: parallel to the path, heading
     back the way the actor comes, on the side of the path the ego comes from; its rear ``gap_m`` from the conflict
     point along the path, its near side ``lateral_m`` beside the actor's."""
+    reach = DIMENSIONS[obstruction.type].length_m
+    line = [(obstruction.type, reach / 2.0)]  # (type, from the obstruction's near end to this one's centre [m])
+    for car in obstruction.behind.chain() if obstruction.behind is not None else []:
+        length = DIMENSIONS[car.type].length_m
+        line.append((car.type, reach + car.gap_m + length / 2.0))
+        reach += car.gap_m + length
     if obstruction.along == "path":
-        return _poses_along_path(start, obstruction, width_m, ego_heading_rad)
+        return _poses_along_path(start, obstruction, line, width_m, ego_heading_rad)
     dims = DIMENSIONS[obstruction.type]
     c, s = math.cos(ego_heading_rad), math.sin(ego_heading_rad)
     rel_x, rel_y = start.conflict_x_m - ego_x_m, start.conflict_y_m - ego_y_m
     conflict_along = rel_x * c + rel_y * s
     actor_half = half_extent_m(length_m, width_m, start.heading_rad - ego_heading_rad)[0]
-    along = conflict_along - actor_half - obstruction.gap_m - dims.length_m / 2.0
-    sign = 1.0 if path.side == "near" else -1.0
+    front = conflict_along - actor_half - obstruction.gap_m
+    sign = 1.0 if side == "near" else -1.0
     across = sign * (ego_width_m / 2.0 + obstruction.lateral_m + dims.width_m / 2.0)
-    parked: list[tuple[Literal["car", "truck"], float]] = [(obstruction.type, along)]
-    if obstruction.behind is not None:
-        second = DIMENSIONS[obstruction.behind.type]
-        parked.append((obstruction.behind.type, along - dims.length_m / 2.0 - obstruction.behind.gap_m
-                       - second.length_m / 2.0))
-    return [(kind, ego_x_m + a * c - across * s, ego_y_m + a * s + across * c, ego_heading_rad) for kind, a in parked]
+    return [(kind, ego_x_m + (front - b) * c - across * s, ego_y_m + (front - b) * s + across * c, ego_heading_rad)
+            for kind, b in line]
 
 
-def _poses_along_path(start: PathStart, obstruction: ObstructionConfig, width_m: float,
-                      ego_heading_rad: float) -> list[tuple[Literal["car", "truck"], float, float, float]]:
+def _poses_along_path(start: PathStart, obstruction: ObstructionConfig, line: list[tuple[Literal["car", "truck"], float]],
+                      width_m: float, ego_heading_rad: float) -> list[tuple[Literal["car", "truck"], float, float, float]]:
     """The ``along: path`` poses of :func:`obstruction_poses`: back from the conflict point along the path, beside it
     on the side of the ego's approach (the normal of the path that points against the ego's heading)."""
     dx, dy = math.cos(start.heading_rad), math.sin(start.heading_rad)
     nx, ny = -dy, dx
     if nx * math.cos(ego_heading_rad) + ny * math.sin(ego_heading_rad) > 0.0:
         nx, ny = -nx, -ny
-    dims = DIMENSIONS[obstruction.type]
-    across = width_m / 2.0 + obstruction.lateral_m + dims.width_m / 2.0
-    back = [(obstruction.type, obstruction.gap_m + dims.length_m / 2.0)]
-    if obstruction.behind is not None:
-        second = DIMENSIONS[obstruction.behind.type]
-        back.append((obstruction.behind.type, obstruction.gap_m + dims.length_m + obstruction.behind.gap_m
-                     + second.length_m / 2.0))
+    across = width_m / 2.0 + obstruction.lateral_m + DIMENSIONS[obstruction.type].width_m / 2.0
     heading = math.atan2(-dy, -dx)
-    return [(kind, start.conflict_x_m - b * dx + across * nx, start.conflict_y_m - b * dy + across * ny, heading)
-            for kind, b in back]
+    return [(kind, start.conflict_x_m - (obstruction.gap_m + b) * dx + across * nx,
+             start.conflict_y_m - (obstruction.gap_m + b) * dy + across * ny, heading) for kind, b in line]

@@ -830,3 +830,143 @@ def write_cbna(root: Path, *, text: str | None = None) -> Path:
     path = root / "cbna.xosc"
     path.write_text(body)
     return path
+
+
+# --------------------------------------------------------------------- a crossing car placed by trajectories
+
+CCC_2026 = """<?xml version="1.0" encoding="utf-8"?>
+<OpenSCENARIO>
+  <FileHeader revMajor="1" revMinor="3" date="2026-01-01T00:00:00" author="tests" description="CCCscp 2026-like"/>
+  <ParameterDeclarations>
+    <ParameterDeclaration name="Ego_distance" parameterType="double" value="60"/>
+    <ParameterDeclaration name="Parked_gap" parameterType="double" value="15"/>
+    <ParameterDeclaration name="Parked_offset" parameterType="double" value="${1.75 + 2 + 0.9}"/>
+    <ParameterDeclaration name="Delete_third" parameterType="int" value="0"/>
+    <ParameterDeclaration name="Target_initS" parameterType="double" value="120"/>
+    <ParameterDeclaration name="Target_syncS" parameterType="double" value="${160 + 1.75 - 1.3}"/>
+  </ParameterDeclarations>
+  <CatalogLocations><VehicleCatalog><Directory path="catalogs/vehicles"/></VehicleCatalog></CatalogLocations>
+  <RoadNetwork><LogicFile filepath="roads/x.xodr"/></RoadNetwork>
+  <Entities>
+    <ScenarioObject name="Ego"><CatalogReference catalogName="Vehicles" entryName="TestCar"/></ScenarioObject>
+    <ScenarioObject name="Target"><CatalogReference catalogName="Vehicles" entryName="TestCar"/></ScenarioObject>
+    <ScenarioObject name="P1"><CatalogReference catalogName="Vehicles" entryName="TestCar"/></ScenarioObject>
+    <ScenarioObject name="P2"><CatalogReference catalogName="Vehicles" entryName="TestCar"/></ScenarioObject>
+    <ScenarioObject name="P3"><CatalogReference catalogName="Vehicles" entryName="TestCar"/></ScenarioObject>
+  </Entities>
+  <Storyboard>
+    <Init>
+      <Actions>
+        <Private entityRef="Ego">
+          <PrivateAction><LongitudinalAction><SpeedAction>
+            <SpeedActionDynamics dynamicsShape="step" value="0" dynamicsDimension="time"/>
+            <SpeedActionTarget><AbsoluteTargetSpeed value="${20 / 3.6}"/></SpeedActionTarget>
+          </SpeedAction></LongitudinalAction></PrivateAction>
+          <PrivateAction><RoutingAction><FollowTrajectoryAction initialDistanceOffset="${160 - 3.55 - $Ego_distance}">
+            <TimeReference><None/></TimeReference><TrajectoryFollowingMode followingMode="follow"/>
+            <TrajectoryRef>EGO_TRAJECTORY</TrajectoryRef>
+          </FollowTrajectoryAction></RoutingAction></PrivateAction>
+        </Private>
+        <Private entityRef="Target">
+          <PrivateAction><RoutingAction><FollowTrajectoryAction initialDistanceOffset="$Target_initS">
+            <TimeReference><None/></TimeReference><TrajectoryFollowingMode followingMode="follow"/>
+            <TrajectoryRef>TARGET_TRAJECTORY</TrajectoryRef>
+          </FollowTrajectoryAction></RoutingAction></PrivateAction>
+        </Private>
+        <Private entityRef="P1">
+          <PrivateAction><TeleportAction><Position>
+            <LanePosition roadId="1" laneId="-1" s="${160 - 1.75 - 0.9 - $Parked_gap - 3.55}" offset="$Parked_offset">
+              <Orientation type="relative" h="${2 * pi}"/></LanePosition>
+          </Position></TeleportAction></PrivateAction>
+        </Private>
+        <Private entityRef="P2">
+          <PrivateAction><TeleportAction><Position><RelativeObjectPosition entityRef="P1" dx="-5.5" dy="0"/></Position>
+          </TeleportAction></PrivateAction>
+        </Private>
+        <Private entityRef="P3">
+          <PrivateAction><TeleportAction><Position><RelativeObjectPosition entityRef="P2" dx="-5.5" dy="0"/></Position>
+          </TeleportAction></PrivateAction>
+        </Private>
+      </Actions>
+    </Init>
+    <Story name="S">
+      <Act name="Modifications">
+        <ManeuverGroup name="M" maximumExecutionCount="1"><Actors selectTriggeringEntities="false"/>
+          <Maneuver name="Remove"><Event name="RemoveThird" priority="parallel">
+            <Action name="DeleteP3"><GlobalAction><EntityAction entityRef="P3"><DeleteEntityAction/></EntityAction>
+            </GlobalAction></Action>
+            <StartTrigger><ConditionGroup><Condition name="c" delay="0" conditionEdge="none"><ByValueCondition>
+              <ParameterCondition parameterRef="Delete_third" rule="equalTo" value="1"/>
+            </ByValueCondition></Condition></ConditionGroup></StartTrigger>
+          </Event></Maneuver>
+        </ManeuverGroup>
+        <StartTrigger><ConditionGroup><Condition name="go" delay="0" conditionEdge="rising"><ByValueCondition>
+          <SimulationTimeCondition value="0" rule="greaterThan"/></ByValueCondition></Condition></ConditionGroup>
+        </StartTrigger>
+      </Act>
+      <Act name="Collision">
+        <ManeuverGroup name="G" maximumExecutionCount="1">
+          <Actors selectTriggeringEntities="false"><EntityRef entityRef="Target"/></Actors>
+          <Maneuver name="Sync"><Event name="E" priority="override"><Action name="A"><PrivateAction>
+            <SynchronizeAction masterEntityRef="Ego">
+              <TargetPositionMaster><TrajectoryPosition s="${160 - 1.75 - 0.9 - 3.55}"><TrajectoryRef>EGO_TRAJECTORY</TrajectoryRef>
+              </TrajectoryPosition></TargetPositionMaster>
+              <TargetPosition><TrajectoryPosition s="$Target_syncS"><TrajectoryRef>TARGET_TRAJECTORY</TrajectoryRef>
+              </TrajectoryPosition></TargetPosition>
+              <FinalSpeed><AbsoluteSpeed value="${20 / 3.6}"><TargetTimeSteadyState time="3"/></AbsoluteSpeed></FinalSpeed>
+            </SynchronizeAction></PrivateAction></Action>
+            <StartTrigger><ConditionGroup><Condition name="t" delay="0" conditionEdge="none"><ByValueCondition>
+              <SimulationTimeCondition value="0" rule="greaterOrEqual"/></ByValueCondition></Condition></ConditionGroup>
+            </StartTrigger>
+          </Event></Maneuver>
+        </ManeuverGroup>
+        <StartTrigger><ConditionGroup><Condition name="later" delay="0" conditionEdge="rising"><ByValueCondition>
+          <SimulationTimeCondition value="0.1" rule="greaterThan"/></ByValueCondition></Condition></ConditionGroup>
+        </StartTrigger>
+      </Act>
+    </Story>
+    <StopTrigger>
+      <ConditionGroup><Condition name="past" delay="0" conditionEdge="none"><ByEntityCondition>
+        <TriggeringEntities triggeringEntitiesRule="any"><EntityRef entityRef="Ego"/></TriggeringEntities>
+        <EntityCondition><TraveledDistanceCondition value="${$Ego_distance + 10}"/></EntityCondition>
+      </ByEntityCondition></Condition></ConditionGroup>
+      <ConditionGroup><Condition name="crossed" delay="0" conditionEdge="none"><ByEntityCondition>
+        <TriggeringEntities triggeringEntitiesRule="any"><EntityRef entityRef="Target"/></TriggeringEntities>
+        <EntityCondition><TraveledDistanceCondition value="${1.5 * ($Target_syncS - $Target_initS)}"/></EntityCondition>
+      </ByEntityCondition></Condition></ConditionGroup>
+    </StopTrigger>
+  </Storyboard>
+</OpenSCENARIO>
+"""
+
+
+def _polyline_ref(name: str, *points: tuple[str, int, float]) -> str:
+    vertices = "".join(f'<Vertex><Position><LanePosition roadId="{r}" laneId="{lane}" s="{s}"/></Position></Vertex>'
+                       for r, lane, s in points)
+    return f'<Trajectory name="{name}" closed="false"><Shape><Polyline>{vertices}</Polyline></Shape></Trajectory>'
+
+
+CCC_2026_TRAJECTORIES = {
+    # the ego north across the junction: the south arm (road 1 along s) to the north arm (road 3 against s)
+    "EGO_TRAJECTORY": _polyline_ref("ego", ("1", -1, 0.0), ("3", 1, 0.0)),
+    # the target east from the ego's left: the west arm (road 2 along s) to the east arm (road 4 along s)
+    "TARGET_TRAJECTORY": _polyline_ref("target", ("2", -1, 0.0), ("4", -1, 150.0)),
+}
+
+
+def write_ccc_2026(root: Path, *, text: str | None = None) -> Path:
+    """A CCCscp-like file written the way Euro NCAP's 2026 one is, on :data:`XING_XODR`: the ego and the target
+    placed on straight polylines by ``initialDistanceOffset`` (no teleport), the target standing, synchronised
+    (from 0.1 s) by ``TrajectoryPosition`` s so that its centre is on the ego's centreline when the ego's front
+    reaches its near side, three parked cars in line along the ego's approach on the target's side (the first
+    one's front ``Parked_gap`` = 15 m short of the target's near side, its side 2 m beyond the ego's lane, each
+    next one 1 m behind), the third one deleted at the start when ``Delete_third`` is 1, and stops once the ego
+    has passed the target's way or the target has crossed."""
+    write_tree(root)
+    (root / "roads" / "x.xodr").write_text(XING_XODR)
+    body = text or CCC_2026
+    for key, trajectory in CCC_2026_TRAJECTORIES.items():
+        body = body.replace(key, trajectory)
+    path = root / "ccc2026.xosc"
+    path.write_text(body)
+    return path

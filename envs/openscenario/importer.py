@@ -60,6 +60,10 @@ scenario):
   user and the cars parked beside it, which become its obstruction ``along: path``; a synchronisation target on the
   road user's own route counts its distance along it; a stop on its traveled distance ends the test once it has
   crossed.
+* Crossings placed by trajectories (Euro NCAP's 2026 CCCscp, CMCscp): a vehicle that Init sets on a straight polyline
+  across the junction starts at its ``initialDistanceOffset`` (:meth:`_Builder._place_on_crossing_trajectories`);
+  ``TrajectoryPosition`` synchronisation targets; cars parked off the ego's approach lane on the crossing car's side
+  become its obstruction and ``behind`` chain; a ``DeleteEntityAction`` at the start leaves the entity out.
 * Stop trigger: a ``SimulationTimeCondition`` gives ``duration_s``; the end-of-test conditions of Euro NCAP files
   (collision, ego standstill, ego slower than a speed or than the target, ego past the target) end our episodes
   too (contact, standstill) or come after everything scored. Without a time, ``duration_s`` is the time the ego
@@ -235,7 +239,8 @@ class Place:
 class PathGeom:
     """Where a road user's straight path meets the ego's (file frame; at an intersection the ego's frame): the
     conflict point of its centre (s, t) [m], its side, its half-extent along the road [m], when the ego's front
-    reaches it [s] and the path's unit direction (ds, dt)."""
+    reaches it [s], the path's unit direction (ds, dt) and what parked cars that hide it stand parallel to
+    (``road`` or ``path``: :class:`envs.scenario.ObstructionConfig` ``along``)."""
 
     conflict_s_m: float
     conflict_t_m: float
@@ -244,6 +249,7 @@ class PathGeom:
     ego_s: float
     ds: float = 1.0
     dt: float = 0.0
+    parked_along: str = "road"
 
 
 @dataclass(frozen=True)
@@ -382,6 +388,11 @@ class _Builder:
         self.vru: dict[str, dict[str, Any]] = {name: {"speeds": [], "lon": []} for name in self.path_actors}
         self.along: set[str] = set()
         self.free = set(self.bodies) - {self.ego} if self.path_actors else set()
+        self.deleted: set[str] = set()
+        """Entities a ``DeleteEntityAction`` removes at the start (:meth:`_deletes`): not in our scenario."""
+        self.parked = self._parked_names()
+        """Cars and trucks that never move (no Init speed or route, no story action): at an intersection they may
+        stand off the approach lanes (obstructions)."""
         self.oncoming: set[str] = set()
         self.headings: dict[str, float] = {}
         self.routes: dict[str, float] = {}
@@ -556,9 +567,10 @@ class _Builder:
         return entry
 
     def _placed_actors(self) -> Iterator[tuple[str, Body]]:
-        """(name, body) of every entity but the ego; one that Init never places is an error."""
+        """(name, body) of every entity but the ego and those deleted at the start; one that Init never places is an
+        error."""
         for name, body in self.bodies.items():
-            if name == self.ego:
+            if name == self.ego or name in self.deleted:
                 continue
             if name not in self.places:
                 raise InputError(f"entity {name!r} is never placed (it needs a TeleportAction in Init)",
@@ -580,20 +592,12 @@ class _Builder:
             "actors": [],
         }
         eb = self.bodies[self.ego]
-        paths = {name: self._path_entry(name, body, eb, actor_events.get(name, []))
-                 for name, body in self._placed_actors() if name in self.path_actors}
-        hidden = self._obstructions(paths)
+        crossers = {name: self._path_entry(name, body, eb, actor_events.get(name, []))
+                    for name, body in self._placed_actors() if name in self.path_actors}
+        entries: dict[str, dict] = {name: e for name, (e, _geom) in crossers.items()}
         for name, body in self._placed_actors():
-            if name in paths:
-                entry["actors"].append(paths[name][0])
+            if name in crossers or name in self.free:
                 continue
-            if name in hidden:
-                continue
-            if name in self.free:
-                raise InputError(f"{name!r} stands beside a road user crossing the intersection but hides it from no "
-                                 "side (a parked car or truck maps there as its obstruction: parallel to its path, "
-                                 "where it comes from, on the ego's side, 0..40 m from the conflict point, its side "
-                                 "0.2..10 m beside the road user's)", file=self.fname, field="Storyboard/Init")
             place = self.places[name]
             side = road.relation(ep.road_id, place.road_id)
             if side == "same":
@@ -606,8 +610,30 @@ class _Builder:
                 self._approach_sync(name, side, actor_events.get(name, []), a)
             if body.type != "obstacle":
                 a["events"] = actor_events.get(name, [])
-            entry["actors"].append(a)
+            entries[name] = a
+            if side in APPROACH_SIDE and a["turn"] == "straight":
+                crossers[name] = (a, self._approach_geom(name, side))
+        hidden = self._obstructions(crossers)
+        for name, _body in self._placed_actors():
+            if name in entries:
+                entry["actors"].append(entries[name])
+            elif name not in hidden:
+                raise InputError(f"{name!r} stands off the approach lanes and hides no road user crossing the "
+                                 "ego's way (a parked car or truck maps there as its obstruction: beside a road "
+                                 "user's path, parallel to it, where it comes from, on the ego's side; or along the "
+                                 "ego's approach on the side a car crosses from, its front 0..40 m short of the "
+                                 "car's path, its side 0.2..10 m beyond the ego's)", file=self.fname,
+                                 field="Storyboard/Init")
         return entry
+
+    def _approach_geom(self, name: str, side: str) -> PathGeom:
+        """Where a car crossing straight from the left or the right meets the ego's way, in the ego's frame
+        (:meth:`_ego_line`): its lane's line across, its half-extent along the ego's way (its half width)."""
+        body, ep = self.bodies[name], self._ego_line()
+        s_line = self._ego_frame(self._place_xy(name))[0] + (body.center_y_m if side == "left" else -body.center_y_m)
+        dt = -1.0 if side == "left" else 1.0  # from the left it drives to the ego's right (t falls)
+        return PathGeom(s_line, ep.t_m + self.bodies[self.ego].center_y_m, APPROACH_SIDE[side], body.width_m / 2,
+                        0.0, 0.0, dt, "road")
 
     def _to_centre(self, name: str) -> float:
         """Front bumper to intersection centre along the approach [m] (the file's bounding box)."""
@@ -668,6 +694,7 @@ class _Builder:
                 raise fail(node, p, f"{node.tag} in Init is not supported")
         teleports = [t for t in pending if t[1].child("TeleportAction") is not None]
         others = [t for t in pending if t[1].child("TeleportAction") is None]
+        self._place_on_crossing_trajectories({name for name, _pa, _p in teleports})
         todo = list(teleports)
         for _ in range(len(todo) + 1):  # relative positions may name an entity placed later in the file
             left = []
@@ -697,6 +724,34 @@ class _Builder:
             self._init_private(name, pa, p)
         if self.ego not in self.places:
             raise fail(actions, "Storyboard/Init/Actions", f"the ego {self.ego!r} needs a TeleportAction in Init")
+
+    def _place_on_crossing_trajectories(self, teleported: set[str]) -> None:
+        """At an intersection, place a vehicle that Init sets on a trajectory without teleporting it (Euro NCAP's
+        2026 CCCscp: the ego and the target on straight polylines across the junction): where its
+        ``initialDistanceOffset`` puts it along the polyline, on an approach lane heading in (the trajectory itself
+        is checked to run straight on along that lane: :meth:`_crossing_trajectory`). Nothing on a straight road."""
+        for name, pa, p in self._init_private_actions() if self.crossing else []:
+            routing = pa.child("RoutingAction")
+            fta = routing.child("FollowTrajectoryAction") if routing is not None else None
+            if fta is None or name in teleported or name in self.free or name in self.places:
+                continue
+            fp = f"{p}/RoutingAction/FollowTrajectoryAction"
+            try:
+                line = self._polyline(fta, fp, offset_ok=True)
+            except InputError:
+                if name != self.ego:
+                    raise
+                raise fail(pa, p, "an ego that Init sets on a turning trajectory does not map (Euro NCAP's turning "
+                                  "tests: CCFtap, CPTA, CMFtap): our ego keeps its lane and turns along our "
+                                  "intersection's own arcs (an AssignRouteAction gives the turn)") from None
+            points = [self._junction_xy(v.child("Position"), f"{fp}/Trajectory/Shape/Polyline/Vertex[{k}]/Position")
+                      for k, v in enumerate(line.all("Vertex"))]
+            offset = self._num(fta, "initialDistanceOffset", fp, 0.0)
+            xy = _along_polyline(points, offset)
+            if xy is None:
+                raise fail(fta, fp, f"initialDistanceOffset {offset:g} m lies off its trajectory (0.."
+                                    f"{sum(math.dist(a, b) for a, b in zip(points, points[1:])):.4g} m)")
+            self.places[name] = self._approach_at(xy, fta, fp)
 
     def _place_on_init_trajectories(self) -> None:
         """Place a road user that Init moves along a trajectory without teleporting it on the trajectory's first
@@ -747,6 +802,9 @@ class _Builder:
         if act.tag == "RoutingAction" and name in self.free and self.crossing:
             self._free_route(name, act, f"{p}/RoutingAction")
             return
+        if act.tag == "RoutingAction" and self.crossing and (fta := act.child("FollowTrajectoryAction")) is not None:
+            self._crossing_trajectory(fta, name, f"{p}/RoutingAction/FollowTrajectoryAction", offset_ok=True)
+            return
         if act.tag == "RoutingAction":
             self._route(name, act, f"{p}/RoutingAction")
             return
@@ -795,6 +853,9 @@ class _Builder:
         pp = f"{p}/Position/{node.tag}"
         road = self.road
         if isinstance(road, XIntersection):  # self.crossing
+            if name not in self.free and name in self.parked and (node.tag == "RelativeObjectPosition" or (
+                    node.tag == "LanePosition" and abs(self._num(node, "offset", pp, 0.0)) > 1e-6)):
+                self.free.add(name)  # parked off the approach lanes, beside the ego's approach: an obstruction
             return self._free_place(node, name, pp) if name in self.free else self._crossing_position(node, pp)
         orient = node.child("Orientation")
         free = name in self.free
@@ -1496,12 +1557,14 @@ class _Builder:
             return Cond("run", ("ttc", who, other, self._num(c, "value", p)))
         if c.tag == "TraveledDistanceCondition" and who in self.path_actors and allow_end:
             return self._crossed(who, c, p)
+        if c.tag == "TraveledDistanceCondition" and allow_end and who in self.syncs and self.crossing:
+            return self._car_crossed(who, c, p)
         if c.tag == "TraveledDistanceCondition" and who != self.ego:
             speed = self.places[who].speed_ms
             if speed <= 0 or any(self._changes_speed(ev, who) for ev in self.events):
                 raise fail(c, p, "the traveled distance of an actor maps to a time only while it keeps its start speed")
             return Cond("time", self._num(c, "value", p) / speed)
-        if c.tag == "TraveledDistanceCondition" and allow_end and self.path_actors:  # true from `value` on
+        if c.tag == "TraveledDistanceCondition" and allow_end and (self.path_actors or (self.crossing and self.syncs)):
             return self._past_the_paths(c, p)
         if c.tag == "TraveledDistanceCondition" and allow_end:
             return self._past_the_starts(c, p)
@@ -1611,8 +1674,8 @@ class _Builder:
         p = f"{ev.path}/{action.label}"
         private = action.child("PrivateAction")
         if private is None:
-            inner = action.children[0].tag if action.children else "nothing"
-            raise fail(action, p, f"{inner} in the story does not map")
+            self._deletes(action, start, p)
+            return
         if not private.children:
             raise fail(private, p, "an empty PrivateAction")
         kind = private.children[0]
@@ -1648,6 +1711,23 @@ class _Builder:
                 self.places[who] = place
             else:
                 raise fail(kind, wp, f"{kind.tag} in the story does not map")
+
+    def _deletes(self, action: Node, start: Cond, p: str) -> None:
+        """A global action in the story: a ``DeleteEntityAction`` (Euro NCAP's CCCscp removes its parked cars above
+        60 km/h, on a ``ParameterCondition``) at the start of the test leaves the entity out of our scenario (the
+        description says so); later, or any other global action, does not map."""
+        glob = action.child("GlobalAction")
+        ea = glob.child("EntityAction") if glob is not None else None
+        if ea is None or ea.child("DeleteEntityAction") is None:
+            inner = action.children[0].tag if action.children else "nothing"
+            raise fail(action, p, f"{inner} in the story does not map")
+        who = self._actor(str(ea.attrs.get("entityRef", "")), ea, p)
+        if who == self.ego:
+            raise fail(ea, p, "deleting the ego does not map")
+        if start.kind != "time" or start.value > 1e-9:
+            raise fail(ea, p, "an entity deleted during the test does not map (one deleted at the start is left out)")
+        self.deleted.add(who)
+        self.notes.append(f"{self.ids[who]} is deleted at the start of the test: not in the scenario.")
 
     def _longitudinal(self, lon: Node, who: str, start: Cond, t: float | None, p: str, events: list[dict]) -> None:
         sa, lda = lon.child("SpeedAction"), lon.child("LongitudinalDistanceAction")
@@ -1976,6 +2056,16 @@ class _Builder:
                     names.update(a for a in ev.actors if a in self.bodies and self.bodies[a].type in VRU_BODIES)
         return names
 
+    def _parked_names(self) -> set[str]:
+        """The cars and trucks that nothing moves: no SpeedAction or RoutingAction in Init, no private action in the
+        story (:attr:`parked`)."""
+        acting = {a for ev in self.events for a in ev.actors}
+        moved = {name for name, pa, _p in self._init_private_actions()
+                 if pa.child("RoutingAction") is not None or (
+                     (lon := pa.child("LongitudinalAction")) is not None and lon.child("SpeedAction") is not None)}
+        return {name for name, body in self.bodies.items()
+                if name != self.ego and body.type in ("car", "truck") and name not in acting | moved}
+
     def _starts_against_road(self, name: str) -> bool:
         """Whether Init teleports a vehicle heading against the road (relative ``h = pi``: Euro NCAP's head-on
         targets); such a vehicle is our oncoming actor, never a crossing path, whatever its story does."""
@@ -2065,17 +2155,18 @@ class _Builder:
 
     def _crossing_sync(self, sync: Node, who: str, start: Cond, p: str) -> None:
         """Record the SynchronizeAction of an intersection actor (mapped with its entry, :meth:`_approach_sync`)."""
-        if start.kind != "time" or start.value > 1e-9:
-            raise fail(sync, p, "a SynchronizeAction at an intersection maps from the start of the episode (our "
-                                "synchronised actors hold one speed from the start)")
+        if start.kind != "time" or (start.value > 1e-9 and self.places[who].speed_ms > 0):
+            raise fail(sync, p, "a SynchronizeAction at an intersection maps from the start of the episode, or later "
+                                "for a car standing until then (our synchronised actors hold one speed from the start)")
         if who in self.syncs:
             raise fail(sync, p, f"a second SynchronizeAction of {who!r} does not map")
         self.syncs[who] = (sync, p)
 
-    def _crossing_trajectory(self, fta: Node, who: str, p: str) -> None:
+    def _crossing_trajectory(self, fta: Node, who: str, p: str, offset_ok: bool = False) -> None:
         """A ``FollowTrajectoryAction`` at the X-intersection: a polyline straight on along the car's own lane (the
-        way our car crosses anyway) maps to nothing more; a turn, a timed or a closed trajectory does not map."""
-        line = self._polyline(fta, p)
+        way our car crosses anyway) maps to nothing more; a turn, a timed or a closed trajectory does not map
+        (``offset_ok``: an Init trajectory whose ``initialDistanceOffset`` placed the car)."""
+        line = self._polyline(fta, p, offset_ok)
         timing = fta.child("TimeReference")
         if timing is not None and timing.child("Timing") is not None:
             raise fail(timing, f"{p}/TimeReference", "vertex times at an intersection do not map (the car's speed or "
@@ -2106,15 +2197,34 @@ class _Builder:
             return self._num(pos, "x", pp), self._num(pos, "y", pp)
         if pos.tag == "RoutePosition":
             return self._route_xy(pos, pp)[0]
+        if pos.tag == "TrajectoryPosition":
+            return self._trajectory_xy(pos, pp)
         if pos.tag != "LanePosition":
             raise fail(pos, pp, f"{pos.tag} does not map as a synchronisation target at an intersection (a "
                                 "LanePosition on a straight road of the file, a RoutePosition on a route straight "
-                                "across, or a WorldPosition)")
+                                "across, a TrajectoryPosition on a polyline or a WorldPosition)")
         try:
             return self.crossroad.point_xy(_id_text(pos.attrs.get("roadId", "")), int(self._num(pos, "laneId", pp)),
                                            self._num(pos, "s", pp), self._num(pos, "offset", pp, 0.0))
         except ValueError as err:
             raise fail(pos, pp, str(err)) from None
+
+    def _trajectory_xy(self, node: Node, pp: str) -> tuple[float, float]:
+        """World coordinates [m] of a ``TrajectoryPosition`` at the X-intersection: ``s`` along its polyline from the
+        first vertex, ``t`` to the left of it."""
+        ref = node.child("TrajectoryRef")
+        traj = ref.child("Trajectory") if ref is not None else None
+        shape = traj.child("Shape") if traj is not None else None
+        line = shape.child("Polyline") if shape is not None else None
+        if line is None:
+            raise fail(node, pp, "needs a TrajectoryRef to a Polyline trajectory (or a CatalogReference to one)")
+        points = [self._junction_xy(v.child("Position"), f"{pp}/TrajectoryRef/Trajectory/Shape/Polyline/Vertex[{k}]/"
+                                                         "Position") for k, v in enumerate(line.all("Vertex"))]
+        s, t = self._num(node, "s", pp), self._num(node, "t", pp, 0.0)
+        xy = _along_polyline(points, s, t)
+        if xy is None:
+            raise fail(node, pp, f"s = {s:g} m lies off its trajectory")
+        return xy
 
     def _place_xy(self, name: str) -> tuple[float, float]:
         """World coordinates [m] of an entity's reference point where Init places it (on an approach lane)."""
@@ -2202,16 +2312,17 @@ class _Builder:
         entry["speed_kmh"] = _r(v * KMH_PER_MS)
         entry["sync"] = out
 
-    def _polyline(self, fta: Node, p: str) -> Node:
+    def _polyline(self, fta: Node, p: str, offset_ok: bool = False) -> Node:
         """The ``Polyline`` of a FollowTrajectoryAction (its Trajectory or TrajectoryRef): open, followed from where
-        the entity stands; anything else is one error line."""
+        the entity stands (``offset_ok``: or from its ``initialDistanceOffset``, which placed it); anything else is
+        one error line."""
         ref = fta.child("TrajectoryRef")
         traj = fta.child("Trajectory") or (ref.child("Trajectory") if ref is not None else None)
         if traj is None:
             raise fail(fta, p, "needs a Trajectory (or a TrajectoryRef / CatalogReference to one)")
         if self._flag(traj, "closed", False):
             raise fail(traj, f"{p}/Trajectory", "a closed trajectory does not map (our road users cross once)")
-        if abs(self._num(fta, "initialDistanceOffset", p, 0.0)) > 1e-9:
+        if abs(self._num(fta, "initialDistanceOffset", p, 0.0)) > 1e-9 and not offset_ok:
             raise fail(fta, p, "initialDistanceOffset does not map (the trajectory starts where the entity stands)")
         shape = traj.child("Shape")
         inner = shape.children[0] if shape is not None and shape.children else None
@@ -2395,7 +2506,8 @@ class _Builder:
             path["lead_s"] = _r(lead)
         entry = {"id": self.ids[name], "type": body.type, **({"size": body.size} if body.size else {}),
                  "speed_kmh": _r(v * KMH_PER_MS), "path": path, "events": events}
-        return entry, PathGeom(c[0], c[1], line.side, half, ego_s, line.ds, line.dt)
+        return entry, PathGeom(c[0], c[1], line.side, half, ego_s, line.ds, line.dt,
+                               "path" if self.crossing else "road")
 
     def _steady_m(self, absolute: Node, v: float, p: str) -> float | None:
         """The distance before the target over which a synchronised entity holds its final speed [m]: the
@@ -2410,17 +2522,38 @@ class _Builder:
 
     def _past_the_paths(self, c: Node, p: str) -> Cond:
         """A stop on the ego's traveled distance in a file with crossing paths (Euro NCAP's "stop after crossing
-        the VRU trajectory"): the end of the test when the ego's rear has then passed every path, else an error."""
-        eb, ep = self.bodies[self.ego], self.places[self.ego]
+        the VRU trajectory"; at an intersection also the cars synchronised across its way, CCCscp's "stop past the
+        target"): the end of the test when the ego's rear has then passed every path, else an error."""
+        eb, ep = self.bodies[self.ego], self._ego_line()
         rear0 = ep.s_m + eb.center_x_m - eb.length_m / 2
+        geoms = []
         for name in sorted(self.path_actors):
             if name in self.along:
                 raise fail(c, p, f"a stop on the ego's traveled distance does not map beside {name!r}, a road user "
                                  "along the road (it maps once the ego has passed every crossing path)")
-            geom = self._path_entry(name, self.bodies[name], eb, [])[1]
+            geoms.append((name, self._path_entry(name, self.bodies[name], eb, [])[1]))
+        for name in sorted(self.syncs) if self.crossing else []:
+            side = self.crossroad.relation(self.places[self.ego].road_id, self.places[name].road_id)
+            if side not in APPROACH_SIDE:
+                raise fail(c, p, f"a stop on the ego's traveled distance maps beside cars crossing from the left or "
+                                 f"the right ({name!r} comes from {side})")
+            geoms.append((name, self._approach_geom(name, side)))
+        for name, geom in geoms:
             if rear0 + self._num(c, "value", p) < geom.conflict_s_m + geom.half_along_m:
                 raise fail(c, p, f"stops the test before the ego has passed {name!r}'s path; a stop on the ego's "
                                  "traveled distance maps only once the crossing is over")
+        return Cond("end")
+
+    def _car_crossed(self, who: str, c: Node, p: str) -> Cond:
+        """A stop on the traveled distance of a car synchronised across the ego's way at an intersection (Euro NCAP's
+        CCCscp: "the target travelled past the collision point"): the end of the test once it has then driven past
+        its synchronisation target by the ego's width and its own length, else an error."""
+        sync, sp = self.syncs[who]
+        to_target = math.dist(self._place_xy(who), self._junction_xy(sync.child("TargetPosition"), f"{sp}/TargetPosition"))
+        beyond = self._num(c, "value", p) - to_target
+        if beyond < DIMENSIONS[self.bodies[self.ego].type].width_m + self.bodies[who].length_m:
+            raise fail(c, p, f"stops the test {beyond:.3g} m after {who!r} reaches its synchronisation target, before "
+                             "it has crossed the ego's way; a stop on its traveled distance maps once the crossing is over")
         return Cond("end")
 
     def _crossed(self, who: str, c: Node, p: str) -> Cond:
@@ -2455,9 +2588,10 @@ class _Builder:
         return Cond("ego_travel", self._num(c, "value", p))
 
     def _obstructions(self, paths: dict[str, tuple[dict, PathGeom]]) -> set[str]:
-        """Map each parked vehicle beside a crossing path onto that actor's ``obstruction``; their names. On a straight
-        road it stands along the road (:meth:`_beside_road`); at an intersection along the path, on its side road
-        (:meth:`_beside_path`)."""
+        """Map each parked vehicle beside a crossing path onto that actor's ``obstruction``; their names. Along the
+        ego's road (:meth:`_beside_road`: a straight road, or beside the ego's approach for a car crossing at an
+        intersection) or along the path, on its side road (:meth:`_beside_path`: a road user at an intersection);
+        the nearest one is the obstruction, those in line behind it its ``behind`` chain."""
         hidden: set[str] = set()
         if not paths:
             return hidden
@@ -2469,7 +2603,8 @@ class _Builder:
                 continue
             owners = []
             for pname, (entry, geom) in paths.items():
-                spot = self._beside_path(name, body, geom, pname) if self.crossing else self._beside_road(name, body, geom)
+                spot = (self._beside_path(name, body, geom, pname) if geom.parked_along == "path"
+                        else self._beside_road(name, body, geom))
                 if spot is not None:
                     owners.append((pname, entry, spot))
             if len(owners) > 1:
@@ -2478,47 +2613,62 @@ class _Builder:
             if owners:
                 pname, entry, (near, lateral, line) = owners[0]
                 found.append((near, name, pname, entry, near + body.length_m, line, lateral))
-        firsts: dict[str, tuple[str, float, float]] = {}  # path owner -> (first parked, its far end, its line)
+        lines: dict[str, tuple[str, dict, float, float]] = {}  # owner -> (first parked, last in line, its far end, line)
         for near, name, pname, entry, far, line, lateral in sorted(found, key=lambda f: f[0]):
             body = self.bodies[name]
-            if pname not in firsts:
+            if pname not in lines:
                 if near > MAX_OBSTRUCTION_GAP_M:
                     continue  # too far from the path to hide it
                 entry["obstruction"] = {"type": body.type, "gap_m": _r(near), "lateral_m": _r(lateral),
-                                        **({"along": "path"} if self.crossing else {})}
-                firsts[pname] = (name, far, line)
+                                        **({"along": "path"} if paths[pname][1].parked_along == "path" else {})}
+                lines[pname] = (name, entry["obstruction"], far, line)
             else:
-                first, first_far, first_line = firsts[pname]
-                behind = near - first_far
-                if "behind" in entry["obstruction"] or abs(line - first_line) > ON_PATH_TOL_M or not 0.0 <= behind <= 20.0:
+                first, last, last_far, first_line = lines[pname]
+                behind = near - last_far
+                if abs(line - first_line) > ON_PATH_TOL_M or not 0.0 <= behind <= 20.0:
                     raise InputError(f"parked {name!r} is another vehicle beside {pname!r}'s path; our obstruction is "
-                                     f"{first!r} and at most one vehicle in line behind it (0..20 m, on its centre "
-                                     "line)", file=self.fname, field="Storyboard/Init")
-                entry["obstruction"]["behind"] = {"type": body.type, "gap_m": _r(behind)}
+                                     f"{first!r} and the vehicles in line behind it (each 0..20 m behind the one "
+                                     "before, on its centre line)", file=self.fname, field="Storyboard/Init")
+                last["behind"] = {"type": body.type, "gap_m": _r(behind)}
+                lines[pname] = (first, last["behind"], far, first_line)
             hidden.add(name)
         return hidden
 
     def _beside_road(self, name: str, body: Body, geom: PathGeom) -> tuple[float, float, float] | None:
         """Where a parked vehicle along a straight road stands beside a crossing path, if it may hide it: (its front's
         distance short of the path [m], its side's beyond the ego's [m], its centre's t [m]); else None."""
-        eb, ep = self.bodies[self.ego], self.places[self.ego]
+        eb, ep = self.bodies[self.ego], self._ego_line()
         ego_t, ego_w = ep.t_m + eb.center_y_m, DIMENSIONS[eb.type].width_m
-        place = self.places[name]
-        s_c, t_c = place.s_m + body.center_x_m, place.t_m + body.center_y_m
+        s_c, t_c = self._centre_st(name, body)
+        if name in self.headings and abs(math.sin(self._rel_heading(name))) > 1e-3:
+            return None  # not parallel to the ego's road
         lateral = abs(t_c - ego_t) - body.width_m / 2 - ego_w / 2
         on_side = (t_c < ego_t) == (geom.side == "near")
         gap = geom.conflict_s_m - geom.half_along_m - (s_c + body.length_m / 2)
         return (gap, lateral, t_c) if on_side and 0.2 <= lateral <= 10.0 and 0.0 <= gap <= 2 * MAX_OBSTRUCTION_GAP_M else None
+
+    def _rel_heading(self, name: str) -> float:
+        """At an intersection, the heading [rad] of an entity placed in the ego's frame relative to the ego's way in."""
+        return self.headings[name] - self._way_in_rad(self.places[self.ego].road_id)
+
+    def _centre_st(self, name: str, body: Body) -> tuple[float, float]:
+        """The centre (s, t) [m] of an entity's body: along the road from its reference point; at an intersection
+        in the ego's frame, its bounding box turned with its heading."""
+        place = self.places[name]
+        if name not in self.headings:
+            return place.s_m + body.center_x_m, place.t_m + body.center_y_m
+        phi = self._rel_heading(name)
+        return (place.s_m + body.center_x_m * math.cos(phi) - body.center_y_m * math.sin(phi),
+                place.t_m + body.center_x_m * math.sin(phi) + body.center_y_m * math.cos(phi))
 
     def _beside_path(self, name: str, body: Body, geom: PathGeom, owner: str) -> tuple[float, float, float] | None:
         """Where a vehicle parked at an intersection stands beside a crossing path, if it may hide it (parallel to the
         path on its side road, where the road user comes from, on the side of the ego's approach): (its nearer end's
         distance from the conflict point [m], its side's beside the road user's [m], its centre's offset from the
         path [m]); else None (ego frame, :meth:`_free_place`)."""
-        place, eb, ep = self.places[name], self.bodies[self.ego], self._ego_line()
-        phi = self.headings[name] - self._way_in_rad(self.places[self.ego].road_id)
-        s_c = place.s_m + body.center_x_m * math.cos(phi) - body.center_y_m * math.sin(phi)
-        t_c = place.t_m + body.center_x_m * math.sin(phi) + body.center_y_m * math.cos(phi)
+        eb, ep = self.bodies[self.ego], self._ego_line()
+        phi = self._rel_heading(name)
+        s_c, t_c = self._centre_st(name, body)
         if abs(geom.ds * math.sin(phi) - geom.dt * math.cos(phi)) > 1e-3:
             return None  # not parallel to the path
         a = (s_c - geom.conflict_s_m) * geom.ds + (t_c - geom.conflict_t_m) * geom.dt
@@ -2585,6 +2735,22 @@ class _Builder:
         else:
             duration = last + DURATION_MARGIN_S
         return _r(min(max(math.ceil(round(duration * 2, 3)) / 2, MIN_DURATION_S), MAX_DURATION_S), 3)
+
+
+def _along_polyline(points: list[tuple[float, float]], s_m: float, t_m: float = 0.0) -> tuple[float, float] | None:
+    """The point ``s_m`` [m] along a polyline of world points from its first, ``t_m`` [m] to the left of the segment
+    it falls on; None when ``s_m`` lies off it (or it has no segment of any length)."""
+    if s_m < -1e-9:
+        return None
+    for (x0, y0), (x1, y1) in zip(points, points[1:]):
+        length = math.hypot(x1 - x0, y1 - y0)
+        if length < 1e-9:
+            continue
+        if s_m <= length + 1e-9:
+            dx, dy = (x1 - x0) / length, (y1 - y0) / length
+            return x0 + s_m * dx - t_m * dy, y0 + s_m * dy + t_m * dx
+        s_m -= length
+    return None
 
 
 def _clothoid_end(segments: list[tuple[float, float, float]], step_m: float = 0.01) -> tuple[float, float, float]:

@@ -200,6 +200,30 @@ def test_a_bicycle_path_at_an_intersection_meets_the_ego_where_its_synchronisati
     assert hit.contact_lateral_m == pytest.approx(0.0, abs=0.15)
 
 
+def test_parked_cars_along_the_approach_hide_a_car_crossing_from_the_left():
+    """Euro NCAP's CCCscp at a junction: an obstruction on an intersection actor from the left stands along the
+    ego's approach on the left, its front ``gap_m`` short of the car's near side where it crosses the ego's way,
+    its side ``lateral_m`` beyond the ego's, and the ones ``behind`` it in line, each ``gap_m`` behind the one
+    before (closed form)."""
+    actor = {"id": "car", "type": "car", "approach": "left", "speed_kmh": 20, "sync": {"impact_pct": 50},
+             "obstruction": {"gap_m": 15.0, "lateral_m": 2.0, "behind": {"gap_m": 1.0, "behind": {"gap_m": 2.0}}}}
+    first = rollout(junction(actor, 60.0, ego_kmh=20.0, duration_s=1.0))[0]
+    ego, car = first.ego, first.actor("car")
+    e = (math.cos(ego.heading_rad), math.sin(ego.heading_rad))
+
+    def frame(a) -> tuple[float, float]:  # along the ego's heading and to its right (world y is right of x)
+        return ((a.x_m - ego.x_m) * e[0] + (a.y_m - ego.y_m) * e[1], -(a.x_m - ego.x_m) * e[1] + (a.y_m - ego.y_m) * e[0])
+
+    car_along, _car_right = frame(car)
+    parked = [first.actor(f"car-{k}") for k in ("obstruction", "obstruction-behind", "obstruction-behind-2")]
+    ahead = [frame(p) for p in parked]
+    length, width = EGO.length_m, EGO.width_m
+    assert ahead[0][0] + length / 2 == pytest.approx(car_along - car.width_m / 2 - 15.0)
+    assert ahead[0][0] - ahead[1][0] == pytest.approx(length + 1.0) and ahead[1][0] - ahead[2][0] == pytest.approx(length + 2.0)
+    assert all(right == pytest.approx(-(ego.width_m / 2 + 2.0 + width / 2)) for _a, right in ahead)   # on the left
+    assert all(p.speed_ms == 0.0 and math.cos(p.heading_rad - ego.heading_rad) == pytest.approx(1.0) for p in parked)
+
+
 @pytest.mark.parametrize("actor, road, field, reason", [
     ({**crossing(), "size": "child", "type": "cyclist"}, "highway", "actors[0].size", "only for a pedestrian"),
     ({**crossing(), "events": [{"when": {"time_s": 1}, "do": {"signal": {"side": "left"}}}]}, "highway",

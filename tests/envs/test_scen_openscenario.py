@@ -14,6 +14,7 @@ import pytest
 import yaml
 from osc_support import (
     CBNA,
+    CCC_2026,
     CCR,
     CPNA,
     CROSSING,
@@ -21,6 +22,7 @@ from osc_support import (
     distribution,
     synced_crossing,
     write_cbna,
+    write_ccc_2026,
     write_ccfhol,
     write_cpna,
     write_crossing,
@@ -564,7 +566,7 @@ def test_crossing_positions_that_do_not_map_fail(tmp_path, capsys):
 MUTANT_VALUES = ["", "-1", "0", "1e400", "nan", "$nope", "${1/0}", "${", "abc", "true", "99999999", "-0.5", "2"]
 
 
-@pytest.mark.parametrize("template", ["ccr", "cut-in", "crossing", "road", "cpna", "cbna"])
+@pytest.mark.parametrize("template", ["ccr", "cut-in", "crossing", "road", "cpna", "cbna", "ccc2026"])
 def test_mutated_files_load_or_fail_with_one_input_error(tmp_path, template):
     """Seeded mutations of every attribute kind: a file loads, or fails with an InputError naming the file
     (never another exception, never a traceback)."""
@@ -577,6 +579,8 @@ def test_mutated_files_load_or_fail_with_one_input_error(tmp_path, template):
         base = write_cpna(tmp_path, parked=((140.0, -4.55),))
     if template == "cbna":
         base = write_cbna(tmp_path)
+    if template == "ccc2026":
+        base = write_ccc_2026(tmp_path)
     if template == "cut-in":
         base = tmp_path / "cut.xosc"
         base.write_text(CUT_IN)
@@ -694,7 +698,7 @@ def test_a_parked_car_beside_the_path_is_its_obstruction(tmp_path, capsys):
     assert parked["VRU-obstruction"].y_m == pytest.approx(parked["VRU-obstruction-behind"].y_m)
     off_line = write_cpna(tmp_path / "off", parked=((x, y), (x - 6.0, y - 3.0)))
     line = one_line_error(capsys, ["scenarios", "validate", str(off_line)])
-    assert "at most one vehicle in line behind it" in line
+    assert "the vehicles in line behind it" in line
 
 
 @pytest.mark.parametrize("change, where, message", [
@@ -1373,7 +1377,7 @@ def test_a_bicycle_crossing_a_junction_maps_from_its_routes(tmp_path):
 
 @pytest.mark.parametrize("change, reason", [
     (("FAR_ROUTE</RouteRef><InRoutePosition>", "BAD_ROUTE</RouteRef><InRoutePosition>"), "the route turns here"),
-    (('dx="${4.5 + 0.2}" dy="0"', 'dx="${4.5 + 0.2}" dy="-8"'), "hides it from no side"),
+    (('dx="${4.5 + 0.2}" dy="0"', 'dx="${4.5 + 0.2}" dy="-8"'), "hides no road user"),
     (('name="Stop_travel" parameterType="double" value="26"', 'name="Stop_travel" parameterType="double" value="21"'),
      "before it has crossed the ego's way"),
     (('<FromLaneCoordinates laneId="-1" pathS="${158.25 - 20}"', '<FromLaneCoordinates laneId="-3" pathS="${158.25 - 20}"'),
@@ -1390,3 +1394,68 @@ def test_a_junction_crossing_that_does_not_map_fails_in_one_line(tmp_path, capsy
                                      's="0"/></Position></Waypoint></Route>')
     line = one_line_error(capsys, ["scenarios", "validate", str(write_cbna(tmp_path, text=text))])
     assert reason in line and "cbna.xosc" in line, line
+
+
+# ------------------------------------------------------------------ a crossing car placed by its trajectory
+
+def test_a_crossing_car_placed_by_trajectories_with_parked_cars_along_the_approach(tmp_path, capsys):
+    """Euro NCAP's 2026 CCCscp: the ego and the target set on straight polylines by ``initialDistanceOffset``, the
+    target synchronised by ``TrajectoryPosition`` s from 0.1 s, three parked cars in line along the ego's approach
+    on the target's side (our obstruction and its ``behind`` chain, gaps and lateral distance in closed form from
+    the template: front 15 m short of the target's near side, 2 m + half a lane beyond the ego's lane, 1 m apart),
+    the third one deleted at the start by a ``ParameterCondition``; the baseline strikes the target."""
+    sc = load_suite(write_ccc_2026(tmp_path)).scenarios[0]
+    assert (sc.road.kind, sc.ego.distance_m, sc.ego.turn) == ("intersection", pytest.approx(60.0), "straight")
+    (target,) = sc.actors
+    assert (target.approach, target.turn, target.speed_kmh) == ("left", "straight", pytest.approx(20.0))
+    assert target.sync.impact_pct == pytest.approx(50.0) and target.sync.lead_s == 0.0
+    ob = target.obstruction
+    assert (ob.along, ob.gap_m, ob.lateral_m) == ("road", pytest.approx(15.0), pytest.approx(4.65 - 0.9 - 0.9))
+    assert [(car.type, car.gap_m) for car in ob.behind.chain()] == [("car", pytest.approx(1.0))] * 2
+    assert "holds its synchronisation's final speed" in sc.description
+    truths = rollout(sc)
+    first = {a.actor_id: a for a in truths[0].actors}
+    ids = ["Target-obstruction", "Target-obstruction-behind", "Target-obstruction-behind-2"]
+    assert all(i in first for i in ids)
+    ego = truths[0].ego
+    e = (math.cos(ego.heading_rad), math.sin(ego.heading_rad))
+    along = [(first[i].x_m - ego.x_m) * e[0] + (first[i].y_m - ego.y_m) * e[1] for i in ids]
+    assert along[0] - along[1] == pytest.approx(4.5 + 1.0, abs=0.05) and along[1] - along[2] == pytest.approx(5.5, abs=0.05)
+    across = [-(first[i].x_m - ego.x_m) * e[1] + (first[i].y_m - ego.y_m) * e[0] for i in ids]
+    assert across[0] == pytest.approx(across[1]) == pytest.approx(across[2])
+    assert truths[-1].collision is not None and truths[-1].collision.actor_id == "Target"
+    two = load_suite(write_ccc_2026(tmp_path / "deleted", text=CCC_2026.replace(
+        'name="Delete_third" parameterType="int" value="0"', 'name="Delete_third" parameterType="int" value="1"'))).scenarios[0]
+    assert two.actors[0].obstruction.behind.behind is None and "P3 is deleted at the start" in two.description
+
+
+@pytest.mark.parametrize("change, reason", [
+    (('offset="$Parked_offset"', 'offset="${-$Parked_offset}"'), "hides no road user crossing"),
+    (('<TraveledDistanceCondition value="${1.5 * ($Target_syncS - $Target_initS)}"/>',
+      '<TraveledDistanceCondition value="${($Target_syncS - $Target_initS) + 2}"/>'), "before it has crossed"),
+    (('<SimulationTimeCondition value="0" rule="greaterThan"/>', '<SimulationTimeCondition value="2" rule="greaterThan"/>'),
+     "deleted during the test"),
+    (('name="Target_initS" parameterType="double" value="120"', 'name="Target_initS" parameterType="double" value="900"'),
+     "lies off its trajectory"),
+])
+def test_a_crossing_placed_by_trajectories_that_does_not_map_fails_in_one_line(tmp_path, capsys, change, reason):
+    """A parked car on the other side (it hides nothing), a stop before the target has crossed, a deletion during
+    the test, an ``initialDistanceOffset`` past the trajectory's end: one line each."""
+    text = CCC_2026.replace(*change)
+    assert text != CCC_2026
+    if "Delete_third" not in change[0]:
+        text = text.replace('name="Delete_third" parameterType="int" value="0"',
+                            'name="Delete_third" parameterType="int" value="1"')
+    line = one_line_error(capsys, ["scenarios", "validate", str(write_ccc_2026(tmp_path, text=text))])
+    assert reason in line and "ccc2026.xosc" in line, line
+
+
+def test_an_ego_turning_on_its_init_trajectory_at_an_intersection_is_one_line(tmp_path, capsys):
+    """The 2026 turning tests (CCFtap, CMFtap) set the ego on a clothoid spline across the junction: refused in one
+    line naming them (a straight polyline maps, as the CCCscp test above shows)."""
+    clothoid = ('<Trajectory name="turn" closed="false"><Shape><ClothoidSpline><ClothoidSplineSegment curvatureStart="0" '
+                'curvatureEnd="0.1" length="20"><PositionStart><LanePosition roadId="1" laneId="-1" s="0"/>'
+                '</PositionStart></ClothoidSplineSegment></ClothoidSpline></Shape></Trajectory>')
+    text = CCC_2026.replace("<TrajectoryRef>EGO_TRAJECTORY</TrajectoryRef>", f"<TrajectoryRef>{clothoid}</TrajectoryRef>", 1)
+    line = one_line_error(capsys, ["scenarios", "validate", str(write_ccc_2026(tmp_path, text=text))])
+    assert "an ego that Init sets on a turning trajectory does not map" in line and "CCFtap" in line, line
