@@ -1566,8 +1566,11 @@ class _Builder:
             return Cond("time", self._num(c, "value", p) / speed)
         if c.tag == "TraveledDistanceCondition" and allow_end and (self.path_actors or (self.crossing and self.syncs)):
             return self._past_the_paths(c, p)
-        if c.tag == "TraveledDistanceCondition" and allow_end:
+        if c.tag == "TraveledDistanceCondition" and allow_end and not self.crossing:
             return self._past_the_starts(c, p)
+        if c.tag == "TraveledDistanceCondition" and allow_end:
+            raise fail(c, p, "a stop on the ego's traveled distance at an intersection maps beside road users or cars "
+                             "crossing its way (it ends the test once the ego has passed them)")
         if c.tag == "TraveledDistanceCondition":
             raise fail(c, p, "the ego's traveled distance depends on the intervention; it does not map")
         raise fail(c, p, f"{c.tag} of {who!r} does not map here")

@@ -1459,3 +1459,16 @@ def test_an_ego_turning_on_its_init_trajectory_at_an_intersection_is_one_line(tm
     text = CCC_2026.replace("<TrajectoryRef>EGO_TRAJECTORY</TrajectoryRef>", f"<TrajectoryRef>{clothoid}</TrajectoryRef>", 1)
     line = one_line_error(capsys, ["scenarios", "validate", str(write_ccc_2026(tmp_path, text=text))])
     assert "an ego that Init sets on a turning trajectory does not map" in line and "CCFtap" in line, line
+
+
+def test_a_stop_on_the_egos_traveled_distance_at_an_intersection_needs_a_crossing(tmp_path, capsys):
+    """At an intersection without a road user on a path or a synchronised car, the ego's traveled distance has no
+    crossing to be past: one line (on a straight road it maps against where the actors started)."""
+    stop = '<ByValueCondition><SimulationTimeCondition value="8" rule="greaterThan"/></ByValueCondition>'
+    assert stop in CROSSING
+    path = write_crossing(tmp_path)
+    path.write_text(CROSSING.replace(stop, '<ByEntityCondition><TriggeringEntities triggeringEntitiesRule="any">'
+                                           '<EntityRef entityRef="Ego"/></TriggeringEntities><EntityCondition>'
+                                           '<TraveledDistanceCondition value="80"/></EntityCondition></ByEntityCondition>'))
+    line = one_line_error(capsys, ["scenarios", "validate", str(path)])
+    assert "a stop on the ego's traveled distance at an intersection maps beside" in line, line
