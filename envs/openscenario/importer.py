@@ -916,15 +916,20 @@ class _Builder:
         raise fail(node, pp, f"{node.tag} does not map (LanePosition, RelativeLanePosition, RoadPosition, "
                              "RelativeRoadPosition, RelativeObjectPosition, WorldPosition, TrajectoryPosition)")
 
-    def _trajectory_position(self, node: Node, name: str, pp: str) -> Place | None:
-        """A ``TrajectoryPosition`` on a straight road: ``s`` [m] along its (polyline) trajectory from the first
-        vertex, ``t`` [m] to the left of it (Euro NCAP's VRU files give their synchronisation targets so)."""
+    def _position_polyline(self, node: Node, pp: str) -> Node:
+        """The ``Polyline`` of a ``TrajectoryPosition``'s ``TrajectoryRef`` (resolved from its catalog)."""
         ref = node.child("TrajectoryRef")
         traj = ref.child("Trajectory") if ref is not None else None
         shape = traj.child("Shape") if traj is not None else None
         line = shape.child("Polyline") if shape is not None else None
         if line is None:
             raise fail(node, pp, "needs a TrajectoryRef to a Polyline trajectory (or a CatalogReference to one)")
+        return line
+
+    def _trajectory_position(self, node: Node, name: str, pp: str) -> Place | None:
+        """A ``TrajectoryPosition`` on a straight road: ``s`` [m] along its (polyline) trajectory from the first
+        vertex, ``t`` [m] to the left of it (Euro NCAP's VRU files give their synchronisation targets so)."""
+        line = self._position_polyline(node, pp)
         points = []
         for k, vertex in enumerate(line.all("Vertex")):
             place = self._position(vertex, name, f"{pp}/TrajectoryRef/Trajectory/Shape/Polyline/Vertex[{k}]")
@@ -2215,12 +2220,7 @@ class _Builder:
     def _trajectory_xy(self, node: Node, pp: str) -> tuple[float, float]:
         """World coordinates [m] of a ``TrajectoryPosition`` at the X-intersection: ``s`` along its polyline from the
         first vertex, ``t`` to the left of it."""
-        ref = node.child("TrajectoryRef")
-        traj = ref.child("Trajectory") if ref is not None else None
-        shape = traj.child("Shape") if traj is not None else None
-        line = shape.child("Polyline") if shape is not None else None
-        if line is None:
-            raise fail(node, pp, "needs a TrajectoryRef to a Polyline trajectory (or a CatalogReference to one)")
+        line = self._position_polyline(node, pp)
         points = [self._junction_xy(v.child("Position"), f"{pp}/TrajectoryRef/Trajectory/Shape/Polyline/Vertex[{k}]/"
                                                          "Position") for k, v in enumerate(line.all("Vertex"))]
         s, t = self._num(node, "s", pp), self._num(node, "t", pp, 0.0)
