@@ -395,10 +395,10 @@ class _Builder:
         stand off the approach lanes (obstructions)."""
         self.oncoming: set[str] = set()
         self.headings: dict[str, float] = {}
+        """At an intersection, per entity placed in the ego's frame (:meth:`_free_place`): its heading in the file's
+        world frame [rad]."""
         self.routes: dict[str, float] = {}
         """At an intersection, per road user crossing on a path along an assigned route: the route's heading [rad]."""
-        """At an intersection, per entity placed beside a crossing road user (:meth:`_free_place`): its heading in
-        the file's world frame [rad]."""
         self.followers: dict[str, list[str]] = {}
         """Per vehicle, the actors that Init keeps at a distance from it (they move with it)."""
         self.lane_shift = 0
@@ -1019,9 +1019,8 @@ class _Builder:
             if ref not in self.headings:
                 raise fail(node, pp, f"is relative to {ref!r}; beside a crossing road user at an intersection a "
                                      "relative position maps relative to another entity beside it")
-            base, heading = self.places[ref], self.headings[ref]
+            base, heading, phi = self.places[ref], self.headings[ref], self._rel_heading(ref)
             dx, dy = self._num(node, "dx", pp), self._num(node, "dy", pp)
-            phi = heading - self._way_in_rad(self.places[self.ego].road_id)
             s = base.s_m + dx * math.cos(phi) - dy * math.sin(phi)
             t = base.t_m + dx * math.sin(phi) + dy * math.cos(phi)
         else:
