@@ -590,6 +590,8 @@ def check_scenario(sc: Scenario) -> tuple[str, str] | None:  # noqa: C901 - one 
         for suffix, _kind, _rgb in a.obstruction.parked() if a.obstruction is not None else []:
             if f"{a.id}-{suffix}" in ids:
                 return f"{f}.obstruction", f"its parked vehicle's id {a.id}-{suffix} is another actor's"
+        if a.path is not None and road.kind == "intersection" and sc.ego.turn != "straight":
+            return f"{f}.path", f"crosses the way of an ego driving straight (got ego turn {sc.ego.turn})"
         if a.path is not None:
             problem = _check_path_actor(a, f, ego_geometry, ego_poly)
             if problem is not None:

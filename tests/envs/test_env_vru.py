@@ -198,6 +198,10 @@ def test_a_bicycle_path_at_an_intersection_meets_the_ego_where_its_synchronisati
     assert hit is not None and hit.actor_id == "bike"
     assert abs(hit.time_s - t_conflict) <= 1.0 / PHYSICS_HZ + 1e-9
     assert hit.contact_lateral_m == pytest.approx(0.0, abs=0.15)
+    turning = junction(actor, distance_m).model_dump(mode="json")
+    turning["ego"]["turn"] = "left"
+    with pytest.raises(InputError, match=r"scenarios\[0\]\.actors\[0\]\.path: crosses the way of an ego driving straight"):
+        parse_suite({"suite": "s", "scenarios": [turning]}, "f.yaml")
 
 
 def test_parked_cars_along_the_approach_hide_a_car_crossing_from_the_left():
