@@ -1137,8 +1137,10 @@ class _Builder:
                 if not -1e-9 <= s <= arm.length_m + 1e-9:
                     raise fail(node, pp, f"lies {out:.4g} m out on road {rid}, past its end")
                 return Place(arm.approach_lane, min(max(s, 0.0), arm.length_m), 0.0, road_id=rid)
+        hint = ("; along a route it lands here when the road's arms are shorter or longer than the file's parameters "
+                "assume (another revision of the road?)" if node.tag == "RoutePosition" else "")
         raise fail(node, pp, f"({xy[0]:g}, {xy[1]:g}) is not on the centre of an approach lane; our intersection "
-                             "vehicles start on one (no lateral offset, not inside the junction)")
+                             f"vehicles start on one (no lateral offset, not inside the junction){hint}")
 
     def _route(self, name: str, ra: Node, p: str) -> None:
         """An AssignRouteAction: the turn at the intersection, from the road of the route's last waypoint."""

@@ -1382,10 +1382,13 @@ def test_a_bicycle_crossing_a_junction_maps_from_its_routes(tmp_path):
      "before it has crossed the ego's way"),
     (('<FromLaneCoordinates laneId="-1" pathS="${158.25 - 20}"', '<FromLaneCoordinates laneId="-3" pathS="${158.25 - 20}"'),
      "the route has no lane -3"),
+    (('name="Ego_distance" parameterType="double" value="60"', 'name="Ego_distance" parameterType="double" value="-40"'),
+     "the road's arms are shorter or longer than the file's parameters assume"),
 ])
 def test_a_junction_crossing_that_does_not_map_fails_in_one_line(tmp_path, capsys, change, reason):
     """A route that turns where an entity is placed on it, a parked car that hides nothing (8 m off the first one's
-    line), a stop before the bicycle has crossed the ego's way, a lane the route does not have: one line each."""
+    line), a stop before the bicycle has crossed the ego's way, a lane the route does not have, an ego whose route
+    distance puts it past the junction (what a road of another revision than the file's does): one line each."""
     text = CBNA.replace(*change)
     assert text != CBNA
     text = text.replace("BAD_ROUTE", '<Route name="turn" closed="false"><Waypoint routeStrategy="shortest"><Position>'
