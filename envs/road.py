@@ -7,14 +7,22 @@ World frame is highway-env's: x along the main road, y to the right of travel, l
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from highway_env.road.lane import CircularLane, LineType, SineLane, StraightLane
+from highway_env.road.lane import CircularLane, LineType, PolyLaneFixedWidth, SineLane, StraightLane
 from highway_env.road.road import LaneIndex, Road, RoadNetwork
 
-from envs.scenario import RoadConfig, Turn
+from envs.scenario import RoadConfig, Turn, TurnShape
 from envs.vehicles import KMH
+
+TURN_STEP_M = 0.25
+"""Spacing of the points of a turn shape's lane [m] (:meth:`RoadLayout.add_turn_path`)."""
+TURN_END_TOL_M = 0.5
+"""How far a turn shape may end off its exit lane's centre line [m]."""
+TURN_END_TOL_DEG = 3.0
+"""How far a turn shape's end may head off its exit lane [deg]."""
 
 MERGE_CONVERGE_M = 80.0
 """Length of the merge ramp's S-shaped converging section [m]."""
@@ -88,6 +96,58 @@ class RoadLayout:
     def exit_node(corner: int, turn: Turn) -> str:
         """Destination node of the path from ``corner`` taking ``turn``."""
         return f"o{(corner + TURN_EXIT[turn]) % 4}"
+
+    def add_turn_path(self, corner: int, turn: Turn, shape: TurnShape) -> list[LaneIndex]:
+        """Intersection: lanes for a vehicle from ``corner`` that takes ``turn`` along ``shape`` instead of our arc
+        (:class:`envs.scenario.TurnShape`), and its route over them: straight in along the approach to where the
+        shape begins, the shape (the path of the body's centre, ``reference_m`` ahead of the shape's point), then on
+        along the exit lane. ``ValueError`` when the shape begins before the approach does or does not end on the
+        exit lane of ``turn``."""
+        approach = self.network.get_lane((f"o{corner}", f"ir{corner}", 0))
+        s0 = approach.length + self.inner_radius_m - shape.start_m
+        if s0 < 0.0:
+            raise ValueError(f"begins {shape.start_m:g} m from the centre, before the approach does "
+                             f"({approach.length + self.inner_radius_m:.1f} m)")
+        x0, y0 = (float(v) for v in approach.position(s0, 0.0))
+        # (the world frame's y points right of travel: a turn to the driver's left lowers the heading)
+        points = clothoid_points(x0, y0, float(approach.heading_at(s0)), [
+            (-seg.curvature_start_1pm, -seg.curvature_end_1pm, seg.length_m) for seg in shape.segments], TURN_STEP_M)
+        centre = [(x + shape.reference_m * math.cos(h), y + shape.reference_m * math.sin(h)) for x, y, h in points]
+        h = points[-1][2]
+        exit_node = self.exit_node(corner, turn)
+        exit_lane = self.network.get_lane((f"il{int(exit_node[1:])}", exit_node, 0))
+        lon, lat = exit_lane.local_coordinates(np.array(centre[-1]))
+        off = abs(math.degrees(math.remainder(h - float(exit_lane.heading_at(lon)), math.tau)))
+        if abs(lat) > TURN_END_TOL_M or off > TURN_END_TOL_DEG or not 0.0 <= lon < exit_lane.length:
+            raise ValueError(f"ends {lat:+.2f} m beside the exit lane of turn {turn}, heading {off:.1f} deg off it "
+                             f"({lon:.1f} m along it); it must end on that lane")
+        w, none = self.lane_width_m, (LineType.NONE, LineType.NONE)
+        a, b = f"tpa{corner}", f"tpb{corner}"
+        self.network.add_lane(f"o{corner}", a, StraightLane(approach.position(0.0, 0.0), centre[0], width=w,
+                                                             line_types=none, speed_limit=approach.speed_limit))
+        self.network.add_lane(a, b, PolyLaneFixedWidth(centre, width=w, line_types=none,
+                                                       speed_limit=approach.speed_limit))
+        self.network.add_lane(b, exit_node, StraightLane(np.array(centre[-1]), exit_lane.position(exit_lane.length, 0.0),
+                                                         width=w, line_types=none, speed_limit=exit_lane.speed_limit))
+        return [(f"o{corner}", a, 0), (a, b, 0), (b, exit_node, 0)]
+
+
+def clothoid_points(x_m: float, y_m: float, heading_rad: float, segments: list[tuple[float, float, float]],
+                    step_m: float) -> list[tuple[float, float, float]]:
+    """``(x [m], y [m], heading [rad])`` along a chain of segments ``(curvature at start, at end [1/m], length [m])``
+    from a pose, every ``step_m`` (each segment's end included): midpoint integration of the heading, whose
+    curvature changes linearly along each segment (lines, arcs, clothoids)."""
+    x, y, h = x_m, y_m, heading_rad
+    points = [(x, y, h)]
+    for k0, k1, length in segments:
+        n = max(1, math.ceil(length / step_m))
+        ds = length / n
+        for i in range(n):
+            k = k0 + (k1 - k0) * (i + 0.5) / n
+            mid = h + 0.5 * k * ds
+            x, y, h = x + math.cos(mid) * ds, y + math.sin(mid) * ds, h + k * ds
+            points.append((x, y, h))
+    return points
 
 
 def build_road(config: RoadConfig, np_random: np.random.Generator) -> RoadLayout:

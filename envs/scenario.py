@@ -227,6 +227,36 @@ class Event(_Model):
 # --------------------------------------------------------------------------------------------------- actors
 
 
+class ClothoidSegment(_Model):
+    """One piece of a path whose curvature changes linearly along it (a line, an arc, a clothoid).
+
+    :param curvature_start_1pm: curvature where it starts [1/m], positive to the left
+    :param curvature_end_1pm: curvature where it ends [1/m]
+    :param length_m: its length [m]
+    """
+
+    curvature_start_1pm: float = Field(ge=-0.5, le=0.5)
+    curvature_end_1pm: float = Field(ge=-0.5, le=0.5)
+    length_m: float = Field(gt=0.0, le=500.0)
+
+
+class TurnShape(_Model):
+    """The ego's own path through an intersection in place of our arcs (Euro NCAP's turning tests, CCFtap and
+    CMFtap, turn on a clothoid of the protocol's radius): its reference point drives straight in along its approach
+    lane to ``start_m`` from the centre, then along ``segments``; its body's centre runs ``reference_m`` ahead of
+    that point (a rear-axle reference, as OpenSCENARIO's vehicles have). The path must end on the exit lane of
+    ``turn``.
+
+    :param start_m: distance from the intersection centre, along the approach, where the first segment begins [m]
+    :param segments: the path from there, in the order driven
+    :param reference_m: how far the body's centre lies ahead of the point that follows the path [m]
+    """
+
+    start_m: float = Field(ge=-50.0, le=500.0)
+    segments: list[ClothoidSegment] = Field(min_length=1, max_length=16)
+    reference_m: float = Field(0.0, ge=-5.0, le=5.0)
+
+
 DRIVER_PATTERN = r"^(cruise|idm|sb3:[^,\s][^,]*(,[A-Za-z_][A-Za-z0-9_]*=[^,]+)*)$"
 """``ego.driver``: a named driver or ``sb3:<path>`` with optional ``key=value`` options."""
 
@@ -244,6 +274,7 @@ class EgoConfig(_Model):
     :param x_m: starting position of the ego's centre along the road [m] (highway, merge; ignored at an intersection)
     :param distance_m: intersection only: distance of the front bumper to the intersection centre [m]
     :param turn: intersection only: path through the intersection
+    :param turn_shape: intersection only, with a turn: the path of that turn (:class:`TurnShape`) in place of our arc
     :param type: vehicle class of the ego (its dimensions)
     """
 
@@ -254,7 +285,14 @@ class EgoConfig(_Model):
     x_m: float = Field(100.0, ge=0.0)
     distance_m: float = Field(60.0, gt=0.0)
     turn: Turn = "straight"
+    turn_shape: TurnShape | None = None
     type: Literal["car", "truck"] = "car"
+
+    @model_validator(mode="after")
+    def _shape_with_a_turn(self) -> EgoConfig:
+        if self.turn_shape is not None and self.turn == "straight":
+            raise ValueError("turn_shape: shapes a turn; give turn: left or right")
+        return self
 
     @field_validator("driver", mode="before")
     @classmethod
@@ -659,7 +697,8 @@ class Scenario(_Model):
 HASH_NEUTRAL: dict[str, dict[str, object]] = {"actors": {"sync": None, "oncoming": False},
                                               "actors.obstruction": {"behind": None, "along": "road"},
                                               "actors.obstruction.behind": {"behind": None},
-                                              "actors.events.do": {"set_speed": None}}
+                                              "actors.events.do": {"set_speed": None},
+                                              "ego": {"turn_shape": None}}
 """Fields added after scenario hashes were first recorded (per list item of the scenario's dump, by its dotted path:
 each actor, each actor event's action), and the value at which they change nothing. :meth:`Scenario.content_hash`
 and :meth:`Scenario.simulation_hash` leave them out there, so the clips, baseline caches, archives and ``testbed

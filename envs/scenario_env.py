@@ -373,7 +373,10 @@ class ScenarioEnv(gym.Env):
             pos, heading, index = layout.pose_on_lane(ego_cfg.lane, ego_cfg.x_m)
         self.ego = EgoVehicle(road, pos, heading, v_ego, sc.physics_hz, body=ego_cfg.type)
         self.ego.target_lane_index = index
-        if layout.kind == "intersection":
+        if layout.kind == "intersection" and ego_cfg.turn_shape is not None:
+            self.ego.route = layout.add_turn_path(0, ego_cfg.turn, ego_cfg.turn_shape)
+            self.ego.target_lane_index = self.ego.route[0]
+        elif layout.kind == "intersection":
             self.ego.plan_route_to(layout.exit_node(0, ego_cfg.turn))
         road.vehicles.append(self.ego)
         self._scripted = []

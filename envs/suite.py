@@ -560,7 +560,8 @@ def check_scenario(sc: Scenario) -> tuple[str, str] | None:  # noqa: C901 - one 
     for j, a in enumerate(sc.actors):
         if a.id == "ego" or ids.index(a.id) != j:
             return f"actors[{j}].id", f"duplicate actor id {a.id!r}" if a.id != "ego" else "'ego' is reserved"
-    misplaced = sorted({"distance_m", "turn"} & sc.ego.model_fields_set) if road.kind != "intersection" else []
+    misplaced = (sorted({"distance_m", "turn", "turn_shape"} & sc.ego.model_fields_set)
+                 if road.kind != "intersection" else [])
     if misplaced:  # (lane and x_m on an intersection are ignored: suite defaults often set them)
         return f"ego.{misplaced[0]}", f"only on an intersection road (got {road.kind})"
     if road.kind == "intersection":
@@ -570,6 +571,15 @@ def check_scenario(sc: Scenario) -> tuple[str, str] | None:  # noqa: C901 - one 
             ego_pose = layout.approach_pose(0, sc.ego.distance_m, DIMENSIONS[sc.ego.type].length_m)
         except ValueError as err:
             return "ego.distance_m", str(err)
+        if sc.ego.turn_shape is not None:
+            try:
+                layout.add_turn_path(0, sc.ego.turn, sc.ego.turn_shape)
+            except ValueError as err:
+                return "ego.turn_shape", str(err)
+            front_m = sc.ego.turn_shape.start_m - sc.ego.turn_shape.reference_m + DIMENSIONS[sc.ego.type].length_m / 2
+            if sc.ego.distance_m < front_m - 1e-6:
+                return "ego.distance_m", (f"starts in its turn: its front must be at least {front_m:.2f} m from the "
+                                          "centre, where turn_shape begins (start_m)")
     else:
         if sc.ego.lane not in lane_ids:
             return "ego.lane", f"unknown lane {sc.ego.lane} (the road has {lane_text})"

@@ -970,3 +970,126 @@ def write_ccc_2026(root: Path, *, text: str | None = None) -> Path:
     path = root / "ccc2026.xosc"
     path.write_text(body)
     return path
+
+
+# ------------------------------------------------------------------------- a turn across an oncoming car
+
+R1_M, R2_M, ALPHA_DEG, BETA_DEG = 1500.0, 9.0, 20.62, 48.76
+"""Euro NCAP's CCFtap turn: a clothoid from radius R1 to R2 over alpha, an arc of beta at R2, the clothoid back."""
+
+CCFTAP = """<?xml version="1.0" encoding="utf-8"?>
+<OpenSCENARIO>
+  <FileHeader revMajor="1" revMinor="3" date="2026-01-01T00:00:00" author="tests" description="CCFtap-like turn"/>
+  <ParameterDeclarations>
+    <ParameterDeclaration name="Straight" parameterType="double" value="STRAIGHT_M"/>
+    <ParameterDeclaration name="Ego_syncS" parameterType="double" value="97"/>
+    <ParameterDeclaration name="Target_initS" parameterType="double" value="60"/>
+    <ParameterDeclaration name="Target_syncS" parameterType="double" value="156.2"/>
+  </ParameterDeclarations>
+  <CatalogLocations><VehicleCatalog><Directory path="catalogs/vehicles"/></VehicleCatalog></CatalogLocations>
+  <RoadNetwork><LogicFile filepath="roads/x.xodr"/></RoadNetwork>
+  <Entities>
+    <ScenarioObject name="Ego"><CatalogReference catalogName="Vehicles" entryName="TestCar"/></ScenarioObject>
+    <ScenarioObject name="Target"><CatalogReference catalogName="Vehicles" entryName="TestCar"/></ScenarioObject>
+  </Entities>
+  <Storyboard>
+    <Init>
+      <Actions>
+        <Private entityRef="Ego">
+          <PrivateAction><RoutingAction><FollowTrajectoryAction>
+            <TimeReference><None/></TimeReference><TrajectoryFollowingMode followingMode="follow"/>
+            <TrajectoryRef>EGO_SPLINE</TrajectoryRef>
+          </FollowTrajectoryAction></RoutingAction></PrivateAction>
+          <PrivateAction><LongitudinalAction><SpeedAction>
+            <SpeedActionDynamics dynamicsShape="step" value="0" dynamicsDimension="time"/>
+            <SpeedActionTarget><AbsoluteTargetSpeed value="${20 / 3.6}"/></SpeedActionTarget>
+          </SpeedAction></LongitudinalAction></PrivateAction>
+        </Private>
+        <Private entityRef="Target">
+          <PrivateAction><RoutingAction><FollowTrajectoryAction initialDistanceOffset="$Target_initS">
+            <TimeReference><None/></TimeReference><TrajectoryFollowingMode followingMode="follow"/>
+            <TrajectoryRef>TARGET_LINE</TrajectoryRef>
+          </FollowTrajectoryAction></RoutingAction></PrivateAction>
+        </Private>
+      </Actions>
+    </Init>
+    <Story name="S">
+      <Act name="Collision">
+        <ManeuverGroup name="G" maximumExecutionCount="1">
+          <Actors selectTriggeringEntities="false"><EntityRef entityRef="Target"/></Actors>
+          <Maneuver name="Sync"><Event name="E" priority="override"><Action name="A"><PrivateAction>
+            <SynchronizeAction masterEntityRef="Ego">
+              <TargetPositionMaster><TrajectoryPosition s="$Ego_syncS"><TrajectoryRef>EGO_SPLINE</TrajectoryRef>
+              </TrajectoryPosition></TargetPositionMaster>
+              <TargetPosition><TrajectoryPosition s="$Target_syncS"><TrajectoryRef>TARGET_LINE</TrajectoryRef>
+              </TrajectoryPosition></TargetPosition>
+              <FinalSpeed><AbsoluteSpeed value="${30 / 3.6}"><TargetDistanceSteadyState distance="20"/></AbsoluteSpeed></FinalSpeed>
+            </SynchronizeAction></PrivateAction></Action>
+            <StartTrigger><ConditionGroup><Condition name="t" delay="0" conditionEdge="none"><ByValueCondition>
+              <SimulationTimeCondition value="0" rule="greaterOrEqual"/></ByValueCondition></Condition></ConditionGroup>
+            </StartTrigger>
+          </Event></Maneuver>
+        </ManeuverGroup>
+        <StartTrigger><ConditionGroup><Condition name="later" delay="0" conditionEdge="rising"><ByValueCondition>
+          <SimulationTimeCondition value="0.5" rule="greaterThan"/></ByValueCondition></Condition></ConditionGroup>
+        </StartTrigger>
+      </Act>
+      <Act name="Indicator">
+        <ManeuverGroup name="I" maximumExecutionCount="1">
+          <Actors selectTriggeringEntities="false"><EntityRef entityRef="Ego"/></Actors>
+          <Maneuver name="On"><Event name="Blink" priority="parallel"><Action name="L"><PrivateAction><AppearanceAction>
+            <LightStateAction><LightType><VehicleLight vehicleLightType="indicatorLeft"/></LightType>
+            <LightState mode="flashing"/></LightStateAction></AppearanceAction></PrivateAction></Action>
+            <StartTrigger><ConditionGroup><Condition name="near" delay="0" conditionEdge="none"><ByEntityCondition>
+              <TriggeringEntities triggeringEntitiesRule="any"><EntityRef entityRef="Ego"/></TriggeringEntities>
+              <EntityCondition><TraveledDistanceCondition value="60"/></EntityCondition>
+            </ByEntityCondition></Condition></ConditionGroup></StartTrigger>
+          </Event></Maneuver>
+        </ManeuverGroup>
+        <StartTrigger><ConditionGroup><Condition name="go" delay="0" conditionEdge="none"><ByValueCondition>
+          <SimulationTimeCondition value="0" rule="greaterOrEqual"/></ByValueCondition></Condition></ConditionGroup>
+        </StartTrigger>
+      </Act>
+    </Story>
+    <StopTrigger>
+      <ConditionGroup><Condition name="past" delay="0" conditionEdge="none"><ByEntityCondition>
+        <TriggeringEntities triggeringEntitiesRule="any"><EntityRef entityRef="Ego"/></TriggeringEntities>
+        <EntityCondition><TraveledDistanceCondition value="${$Ego_syncS + 10}"/></EntityCondition>
+      </ByEntityCondition></Condition></ConditionGroup>
+    </StopTrigger>
+  </Storyboard>
+</OpenSCENARIO>
+"""
+
+
+def ncap_turn_segments(direction: int = 1) -> list[tuple[float, float, float]]:
+    """The turn's ``(curvature at start, at end [1/m], length [m])`` (positive: to the left), as the files derive it."""
+    import math
+
+    k1, k2 = direction / R1_M, direction / R2_M
+    clothoid = 2 * math.radians(ALPHA_DEG) / (1 / R2_M + 1 / R1_M)
+    return [(k1, k2, clothoid), (k2, k2, math.radians(BETA_DEG) * R2_M), (k2, k1, clothoid), (0.0, 0.0, 40.0)]
+
+
+def write_ccftap(root: Path, *, straight_m: float, text: str | None = None) -> Path:
+    """A CCFtap-like file on :data:`XING_XODR`: the ego set on a ``ClothoidSpline`` from road 1's lane at s = 60 (its
+    reference point 100 m short of the centre, heading north), ``straight_m`` straight, then Euro NCAP's left turn;
+    the oncoming target on a straight polyline from the north arm, 60 m in by ``initialDistanceOffset``, standing and
+    synchronised from 0.5 s by ``TrajectoryPosition`` s (the ego 97 m along its spline, the target at 156.2 m) at
+    30 km/h with a 20 m steady state; the ego's indicator on its traveled distance; a stop once it is 10 m past the
+    synchronisation point."""
+    write_tree(root)
+    (root / "roads" / "x.xodr").write_text(XING_XODR)
+    first = ('<ClothoidSplineSegment curvatureStart="0" curvatureEnd="0" length="$Straight"><PositionStart>'
+             '<LanePosition roadId="1" laneId="-1" s="60"/></PositionStart></ClothoidSplineSegment>')
+    rest = "".join(f'<ClothoidSplineSegment curvatureStart="{k0!r}" curvatureEnd="{k1!r}" length="{length!r}"/>'
+                   for k0, k1, length in ncap_turn_segments())
+    spline = (f'<Trajectory name="turn" closed="false"><Shape><ClothoidSpline>{first}{rest}</ClothoidSpline>'
+              '</Shape></Trajectory>')
+    line = ('<Trajectory name="across" closed="false"><Shape><Polyline><Vertex><Position><LanePosition roadId="3" '
+            'laneId="-1" s="0"/></Position></Vertex><Vertex><Position><LanePosition roadId="1" laneId="1" s="0"/>'
+            '</Position></Vertex></Polyline></Shape></Trajectory>')
+    body = (text or CCFTAP).replace("STRAIGHT_M", repr(straight_m)).replace("EGO_SPLINE", spline)
+    path = root / "ccftap.xosc"
+    path.write_text(body.replace("TARGET_LINE", line))
+    return path

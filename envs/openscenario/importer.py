@@ -97,8 +97,19 @@ from envs.openscenario.params import (
     number_value,
     typed,
 )
-from envs.openscenario.vru import MAX_ANGLE_DEG, MIN_ANGLE_DEG, ON_PATH_TOL_M, Line, polyline, sync_accel_ms2, timed_speed_ms
+from envs.openscenario.vru import (
+    MAX_ANGLE_DEG,
+    MIN_ANGLE_DEG,
+    ON_PATH_TOL_M,
+    Line,
+    Profile,
+    polyline,
+    stand_accelerate_hold,
+    sync_accel_ms2,
+    timed_speed_ms,
+)
 from envs.openscenario.xmlsafe import Node, parse_xml
+from envs.road import clothoid_points
 from envs.sync import APPROACH_SIDE, half_extent_m, impact_pct_of, travel_time_s
 from envs.vehicles import DIMENSIONS
 
@@ -335,7 +346,9 @@ def _describe(label: str | None, entry: dict, path: Path, notes: list[str]) -> s
         ego = entry["ego"]["speed_kmh"]
         bits = [f"ego {ego:g} km/h"]
         for a in entry["actors"][:1]:
-            bits.append(f"{a['id']} {a['speed_kmh']:g} km/h")
+            sets_off = [ev["do"]["cross"]["speed_kmh"] for ev in a.get("events", []) if "cross" in ev["do"]]
+            speed = f"0 to {sets_off[0]:g}" if sets_off and not a["speed_kmh"] else f"{a['speed_kmh']:g}"
+            bits.append(f"{a['id']} {speed} km/h")
             if a.get("gap_m") is not None:
                 bits.append(f"gap {a['gap_m']:g} m")
             for ev in a.get("events", []):
@@ -388,6 +401,12 @@ class _Builder:
         self.vru: dict[str, dict[str, Any]] = {name: {"speeds": [], "lon": []} for name in self.path_actors}
         self.along: set[str] = set()
         self.free = set(self.bodies) - {self.ego} if self.path_actors else set()
+        self.sync_starts: dict[str, float] = {}
+        """At an intersection, when each synchronisation of :attr:`syncs` starts [s]."""
+        self.ego_shape: dict[str, Any] | None = None
+        """At an intersection, the ego's ``turn_shape`` when Init sets it on a turning spline (:meth:`_ego_turn`)."""
+        self.ego_path_s0 = 0.0
+        """Where on that spline the ego starts [m] (its ``initialDistanceOffset``)."""
         self.deleted: set[str] = set()
         """Entities a ``DeleteEntityAction`` removes at the start (:meth:`_deletes`): not in our scenario."""
         self.parked = self._parked_names()
@@ -588,7 +607,7 @@ class _Builder:
             "duration_s": duration, "road": roadcfg, "conditions": dict(self.conditions),
             "ego": {"speed_kmh": _r(ep.speed_ms * KMH_PER_MS), "distance_m": self._to_centre(self.ego),
                     "turn": self.turns.get(self.ego, "straight"), "driver": "cruise",
-                    "type": self.bodies[self.ego].type},
+                    "type": self.bodies[self.ego].type, **({"turn_shape": self.ego_shape} if self.ego_shape else {})},
             "actors": [],
         }
         eb = self.bodies[self.ego]
@@ -606,7 +625,9 @@ class _Builder:
             a: dict[str, Any] = {"id": self.ids[name], "type": body.type, "approach": side,
                                  "turn": self.turns.get(name, "straight"), "distance_m": self._to_centre(name),
                                  "speed_kmh": _r(place.speed_ms * KMH_PER_MS)}
-            if name in self.syncs:
+            if name in self.syncs and self.ego_shape is not None:
+                self._turn_sync(name, actor_events.get(name, []), a)
+            elif name in self.syncs:
                 self._approach_sync(name, side, actor_events.get(name, []), a)
             if body.type != "obstacle":
                 a["events"] = actor_events.get(name, [])
@@ -634,6 +655,65 @@ class _Builder:
         dt = -1.0 if side == "left" else 1.0  # from the left it drives to the ego's right (t falls)
         return PathGeom(s_line, ep.t_m + self.bodies[self.ego].center_y_m, APPROACH_SIDE[side], body.width_m / 2,
                         0.0, 0.0, dt, "road")
+
+    def _turn_sync(self, name: str, events: list[dict], entry: dict[str, Any]) -> None:
+        """The SynchronizeAction of a car driving straight through the junction while the ego turns on its spline
+        (Euro NCAP's CCFtap, CMFtap: the oncoming target): its reference point reaches ``TargetPosition`` when the
+        ego's reaches ``TargetPositionMaster`` along the spline (the ego cruising). Standing at the start with a
+        steady-state final speed (the files' way): it stays where the file puts it and sets off with our ``cross``
+        event, the stand-accelerate-hold profile in closed form; otherwise our ``distance_m`` puts it where, holding
+        its final speed from the start, it meets the ego so (noted)."""
+        sync, p = self.syncs[name]
+        if entry["turn"] != "straight" or any(k in e["do"] for e in events for k in ("brake", "cross", "accelerate")):
+            raise fail(sync, p, f"{name!r} must drive straight through at its final speed beside an ego on a turning "
+                                "spline (a turn or a speed change of its own does not map)")
+        final = sync.child("FinalSpeed")
+        absolute = final.child("AbsoluteSpeed") if final is not None else None
+        if absolute is None or (v := self._num(absolute, "value", f"{p}/FinalSpeed/AbsoluteSpeed")) <= 0:
+            raise fail(sync, p, "needs FinalSpeed/AbsoluteSpeed > 0, the speed it crosses at")
+        body, place = self.bodies[name], self.places[name]
+        along, right = self._arm_frame(place.road_id, self._junction_xy(sync.child("TargetPosition"), f"{p}/TargetPosition"))
+        if abs(right - self.crossroad.lane_width_m / 2.0) > ON_PATH_TOL_M:
+            raise fail(sync, f"{p}/TargetPosition", f"lies {abs(right - self.crossroad.lane_width_m / 2.0):.3g} m off "
+                                                    f"the lane of {name!r} straight through the junction")
+        if self.places[self.ego].speed_ms <= 0:
+            raise fail(sync, p, "a synchronisation to the ego needs a moving ego (it is timed by the ego's speed)")
+        arrive_s = self._master_path_m(sync, p) / self.places[self.ego].speed_ms
+        steady = self._steady_m(absolute, v, f"{p}/FinalSpeed/AbsoluteSpeed")
+        u = -self._arm_frame(place.road_id, self._place_xy(name))[0] + along  # from its start to its target [m]
+        if place.speed_ms <= 1e-9 and steady is not None and 0.0 <= steady < u:
+            profile = stand_accelerate_hold(u, v, steady, arrive_s, self._sync_start_s(name))
+            self._profile_note(name, profile, steady)
+            entry["speed_kmh"] = 0.0
+            events.append({"when": {"time_s": _r(profile.delay_s)},
+                           "do": {"cross": {"speed_kmh": _r(v * KMH_PER_MS), "accel_ms2": _r(profile.accel_ms2)}}})
+            return
+        entry["distance_m"] = _r(-along - body.center_x_m - body.length_m / 2 + v * arrive_s)
+        entry["speed_kmh"] = _r(v * KMH_PER_MS)
+        self.notes.append(f"{self.ids[name]} holds its synchronisation's final speed, {v * KMH_PER_MS:.4g} km/h, from the "
+                          "start, placed where it meets the turning ego as the file's SynchronizeAction makes it (the "
+                          f"file starts it {self._to_centre(name):g} m from the centre at {place.speed_ms * KMH_PER_MS:.4g} "
+                          "km/h and leaves the speed profile to the simulator).")
+
+    def _profile_note(self, name: str, profile: Profile, steady_m: float) -> None:
+        """Say so in the description when a synchronised entity cannot keep the file's steady state
+        (:func:`envs.openscenario.vru.stand_accelerate_hold`): it reaches its final speed sooner, or arrives late."""
+        if profile.late_s > 0.0:
+            note = (f"{self.ids[name]} cannot reach its synchronisation target in time, even setting off at once "
+                    f"harder than the file's steady state asks: it keeps that profile and arrives {profile.late_s:.3g} "
+                    "s late.")
+        elif profile.steady_m > steady_m + 1e-6:
+            note = (f"{self.ids[name]} cannot keep the file's steady state ({steady_m:.4g} m) and arrive in time: it "
+                    f"sets off at {profile.delay_s:g} s, harder, holding its final speed over the last "
+                    f"{profile.steady_m:.4g} m, and meets the ego as the synchronisation says.")
+        else:
+            return
+        if note not in self.notes:
+            self.notes.append(note)
+
+    def _sync_start_s(self, name: str) -> float:
+        """When the synchronisation of an intersection car starts [s] (:meth:`_crossing_sync`)."""
+        return self.sync_starts.get(name, 0.0)
 
     def _to_centre(self, name: str) -> float:
         """Front bumper to intersection centre along the approach [m] (the file's bounding box)."""
@@ -736,6 +816,9 @@ class _Builder:
             if fta is None or name in teleported or name in self.free or name in self.places:
                 continue
             fp = f"{p}/RoutingAction/FollowTrajectoryAction"
+            if name == self.ego and _spline(fta) is not None:
+                self.places[name] = self._ego_turn(fta, fp)
+                continue
             try:
                 line = self._polyline(fta, fp, offset_ok=True)
             except InputError:
@@ -803,7 +886,8 @@ class _Builder:
             self._free_route(name, act, f"{p}/RoutingAction")
             return
         if act.tag == "RoutingAction" and self.crossing and (fta := act.child("FollowTrajectoryAction")) is not None:
-            self._crossing_trajectory(fta, name, f"{p}/RoutingAction/FollowTrajectoryAction", offset_ok=True)
+            if name != self.ego or self.ego_shape is None:  # (the ego's turning spline is its turn_shape)
+                self._crossing_trajectory(fta, name, f"{p}/RoutingAction/FollowTrajectoryAction", offset_ok=True)
             return
         if act.tag == "RoutingAction":
             self._route(name, act, f"{p}/RoutingAction")
@@ -1036,12 +1120,15 @@ class _Builder:
 
     def _world_pose(self, node: Node, pp: str) -> tuple[tuple[float, float], float]:
         """World point [m] and heading [rad] of a position at the X-intersection: a ``RoutePosition`` on a route
-        straight across, a ``LanePosition`` or ``RoadPosition`` on a straight road of the file (heading along its
-        lane, along the road), a ``WorldPosition``."""
+        straight across, a ``LanePosition`` or ``RoadPosition`` on a straight road of the file (an approach, or a
+        straight connecting road through the junction; heading along its lane, along the road), a
+        ``TrajectoryPosition`` on a polyline (:meth:`_trajectory_xy`; heading not used), a ``WorldPosition``."""
         road = self.crossroad
         try:
             if node.tag == "RoutePosition":
                 return self._route_xy(node, pp)
+            if node.tag == "TrajectoryPosition":
+                return self._trajectory_xy(node, pp), math.nan
             if node.tag == "WorldPosition":
                 return (self._num(node, "x", pp), self._num(node, "y", pp)), self._num(node, "h", pp, 0.0)
             if node.tag in ("LanePosition", "RoadPosition"):
@@ -1056,8 +1143,8 @@ class _Builder:
                 return xy, line.heading_rad + (0.0 if lane < 0 else math.pi)
         except ValueError as err:
             raise fail(node, pp, str(err)) from None
-        raise fail(node, pp, f"{node.tag} does not map beside a crossing road user at an intersection (a RoutePosition, "
-                             "LanePosition, RoadPosition, WorldPosition or RelativeObjectPosition)")
+        raise fail(node, pp, f"{node.tag} does not map at an intersection (a RoutePosition, LanePosition, RoadPosition, "
+                             "TrajectoryPosition, WorldPosition, or beside a crossing road user a RelativeObjectPosition)")
 
     def _route_xy(self, node: Node, pp: str) -> tuple[tuple[float, float], float]:
         """World point [m] and heading [rad] of a ``RoutePosition``: ``pathS`` along the route's line from its first
@@ -1402,7 +1489,7 @@ class _Builder:
             return Cond("end")  # (with an ego traveled distance beside it, it ends the test later still)
         if any(c.kind == "ego_travel" for c in conds):
             raise fail(node, p, "a stop on the ego's traveled distance before it has passed where every actor "
-                                "ahead started does not map (it depends on the intervention)")
+                                "ahead started (or its crossing) does not map (it depends on the intervention)")
         times = [c.value for c in conds if c.kind == "time"]
         runs = [c for c in conds if c.kind == "run"]
         if len(runs) > 1:
@@ -1599,7 +1686,7 @@ class _Builder:
         timeline: list[tuple[float, int, Element, Node]] = []
         for order, ev in enumerate(self.events):
             actions = ev.node.all("Action")
-            if all(self._is_variable(a) for a in actions):
+            if all(self._is_variable(a) for a in actions) or self._ego_lights_only(ev, actions):
                 continue
             start = self.start(ev)
             if start == NEVER:
@@ -1655,6 +1742,22 @@ class _Builder:
         for lon, start, lp in rec["lon"]:
             self._longitudinal(lon, name, start, start.value, lp, events)
         return events
+
+    def _ego_lights_only(self, ev: Element, actions: list[Node]) -> bool:
+        """Whether an event only switches the ego's own lights other than its headlights (Euro NCAP's turning tests
+        flash its indicator): nothing of ours sees them (not its dashcam, not our scripted actors), so the event is
+        left out, whatever starts it (noted)."""
+        if ev.actors != (self.ego,) or not actions:
+            return False
+        for action in actions:
+            private = action.child("PrivateAction")
+            kind = private.children[0] if private is not None and private.children else None
+            if kind is None or _light_type(kind) in (None, "lowBeam", "highBeam"):
+                return False
+        note = "The ego's own indicator (or other lights) is not mapped: nothing of ours sees it."
+        if note not in self.notes:
+            self.notes.append(note)
+        return True
 
     def _is_variable(self, action: Node) -> bool:
         g = action.child("GlobalAction")
@@ -1950,16 +2053,12 @@ class _Builder:
         """A ``FollowTrajectoryAction`` of an oncoming vehicle along a ``ClothoidSpline`` that swerves across and
         straightens (Euro NCAP's CCFhol): our ``change_lane`` to the lane where the swerve ends (within
         :data:`SWERVE_TOL_M` of its centre), over the time the swerve takes at the vehicle's speed."""
-        ref = fta.child("TrajectoryRef")
-        traj = fta.child("Trajectory") or (ref.child("Trajectory") if ref is not None else None)
-        shape = traj.child("Shape") if traj is not None else None
-        spline = shape.child("ClothoidSpline") if shape is not None else None
+        spline = _spline(fta)
         timing = fta.child("TimeReference")
         if spline is None or start.kind != "time" or (timing is not None and timing.child("Timing") is not None):
             raise fail(fta, p, "an oncoming vehicle's trajectory maps as a swerve: a ClothoidSpline without vertex "
                                "times, started at a known time")
-        segments = [(self._num(g, "curvatureStart", p), self._num(g, "curvatureEnd", p), self._num(g, "length", p))
-                    for g in spline.all("ClothoidSplineSegment")]
+        segments = self._spline_segments(spline, p)
         while segments and abs(segments[-1][0]) < 1e-12 and abs(segments[-1][1]) < 1e-12:
             segments.pop()  # the straight run after the swerve
         along, left, heading = _clothoid_end(segments)
@@ -1978,14 +2077,70 @@ class _Builder:
                           f"lane change over {along / v:.3g} s, ending on the lane centre {abs(centre - t_end):.2g} m "
                           "from where the file's ends.")
 
+    def _spline_segments(self, spline: Node, p: str) -> list[tuple[float, float, float]]:
+        """``(curvature at start, at end [1/m], length [m])`` of a ``ClothoidSpline``'s segments, in order."""
+        return [(self._num(g, "curvatureStart", p), self._num(g, "curvatureEnd", p), self._num(g, "length", p))
+                for g in spline.all("ClothoidSplineSegment")]
+
+    def _ego_turn(self, fta: Node, p: str) -> Place:
+        """The ego set on a ``ClothoidSpline`` that turns at the X-intersection (Euro NCAP's CCFtap, CMFtap): a straight
+        first segment from its ``PositionStart`` on the ego's approach lane, on which ``initialDistanceOffset``
+        places the ego, then the turn. Its shape becomes our ``ego.turn_shape`` (from where the first segment ends,
+        the body's centre ahead of the reference point as the file's bounding box has it) and its direction our
+        ``ego.turn``; the place where it starts is returned."""
+        spline = _spline(fta)
+        timing = fta.child("TimeReference")
+        if spline is None or (timing is not None and timing.child("Timing") is not None):
+            raise fail(fta, p, "an ego that Init sets on a turning trajectory maps on a ClothoidSpline without vertex "
+                               "times (Euro NCAP's turning tests: CCFtap, CMFtap)")
+        segments = self._spline_segments(spline, p)
+        first = spline.child("ClothoidSplineSegment")
+        start = first.child("PositionStart") if first is not None else None
+        if start is None or not start.children or len(segments) < 2 or any(abs(k) > 1e-12 for k in segments[0][:2]):
+            raise fail(spline, p, "the ego's turning spline must begin with a straight segment from a PositionStart "
+                                  "on its approach lane")
+        xy, heading = self._world_pose(start.children[0], f"{p}/ClothoidSplineSegment[0]/PositionStart")
+        offset, straight = self._num(fta, "initialDistanceOffset", p, 0.0), segments[0][2]
+        if not 0.0 <= offset <= straight:
+            raise fail(fta, p, f"initialDistanceOffset {offset:g} m must place the ego on the spline's first, straight "
+                               f"segment (0..{straight:g} m)")
+        c, n = math.cos(heading), math.sin(heading)
+        place = self._approach_at((xy[0] + offset * c, xy[1] + offset * n), fta, p)
+        if abs(math.remainder(heading - self._way_in_rad(place.road_id), math.tau)) > 1e-3:
+            raise fail(spline, p, "the ego's turning spline must start heading in along its approach lane")
+        turned = sum((k0 + k1) / 2.0 * length for k0, k1, length in segments)
+        if abs(turned) < math.radians(45.0):
+            raise fail(spline, p, f"the ego's spline turns {math.degrees(turned):.3g} deg; a turn at our intersection "
+                                  "turns left or right")
+        begin = (xy[0] + straight * c, xy[1] + straight * n)
+        self.turns[self.ego] = "left" if turned > 0 else "right"
+        self.ego_shape = {"start_m": _r(-self._arm_frame(place.road_id, begin)[0]),
+                          "reference_m": _r(self.bodies[self.ego].center_x_m),
+                          "segments": [{"curvature_start_1pm": _r(k0, 9), "curvature_end_1pm": _r(k1, 9),
+                                        "length_m": _r(length)} for k0, k1, length in segments[1:]]}
+        self.ego_path_s0 = offset
+        return place
+
+    def _master_path_m(self, sync: Node, p: str) -> float:
+        """How far along its turning spline the ego drives from its start to a synchronisation's
+        ``TargetPositionMaster`` (a ``TrajectoryPosition`` on that spline) [m]."""
+        master = sync.child("TargetPositionMaster")
+        pos = master.children[0] if master is not None and master.children else None
+        if pos is None or pos.tag != "TrajectoryPosition":
+            raise fail(sync, p, "beside an ego on a turning spline, TargetPositionMaster maps as a TrajectoryPosition "
+                                "on that spline")
+        along = self._num(pos, "s", f"{p}/TargetPositionMaster/TrajectoryPosition") - self.ego_path_s0
+        if along <= 0.0:
+            raise fail(pos, p, "the ego must drive towards TargetPositionMaster (ahead of it on its spline)")
+        return along
+
     def _ego_headlights_on(self, kind: Node, p: str) -> bool:
         """Whether a story action of the ego switches its low or high beams on (Euro NCAP's night tests): our
         camera lights the road with the ego's headlights from dusk on, so it maps to nothing (noted); at day they
         add nothing to our frames."""
         light = kind.child("LightStateAction") if kind.tag == "AppearanceAction" else None
-        lt, state = (light.child("LightType"), light.child("LightState")) if light is not None else (None, None)
-        vl = lt.child("VehicleLight") if lt is not None else None
-        if vl is None or state is None or str(vl.attrs.get("vehicleLightType", "")) not in ("lowBeam", "highBeam"):
+        state = light.child("LightState") if light is not None else None
+        if state is None or _light_type(kind) not in ("lowBeam", "highBeam"):
             return False
         if str(state.attrs.get("mode", "")) != "on":
             raise fail(state, p, "switching the ego's headlights off does not map (ours are on from dusk)")
@@ -2170,6 +2325,7 @@ class _Builder:
         if who in self.syncs:
             raise fail(sync, p, f"a second SynchronizeAction of {who!r} does not map")
         self.syncs[who] = (sync, p)
+        self.sync_starts[who] = start.value
 
     def _crossing_trajectory(self, fta: Node, who: str, p: str, offset_ok: bool = False) -> None:
         """A ``FollowTrajectoryAction`` at the X-intersection: a polyline straight on along the car's own lane (the
@@ -2195,28 +2351,12 @@ class _Builder:
             raise fail(fta, p, f"{who!r} turns {self.turns[who]} on its route but its trajectory runs straight on")
 
     def _junction_xy(self, node: Node | None, p: str) -> tuple[float, float]:
-        """World coordinates [m] of a ``TargetPosition`` / ``TargetPositionMaster`` at the X-intersection: a
-        ``LanePosition`` on a straight road of the file (an approach, or a straight connecting road through the
-        junction) or a ``WorldPosition``."""
+        """World coordinates [m] of a position's container at the X-intersection (a ``TargetPosition``, a vertex's
+        ``Position``): :meth:`_world_pose`."""
         pos = node.children[0] if node is not None and node.children else None
         if node is None or pos is None:
-            raise fail(node or Node("SynchronizeAction"), p, "needs TargetPositionMaster and TargetPosition")
-        pp = f"{p}/{pos.tag}"
-        if pos.tag == "WorldPosition":
-            return self._num(pos, "x", pp), self._num(pos, "y", pp)
-        if pos.tag == "RoutePosition":
-            return self._route_xy(pos, pp)[0]
-        if pos.tag == "TrajectoryPosition":
-            return self._trajectory_xy(pos, pp)
-        if pos.tag != "LanePosition":
-            raise fail(pos, pp, f"{pos.tag} does not map as a synchronisation target at an intersection (a "
-                                "LanePosition on a straight road of the file, a RoutePosition on a route straight "
-                                "across, a TrajectoryPosition on a polyline or a WorldPosition)")
-        try:
-            return self.crossroad.point_xy(_id_text(pos.attrs.get("roadId", "")), int(self._num(pos, "laneId", pp)),
-                                           self._num(pos, "s", pp), self._num(pos, "offset", pp, 0.0))
-        except ValueError as err:
-            raise fail(pos, pp, str(err)) from None
+            raise fail(node or Node("SynchronizeAction"), p, "needs a position (TargetPositionMaster and TargetPosition)")
+        return self._world_pose(pos, f"{p}/{pos.tag}")[0]
 
     def _trajectory_xy(self, node: Node, pp: str) -> tuple[float, float]:
         """World coordinates [m] of a ``TrajectoryPosition`` at the X-intersection: ``s`` along its polyline from the
@@ -2400,6 +2540,9 @@ class _Builder:
         dcs = body.center_x_m * math.cos(h) - body.center_y_m * math.sin(h)
         dct = body.center_x_m * math.sin(h) + body.center_y_m * math.cos(h)
         line = Line(place.s_m + dcs, place.t_m + dct, line.ds, line.dt)  # the line of its centre, from its start
+        if self.ego_shape is not None:
+            raise fail(node, p, "a road user crossing beside an ego on a turning spline does not map (Euro NCAP's CPTA: "
+                                "our paths cross the way of an ego driving straight)")
         if not MIN_ANGLE_DEG <= line.angle_deg <= MAX_ANGLE_DEG:
             raise fail(node, p, f"the path runs at {line.angle_deg:.4g} deg to the road; a crossing path takes "
                                 f"{MIN_ANGLE_DEG:g}..{MAX_ANGLE_DEG:g} deg (one within {ALONG_TOL_DEG:g} deg of the road's "
@@ -2455,16 +2598,10 @@ class _Builder:
                 if not 0.0 <= steady < u:
                     raise fail(absolute, sync[1], f"its steady state starts {steady:g} m before the target, "
                                                   f"outside its {u:.4g} m path")
-                accel = v * v / (2.0 * (u - steady))
-                delay = conflict_s - (steady + 2.0 * (u - steady)) / v
-                if delay < -1e-9:  # it cannot keep that profile and arrive in time: it sets off at once, late
-                    conflict_s -= delay
-                    note = (f"{self.ids[name]} cannot reach its synchronisation target in time with the file's "
-                            f"steady state: it sets off at once and arrives {-delay:.3g} s late (as a simulator "
-                            "that starts it at once does).")
-                    if note not in self.notes:
-                        self.notes.append(note)
-                delay = max(delay, 0.0)
+                profile = stand_accelerate_hold(u, v, steady, conflict_s)
+                accel, delay = profile.accel_ms2, profile.delay_s
+                conflict_s += profile.late_s
+                self._profile_note(name, profile, steady)
             elif v0 <= 1e-9:
                 try:
                     accel = sync_accel_ms2(u, v, conflict_s)
@@ -2538,6 +2675,10 @@ class _Builder:
             geoms.append((name, self._path_entry(name, self.bodies[name], eb, [])[1]))
         for name in sorted(self.syncs) if self.crossing else []:
             side = self.crossroad.relation(self.places[self.ego].road_id, self.places[name].road_id)
+            if self.ego_shape is not None:  # a turning ego: past the synchronisation point along its path
+                if self._num(c, "value", p) < self._master_path_m(*self.syncs[name]) + eb.length_m:
+                    return Cond("ego_travel", self._num(c, "value", p))  # maps only beside another end condition
+                continue
             if side not in APPROACH_SIDE:
                 raise fail(c, p, f"a stop on the ego's traveled distance maps beside cars crossing from the left or "
                                  f"the right ({name!r} comes from {side})")
@@ -2741,6 +2882,22 @@ class _Builder:
         return _r(min(max(math.ceil(round(duration * 2, 3)) / 2, MIN_DURATION_S), MAX_DURATION_S), 3)
 
 
+def _light_type(kind: Node) -> str | None:
+    """The ``vehicleLightType`` an ``AppearanceAction``'s ``LightStateAction`` switches, None for any other action."""
+    light = kind.child("LightStateAction") if kind.tag == "AppearanceAction" else None
+    lt = light.child("LightType") if light is not None else None
+    vl = lt.child("VehicleLight") if lt is not None else None
+    return str(vl.attrs.get("vehicleLightType", "")) if vl is not None else None
+
+
+def _spline(fta: Node) -> Node | None:
+    """The ``ClothoidSpline`` of a FollowTrajectoryAction's Trajectory (or TrajectoryRef), None without one."""
+    ref = fta.child("TrajectoryRef")
+    traj = fta.child("Trajectory") or (ref.child("Trajectory") if ref is not None else None)
+    shape = traj.child("Shape") if traj is not None else None
+    return shape.child("ClothoidSpline") if shape is not None else None
+
+
 def _along_polyline(points: list[tuple[float, float]], s_m: float, t_m: float = 0.0) -> tuple[float, float] | None:
     """The point ``s_m`` [m] along a polyline of world points from its first, ``t_m`` [m] to the left of the segment
     it falls on; None when ``s_m`` lies off it (or it has no segment of any length)."""
@@ -2759,16 +2916,8 @@ def _along_polyline(points: list[tuple[float, float]], s_m: float, t_m: float = 
 
 def _clothoid_end(segments: list[tuple[float, float, float]], step_m: float = 0.01) -> tuple[float, float, float]:
     """Where a chain of clothoid segments ``(curvature at start, at end [1/m], length [m])`` ends, in the frame of
-    its start: (distance along [m], to the left [m], heading [rad]); midpoint integration in ``step_m`` steps."""
-    x = y = h = 0.0
-    for k0, k1, length in segments:
-        n = max(1, math.ceil(length / step_m))
-        ds = length / n
-        for i in range(n):
-            k = k0 + (k1 - k0) * (i + 0.5) / n
-            mid = h + 0.5 * k * ds
-            x, y, h = x + math.cos(mid) * ds, y + math.sin(mid) * ds, h + k * ds
-    return x, y, h
+    its start: (distance along [m], to the left [m], heading [rad]) (:func:`envs.road.clothoid_points`)."""
+    return clothoid_points(0.0, 0.0, 0.0, segments, step_m)[-1]
 
 
 def _contact_time(gap_m: float, v_ego: float, v_actor: float, events: list[dict],

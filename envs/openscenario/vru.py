@@ -103,3 +103,47 @@ def sync_accel_ms2(distance_m: float, speed_ms: float, time_s: float) -> float:
         raise ValueError(f"it cannot reach its final speed {speed_ms:.4g} m/s over {distance_m:.4g} m with one "
                          "acceleration and still arrive on time")
     return accel
+
+
+MAX_START_ACCEL_MS2 = 8.0
+"""Hardest start of a synchronised entity from a standstill [m/s²] (our path and ``cross`` accelerations)."""
+
+
+@dataclass(frozen=True)
+class Profile:
+    """How a synchronised entity that stands at the start reaches its target: it stands until ``delay_s``, then
+    accelerates at ``accel_ms2`` to its final speed and holds it (:func:`stand_accelerate_hold`).
+
+    :param accel_ms2: its constant acceleration [m/s²]
+    :param delay_s: when it sets off [s]
+    :param late_s: how long after the synchronised time it arrives [s] (0: on time)
+    :param steady_m: over how many metres before the target it holds the final speed [m]
+    """
+
+    accel_ms2: float
+    delay_s: float
+    late_s: float
+    steady_m: float
+
+
+def stand_accelerate_hold(distance_m: float, speed_ms: float, steady_m: float, arrive_s: float,
+                          earliest_s: float = 0.0) -> Profile:
+    """The profile of an entity standing ``distance_m`` [m] from its target that must arrive there at
+    ``arrive_s`` [s] at ``speed_ms`` [m/s], holding that speed over the last ``steady_m`` [m] (OpenSCENARIO's
+    ``TargetDistanceSteadyState``), setting off no earlier than ``earliest_s`` [s].
+
+    The file's own profile: it accelerates at one rate over the rest of the way and stands until it must go. When
+    it would have to set off before ``earliest_s``, it sets off then, harder, and reaches the final speed sooner (a
+    longer steady state: the synchronisation still meets the master, as the action asks); only when even that is
+    impossible (or harder than :data:`MAX_START_ACCEL_MS2`) does it keep the file's rate and arrive late."""
+    accel = speed_ms * speed_ms / (2.0 * (distance_m - steady_m))
+    delay = arrive_s - (steady_m + 2.0 * (distance_m - steady_m)) / speed_ms
+    if delay >= earliest_s - 1e-9:
+        return Profile(accel, max(delay, earliest_s), 0.0, steady_m)
+    try:
+        harder = sync_accel_ms2(distance_m, speed_ms, arrive_s - earliest_s)
+    except ValueError:
+        harder = math.inf
+    if harder <= MAX_START_ACCEL_MS2:
+        return Profile(harder, earliest_s, 0.0, distance_m - speed_ms * speed_ms / (2.0 * harder))
+    return Profile(accel, earliest_s, earliest_s - delay, steady_m)

@@ -7,9 +7,11 @@ import math
 import pytest
 
 from envs.brake import BrakeConfig
+from envs.errors import InputError
 from envs.loop import rollout
-from envs.road import build_road
+from envs.road import build_road, clothoid_points
 from envs.scenario import RoadConfig, Scenario
+from envs.suite import parse_suite
 
 
 def highway(actors, ego_speed_kmh=72.0, duration_s=6.0, **extra) -> Scenario:
@@ -57,6 +59,46 @@ def test_intersection_paths(turn, heading):
     assert abs(math.remainder(last.heading_rad - heading, 2 * math.pi)) < 0.05
     assert math.hypot(last.x_m, last.y_m) > 30.0  # left the intersection on the exit lane
     assert last.lane_index[1].startswith("o")
+
+
+# Euro NCAP's turn (CCFtap): clothoid from R1 = 1500 m to R2 = 9 m over alpha = 20.62 deg, arc of beta = 48.76 deg, back
+R1, R2, ALPHA, BETA = 1500.0, 9.0, math.radians(20.62), math.radians(48.76)
+CLOTHOID_M = 2 * ALPHA / (1 / R2 + 1 / R1)
+NCAP_TURN = [{"curvature_start_1pm": 1 / R1, "curvature_end_1pm": 1 / R2, "length_m": CLOTHOID_M},
+             {"curvature_start_1pm": 1 / R2, "curvature_end_1pm": 1 / R2, "length_m": BETA * R2},
+             {"curvature_start_1pm": 1 / R2, "curvature_end_1pm": 1 / R1, "length_m": CLOTHOID_M},
+             {"curvature_start_1pm": 0.0, "curvature_end_1pm": 0.0, "length_m": 40.0}]
+
+
+def shaped_turn(start_m: float, turn: str = "left", reference_m: float = 0.0, segments=None) -> Scenario:
+    sign = 1.0 if turn == "left" else -1.0
+    segs = [{**g, "curvature_start_1pm": sign * g["curvature_start_1pm"], "curvature_end_1pm": sign * g["curvature_end_1pm"]}
+            for g in (segments or NCAP_TURN)]
+    return Scenario.model_validate({
+        "id": "x", "fps": 20, "physics_hz": 60, "duration_s": 16.0, "road": {"kind": "intersection", "lane_width_m": 3.5},
+        "ego": {"speed_kmh": 20, "distance_m": 40, "turn": turn,
+                "turn_shape": {"start_m": start_m, "reference_m": reference_m, "segments": segs}},
+        "expect": {"baseline": "safe"}})
+
+
+def test_a_turn_shape_drives_the_files_clothoids_onto_the_exit_lane():
+    """The ego turns along ``turn_shape`` (Euro NCAP's CCFtap turn), not our arc: it keeps its speed, its heading
+    turns by the segments' integral of curvature (90 deg) and it ends on the exit lane's centre line, left and
+    right. The turn is symmetric, so its advance equals its offset across: it must begin that advance less (left)
+    or more (right) half a lane before the centre; one that begins a metre off is one line."""
+    x, y, h = clothoid_points(0.0, 0.0, 0.0, [(g["curvature_start_1pm"], g["curvature_end_1pm"], g["length_m"])
+                                              for g in NCAP_TURN[:3]], 0.001)[-1]
+    assert math.degrees(h) == pytest.approx(90.0, abs=0.05) and x == pytest.approx(y, abs=1e-6)
+    w = 3.5
+    for turn, exit_heading in (("left", math.pi), ("right", 0.0)):
+        # the exit lane lies half a lane past the centre (left) or short of it (right), along the ego's way in
+        truths = rollout(shaped_turn(x - w / 2 if turn == "left" else x + w / 2, turn))
+        last = truths[-1].ego
+        assert abs(math.remainder(last.heading_rad - exit_heading, math.tau)) < math.radians(0.5)
+        assert min(t.ego.speed_ms for t in truths) == pytest.approx(20 / 3.6)
+        assert abs(last.y_m - (-w / 2 if turn == "left" else w / 2)) < 0.05   # on the exit lane's centre line
+    with pytest.raises(InputError, match=r"ego\.turn_shape: ends [+-]\d.* beside the exit lane of turn left"):
+        parse_suite({"suite": "s", "scenarios": [shaped_turn(x - 3.5 / 2 + 1.0).model_dump(mode="json")]}, "f.yaml")
 
 
 def synced_crossing(approach: str, pct: float, speed_kmh: float, ego_kmh: float, lead_s: float = 0.0,

@@ -20,10 +20,12 @@ from osc_support import (
     CROSSING,
     CUT_IN,
     distribution,
+    ncap_turn_segments,
     synced_crossing,
     write_cbna,
     write_ccc_2026,
     write_ccfhol,
+    write_ccftap,
     write_cpna,
     write_crossing,
     write_tree,
@@ -566,7 +568,7 @@ def test_crossing_positions_that_do_not_map_fail(tmp_path, capsys):
 MUTANT_VALUES = ["", "-1", "0", "1e400", "nan", "$nope", "${1/0}", "${", "abc", "true", "99999999", "-0.5", "2"]
 
 
-@pytest.mark.parametrize("template", ["ccr", "cut-in", "crossing", "road", "cpna", "cbna", "ccc2026"])
+@pytest.mark.parametrize("template", ["ccr", "cut-in", "crossing", "road", "cpna", "cbna", "ccc2026", "ccftap"])
 def test_mutated_files_load_or_fail_with_one_input_error(tmp_path, template):
     """Seeded mutations of every attribute kind: a file loads, or fails with an InputError naming the file
     (never another exception, never a traceback)."""
@@ -581,6 +583,8 @@ def test_mutated_files_load_or_fail_with_one_input_error(tmp_path, template):
         base = write_cbna(tmp_path)
     if template == "ccc2026":
         base = write_ccc_2026(tmp_path)
+    if template == "ccftap":
+        base = write_ccftap(tmp_path, straight_m=89.37)
     if template == "cut-in":
         base = tmp_path / "cut.xosc"
         base.write_text(CUT_IN)
@@ -928,7 +932,7 @@ def test_a_straight_trajectory_through_the_junction_maps_and_a_turning_one_fails
     ({"Target_road": "3"}, None, '<WorldPosition x="-1.75" y="1.75"/>', None, "crossing straight from the left or"),
     ({}, None, None, '<RelativeSpeedToMaster value="0" speedTargetValueType="delta"/>', "needs FinalSpeed/Absolute"),
     ({}, None, '<WorldPosition x="0" y="-0.5"/>', None, "off the path of 'Target'"),
-    ({}, None, '<RoadPosition roadId="2" s="150" t="0"/>', None, "RoadPosition does not map as a synchronisation"),
+    ({}, None, '<RoadPosition roadId="2" s="150" t="0"/>', None, "lies 1.75 m off the path of 'Target'"),
     ({}, '<LanePosition roadId="10" laneId="-1" s="30"/>', None, None, "s = 30 m is off the road"),
     ({}, '<LanePosition roadId="1" laneId="-1" s="20"/>', None, None, "must drive towards TargetPositionMaster"),
     ({"Target_road": "4", "Target_lane": "1", "Target_s": "5.55", "Target_kph": "0", "Start_kph": "30"}, None,
@@ -1120,13 +1124,18 @@ def test_an_init_trajectory_a_trajectory_target_and_a_steady_state_map_like_euro
     assert at_steady.speed_ms == pytest.approx(v, abs=0.02)
 
 
-def test_a_steady_state_that_cannot_be_met_in_time_sets_off_at_once_and_arrives_late(tmp_path):
-    """Synchronised to 4.5 s while its profile (3 m steady, 1 m to accelerate) takes 3.6 s, it stands 0.9 s; to 3 s,
-    it would have to set off 0.6 s before the start: it sets off at once and arrives 0.6 s after the ego, as a
-    simulator that starts it at once does (esmini: "not enough time to reach destination"), and says so."""
+def test_a_steady_state_that_cannot_be_met_in_time_sets_off_at_once_harder_or_arrives_late(tmp_path):
+    """Synchronised to 4.5 s while its profile (3 m steady, 1 m to accelerate) takes 3.6 s, it stands 0.9 s. To 3 s
+    it would have to set off 0.6 s before the start: it sets off at once, harder, reaching its final speed sooner
+    (a longer steady state), and still meets the ego (the constant acceleration covering 4 m in 3 s, closed form:
+    v / (2 (3 - u / v))), and says so. To 2.5 s it cannot arrive even at its final speed from the start: it keeps the
+    file's profile and arrives 1.1 s after the ego, and says so."""
     v, u, steady = 5 / 3.6, 4.0, 3.0
     profile = (steady + 2 * (u - steady)) / v
-    for sync_s, delay, lead in ((4.5, 4.5 - profile, 0.0), (3.0, 0.0, -(profile - 3.0))):
+    cases = ((4.5, 4.5 - profile, 0.0, v * v / (2 * (u - steady)), ""),
+             (3.0, 0.0, 0.0, v / (2 * (3.0 - u / v)), "sets off at 0 s, harder"),
+             (2.5, 0.0, -(profile - 2.5), v * v / (2 * (u - steady)), "arrives 1.1 s late"))
+    for sync_s, delay, lead, accel, said in cases:
         root = tmp_path / str(sync_s)
         root.mkdir()
         sc = load_openscenario(write_cpna(root, text=ncap_style_cpna(steady).replace(
@@ -1134,7 +1143,8 @@ def test_a_steady_state_that_cannot_be_met_in_time_sets_off_at_once_and_arrives_
             f'name="Sync_time_s" parameterType="double" value="{sync_s}"'))).scenarios[0]
         path = sc.actors[0].path
         assert path.delay_s == pytest.approx(delay, abs=1e-5) and path.lead_s == pytest.approx(lead, abs=1e-5)
-        assert ("arrives" in sc.description) == (lead != 0.0)
+        assert path.accel_ms2 == pytest.approx(accel, rel=1e-5)
+        assert (said in sc.description) if said else ("steady state" not in sc.description)
 
 
 def test_a_variables_only_catalog_maneuver_in_the_targets_group_and_euro_ncap_end_conditions(tmp_path):
@@ -1453,15 +1463,15 @@ def test_a_crossing_placed_by_trajectories_that_does_not_map_fails_in_one_line(t
     assert reason in line and "ccc2026.xosc" in line, line
 
 
-def test_an_ego_turning_on_its_init_trajectory_at_an_intersection_is_one_line(tmp_path, capsys):
-    """The 2026 turning tests (CCFtap, CMFtap) set the ego on a clothoid spline across the junction: refused in one
-    line naming them (a straight polyline maps, as the CCCscp test above shows)."""
+def test_an_ego_turning_spline_that_does_not_begin_straight_is_one_line(tmp_path, capsys):
+    """An ego that Init sets on a clothoid spline turning from its first metre (Euro NCAP's turning tests begin with a
+    straight run in along the approach): one line."""
     clothoid = ('<Trajectory name="turn" closed="false"><Shape><ClothoidSpline><ClothoidSplineSegment curvatureStart="0" '
                 'curvatureEnd="0.1" length="20"><PositionStart><LanePosition roadId="1" laneId="-1" s="0"/>'
                 '</PositionStart></ClothoidSplineSegment></ClothoidSpline></Shape></Trajectory>')
     text = CCC_2026.replace("<TrajectoryRef>EGO_TRAJECTORY</TrajectoryRef>", f"<TrajectoryRef>{clothoid}</TrajectoryRef>", 1)
     line = one_line_error(capsys, ["scenarios", "validate", str(write_ccc_2026(tmp_path, text=text))])
-    assert "an ego that Init sets on a turning trajectory does not map" in line and "CCFtap" in line, line
+    assert "the ego's turning spline must begin with a straight segment" in line, line
 
 
 def test_a_stop_on_the_egos_traveled_distance_at_an_intersection_needs_a_crossing(tmp_path, capsys):
@@ -1475,3 +1485,36 @@ def test_a_stop_on_the_egos_traveled_distance_at_an_intersection_needs_a_crossin
                                            '<TraveledDistanceCondition value="80"/></EntityCondition></ByEntityCondition>'))
     line = one_line_error(capsys, ["scenarios", "validate", str(path)])
     assert "a stop on the ego's traveled distance at an intersection maps beside" in line, line
+
+
+# -------------------------------------------------------------------------------- a turn across an oncoming car
+
+def test_a_turn_on_the_files_clothoids_across_an_oncoming_car(tmp_path):
+    """Euro NCAP's CCFtap: the ego set on a clothoid spline turning left becomes our ``turn: left`` with the file's
+    ``turn_shape`` (the spline after its straight run in, the body's centre 1.3 m ahead of the rear axle); the
+    oncoming target, standing 100 m out and synchronised from 0.5 s, stays where the file puts it and sets off with a
+    ``cross`` event. Its steady-state profile (20 m at 30 km/h) would have to start 3.2 s before the synchronisation
+    does, so it sets off at 0.5 s, harder, to cover its 96.2 m in the 16.96 s left (closed form, the ego 97 m along
+    its spline at 20 km/h); the ego's own indicator is left out; the baseline strikes the target."""
+    import math
+
+    advance = 12.379767735812528  # the turn's advance (= its offset across): tests/envs/test_env_scripting.py
+    straight = 160 - (advance - 1.75) - 60  # so that the turn ends on the west arm's lane
+    sc = load_suite(write_ccftap(tmp_path, straight_m=straight)).scenarios[0]
+    ego, (target,) = sc.ego, sc.actors
+    assert (ego.turn, ego.distance_m) == ("left", pytest.approx(100 - 1.3 - 2.25))
+    shape = ego.turn_shape
+    assert shape.start_m == pytest.approx(advance - 1.75, abs=1e-5) and shape.reference_m == pytest.approx(1.3)
+    assert [(g.curvature_start_1pm, g.curvature_end_1pm, g.length_m) for g in shape.segments] == [
+        (pytest.approx(k0, abs=1e-8), pytest.approx(k1, abs=1e-8), pytest.approx(length, abs=1e-5))
+        for k0, k1, length in ncap_turn_segments()]
+    v, u, arrive = 30 / 3.6, 156.2 - 60, 97 / (20 / 3.6)
+    assert (target.approach, target.turn, target.speed_kmh) == ("oncoming", "straight", 0.0)
+    assert target.distance_m == pytest.approx(100 - 1.3 - 2.25)
+    (go,) = target.events
+    assert go.when.time_s == pytest.approx(0.5) and go.do.cross.speed_kmh == pytest.approx(30.0)
+    assert go.do.cross.accel_ms2 == pytest.approx(v / (2 * (arrive - 0.5 - u / v)), rel=1e-5)
+    assert "sets off at 0.5 s, harder" in sc.description and "indicator" in sc.description
+    assert math.isclose(v / (2 * (arrive - 0.5 - u / v)), 0.7693, rel_tol=1e-3)
+    hit = rollout(sc)[-1].collision
+    assert hit is not None and hit.actor_id == "Target"
