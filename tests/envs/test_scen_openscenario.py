@@ -15,6 +15,7 @@ import yaml
 from osc_support import (
     CBNA,
     CCC_2026,
+    CCFTAP,
     CCR,
     CPNA,
     CROSSING,
@@ -1518,3 +1519,22 @@ def test_a_turn_on_the_files_clothoids_across_an_oncoming_car(tmp_path):
     assert math.isclose(v / (2 * (arrive - 0.5 - u / v)), 0.7693, rel_tol=1e-3)
     hit = rollout(sc)[-1].collision
     assert hit is not None and hit.actor_id == "Target"
+
+
+def test_a_road_user_crossing_beside_a_turning_ego_is_one_line(tmp_path, capsys):
+    """Euro NCAP's CPTA: a pedestrian crossing the exit road while the ego turns on its spline; our paths cross the way
+    of an ego driving straight: one line."""
+    advance = 12.379767735812528
+    walker = ('<ScenarioObject name="Target"><Pedestrian name="p" mass="70" pedestrianCategory="pedestrian">'
+              '<BoundingBox><Center x="0" y="0" z="0.9"/><Dimensions width="0.5" length="0.3" height="1.8"/>'
+              '</BoundingBox></Pedestrian></ScenarioObject>')
+    text = re.sub(r'<ScenarioObject name="Target">.*?</ScenarioObject>', walker, CCFTAP, flags=re.S)
+    text = re.sub(r'<Private entityRef="Target">.*?</Private>',
+                  '<Private entityRef="Target"><PrivateAction><TeleportAction><Position><WorldPosition x="-15" y="6" '
+                  'h="-1.5708"/></Position></TeleportAction></PrivateAction></Private>', text, flags=re.S)
+    text = re.sub(r'<TargetPosition>.*?</TargetPosition>', '<TargetPosition><WorldPosition x="-15" y="0"/>'
+                                                           '</TargetPosition>', text, flags=re.S)
+    assert "Pedestrian" in text and 'WorldPosition x="-15" y="0"' in text
+    path = write_ccftap(tmp_path, straight_m=160 - (advance - 1.75) - 60, text=text)
+    line = one_line_error(capsys, ["scenarios", "validate", str(path)])
+    assert "a road user crossing beside an ego on a turning spline does not map" in line, line
