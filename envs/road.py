@@ -132,6 +132,22 @@ class RoadLayout:
         return [(f"o{corner}", a, 0), (a, b, 0), (b, exit_node, 0)]
 
 
+def route_pose(network: RoadNetwork, route: list[LaneIndex], position: np.ndarray,
+               distance_m: float) -> tuple[float, float, float]:
+    """The pose ``(x [m], y [m], heading [rad])`` on a route of lanes ``distance_m`` [m] on from ``position`` (on its
+    first lane), along the lanes' centre lines (past the last lane's end: on along it)."""
+    lon = float(network.get_lane(route[0]).local_coordinates(position)[0])
+    left = distance_m
+    for k, index in enumerate(route):
+        lane = network.get_lane(index)
+        if lon + left <= lane.length or k == len(route) - 1:
+            x, y = lane.position(lon + left, 0.0)
+            return float(x), float(y), float(lane.heading_at(lon + left))
+        left -= lane.length - lon
+        lon = 0.0
+    raise AssertionError("unreachable: the last lane returns")
+
+
 def clothoid_points(x_m: float, y_m: float, heading_rad: float, segments: list[tuple[float, float, float]],
                     step_m: float) -> list[tuple[float, float, float]]:
     """``(x [m], y [m], heading [rad])`` along a chain of segments ``(curvature at start, at end [1/m], length [m])``

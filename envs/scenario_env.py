@@ -22,6 +22,7 @@ otherwise (a minimal signal for RL experiments; the runner scores episodes with 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 import gymnasium as gym
@@ -31,7 +32,7 @@ from gymnasium import spaces
 from envs.brake import BrakeActuator, BrakeConfig
 from envs.drivers import Driver, make_driver
 from envs.errors import InputError
-from envs.road import APPROACH_CORNER, RoadLayout, build_road
+from envs.road import APPROACH_CORNER, RoadLayout, build_road, route_pose
 from envs.scenario import G_MS2, VRU_TYPES, ActorConfig, Scenario
 from envs.sync import (
     APPROACH_SIDE,
@@ -431,13 +432,22 @@ class ScenarioEnv(gym.Env):
                 "ego_heading_rad": float(ego.heading), "ego_speed_ms": float(ego.speed),
                 "ego_length_m": float(ego.LENGTH), "ego_width_m": float(ego.WIDTH)}
 
+    def _ego_pose_at(self) -> Callable[[float], tuple[float, float, float]] | None:
+        """For an ego that turns along its ``turn_shape``: its pose after driving a distance [m] from where it starts
+        (:func:`envs.road.route_pose`), for :func:`envs.sync.path_start`; None for one driving our lanes."""
+        if self.scenario.ego.turn_shape is None:
+            return None
+        network, route, start = self.road.network, list(self.ego.route), np.array(self.ego.position, dtype=float)
+        return lambda d: route_pose(network, route, start, d)
+
     def _make_path_actor(self, cfg: ActorConfig, color, v_ego: float, ego_len: float) -> PathActor:
         """A road user moving straight: on a synchronised ``path`` across the road, or along its lane."""
         dims, speed, sc = DIMENSIONS[cfg.body], cfg.speed_kmh * KMH, self.scenario
         common = {"actor_id": cfg.id, "kind": cfg.type, "color_rgb": color, "physics_hz": sc.physics_hz,
                   "body": cfg.body}
         if cfg.path is not None:
-            start = path_start(cfg.path, speed, dims.length_m, dims.width_m, **self._ego_geometry())
+            start = path_start(cfg.path, speed, dims.length_m, dims.width_m, **self._ego_geometry(),
+                               ego_pose_at=self._ego_pose_at())
             waits = cfg.path.accel_ms2 is not None or cfg.path.delay_s > 0
             by_event = any(e.do.kind == "cross" for e in cfg.events)
             # no acceleration given: a step start, reached within one physics tick
@@ -470,7 +480,8 @@ class ScenarioEnv(gym.Env):
         (:func:`envs.sync.path_start`), or an intersection approach's (:func:`envs.sync.approach_start`)."""
         dims = DIMENSIONS[cfg.body]
         if cfg.path is not None:
-            start = path_start(cfg.path, cfg.speed_kmh * KMH, dims.length_m, dims.width_m, **self._ego_geometry())
+            start = path_start(cfg.path, cfg.speed_kmh * KMH, dims.length_m, dims.width_m, **self._ego_geometry(),
+                               ego_pose_at=self._ego_pose_at())
             return start, cfg.path.side
         assert cfg.approach in APPROACH_SIDE  # the actor model allows an obstruction with a path or these approaches
         ego = self._ego_geometry()

@@ -30,7 +30,7 @@ import itertools
 import math
 import re
 import reprlib
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -41,7 +41,7 @@ from highway_env import utils as hw_utils
 from pydantic import ValidationError
 
 from envs.errors import InputError
-from envs.road import APPROACH_CORNER, build_road
+from envs.road import APPROACH_CORNER, build_road, route_pose
 from envs.scenario import VRU_TYPES, ActorConfig, Scenario, SuiteFile
 from envs.sync import (
     APPROACH_SIDE,
@@ -564,6 +564,7 @@ def check_scenario(sc: Scenario) -> tuple[str, str] | None:  # noqa: C901 - one 
                  if road.kind != "intersection" else [])
     if misplaced:  # (lane and x_m on an intersection are ignored: suite defaults often set them)
         return f"ego.{misplaced[0]}", f"only on an intersection road (got {road.kind})"
+    ego_pose_at: Callable[[float], tuple[float, float, float]] | None = None
     if road.kind == "intersection":
         if sc.traffic.count:
             return "traffic.count", "background traffic needs a highway or merge road (got intersection)"
@@ -573,9 +574,11 @@ def check_scenario(sc: Scenario) -> tuple[str, str] | None:  # noqa: C901 - one 
             return "ego.distance_m", str(err)
         if sc.ego.turn_shape is not None:
             try:
-                layout.add_turn_path(0, sc.ego.turn, sc.ego.turn_shape)
+                route = layout.add_turn_path(0, sc.ego.turn, sc.ego.turn_shape)
             except ValueError as err:
                 return "ego.turn_shape", str(err)
+            network, ego_xy = layout.network, np.array(ego_pose[0], dtype=float)
+            ego_pose_at = lambda d: route_pose(network, route, ego_xy, d)  # noqa: E731 - one use, beside its data
             front_m = sc.ego.turn_shape.start_m - sc.ego.turn_shape.reference_m + DIMENSIONS[sc.ego.type].length_m / 2
             if sc.ego.distance_m < front_m - 1e-6:
                 return "ego.distance_m", (f"starts in its turn: its front must be at least {front_m:.2f} m from the "
@@ -600,10 +603,11 @@ def check_scenario(sc: Scenario) -> tuple[str, str] | None:  # noqa: C901 - one 
         for suffix, _kind, _rgb in a.obstruction.parked() if a.obstruction is not None else []:
             if f"{a.id}-{suffix}" in ids:
                 return f"{f}.obstruction", f"its parked vehicle's id {a.id}-{suffix} is another actor's"
-        if a.path is not None and road.kind == "intersection" and sc.ego.turn != "straight":
-            return f"{f}.path", f"crosses the way of an ego driving straight (got ego turn {sc.ego.turn})"
+        if a.path is not None and road.kind == "intersection" and sc.ego.turn != "straight" and ego_pose_at is None:
+            return f"{f}.path", (f"crosses the way of an ego driving straight or along its turn_shape (got ego turn "
+                                 f"{sc.ego.turn} on our arc)")
         if a.path is not None:
-            problem = _check_path_actor(a, f, ego_geometry, ego_poly)
+            problem = _check_path_actor(a, f, ego_geometry, ego_poly, ego_pose_at)
             if problem is not None:
                 return problem
         elif a.moves_straight and road.kind == "intersection":
@@ -675,12 +679,12 @@ def check_scenario(sc: Scenario) -> tuple[str, str] | None:  # noqa: C901 - one 
     return None
 
 
-def _check_path_actor(a: ActorConfig, f: str, ego_geometry: dict[str, float],
-                      ego_poly: np.ndarray) -> tuple[str, str] | None:
+def _check_path_actor(a: ActorConfig, f: str, ego_geometry: dict[str, float], ego_poly: np.ndarray,
+                      ego_pose_at: Callable[[float], tuple[float, float, float]] | None = None) -> tuple[str, str] | None:
     """A path actor and its obstruction: neither on the ego at the start."""
     assert a.path is not None  # called for path actors
     dims = DIMENSIONS[a.body]
-    start = path_start(a.path, a.speed_kmh * KMH, dims.length_m, dims.width_m, **ego_geometry)
+    start = path_start(a.path, a.speed_kmh * KMH, dims.length_m, dims.width_m, **ego_geometry, ego_pose_at=ego_pose_at)
     if start.ego_time_s < 0.0:
         return f"{f}.path.lead_s", (f"the ego would have passed the conflict point {-start.ego_time_s:.2f} s before the "
                                     "episode starts; make lead_s larger")

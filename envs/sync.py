@@ -20,6 +20,7 @@ Conventions (world frame of :mod:`envs.truth`: x along the road, y to the right 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal
 
@@ -91,13 +92,19 @@ class PathStart:
 
 def path_start(path: CrossingPath, speed_ms: float, length_m: float, width_m: float, *, ego_x_m: float,
                ego_y_m: float, ego_heading_rad: float, ego_speed_ms: float, ego_length_m: float,
-               ego_width_m: float) -> PathStart:
+               ego_width_m: float, ego_pose_at: Callable[[float], tuple[float, float, float]] | None = None) -> PathStart:
     """The start of an actor of this size [m] on ``path`` at ``speed_ms`` [m/s], given the ego's initial pose
-    (centre [m], heading [rad]), speed [m/s] and size [m]; see the module docstring for the conventions."""
+    (centre [m], heading [rad]), speed [m/s] and size [m]; see the module docstring for the conventions.
+    ``ego_pose_at``: the pose (centre [m], heading [rad]) of an ego that does not drive straight (a ``turn_shape``)
+    once it has driven a distance [m]; the path is then placed against the pose the cruising ego has at the
+    conflict, as against the initial pose of one driving straight."""
     turn = math.radians(path.angle_deg)
-    heading = ego_heading_rad + (-turn if path.side == "near" else turn)
     conflict_s = path.delay_s + travel_time_s(path.start_m, speed_ms, path.accel_ms2)
     ego_s = conflict_s + path.lead_s
+    if ego_pose_at is not None:
+        ego_x_m, ego_y_m, ego_heading_rad = ego_pose_at(ego_speed_ms * ego_s)
+        ego_speed_ms = 0.0  # (the pose is the one at the conflict already)
+    heading = ego_heading_rad + (-turn if path.side == "near" else turn)
     along = ego_length_m / 2.0 + ego_speed_ms * ego_s + half_extent_m(length_m, width_m, heading - ego_heading_rad)[0]
     across = impact_lateral_m(path.impact_pct, ego_width_m, path.side)
     c, s = math.cos(ego_heading_rad), math.sin(ego_heading_rad)

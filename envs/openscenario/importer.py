@@ -127,6 +127,9 @@ ALONG_TOL_DEG = 1.0
 """Largest angle [deg] between the road and a road user's trajectory that maps as walking (riding) along it."""
 APPROACH_TOL_M = 0.01
 """How far a world or road position may lie off an approach lane's centre line at an intersection [m]."""
+EDGE_TOL_M = 0.05
+"""How far beyond our ego's edge a road user's path may meet it and map as striking its corner [m] (Euro NCAP's
+bodies are up to 1.85 m wide, ours 1.8 m)."""
 MAX_OBSTRUCTION_GAP_M = 40.0
 """Farthest a parked vehicle may stand from a crossing path and still map as its obstruction [m] (our
 :class:`envs.scenario.ObstructionConfig` ``gap_m``)."""
@@ -406,6 +409,11 @@ class _Builder:
         self.ego_shape: dict[str, Any] | None = None
         """At an intersection, the ego's ``turn_shape`` when Init sets it on a turning spline (:meth:`_ego_turn`)."""
         self.ego_path_s0 = 0.0
+        self.frame: tuple[float, float, float] | None = None
+        """Beside an ego on a turning spline: the pose (x [m], y [m], heading [rad]) of its reference point where a
+        road user crossing its way is synchronised to it (:meth:`_ego_frame`), and how far along the spline from its
+        start that is [m] (:attr:`frame_path_m`)."""
+        self.frame_path_m = 0.0
         """Where on that spline the ego starts [m] (its ``initialDistanceOffset``)."""
         self.deleted: set[str] = set()
         """Entities a ``DeleteEntityAction`` removes at the start (:meth:`_deletes`): not in our scenario."""
@@ -1254,6 +1262,8 @@ class _Builder:
         ep = self.places[self.ego]
         if not self.crossing:
             return ep
+        if self.frame is not None:  # an ego straight along the heading it has there, reaching it when the turning one does
+            return Place(ep.lane_id, -self.frame_path_m, 0.0, ep.speed_ms, ep.road_id)
         along, right = self._ego_frame(self._place_xy(self.ego))
         return Place(ep.lane_id, along, -right, ep.speed_ms, ep.road_id)
 
@@ -2119,7 +2129,40 @@ class _Builder:
                           "segments": [{"curvature_start_1pm": _r(k0, 9), "curvature_end_1pm": _r(k1, 9),
                                         "length_m": _r(length)} for k0, k1, length in segments[1:]]}
         self.ego_path_s0 = offset
+        self._conflict_frame(xy, heading, segments, spline, p)
         return place
+
+    def _conflict_frame(self, xy: tuple[float, float], heading: float, segments: list[tuple[float, float, float]],
+                        spline: Node, p: str) -> None:
+        """Beside an ego on a turning spline (from ``xy``, ``heading``), the pose of its reference point at the
+        ``TargetPositionMaster`` of the synchronisation of a road user crossing its way (Euro NCAP's CPTA): the frame
+        in which that road user's path is mapped (:attr:`frame`); nothing without one."""
+        for ev in self.events:
+            if not any(a in self.path_actors for a in ev.actors):
+                continue
+            for action in ev.node.all("Action"):
+                private = action.child("PrivateAction")
+                sync = private.child("SynchronizeAction") if private is not None else None
+                master = sync.child("TargetPositionMaster") if sync is not None else None
+                pos = master.children[0] if master is not None and master.children else None
+                if pos is None:
+                    continue
+                if pos.tag != "TrajectoryPosition":
+                    raise fail(pos, ev.path, "beside an ego on a turning spline, TargetPositionMaster maps as a "
+                                             "TrajectoryPosition on that spline")
+                left = self._num(pos, "s", ev.path)
+                upto: list[tuple[float, float, float]] = []
+                for k0, k1, length in segments:
+                    if left <= 0.0:
+                        break
+                    part = min(length, left)
+                    upto.append((k0, k0 + (k1 - k0) * part / length, part))
+                    left -= part
+                if left > 1e-6:
+                    raise fail(spline, p, "the synchronisation point lies past the end of the ego's spline")
+                self.frame = clothoid_points(xy[0], xy[1], heading, upto, 0.01)[-1]
+                self.frame_path_m = self._num(pos, "s", ev.path) - self.ego_path_s0
+                return
 
     def _master_path_m(self, sync: Node, p: str) -> float:
         """How far along its turning spline the ego drives from its start to a synchronisation's
@@ -2306,6 +2349,10 @@ class _Builder:
         if master != self.ego:
             raise fail(sync, p, f"the master {master!r} is not the ego; only a synchronisation to the ego maps")
         ep = self.places[self.ego]
+        if self.ego_shape is not None:
+            if ep.speed_ms <= 0:
+                raise fail(sync, p, "the ego must drive towards TargetPositionMaster (at a speed > 0)")
+            return self._master_path_m(sync, p) / ep.speed_ms
         if self.crossing:
             start = self._ego_frame(self._place_xy(self.ego))[0]
             to = self._ego_frame(self._junction_xy(sync.child("TargetPositionMaster"), f"{p}/TargetPositionMaster"))[0]
@@ -2385,8 +2432,17 @@ class _Builder:
 
     def _ego_frame(self, xy: tuple[float, float]) -> tuple[float, float]:
         """A world point [m] in the ego's frame (:meth:`_arm_frame` of its approach; the frame of
-        :func:`envs.sync.approach_distance_m`)."""
-        return self._arm_frame(self.places[self.ego].road_id, xy)
+        :func:`envs.sync.approach_distance_m`); beside an ego on a turning spline, the frame of its pose at the
+        synchronisation point of the road user crossing its way (:attr:`frame`): along that heading, to its right."""
+        if self.frame is None:
+            return self._arm_frame(self.places[self.ego].road_id, xy)
+        fx, fy, fh = self.frame
+        dx, dy = xy[0] - fx, xy[1] - fy
+        return dx * math.cos(fh) + dy * math.sin(fh), dx * math.sin(fh) - dy * math.cos(fh)
+
+    def _frame_heading(self) -> float:
+        """The heading [rad, file's world frame] of the s axis of :meth:`_ego_frame`."""
+        return self._way_in_rad(self.places[self.ego].road_id) if self.frame is None else self.frame[2]
 
     def _approach_sync(self, name: str, side: str, events: list[dict], entry: dict[str, Any]) -> None:
         """Map the SynchronizeAction of a car crossing straight from the left or the right onto our ``sync``
@@ -2528,7 +2584,7 @@ class _Builder:
         target = self._target_place(sync[0].child("TargetPosition"), name, sync[1]) if sync is not None else None
         on_route = traj is None and name in self.routes  # it rides (walks) its route; the target is a distance on it
         if on_route:
-            phi = self.routes[name] - self._way_in_rad(self.places[self.ego].road_id)
+            phi = self.routes[name] - self._frame_heading()
             line = Line(place.s_m, place.t_m, math.cos(phi), math.sin(phi))
         elif traj is None:
             assert target is not None  # a path actor has a trajectory or a synchronisation
@@ -2540,9 +2596,9 @@ class _Builder:
         dcs = body.center_x_m * math.cos(h) - body.center_y_m * math.sin(h)
         dct = body.center_x_m * math.sin(h) + body.center_y_m * math.cos(h)
         line = Line(place.s_m + dcs, place.t_m + dct, line.ds, line.dt)  # the line of its centre, from its start
-        if self.ego_shape is not None:
-            raise fail(node, p, "a road user crossing beside an ego on a turning spline does not map (Euro NCAP's CPTA: "
-                                "our paths cross the way of an ego driving straight)")
+        if self.ego_shape is not None and self.frame is None:
+            raise fail(node, p, "a road user crossing beside an ego on a turning spline maps synchronised to it (a "
+                                "TargetPositionMaster on the spline: where it crosses)")
         if not MIN_ANGLE_DEG <= line.angle_deg <= MAX_ANGLE_DEG:
             raise fail(node, p, f"the path runs at {line.angle_deg:.4g} deg to the road; a crossing path takes "
                                 f"{MIN_ANGLE_DEG:g}..{MAX_ANGLE_DEG:g} deg (one within {ALONG_TOL_DEG:g} deg of the road's "
@@ -2564,6 +2620,13 @@ class _Builder:
         ego_w = DIMENSIONS[eb.type].width_m
         lateral = -(c[1] - ego_t)
         pct = impact_pct_of(lateral, ego_w, line.side)
+        edge_pct = EDGE_TOL_M / ego_w * 100.0
+        if -edge_pct <= pct < 0.0 or 100.0 < pct <= 100.0 + edge_pct:
+            note = (f"{self.ids[name]} meets the ego {lateral:+.3g} m from its centreline, at the corner of the file's "
+                    f"wider body: our {ego_w:g} m wide ego's corner (an impact location of {min(max(pct, 0.0), 100.0):g} %).")
+            if note not in self.notes:
+                self.notes.append(note)
+            pct = min(max(pct, 0.0), 100.0)
         if not -1e-9 <= pct <= 100.0 + 1e-9:
             raise fail(node, p, f"the path meets the ego's path {lateral:+.3g} m from its centreline, outside its "
                                 f"{ego_w:g} m width (an impact location is 0..100 %)")
@@ -2580,9 +2643,11 @@ class _Builder:
                 raise fail(sync[0], sync[1], "needs FinalSpeed/AbsoluteSpeed, the speed it crosses at "
                                              "(RelativeSpeedToMaster does not map)")
             v = self._num(absolute, "value", sync[1])
-            if sync[2] > 1e-9 or tspeed is not None or v <= 0:
-                raise fail(sync[0], sync[1], "maps from the start of the episode, at a final speed > 0, on a "
-                                             "trajectory without vertex times")
+            standing_steady = place.speed_ms <= 1e-9 and self._steady_m(absolute, v, sync[1]) is not None
+            if (sync[2] > 1e-9 and not standing_steady) or tspeed is not None or v <= 0:
+                raise fail(sync[0], sync[1], "maps from the start of the episode (later only for a road user standing "
+                                             "until then with a steady state), at a final speed > 0, on a trajectory "
+                                             "without vertex times")
             for sa, sp, _t in rec["speeds"]:
                 if abs(self._speed_target(sa, name, sp, v) - v) > 1e-6:
                     raise fail(sa, sp, "a SpeedAction to another speed than the synchronisation's final speed "
@@ -2598,7 +2663,7 @@ class _Builder:
                 if not 0.0 <= steady < u:
                     raise fail(absolute, sync[1], f"its steady state starts {steady:g} m before the target, "
                                                   f"outside its {u:.4g} m path")
-                profile = stand_accelerate_hold(u, v, steady, conflict_s)
+                profile = stand_accelerate_hold(u, v, steady, conflict_s, sync[2])
                 accel, delay = profile.accel_ms2, profile.delay_s
                 conflict_s += profile.late_s
                 self._profile_note(name, profile, steady)
@@ -2664,7 +2729,8 @@ class _Builder:
     def _past_the_paths(self, c: Node, p: str) -> Cond:
         """A stop on the ego's traveled distance in a file with crossing paths (Euro NCAP's "stop after crossing
         the VRU trajectory"; at an intersection also the cars synchronised across its way, CCCscp's "stop past the
-        target"): the end of the test when the ego's rear has then passed every path, else an error."""
+        target"): the end of the test when the ego's rear has then passed every path, else an error (beside an ego on
+        a turning spline ``ego_travel``, which maps only beside another end-of-test condition in its group)."""
         eb, ep = self.bodies[self.ego], self._ego_line()
         rear0 = ep.s_m + eb.center_x_m - eb.length_m / 2
         geoms = []
@@ -2685,6 +2751,8 @@ class _Builder:
             geoms.append((name, self._approach_geom(name, side)))
         for name, geom in geoms:
             if rear0 + self._num(c, "value", p) < geom.conflict_s_m + geom.half_along_m:
+                if self.ego_shape is not None:  # a guard beside another end condition (CPTA: "at least to the junction")
+                    return Cond("ego_travel", self._num(c, "value", p))
                 raise fail(c, p, f"stops the test before the ego has passed {name!r}'s path; a stop on the ego's "
                                  "traveled distance maps only once the crossing is over")
         return Cond("end")
@@ -2794,7 +2862,7 @@ class _Builder:
 
     def _rel_heading(self, name: str) -> float:
         """At an intersection, the heading [rad] of an entity placed in the ego's frame relative to the ego's way in."""
-        return self.headings[name] - self._way_in_rad(self.places[self.ego].road_id)
+        return self.headings[name] - self._frame_heading()
 
     def _centre_st(self, name: str, body: Body) -> tuple[float, float]:
         """The centre (s, t) [m] of an entity's body: along the road from its reference point; at an intersection

@@ -13,6 +13,8 @@ import numpy as np
 import pytest
 import yaml
 from osc_support import (
+    ALPHA_DEG,
+    BETA_DEG,
     CBNA,
     CCC_2026,
     CCFTAP,
@@ -1521,9 +1523,9 @@ def test_a_turn_on_the_files_clothoids_across_an_oncoming_car(tmp_path):
     assert hit is not None and hit.actor_id == "Target"
 
 
-def test_a_road_user_crossing_beside_a_turning_ego_is_one_line(tmp_path, capsys):
-    """Euro NCAP's CPTA: a pedestrian crossing the exit road while the ego turns on its spline; our paths cross the way
-    of an ego driving straight: one line."""
+def test_a_road_user_crossing_beside_a_turning_ego_needs_a_master_on_its_spline(tmp_path, capsys):
+    """Beside an ego on a turning spline (Euro NCAP's CPTA) a crossing road user's path is mapped in the frame of the
+    ego where the synchronisation meets them, so its TargetPositionMaster must be a point on that spline: one line."""
     advance = 12.379767735812528
     walker = ('<ScenarioObject name="Target"><Pedestrian name="p" mass="70" pedestrianCategory="pedestrian">'
               '<BoundingBox><Center x="0" y="0" z="0.9"/><Dimensions width="0.5" length="0.3" height="1.8"/>'
@@ -1534,7 +1536,42 @@ def test_a_road_user_crossing_beside_a_turning_ego_is_one_line(tmp_path, capsys)
                   'h="-1.5708"/></Position></TeleportAction></PrivateAction></Private>', text, flags=re.S)
     text = re.sub(r'<TargetPosition>.*?</TargetPosition>', '<TargetPosition><WorldPosition x="-15" y="0"/>'
                                                            '</TargetPosition>', text, flags=re.S)
+    text = re.sub(r'<TargetPositionMaster>.*?</TargetPositionMaster>', '<TargetPositionMaster><WorldPosition x="-5" '
+                                                                       'y="0"/></TargetPositionMaster>', text, flags=re.S)
     assert "Pedestrian" in text and 'WorldPosition x="-15" y="0"' in text
     path = write_ccftap(tmp_path, straight_m=160 - (advance - 1.75) - 60, text=text)
     line = one_line_error(capsys, ["scenarios", "validate", str(path)])
-    assert "a road user crossing beside an ego on a turning spline does not map" in line, line
+    assert "TargetPositionMaster maps as a TrajectoryPosition on that spline" in line, line
+
+
+def test_a_pedestrian_crossing_the_road_the_ego_turns_into(tmp_path):
+    """Euro NCAP's CPTA: the ego turns left on its spline and a pedestrian crosses the road it turns into,
+    synchronised to the ego's position on the spline. The path is mapped in the frame of the ego where the two meet
+    (there the ego heads west along the exit lane, its front at x = -20): straight across from the ego's right, at
+    the centre of its front, 10 m to walk; the environment places it against the turning ego's pose at that time,
+    and the baseline strikes it."""
+    advance = 12.379767735812528
+    straight = 160 - (advance - 1.75) - 60
+    turn_m = 2 * 2 * math.radians(ALPHA_DEG) / (1 / 9 + 1 / 1500) + math.radians(BETA_DEG) * 9
+    master = straight + turn_m + (20 - (advance - 1.75) - (1.3 + 2.25))   # the ego's front at x = -20, on the exit lane
+    walker = ('<ScenarioObject name="Target"><Pedestrian name="p" mass="70" pedestrianCategory="pedestrian">'
+              '<BoundingBox><Center x="0" y="0" z="0.9"/><Dimensions width="0.5" length="0.3" height="1.8"/>'
+              '</BoundingBox></Pedestrian></ScenarioObject>')
+    text = re.sub(r'<ScenarioObject name="Target">.*?</ScenarioObject>', walker, CCFTAP, flags=re.S)
+    text = re.sub(r'<Private entityRef="Target">.*?</Private>',
+                  '<Private entityRef="Target"><PrivateAction><TeleportAction><Position><WorldPosition x="-20.15" '
+                  'y="11.75" h="-1.5707963267948966"/></Position></TeleportAction></PrivateAction></Private>', text,
+                  flags=re.S)
+    text = re.sub(r'<TargetPosition>.*?</TargetPosition>', '<TargetPosition><WorldPosition x="-20.15" y="1.75"/>'
+                                                           '</TargetPosition>', text, flags=re.S)
+    text = text.replace('<AbsoluteSpeed value="${30 / 3.6}"><TargetDistanceSteadyState distance="20"/>',
+                        '<AbsoluteSpeed value="${5 / 3.6}"><TargetDistanceSteadyState distance="4"/>')
+    text = text.replace('name="Ego_syncS" parameterType="double" value="97"',
+                        f'name="Ego_syncS" parameterType="double" value="{master!r}"')
+    sc = load_suite(write_ccftap(tmp_path, straight_m=straight, text=text)).scenarios[0]
+    (ped,) = sc.actors
+    assert (ped.type, ped.path.side) == ("pedestrian", "near")
+    assert ped.path.angle_deg == pytest.approx(90.0, abs=0.05) and ped.path.impact_pct == pytest.approx(50.0, abs=0.5)
+    assert ped.path.start_m == pytest.approx(10.0, abs=1e-3) and ped.path.lead_s == pytest.approx(0.0, abs=0.05)
+    hit = rollout(sc)[-1].collision
+    assert hit is not None and hit.actor_id == "Target"
