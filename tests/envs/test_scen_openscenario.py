@@ -1523,22 +1523,29 @@ def test_a_turn_on_the_files_clothoids_across_an_oncoming_car(tmp_path):
     assert hit is not None and hit.actor_id == "Target"
 
 
-def test_a_road_user_crossing_beside_a_turning_ego_needs_a_master_on_its_spline(tmp_path, capsys):
-    """Beside an ego on a turning spline (Euro NCAP's CPTA) a crossing road user's path is mapped in the frame of the
-    ego where the synchronisation meets them, so its TargetPositionMaster must be a point on that spline: one line."""
-    advance = 12.379767735812528
+def ccftap_walker(start: tuple[float, float], target: tuple[float, float]) -> str:
+    """:data:`CCFTAP` with a pedestrian in place of its target car: standing at ``start`` heading south,
+    synchronised to ``target`` (world points [m] of the template's junction)."""
     walker = ('<ScenarioObject name="Target"><Pedestrian name="p" mass="70" pedestrianCategory="pedestrian">'
               '<BoundingBox><Center x="0" y="0" z="0.9"/><Dimensions width="0.5" length="0.3" height="1.8"/>'
               '</BoundingBox></Pedestrian></ScenarioObject>')
     text = re.sub(r'<ScenarioObject name="Target">.*?</ScenarioObject>', walker, CCFTAP, flags=re.S)
     text = re.sub(r'<Private entityRef="Target">.*?</Private>',
-                  '<Private entityRef="Target"><PrivateAction><TeleportAction><Position><WorldPosition x="-15" y="6" '
-                  'h="-1.5708"/></Position></TeleportAction></PrivateAction></Private>', text, flags=re.S)
-    text = re.sub(r'<TargetPosition>.*?</TargetPosition>', '<TargetPosition><WorldPosition x="-15" y="0"/>'
-                                                           '</TargetPosition>', text, flags=re.S)
+                  f'<Private entityRef="Target"><PrivateAction><TeleportAction><Position><WorldPosition x="{start[0]!r}" '
+                  f'y="{start[1]!r}" h="-1.5707963267948966"/></Position></TeleportAction></PrivateAction></Private>',
+                  text, flags=re.S)
+    return re.sub(r'<TargetPosition>.*?</TargetPosition>', f'<TargetPosition><WorldPosition x="{target[0]!r}" '
+                                                           f'y="{target[1]!r}"/></TargetPosition>', text, flags=re.S)
+
+
+def test_a_road_user_crossing_beside_a_turning_ego_needs_a_master_on_its_spline(tmp_path, capsys):
+    """Beside an ego on a turning spline (Euro NCAP's CPTA) a crossing road user's path is mapped in the frame of the
+    ego where the synchronisation meets them, so its TargetPositionMaster must be a point on that spline: one line."""
+    advance = 12.379767735812528
+    text = ccftap_walker((-15.0, 6.0), (-15.0, 0.0))
     text = re.sub(r'<TargetPositionMaster>.*?</TargetPositionMaster>', '<TargetPositionMaster><WorldPosition x="-5" '
                                                                        'y="0"/></TargetPositionMaster>', text, flags=re.S)
-    assert "Pedestrian" in text and 'WorldPosition x="-15" y="0"' in text
+    assert "Pedestrian" in text and 'WorldPosition x="-15.0" y="0.0"' in text
     path = write_ccftap(tmp_path, straight_m=160 - (advance - 1.75) - 60, text=text)
     line = one_line_error(capsys, ["scenarios", "validate", str(path)])
     assert "TargetPositionMaster maps as a TrajectoryPosition on that spline" in line, line
@@ -1554,16 +1561,7 @@ def test_a_pedestrian_crossing_the_road_the_ego_turns_into(tmp_path):
     straight = 160 - (advance - 1.75) - 60
     turn_m = 2 * 2 * math.radians(ALPHA_DEG) / (1 / 9 + 1 / 1500) + math.radians(BETA_DEG) * 9
     master = straight + turn_m + (20 - (advance - 1.75) - (1.3 + 2.25))   # the ego's front at x = -20, on the exit lane
-    walker = ('<ScenarioObject name="Target"><Pedestrian name="p" mass="70" pedestrianCategory="pedestrian">'
-              '<BoundingBox><Center x="0" y="0" z="0.9"/><Dimensions width="0.5" length="0.3" height="1.8"/>'
-              '</BoundingBox></Pedestrian></ScenarioObject>')
-    text = re.sub(r'<ScenarioObject name="Target">.*?</ScenarioObject>', walker, CCFTAP, flags=re.S)
-    text = re.sub(r'<Private entityRef="Target">.*?</Private>',
-                  '<Private entityRef="Target"><PrivateAction><TeleportAction><Position><WorldPosition x="-20.15" '
-                  'y="11.75" h="-1.5707963267948966"/></Position></TeleportAction></PrivateAction></Private>', text,
-                  flags=re.S)
-    text = re.sub(r'<TargetPosition>.*?</TargetPosition>', '<TargetPosition><WorldPosition x="-20.15" y="1.75"/>'
-                                                           '</TargetPosition>', text, flags=re.S)
+    text = ccftap_walker((-20.15, 11.75), (-20.15, 1.75))
     text = text.replace('<AbsoluteSpeed value="${30 / 3.6}"><TargetDistanceSteadyState distance="20"/>',
                         '<AbsoluteSpeed value="${5 / 3.6}"><TargetDistanceSteadyState distance="4"/>')
     text = text.replace('name="Ego_syncS" parameterType="double" value="97"',
