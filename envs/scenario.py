@@ -396,7 +396,7 @@ class ObstructionConfig(_Model):
 
     def parked(self) -> list[tuple[str, Literal["car", "truck"], tuple[int, ...] | None]]:
         """``(id suffix, type, colour)`` of every parked vehicle, the obstruction first: ``obstruction``, then
-        ``obstruction-behind``, ``obstruction-behind-2``, ... (:data:`envs.sync.OBSTRUCTION_IDS` names the first two)."""
+        ``obstruction-behind``, ``obstruction-behind-2``, ... (the actor's id, a dash, then this suffix)."""
         out: list[tuple[str, Literal["car", "truck"], tuple[int, ...] | None]] = [("obstruction", self.type, self.color_rgb)]
         for k, car in enumerate(self.behind.chain() if self.behind is not None else []):
             out.append(("obstruction-behind" + (f"-{k + 1}" if k else ""), car.type, car.color_rgb))

@@ -161,11 +161,6 @@ def approach_distance_m(actor: ActorConfig, ego: EgoConfig, lane_width_m: float)
     return cover_m - dims.length_m / 2.0 - sign * (lane_width_m / 2.0 + lateral_m)
 
 
-OBSTRUCTION_IDS = ("obstruction", "obstruction-behind")
-"""Id suffixes of an actor's first two parked obstruction vehicles (``<actor id>-<suffix>``; the ones farther behind
-are ``obstruction-behind-2``, ...: :meth:`envs.scenario.ObstructionConfig.parked`)."""
-
-
 def approach_start(x_m: float, y_m: float, heading_rad: float, *, ego_x_m: float, ego_y_m: float,
                    ego_heading_rad: float) -> PathStart:
     """The :class:`PathStart` of an intersection actor crossing from the left or the right, for

@@ -664,6 +664,18 @@ class _Builder:
         return PathGeom(s_line, ep.t_m + self.bodies[self.ego].center_y_m, APPROACH_SIDE[side], body.width_m / 2,
                         0.0, 0.0, dt, "road")
 
+    def _final_speed(self, sync: Node, p: str) -> tuple[Node, float]:
+        """The ``FinalSpeed/AbsoluteSpeed`` of a car's SynchronizeAction at an intersection and its value [m/s] (> 0)."""
+        final = sync.child("FinalSpeed")
+        absolute = final.child("AbsoluteSpeed") if final is not None else None
+        if absolute is None:
+            raise fail(sync, p, "needs FinalSpeed/AbsoluteSpeed, the speed it crosses at "
+                                "(RelativeSpeedToMaster does not map)")
+        v = self._num(absolute, "value", f"{p}/FinalSpeed/AbsoluteSpeed")
+        if v <= 0:
+            raise fail(absolute, f"{p}/FinalSpeed/AbsoluteSpeed", f"needs a final speed > 0 (got {v:g} m/s)")
+        return absolute, v
+
     def _turn_sync(self, name: str, events: list[dict], entry: dict[str, Any]) -> None:
         """The SynchronizeAction of a car driving straight through the junction while the ego turns on its spline
         (Euro NCAP's CCFtap, CMFtap: the oncoming target): its reference point reaches ``TargetPosition`` when the
@@ -675,10 +687,7 @@ class _Builder:
         if entry["turn"] != "straight" or any(k in e["do"] for e in events for k in ("brake", "cross", "accelerate")):
             raise fail(sync, p, f"{name!r} must drive straight through at its final speed beside an ego on a turning "
                                 "spline (a turn or a speed change of its own does not map)")
-        final = sync.child("FinalSpeed")
-        absolute = final.child("AbsoluteSpeed") if final is not None else None
-        if absolute is None or (v := self._num(absolute, "value", f"{p}/FinalSpeed/AbsoluteSpeed")) <= 0:
-            raise fail(sync, p, "needs FinalSpeed/AbsoluteSpeed > 0, the speed it crosses at")
+        absolute, v = self._final_speed(sync, p)
         body, place = self.bodies[name], self.places[name]
         along, right = self._arm_frame(place.road_id, self._junction_xy(sync.child("TargetPosition"), f"{p}/TargetPosition"))
         if abs(right - self.crossroad.lane_width_m / 2.0) > ON_PATH_TOL_M:
@@ -2464,14 +2473,7 @@ class _Builder:
         if any(k in e["do"] for e in events for k in ("brake", "cross", "accelerate")):
             raise fail(sync, p, f"{name!r} also changes speed in the story; a synchronised car at an intersection "
                                 "maps holding its FinalSpeed (a start from a standstill does not map)")
-        final = sync.child("FinalSpeed")
-        absolute = final.child("AbsoluteSpeed") if final is not None else None
-        if absolute is None:
-            raise fail(sync, p, "needs FinalSpeed/AbsoluteSpeed, the speed it crosses at "
-                                "(RelativeSpeedToMaster does not map)")
-        v = self._num(absolute, "value", f"{p}/FinalSpeed/AbsoluteSpeed")
-        if v <= 0:
-            raise fail(absolute, f"{p}/FinalSpeed/AbsoluteSpeed", f"needs a final speed > 0 (got {v:g} m/s)")
+        v = self._final_speed(sync, p)[1]
         arrival = self._sync_arrival_s(sync, p)
         body, eb, road = self.bodies[name], self.bodies[self.ego], self.crossroad
         heading = road.arm(self.places[name].road_id).outward
