@@ -1,6 +1,7 @@
 """Checkpoints: one ``.safetensors`` file with the tensors and the JSON metadata in its header.
 
-Tensors: ``model.*`` (the :class:`DualBranchModel`, text-bank embeddings included), ``loss.*`` (learned loss weights),
+Tensors: ``model.*`` (the :class:`DualBranchModel`, text-bank embeddings included; an ensemble's K members as
+``model.members.<i>.*``, with ``members: K`` in the metadata, :mod:`model.ensemble`), ``loss.*`` (learned loss weights),
 ``encoder.*`` (the frame encoder when it is small enough to ship, i.e. simcnn). Metadata (``testbed`` key): format,
 model config, frame encoder, fps, window, text bank (hash, encoder, classes), learned threshold (τ and σ(τ)), data
 summary, metrics, training config, and for a resumed training its lineage (``resume``: parent checkpoint sha256, the
@@ -18,6 +19,7 @@ import torch
 
 from envs.errors import InputError
 from model.dual_branch import DualBranchConfig, DualBranchModel
+from model.ensemble import AnyDualBranch, DualBranchEnsemble
 
 FORMAT = "testbed-dual-branch/1"
 REQUIRED_META = ("format", "config", "encoder", "fps", "text_bank", "threshold")
@@ -28,7 +30,7 @@ class Checkpoint:
     """A loaded checkpoint: the model in eval mode, its metadata, the frame encoder's tensors (if shipped) and the
     learned loss weights (``loss.*``, empty when absent; what a resumed training starts from)."""
 
-    model: DualBranchModel
+    model: AnyDualBranch
     meta: dict
     encoder_state: dict[str, torch.Tensor]
     path: Path
@@ -43,7 +45,7 @@ class Checkpoint:
         return self.meta["encoder"].get("name")
 
 
-def save_checkpoint(path: str | Path, model: DualBranchModel, meta: dict,
+def save_checkpoint(path: str | Path, model: AnyDualBranch, meta: dict,
                     loss_state: dict[str, torch.Tensor] | None = None,
                     encoder_state: dict[str, torch.Tensor] | None = None) -> Path:
     """Write ``path`` (``.safetensors`` appended when missing); ``meta`` gets format, config and threshold filled in."""
@@ -58,6 +60,8 @@ def save_checkpoint(path: str | Path, model: DualBranchModel, meta: dict,
     tensors.update({f"encoder.{k}": v.detach().contiguous().clone() for k, v in (encoder_state or {}).items()})
     full = {**meta, "format": FORMAT, "config": model.config.to_dict(), "window": model.config.window,
             "threshold": {"tau": float(model.tau.detach()), "probability": model.threshold_probability}}
+    if isinstance(model, DualBranchEnsemble):
+        full["members"] = len(model.members)
     save_file(tensors, str(path), metadata={"testbed": json.dumps(full, sort_keys=True)})
     return path
 
@@ -114,15 +118,29 @@ def load_checkpoint(path: str | Path) -> Checkpoint:
     except (TypeError, ValueError) as err:
         raise InputError(f"bad model config: {err}", file=str(path), field="config") from None
     state = {k[len("model."):]: v for k, v in tensors.items() if k.startswith("model.")}
-    text = state.get("text_embeddings")
-    if text is None:
-        raise InputError("no model.text_embeddings tensor", file=str(path), field="checkpoint")
+    count = meta.get("members", 1)
+    if not isinstance(count, int) or isinstance(count, bool) or count < 1:
+        raise InputError(f"members must be a positive integer (got {count!r})", file=str(path), field="members")
+    prefixes = [""] if count == 1 else [f"members.{i}." for i in range(count)]
+    models = []
+    for prefix in prefixes:
+        part = {k[len(prefix):]: v for k, v in state.items() if k.startswith(prefix)}
+        text = part.get("text_embeddings")
+        if text is None:
+            raise InputError(f"no model.{prefix}text_embeddings tensor", file=str(path), field="checkpoint")
+        try:
+            member = DualBranchModel(config, text)
+            member.load_state_dict(part, strict=True)
+        except (RuntimeError, ValueError) as err:
+            raise InputError(f"tensors do not match the config: {str(err).splitlines()[0][:200]}", file=str(path),
+                             field="checkpoint") from None
+        models.append(member)
+    if count > 1 and len(state) != sum(len(m.state_dict()) for m in models):
+        raise InputError(f"model tensors beyond the {count} members", file=str(path), field="checkpoint")
     try:
-        model = DualBranchModel(config, text)
-        model.load_state_dict(state, strict=True)
-    except (RuntimeError, ValueError) as err:
-        raise InputError(f"tensors do not match the config: {str(err).splitlines()[0][:200]}", file=str(path),
-                         field="checkpoint") from None
+        model: AnyDualBranch = models[0] if count == 1 else DualBranchEnsemble(models)
+    except ValueError as err:
+        raise InputError(str(err), file=str(path), field="checkpoint") from None
     encoder_state = {k[len("encoder."):]: v for k, v in tensors.items() if k.startswith("encoder.")}
     loss_state = {k[len("loss."):]: v for k, v in tensors.items() if k.startswith("loss.")}
     return Checkpoint(model.eval(), meta, encoder_state, path, loss_state)

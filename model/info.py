@@ -8,17 +8,18 @@ import torch
 from torch.utils.flop_counter import FlopCounterMode
 
 from model.dual_branch import DualBranchConfig, DualBranchModel
+from model.ensemble import AnyDualBranch
 
 PAPER_PARAMS_M = 2.10
 PAPER_MFLOPS = 42.9
 
 
-def count_parameters(model: DualBranchModel) -> int:
+def count_parameters(model: AnyDualBranch) -> int:
     """Trainable parameters (the text-bank buffer is not counted)."""
     return sum(p.numel() for p in model.parameters() if p.requires_grad)
 
 
-def flops_per_frame(model: DualBranchModel, frames: int | None = None) -> float:
+def flops_per_frame(model: AnyDualBranch, frames: int | None = None) -> float:
     """FLOPs of one batch forward over ``frames`` frames (default: the window), divided by the frames.
 
     The flop counter counts matrix products (2 FLOPs per multiply-add), not elementwise work.
@@ -37,7 +38,7 @@ SLOTS_TIMED = 3
 neighbours)."""
 
 
-def _slots(model: DualBranchModel, lead: tuple[int, ...], generator: torch.Generator | None = None) -> torch.Tensor | None:
+def _slots(model: AnyDualBranch, lead: tuple[int, ...], generator: torch.Generator | None = None) -> torch.Tensor | None:
     """``lead``×:data:`SLOTS_TIMED`×object_dim slots, every one filled (channel 0 = 1), or None for a frame-only
     model."""
     dim = model.config.object_dim
@@ -49,7 +50,7 @@ def _slots(model: DualBranchModel, lead: tuple[int, ...], generator: torch.Gener
     return slots
 
 
-def streaming_ms_per_step(model: DualBranchModel, steps: int = 200, seed: int = 0, threads: int = 1) -> float:
+def streaming_ms_per_step(model: AnyDualBranch, steps: int = 200, seed: int = 0, threads: int = 1) -> float:
     """Mean wall time of :meth:`DualBranchModel.step` [ms] with a full window of history, on ``threads`` threads.
 
     One thread by default: a step is a handful of small matrix-vector products, which extra threads only slow down
@@ -63,7 +64,7 @@ def streaming_ms_per_step(model: DualBranchModel, steps: int = 200, seed: int = 
         torch.set_num_threads(previous)
 
 
-def _time_steps(model: DualBranchModel, steps: int, seed: int) -> float:
+def _time_steps(model: AnyDualBranch, steps: int, seed: int) -> float:
     gen = torch.Generator().manual_seed(seed)
     n = model.config.window + steps
     feats = torch.randn(n, model.config.input_dim, generator=gen) if model.config.input_dim else [None] * n
@@ -86,7 +87,7 @@ def default_model(config: DualBranchConfig | None = None) -> DualBranchModel:
     return DualBranchModel(config, torch.zeros(config.num_classes, config.text_dim))
 
 
-def model_info(model: DualBranchModel, steps: int = 200) -> dict:
+def model_info(model: AnyDualBranch, steps: int = 200) -> dict:
     """``{"params", "mflops_per_frame", "stream_ms_per_step", "paper_params_m", "paper_mflops"}``."""
     return {"params": count_parameters(model), "mflops_per_frame": flops_per_frame(model) / 1e6,
             "stream_ms_per_step": streaming_ms_per_step(model, steps), "paper_params_m": PAPER_PARAMS_M,

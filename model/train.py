@@ -19,6 +19,7 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
@@ -31,6 +32,7 @@ from model.dual_branch import AUX_HORIZONS_S, DualBranchConfig, DualBranchModel
 from model.encoders.crop import CropEncoder
 from model.encoders.frame import FrameEncoder, SimCNNEncoder
 from model.encoders.state import StateEstimator
+from model.ensemble import AnyDualBranch, DualBranchEnsemble
 from model.learned import LearnedAnticipator
 from model.losses import LearnedLossWeights, frame_time_loss, mil_loss, video_ce_loss
 from model.metrics import FAR_RATE, MODES, evaluate
@@ -44,7 +46,7 @@ SELECT_BY = ("ap", "tta_at_far")
 
 
 NEUTRAL_FIELDS: dict[str, object] = {"modality_dropout": 0.0, "state_weights": None, "mirror": False,
-                                     "kinematics": False}
+                                     "kinematics": False, "members": 1}
 """:class:`TrainConfig` fields added after checkpoints were built, and the value at which they change nothing."""
 
 
@@ -91,6 +93,10 @@ class TrainConfig:
         sensor layout (``estimated`` or ``sensor``).
     :param select_by: validation metric that picks the kept epoch: ``ap`` (the paper's), or ``tta_at_far`` (mean
         time-to-accident of positives at a 5 % false-alarm rate on the validation clips, AP breaking ties)
+    :param members: train this many models and ship them as one ensemble whose probabilities are averaged
+        (:mod:`model.ensemble`). Member m draws its weights, shuffling and augmentation from ``seed + m``; every
+        member trains on the same clips and keeps its epoch by the same validation clips (the split is drawn from
+        ``seed``), so member 0 is the model ``members: 1`` trains. 1 = one model.
     """
 
     dataset: str
@@ -124,6 +130,7 @@ class TrainConfig:
     modality_dropout: float = 0.0
     mirror: bool = False
     kinematics: bool = False
+    members: int = 1
     limit: int | None = None
     resume_from: Path | None = None
     progress: bool = True
@@ -132,7 +139,7 @@ class TrainConfig:
         checks = {"epochs": self.epochs >= 1, "batch_size": self.batch_size >= 1, "lr": self.lr > 0,
                   "threshold_lr": self.threshold_lr >= 0, "weight_decay": self.weight_decay >= 0,
                   "val_fraction": 0 < self.val_fraction < 1, "window": self.window >= 1, "mil_k": self.mil_k >= 1,
-                  "aux_weight": self.aux_weight >= 0,
+                  "aux_weight": self.aux_weight >= 0, "members": self.members >= 1,
                   "modality_dropout": 0 <= self.modality_dropout < 1, "select_by": self.select_by in SELECT_BY}
         for name, ok in checks.items():
             if not ok:
@@ -325,7 +332,7 @@ def compute_losses(model: DualBranchModel, weights: LearnedLossWeights, feats, l
 
 
 @torch.no_grad()
-def predict(model: DualBranchModel, data: FeatureSet, idx: np.ndarray | None = None,
+def predict(model: AnyDualBranch, data: FeatureSet, idx: np.ndarray | None = None,
             batch_size: int = 32) -> tuple[np.ndarray, np.ndarray]:
     """(N×T P(accident), lengths) of the clips ``idx`` (all by default), model in eval mode."""
     model.eval()
@@ -339,7 +346,7 @@ def predict(model: DualBranchModel, data: FeatureSet, idx: np.ndarray | None = N
     return scores, data.lengths[torch.as_tensor(idx)].numpy()
 
 
-def score(model: DualBranchModel, data: FeatureSet, idx: np.ndarray | None = None,
+def score(model: AnyDualBranch, data: FeatureSet, idx: np.ndarray | None = None,
           modes: tuple[str, ...] = ("ustring",), far: float = FAR_RATE) -> dict[str, dict]:
     """Metrics of the model on ``data`` in each mode (each with the view at false-alarm rate ``far``)."""
     idx = np.arange(len(data)) if idx is None else idx
@@ -412,6 +419,9 @@ def resume_model(checkpoint: str | Path, text_bank: str | Path | TextBank | None
         bank file and both sides)
     """
     parent = load_checkpoint(checkpoint)
+    if isinstance(parent.model, DualBranchEnsemble):
+        raise InputError(f"an ensemble of {len(parent.model.members)} models cannot be resumed: resuming trains "
+                         "one model", file=str(checkpoint), field="checkpoint")
     old = _parent_bank(parent)
     model = parent.model
     bank = old
@@ -456,51 +466,20 @@ def _check_resume_data(parent: Checkpoint, dataset: ClipDataset, data: FeatureSe
                          file=path, field="dataset")
 
 
-def train(config: TrainConfig) -> Path:
-    """Train on ``config.dataset``, keep the epoch with the best validation AP, write and return the checkpoint.
+@dataclass
+class _Fitted:
+    """One trained model: the kept epoch's weights and loss weights, that epoch (1-based) and every epoch's record."""
 
-    With ``config.resume_from`` training continues from that checkpoint (see the module docstring); the parent and the
-    bank are checked before any data is read.
-    """
-    torch.manual_seed(config.seed)
-    resumed = None
-    if config.resume_from is not None:
-        resumed = resume_model(config.resume_from, config.text_bank)
-        pc = resumed.model.config
-        config = replace(config, hidden_dim=pc.hidden_dim, num_heads=pc.num_heads, window=pc.window,
-                         dropout=pc.dropout, kinematics=pc.kinematics)
-    kind, path = parse_dataset_spec(config.dataset)
-    dataset = get_dataset(kind, path, config.split, **config.dataset_kwargs)
-    _check_sensor_layout(config, dataset, _reads_frame_features(config, dataset, resumed), str(path))
-    data = load_features(dataset, config.limit, config.progress)
-    train_idx, val_idx = stratified_split(data.labels.numpy(), config.val_fraction, config.seed)
-    if train_idx.size == 0 or val_idx.size == 0:
-        raise InputError(f"{len(data)} clips are too few for a validation split", file=str(path), field="dataset")
+    model: DualBranchModel
+    loss_weights: LearnedLossWeights
+    best_epoch: int
+    history: list[dict]
 
-    if resumed is not None:
-        _check_resume_data(resumed.parent, dataset, data, str(path))
-        model, loss_weights, bank = resumed.model, resumed.loss_weights, resumed.bank
-        mcfg = model.config
-        torch.manual_seed(config.seed)  # dropout and shuffling independent of how the parent was rebuilt
-        model.eval()
-        with torch.no_grad():  # the parent's state on this run's validation batch, before any step
-            start = compute_losses(model, loss_weights, *data.batch(val_idx), data.fps, config.mil_k,
-                                   config.text_loss, data.objects_for(val_idx))[1]
-        resumed.lineage.update(start_val_loss=float(start.sum()),
-                               start_val_losses=dict(zip(LOSS_NAMES, start.tolist())))
-    else:
-        bank = _text_bank(config)
-        if not config.frame_features and data.objects is None:
-            raise InputError("frame_features=False needs object slots (dataset option objects=...)", field="dataset")
-        mcfg = DualBranchConfig(input_dim=int(data.features.shape[2]) if config.frame_features else 0,
-                                hidden_dim=config.hidden_dim,
-                                num_heads=config.num_heads, window=config.window, text_dim=bank.dim,
-                                num_classes=len(bank.class_names), dropout=config.dropout,
-                                object_dim=0 if data.objects is None else int(data.objects.shape[3]),
-                                aux_dim=len(AUX_HORIZONS_S) if config.aux_weight > 0 else 0,
-                                kinematics=config.kinematics)
-        model = DualBranchModel(mcfg, torch.from_numpy(bank.embeddings))
-        loss_weights = LearnedLossWeights(LOSS_NAMES)
+
+def _fit(config: TrainConfig, model: DualBranchModel, loss_weights: LearnedLossWeights, data: FeatureSet,
+         train_idx: np.ndarray, val_idx: np.ndarray, appearance: slice | None, seed: int, label: str) -> _Fitted:
+    """Train ``model`` for ``config.epochs`` (shuffling, modality dropout and mirroring drawn from ``seed``) and keep
+    the epoch that ``config.select_by`` rates best on the validation clips ``val_idx``."""
     main = [p for n, p in model.named_parameters() if n != "tau"]
     optim = torch.optim.Adam([
         {"params": main, "lr": config.lr, "weight_decay": config.weight_decay},
@@ -509,14 +488,13 @@ def train(config: TrainConfig) -> Path:
     ])
     sched = torch.optim.lr_scheduler.ReduceLROnPlateau(optim, mode="max", factor=config.plateau_factor,
                                                        patience=config.plateau_patience)
-    rng = np.random.default_rng(config.seed)
-    appearance = _appearance_columns(dataset, mcfg)
+    rng = np.random.default_rng(seed)
     best: tuple[float, float] | None = None
     best_state = None
     history = []
     n_batches = math.ceil(train_idx.size / config.batch_size)
     with _progress(config.progress) as bar:
-        task = bar.add_task("training", total=config.epochs * n_batches, info="")
+        task = bar.add_task(label, total=config.epochs * n_batches, info="")
         for epoch in range(config.epochs):
             model.train()
             order = train_idx[rng.permutation(train_idx.size)]
@@ -558,8 +536,68 @@ def train(config: TrainConfig) -> Path:
     assert best_state is not None  # at least one epoch ran
     model.load_state_dict(best_state[0])
     loss_weights.load_state_dict(best_state[1])
-    val_metrics = score(model, data, val_idx, MODES)
-    meta = {
+    return _Fitted(model, loss_weights, best_state[2], history)
+
+
+def train(config: TrainConfig) -> Path:
+    """Train on ``config.dataset``, keep the epoch with the best validation AP, write and return the checkpoint.
+
+    With ``config.resume_from`` training continues from that checkpoint (see the module docstring); the parent and the
+    bank are checked before any data is read.
+    """
+    torch.manual_seed(config.seed)
+    resumed = None
+    if config.resume_from is not None and config.members > 1:
+        raise InputError("resuming trains one model: members must be 1", field="members")
+    if config.resume_from is not None:
+        resumed = resume_model(config.resume_from, config.text_bank)
+        pc = resumed.model.config
+        config = replace(config, hidden_dim=pc.hidden_dim, num_heads=pc.num_heads, window=pc.window,
+                         dropout=pc.dropout, kinematics=pc.kinematics)
+    kind, path = parse_dataset_spec(config.dataset)
+    dataset = get_dataset(kind, path, config.split, **config.dataset_kwargs)
+    _check_sensor_layout(config, dataset, _reads_frame_features(config, dataset, resumed), str(path))
+    data = load_features(dataset, config.limit, config.progress)
+    train_idx, val_idx = stratified_split(data.labels.numpy(), config.val_fraction, config.seed)
+    if train_idx.size == 0 or val_idx.size == 0:
+        raise InputError(f"{len(data)} clips are too few for a validation split", file=str(path), field="dataset")
+
+    if resumed is not None:
+        _check_resume_data(resumed.parent, dataset, data, str(path))
+        model, loss_weights, bank = resumed.model, resumed.loss_weights, resumed.bank
+        mcfg = model.config
+        torch.manual_seed(config.seed)  # dropout and shuffling independent of how the parent was rebuilt
+        model.eval()
+        with torch.no_grad():  # the parent's state on this run's validation batch, before any step
+            start = compute_losses(model, loss_weights, *data.batch(val_idx), data.fps, config.mil_k,
+                                   config.text_loss, data.objects_for(val_idx))[1]
+        resumed.lineage.update(start_val_loss=float(start.sum()),
+                               start_val_losses=dict(zip(LOSS_NAMES, start.tolist())))
+    else:
+        bank = _text_bank(config)
+        if not config.frame_features and data.objects is None:
+            raise InputError("frame_features=False needs object slots (dataset option objects=...)", field="dataset")
+        mcfg = DualBranchConfig(input_dim=int(data.features.shape[2]) if config.frame_features else 0,
+                                hidden_dim=config.hidden_dim,
+                                num_heads=config.num_heads, window=config.window, text_dim=bank.dim,
+                                num_classes=len(bank.class_names), dropout=config.dropout,
+                                object_dim=0 if data.objects is None else int(data.objects.shape[3]),
+                                aux_dim=len(AUX_HORIZONS_S) if config.aux_weight > 0 else 0,
+                                kinematics=config.kinematics)
+        model = DualBranchModel(mcfg, torch.from_numpy(bank.embeddings))
+        loss_weights = LearnedLossWeights(LOSS_NAMES)
+    appearance = _appearance_columns(dataset, mcfg)
+    fitted = [_fit(config, model, loss_weights, data, train_idx, val_idx, appearance, config.seed,
+                   "training" if config.members == 1 else f"training member 1/{config.members}")]
+    for m in range(1, config.members):  # the same clips and validation split, another draw of everything else
+        torch.manual_seed(config.seed + m)
+        fitted.append(_fit(config, DualBranchModel(mcfg, torch.from_numpy(bank.embeddings)),
+                           LearnedLossWeights(LOSS_NAMES), data, train_idx, val_idx, appearance, config.seed + m,
+                           f"training member {m + 1}/{config.members}"))
+    model, loss_weights, history = fitted[0].model, fitted[0].loss_weights, fitted[0].history
+    final: AnyDualBranch = model if config.members == 1 else DualBranchEnsemble([f.model for f in fitted])
+    val_metrics = score(final, data, val_idx, MODES)
+    meta: dict[str, Any] = {
         "encoder": {"name": dataset.encoder if mcfg.input_dim else None, "dim": mcfg.input_dim},
         "objects": None if data.objects is None else {"kind": dataset.objects, "ego": dataset.ego,
                                                       "dim": mcfg.object_dim, "slots": int(data.objects.shape[2])},
@@ -567,17 +605,26 @@ def train(config: TrainConfig) -> Path:
         "text_bank": {"hash": bank.content_hash, "encoder": bank.encoder, "classes": list(bank.class_names)},
         "data": {**dataset.summary(), "used": len(data), "train_videos": int(train_idx.size),
                  "val_videos": int(val_idx.size), "max_frames": int(data.features.shape[1])},
-        "metrics": {"val": val_metrics, "best_epoch": best_state[2]},
+        "metrics": {"val": val_metrics, "best_epoch": fitted[0].best_epoch},
         "history": history,
         "train": config.to_dict(),
     }
+    if config.members > 1:
+        meta["metrics"]["members"] = [_member_record(f, config.seed + m, data, val_idx) for m, f in enumerate(fitted)]
+        meta["member_histories"] = [f.history for f in fitted[1:]]
     if resumed is not None:
         meta["resume"] = resumed.lineage
     encoder_state = _encoder_state(dataset.encoder if mcfg.input_dim else None, config.encoder_weights,
                                    config.crop_weights, config.state_weights)
     if resumed is not None and resumed.parent.encoder_state and config.encoder_weights is None:
         encoder_state = resumed.parent.encoder_state  # the frame encoder the parent's features came from
-    return save_checkpoint(config.out, model, meta, loss_weights.state_dict(), encoder_state)
+    return save_checkpoint(config.out, final, meta, loss_weights.state_dict(), encoder_state)
+
+
+def _member_record(fitted: _Fitted, seed: int, data: FeatureSet, val_idx: np.ndarray) -> dict:
+    """What an ensemble's metadata says of one member: its seed, kept epoch and validation metrics alone."""
+    val = score(fitted.model, data, val_idx)["ustring"]
+    return {"seed": seed, "best_epoch": fitted.best_epoch, "val_ap": val["ap"], "val_tta_at_far": val["far"]["tta_s"]}
 
 
 def _appearance_columns(dataset: ClipDataset, config: DualBranchConfig) -> slice | None:

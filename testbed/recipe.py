@@ -86,7 +86,7 @@ TrainBlock = _config_block(
     "TrainBlock", TrainConfig,
     ("text_encoder", "epochs", "batch_size", "lr", "threshold_lr", "weight_decay", "val_fraction", "seed",
      "hidden_dim", "num_heads", "window", "dropout", "mil_k", "aux_weight", "select_by", "frame_features",
-     "modality_dropout", "mirror", "kinematics"),
+     "modality_dropout", "mirror", "kinematics", "members"),
     "Fields of :class:`model.train.TrainConfig` (dataset, paths and the encoder come from the recipe).")
 
 

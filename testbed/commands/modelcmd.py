@@ -206,6 +206,10 @@ def model_info_cmd(
     c = model.config
     table.add_row("shape", f"D_in {c.input_dim} → D {c.hidden_dim}, {c.num_heads} heads, W {c.window}, "
                            f"C {c.num_classes}×{c.text_dim}", "")
+    members = (meta or {}).get("members", 1)
+    if members > 1:
+        table.add_row("ensemble", f"{members} members of this shape, their probabilities averaged (one batched step)",
+                      "")
     if c.object_dim:
         objects = (meta or {}).get("objects") or {}
         table.add_row("object slots", f"{objects.get('kind', '?')}, {c.object_dim} per slot"

@@ -86,3 +86,16 @@ def test_estimated_recipe_builds_without_encoding_a_frame_and_rebuilds_from_its_
     reused = read_metadata(out / "model.safetensors")["recipe"]["reused_stages"]
     assert {"clips_train", "clips_test", "pretrain_crops", "pretrain_state", "train"} <= set(reused)
     assert json.dumps(again["test"], sort_keys=True) == json.dumps(first["test"], sort_keys=True)  # NaN-safe
+    # an ensemble of two temporal models on the same clips, encoders and estimates: only the training reruns, and
+    # the selection runs it closed-loop
+    path.write_text(RECIPE.format(root=root, suite=suite, out=out).replace("frame_features: false",
+                                                                            "frame_features: false, members: 2"))
+    ensemble = load_recipe(path)
+    assert ensemble.sha256() != recipe.sha256()
+    build_model(ensemble, workers=1, console=quiet)
+    meta = read_metadata(out / "model.safetensors")
+    assert meta["members"] == 2 and [m["seed"] for m in meta["metrics"]["members"]] == [0, 1]
+    assert {"clips_train", "clips_test", "pretrain_crops", "pretrain_state"} <= set(meta["recipe"]["reused_stages"])
+    assert "train" not in meta["recipe"]["reused_stages"] and "operating_point" in meta
+    ant = LearnedAnticipator.from_checkpoint(out / "model.safetensors")
+    assert len(ant.model.members) == 2
