@@ -10,12 +10,15 @@
 #   → the objects reference's temporal model on those estimates (no frame features, so no simcnn is pretrained;
 #     MiniLM text branch, auxiliary look-ahead heads; each slot's embedding also reads the estimates' kinematic
 #     features — closing rate over range, lateral offset at contact, required deceleration — and trains on mirror
-#     images too) → test metrics → read-out and operating point chosen closed-loop on scenarios/val/.
+#     images too), trained three times (train.members: the seeds 1, 2, 3 on the same clips and validation split) and
+#     shipped as one ensemble whose probabilities are averaged (model/ensemble.py; streamed as one batched step)
+#   → test metrics → read-out and operating point chosen closed-loop on scenarios/val/.
 # Why: trained end to end on clip labels, the first two designs never learned to read box looming as an inverse time
 # to contact and leaned on the frame features instead, which do not carry over to hand-written scenes
 # (bench/RESULTS-notes.md, "Third design").
 # Seeds: 1 for pretraining and training (seed 0, the same recipe otherwise, chose a point that avoids 35 of val's
-# 63 crashes, seed 1 one that avoids 43; bench/RESULTS-notes.md, "Eighth round").
+# 63 crashes, seed 1 one that avoids 43; bench/RESULTS-notes.md, "Eighth round"). Three members: one draw decided
+# too much; the ensemble of seeds 1–3 avoids 46 of 63 on val at its chosen point ("Ninth round").
 # The checkpoint's metadata records this recipe's SHA-256 (of its validated content; comments do not count) and the
 # data config's. Work files (clips, features, the raw checkpoint) go to data.root, which git ignores.
 format: testbed-recipe/1
@@ -56,6 +59,7 @@ train:
   mirror: true
   kinematics: true
   frame_features: false
+  members: 3
 ego: true
 select:
   suites: [scenarios/val/]
