@@ -4,7 +4,8 @@
 # acceleration — never a TTC reading, never the future — through the same temporal model (which derives each
 # object's closing rate over range, lateral offset at contact and required deceleration from those readings itself:
 # `kinematics`), losses, text branch and closed-loop choice of the read-out and operating point. It tells how much of the pixel model's gap to a TTC rule is
-# perception and how much anticipation.
+# perception and how much anticipation. Like the pixel model it ships as an ensemble of three temporal models
+# (`train.members: 3`, seeds 0–2; bench/RESULTS-notes.md, "Ninth round"), so the two differ in their inputs alone.
 format: testbed-recipe/1
 name: objects
 description: The perception-free reference — the same temporal model on the object-list sensor's noisy range, range rate, lateral offset, lateral speed and lamp flags per detected object.
@@ -39,6 +40,7 @@ train:
   select_by: tta_at_far
   mirror: true
   kinematics: true
+  members: 3
 ego: true
 select:
   suites: [scenarios/val/]
