@@ -98,7 +98,8 @@ class DualBranchEnsemble(nn.Module):
 
     # ------------------------------------------------------------------ streaming
     def reset(self) -> None:
-        """Start a new stream: one batched stream of the members' current weights in eval mode, else one per member."""
+        """Start a new stream: in eval mode one batched stream of the members' weights as they are now (stacked
+        here, so a later change of the weights needs another reset), in train mode one stream per member."""
         self._fused = None
         if self.training:
             for m in self.models:

@@ -65,6 +65,8 @@ def train_cmd(
     limit: Optional[int] = typer.Option(None, help="Use only the first N clips (quick runs)."),
     text_loss: bool = typer.Option(True, "--text-loss/--no-text-loss",
                                    help="Train with the text branch's MIL loss (off = the paper's text-branch ablation)."),
+    members: int = typer.Option(1, "--members", help="Train K models (seeds SEED..SEED+K-1, one validation split) "
+                                                     "and write them as one ensemble, probabilities averaged."),
     dataset_opt: list[str] = typer.Option([], "--dataset-opt", help="Extra dataset option key=value, e.g. fps=20."),
 ) -> None:
     """Train the Dual-Branch anticipation model on pre-extracted per-frame features.
@@ -82,6 +84,8 @@ def train_cmd(
       testbed train --dataset dad:data/dad --out out/dad.safetensors
 
       testbed train --dataset dad:data/dad --resume out/dad.safetensors --text-bank grown.npz --out out/r1.safetensors
+
+      testbed train --dataset dad:data/dad --members 3 --out out/dad-x3.safetensors   # an ensemble of three
     """
     from model.train import TrainConfig, train  # loaded when the command runs: `testbed --help` stays light
 
@@ -89,7 +93,8 @@ def train_cmd(
                          text_bank=text_bank, text_encoder=text_encoder, encoder_weights=encoder_weights,
                          epochs=epochs, batch_size=batch_size, lr=lr, threshold_lr=threshold_lr,
                          weight_decay=weight_decay, val_fraction=val_fraction, window=window, hidden_dim=hidden_dim,
-                         num_heads=heads, seed=seed, limit=limit, resume_from=resume, text_loss=text_loss)
+                         num_heads=heads, seed=seed, limit=limit, resume_from=resume, text_loss=text_loss,
+                         members=members)
     path = train(config)
     from model.checkpoint import read_metadata  # loaded when the command runs: `testbed --help` stays light
 

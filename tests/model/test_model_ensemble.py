@@ -171,3 +171,19 @@ def test_training_members_keeps_member_zero_and_the_split(synthetic, tmp_path):
 
 def _features(root, split):
     return load_features(get_dataset("paper", root / "data", split))
+
+
+def test_cli_trains_an_ensemble_that_eval_and_model_info_read(synthetic, tmp_path, capsys):
+    from testbed.cli import main
+
+    root, bank = synthetic
+    out = tmp_path / "cli.safetensors"
+    args = ["train", "--dataset", f"paper:{root / 'data'}", "--text-bank", str(bank), "--epochs", "1",
+            "--hidden-dim", "32", "--heads", "4", "--window", "8", "--val-fraction", "0.25", "--out", str(out)]
+    assert main([*args, "--members", "2"]) == 0
+    assert read_metadata(out)["members"] == 2
+    assert main(["eval", "--checkpoint", str(out), "--dataset", f"paper:{root / 'data'}", "--mode", "seconds"]) == 0
+    assert main(["model-info", str(out), "--steps", "5"]) == 0
+    assert "│ ensemble" in capsys.readouterr().out  # the member count has its own row
+    assert main([*args, "--members", "0"]) == 2
+    assert "members" in capsys.readouterr().err
