@@ -128,6 +128,14 @@ class ObjectPool(nn.Module):
         return self.out(torch.cat((attn, peak), dim=-1))
 
 
+def check_inputs(config: DualBranchConfig, features: torch.Tensor | None, objects: torch.Tensor | None) -> None:
+    """Raise ValueError when a model of ``config`` is not given the inputs it reads (frame features, object slots)."""
+    if config.input_dim and features is None or config.object_dim and objects is None:
+        raise ValueError(f"the model takes {'frame features' if config.input_dim else ''}"
+                         f"{' and ' if config.input_dim and config.object_dim else ''}"
+                         f"{'object slots' if config.object_dim else ''}")
+
+
 def alibi_slopes(num_heads: int) -> torch.Tensor:
     """Per-head ALiBi slopes 2^(-8(h+1)/H): head h penalises a key s frames back by ``slope_h * s``."""
     return torch.tensor([2.0 ** (-8.0 * (h + 1) / num_heads) for h in range(num_heads)])
@@ -286,11 +294,7 @@ class DualBranchModel(nn.Module):
     # ------------------------------------------------------------------ shared pieces
     def _embed(self, features: torch.Tensor | None, objects: torch.Tensor | None) -> torch.Tensor:
         """V: the frame projection plus the pooled objects (either may be absent, per the config)."""
-        cfg = self.config
-        if cfg.input_dim and features is None or cfg.object_dim and objects is None:
-            raise ValueError(f"the model takes {'frame features' if cfg.input_dim else ''}"
-                             f"{' and ' if cfg.input_dim and cfg.object_dim else ''}"
-                             f"{'object slots' if cfg.object_dim else ''}")
+        check_inputs(self.config, features, objects)
         proj = self.projection
         v = F.linear(features.float(), proj.weight, proj.bias) if proj is not None else None  # type: ignore[union-attr]  # checked above
         if self.objects is not None:

@@ -21,7 +21,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from model.dual_branch import READOUTS, DualBranchConfig, DualBranchModel, DualBranchOutput
+from model.dual_branch import READOUTS, DualBranchConfig, DualBranchModel, DualBranchOutput, check_inputs
 from model.objects import kinematic_features
 
 _EPS = 1e-7
@@ -108,13 +108,17 @@ class DualBranchEnsemble(nn.Module):
             with torch.inference_mode():
                 self._fused = _FusedStream(self.models)
 
+    def _batched(self) -> "_FusedStream | None":
+        """The batched stream to step (eval mode), or None: each member steps its own (train mode)."""
+        return None if self.training else self._fused
+
     @torch.inference_mode()
     def step_probability(self, feature: torch.Tensor | None, objects: torch.Tensor | None = None) -> float:
         """The mean of the members' P(accident) on this frame (:meth:`DualBranchModel.step_probability`)."""
         if self._fused is None and not self.training:
             self.reset()
-        fused = self._fused
-        if fused is not None and not self.training:
+        fused = self._batched()
+        if fused is not None:
             return fused.step(feature, objects)
         return sum(m.step_probability(feature, objects) for m in self.models) / len(self.members)
 
@@ -127,15 +131,15 @@ class DualBranchEnsemble(nn.Module):
     @torch.inference_mode()
     def last_similarities(self) -> torch.Tensor:
         """The members' mean similarities of the last streamed frame."""
-        fused = self._fused
-        if fused is not None and not self.training:
+        fused = self._batched()
+        if fused is not None:
             return fused.similarities()
         return torch.stack([m.last_similarities() for m in self.models]).mean(0)
 
     def readout_probability(self, readout: str) -> float:
         """The mean of the members' :meth:`DualBranchModel.readout_probability` for the last step."""
-        fused = self._fused
-        if fused is not None and not self.training:
+        fused = self._batched()
+        if fused is not None:
             return fused.readout(readout)
         return sum(m.readout_probability(readout) for m in self.models) / len(self.members)
 
@@ -206,10 +210,7 @@ class _FusedStream:
 
     def step(self, feature: torch.Tensor | None, objects: torch.Tensor | None) -> float:
         """One frame: the members' mean P(accident), computed in double precision from each member's logits."""
-        cfg = self.members[0].config
-        if cfg.input_dim and feature is None or cfg.object_dim and objects is None:
-            raise ValueError("the model takes " + " and ".join(
-                n for n, need in (("frame features", cfg.input_dim), ("object slots", cfg.object_dim)) if need))
+        check_inputs(self.members[0].config, feature, objects)
         v = None
         if self.projection is not None:
             x = feature.float().reshape(1, 1, -1).expand(self.k, 1, -1)  # type: ignore[union-attr]  # checked above

@@ -610,7 +610,7 @@ def train(config: TrainConfig) -> Path:
         "train": config.to_dict(),
     }
     if config.members > 1:
-        meta["metrics"]["members"] = [_member_record(f, config.seed + m, data, val_idx) for m, f in enumerate(fitted)]
+        meta["metrics"]["members"] = [_member_record(f, config.seed + m) for m, f in enumerate(fitted)]
         meta["member_histories"] = [f.history for f in fitted[1:]]
     if resumed is not None:
         meta["resume"] = resumed.lineage
@@ -621,10 +621,12 @@ def train(config: TrainConfig) -> Path:
     return save_checkpoint(config.out, final, meta, loss_weights.state_dict(), encoder_state)
 
 
-def _member_record(fitted: _Fitted, seed: int, data: FeatureSet, val_idx: np.ndarray) -> dict:
-    """What an ensemble's metadata says of one member: its seed, kept epoch and validation metrics alone."""
-    val = score(fitted.model, data, val_idx)["ustring"]
-    return {"seed": seed, "best_epoch": fitted.best_epoch, "val_ap": val["ap"], "val_tta_at_far": val["far"]["tta_s"]}
+def _member_record(fitted: _Fitted, seed: int) -> dict:
+    """What an ensemble's metadata says of one member: its seed, kept epoch and that epoch's validation metrics
+    alone (scored when the epoch ended, on the weights it kept)."""
+    kept = fitted.history[fitted.best_epoch - 1]
+    return {"seed": seed, "best_epoch": fitted.best_epoch, "val_ap": kept["val_ap"],
+            "val_tta_at_far": kept["val_tta_at_far"]}
 
 
 def _appearance_columns(dataset: ClipDataset, config: DualBranchConfig) -> slice | None:
