@@ -193,14 +193,14 @@ class LearnedPolicy(Policy):
 
 
 def _shield(trained: Shield | None, given: str | None, source: str) -> Shield | None:
-    """The shield a run applies: the card's, or the spec's ``shield=`` gate (with the card's cap, else the
-    default), or none for ``shield=none``."""
+    """The shield a run applies: the card's, or the spec's ``shield=`` gate (with the card's cap and floor, else
+    the defaults), or none for ``shield=none``."""
     if given is None:
         return trained
     if given == "none":
         return None
     try:
-        return Shield(given) if trained is None else Shield(given, trained.cap_ms2)
+        return Shield(given) if trained is None else trained.with_gate(given)
     except InputError as err:
         raise InputError(err.reason, file=source, field="shield") from None
 

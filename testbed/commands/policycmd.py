@@ -50,8 +50,9 @@ start's at step 0 included), the one with the most NCAP points among those with 
 (the warm start's expert, when there is one) decides beside it, and the learned demand reaches the brake only while
 the gate brakes. Until the gate fires the run is the gate's own, so the policy has at most the gate's false
 activations; it learns how to brake once the gate has fired. --shield-cap A (below 0.25 g) allows gentle
-pre-braking before that, at the price of that bound. Recorded in the card; `--policy sb3:out/ppo.zip,shield=none`
-runs the policy without it, for a comparison.
+pre-braking before that, at the price of that bound. --shield-floor makes the gate's demand a floor while it brakes:
+the policy can only add braking to the gate's (harder once it has fired), never release it early. Recorded in the
+card; `--policy sb3:out/ppo.zip,shield=none` runs the policy without it, for a comparison.
 """
 
 
@@ -103,6 +104,8 @@ def train_policy_cmd(
     shield_cap: Optional[float] = typer.Option(None, "--shield-cap", help="The shield's demand cap while its gate "
                                                "does not brake [m/s², below 0.25 g = 2.4525; default 0: none].",
                                                show_default=False),
+    shield_floor: bool = typer.Option(False, "--shield-floor", help="While the gate brakes, brake at least as hard "
+                                      "as it does: the policy learns only how much to add."),
 ) -> None:
     """``testbed train-policy`` (its help is :data:`TRAIN_POLICY_HELP`)."""
     # SB3 and torch load only when the command runs
@@ -114,14 +117,19 @@ def train_policy_cmd(
     from testbed.pool import check_workers
 
     check_workers(workers)
+    if shield is None and (shield_cap is not None or shield_floor):
+        from envs.errors import InputError
+
+        raise InputError("needs --shield (the gate it applies to)", field="--shield-cap" if shield_cap is not None
+                         else "--shield-floor")
     config = TrainPolicyConfig(suites=tuple(str(s) for s in suites), anticipator=anticipator, algo=algo, steps=steps,
                                seed=seed, envs=envs, observation=ObservationSpec(history, sensor, ground_truth, probability),
                                reward=RewardConfig.parse(reward), n_steps=n_steps, eval_every_steps=eval_every,
                                warm_start=warm_start, warm_start_episodes=warm_start_episodes,
                                warm_start_rounds=warm_start_rounds, warm_std_ms2=warm_std,
                                max_false_activations=max_false_activations,
-                               shield=None if shield is None else Shield(shield, DEFAULT_CAP_MS2 if shield_cap is None
-                                                                         else shield_cap))
+                               shield=None if shield is None else Shield(
+                                   shield, DEFAULT_CAP_MS2 if shield_cap is None else shield_cap, shield_floor))
     if max_false_activations is not None and no_eval:
         from envs.errors import InputError
 
