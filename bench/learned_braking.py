@@ -1,7 +1,8 @@
 """A learned braking policy against a val-tuned ``warning-aeb`` and ``staged``, on the demo suite and scenarios/test/.
 
     .venv/bin/python bench/learned_braking.py [--steps 200000] [--algo ppo] [--anticipator objects] [--workers N]
-        [--suites scenarios/train] [--warm-start warning-aeb] [--probability logit] [--reward KEY=VALUE,...]
+        [--suites scenarios/train] [--warm-start warning-aeb] [--warm-start-episodes 300] [--probability logit]
+        [--reward KEY=VALUE,...] [--shield warning-aeb [--shield-cap A] [--shield-floor]]
         [--eval-every N --max-false-activations N]  # as testbed train-policy (evaluated on scenarios/val/)
         [--policy out/bench-learned/policy.zip]   # skip training: evaluate this policy
         [--no-tune]                                # warning-aeb at the checkpoint's stored (val-chosen) point
@@ -13,7 +14,9 @@
    (``testbed.selection.select_operating_point``, the recipe ``make model`` uses; never on demo or test).
 3. Runs the learned policy, the tuned ``warning-aeb`` and ``staged`` (at the same point) on ``scenarios/demo.yaml``
    and ``scenarios/test/``: avoidance, mean impact-speed reduction, NCAP points, false activations (>= 0.25 g in
-   baseline-safe episodes), mean and peak deceleration; the learned/tuned ratios, measured in this process.
+   baseline-safe episodes), mean and peak deceleration; the learned/tuned ratios, measured in this process. A
+   fourth row, the tuned ``warning-aeb`` braking at the brake system's limit (``decel_ms2`` = 9.81 instead of 8),
+   says how much of a learned policy's gain harder braking alone would buy.
 
 Writes ``OUT/comparison.json`` and every run's results under ``OUT``. Target of issue 15: more NCAP points than the
 tuned ``warning-aeb`` with no more false activations, from a training that fits in 30 minutes.
@@ -32,10 +35,13 @@ os.environ.setdefault("SDL_VIDEODRIVER", "offscreen")
 from model.registry import OBJECTS_CHECKPOINT, OBJECTS_NAME  # noqa: E402
 from policies.decision_env import RewardConfig  # noqa: E402
 from policies.observation import ObservationSpec  # noqa: E402
+from policies.shield import DEFAULT_CAP_MS2, Shield  # noqa: E402
 from policies.training import TrainPolicyConfig, train_policy  # noqa: E402
 from testbed.policy_eval import evaluate_policy  # noqa: E402
 
 BUDGET_S = 30 * 60
+BRAKE_LIMIT_MS2 = 9.81
+"""The brake system's own limit (``envs.brake.BrakeConfig.max_decel_ms2``) [m/s²]: the reference row's demand."""
 EVAL_SETS = {"demo": ["scenarios/demo.yaml"], "test": ["scenarios/test"]}
 COLUMNS = ("avoided", "baseline_collisions", "impact_speed_reduction_ms", "ncap_points", "ncap_max", "false_activations",
            "baseline_safe", "mean_peak_decel_ms2", "peak_decel_ms2")
@@ -78,6 +84,10 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=len(os.sched_getaffinity(0)))
     parser.add_argument("--suites", nargs="+", default=["scenarios/train"], help="training suites")
     parser.add_argument("--warm-start", default=None, help="PPO starts as this hand-written policy (e.g. warning-aeb)")
+    parser.add_argument("--warm-start-episodes", type=int, default=300)
+    parser.add_argument("--shield", default=None, help="train and run inside a shield with this gate (warning-aeb)")
+    parser.add_argument("--shield-cap", type=float, default=DEFAULT_CAP_MS2)
+    parser.add_argument("--shield-floor", action="store_true", help="the gate's demand is a floor while it brakes")
     parser.add_argument("--probability", default="linear", choices=("linear", "logit"))
     parser.add_argument("--reward", default="", help="reward weights KEY=VALUE,...")
     parser.add_argument("--eval-every", type=int, default=0, help="evaluate a snapshot on scenarios/val/ every N steps")
@@ -100,7 +110,10 @@ def main() -> None:
                                    steps=args.steps, seed=args.seed, envs=args.envs,
                                    observation=ObservationSpec(probability=args.probability),
                                    reward=RewardConfig.parse(args.reward), eval_every_steps=args.eval_every,
-                                   warm_start=args.warm_start, max_false_activations=args.max_false_activations)
+                                   warm_start=args.warm_start, warm_start_episodes=args.warm_start_episodes,
+                                   max_false_activations=args.max_false_activations,
+                                   shield=None if args.shield is None else Shield(args.shield, args.shield_cap,
+                                                                                  args.shield_floor))
 
         def evaluate(snapshot: Path, step: int) -> dict:
             return evaluate_policy(["scenarios/val"], f"sb3:{snapshot}", args.anticipator, snapshot.with_suffix(""),
@@ -120,12 +133,14 @@ def main() -> None:
     doc["warning_aeb"] = {"policy": aeb, "anticipator": aeb_anticipator, "selection": evidence}
     staged = aeb.replace("warning-aeb", "staged", 1)
     contenders = {"learned": (f"sb3:{policy_zip}", args.anticipator), "warning-aeb (val-tuned)": (aeb, aeb_anticipator),
-                  "staged": (staged, aeb_anticipator)}
+                  "staged": (staged, aeb_anticipator),
+                  f"warning-aeb at {BRAKE_LIMIT_MS2} m/s²": (f"{aeb},decel_ms2={BRAKE_LIMIT_MS2}", aeb_anticipator)}
+    folders = dict(zip(contenders, ("learned", "warning-aeb", "staged", "warning-aeb-limit")))
     doc["results"] = {}
     for set_name in args.sets:
         suites = EVAL_SETS[set_name]
         for label, (policy, anticipator) in contenders.items():
-            run_out = out / set_name / label.split()[0]
+            run_out = out / set_name / folders[label]
             doc["results"].setdefault(set_name, {})[label] = {
                 "policy": policy, "anticipator": anticipator,
                 **evaluate_policy(suites, policy, anticipator, run_out, workers=args.workers, cache_dir=cache)}
