@@ -1,7 +1,8 @@
 """A learned braking policy against a val-tuned ``warning-aeb`` and ``staged``, on the demo suite and scenarios/test/.
 
     .venv/bin/python bench/learned_braking.py [--steps 200000] [--algo ppo] [--anticipator objects] [--workers N]
-        [--suites scenarios/train] [--warm-start warning-aeb] [--warm-start-episodes 300] [--probability logit]
+        [--suites scenarios/train] [--warm-start warning-aeb] [--warm-start-episodes 300] [--warm-std 0.3]
+        [--probability logit]
         [--reward KEY=VALUE,...] [--shield warning-aeb [--shield-cap A] [--shield-floor]]
         [--eval-every N --max-false-activations N]  # as testbed train-policy (evaluated on scenarios/val/)
         [--policy out/bench-learned/policy.zip]   # skip training: evaluate this policy
@@ -85,6 +86,7 @@ def main() -> None:
     parser.add_argument("--suites", nargs="+", default=["scenarios/train"], help="training suites")
     parser.add_argument("--warm-start", default=None, help="PPO starts as this hand-written policy (e.g. warning-aeb)")
     parser.add_argument("--warm-start-episodes", type=int, default=300)
+    parser.add_argument("--warm-std", type=float, default=0.3, help="the warm policy's action noise [m/s²]")
     parser.add_argument("--shield", default=None, help="train and run inside a shield with this gate (warning-aeb)")
     parser.add_argument("--shield-cap", type=float, default=DEFAULT_CAP_MS2)
     parser.add_argument("--shield-floor", action="store_true", help="the gate's demand is a floor while it brakes")
@@ -111,6 +113,7 @@ def main() -> None:
                                    observation=ObservationSpec(probability=args.probability),
                                    reward=RewardConfig.parse(args.reward), eval_every_steps=args.eval_every,
                                    warm_start=args.warm_start, warm_start_episodes=args.warm_start_episodes,
+                                   warm_std_ms2=args.warm_std,
                                    max_false_activations=args.max_false_activations,
                                    shield=None if args.shield is None else Shield(args.shield, args.shield_cap,
                                                                                   args.shield_floor))
