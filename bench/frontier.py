@@ -103,7 +103,7 @@ def main(argv: list[str] | None = None) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / f"frontier-{args.model}.json").write_text(json.dumps(doc, indent=1) + "\n")
     plot(doc, args.out / f"frontier-{args.model}.png")
-    print(f"| threshold | k/n | " + " | ".join(f"{s}: false warnings | {s}: warned | {s}: lead mean [s]" for s in doc["sets"])
+    print("| threshold | k/n | " + " | ".join(f"{s}: false warnings | {s}: warned | {s}: lead mean [s]" for s in doc["sets"])
           + " |")
     print("|---|---|" + "---|---|---|" * len(doc["sets"]))
     first = next(iter(doc["sets"].values()))
