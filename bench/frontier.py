@@ -38,10 +38,18 @@ CHECKPOINTS = {"model": ROOT / "model" / "checkpoints" / "default" / "model.safe
 SETS = {"val": ["scenarios/val"], "test": ["scenarios/test"]}
 GRID = SelectionGrid(thresholds=(0.7, 0.8, 0.85, 0.9, 0.95, 0.98, 0.99), debounce=((1, 1), (2, 3), (3, 5), (5, 8)),
                      hold_s=(0.0,))
-"""The selection's thresholds from 0.7 up, two finer near 1, and a longer debounce (5 of 8)."""
+"""The selection's thresholds from 0.7 up, two finer near 1, and a longer debounce (5 of 8); the checkpoint's own
+threshold and k-of-n are added to it (:func:`grid_with`)."""
 
 
-def frontier(checkpoint: Path, set_name: str, out: Path, workers: int) -> list[dict]:
+def grid_with(point: OperatingPoint) -> SelectionGrid:
+    """:data:`GRID` with ``point``'s threshold and k-of-n among its own."""
+    thresholds = tuple(sorted(set(GRID.thresholds) | {point.threshold}))
+    debounce = GRID.debounce + (((point.k, point.n),) if (point.k, point.n) not in GRID.debounce else ())
+    return SelectionGrid(thresholds=thresholds, debounce=debounce, hold_s=GRID.hold_s, lead_cap_s=GRID.lead_cap_s)
+
+
+def frontier(checkpoint: Path, set_name: str, out: Path, workers: int, grid: SelectionGrid = GRID) -> list[dict]:
     """Every grid point's stage-1 numbers on one set (a ``none``-policy run under ``out``)."""
     readout = read_metadata(checkpoint).get("readout") or "accident"
     run_out = out / set_name
@@ -50,14 +58,14 @@ def frontier(checkpoint: Path, set_name: str, out: Path, workers: int) -> list[d
     streams = read_streams(results, run_out)
     safe = sum(s.contact_s is None for s in streams)
     rows = []
-    for point in GRID.points():
-        score = stream_score(streams, point, GRID.lead_cap_s)
+    for point in grid.points():
+        score = stream_score(streams, point, grid.lead_cap_s)
         rows.append({**asdict(point), **score, "baseline_safe": safe,
                      "false_warning_rate": score["false_warnings"] / safe if safe else 0.0})
     return rows
 
 
-def plot(doc: dict, path: Path) -> None:
+def plot(doc: dict, path: Path, grid: SelectionGrid = GRID) -> None:
     """False-warning rate against mean lead, a curve per set and k-of-n; the shipped point circled."""
     import matplotlib
 
@@ -67,7 +75,7 @@ def plot(doc: dict, path: Path) -> None:
     fig, ax = plt.subplots(figsize=(7, 4.5), dpi=110)
     shipped = doc["operating_point"]
     for (set_name, rows), colour in zip(doc["sets"].items(), ("tab:blue", "tab:red")):
-        for (k, n), style in zip(GRID.debounce, ("-", "--", "-.", ":")):
+        for (k, n), style in zip(grid.debounce, ("-", "--", "-.", ":", (0, (1, 4)))):
             pts = sorted((r for r in rows if (r["k"], r["n"]) == (k, n)), key=lambda r: r["threshold"])
             ax.plot([100 * r["false_warning_rate"] for r in pts], [r["mean_lead_s"] for r in pts], style, color=colour,
                     marker=".", label=f"{set_name}, {k}/{n}")
@@ -97,12 +105,13 @@ def main(argv: list[str] | None = None) -> int:
     point = OperatingPoint(**{k: v for k, v in (meta.get("operating_point") or {}).items()
                               if k in ("threshold", "k", "n", "hold_s")})
     work = args.out / "runs" / f"frontier-{args.model}"
+    grid = grid_with(point)
     doc = {"model": args.model, "checkpoint": str(checkpoint.relative_to(ROOT)) if checkpoint.is_relative_to(ROOT)
            else str(checkpoint), "readout": meta.get("readout") or "accident", "operating_point": asdict(point),
-           "sets": {s: frontier(checkpoint, s, work, args.workers) for s in args.sets}}
+           "sets": {s: frontier(checkpoint, s, work, args.workers, grid) for s in args.sets}}
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / f"frontier-{args.model}.json").write_text(json.dumps(doc, indent=1) + "\n")
-    plot(doc, args.out / f"frontier-{args.model}.png")
+    plot(doc, args.out / f"frontier-{args.model}.png", grid)
     print("| threshold | k/n | " + " | ".join(f"{s}: false warnings | {s}: warned | {s}: lead mean [s]" for s in doc["sets"])
           + " |")
     print("|---|---|" + "---|---|---|" * len(doc["sets"]))
