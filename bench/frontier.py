@@ -27,14 +27,13 @@ os.environ.setdefault("SDL_VIDEODRIVER", "offscreen")
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from bench.anticipation import RECIPES, checkpoint_of  # noqa: E402
 from envs.suite import load_suites  # noqa: E402
 from model.anticipator import OperatingPoint  # noqa: E402
-from model.checkpoint import read_metadata  # noqa: E402
-from model.registry import OBJECTS_CHECKPOINT  # noqa: E402
+from model.learned import LearnedAnticipator  # noqa: E402
 from testbed.runner import RunConfig, run_suites  # noqa: E402
 from testbed.selection import SelectionGrid, anticipator_spec, read_streams, stream_score  # noqa: E402
 
-CHECKPOINTS = {"model": ROOT / "model" / "checkpoints" / "default" / "model.safetensors", "objects": OBJECTS_CHECKPOINT}
 SETS = {"val": ["scenarios/val"], "test": ["scenarios/test"]}
 GRID = SelectionGrid(thresholds=(0.7, 0.8, 0.85, 0.9, 0.95, 0.98, 0.99), debounce=((1, 1), (2, 3), (3, 5), (5, 8)),
                      hold_s=(0.0,))
@@ -49,9 +48,9 @@ def grid_with(point: OperatingPoint) -> SelectionGrid:
     return SelectionGrid(thresholds=thresholds, debounce=debounce, hold_s=GRID.hold_s, lead_cap_s=GRID.lead_cap_s)
 
 
-def frontier(checkpoint: Path, set_name: str, out: Path, workers: int, grid: SelectionGrid = GRID) -> list[dict]:
-    """Every grid point's stage-1 numbers on one set (a ``none``-policy run under ``out``)."""
-    readout = read_metadata(checkpoint).get("readout") or "accident"
+def frontier(checkpoint: Path, readout: str, set_name: str, out: Path, workers: int,
+             grid: SelectionGrid = GRID) -> list[dict]:
+    """Every grid point's stage-1 numbers on one set (a ``none``-policy run of ``readout`` under ``out``)."""
     run_out = out / set_name
     results = run_suites(load_suites(SETS[set_name]), RunConfig(policy="none", anticipator=anticipator_spec(checkpoint, readout),
                                                                 cache_dir=out / "baselines"), run_out, workers=workers)
@@ -95,20 +94,19 @@ def plot(doc: dict, path: Path, grid: SelectionGrid = GRID) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--model", choices=list(CHECKPOINTS), default="model")
+    ap.add_argument("--model", choices=list(RECIPES), default="model")
     ap.add_argument("--sets", nargs="+", choices=list(SETS), default=list(SETS))
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", type=Path, default=ROOT / "bench" / "out")
     args = ap.parse_args(argv)
-    checkpoint = CHECKPOINTS[args.model]
-    meta = read_metadata(checkpoint)
-    point = OperatingPoint(**{k: v for k, v in (meta.get("operating_point") or {}).items()
-                              if k in ("threshold", "k", "n", "hold_s")})
+    checkpoint = checkpoint_of(args.model)
+    shipped = LearnedAnticipator.from_checkpoint(checkpoint)  # the stored operating point and read-out, as runs read them
+    point, readout = shipped.operating_point, shipped.readout
     work = args.out / "runs" / f"frontier-{args.model}"
     grid = grid_with(point)
     doc = {"model": args.model, "checkpoint": str(checkpoint.relative_to(ROOT)) if checkpoint.is_relative_to(ROOT)
-           else str(checkpoint), "readout": meta.get("readout") or "accident", "operating_point": asdict(point),
-           "sets": {s: frontier(checkpoint, s, work, args.workers, grid) for s in args.sets}}
+           else str(checkpoint), "readout": readout, "operating_point": asdict(point),
+           "sets": {s: frontier(checkpoint, readout, s, work, args.workers, grid) for s in args.sets}}
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / f"frontier-{args.model}.json").write_text(json.dumps(doc, indent=1) + "\n")
     plot(doc, args.out / f"frontier-{args.model}.png", grid)

@@ -7,14 +7,12 @@ import pytest
 from policy_support import write_tiny_suite
 
 import bench.frontier as frontier
-from model.registry import OBJECTS_CHECKPOINT
 
 
 @pytest.mark.slow
 def test_frontier_scores_every_point_and_marks_the_shipped_one(tmp_path, monkeypatch, capsys):
     suite = write_tiny_suite(tmp_path, gap_m=45.0, duration_s=5.0)  # a crash 3.2 s ahead and a safe follow
     monkeypatch.setattr(frontier, "SETS", {"tiny": [str(suite)]})
-    monkeypatch.setattr(frontier, "CHECKPOINTS", {"objects": OBJECTS_CHECKPOINT})
     assert frontier.main(["--model", "objects", "--sets", "tiny", "--workers", "1", "--out", str(tmp_path / "b")]) == 0
     doc = json.loads((tmp_path / "b" / "frontier-objects.json").read_text())
     rows = doc["sets"]["tiny"]
