@@ -15,8 +15,11 @@ Two stages keep that affordable:
 2. **Closed loop.** The ``finalists`` feasible warning rules (read-out, threshold, k-of-n) with the longest mean lead
    (an unwarned crash counts 0, a lead is counted up to ``lead_cap_s``) are run with ``warning-aeb``, each at every
    latch time of the grid: a latch acts only after the first warning, so stage 1 cannot tell latch times apart and
-   ranking them there would spend finalists on one rule twice. The most crashes avoided wins, then fewer false
-   warnings, then the longer mean lead, then the earlier finalist (stage-1 rank; a shorter latch first).
+   ranking them there would spend finalists on one rule twice. Only the baseline's crashes run again: a false
+   warning is the first warning of a baseline-safe episode, which stage 1 already has exactly, so the safe episodes
+   (most of a campaign that holds enough of them to measure a rate) cost one stream each and nothing more. The most
+   crashes avoided wins, then fewer false warnings, then the longer mean lead, then the earlier finalist (stage-1
+   rank; a shorter latch first).
 """
 
 from __future__ import annotations
@@ -31,7 +34,7 @@ from envs.suite import load_suites
 from model.anticipator import OperatingPoint
 from policies.warning import WarningLogic
 from testbed.results import file_stem, read_episode_csv
-from testbed.runner import RunConfig, run_suites
+from testbed.runner import RunConfig, RunPlan, plan_run, run_plan, run_suites
 
 
 @dataclass(frozen=True)
@@ -141,11 +144,15 @@ def select_operating_point(checkpoint: str | Path, suite_paths: Sequence[str], o
     suites = load_suites(list(suite_paths))
     cache = Path(out) / "baselines"  # every run of the campaign shares its baselines
     rows = []
+    crash_ids: set[str] = set()  # the baseline's crashes (the same in every read-out's stream)
+    safe = 0
     for readout in grid.readouts:
         stream_out = Path(out) / ("stream" if readout == "accident" else f"stream-{readout}")
         results = run_suites(suites, RunConfig(policy="none", anticipator=anticipator_spec(checkpoint, readout),
                                                cache_dir=cache), stream_out, workers=workers)
         streams = read_streams(results, stream_out)
+        crash_ids = {s.episode_id for s in streams if s.contact_s is not None}
+        safe = len(streams) - len(crash_ids)
         for point in grid.points():
             rows.append({"readout": readout, **asdict(point), **stream_score(streams, point, grid.lead_cap_s)})
     feasible = [r for r in rows if r["false_warnings"] <= grid.max_false_warnings]
@@ -157,17 +164,17 @@ def select_operating_point(checkpoint: str | Path, suite_paths: Sequence[str], o
     for i, row in enumerate(ranked):
         point = OperatingPoint(row["threshold"], row["k"], row["n"], row["hold_s"])
         spec = anticipator_spec(checkpoint, row["readout"])
-        res = run_suites(suites, RunConfig(policy=policy_spec(point), anticipator=spec, cache_dir=cache),
-                         Path(out) / f"final{i}", workers=workers)
-        s = res["summary"]["overall"]
+        plan = plan_run(suites, RunConfig(policy=policy_spec(point), anticipator=spec, cache_dir=cache))
+        crashes = RunPlan(plan.suites, plan.config, [j for j in plan.jobs if j.episode_id in crash_ids])
+        s = run_plan(crashes, Path(out) / f"final{i}", workers=workers)["summary"]["overall"]
         finalists.append({"readout": row["readout"], **asdict(point), "avoided": s["avoided"],
                           "baseline_collisions": s["baseline_collisions"],
-                          "false_warnings": s["false_warnings"], "baseline_safe": s["baseline_safe"],
+                          "false_warnings": row["false_warnings"], "baseline_safe": safe,
                           "warning_lead_mean_s": (s.get("warning_lead_s") or {}).get("mean"),
                           "stream_mean_lead_s": row["mean_lead_s"]})
         if console is not None:
             console.print(f"  finalist {spec} {policy_spec(point)}: avoided {s['avoided']}/{s['baseline_collisions']}, "
-                          f"false warnings {s['false_warnings']}/{s['baseline_safe']}")
+                          f"false warnings {row['false_warnings']}/{safe}")
     best = max(finalists, key=lambda f: (f["avoided"], -f["false_warnings"], _num(f["warning_lead_mean_s"]),
                                          -finalists.index(f)))
     return Selection(OperatingPoint(best["threshold"], best["k"], best["n"], best["hold_s"]), best["readout"], rows,

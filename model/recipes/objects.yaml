@@ -14,7 +14,7 @@ data:
   root: out/model-data
   clips: {fps: 20, frames: 100, align: dad, size: 112, negative_after_s: 3.0}
   splits:
-    train: {suites: [scenarios/train/], episodes: 1300, seed: 0}
+    train: {suites: [scenarios/train/], episodes: 1480, seed: 0}
     test: {suites: [scenarios/test/], episodes: 360, seed: 500000}
 pretrain:
   frames_per_clip: 16
@@ -47,7 +47,7 @@ select:
   thresholds: [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.85, 0.9, 0.95, 0.98]
   debounce: [[1, 1], [2, 3], [3, 5]]
   hold_s: [0.0, 1.0]
-  max_false_warnings: 1
-  readouts: [accident, within_1s, within_2s, within_3s]
+  max_false_warnings: 5  # 2 % of val's 249 safe episodes (near misses of every crash family among them)
+  readouts: [accident, within_2s, within_3s]
 out: model/checkpoints/objects
 threads: 2

@@ -77,7 +77,7 @@ scenarios:
         events: [{when: {gap_m_below: 90}, do: {cross: {speed_kmh: 40, accel_ms2: 3.0}}}]
     expect: {baseline: safe, warning: false}
     sample:
-      n: 1
+      n: 3
       seed: 7403
       ranges:
         ego.speed_kmh: [30, 50]
@@ -102,7 +102,7 @@ scenarios:
           - {when: {gap_m_below: 25}, do: {brake: {decel_ms2: 5.0}}}
     expect: {baseline: safe, warning: false}
     sample:
-      n: 2
+      n: 6
       seed: 7404
       ranges:
         ego.speed_kmh: [30, 50]
@@ -127,7 +127,7 @@ scenarios:
         events: [{when: {gap_m_below: 8}, do: {cross: {speed_kmh: 30, accel_ms2: 3.0}}}]
     expect: {baseline: safe, warning: false}
     sample:
-      n: 1
+      n: 3
       seed: 7405
       ranges:
         ego.speed_kmh: [30, 50]
@@ -146,7 +146,7 @@ scenarios:
       - {id: oncoming, approach: oncoming, distance_m: 100, speed_kmh: 40}
     expect: {baseline: safe, warning: false}
     sample:
-      n: 3
+      n: 9
       seed: 7406
       ranges:
         ego.speed_kmh: [25, 50]

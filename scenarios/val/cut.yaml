@@ -111,7 +111,7 @@ scenarios:
           - {when: {time_s: 3.5}, do: {change_lane: {to_lane: 1, duration_s: 2.5}}}
     expect: {baseline: safe, warning: false}
     sample:
-      n: 2
+      n: 6
       seed: 7304
       ranges:
         ego.speed_kmh: [55, 95]
@@ -134,7 +134,7 @@ scenarios:
         events: [{when: {time_s: 3.0}, do: {change_lane: {to_lane: 0, duration_s: 2.0}}}]
     expect: {baseline: safe, warning: false}
     sample:
-      n: 2
+      n: 6
       seed: 7305
       ranges:
         ego.speed_kmh: [65, 90]
@@ -159,7 +159,7 @@ scenarios:
           - {when: {time_s: 2.0}, do: {change_lane: {to_lane: 1, duration_s: 2.5}}}
     expect: {baseline: safe, warning: false}
     sample:
-      n: 1
+      n: 3
       seed: 7306
       ranges:
         ego.speed_kmh: [70, 110]

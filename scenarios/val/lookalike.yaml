@@ -20,7 +20,7 @@ scenarios:
     actors: [{id: fast, lane: 0, gap_m: -30, speed_kmh: 130}]
     expect: {baseline: safe, warning: false}
     sample:
-      n: 2
+      n: 6
       seed: 7501
       ranges:
         ego.speed_kmh: [60, 110]
@@ -42,7 +42,7 @@ scenarios:
         events: [{when: {time_s: 3}, do: {brake: {decel_ms2: 6, to_speed_kmh: 0}}}]
     expect: {baseline: safe, warning: false}
     sample:
-      n: 2
+      n: 6
       seed: 7502
       ranges:
         ego.speed_kmh: [50, 100]
@@ -66,7 +66,7 @@ scenarios:
         events: [{when: {time_s: 1}, do: {accelerate: {accel_ms2: 2, to_speed_kmh: 120}}}]
     expect: {baseline: safe, warning: false}
     sample:
-      n: 3
+      n: 9
       seed: 7503
       ranges:
         ego.speed_kmh: [50, 80]
@@ -85,7 +85,7 @@ scenarios:
     traffic: {count: 4, x_range_m: [-40, 150]}
     expect: {baseline: safe, warning: false}
     sample:
-      n: 3
+      n: 9
       seed: 7504
       ranges:
         ego.speed_kmh: [60, 110]
@@ -102,7 +102,7 @@ scenarios:
     actors: [{id: target, lane: 1, ttc_s: 6, speed_kmh: 40}]
     expect: {baseline: safe, warning: false}
     sample:
-      n: 3
+      n: 9
       seed: 7505
       ranges:
         ego.speed_kmh: [50, 110]
@@ -118,7 +118,7 @@ scenarios:
     actors: [{id: target, lane: 2, ttc_s: 6, speed_kmh: 0}]
     expect: {baseline: safe, warning: false}
     sample:
-      n: 3
+      n: 9
       seed: 7506
       ranges:
         ego.speed_kmh: [20, 110]
@@ -136,7 +136,7 @@ scenarios:
     actors: [{id: target, lane: 2, ttc_s: 6, speed_kmh: 40}]
     expect: {baseline: safe, warning: false}
     sample:
-      n: 6
+      n: 18
       seed: 7508
       ranges:
         ego.speed_kmh: [60, 120]
@@ -159,7 +159,7 @@ scenarios:
         events: [{when: {time_s: 2.0}, do: {signal: {side: right, duration_s: 6}}}]
     expect: {baseline: safe, warning: false}
     sample:
-      n: 3
+      n: 9
       seed: 7507
       ranges:
         ego.speed_kmh: [60, 120]

@@ -25,7 +25,7 @@ scenarios:
         events: [{when: {gap_m_below: 65}, do: {cross: {speed_kmh: 30, accel_ms2: 3.0}}}]
     expect: {baseline: safe, warning: false}
     sample:
-      n: 6
+      n: 18
       seed: 7601
       ranges:
         ego.speed_kmh: [30, 50]
@@ -54,7 +54,7 @@ scenarios:
           - {when: {time_s: 2.0}, do: {change_lane: {to_lane: 1, duration_s: 2.0}}}
     expect: {baseline: safe, warning: false}
     sample:
-      n: 6
+      n: 18
       seed: 7602
       ranges:
         ego.speed_kmh: [70, 110]
@@ -81,13 +81,72 @@ scenarios:
         events: [{when: {time_s: 3}, do: {brake: {decel_ms2: 4, to_speed_kmh: 0}}}]
     expect: {baseline: safe, warning: false}
     sample:
-      n: 6
+      n: 18
       seed: 7603
       ranges:
         ego.speed_kmh|actors[0].speed_kmh: [40, 90]
         actors[0].headway_s: [1.8, 2.8]
         actors[0].events[0].when.time_s: [2.5, 5.0]
         actors[0].events[0].do.brake.decel_ms2: [3.0, 5.0]
+        actors[0].type: {choice: [car, car, truck, motorcycle]}
+        conditions.lighting: {choice: [day, day, dusk, night_lit, night_unlit]}
+        conditions.weather: {choice: [clear, clear, rain, fog]}
+        camera.noise_std: {choice: [0, 0, 0, 3]}
+  - id: cut-in-level
+    family: false-alarm
+    description: Near miss of cut-in — a neighbour at the ego's own speed signals and cuts in close ahead of a
+      cruising ego; the gap never closes.
+    road: {kind: highway, lanes: 3}
+    ego: {lane: 1, speed_kmh: 90, x_m: 100}
+    actors:
+      - id: target
+        lane: 0
+        gap_m: 20
+        speed_kmh: 90
+        events:
+          - {when: {time_s: 0.5}, do: {signal: {side: right, duration_s: 5}}}
+          - {when: {time_s: 2.0}, do: {change_lane: {to_lane: 1, duration_s: 2.0}}}
+    expect: {baseline: safe, warning: false}
+    sample:
+      n: 18
+      seed: 7604
+      ranges:
+        ego.speed_kmh|actors[0].speed_kmh: [65, 115]
+        actors[0].lane: {choice: [0, 2]}
+        actors[0].gap_m: [10, 35]
+        actors[0].events[1].when.time_s: [1.0, 3.5]
+        actors[0].events[1].do.change_lane.duration_s: [1.2, 3.0]
+        actors[0].type: {choice: [car, car, truck, motorcycle]}
+        conditions.lighting: {choice: [day, day, dusk, night_lit, night_unlit]}
+        conditions.weather: {choice: [clear, clear, rain, fog]}
+        camera.noise_std: {choice: [0, 0, 0, 3]}
+  - id: ccrb-recovers
+    family: false-alarm
+    description: Near miss of CCRb — the lead at the ego's speed brakes in front of a cruising ego, then speeds up
+      again before the ego reaches it.
+    duration_s: 12
+    road: {kind: highway, lanes: 3}
+    ego: {lane: 1, speed_kmh: 60, x_m: 100}
+    actors:
+      - id: target
+        lane: 1
+        headway_s: 2.5
+        speed_kmh: 60
+        events:
+          - {when: {time_s: 3}, do: {brake: {decel_ms2: 3, to_speed_kmh: 30}}}
+          - {when: {time_s: 4.5}, do: {accelerate: {accel_ms2: 3.0, to_speed_kmh: 130}}}
+    expect: {baseline: safe, warning: false}
+    sample:
+      n: 18
+      seed: 7605
+      ranges:
+        ego.speed_kmh|actors[0].speed_kmh: [45, 100]
+        actors[0].headway_s: [1.3, 2.0]
+        actors[0].events[0].when.time_s: [2.0, 3.5]
+        actors[0].events[0].do.brake.decel_ms2: [3.0, 6.0]
+        actors[0].events[0].do.brake.to_speed_kmh: [20, 40]
+        actors[0].events[1].when.time_s: [4.0, 5.0]
+        actors[0].events[1].do.accelerate.accel_ms2: [2.5, 3.5]
         actors[0].type: {choice: [car, car, truck, motorcycle]}
         conditions.lighting: {choice: [day, day, dusk, night_lit, night_unlit]}
         conditions.weather: {choice: [clear, clear, rain, fog]}

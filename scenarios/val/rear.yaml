@@ -85,7 +85,7 @@ scenarios:
     actors: [{id: target, lane: 1, ttc_s: 6, speed_kmh: 0}]
     expect: {baseline: safe, warning: false}
     sample:
-      n: 2
+      n: 6
       seed: 7104
       ranges:
         ego.speed_kmh: [20, 65]
@@ -106,7 +106,7 @@ scenarios:
         events: [{when: {time_s: 4}, do: {brake: {decel_ms2: 3, to_speed_kmh: 0}}}]
     expect: {baseline: safe, warning: false}
     sample:
-      n: 2
+      n: 6
       seed: 7105
       ranges:
         ego.speed_kmh|actors[0].speed_kmh: [35, 85]
@@ -128,7 +128,7 @@ scenarios:
         events: [{when: {time_s: 3}, do: {brake: {decel_ms2: 1.5, to_speed_kmh: 85}}}]
     expect: {baseline: safe, warning: false}
     sample:
-      n: 2
+      n: 6
       seed: 7106
       ranges:
         ego.speed_kmh: [50, 90]

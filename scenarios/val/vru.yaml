@@ -131,7 +131,7 @@ scenarios:
             do: {stop: {decel_ms2: 2.0}}
     expect: {baseline: safe, warning: false}
     sample:
-      n: 3
+      n: 9
       seed: 7711
       ranges:
         ego.speed_kmh: [20, 55]
@@ -146,7 +146,7 @@ scenarios:
     actors: [{id: ped, type: pedestrian, speed_kmh: 5, path: {side: far, impact_pct: 50, start_m: 3.0, lead_s: 2.5}}]
     expect: {baseline: safe, warning: false}
     sample:
-      n: 2
+      n: 6
       seed: 7712
       ranges:
         ego.speed_kmh: [20, 55]
@@ -159,7 +159,7 @@ scenarios:
     actors: [{id: ped, type: pedestrian, speed_kmh: 4, path: {side: near, impact_pct: 50, start_m: 8.0, lead_s: -1.5}}]
     expect: {baseline: safe, warning: false}
     sample:
-      n: 2
+      n: 6
       seed: 7714
       ranges:
         ego.speed_kmh: [20, 55]
@@ -172,7 +172,7 @@ scenarios:
     actors: [{id: vru, type: cyclist, lane: 0, ttc_s: 3.0, speed_kmh: 15}]
     expect: {baseline: safe, warning: false}
     sample:
-      n: 3
+      n: 9
       seed: 7713
       ranges:
         ego.speed_kmh: [30, 75]

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import pytest
 
+from envs.suite import load_suites
 from model.anticipator import OperatingPoint
 from testbed.recipe import load_recipe
 from testbed.selection import SelectionGrid, Stream, first_warning_s, policy_spec, stream_score
@@ -53,7 +54,10 @@ def test_grid_points_cover_the_product_highest_threshold_first():
 @pytest.mark.parametrize("recipe", ["default.yaml", "objects.yaml"])
 def test_recipes_select_on_the_validation_suites_only(recipe):
     r = load_recipe(ROOT / "model" / "recipes" / recipe)
-    assert r.select is not None and r.select.max_false_warnings <= 1
+    assert r.select is not None
+    safe = sum(sc.expect.baseline == "safe" for suite in load_suites([ROOT / p for p in r.select.suites])
+               for sc in suite.scenarios)
+    assert safe >= 200 and r.select.max_false_warnings <= 0.025 * safe  # a rate val resolves, half the 5 % target
     for suite in r.select.suites:
         assert Path(suite).parts[:2] == ("scenarios", "val"), suite
     used = {s for block in r.data.splits.values() for s in block.suites}
