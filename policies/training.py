@@ -346,6 +346,7 @@ def train_policy(config: TrainPolicyConfig, out: Path, *, workers: int = 1,
     import stable_baselines3
     import torch
     from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.logger import Logger
 
     out = Path(out)
     if out.suffix != ".zip":
@@ -391,6 +392,8 @@ def train_policy(config: TrainPolicyConfig, out: Path, *, workers: int = 1,
         tb = str(tensorboard_dir) if tensorboard_dir is not None and _has_tensorboard() else None
         model = cls("MlpPolicy", vec, seed=config.seed, device="cpu", verbose=0, tensorboard_log=tb,
                     **hyperparameters(config))
+        if tb is None:  # SB3's default logger makes an empty SB3-<time> folder in the temp dir on every learn()
+            model.set_logger(Logger(folder=None, output_formats=[]))
         if config.warm_start is not None:
             card["warm_start"].update(run_warm_start(model, config))
             if evaluate is not None:

@@ -31,12 +31,14 @@ def test_info_carries_the_episode_under_its_own_key():
 @pytest.mark.slow
 def test_ppo_learns_on_scenario_env_under_monitor_and_record_episode_statistics(tmp_path):
     from stable_baselines3 import PPO
+    from stable_baselines3.common.logger import Logger
     from stable_baselines3.common.monitor import Monitor
 
     torch.set_num_threads(1)
     env = Monitor(gym.wrappers.RecordEpisodeStatistics(gym.make("testbed/Scenario-v0", scenario=SHORT)),
                   filename=str(tmp_path / "monitor"))
     model = PPO("MlpPolicy", env, n_steps=64, batch_size=32, n_epochs=1, seed=0, device="cpu", verbose=0)
+    model.set_logger(Logger(folder=None, output_formats=[]))  # no SB3-<time> folder in the temp dir
     model.learn(total_timesteps=256, log_interval=1)  # dump_logs after every rollout: it read EpisodeInfo before
     assert model.num_timesteps == 256
     episodes = list(model.ep_info_buffer)

@@ -268,6 +268,17 @@ def test_runs_refuse_another_anticipator_or_observation(trained, tiny, tmp_path,
     assert not (tmp_path / "r" / "results.json").exists()
 
 
+def test_training_leaves_nothing_in_the_temp_dir(tiny, tmp_path, monkeypatch):
+    """SB3's default logger makes an empty ``SB3-<time>`` folder in the temp dir on every ``learn()``."""
+    import tempfile
+
+    temp = tmp_path / "temp"
+    temp.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(temp))
+    train(tiny, tmp_path / "quiet.zip")
+    assert [p.name for p in temp.iterdir() if p.name.startswith("SB3-")] == []
+
+
 @pytest.mark.slow
 def test_same_seed_same_weights_and_evaluations_for_any_workers(trained, tiny, tmp_path):
     out, card = trained

@@ -33,10 +33,12 @@ class _SpeedHold(gym.Env):
 @pytest.fixture(scope="module")
 def model_zip(tmp_path_factory):
     from stable_baselines3 import PPO
+    from stable_baselines3.common.logger import Logger
 
     torch.set_num_threads(1)
     path = tmp_path_factory.mktemp("sb3") / "driver.zip"
     model = PPO("MlpPolicy", _SpeedHold(), n_steps=32, batch_size=32, n_epochs=1, seed=0, device="cpu")
+    model.set_logger(Logger(folder=None, output_formats=[]))  # no SB3-<time> folder in the temp dir
     model.learn(total_timesteps=32)
     model.save(path)
     return path
