@@ -196,8 +196,9 @@ def finalist_rows(feasible: Sequence[dict], grid: SelectionGrid) -> list[dict]:
 
 
 def anticipator_spec(checkpoint: str | Path, readout: str = "accident") -> str:
-    """``model:<checkpoint>`` reading ``readout`` (the stored read-out's spelling left out for P(accident))."""
-    return f"model:{checkpoint}" + ("" if readout == "accident" else f",readout={readout}")
+    """``model:<checkpoint>`` reading ``readout``, always spelled out: left out, a checkpoint would read its stored
+    read-out, which after a selection need not be P(accident)."""
+    return f"model:{checkpoint},readout={readout}"
 
 
 def _num(value: float | None) -> float:

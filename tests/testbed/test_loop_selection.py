@@ -100,7 +100,27 @@ def test_selection_streams_each_readout_and_keeps_the_chosen_one(tmp_path):
     assert best["avoided"] == max(f["avoided"] for f in chosen.finalists)
     assert (tmp_path / "sel" / "stream").is_dir() and (tmp_path / "sel" / "stream-within_1s").is_dir()
     assert anticipator_spec(path, "within_1s") == f"model:{path},readout=within_1s"
-    assert anticipator_spec(path) == f"model:{path}"
+    assert anticipator_spec(path) == f"model:{path},readout=accident"
+
+
+def test_the_accident_stream_reads_p_accident_whatever_read_out_the_checkpoint_stores(tmp_path):
+    """Re-selecting a shipped checkpoint (whose stored read-out may be a look-ahead head) must still stream P(accident)
+    for the ``accident`` read-out."""
+    import torch
+
+    from model.checkpoint import save_checkpoint
+    from model.dual_branch import DualBranchConfig, DualBranchModel
+    from model.objects import SENSOR_DIM
+    from model.registry import make_anticipator
+    from testbed.selection import anticipator_spec
+
+    cfg = DualBranchConfig(input_dim=0, hidden_dim=16, num_heads=2, window=4, text_dim=8, object_dim=SENSOR_DIM,
+                           aux_dim=3)
+    path = save_checkpoint(tmp_path / "m", DualBranchModel(cfg, torch.randn(2, 8)).eval(),
+                           {"encoder": {"name": None, "dim": 0}, "fps": 20, "text_bank": {"hash": "h"}, "readout": "within_1s",
+                            "objects": {"kind": "sensor", "dim": SENSOR_DIM, "slots": 19}})
+    assert make_anticipator(f"model:{path}").readout == "within_1s"
+    assert make_anticipator(anticipator_spec(path, "accident")).readout == "accident"
 
 
 def test_recipe_refuses_an_unknown_readout(tmp_path):
