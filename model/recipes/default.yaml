@@ -29,7 +29,7 @@ data:
   root: out/model-data
   clips: {fps: 20, frames: 100, align: dad, size: 112, negative_after_s: 3.0}
   splits:
-    train: {suites: [scenarios/train/], episodes: 1480, seed: 0}
+    train: {suites: [scenarios/train/], episodes: 1300, seed: 0}
     test: {suites: [scenarios/test/], episodes: 360, seed: 500000}
 pretrain:
   frames_per_clip: 16
