@@ -16,6 +16,7 @@ records the parent's sha256 and both bank hashes.
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
@@ -636,6 +637,28 @@ def _appearance_columns(dataset: ClipDataset, config: DualBranchConfig) -> slice
     return slice(GEOMETRY_DIM, config.object_dim - (EGO_DIM if dataset.ego else 0))
 
 
+def check_object_features(meta: dict, folder: Path, objects: str) -> None:
+    """Refuse object slots extracted by another crop encoder, or estimates from another state estimator, than the
+    ones a recipe-built checkpoint records (``recipe.pretrain.{crops,state}.weights_sha256``): scored on them, the
+    checkpoint's metrics would be another pipeline's. A side that records nothing is not checked."""
+    from model.datasets.sim import ENCODER_FILE, STATE_FILE
+
+    pre = (meta.get("recipe") or {}).get("pretrain") or {}
+    stamps = [("crops", ENCODER_FILE, "objects_sha256", "crop encoder")]
+    if objects == "estimated":
+        stamps.append(("state", STATE_FILE, "weights_sha256", "state estimator"))
+    for stage, name, key, what in stamps:
+        want = (pre.get(stage) or {}).get("weights_sha256")
+        stamp = folder / name
+        if not want or not stamp.is_file():
+            continue
+        got = str(json.loads(stamp.read_text()).get(key) or "").split("+")[0]
+        if got and got != want:
+            raise InputError(f"extracted by another {what} (sha256 {got[:12]}) than this checkpoint's ({want[:12]}): "
+                             "rebuild the features with its recipe (testbed build-model)", file=str(stamp),
+                             field="dataset")
+
+
 def evaluate_checkpoint(checkpoint: str | Path, dataset: str, split: str = "test", modes: tuple[str, ...] = MODES,
                         dataset_kwargs: dict | None = None, progress: bool = False, vgg16_weights: str = "",
                         far: float = FAR_RATE) -> dict:
@@ -646,6 +669,9 @@ def evaluate_checkpoint(checkpoint: str | Path, dataset: str, split: str = "test
     ckpt = load_checkpoint(checkpoint)
     kind, path = parse_dataset_spec(dataset)
     ds = get_dataset(kind, path, split, **(dataset_kwargs or {}))
+    key = ds.records[0].key if ds.records else None
+    if kind == "sim" and ds.objects in ("pixel", "estimated") and key is not None:
+        check_object_features(ckpt.meta, key.parent, ds.objects)
     if ds.encoder is not None and ckpt.encoder is not None and ds.encoder != ckpt.encoder:
         raise InputError(f"features come from {ds.encoder} but the checkpoint was trained on {ckpt.encoder}",
                          file=str(path), field="dataset")

@@ -58,8 +58,9 @@ def test_shipped_checkpoint_metadata_matches_the_code(name):
 
 
 # The objects reference warns this cut-in at least 1 s ahead. The pixel model (bench/RESULTS-notes.md, "Eighth
-# round") does not warn it at its stored operating point ("contact within 3 s" at 0.85, 1 of 1, latch 1 s; the
-# seventh round's weights warned 0.87 s ahead): a missed target of issue 11, kept as a strict expected failure.
+# round") does not warn it at its stored operating point ("contact within 2 s" at 0.85, 1 of 1, latch 1 s since the
+# eleventh round; the seventh round's weights warned 0.87 s ahead): a missed target of issue 11, kept as a strict
+# expected failure.
 @pytest.mark.parametrize("name", [pytest.param(
     "default", marks=pytest.mark.xfail(strict=True, reason="issue 11: the pixel model does not warn this cut-in")),
     "objects"])

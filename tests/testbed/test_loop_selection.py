@@ -51,7 +51,7 @@ def test_grid_points_cover_the_product_highest_threshold_first():
     assert policy_spec(OperatingPoint(0.25, 2, 3, 0.5)) == "warning-aeb:threshold=0.25,k=2,n=3,hold_s=0.5"
 
 
-@pytest.mark.parametrize("recipe", ["default.yaml", "objects.yaml"])
+@pytest.mark.parametrize("recipe", sorted(p.name for p in (ROOT / "model" / "recipes").glob("*.yaml")))
 def test_recipes_select_on_the_validation_suites_only(recipe):
     r = load_recipe(ROOT / "model" / "recipes" / recipe)
     assert r.select is not None

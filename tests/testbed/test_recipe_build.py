@@ -82,6 +82,19 @@ def test_estimated_recipe_builds_without_encoding_a_frame_and_rebuilds_from_its_
     assert meta["recipe"]["sha256"] == recipe.sha256() and "operating_point" in meta
     ant = LearnedAnticipator.from_checkpoint(out / "model.safetensors")
     assert ant.state_estimator is not None and ant.crop_encoder is not None and ant.encoder is None
+    # scored on estimates of another state estimator, the metrics would be another pipeline's: refused
+    from envs.errors import InputError
+    from model.train import evaluate_checkpoint
+    from testbed.recipe import dataset_kwargs
+
+    stamp = root / "test" / "features" / OBJECTS_TAG / "state.json"
+    good = stamp.read_text()
+    stamp.write_text(good.replace(meta["recipe"]["pretrain"]["state"]["weights_sha256"], "0" * 64))
+    with pytest.raises(InputError, match="another state estimator"):
+        evaluate_checkpoint(out / "model.safetensors", f"sim:{root}", "test", dataset_kwargs=dataset_kwargs(recipe))
+    stamp.write_text(good)
+    assert evaluate_checkpoint(out / "model.safetensors", f"sim:{root}", "test",
+                               dataset_kwargs=dataset_kwargs(recipe))["data"]["videos"] == 2
     again = build_model(recipe, workers=1, console=quiet)
     reused = read_metadata(out / "model.safetensors")["recipe"]["reused_stages"]
     assert {"clips_train", "clips_test", "pretrain_crops", "pretrain_state", "train"} <= set(reused)
