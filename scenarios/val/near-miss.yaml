@@ -1,6 +1,8 @@
 # Validation near misses: draws of the crash families whose baselines end safely but close — a side-road vehicle
 # that clears the junction ahead of the ego, a neighbour that cuts in at a shorter gap than a comfortable one with
-# an attentive (IDM) ego behind it, a lead that brakes hard in front of an IDM ego that brakes too. They are the
+# an attentive (IDM) ego behind it, a lead that brakes hard in front of an IDM ego that brakes too, and two with a
+# cruising ego where only the kinematics keep it safe: a neighbour at the ego's own speed cutting in close ahead,
+# a lead that brakes and speeds up again before the ego reaches it. They are the
 # look-alikes a warning that fires on every developing threat gets wrong, so `make model` chooses the operating
 # point with them in the count (model selection only). Own sample seeds (76xx), disjoint from scenarios/train/,
 # scenarios/test/ and scenarios/demo.yaml; every baseline claim checked with `testbed run ... --policy ttc-aeb`.

@@ -1,6 +1,6 @@
 # Validation distribution of the rear-end families (CCRs, CCRm, CCRb) and their safe look-alikes, run closed-loop
-# by `make model` to choose the checkpoint and its operating point (most avoidance, at most one false warning on
-# the look-alikes). Its own sample seeds (71xx), so its parameters are disjoint from scenarios/train/,
+# by `make model` to choose the checkpoint and its operating point (most avoidance, at most the recipe's
+# `select.max_false_warnings` over the campaign's safe episodes). Its own sample seeds (71xx), so its parameters are disjoint from scenarios/train/,
 # scenarios/test/ and scenarios/demo.yaml; never used for training, never used for the held-out report.
 # Every crash draw's baseline (ego without ACC) collides; every look-alike's baseline ends safely.
 suite: val-rear

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import pytest
@@ -99,6 +100,12 @@ def test_selection_streams_each_readout_and_keeps_the_chosen_one(tmp_path):
     best = max(chosen.finalists, key=lambda f: f["avoided"])
     assert best["avoided"] == max(f["avoided"] for f in chosen.finalists)
     assert (tmp_path / "sel" / "stream").is_dir() and (tmp_path / "sel" / "stream-within_1s").is_dir()
+    # the closed-loop stage re-runs only the crash; the false warnings are stage 1's, exactly
+    final = json.loads((tmp_path / "sel" / "final0" / "results.json").read_text())
+    assert [e["episode_id"] for e in final["episodes"]] == ["val-tiny/hit"]
+    for f in chosen.finalists:
+        row = next(r for r in chosen.grid if all(r[k] == f[k] for k in ("readout", "threshold", "k", "n", "hold_s")))
+        assert f["baseline_safe"] == 1 and f["false_warnings"] == row["false_warnings"]
     assert anticipator_spec(path, "within_1s") == f"model:{path},readout=within_1s"
     assert anticipator_spec(path) == f"model:{path},readout=accident"
 
